@@ -1,0 +1,357 @@
+"""ROS 2 node ``drake_sim``: the Drake ROSbot fleet behind the real GP2 topics.
+
+Per robot with namespace ``ns`` (from the robots file; "" = root namespace, the GP2 world) the node
+subscribes ``ns/cmd_vel`` (geometry_msgs/TwistStamped, reliable depth 10, like
+``diff_drive_controller``) and publishes, at ``odom_rate`` (20 Hz) of simulation time:
+``ns/odometry/filtered`` (nav_msgs/Odometry, frame ``odom``, child ``base_link``, reliable
+depth 10), ``ns/ground_truth/odom`` (frame ``world``) and TF odom→base_link on ``ns/tf`` (when
+tf2_msgs is importable; see the package README). It publishes ``/clock`` at ``clock_rate``
+(100 Hz) of simulation time and is itself the time source: it does not use use_sim_time.
+
+Time: the main loop advances the Drake simulator one clock period per tick, paced by the wall clock
+to ``real_time_factor`` (≤ 0: as fast as possible), and in between spins a
+``SingleThreadedExecutor`` (SPEC §4: the MultiThreadedExecutor of rclpy 7.1.6 starves timers under
+fast sim time) so that ``cmd_vel`` messages are taken in between steps. The achieved real-time
+factor is logged every ``report_period`` wall seconds and published on ``~/real_time_factor``.
+"""
+
+import math
+import sys
+import time
+from collections.abc import Callable
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import TransformStamped, TwistStamped
+from nav_msgs.msg import Odometry
+from pydrake.systems.analysis import Simulator
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from sim_drake.controller import resolve_stamp
+from sim_drake.diagram import SimConfig, build_fleet_diagram
+from sim_drake.robots import RobotsFileError, default_robots, load_robots
+from sim_drake.rosbot import DiffDriveParams, ImuParams
+
+try:  # tf2_msgs has no PyPI wheel; `make setup` builds a vendored copy where it is missing.
+    from tf2_msgs.msg import TFMessage
+except ImportError:  # pragma: no cover - depends on the machine
+    TFMessage = None
+
+NODE_NAME = "drake_sim"
+_POSE_COVARIANCE = np.diag([1e-3, 1e-3, 1e-6, 1e-6, 1e-6, 1e-3]).ravel().tolist()
+_TWIST_COVARIANCE = np.diag([1e-4, 1e-6, 1e-6, 1e-6, 1e-6, 1e-4]).ravel().tolist()
+
+
+def _stamp(nanoseconds: int) -> Time:
+    """Convert integer nanoseconds of simulation time to a ROS time stamp.
+
+    Args:
+        nanoseconds: Simulation time in ns.
+
+    Returns:
+        The builtin_interfaces/Time.
+    """
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def _fill_odometry(msg: Odometry, stamp: Time, pose: np.ndarray, body: np.ndarray) -> None:
+    """Write a planar pose and body twist into an Odometry message.
+
+    Args:
+        msg: The message to fill (frame ids are set by the caller once).
+        stamp: Its header stamp.
+        pose: (x, y, yaw).
+        body: (v, w) in the body frame.
+    """
+    msg.header.stamp = stamp
+    msg.pose.pose.position.x = float(pose[0])
+    msg.pose.pose.position.y = float(pose[1])
+    # Planar rotation about z: quaternion (0, 0, sin(yaw/2), cos(yaw/2)).
+    msg.pose.pose.orientation.z = math.sin(0.5 * pose[2])
+    msg.pose.pose.orientation.w = math.cos(0.5 * pose[2])
+    msg.twist.twist.linear.x = float(body[0])
+    msg.twist.twist.angular.z = float(body[1])
+
+
+class DrakeSimNode(Node):
+    """Simulates every robot of the robots file in one Drake diagram and bridges it to ROS.
+
+    The constructor forwards ``namespace``, ``context`` and ``parameter_overrides`` to ``Node``, so
+    a test can run the sim and its own nodes in one process.
+    """
+
+    def __init__(self, **node_kwargs: object) -> None:
+        """Declare parameters, load the robots, build the diagram and the ROS interfaces.
+
+        Args:
+            **node_kwargs: Forwarded to ``rclpy.node.Node``.
+
+        Raises:
+            RobotsFileError: When the robots file is invalid.
+            ValueError: When a parameter is out of range.
+        """
+        super().__init__(NODE_NAME, **node_kwargs)
+        p = self._declare_parameters()
+        self._robots = load_robots(p["robots_file"]) if p["robots_file"] else default_robots()
+        n = len(self._robots.robots)
+        if p["clock_rate"] <= 0.0 or p["odom_rate"] <= 0.0:
+            raise ValueError("clock_rate and odom_rate must be positive")
+        ratio = p["clock_rate"] / p["odom_rate"]
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError("clock_rate must be an integer multiple of odom_rate")
+        self._odom_every = round(ratio)
+        self._period_ns = round(1e9 / p["clock_rate"])
+        self._rtf_target = p["real_time_factor"]
+        self._report_period = p["report_period"]
+        config = SimConfig(
+            time_step=p["time_step"],
+            controller=DiffDriveParams(cmd_vel_timeout=p["cmd_vel_timeout"]),
+            imu=ImuParams(
+                gyro_noise_stddev=p["gyro_noise_stddev"],
+                gyro_bias=p["gyro_bias"],
+                enabled_noise=p["imu_noise"],
+                seed=p["seed"],
+            ),
+            gyro_weight=p["gyro_weight"],
+            odom_in_world_frame=p["odom_in_world_frame"],
+        )
+        starts = np.array([[r.start.x, r.start.y, r.start.yaw] for r in self._robots.robots])
+        self._diagram = build_fleet_diagram(starts, config)
+        self._simulator = Simulator(self._diagram)
+        self._sim_context = self._simulator.get_mutable_context()
+        self._simulator.Initialize()
+        self._command_port = self._diagram.GetInputPort("command")
+        self._commands = np.zeros((n, 3))
+        self._commands[:, 2] = np.nan  # no command received yet
+        self._commands_dirty = True
+        self._tick = 0
+        self._publish_tf = p["publish_tf"] and TFMessage is not None
+        if p["publish_tf"] and TFMessage is None:
+            self.get_logger().warn(
+                "tf2_msgs is not importable: TF odom->base_link is NOT published "
+                "(run `make setup`, which builds the vendored tf2_msgs, "
+                "or install ros-jazzy-tf2-msgs)"
+            )
+        self._make_interfaces()
+        self._last_report = (time.monotonic(), 0)
+        names = ", ".join(f"{r.name}@{r.namespace or '/'}" for r in self._robots.robots)
+        self.get_logger().info(
+            f"Drake sim ready: {n} robot(s) [{names}], "
+            f"dt={config.time_step * 1e3:.1f} ms, /clock {p['clock_rate']:.0f} Hz, "
+            f"odometry {p['odom_rate']:.0f} Hz, real_time_factor={self._rtf_target:g}, "
+            f"imu_noise={p['imu_noise']} seed={p['seed']}, tf={'on' if self._publish_tf else 'off'}"
+        )
+
+    def _declare_parameters(self) -> dict[str, object]:
+        """Declare every parameter with its default and read it back.
+
+        Returns:
+            Parameter values by name.
+        """
+        defaults: dict[str, object] = {
+            "robots_file": "",
+            "real_time_factor": 1.0,
+            "seed": 0,
+            "imu_noise": True,
+            "gyro_noise_stddev": ImuParams.gyro_noise_stddev,
+            "gyro_bias": ImuParams.gyro_bias,
+            "gyro_weight": 1.0,
+            "cmd_vel_timeout": DiffDriveParams.cmd_vel_timeout,
+            "time_step": SimConfig.time_step,
+            "clock_rate": 100.0,
+            "odom_rate": 20.0,
+            "odom_in_world_frame": True,
+            "publish_tf": True,
+            "report_period": 5.0,
+        }
+        return {name: self.declare_parameter(name, value).value for name, value in defaults.items()}
+
+    def _make_interfaces(self) -> None:
+        """Create the /clock, per-robot and report publishers and the cmd_vel subscriptions."""
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        # Reliable keep-last-1 is compatible with both best-effort (rclpy/rclcpp TimeSource) and
+        # reliable subscribers.
+        self._clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=1))
+        self._rtf_pub = self.create_publisher(Float64, "~/real_time_factor", 10)
+        self._odom_pubs = []
+        self._truth_pubs = []
+        self._tf_pubs = []
+        self._odom_msgs: list[Odometry] = []
+        self._truth_msgs: list[Odometry] = []
+        self._tf_msgs: list[TransformStamped] = []
+        for index, robot in enumerate(self._robots.robots):
+            ns = robot.namespace
+            self.create_subscription(
+                TwistStamped, f"{ns}/cmd_vel", self._cmd_vel_callback(index), reliable
+            )
+            self._odom_pubs.append(
+                self.create_publisher(Odometry, f"{ns}/odometry/filtered", reliable)
+            )
+            self._truth_pubs.append(
+                self.create_publisher(Odometry, f"{ns}/ground_truth/odom", reliable)
+            )
+            odom = Odometry()
+            odom.header.frame_id, odom.child_frame_id = "odom", "base_link"
+            odom.pose.covariance = _POSE_COVARIANCE
+            odom.twist.covariance = _TWIST_COVARIANCE
+            truth = Odometry()
+            truth.header.frame_id, truth.child_frame_id = "world", "base_link"
+            transform = TransformStamped()
+            transform.header.frame_id, transform.child_frame_id = "odom", "base_link"
+            self._odom_msgs.append(odom)
+            self._truth_msgs.append(truth)
+            self._tf_msgs.append(transform)
+            if self._publish_tf:
+                self._tf_pubs.append(self.create_publisher(TFMessage, f"{ns}/tf", reliable))
+
+    def _cmd_vel_callback(self, index: int) -> Callable[[TwistStamped], None]:
+        """Make the cmd_vel callback of one robot.
+
+        Args:
+            index: The robot's index in the robots file.
+
+        Returns:
+            The subscription callback.
+        """
+
+        def callback(msg: TwistStamped) -> None:
+            """Store the robot's latest command; the controller applies it at its next update.
+
+            Args:
+                msg: The velocity command.
+            """
+            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            now = self._sim_context.get_time()
+            self._commands[index] = (
+                msg.twist.linear.x,
+                msg.twist.angular.z,
+                resolve_stamp(stamp, now),
+            )
+            self._commands_dirty = True
+
+        return callback
+
+    @property
+    def sim_time_ns(self) -> int:
+        """Current simulation time in ns."""
+        return self._tick * self._period_ns
+
+    def step(self) -> None:
+        """Advance the simulation by one clock period and publish what is due."""
+        if self._commands_dirty:
+            self._command_port.FixValue(self._sim_context, self._commands.ravel())
+            self._commands_dirty = False
+        self._tick += 1
+        now_ns = self.sim_time_ns
+        self._simulator.AdvanceTo(now_ns * 1e-9)
+        stamp = _stamp(now_ns)
+        self._clock_pub.publish(Clock(clock=stamp))
+        if self._tick % self._odom_every == 0:
+            self._publish_robots(stamp)
+
+    def _publish_robots(self, stamp: Time) -> None:
+        """Publish odometry, ground truth and TF of every robot.
+
+        Args:
+            stamp: Simulation time of the messages.
+        """
+        n = len(self._odom_msgs)
+        truth_pose = self._diagram.GetOutputPort("ground_truth_pose").Eval(self._sim_context)
+        truth_vel = self._diagram.GetOutputPort("ground_truth_velocity").Eval(self._sim_context)
+        estimate = self._diagram.GetOutputPort("odometry").Eval(self._sim_context).reshape(n, 5)
+        truth_pose, truth_vel = truth_pose.reshape(n, 3), truth_vel.reshape(n, 2)
+        for i in range(n):
+            odom = self._odom_msgs[i]
+            _fill_odometry(odom, stamp, estimate[i, 0:3], estimate[i, 3:5])
+            self._odom_pubs[i].publish(odom)
+            truth = self._truth_msgs[i]
+            _fill_odometry(truth, stamp, truth_pose[i], truth_vel[i])
+            self._truth_pubs[i].publish(truth)
+            if self._publish_tf:
+                transform = self._tf_msgs[i]
+                transform.header.stamp = stamp
+                transform.transform.translation.x = odom.pose.pose.position.x
+                transform.transform.translation.y = odom.pose.pose.position.y
+                transform.transform.rotation = odom.pose.pose.orientation
+                self._tf_pubs[i].publish(TFMessage(transforms=[transform]))
+
+    def _report(self, wall_now: float) -> None:
+        """Log and publish the real-time factor achieved since the last report.
+
+        Args:
+            wall_now: Current monotonic wall time in s.
+        """
+        wall_then, ns_then = self._last_report
+        achieved = (self.sim_time_ns - ns_then) * 1e-9 / max(wall_now - wall_then, 1e-9)
+        self._last_report = (wall_now, self.sim_time_ns)
+        self._rtf_pub.publish(Float64(data=achieved))
+        target = f"{self._rtf_target:g}" if self._rtf_target > 0 else "max"
+        self.get_logger().info(
+            f"sim time {self.sim_time_ns * 1e-9:.2f} s, achieved real-time factor "
+            f"{achieved:.2f} (target {target})"
+        )
+
+    def spin(self, executor: SingleThreadedExecutor) -> None:
+        """Run the paced simulation loop until the context shuts down.
+
+        Between steps the executor takes incoming commands; when the loop falls behind the wall
+        schedule by more than 0.25 s it drops the backlog instead of bursting (the achieved factor
+        then shows it).
+
+        Args:
+            executor: The single-threaded executor this node was added to.
+        """
+        wall_period = 1e-9 * self._period_ns / self._rtf_target if self._rtf_target > 0 else 0.0
+        deadline = time.monotonic()
+        next_report = deadline + self._report_period
+        while self.context.ok():
+            now = time.monotonic()
+            if now >= deadline:
+                self.step()
+                deadline += wall_period
+                if now - deadline > 0.25:
+                    deadline = now
+                executor.spin_once(timeout_sec=0.0)
+            else:
+                executor.spin_once(timeout_sec=deadline - now)
+            if now >= next_report:
+                self._report(now)
+                next_report = now + self._report_period
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the ``drake_sim`` node until shutdown.
+
+    Args:
+        args: Command-line arguments (``--ros-args ...``); defaults to ``sys.argv``.
+
+    Returns:
+        The process exit status (1 on an invalid robots file or parameter).
+    """
+    rclpy.init(args=args)
+    try:
+        node = DrakeSimNode()
+    except (RobotsFileError, ValueError) as exc:
+        rclpy.logging.get_logger(NODE_NAME).fatal(f"cannot start the simulation: {exc}")
+        rclpy.try_shutdown()
+        return 1
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        node.spin(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,226 @@
+"""Reduced ROSbot model: body and wheel dynamics for N robots in one pydrake LeafSystem.
+
+Why a reduced model and not a MultibodyPlant with wheel-ground contact: see the package README
+("Model choice"), which records the measurements. The model takes the controller's calibrated
+kinematics (separation 0.186 x 1.36 m, radius 0.0425 x 0.95 m) as the ground truth and keeps the
+dynamics that matter to the navigation stack:
+
+- each side's wheels follow the controller's wheel-speed set-point through a first-order velocity
+  servo (time constant ``servo_time_constant``), saturated at the joint velocity limit (24 rad/s)
+  and at the angular acceleration the joint torque limit (2 x 1.5 N·m per side) can give the
+  robot's mass (about 1600 rad/s², ~66 m/s², never reached under the 1 m/s² controller limit);
+- the body moves without slip with the effective kinematics: v = r (ωR + ωL) / 2,
+  w = r (ωR − ωL) / B, integrated exactly along a circular arc over each step.
+
+State per robot: (x, y, yaw, ωL, ωR); world frame, yaw in rad (unwrapped).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+
+from sim_drake.rosbot import DiffDriveParams, RosbotGeometry
+
+STATE_SIZE = 5
+
+
+@dataclass(frozen=True)
+class ReducedModelParams:
+    """Parameters of the reduced ROSbot model.
+
+    Attributes:
+        effective_radius: Rolling radius in m that maps wheel speed to ground speed.
+        effective_separation: Track in m that maps the wheel speed difference to yaw rate.
+        servo_time_constant: Time constant in s of the wheel velocity servo.
+        max_wheel_speed: Wheel speed saturation in rad/s.
+        max_wheel_acceleration: Wheel angular acceleration limit in rad/s² (from the torque limit).
+    """
+
+    effective_radius: float
+    effective_separation: float
+    servo_time_constant: float
+    max_wheel_speed: float
+    max_wheel_acceleration: float
+
+    @classmethod
+    def from_robot(
+        cls,
+        geometry: RosbotGeometry,
+        controller: DiffDriveParams,
+        servo_time_constant: float = 0.02,
+    ) -> "ReducedModelParams":
+        """Derive the model from the URDF numbers and the controller calibration.
+
+        Args:
+            geometry: The robot's geometry, masses and joint limits.
+            controller: The controller whose calibrated kinematics are taken as the truth.
+            servo_time_constant: Wheel velocity servo time constant in s.
+
+        Returns:
+            The model parameters.
+        """
+        r = controller.effective_radius
+        # Torque of the two wheels of one side against half the robot's mass (translation) plus
+        # the two wheels' own spin inertia (solid discs).
+        wheel_inertia = 0.5 * geometry.wheel_mass * geometry.wheel_radius**2
+        reflected = 0.5 * geometry.total_mass * r**2 + 2.0 * wheel_inertia
+        return cls(
+            effective_radius=r,
+            effective_separation=controller.effective_separation,
+            servo_time_constant=servo_time_constant,
+            max_wheel_speed=geometry.wheel_max_speed,
+            max_wheel_acceleration=2.0 * geometry.wheel_max_torque / reflected,
+        )
+
+
+def body_velocity(wheels: np.ndarray, radius: float, separation: float) -> np.ndarray:
+    """Forward kinematics: wheel speeds (left, right) to body (v, w).
+
+    Args:
+        wheels: Wheel speeds in rad/s per robot, shape (N, 2).
+        radius: Effective wheel radius in m.
+        separation: Effective wheel separation in m.
+
+    Returns:
+        (v, w) per robot in m/s and rad/s, shape (N, 2).
+    """
+    left, right = wheels[:, 0], wheels[:, 1]
+    return np.stack([0.5 * radius * (right + left), radius * (right - left) / separation], axis=1)
+
+
+def integrate_pose(pose: np.ndarray, body: np.ndarray, dt: float) -> np.ndarray:
+    """Move poses along the circular arcs of constant (v, w) over dt.
+
+    Args:
+        pose: (x, y, yaw) per robot, shape (N, 3).
+        body: (v, w) per robot, shape (N, 2).
+        dt: Time step in s.
+
+    Returns:
+        The new (x, y, yaw) per robot, shape (N, 3).
+    """
+    x, y, yaw = pose[:, 0], pose[:, 1], pose[:, 2]
+    v, w = body[:, 0], body[:, 1]
+    dyaw = w * dt
+    # sinc form of the arc: exact for any w, and equal to the straight line for w → 0.
+    chord = v * dt * np.sinc(dyaw / (2.0 * np.pi))
+    heading = yaw + 0.5 * dyaw
+    return np.stack([x + chord * np.cos(heading), y + chord * np.sin(heading), yaw + dyaw], axis=1)
+
+
+def reduced_step(
+    state: np.ndarray, wheel_command: np.ndarray, params: ReducedModelParams, dt: float
+) -> np.ndarray:
+    """The reduced model's dynamics: one fixed step for every robot.
+
+    Args:
+        state: (x, y, yaw, ωL, ωR) per robot, shape (N, 5).
+        wheel_command: Wheel speed set-points (left, right) in rad/s, shape (N, 2).
+        params: Model parameters.
+        dt: Time step in s.
+
+    Returns:
+        The state after dt, shape (N, 5).
+    """
+    wheels = state[:, 3:5]
+    target = np.clip(wheel_command, -params.max_wheel_speed, params.max_wheel_speed)
+    # Exact discretisation of the first-order servo, then the torque-limited acceleration.
+    change = (1.0 - np.exp(-dt / params.servo_time_constant)) * (target - wheels)
+    max_change = params.max_wheel_acceleration * dt
+    new_wheels = wheels + np.clip(change, -max_change, max_change)
+    # Wheel speeds vary within the step; their mean drives the body (trapezoidal rule).
+    body = body_velocity(
+        0.5 * (wheels + new_wheels), params.effective_radius, params.effective_separation
+    )
+    return np.hstack([integrate_pose(state[:, 0:3], body, dt), new_wheels])
+
+
+class ReducedRosbotPlant(LeafSystem):
+    """N ROSbots with the reduced body+wheel model, stepped at a fixed dt.
+
+    Ports:
+        wheel_speed_command (input, 2N): wheel speed set-points (left, right) per robot.
+        state (output, 5N): (x, y, yaw, ωL, ωR) per robot.
+        pose (output, 3N): ground-truth (x, y, yaw) per robot.
+        velocity (output, 2N): ground-truth body (v, w) per robot.
+        wheel_speeds (output, 2N): measured wheel speeds (left, right), i.e. the encoders.
+    """
+
+    def __init__(
+        self, start_poses: np.ndarray, params: ReducedModelParams, time_step: float
+    ) -> None:
+        """Declare ports, the state and the periodic step.
+
+        Args:
+            start_poses: (x, y, yaw) per robot, shape (N, 3).
+            params: Model parameters.
+            time_step: Fixed physics step in s.
+        """
+        super().__init__()
+        self._n = len(start_poses)
+        self._params = params
+        self._dt = time_step
+        initial = np.zeros((self._n, STATE_SIZE))
+        initial[:, 0:3] = start_poses
+        self._command = self.DeclareVectorInputPort("wheel_speed_command", 2 * self._n)
+        state = self.DeclareDiscreteState(initial.ravel())
+        self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
+        self.DeclareStateOutputPort("state", state)
+        deps = {self.xd_ticket()}
+        self.DeclareVectorOutputPort("pose", 3 * self._n, self._calc_pose, deps)
+        self.DeclareVectorOutputPort("velocity", 2 * self._n, self._calc_velocity, deps)
+        self.DeclareVectorOutputPort("wheel_speeds", 2 * self._n, self._calc_wheels, deps)
+
+    def _state(self, context: Context) -> np.ndarray:
+        """Read the state as an (N, 5) array.
+
+        Args:
+            context: The system's context.
+
+        Returns:
+            The state, one row per robot.
+        """
+        return context.get_discrete_state_vector().value().reshape(self._n, STATE_SIZE)
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        """Step every robot by the fixed dt.
+
+        Args:
+            context: The system's context.
+            discrete_state: Where the new state is written.
+        """
+        command = self._command.Eval(context).reshape(self._n, 2)
+        new = reduced_step(self._state(context), command, self._params, self._dt)
+        discrete_state.set_value(new.ravel())
+
+    def _calc_pose(self, context: Context, output: BasicVector) -> None:
+        """Output the ground-truth poses.
+
+        Args:
+            context: The system's context.
+            output: The output vector to fill.
+        """
+        output.SetFromVector(self._state(context)[:, 0:3].ravel())
+
+    def _calc_velocity(self, context: Context, output: BasicVector) -> None:
+        """Output the ground-truth body velocities.
+
+        Args:
+            context: The system's context.
+            output: The output vector to fill.
+        """
+        wheels = self._state(context)[:, 3:5]
+        body = body_velocity(
+            wheels, self._params.effective_radius, self._params.effective_separation
+        )
+        output.SetFromVector(body.ravel())
+
+    def _calc_wheels(self, context: Context, output: BasicVector) -> None:
+        """Output the wheel speeds the encoders measure.
+
+        Args:
+            context: The system's context.
+            output: The output vector to fill.
+        """
+        output.SetFromVector(self._state(context)[:, 3:5].ravel())
