@@ -1,0 +1,1 @@
+"""GP2 navigation: the NavigateToGoal action server, its client and the two-phase controller."""

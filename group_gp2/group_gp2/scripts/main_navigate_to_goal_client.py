@@ -1,0 +1,87 @@
+"""Entry point of ``navigate_to_goal_client``: run the three-goal mission and exit with its status.
+
+Exit status: 0 after the mission-complete summary, 1 when a goal was rejected / failed or the server
+vanished, 2 when goals.yaml is incomplete or mistyped, 3 when no server appeared within
+``server_wait_timeout``, 130 after Ctrl-C (the active goal is canceled first).
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from types import FrameType
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from group_gp2.navigate_to_goal_client import (
+    EXIT_CONFIG_ERROR,
+    EXIT_INTERRUPTED,
+    EXIT_NO_SERVER,
+    GoalsConfigError,
+    NavigateToGoalClient,
+    params_file_from_args,
+)
+
+CANCEL_WAIT_SEC = 2.0
+"""How long Ctrl-C waits for the server to acknowledge the cancel of the active goal."""
+
+
+def _raise_keyboard_interrupt(signum: int, frame: FrameType | None) -> None:
+    """Turn SIGTERM into the same clean stop as Ctrl-C.
+
+    Args:
+        signum: The signal number.
+        frame: The interrupted frame.
+
+    Raises:
+        KeyboardInterrupt: Always.
+    """
+    raise KeyboardInterrupt
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the GP2 mission: validate goals, wait for the server, send the goals one by one.
+
+    Args:
+        args: Command-line arguments (defaults to ``sys.argv``).
+
+    Returns:
+        The process exit status (see the module docstring).
+    """
+    argv = sys.argv if args is None else args
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    try:
+        node = NavigateToGoalClient(goals_file=params_file_from_args(argv))
+    except GoalsConfigError:
+        rclpy.try_shutdown()
+        return EXIT_CONFIG_ERROR  # the node already logged which keys are missing
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    status = EXIT_INTERRUPTED
+    try:
+        if not node.wait_for_server():
+            status = EXIT_NO_SERVER
+        else:
+            node.start()
+            executor.spin_until_future_complete(node.mission_done)
+            status = int(node.mission_done.result()) if node.mission_done.done() else 1
+    except KeyboardInterrupt:
+        node.get_logger().warn("Interrupted: canceling the active goal and exiting.")
+        cancel = node.cancel_active_goal()
+        if cancel is not None and rclpy.ok():
+            executor.spin_until_future_complete(cancel, timeout_sec=CANCEL_WAIT_SEC)
+    except ExternalShutdownException:
+        pass
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
