@@ -1,0 +1,196 @@
+"""Bring-up without ``launch``: the Drake sim and the servers as child processes (ROS-free).
+
+``fleet run`` uses :class:`Bringup` to start, for a mission,
+
+1. ``python -m sim_drake.node`` with a robots file (the sim's format, CONVENTIONS.md) written from
+   the mission's robots and start poses, at the requested real-time factor;
+2. ``python -m fleet.servers <ns>...``: one process hosting one GP2 server node per robot namespace;
+
+and the runner itself runs in the calling process. Children get their own process group and are
+stopped with SIGINT, then SIGTERM, then SIGKILL, each with a bounded wait. Their output goes to log
+files next to the report, so the terminal keeps the live view.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+from fleet.mission import Mission
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: ask Linux to SIGTERM it when the parent dies (even by SIGKILL).
+
+    Without this, a killed ``fleet run`` would leave the sim and servers running in their own
+    sessions.
+    """
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def write_robots_file(mission: Mission, path: str | Path) -> Path:
+    """Write the sim's robots file for a mission.
+
+    Args:
+        mission: The mission.
+        path: Destination.
+
+    Returns:
+        The written path.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    robots = [
+        {
+            "name": r.name,
+            "namespace": r.namespace,
+            "start": {"x": r.start.x, "y": r.start.y, "yaw": r.start.yaw},
+        }
+        for r in mission.robots
+    ]
+    path.write_text(yaml.safe_dump({"robots": robots}, sort_keys=False), encoding="utf-8")
+    return path
+
+
+class Bringup:
+    """The child processes of one ``fleet run``.
+
+    Attributes:
+        out_dir: Folder for the robots file and the children's logs.
+        env: Environment of the children (ROS domain etc.).
+        procs: Started children by label.
+    """
+
+    def __init__(self, out_dir: str | Path, env: dict[str, str] | None = None) -> None:
+        """Prepare (nothing is started yet).
+
+        Args:
+            out_dir: Folder for the robots file and logs.
+            env: Environment for the children; defaults to ``os.environ``.
+        """
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.env = dict(os.environ if env is None else env)
+        self.env.setdefault("PYTHONUNBUFFERED", "1")
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self._logs: list[object] = []
+
+    def _spawn(self, label: str, cmd: list[str]) -> subprocess.Popen[bytes]:
+        """Start one child with its output in ``<out_dir>/<label>.log``.
+
+        Args:
+            label: Short name (sim, servers).
+            cmd: The command.
+
+        Returns:
+            The process.
+        """
+        log = open(self.out_dir / f"{label}.log", "wb")  # noqa: SIM115 - closed in stop()
+        self._logs.append(log)
+        proc = subprocess.Popen(
+            cmd,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env=self.env,
+            start_new_session=True,
+            preexec_fn=_die_with_parent,  # noqa: PLW1509 - only calls prctl
+        )
+        self.procs[label] = proc
+        return proc
+
+    def start_sim(
+        self, mission: Mission, real_time_factor: float = 1.0, extra: list[str] | None = None
+    ) -> subprocess.Popen[bytes]:
+        """Start the Drake simulation with the mission's robots.
+
+        Args:
+            mission: The mission.
+            real_time_factor: Sim speed (1.0 = real time).
+            extra: More ``NAME:=VALUE`` sim parameters.
+
+        Returns:
+            The process.
+        """
+        robots_file = write_robots_file(mission, self.out_dir / "robots.yaml")
+        cmd = [sys.executable, "-m", "sim_drake.node", "--ros-args"]
+        for param in [f"robots_file:={robots_file}", f"real_time_factor:={real_time_factor}"] + (
+            extra or []
+        ):
+            cmd += ["-p", param]
+        return self._spawn("sim", cmd)
+
+    def start_servers(
+        self, namespaces: list[str], params: list[str] | None = None
+    ) -> subprocess.Popen[bytes]:
+        """Start one process hosting a GP2 server node per namespace (with use_sim_time).
+
+        Args:
+            namespaces: Robot namespaces ("" = root).
+            params: ``NAME=VALUE`` server parameters.
+
+        Returns:
+            The process.
+        """
+        cmd = [sys.executable, "-m", "fleet.servers", *[ns or "/" for ns in namespaces]]
+        for param in params or []:
+            cmd += ["--param", param]
+        return self._spawn("servers", cmd)
+
+    def dead(self) -> list[str]:
+        """Labels of children that have exited.
+
+        Returns:
+            Labels with their exit codes, e.g. ``["sim (exit 1)"]``.
+        """
+        return [f"{k} (exit {p.returncode})" for k, p in self.procs.items() if p.poll() is not None]
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """Stop every child: SIGINT, then SIGTERM, then SIGKILL, each waiting ``timeout`` s.
+
+        Servers go first so their shutdown zero command still reaches a running sim.
+
+        Args:
+            timeout: Seconds to wait after each signal.
+        """
+        for label in sorted(self.procs, key=lambda k: k != "servers"):
+            proc = self.procs[label]
+            for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+                if proc.poll() is not None:
+                    break
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    break
+                try:
+                    proc.wait(timeout=timeout)
+                except subprocess.TimeoutExpired:
+                    continue
+        for log in self._logs:
+            log.close()  # type: ignore[attr-defined]
+        self._logs.clear()
+
+    def __enter__(self) -> Bringup:
+        """Enter the context.
+
+        Returns:
+            This bring-up.
+        """
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Stop every child on leaving the context.
+
+        Args:
+            *exc: Exception info (ignored).
+        """
+        self.stop()

@@ -1,0 +1,379 @@
+"""The ``fleet`` command line: run, cancel, validate, allocate, plot, schema, servers.
+
+Exit status of ``fleet run`` / ``fleet runner``: 0 every goal succeeded, 1 the mission failed or was
+canceled, 2 invalid mission file or usage, 3 a child process (sim, servers) died, 4 the wall-clock
+``--timeout`` expired, 130 interrupted with Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from rich.console import Console
+
+from fleet.mission import MissionError, json_schema, load_mission
+from fleet.report import Report, load_report, plan_mission, prepare_resume, write_report
+from fleet.view import allocation_table, live_table, summary_table
+
+EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_CHILD_DIED, EXIT_TIMEOUT, EXIT_INTERRUPTED = (
+    0,
+    1,
+    2,
+    3,
+    4,
+    130,
+)
+
+
+def _console() -> Console:
+    """Return the stdout console.
+
+    Returns:
+        A rich console (plain text when stdout is not a terminal).
+    """
+    return Console(highlight=False, width=None if sys.stdout.isatty() else 160)
+
+
+def _plan(args: argparse.Namespace, console: Console) -> tuple[Report, Path] | int:
+    """Load and validate the mission, then plan it (or resume its report).
+
+    Args:
+        args: Parsed arguments (mission, resume, out, report).
+        console: Where the allocation is printed.
+
+    Returns:
+        The report and its path, or an exit status on error.
+    """
+    try:
+        mission = load_mission(args.mission)
+    except MissionError as exc:
+        print(f"fleet: invalid mission file\n{exc}", file=sys.stderr)
+        return EXIT_INVALID
+    out_dir = Path(args.out or Path("out") / mission.name)
+    if args.resume:
+        try:
+            report = prepare_resume(load_report(args.resume), args.mission)
+        except (OSError, ValueError) as exc:
+            print(f"fleet: cannot resume from {args.resume}: {exc}", file=sys.stderr)
+            return EXIT_INVALID
+        path = Path(args.report or args.resume)
+        done = sum(g.outcome.value != "pending" for g in report.goals)
+        print(f"Resuming {mission.name} from {args.resume}: {done}/{len(report.goals)} goals done")
+    else:
+        report, allocation = plan_mission(mission, args.mission)
+        path = Path(args.report or out_dir / "report.json")
+        if allocation is not None:
+            console.print(allocation_table(report, allocation))
+    n_goals = len(report.goals)
+    print(
+        f"Mission {mission.name}: {len(report.robots)} robot(s), {n_goals} goal(s); report {path}"
+    )
+    write_report(report, path)
+    return report, path
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``fleet run`` / ``fleet runner``: bring up (optionally) and run a mission.
+
+    Args:
+        args: Parsed arguments.
+
+    Returns:
+        The exit status.
+    """
+    console = _console()
+    planned = _plan(args, console)
+    if isinstance(planned, int):
+        return planned
+    report, report_path = planned
+    out_dir = report_path.parent
+    mission = load_mission(args.mission)
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.logging import LoggingSeverity
+    from rclpy.parameter import Parameter
+
+    from fleet.bringup import Bringup
+    from fleet.plot import plot_report
+    from fleet.runner import MissionRunner, spin_until_done
+
+    bringup = Bringup(out_dir)
+    status = EXIT_FAILED
+    context = Context()
+    runner = None
+    try:
+        if not args.no_sim:
+            bringup.start_sim(mission, args.real_time_factor, args.sim_param)
+        if not args.no_servers:
+            bringup.start_servers([r.namespace for r in report.robots], args.server_param)
+        rclpy.init(context=context)
+        use_sim_time = not args.no_sim or args.use_sim_time
+        runner = MissionRunner(
+            report,
+            report_path,
+            server_timeout=args.server_timeout,
+            context=context,
+            parameter_overrides=[Parameter("use_sim_time", value=use_sim_time)],
+        )
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(runner)
+        live_view = sys.stdout.isatty() and not args.no_view
+        if live_view and not args.verbose:
+            runner.get_logger().set_level(LoggingSeverity.WARN)  # keep the live table readable
+        runner.start()
+        started = time.monotonic()
+        deadline = started + args.timeout if args.timeout else None
+        state = {"exit": None, "last": 0.0}
+
+        def watch() -> None:
+            """Per spin step: refresh the view, watch the children and the deadline."""
+            now = time.monotonic()
+            if live is not None and now - state["last"] > 0.25:
+                state["last"] = now
+                live.update(
+                    live_table(runner.snapshot(), f"{report.mission}  {now - started:.0f} s")
+                )
+            if state["exit"] is None and bringup.dead():
+                runner.get_logger().error(f"child process died: {', '.join(bringup.dead())}")
+                state["exit"] = EXIT_CHILD_DIED
+                runner.cancel_all()
+            if state["exit"] is None and deadline is not None and now > deadline:
+                runner.get_logger().error(f"mission timeout ({args.timeout} s): canceling all")
+                state["exit"] = EXIT_TIMEOUT
+                runner.cancel_all()
+
+        live = None
+        try:
+            if live_view:
+                from rich.live import Live
+
+                with Live(console=console, auto_refresh=True, refresh_per_second=4) as live:
+                    spin_until_done(runner, executor, None, watch)
+            else:
+                spin_until_done(runner, executor, None, watch)
+        except KeyboardInterrupt:
+            runner.cancel_all()
+            spin_until_done(runner, executor, 8.0)
+            state["exit"] = EXIT_INTERRUPTED
+            report.state = "interrupted" if not runner.done else report.state
+            write_report(report, report_path)
+        status = state["exit"] or (EXIT_OK if report.succeeded() else EXIT_FAILED)
+        executor.shutdown()
+    finally:
+        if runner is not None:
+            runner.destroy_node()
+        rclpy.try_shutdown(context=context)
+        bringup.stop()
+    console.print(summary_table(report))
+    png = plot_report(report, args.plot or out_dir / "paths.png")
+    print(f"Report: {report_path}\nPlot:   {png}\nResult: {report.state} (exit {status})")
+    return status
+
+
+def cmd_cancel(args: argparse.Namespace) -> int:
+    """``fleet cancel ROBOT`` / ``fleet cancel --all``: call the runner's Trigger services.
+
+    Args:
+        args: Parsed arguments.
+
+    Returns:
+        0 when the runner accepted the cancel, 1 when it had nothing to cancel, 2 when unreachable.
+    """
+    if not args.all and not args.robot:
+        print("fleet cancel: name a robot or pass --all", file=sys.stderr)
+        return EXIT_INVALID
+    import rclpy
+    from std_srvs.srv import Trigger
+
+    service = f"{args.runner}/cancel_all" if args.all else f"{args.runner}/cancel/{args.robot}"
+    rclpy.init()
+    node = rclpy.create_node(f"fleet_cancel_{os.getpid()}")
+    try:
+        client = node.create_client(Trigger, service)
+        if not client.wait_for_service(timeout_sec=args.timeout):
+            print(f"fleet cancel: service {service} not available (unknown robot or no runner)")
+            return EXIT_INVALID
+        future = client.call_async(Trigger.Request())
+        rclpy.spin_until_future_complete(node, future, timeout_sec=args.timeout)
+        if not future.done():
+            print(f"fleet cancel: no answer from {service} within {args.timeout} s")
+            return EXIT_INVALID
+        response = future.result()
+        print(response.message)
+        return EXIT_OK if response.success else EXIT_FAILED
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    """``fleet validate FILE...``: check mission files without moving anything.
+
+    Args:
+        args: Parsed arguments.
+
+    Returns:
+        0 when every file is valid, else 2.
+    """
+    status = EXIT_OK
+    for path in args.missions:
+        try:
+            mission = load_mission(path)
+        except MissionError as exc:
+            print(exc)
+            status = EXIT_INVALID
+            continue
+        n_goals = sum(len(g) for g in (mission.goals or {}).values()) + len(mission.tasks or [])
+        print(f"{path}: OK ({len(mission.robots)} robot(s), {n_goals} goal(s))")
+    return status
+
+
+def cmd_allocate(args: argparse.Namespace) -> int:
+    """``fleet allocate FILE``: print the plan (and a pool's allocation) without moving anything.
+
+    Args:
+        args: Parsed arguments.
+
+    Returns:
+        The exit status.
+    """
+    try:
+        mission = load_mission(args.mission)
+    except MissionError as exc:
+        print(exc)
+        return EXIT_INVALID
+    report, allocation = plan_mission(mission, args.mission)
+    console = _console()
+    if allocation is not None:
+        console.print(allocation_table(report, allocation))
+    for robot in report.robots:
+        goals = ", ".join(f"({g.x:.2f}, {g.y:.2f})" for g in report.robot_goals(robot.name))
+        print(f"{robot.name} [{robot.namespace or '/'}]: {goals or '(idle)'}")
+    return EXIT_OK
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    """``fleet plot REPORT``: (re)draw the path plot of a report.
+
+    Args:
+        args: Parsed arguments.
+
+    Returns:
+        The exit status.
+    """
+    from fleet.plot import plot_report
+
+    out = args.output or Path(args.report).with_suffix(".png")
+    print(plot_report(load_report(args.report), out))
+    return EXIT_OK
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    """``fleet schema``: print or write the mission JSON Schema.
+
+    Args:
+        args: Parsed arguments.
+
+    Returns:
+        The exit status.
+    """
+    text = json.dumps(json_schema(), indent=2) + "\n"
+    if args.output:
+        Path(args.output).write_text(text, encoding="utf-8")
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+def _parser() -> argparse.ArgumentParser:
+    """Build the argument parser.
+
+    Returns:
+        The parser.
+    """
+    parser = argparse.ArgumentParser(prog="fleet", description="GP2 fleet mission runner")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in ("run", "runner"):
+        p = sub.add_parser(
+            name,
+            help="bring up sim + servers and run a mission"
+            if name == "run"
+            else "run a mission against servers that are already up (launch files)",
+        )
+        p.add_argument("mission", help="mission YAML file")
+        p.add_argument("--resume", metavar="REPORT", help="continue an interrupted run's report")
+        p.add_argument("--out", help="output folder (default out/<mission name>)")
+        p.add_argument("--report", help="report path (default <out>/report.json)")
+        p.add_argument("--plot", help="plot path (default <out>/paths.png)")
+        p.add_argument("--timeout", type=float, default=0.0, help="wall-clock limit (s), 0 = none")
+        p.add_argument("--server-timeout", type=float, default=30.0, help="wait per server (s)")
+        p.add_argument("--no-view", action="store_true", help="no live terminal view")
+        p.add_argument("--verbose", action="store_true", help="runner info logs with the view")
+        p.add_argument("--use-sim-time", action="store_true", help="runner on /clock")
+        p.add_argument("--real-time-factor", "--rtf", type=float, default=1.0)
+        p.add_argument("--sim-param", action="append", default=[], help="NAME:=VALUE for the sim")
+        p.add_argument("--server-param", action="append", default=[], help="NAME=VALUE, servers")
+        p.add_argument("--no-sim", action="store_true", default=name == "runner")
+        p.add_argument("--no-servers", action="store_true", default=name == "runner")
+        p.set_defaults(func=cmd_run)
+    p = sub.add_parser("cancel", help="cancel one robot or the whole mission")
+    p.add_argument("robot", nargs="?", help="robot name")
+    p.add_argument("--all", action="store_true", help="cancel the whole mission")
+    p.add_argument("--runner", default="/fleet_runner", help="runner node (default /fleet_runner)")
+    p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the runner")
+    p.set_defaults(func=cmd_cancel)
+    p = sub.add_parser("validate", help="check mission files")
+    p.add_argument("missions", nargs="+")
+    p.set_defaults(func=cmd_validate)
+    p = sub.add_parser("allocate", help="print a mission's plan / pool allocation")
+    p.add_argument("mission")
+    p.set_defaults(func=cmd_allocate)
+    p = sub.add_parser("plot", help="draw a report's paths")
+    p.add_argument("report")
+    p.add_argument("-o", "--output")
+    p.set_defaults(func=cmd_plot)
+    p = sub.add_parser("schema", help="print the mission JSON Schema")
+    p.add_argument("-o", "--output")
+    p.set_defaults(func=cmd_schema)
+    sub.add_parser("servers", help="host GP2 servers: fleet servers NS... (see fleet.servers)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``fleet`` console script.
+
+    Args:
+        argv: Arguments without the program name; defaults to ``sys.argv[1:]``.
+
+    Returns:
+        The exit status.
+    """
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["servers"]:
+        from fleet import servers
+
+        return servers.main(argv[1:])
+    args = _parser().parse_args(argv)
+    return args.func(args)
+
+
+def runner_main() -> int:
+    """Entry point of ``mission_runner`` (launch files): ``fleet runner`` without ROS arguments.
+
+    Returns:
+        The exit status.
+    """
+    from rclpy.utilities import remove_ros_args
+
+    return main(["runner", *remove_ros_args(sys.argv)[1:]])
+
+
+if __name__ == "__main__":
+    sys.exit(main())

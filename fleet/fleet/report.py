@@ -1,0 +1,292 @@
+"""Mission report: the plan and every goal's outcome, written atomically while running (ROS-free).
+
+The report is also the plan the runner executes: each goal record carries its position, heading,
+tolerances, timeout and resolved failure policy, so a runner that crashed can be resumed from the
+report alone (see :func:`prepare_resume`) without repeating a finished goal or losing one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import time
+from enum import StrEnum
+from pathlib import Path
+
+from pydantic import BaseModel
+
+from fleet.allocation import Allocation, allocate
+from fleet.mission import FailurePolicy, Mission, Pose2D
+
+REPORT_VERSION = 1
+
+
+class Outcome(StrEnum):
+    """State of one goal. The first two are open, every other one is terminal."""
+
+    PENDING = "pending"
+    ACTIVE = "active"
+    SUCCEEDED = "succeeded"
+    FAILED = "failed"  # the server aborted or answered success=false
+    CANCELED = "canceled"  # canceled by another client, straight on the action server
+    OPERATOR_CANCELED = "operator_canceled"  # canceled through the runner (fleet cancel)
+    TIMEOUT = "timeout"
+    REJECTED = "rejected"
+    LOST = "lost"  # the action server vanished mid-goal
+    NO_SERVER = "no_server"  # the action server never appeared within the bounded wait
+    ABORTED = "aborted"  # canceled by the runner because another robot aborted the mission
+    SKIPPED = "skipped"  # never sent: the robot or the mission was aborted
+
+
+OPEN = (Outcome.PENDING, Outcome.ACTIVE)
+
+
+class GoalRecord(BaseModel):
+    """One goal of the plan and what happened to it.
+
+    Attributes:
+        robot: Robot name.
+        index: Position in the robot's goal list (0-based).
+        task: Pool task name, when allocated from a pool.
+        x: Goal x (m).
+        y: Goal y (m).
+        final_heading: Goal heading (rad).
+        goal_tolerance: Position tolerance sent to the server, or None.
+        yaw_tolerance: Heading tolerance sent to the server, or None.
+        timeout: Timeout (s, ROS time), or None.
+        on_failure: Resolved failure policy.
+        outcome: What happened.
+        success: The server's result flag (None before a result).
+        total_distance: The server's reported path length (m).
+        elapsed_time: The server's reported duration (s).
+        attempts: How many times the goal was sent (more than one only after a resume).
+        goal_id: UUID (hex) of the last accepted action goal.
+        started_at: Wall-clock Unix time when the goal was sent.
+        finished_at: Wall-clock Unix time when its result arrived.
+        started_ros: ROS time (s) when sent.
+        finished_ros: ROS time (s) at the result.
+        message: Human-readable detail of the outcome.
+    """
+
+    robot: str
+    index: int
+    task: str | None = None
+    x: float
+    y: float
+    final_heading: float
+    goal_tolerance: float | None = None
+    yaw_tolerance: float | None = None
+    timeout: float | None = None
+    on_failure: FailurePolicy = FailurePolicy.ABORT_ROBOT
+    outcome: Outcome = Outcome.PENDING
+    success: bool | None = None
+    total_distance: float = 0.0
+    elapsed_time: float = 0.0
+    attempts: int = 0
+    goal_id: str | None = None
+    started_at: float | None = None
+    finished_at: float | None = None
+    started_ros: float | None = None
+    finished_ros: float | None = None
+    message: str = ""
+
+
+class RobotRecord(BaseModel):
+    """Per-robot part of the report.
+
+    Attributes:
+        name: Robot name.
+        namespace: ROS namespace ("" = root).
+        start: Start pose.
+        path: Sampled ``[wall time, x, y]`` of the robot's poses (from action feedback).
+    """
+
+    name: str
+    namespace: str
+    start: Pose2D
+    path: list[tuple[float, float, float]] = []
+
+
+class Report(BaseModel):
+    """The whole report file.
+
+    Attributes:
+        version: File format version.
+        mission: Mission name.
+        mission_file: Path of the mission file.
+        mission_sha256: Hash of the mission file's bytes (resume refuses another mission).
+        allocation: How a task pool was allocated, or None for per-robot goal lists.
+        created: Wall-clock Unix time of creation.
+        updated: Wall-clock Unix time of the last write.
+        state: ``running``, ``succeeded``, ``failed``, ``canceled`` or ``interrupted``.
+        robots: The robots.
+        goals: Every goal of every robot, grouped by robot and in order.
+    """
+
+    version: int = REPORT_VERSION
+    mission: str
+    mission_file: str
+    mission_sha256: str
+    allocation: dict[str, object] | None = None
+    created: float
+    updated: float
+    state: str = "running"
+    robots: list[RobotRecord]
+    goals: list[GoalRecord]
+
+    def robot_goals(self, robot: str) -> list[GoalRecord]:
+        """Return one robot's goals, in order.
+
+        Args:
+            robot: Robot name.
+
+        Returns:
+            The robot's goal records sorted by index.
+        """
+        return sorted((g for g in self.goals if g.robot == robot), key=lambda g: g.index)
+
+    def succeeded(self) -> bool:
+        """Whether every goal succeeded.
+
+        Returns:
+            True when all goals have outcome ``succeeded``.
+        """
+        return all(g.outcome == Outcome.SUCCEEDED for g in self.goals)
+
+
+def file_sha256(path: str | Path) -> str:
+    """Hash a file's bytes.
+
+    Args:
+        path: The file.
+
+    Returns:
+        The hex SHA-256 digest.
+    """
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Allocation | None]:
+    """Turn a validated mission into a fresh report (the plan), allocating a task pool if any.
+
+    Args:
+        mission: The validated mission.
+        mission_file: Its file (hashed into the report).
+
+    Returns:
+        The report with every goal pending, and the allocation (None for per-robot goal lists).
+    """
+    allocation: Allocation | None = None
+    plan: dict[str, list[tuple[object, str | None]]] = {r.name: [] for r in mission.robots}
+    if mission.tasks is not None:
+        starts = [(r.start.x, r.start.y) for r in mission.robots]
+        allocation = allocate(starts, [(t.x, t.y) for t in mission.tasks])
+        for robot, order in zip(mission.robots, allocation.order, strict=True):
+            plan[robot.name] = [(mission.tasks[i], mission.tasks[i].name) for i in order]
+    else:
+        for name, goals in (mission.goals or {}).items():
+            plan[name] = [(g, None) for g in goals]
+    d = mission.defaults
+    goals: list[GoalRecord] = []
+    for robot in mission.robots:
+        for index, (g, task) in enumerate(plan[robot.name]):
+            goals.append(
+                GoalRecord(
+                    robot=robot.name,
+                    index=index,
+                    task=task,
+                    x=g.x,
+                    y=g.y,
+                    final_heading=g.final_heading,
+                    goal_tolerance=g.goal_tolerance or d.goal_tolerance,
+                    yaw_tolerance=g.yaw_tolerance or d.yaw_tolerance,
+                    timeout=g.timeout or d.timeout,
+                    on_failure=mission.policy_for(robot.name, g),
+                )
+            )
+    now = time.time()
+    report = Report(
+        mission=mission.name,
+        mission_file=str(mission_file),
+        mission_sha256=file_sha256(mission_file),
+        allocation=None
+        if allocation is None
+        else {
+            "method": allocation.method,
+            "optimal": allocation.optimal,
+            "total_travel": allocation.total_travel,
+        },
+        created=now,
+        updated=now,
+        robots=[
+            RobotRecord(name=r.name, namespace=r.namespace, start=r.start) for r in mission.robots
+        ],
+        goals=goals,
+    )
+    return report, allocation
+
+
+def write_report(report: Report, path: str | Path) -> None:
+    """Write the report atomically: a temporary file in the same folder, fsync, ``os.replace``.
+
+    A reader (or a resume after a crash) therefore sees either the previous or the new report,
+    never a half-written one.
+
+    Args:
+        report: The report.
+        path: Destination file.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    report.updated = time.time()
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(report.model_dump_json(indent=1))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def load_report(path: str | Path) -> Report:
+    """Read a report file.
+
+    Args:
+        path: The file.
+
+    Returns:
+        The report.
+    """
+    return Report.model_validate(json.loads(Path(path).read_text(encoding="utf-8")))
+
+
+def prepare_resume(report: Report, mission_file: str | Path | None = None) -> Report:
+    """Make a report from an interrupted run ready to continue.
+
+    Terminal goals (succeeded, failed, canceled, skipped, ...) are kept and never sent again; a goal
+    that was active when the runner died is set back to pending and sent again (it never finished,
+    so it is neither repeated nor lost); pending goals stay pending.
+
+    Args:
+        report: The report of the interrupted run.
+        mission_file: When given, its hash must match the report's.
+
+    Returns:
+        The same report object, updated in place, with state ``running``.
+
+    Raises:
+        ValueError: When the mission file changed since the report was made.
+    """
+    if mission_file is not None and file_sha256(mission_file) != report.mission_sha256:
+        raise ValueError(f"{mission_file} changed since the report was written; cannot resume")
+    for goal in report.goals:
+        if goal.outcome == Outcome.ACTIVE:
+            goal.outcome = Outcome.PENDING
+            goal.message = "interrupted; resent on resume"
+    report.state = "running"
+    return report

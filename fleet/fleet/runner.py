@@ -1,0 +1,793 @@
+"""Mission runner node: one NavigateToGoal action client per robot, robots in parallel.
+
+Goals are strictly sequential per robot (goal k+1 is sent only after the result of goal k) while all
+robots run at once. Nothing blocks the executor: every step is a future callback or a timer tick
+(SPEC §4), so the node runs on a ``SingleThreadedExecutor`` together with ``use_sim_time``.
+
+Interfaces (relative to the node, default name ``fleet_runner``):
+- ``~/cancel_all`` (std_srvs/Trigger): cancel every robot's current and remaining goals.
+- ``~/cancel/<robot>`` (std_srvs/Trigger): cancel one robot's current and remaining goals.
+- ``~/status`` (diagnostic_msgs/DiagnosticArray, 1 Hz ROS time): one status per robot and one for
+  the mission.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+from action_msgs.msg import GoalStatus
+from action_msgs.srv import CancelGoal
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.action import ActionClient
+from rclpy.action.client import ClientGoalHandle
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.task import Future
+from std_srvs.srv import Trigger
+
+from fleet.mission import FailurePolicy
+from fleet.report import OPEN, GoalRecord, Outcome, Report, write_report
+from group_gp2_interfaces.action import NavigateToGoal
+
+#: Failure outcomes to which the failure policy applies.
+_FAILURES = (
+    Outcome.FAILED,
+    Outcome.CANCELED,
+    Outcome.TIMEOUT,
+    Outcome.REJECTED,
+    Outcome.LOST,
+    Outcome.NO_SERVER,
+)
+
+
+@dataclass
+class RobotView:
+    """What the terminal view and the status topic show for one robot.
+
+    Attributes:
+        name: Robot name.
+        namespace: Its namespace.
+        state: Human-readable state.
+        goal: 1-based number of the current (or last) goal.
+        goals: Number of goals.
+        distance_remaining: Last feedback's distance remaining (m), NaN before any.
+        pose: Last feedback pose ``(x, y, yaw)`` or None.
+        succeeded: Goals succeeded so far.
+        failed: Goals ended in a failure outcome so far.
+    """
+
+    name: str
+    namespace: str
+    state: str
+    goal: int
+    goals: int
+    distance_remaining: float
+    pose: tuple[float, float, float] | None
+    succeeded: int
+    failed: int
+
+
+@dataclass
+class _Robot:
+    """Runtime state of one robot (internal to the runner).
+
+    Attributes:
+        name: Robot name.
+        namespace: Namespace.
+        client: The action client on ``<namespace>/navigate_to_goal``.
+        goals: This robot's goal records (shared with the report).
+        state: Phase: idle, waiting, configuring, sending, active, canceling, done.
+        current: The goal being worked on.
+        token: Incremented per send; stale callbacks carry an old token and are ignored.
+        handle: The accepted goal's handle.
+        deadline: Steady-clock deadline of the current bounded wait.
+        ros_deadline: ROS-time deadline of the goal timeout.
+        last_alive: Steady time of the last feedback (or acceptance).
+        not_ready_since: Steady time since when the server has not been discoverable.
+        pending_outcome: Outcome to record when the result of a cancel we sent arrives.
+        cancel_deadline: Steady-clock bound on waiting for that result.
+        feedback: Last feedback message.
+        param_client: Client of the server's ``set_parameters`` service (per-goal tolerances).
+        final: Robot-level end state (done, aborted, canceled).
+        stop: Set by an operator cancel or a mission abort: the outcome and reason given to every
+            remaining goal once the current one ends, whatever its outcome.
+        params_inflight: A SetParameters call is pending.
+        pose: Last feedback pose ``(x, y, yaw)``.
+        resync: On resume: cancel whatever goal a dead runner left running before sending.
+        resync_client: Client of the server's ``_action/cancel_goal`` service (cancel-all request).
+        hold_until: Steady time before which no goal is sent (lets a canceled orphan finish).
+        last_sample: Last path sample ``(wall time, x, y)``.
+    """
+
+    name: str
+    namespace: str
+    client: ActionClient
+    goals: list[GoalRecord]
+    state: str = "idle"
+    current: GoalRecord | None = None
+    token: int = 0
+    handle: ClientGoalHandle | None = None
+    deadline: float = 0.0
+    ros_deadline: float | None = None
+    last_alive: float = 0.0
+    not_ready_since: float | None = None
+    pending_outcome: Outcome | None = None
+    cancel_deadline: float = 0.0
+    feedback: Any = None
+    param_client: Any = None
+    final: str = ""
+    stop: tuple[Outcome, str] | None = None
+    params_inflight: bool = False
+    pose: tuple[float, float, float] | None = None
+    resync: bool = False
+    resync_client: Any = None
+    hold_until: float = 0.0
+    last_sample: tuple[float, float, float] = field(default=(0.0, math.inf, math.inf))
+
+
+class MissionRunner(Node):
+    """Dispatches a planned mission (a :class:`~fleet.report.Report`) to per-robot servers."""
+
+    def __init__(
+        self,
+        report: Report,
+        report_path: str | Path | None = None,
+        *,
+        server_timeout: float = 30.0,
+        feedback_timeout: float = 10.0,
+        lost_grace: float = 2.0,
+        server_node: str = "navigate_to_goal_server",
+        node_name: str = "fleet_runner",
+        **node_kwargs: Any,
+    ) -> None:
+        """Create the clients, services, status publisher and timers (dispatch starts in start()).
+
+        Args:
+            report: The plan; its goal records are updated in place as the mission runs.
+            report_path: Where the report is written atomically after every change (None: nowhere).
+            server_timeout: Wall seconds to wait for an action server before a goal counts as
+                ``no_server``.
+            feedback_timeout: Wall seconds without feedback after which an active goal's server
+                counts as lost (the GP2 server publishes feedback at 1-5 Hz).
+            lost_grace: Wall seconds the server may be undiscoverable mid-goal before it is lost.
+            server_node: Node name of the servers (for their ``set_parameters`` service).
+            node_name: This node's name.
+            **node_kwargs: Forwarded to ``Node`` (context, namespace, parameter_overrides...).
+        """
+        super().__init__(node_name, **node_kwargs)
+        self.report = report
+        self.report_path = Path(report_path) if report_path else None
+        self.server_timeout = server_timeout
+        self.feedback_timeout = feedback_timeout
+        self.lost_grace = lost_grace
+        self.server_node = server_node
+        self.done = False
+        self.done_future = Future()
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._mission_aborted = False
+        self.robots: dict[str, _Robot] = {}
+        for rec in report.robots:
+            client = ActionClient(self, NavigateToGoal, f"{rec.namespace}/navigate_to_goal")
+            goals = report.robot_goals(rec.name)
+            robot = _Robot(rec.name, rec.namespace, client, goals)
+            # A goal with attempts but still pending was interrupted by a runner crash: its server
+            # may still be executing it for the dead runner, and would reject a second goal.
+            robot.resync = any(g.outcome == Outcome.PENDING and g.attempts for g in goals)
+            self.robots[rec.name] = robot
+            self.create_service(
+                Trigger, f"~/cancel/{rec.name}", partial(self._on_cancel_srv, rec.name)
+            )
+        self.create_service(Trigger, "~/cancel_all", self._on_cancel_all_srv)
+        self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 10)
+        self.create_timer(1.0, self._publish_status)
+        # Supervision runs on the steady clock: bounded waits must expire even if /clock stops.
+        self.create_timer(0.1, self._tick, clock=self._steady)
+        self._started = False
+
+    # ------------------------------------------------------------------ helpers
+    def _now(self) -> float:
+        """Steady (monotonic) seconds.
+
+        Returns:
+            Monotonic time in seconds.
+        """
+        return self._steady.now().nanoseconds * 1e-9
+
+    def _ros_now(self) -> float:
+        """ROS time (sim time under ``use_sim_time``) in seconds.
+
+        Returns:
+            Node clock time in seconds.
+        """
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _save(self) -> None:
+        """Write the report atomically, if a path was given."""
+        if self.report_path is not None:
+            write_report(self.report, self.report_path)
+
+    # ------------------------------------------------------------------ dispatch
+    def start(self) -> None:
+        """Start every robot on its first open goal (robots run in parallel)."""
+        if self._started:
+            return
+        self._started = True
+        for robot in self.robots.values():
+            self._next(robot)
+        self._save()
+        self._check_done()
+
+    def _next(self, robot: _Robot) -> None:
+        """Move a robot to its next pending goal, or finish it.
+
+        Args:
+            robot: The robot.
+        """
+        robot.current, robot.handle, robot.pending_outcome = None, None, None
+        nxt = next((g for g in robot.goals if g.outcome == Outcome.PENDING), None)
+        if nxt is None:
+            robot.state = "done"
+            robot.final = robot.final or "done"
+            return
+        robot.current = nxt
+        robot.state = "waiting"
+        robot.deadline = self._now() + self.server_timeout
+
+    def _tick(self) -> None:
+        """10 Hz supervision: server waits, timeouts, lost servers, cancel bounds."""
+        if not self._started:
+            return
+        now = self._now()
+        for robot in self.robots.values():
+            goal = robot.current
+            if goal is None:
+                continue
+            if robot.state == "waiting":
+                if now < robot.hold_until:
+                    continue
+                if robot.client.server_is_ready():
+                    if robot.resync:
+                        self._resync(robot)
+                    else:
+                        self._configure(robot)
+                elif now > robot.deadline:
+                    self._finish(
+                        robot,
+                        Outcome.NO_SERVER,
+                        msg=f"no action server on "
+                        f"'{robot.namespace}/navigate_to_goal' within "
+                        f"{self.server_timeout:.0f} s",
+                    )
+            elif robot.state == "configuring":
+                if now > robot.deadline:
+                    msg = "could not set the goal's tolerances (no parameter service)"
+                    self._finish(robot, Outcome.REJECTED, msg=msg)
+                else:
+                    self._configure(robot)
+            elif robot.state in ("sending", "active"):
+                ready = robot.client.server_is_ready()
+                robot.not_ready_since = None if ready else (robot.not_ready_since or now)
+                gone = (
+                    robot.not_ready_since is not None
+                    and now - robot.not_ready_since > self.lost_grace
+                )
+                silent = robot.state == "active" and now - robot.last_alive > self.feedback_timeout
+                if gone or silent or (robot.state == "sending" and now > robot.deadline):
+                    why = "undiscoverable" if gone else "silent"
+                    self._lose(robot, f"action server vanished mid-goal ({why})")
+                elif (
+                    robot.state == "active"
+                    and robot.ros_deadline is not None
+                    and self._ros_now() > robot.ros_deadline
+                ):
+                    self._request_cancel(robot, Outcome.TIMEOUT)
+            elif robot.state == "canceling" and now > robot.cancel_deadline:
+                self._lose(robot, "no result after cancel", outcome=robot.pending_outcome)
+
+    def _resync(self, robot: _Robot) -> None:
+        """On resume, cancel every goal on the robot's server (a cancel-all request, zero goal id).
+
+        The goal a crashed runner left executing would otherwise keep the robot busy and make the
+        server reject the resent goal. Sending resumes one second after the answer.
+
+        Args:
+            robot: The robot whose server is ready.
+        """
+        if robot.resync_client is None:
+            robot.resync_client = self.create_client(
+                CancelGoal, f"{robot.namespace}/navigate_to_goal/_action/cancel_goal"
+            )
+        if not robot.resync_client.service_is_ready():
+            return
+        robot.resync = False
+        robot.state = "resyncing"
+
+        def done(future: Future) -> None:
+            """Continue once the server answered the cancel-all request.
+
+            Args:
+                future: The CancelGoal future.
+            """
+            if robot.state != "resyncing":
+                return
+            canceled = len(future.result().goals_canceling) if future.exception() is None else 0
+            if canceled:
+                self.get_logger().warn(
+                    f"[{robot.name}] canceled {canceled} goal(s) left running by a previous runner"
+                )
+            robot.state = "waiting"
+            robot.hold_until = self._now() + (1.0 if canceled else 0.0)
+            robot.deadline = self._now() + self.server_timeout
+
+        robot.resync_client.call_async(CancelGoal.Request()).add_done_callback(done)
+
+    def _configure(self, robot: _Robot) -> None:
+        """Set per-goal tolerances on the robot's server if the goal has any, then send it.
+
+        Called from the tick while the robot is ``waiting`` (server ready) or ``configuring``
+        (waiting, bounded, for the server's parameter service).
+
+        Args:
+            robot: The robot whose server is ready.
+        """
+        goal = robot.current
+        assert goal is not None
+        params = [
+            (n, v)
+            for n, v in (
+                ("goal_tolerance", goal.goal_tolerance),
+                ("yaw_tolerance", goal.yaw_tolerance),
+            )
+            if v is not None
+        ]
+        if not params:
+            self._send(robot)
+            return
+        if robot.param_client is None:
+            robot.param_client = self.create_client(
+                SetParameters, f"{robot.namespace}/{self.server_node}/set_parameters"
+            )
+        if robot.state != "configuring":
+            robot.state = "configuring"
+            robot.deadline = self._now() + self.server_timeout
+        if robot.params_inflight or not robot.param_client.service_is_ready():
+            return
+        request = SetParameters.Request()
+        for name, value in params:
+            value_msg = ParameterValue(
+                type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)
+            )
+            request.parameters.append(Parameter(name=name, value=value_msg))
+        robot.token += 1
+        robot.params_inflight = True
+        future = robot.param_client.call_async(request)
+        future.add_done_callback(partial(self._on_params_set, robot, robot.token))
+
+    def _on_params_set(self, robot: _Robot, token: int, future: Future) -> None:
+        """Send the goal once the server accepted its tolerances.
+
+        Args:
+            robot: The robot.
+            token: The send token this call belongs to.
+            future: The SetParameters future.
+        """
+        if token != robot.token or robot.state != "configuring":
+            return
+        robot.params_inflight = False
+        results = future.result().results if future.exception() is None else []
+        bad = [r.reason for r in results if not r.successful]
+        if future.exception() is not None or bad:
+            self._finish(robot, Outcome.REJECTED, msg=f"server refused tolerances: {bad}")
+            return
+        self._send(robot)
+
+    def _send(self, robot: _Robot) -> None:
+        """Send the robot's current goal.
+
+        Args:
+            robot: The robot.
+        """
+        goal = robot.current
+        assert goal is not None
+        msg = NavigateToGoal.Goal()
+        msg.goal_position.x, msg.goal_position.y = goal.x, goal.y
+        msg.final_heading = goal.final_heading
+        robot.token += 1
+        robot.state = "sending"
+        robot.deadline = self._now() + self.server_timeout
+        robot.not_ready_since = None
+        robot.feedback = None
+        goal.outcome, goal.attempts = Outcome.ACTIVE, goal.attempts + 1
+        goal.started_at, goal.started_ros = time.time(), self._ros_now()
+        goal.finished_at = goal.finished_ros = None
+        robot.ros_deadline = goal.started_ros + goal.timeout if goal.timeout else None
+        self.get_logger().info(
+            f"[{robot.name}] sending goal {goal.index + 1}/{len(robot.goals)}: "
+            f"({goal.x:.2f}, {goal.y:.2f}, final_heading={goal.final_heading:.2f})"
+        )
+        future = robot.client.send_goal_async(
+            msg, feedback_callback=partial(self._on_feedback, robot, robot.token)
+        )
+        future.add_done_callback(partial(self._on_goal_response, robot, robot.token))
+        self._save()
+
+    def _on_goal_response(self, robot: _Robot, token: int, future: Future) -> None:
+        """Handle acceptance or rejection of a sent goal.
+
+        Args:
+            robot: The robot.
+            token: The send token.
+            future: The send_goal future.
+        """
+        if token != robot.token or robot.state not in ("sending", "canceling"):
+            return
+        if future.exception() is not None:
+            self._finish(robot, Outcome.LOST, msg=f"goal request failed: {future.exception()}")
+            return
+        handle: ClientGoalHandle = future.result()
+        if not handle.accepted:
+            self._finish(robot, Outcome.REJECTED, msg="goal rejected by the server")
+            return
+        robot.handle = handle
+        robot.current.goal_id = bytes(handle.goal_id.uuid).hex()
+        robot.last_alive = self._now()
+        handle.get_result_async().add_done_callback(partial(self._on_result, robot, token))
+        if robot.state == "canceling":  # a cancel arrived while the request was in flight
+            handle.cancel_goal_async()
+        else:
+            robot.state = "active"
+
+    def _on_feedback(self, robot: _Robot, token: int, msg: Any) -> None:
+        """Record feedback (liveness, distance remaining, sampled path).
+
+        Args:
+            robot: The robot.
+            token: The send token.
+            msg: The feedback message wrapper.
+        """
+        if token != robot.token:
+            return
+        robot.feedback = msg.feedback
+        robot.last_alive = self._now()
+        p = msg.feedback.current_pose
+        q = p.orientation
+        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        robot.pose = (p.position.x, p.position.y, yaw)
+        t, x, y = time.time(), p.position.x, p.position.y
+        last = robot.last_sample
+        if t - last[0] > 1.0 or math.hypot(x - last[1], y - last[2]) > 0.05:
+            robot.last_sample = (t, x, y)
+            next(r for r in self.report.robots if r.name == robot.name).path.append((t, x, y))
+
+    def _on_result(self, robot: _Robot, token: int, future: Future) -> None:
+        """Turn the action result into the goal's outcome.
+
+        Args:
+            robot: The robot.
+            token: The send token.
+            future: The get_result future.
+        """
+        if token != robot.token or robot.state not in ("active", "canceling", "sending"):
+            return
+        if future.exception() is not None:
+            self._finish(robot, Outcome.LOST, msg=f"result request failed: {future.exception()}")
+            return
+        response = future.result()
+        result, status = response.result, response.status
+        if status == GoalStatus.STATUS_SUCCEEDED and result.success:
+            outcome, msg = Outcome.SUCCEEDED, "goal reached"
+        elif status == GoalStatus.STATUS_CANCELED:
+            outcome = robot.pending_outcome or Outcome.CANCELED
+            msg = {
+                Outcome.CANCELED: "canceled by another client on the action server",
+                Outcome.TIMEOUT: f"timed out after {robot.current.timeout} s",
+                Outcome.OPERATOR_CANCELED: "canceled by the operator",
+                Outcome.ABORTED: "canceled by the runner: mission aborted",
+            }.get(outcome, "canceled")
+        else:
+            outcome = robot.pending_outcome or Outcome.FAILED
+            msg = f"server ended the goal with status {status}, success={result.success}"
+        self._finish(robot, outcome, result=result, msg=msg)
+
+    # ------------------------------------------------------------------ endings
+    def _lose(self, robot: _Robot, msg: str, outcome: Outcome | None = None) -> None:
+        """Give up on a goal whose server vanished (best-effort cancel, late results ignored).
+
+        Args:
+            robot: The robot.
+            msg: Why.
+            outcome: Outcome to record (default ``lost``).
+        """
+        if robot.handle is not None:
+            robot.handle.cancel_goal_async()
+        robot.token += 1  # late callbacks of this goal are now stale
+        self._finish(robot, outcome or Outcome.LOST, msg=msg)
+
+    def _request_cancel(
+        self, robot: _Robot, outcome: Outcome, stop: tuple[Outcome, str] | None = None
+    ) -> None:
+        """Cancel the robot's running goal; its result will carry ``outcome``.
+
+        Args:
+            robot: The robot.
+            outcome: Outcome to record once the server confirms the cancel.
+            stop: When given, the outcome and reason for every remaining goal of the robot.
+        """
+        if stop is not None and robot.stop is None:
+            robot.stop = stop
+        if robot.current is None or robot.state == "canceling":
+            return
+        robot.pending_outcome = outcome
+        robot.cancel_deadline = self._now() + 5.0
+        if robot.state in ("waiting", "configuring", "resyncing"):  # nothing sent yet
+            robot.token += 1
+            self._finish(robot, outcome, msg="canceled before it was sent")
+            return
+        if robot.handle is not None:
+            robot.handle.cancel_goal_async()
+        robot.state = "canceling"
+        self.get_logger().warn(f"[{robot.name}] canceling goal ({outcome.value})")
+
+    def _finish(
+        self, robot: _Robot, outcome: Outcome, *, result: Any = None, msg: str = ""
+    ) -> None:
+        """Record the current goal's outcome, apply the failure policy and move on.
+
+        Policies (resolved per goal): ``continue`` goes on with the robot's next goal;
+        ``abort_robot`` skips the robot's remaining goals; ``abort_mission`` also cancels every
+        other robot's current goal (outcome ``aborted``) and skips all remaining goals. An operator
+        cancel ends the robot whatever the outcome of the goal that was running.
+
+        Args:
+            robot: The robot.
+            outcome: How the goal ended.
+            result: The action result, when one arrived.
+            msg: Detail for the report and log.
+        """
+        goal = robot.current
+        assert goal is not None
+        goal.outcome, goal.message = outcome, msg
+        goal.finished_at, goal.finished_ros = time.time(), self._ros_now()
+        if goal.started_at is None:
+            goal.started_at, goal.started_ros = goal.finished_at, goal.finished_ros
+        if result is not None:
+            goal.success = bool(result.success)
+            goal.total_distance, goal.elapsed_time = result.total_distance, result.elapsed_time
+        log = self.get_logger().info if outcome == Outcome.SUCCEEDED else self.get_logger().error
+        log(
+            f"[{robot.name}] goal {goal.index + 1}/{len(robot.goals)} {outcome.value}: {msg} "
+            f"(total_distance={goal.total_distance:.2f}, elapsed_time={goal.elapsed_time:.2f}s)"
+        )
+        if outcome in _FAILURES and robot.stop is None:
+            policy = goal.on_failure
+            if policy == FailurePolicy.ABORT_ROBOT:
+                robot.stop = (Outcome.SKIPPED, f"robot aborted after goal {goal.index + 1}")
+            elif policy == FailurePolicy.ABORT_MISSION:
+                robot.stop = (Outcome.SKIPPED, f"mission aborted by {robot.name}")
+                self._abort_mission(robot.name)
+            else:
+                self.get_logger().warn(f"[{robot.name}] policy continue: next goal")
+        if robot.stop is not None:
+            self._close_remaining(robot, *robot.stop)
+            robot.final = "canceled" if robot.stop[0] == Outcome.OPERATOR_CANCELED else "aborted"
+        self._next(robot)
+        self._save()
+        self._check_done()
+
+    def _close_remaining(self, robot: _Robot, outcome: Outcome, msg: str) -> None:
+        """Mark every still-pending goal of a robot with a terminal outcome.
+
+        Args:
+            robot: The robot.
+            outcome: Terminal outcome.
+            msg: Reason.
+        """
+        for goal in robot.goals:
+            if goal.outcome == Outcome.PENDING:
+                goal.outcome, goal.message = outcome, msg
+
+    def _abort_mission(self, culprit: str) -> None:
+        """Stop every other robot: cancel its running goal and skip the rest.
+
+        Args:
+            culprit: The robot whose failure aborted the mission.
+        """
+        if self._mission_aborted:
+            return
+        self._mission_aborted = True
+        self.get_logger().error(f"Mission aborted (abort_mission) after a failure of {culprit}")
+        stop = (Outcome.SKIPPED, f"mission aborted by {culprit}")
+        for robot in self.robots.values():
+            if robot.name != culprit:
+                self._request_cancel(robot, Outcome.ABORTED, stop)
+
+    def cancel_robot(self, name: str) -> str:
+        """Operator cancel of one robot: its current goal and all its remaining goals.
+
+        Args:
+            name: Robot name.
+
+        Returns:
+            A short description of what was done.
+        """
+        robot = self.robots[name]
+        if robot.current is None:
+            return f"{name}: nothing left to cancel"
+        index = robot.current.index + 1
+        self.get_logger().warn(f"[{name}] operator cancel: goal {index} and the remaining goals")
+        self._request_cancel(
+            robot,
+            Outcome.OPERATOR_CANCELED,
+            (Outcome.OPERATOR_CANCELED, "canceled by the operator"),
+        )
+        return f"{name}: canceling goal {index} and the remaining goals"
+
+    def cancel_all(self) -> str:
+        """Operator cancel of the whole mission.
+
+        Returns:
+            A short description.
+        """
+        return "; ".join(self.cancel_robot(n) for n in self.robots)
+
+    def _on_cancel_srv(
+        self, name: str, _req: Trigger.Request, res: Trigger.Response
+    ) -> Trigger.Response:
+        """Service ``~/cancel/<robot>``.
+
+        Args:
+            name: Robot name (bound at creation).
+            _req: Empty request.
+            res: Response to fill.
+
+        Returns:
+            The response.
+        """
+        res.success = self.robots[name].current is not None
+        res.message = self.cancel_robot(name)
+        return res
+
+    def _on_cancel_all_srv(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        """Service ``~/cancel_all``.
+
+        Args:
+            _req: Empty request.
+            res: Response to fill.
+
+        Returns:
+            The response.
+        """
+        res.success = not self.done
+        res.message = self.cancel_all()
+        return res
+
+    def _check_done(self) -> None:
+        """Finish the mission when no robot has work left."""
+        if self.done or any(r.current is not None for r in self.robots.values()):
+            return
+        if any(g.outcome in OPEN for g in self.report.goals):
+            return
+        self.done = True
+        outcomes = {g.outcome for g in self.report.goals}
+        if outcomes == {Outcome.SUCCEEDED}:
+            self.report.state = "succeeded"
+        elif Outcome.OPERATOR_CANCELED in outcomes:
+            self.report.state = "canceled"
+        else:
+            self.report.state = "failed"
+        self._save()
+        self._publish_status()
+        self.get_logger().info(f"Mission {self.report.mission} finished: {self.report.state}")
+        self.done_future.set_result(self.report.state)
+
+    # ------------------------------------------------------------------ status
+    def snapshot(self) -> list[RobotView]:
+        """Return what each robot is doing (for the terminal view and the status topic).
+
+        Returns:
+            One view per robot, in mission order.
+        """
+        views = []
+        for robot in self.robots.values():
+            goal = robot.current
+            index = goal.index + 1 if goal else sum(g.outcome not in OPEN for g in robot.goals)
+            fb = robot.feedback
+            state = robot.state if robot.state != "done" else robot.final
+            views.append(
+                RobotView(
+                    name=robot.name,
+                    namespace=robot.namespace,
+                    state=state,
+                    goal=index,
+                    goals=len(robot.goals),
+                    distance_remaining=fb.distance_remaining
+                    if fb is not None and goal
+                    else math.nan,
+                    pose=getattr(robot, "pose", None),
+                    succeeded=sum(g.outcome == Outcome.SUCCEEDED for g in robot.goals),
+                    failed=sum(g.outcome in _FAILURES for g in robot.goals),
+                )
+            )
+        return views
+
+    def _publish_status(self) -> None:
+        """Publish the 1 Hz DiagnosticArray (one status per robot, one for the mission)."""
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        for view in self.snapshot():
+            status = DiagnosticStatus()
+            status.name = f"fleet/{view.name}"
+            status.hardware_id = view.namespace or "/"
+            status.message = view.state
+            status.level = (
+                DiagnosticStatus.ERROR
+                if view.failed or view.state == "aborted"
+                else DiagnosticStatus.WARN
+                if view.state in ("canceled", "canceling", "waiting")
+                else DiagnosticStatus.OK
+            )
+            values: dict[str, object] = {
+                "state": view.state,
+                "goal": view.goal,
+                "goals": view.goals,
+                "distance_remaining": f"{view.distance_remaining:.3f}",
+                "succeeded": view.succeeded,
+                "failed": view.failed,
+            }
+            if view.pose is not None:
+                values.update(
+                    x=f"{view.pose[0]:.3f}", y=f"{view.pose[1]:.3f}", yaw=f"{view.pose[2]:.3f}"
+                )
+            status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+            msg.status.append(status)
+        mission = DiagnosticStatus(
+            name="fleet/mission", hardware_id="fleet", message=self.report.state
+        )
+        mission.level = (
+            DiagnosticStatus.ERROR if self.report.state == "failed" else DiagnosticStatus.OK
+        )
+        total = len(self.report.goals)
+        done = sum(g.outcome not in OPEN for g in self.report.goals)
+        ok = sum(g.outcome == Outcome.SUCCEEDED for g in self.report.goals)
+        mission.values = [
+            KeyValue(key="goals", value=str(total)),
+            KeyValue(key="finished", value=str(done)),
+            KeyValue(key="succeeded", value=str(ok)),
+        ]
+        msg.status.append(mission)
+        self.status_pub.publish(msg)
+        if not self.done and self._started:
+            self._save()  # keeps the sampled paths in the report fresh
+
+
+def spin_until_done(
+    runner: MissionRunner,
+    executor: Any,
+    timeout: float | None = None,
+    on_spin: Callable[[], None] | None = None,
+) -> bool:
+    """Spin ``executor`` until the mission ends or ``timeout`` wall seconds pass.
+
+    Args:
+        runner: The runner (already added to the executor and started).
+        executor: A SingleThreadedExecutor.
+        timeout: Wall-clock bound, None for none.
+        on_spin: Called after every spin step (e.g. to refresh a terminal view).
+
+    Returns:
+        True when the mission finished.
+    """
+    deadline = None if timeout is None else time.monotonic() + timeout
+    while not runner.done and (deadline is None or time.monotonic() < deadline):
+        executor.spin_once(timeout_sec=0.1)
+        if on_spin is not None:
+            on_spin()
+    return runner.done

@@ -1,0 +1,128 @@
+"""Rich renderables for the terminal: allocation, live per-robot view, final summary (ROS-free)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Protocol
+
+from rich.table import Table
+
+from fleet.allocation import Allocation
+from fleet.report import Outcome, Report
+
+_STYLE = {
+    "active": "green",
+    "done": "bold green",
+    "succeeded": "green",
+    "canceling": "yellow",
+    "canceled": "yellow",
+    "operator_canceled": "yellow",
+    "waiting": "cyan",
+    "aborted": "red",
+    "skipped": "dim",
+    "pending": "dim",
+}
+
+
+class RobotViewLike(Protocol):
+    """What :func:`live_table` needs from a robot's view (see ``fleet.runner.RobotView``)."""
+
+    name: str
+    namespace: str
+    state: str
+    goal: int
+    goals: int
+    distance_remaining: float
+    succeeded: int
+    failed: int
+
+
+def allocation_table(report: Report, allocation: Allocation) -> Table:
+    """Show which pool tasks each robot got, in visiting order.
+
+    Args:
+        report: The planned report (tasks already assigned).
+        allocation: The allocation result.
+
+    Returns:
+        A rich table.
+    """
+    label = "optimal" if allocation.optimal else "heuristic"
+    table = Table(
+        title=f"Allocation ({allocation.method}, {label}): total travel "
+        f"{allocation.total_travel:.2f} m"
+    )
+    table.add_column("robot")
+    table.add_column("tasks, in order")
+    for robot in report.robots:
+        goals = report.robot_goals(robot.name)
+        table.add_row(robot.name, " -> ".join(g.task or "?" for g in goals) or "(idle)")
+    return table
+
+
+def live_table(views: Sequence[RobotViewLike], title: str) -> Table:
+    """The live per-robot view: goal i/n, distance remaining, state.
+
+    Args:
+        views: One view per robot.
+        title: Table title (mission name and elapsed time).
+
+    Returns:
+        A rich table.
+    """
+    table = Table(title=title)
+    for column in ("robot", "namespace", "goal", "remaining [m]", "state", "ok", "failed"):
+        table.add_column(column, justify="right" if column in ("goal", "ok", "failed") else "left")
+    for v in views:
+        remaining = "-" if math.isnan(v.distance_remaining) else f"{v.distance_remaining:6.2f}"
+        style = _STYLE.get(v.state, "")
+        table.add_row(
+            v.name,
+            v.namespace or "/",
+            f"{v.goal}/{v.goals}",
+            remaining,
+            f"[{style}]{v.state}[/]" if style else v.state,
+            str(v.succeeded),
+            str(v.failed),
+        )
+    return table
+
+
+def summary_table(report: Report) -> Table:
+    """The final summary: one row per goal with outcome and totals, plus per-robot totals.
+
+    Args:
+        report: The finished (or interrupted) report.
+
+    Returns:
+        A rich table.
+    """
+    table = Table(title=f"Mission {report.mission}: {report.state}")
+    for column in ("robot", "goal", "target", "outcome", "distance [m]", "time [s]", "detail"):
+        table.add_column(column)
+    for robot in report.robots:
+        goals = report.robot_goals(robot.name)
+        for g in goals:
+            style = _STYLE.get(g.outcome.value, "red" if g.outcome != Outcome.SUCCEEDED else "")
+            table.add_row(
+                robot.name,
+                f"{g.index + 1}/{len(goals)}" + (f" ({g.task})" if g.task else ""),
+                f"({g.x:.2f}, {g.y:.2f}, {g.final_heading:.2f})",
+                f"[{style}]{g.outcome.value}[/]" if style else g.outcome.value,
+                f"{g.total_distance:.2f}",
+                f"{g.elapsed_time:.2f}",
+                g.message,
+            )
+        ok = sum(g.outcome == Outcome.SUCCEEDED for g in goals)
+        table.add_row(
+            f"[bold]{robot.name}[/]",
+            "total",
+            "",
+            f"{ok}/{len(goals)} succeeded",
+            f"{sum(g.total_distance for g in goals):.2f}",
+            f"{sum(g.elapsed_time for g in goals):.2f}",
+            "",
+            end_section=True,
+        )
+    return table
