@@ -1,0 +1,293 @@
+"""NavigateToGoal server over real DDS, with odometry published by the test (no simulator).
+
+Each test runs a real ``NavigateToGoalServer`` and a harness node on the test's own ROS domain;
+the pose is teleported by the test, so the robot "moves" only when the test says so.
+"""
+
+import math
+import time
+
+import pytest
+from action_msgs.msg import GoalStatus
+from gp2_test_utils import ServerHarness, is_zero, rate_stats, stamp_sec
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+
+import group_gp2.navigate_to_goal_server as server_module
+from group_gp2.navigate_to_goal_server import NavigateToGoalServer
+
+
+@pytest.fixture
+def harness(ros_context: Context) -> ServerHarness:
+    """A server in the root namespace with the default parameters, ready for goals.
+
+    Args:
+        ros_context: The test's rclpy context.
+
+    Yields:
+        The harness; destroyed afterwards.
+    """
+    h = ServerHarness(ros_context)
+    h.wait_ready()
+    yield h
+    h.close()
+
+
+def _status(record: object) -> int:
+    """Terminal status of a goal record.
+
+    Args:
+        record: A ``GoalRecord`` with a result.
+
+    Returns:
+        The GoalStatus code.
+    """
+    return record.result.status
+
+
+@pytest.mark.parametrize("namespace", ["", "/robot7"])
+def test_goal_succeeds_with_totals(ros_context: Context, namespace: str) -> None:
+    """Teleported odometry reaching the goal ends in SUCCEEDED with non-zero totals and a stop.
+
+    Args:
+        ros_context: The test's rclpy context.
+        namespace: Root namespace (GP2) and a fleet namespace: same code, relative names.
+    """
+    h = ServerHarness(ros_context, namespace=namespace)
+    try:
+        h.wait_ready()
+        if namespace:
+            assert h.server._cmd_pub.topic_name == "/robot7/cmd_vel"
+            assert h.server._odom_sub.topic_name == "/robot7/odometry/filtered"
+        record = h.send_goal(1.0, 0.0, 0.0)
+        assert h.spin_until(lambda: record.answered, 5.0) and record.accepted
+        assert h.spin_until(lambda: len(record.feedback) >= 1, 5.0)
+        h.pose = (0.5, 0.0, 0.0)
+        h.spin_for(0.3)
+        h.pose = (0.96, 0.0, 0.01)
+        assert h.spin_until(lambda: record.result is not None, 5.0)
+        result = record.result.result
+        assert _status(record) == GoalStatus.STATUS_SUCCEEDED and result.success is True
+        assert result.total_distance == pytest.approx(0.96, abs=1e-6)
+        assert result.elapsed_time > 0.3
+        h.spin_for(0.2)
+        assert is_zero(h.cmds[-1][1]), "the last command after success must be a stop"
+        assert not h.server.busy
+    finally:
+        h.close()
+
+
+def test_nan_and_concurrent_goals_are_rejected(harness: ServerHarness) -> None:
+    """NaN / inf goals and a second goal while one executes are rejected; the first goes on.
+
+    Args:
+        harness: The server harness.
+    """
+    h = harness
+    h.pose = (0.0, 0.0, 0.0)
+    for bad in [(math.nan, 0.0, 0.0), (1.0, math.inf, 0.0), (1.0, 0.0, -math.inf)]:
+        record = h.send_goal(*bad)
+        assert h.spin_until(lambda r=record: r.answered, 5.0)
+        assert not record.accepted, f"goal {bad} must be rejected"
+    first = h.send_goal(5.0, 0.0, 0.0)
+    assert h.spin_until(lambda: first.answered, 5.0) and first.accepted
+    second = h.send_goal(2.0, 2.0, 0.0)
+    assert h.spin_until(lambda: second.answered, 5.0)
+    assert not second.accepted
+    # The first goal keeps executing and publishing feedback.
+    n = len(first.feedback)
+    assert h.spin_until(lambda: len(first.feedback) >= n + 2, 3.0)
+    assert first.result is None
+    cancel = first.handle.cancel_goal_async()
+    assert h.spin_until(lambda: first.result is not None, 5.0) and cancel.done()
+    assert _status(first) == GoalStatus.STATUS_CANCELED
+    # Once it is over, a new goal is accepted again.
+    third = h.send_goal(0.0, 0.0, 0.0)
+    assert h.spin_until(lambda: third.result is not None, 5.0) and third.accepted
+    assert third.result.result.success
+
+
+def test_cancel_stops_within_one_control_period(harness: ServerHarness) -> None:
+    """Cancel: zero command on the next tick, status CANCELED, success=false, partial totals.
+
+    Args:
+        harness: The server harness.
+    """
+    h = harness
+    record = h.send_goal(8.0, 0.0, 0.0)
+    assert h.spin_until(lambda: len(record.feedback) >= 1, 5.0)
+    h.pose = (0.4, 0.0, 0.0)
+    assert h.spin_until(lambda: len(record.feedback) >= 3, 5.0)
+    cancel_sent = time.monotonic()
+    cancel = record.handle.cancel_goal_async()
+    assert h.spin_until(lambda: cancel.done(), 5.0)
+    assert len(cancel.result().goals_canceling) == 1, "the server must accept the cancel"
+    assert h.spin_until(lambda: record.result is not None, 5.0)
+    h.spin_for(0.2)
+    after = h.cmds_after(cancel_sent)
+    first_zero = next(i for i, c in enumerate(after) if is_zero(c))
+    # At most one tick's command was already in flight when the cancel was processed.
+    assert first_zero <= 1, f"{first_zero} moving commands after the cancel"
+    moving_before = [m for (_, m) in h.cmds if not is_zero(m)]
+    gap = stamp_sec(after[first_zero]) - stamp_sec(moving_before[-1])
+    assert 0.0 < gap <= 0.05 * 1.5, f"stop came {gap:.3f} s after the last moving command"
+    assert all(is_zero(c) for c in after[first_zero:]), "the robot must stay stopped"
+    result = record.result.result
+    assert _status(record) == GoalStatus.STATUS_CANCELED and result.success is False
+    assert result.total_distance == pytest.approx(0.4, abs=1e-6)
+    assert result.elapsed_time > 0.0
+
+
+def test_feedback_and_command_rates_in_both_phases(harness: ServerHarness) -> None:
+    """Feedback is steady within 1-5 Hz in phase 1 and phase 2; cmd_vel runs at 20 Hz.
+
+    Args:
+        harness: The server harness.
+    """
+    h = harness
+    record = h.send_goal(3.0, 0.0, 1.0)
+    assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+    t0 = time.monotonic()
+    h.spin_for(3.0)
+    phase1_fb = [t for (t, _) in record.feedback if t > t0]
+    phase1_cmds = h.cmds_after(t0)
+    # Phase 2: at the goal position, 1 rad of yaw error, held still.
+    h.pose = (3.0, 0.0, 0.0)
+    h.spin_for(0.3)
+    t1 = time.monotonic()
+    h.spin_for(3.0)
+    phase2_fb = [t for (t, _) in record.feedback if t > t1]
+    phase2_cmds = h.cmds_after(t1)
+    record.handle.cancel_goal_async()
+    h.spin_until(lambda: record.result is not None, 5.0)
+
+    for name, times in (("phase 1", phase1_fb), ("phase 2", phase2_fb)):
+        rate, worst = rate_stats(times)
+        assert 1.0 <= rate <= 5.0, f"{name} feedback at {rate:.2f} Hz"
+        assert worst < 1.0, f"{name} feedback gap {worst:.2f} s"
+    # Phase 1 law: v = clip(0.4 * 3, 0.5) = 0.5, w = 0; phase 2: v = 0, w = clip(0.8 * 1, 1).
+    assert all(c.twist.linear.x == pytest.approx(0.5) for c in phase1_cmds)
+    assert all(c.twist.linear.x == 0.0 for c in phase2_cmds)
+    assert all(c.twist.angular.z == pytest.approx(0.8) for c in phase2_cmds)
+    assert record.feedback[-1][1].distance_remaining == pytest.approx(0.0)
+    rate, worst = rate_stats([stamp_sec(c) for c in phase1_cmds + phase2_cmds])
+    assert rate == pytest.approx(20.0, rel=0.05), f"cmd_vel at {rate:.2f} Hz"
+
+
+def test_odometry_dropout_aborts_and_stops(harness: ServerHarness) -> None:
+    """Odometry that stops during a goal aborts it after odom_timeout with a zero command.
+
+    Args:
+        harness: The server harness.
+    """
+    h = harness
+    record = h.send_goal(5.0, 0.0, 0.0)
+    assert h.spin_until(lambda: len(record.feedback) >= 2, 5.0)
+    h.pose = None  # the odometry source goes silent
+    dropped = time.monotonic()
+    assert h.spin_until(lambda: record.result is not None, 5.0)
+    aborted_after = time.monotonic() - dropped
+    assert _status(record) == GoalStatus.STATUS_ABORTED and not record.result.result.success
+    assert 0.9 <= aborted_after <= 2.0
+    h.spin_for(0.2)
+    assert is_zero(h.cmds[-1][1])
+
+
+def test_odometry_wait_is_bounded_and_cancellable(ros_context: Context) -> None:
+    """Without any odometry a goal waits at most odom_wait_timeout, and cancel still works.
+
+    Args:
+        ros_context: The test's rclpy context.
+    """
+    h = ServerHarness(ros_context, overrides={"odom_wait_timeout": 1.0})
+    h.pose = None
+    try:
+        h.wait_ready()
+        record = h.send_goal(1.0, 1.0, 0.0)
+        assert h.spin_until(lambda: record.result is not None, 5.0)
+        assert _status(record) == GoalStatus.STATUS_ABORTED
+        assert not [c for (_, c) in h.cmds if not is_zero(c)], "no motion without odometry"
+        record = h.send_goal(1.0, 1.0, 0.0)
+        assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+        record.handle.cancel_goal_async()
+        assert h.spin_until(lambda: record.result is not None, 5.0)
+        assert _status(record) == GoalStatus.STATUS_CANCELED
+    finally:
+        h.close()
+
+
+def test_parameters_are_validated(ros_context: Context) -> None:
+    """Invalid gains fail start-up with a clear error; invalid changes are refused at run time.
+
+    Args:
+        ros_context: The test's rclpy context.
+    """
+    with pytest.raises(ValueError, match="k_rho"):
+        NavigateToGoalServer(
+            context=ros_context, parameter_overrides=[Parameter("k_rho", value=-0.4)]
+        )
+    with pytest.raises(ValueError, match="feedback_rate"):
+        NavigateToGoalServer(
+            context=ros_context, parameter_overrides=[Parameter("feedback_rate", value=10.0)]
+        )
+    node = NavigateToGoalServer(context=ros_context)
+    try:
+        assert node.gains.goal_tolerance == 0.10
+        results = node.set_parameters([Parameter("goal_tolerance", value=math.nan)])
+        assert not results[0].successful and "goal_tolerance" in results[0].reason
+        results = node.set_parameters([Parameter("k_yaw", value=0.0)])
+        assert not results[0].successful
+        assert node.gains.k_yaw == 0.8 and node.get_parameter("k_yaw").value == 0.8
+        results = node.set_parameters([Parameter("goal_tolerance", value=0.05)])
+        assert results[0].successful and node.gains.goal_tolerance == 0.05
+    finally:
+        node.destroy_node()
+
+
+def test_control_loop_exception_aborts_and_stops(
+    harness: ServerHarness, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An exception inside the control law aborts the goal and publishes a stop.
+
+    Args:
+        harness: The server harness.
+        monkeypatch: Pytest's monkeypatch fixture.
+    """
+    h = harness
+    record = h.send_goal(5.0, 0.0, 0.0)
+    assert h.spin_until(lambda: len(record.feedback) >= 1, 5.0)
+
+    def broken(*args: object, **kwargs: object) -> None:
+        """Fail like a bug in the law would.
+
+        Args:
+            *args: Ignored.
+            **kwargs: Ignored.
+
+        Raises:
+            RuntimeError: Always.
+        """
+        raise RuntimeError("injected failure")
+
+    monkeypatch.setattr(server_module, "compute_command", broken)
+    assert h.spin_until(lambda: record.result is not None, 5.0)
+    assert _status(record) == GoalStatus.STATUS_ABORTED
+    h.spin_for(0.2)
+    assert is_zero(h.cmds[-1][1])
+
+
+def test_node_shutdown_stops_the_robot(harness: ServerHarness) -> None:
+    """Destroying the server while a goal runs publishes a zero command first.
+
+    Args:
+        harness: The server harness.
+    """
+    h = harness
+    record = h.send_goal(5.0, 0.0, 0.0)
+    assert h.spin_until(lambda: len(record.feedback) >= 1 and len(h.cmds) > 2, 5.0)
+    assert not is_zero(h.cmds[-1][1])
+    server = h.server
+    h.executor.remove_node(server)
+    server.destroy_node()
+    h.server = None
+    assert h.spin_until(lambda: is_zero(h.cmds[-1][1]), 2.0)
