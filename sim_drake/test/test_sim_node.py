@@ -1,0 +1,177 @@
+"""The ``drake_sim`` node over real rclpy / Fast DDS: topics, rates, controller semantics, robots.
+
+Every test starts the simulation as a subprocess on the test's own ROS domain (``ros_env``) and
+observes it with a real node in ``ros_context``; the sim runs at 5× real time.
+"""
+
+import importlib.util
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from rclpy.context import Context
+from rclpy.qos import QoSProfile
+from sim_drake_probe import Probe, at, running_sim  # pytest puts this test directory on sys.path
+from std_msgs.msg import Float64
+
+FAST = {"real_time_factor": 5.0}
+CONFIG = Path(__file__).resolve().parents[1] / "config"
+
+
+def test_straight_command_travels_two_metres_with_odometry_at_20_hz(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """0.5 m/s for 4 s: 2.0 m ± 5 % of ground truth, odometry within 5 %, 20 ± 1 Hz, frames."""
+    with running_sim(ros_env, tmp_path / "sim.log", FAST):
+        probe = Probe(ros_context, [""])
+        try:
+            probe.wait_ready()
+            start = probe.truth[""][-1]
+            t0, _ = probe.drive({"": (0.5, 0.0)}, 4.0)
+            probe.drive({"": (0.0, 0.0)}, 1.0)
+            truth, odom = probe.truth[""][-1], probe.odom[""][-1]
+            window = [s.t for s in probe.odom[""] if t0 <= s.t < t0 + 4.0]
+            clock = [t for t in probe.clock_stamps if t0 <= t < t0 + 4.0]
+        finally:
+            probe.close()
+    travelled = math.hypot(truth.x - start.x, truth.y - start.y)
+    assert travelled == pytest.approx(2.0, rel=0.05)
+    assert math.hypot(odom.x - truth.x, odom.y - truth.y) < 0.05 * travelled
+    assert 19 <= len(window) / 4.0 <= 21
+    assert all(abs(b - a - 0.05) < 1e-6 for a, b in zip(window, window[1:], strict=False))
+    assert len(clock) / 4.0 == pytest.approx(100.0, rel=0.1)  # /clock at 100 Hz of sim time
+    assert probe.frames[""] == ("odom", "base_link")
+
+
+def test_spin_command_turns_at_the_commanded_rate_in_place(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """1.0 rad/s: ground-truth yaw rate within 5 % after the ramp, drift below 0.05 m."""
+    with running_sim(ros_env, tmp_path / "sim.log", FAST):
+        probe = Probe(ros_context, [""])
+        try:
+            probe.wait_ready()
+            start = probe.truth[""][-1]
+            t0, _ = probe.drive({"": (0.0, 1.0)}, 3.0)
+            samples = list(probe.truth[""])
+        finally:
+            probe.close()
+    steady = [s for s in samples if t0 + 0.5 <= s.t <= t0 + 2.9]
+    assert steady and all(abs(s.w - 1.0) < 0.05 for s in steady)
+    first, last = at(samples, t0 + 1.0), at(samples, t0 + 2.5)
+    turned = math.remainder(last.yaw - first.yaw, 2.0 * math.pi) + 0.0
+    assert turned / (last.t - first.t) == pytest.approx(1.0, rel=0.05)
+    assert max(math.hypot(s.x - start.x, s.y - start.y) for s in samples) < 0.05
+
+
+def test_old_commands_ignored_acceleration_limited_and_stale_commands_brake(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """Commands 1 s old do nothing; 0 → 0.5 m/s takes ≈ 0.5 s; silence brakes to 0 in 0.5 s."""
+    with running_sim(ros_env, tmp_path / "sim.log", FAST):
+        probe = Probe(ros_context, [""])
+        try:
+            probe.wait_ready()
+            probe.drive({"": (0.5, 0.0)}, 1.0, stamp_offset=-1.0)
+            probe.wait_sim(0.2)
+            still = probe.truth[""][-1]
+            _, last = probe.drive({"": (0.5, 0.0)}, 2.0, zero_stamp=True)
+            probe.wait_sim(1.5)
+            samples = list(probe.truth[""])
+        finally:
+            probe.close()
+    assert math.hypot(still.x, still.y) < 1e-9 and still.v == 0.0
+    moving = [s for s in samples if s.v > 0.005]
+    ramp = next(s.t for s in moving if s.v >= 0.49) - moving[0].t
+    assert 0.4 <= ramp <= 0.65
+    assert at(samples, last + 0.45).v > 0.45  # the last command is still fresh
+    assert at(samples, last + 0.8).v < 0.45  # ignored after the 0.5 s timeout: braking
+    assert abs(at(samples, last + 1.2).v) < 0.01  # stopped within 0.5 s of the timeout
+
+
+def test_several_robots_are_independent_in_their_namespaces(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """Three namespaced robots: one drives, one spins, one stays; each odom starts at its pose."""
+    namespaces = ["/robot1", "/robot2", "/robot3"]
+    params = {**FAST, "robots_file": str(CONFIG / "three_robots.yaml")}
+    tf_received: list[object] = []
+    with running_sim(ros_env, tmp_path / "sim.log", params):
+        probe = Probe(ros_context, namespaces)
+        if importlib.util.find_spec("tf2_msgs") is not None:
+            from tf2_msgs.msg import TFMessage
+
+            probe.create_subscription(TFMessage, "/robot1/tf", tf_received.append, 10)
+        try:
+            probe.wait_ready()
+            begin = {ns: probe.truth[ns][-1] for ns in namespaces}
+            probe.drive({"/robot1": (0.5, 0.0), "/robot2": (0.0, 1.0)}, 2.0)
+            end = {ns: probe.truth[ns][-1] for ns in namespaces}
+            odom = {ns: probe.odom[ns][-1] for ns in namespaces}
+        finally:
+            probe.close()
+    assert (begin["/robot2"].x, begin["/robot2"].y) == (0.0, 2.0)
+    assert end["/robot1"].x - begin["/robot1"].x > 0.7 and abs(end["/robot1"].y) < 1e-6
+    assert math.hypot(end["/robot2"].x, end["/robot2"].y - 2.0) < 0.05
+    assert end["/robot2"].yaw > 1.0
+    assert (end["/robot3"].x, end["/robot3"].y, end["/robot3"].v) == (0.0, -2.0, 0.0)
+    for ns in namespaces:
+        assert math.hypot(odom[ns].x - end[ns].x, odom[ns].y - end[ns].y) < 0.05
+    if importlib.util.find_spec("tf2_msgs") is not None:
+        transform = tf_received[-1].transforms[0]
+        assert (transform.header.frame_id, transform.child_frame_id) == ("odom", "base_link")
+
+
+def test_console_script_reports_the_achieved_real_time_factor(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """The installed ``drake_sim`` runs and publishes an achieved factor close to the target."""
+    from ament_index_python.packages import get_package_prefix
+
+    script = Path(get_package_prefix("sim_drake")) / "lib" / "sim_drake" / "drake_sim"
+    assert script.is_file()
+    reports: list[float] = []
+    params = {**FAST, "report_period": 1.0}
+    with running_sim(ros_env, tmp_path / "sim.log", params, command=[str(script)]):
+        probe = Probe(ros_context, [""])
+        probe.create_subscription(
+            Float64,
+            "/drake_sim/real_time_factor",
+            lambda m: reports.append(m.data),
+            QoSProfile(depth=10),
+        )
+        try:
+            probe.wait_ready()
+            probe.spin_until(lambda: len(reports) >= 3, 15.0)
+        finally:
+            probe.close()
+    assert 0.8 * 5.0 <= reports[-1] <= 1.05 * 5.0
+    assert "achieved real-time factor" in (tmp_path / "sim.log").read_text()
+
+
+def test_bad_robots_file_stops_the_sim_with_a_clear_error(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """A bad entry: exit status 1 and a fatal log naming the file, the robot entry and the field."""
+    robots = tmp_path / "bad_robots.yaml"
+    robots.write_text(
+        "robots:\n  - {name: robot1, namespace: /robot1}\n"
+        "  - {name: robot2, namespace: /robot2, start: {x: fast}}\n",
+        encoding="utf-8",
+    )
+    start = time.monotonic()
+    result = subprocess.run(
+        [sys.executable, "-m", "sim_drake.node", "--ros-args", "-p", f"robots_file:={robots}"],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 1
+    assert time.monotonic() - start < 30
+    output = result.stdout + result.stderr
+    assert f"robots file '{robots}'" in output
+    assert "robots[1] (name 'robot2'): field 'start.x'" in output
