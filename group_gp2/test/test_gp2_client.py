@@ -1,0 +1,294 @@
+"""The navigate_to_goal_client executable against scripted action servers over real DDS.
+
+The client runs as a subprocess (exactly as ``ros2 run`` would start it) with a parameters file;
+the servers are small real rclpy action servers in the test process that succeed, abort, reject
+or vanish on purpose.
+"""
+
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import rclpy
+from gp2_test_utils import GOALS_FILE, python_module_cmd, start_process, stop_process
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.task import Future
+
+from group_gp2_interfaces.action import NavigateToGoal
+
+CLIENT_MODULE = "group_gp2.scripts.main_navigate_to_goal_client"
+
+
+class ScriptedServer:
+    """A NavigateToGoal server whose behaviour per goal is chosen by the test."""
+
+    def __init__(self, context: Context, mode: str, duration: float = 0.3) -> None:
+        """Create the node and the action server.
+
+        Args:
+            context: The test's rclpy context.
+            mode: ``"succeed"``, ``"abort"``, ``"reject"`` or ``"hang"``.
+            duration: Seconds each goal takes before it finishes.
+        """
+        self.mode = mode
+        self.duration = duration
+        self.node = rclpy.create_node("scripted_server", context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.goals: list[tuple[float, float, float]] = []
+        self.events: list[tuple[str, float]] = []
+        self._pending: list[tuple[float, Future]] = []
+        self.server = ActionServer(
+            self.node,
+            NavigateToGoal,
+            "navigate_to_goal",
+            execute_callback=self._execute,
+            goal_callback=self._on_goal,
+            cancel_callback=lambda _h: CancelResponse.ACCEPT,
+        )
+        self.node.create_timer(0.05, self._tick)
+
+    def _on_goal(self, goal: NavigateToGoal.Goal) -> GoalResponse:
+        """Record the goal and accept or reject it.
+
+        Args:
+            goal: The goal request.
+
+        Returns:
+            The response.
+        """
+        self.goals.append((goal.goal_position.x, goal.goal_position.y, goal.final_heading))
+        self.events.append(("goal", time.monotonic()))
+        return GoalResponse.REJECT if self.mode == "reject" else GoalResponse.ACCEPT
+
+    def _tick(self) -> None:
+        """Complete goals whose time is up."""
+        now = time.monotonic()
+        for due, fut in list(self._pending):
+            if now >= due and self.mode != "hang":
+                self._pending.remove((due, fut))
+                fut.set_result(True)
+
+    async def _execute(self, handle: ServerGoalHandle) -> NavigateToGoal.Result:
+        """Publish one feedback, wait, then succeed or abort.
+
+        Args:
+            handle: The goal.
+
+        Returns:
+            The result.
+        """
+        fb = NavigateToGoal.Feedback(distance_remaining=1.0)
+        fb.current_pose.orientation.w = 1.0
+        handle.publish_feedback(fb)
+        fut = Future()
+        self._pending.append((time.monotonic() + self.duration, fut))
+        await fut
+        self.events.append(("result", time.monotonic()))
+        if self.mode == "succeed":
+            handle.succeed()
+            return NavigateToGoal.Result(success=True, total_distance=1.5, elapsed_time=0.3)
+        handle.abort()
+        return NavigateToGoal.Result(success=False, total_distance=0.5, elapsed_time=0.1)
+
+    def spin_while(self, condition: Callable[[], bool], timeout: float) -> None:
+        """Spin while ``condition()`` holds, at most ``timeout`` seconds.
+
+        Args:
+            condition: Polled between callbacks.
+            timeout: Upper bound (s).
+        """
+        deadline = time.monotonic() + timeout
+        while condition() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def close(self) -> None:
+        """Destroy the server and its node."""
+        self.server.destroy()
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+        self.executor.shutdown()
+
+
+def _run_client(
+    env: dict[str, str], log: Path, params_file: Path | None, *extra: str
+) -> subprocess.Popen:
+    """Start the client executable.
+
+    Args:
+        env: The test's ROS environment.
+        log: Where its output goes.
+        params_file: Parameters file or None.
+        *extra: More ROS arguments.
+
+    Returns:
+        The process.
+    """
+    ros_args = [*(["--params-file", str(params_file)] if params_file else []), *extra]
+    return start_process(python_module_cmd(CLIENT_MODULE, *ros_args), env, log)
+
+
+def test_sequential_mission_waits_for_the_server(
+    ros_context: Context, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """The client waits (logging), then sends goal i+1 only after result i; exit status 0.
+
+    Args:
+        ros_context: The test's rclpy context.
+        ros_env: Environment for subprocesses on the test's domain.
+        tmp_path: Per-test directory.
+    """
+    log = tmp_path / "client.log"
+    proc = _run_client(ros_env, log, GOALS_FILE)
+    try:
+        time.sleep(3.0)  # no server yet: the client keeps waiting
+        server = ScriptedServer(ros_context, "succeed")
+        server.spin_while(lambda: proc.poll() is None, 30.0)
+        server.close()
+    finally:
+        code = stop_process(proc)
+    text = log.read_text()
+    assert code == 0, text
+    assert text.count("Waiting for action server...") >= 2
+    assert (
+        "Loaded 3 goals: [(5.00, 0.00, 0.00), (-2.50, 4.33, 2.09), (-2.50, -4.33, -2.09)]" in text
+    )
+    assert server.goals == [
+        (5.0, 0.0, 0.0),
+        (-2.5, 4.330127, 2.0943951),
+        (-2.5, -4.330127, -2.0943951),
+    ]
+    kinds = [k for k, _ in server.events]
+    assert kinds == ["goal", "result"] * 3, "goals must be strictly sequential"
+    for i in (1, 2, 3):
+        assert f"--- Sending goal {i}/3" in text
+        assert f"Goal {i}/3 succeeded. total_distance=1.50, elapsed_time=0.30s" in text
+    assert "Feedback: pose=(0.00, 0.00, yaw=0.00) remaining=1.00" in text
+    assert "Mission complete. All 3 goals reached." in text
+    assert text.count("total_distance=1.50, elapsed_time=0.30s") >= 6  # results + summary
+
+
+def test_failed_goal_aborts_the_mission(
+    ros_context: Context, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """success=false on goal 1: error logged, goals 2 and 3 never sent, exit status 1.
+
+    Args:
+        ros_context: The test's rclpy context.
+        ros_env: Environment for subprocesses on the test's domain.
+        tmp_path: Per-test directory.
+    """
+    server = ScriptedServer(ros_context, "abort")
+    log = tmp_path / "client.log"
+    proc = _run_client(ros_env, log, GOALS_FILE)
+    try:
+        server.spin_while(lambda: proc.poll() is None, 30.0)
+    finally:
+        code = stop_process(proc)
+        server.close()
+    text = log.read_text()
+    assert code == 1, text
+    assert len(server.goals) == 1
+    assert "[ERROR]" in text and "Goal 1/3 failed (status ABORTED, success=False)" in text
+    assert "2 remaining goal(s) not sent" in text
+    assert "Mission complete" not in text
+
+
+def test_rejected_goal_aborts_the_mission(
+    ros_context: Context, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """A rejected goal is an error and ends the mission with a non-zero status.
+
+    Args:
+        ros_context: The test's rclpy context.
+        ros_env: Environment for subprocesses on the test's domain.
+        tmp_path: Per-test directory.
+    """
+    server = ScriptedServer(ros_context, "reject")
+    log = tmp_path / "client.log"
+    proc = _run_client(ros_env, log, GOALS_FILE)
+    try:
+        server.spin_while(lambda: proc.poll() is None, 30.0)
+    finally:
+        code = stop_process(proc)
+        server.close()
+    text = log.read_text()
+    assert code == 1, text
+    assert len(server.goals) == 1 and "Goal 1/3 was rejected by the server" in text
+
+
+def test_server_vanishing_mid_goal_aborts(
+    ros_context: Context, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """When the server goes away during a goal the client reports it and exits 1, no hang.
+
+    Args:
+        ros_context: The test's rclpy context.
+        ros_env: Environment for subprocesses on the test's domain.
+        tmp_path: Per-test directory.
+    """
+    server = ScriptedServer(ros_context, "hang")
+    log = tmp_path / "client.log"
+    proc = _run_client(ros_env, log, GOALS_FILE, "-p", "server_lost_timeout:=1.0")
+    try:
+        server.spin_while(lambda: "Goal accepted." not in log.read_text(), 20.0)
+        server.spin_while(lambda: True, 0.5)
+        server.close()
+        gone = time.monotonic()
+        proc.wait(15.0)
+        waited = time.monotonic() - gone
+    finally:
+        code = stop_process(proc)
+    text = log.read_text()
+    assert code == 1, text
+    assert "Action server disappeared during goal 1/3" in text
+    assert waited < 10.0
+
+
+def test_missing_and_mistyped_goals_are_errors(ros_env: dict[str, str], tmp_path: Path) -> None:
+    """Missing keys and an integer where a double belongs: error naming them and the file.
+
+    Args:
+        ros_env: Environment for subprocesses on the test's domain.
+        tmp_path: Per-test directory.
+    """
+    bad = tmp_path / "bad_goals.yaml"
+    bad.write_text(
+        "/**:\n  ros__parameters:\n"
+        "    goal1: {x: 5.0, y: 0.0, final_heading: 0.0}\n"
+        "    goal3: {x: 2, y: -4.33}\n"
+    )
+    log = tmp_path / "client.log"
+    proc = _run_client(ros_env, log, bad)
+    code = proc.wait(30.0)
+    text = log.read_text()
+    assert code == 2, text
+    assert "[ERROR]" in text and str(bad) in text
+    assert "missing: goal2.x, goal2.y, goal2.final_heading, goal3.final_heading" in text
+    assert "goal3.x (not a double" in text
+    assert "No goal will be sent" in text and "Waiting for action server" not in text
+
+    log2 = tmp_path / "client2.log"
+    code = _run_client(ros_env, log2, None).wait(30.0)
+    text = log2.read_text()
+    assert code == 2 and "none was given with --params-file" in text
+    assert "missing: goal1.x" in text
+
+
+def test_bounded_server_wait(ros_env: dict[str, str], tmp_path: Path) -> None:
+    """With server_wait_timeout the client gives up with an error and exit status 3.
+
+    Args:
+        ros_env: Environment for subprocesses on the test's domain.
+        tmp_path: Per-test directory.
+    """
+    log = tmp_path / "client.log"
+    proc = _run_client(ros_env, log, GOALS_FILE, "-p", "server_wait_timeout:=2.0")
+    code = proc.wait(30.0)
+    text = log.read_text()
+    assert code == 3, text
+    assert text.count("Waiting for action server...") >= 2 and "No goal sent" in text
