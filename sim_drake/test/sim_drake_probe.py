@@ -204,6 +204,7 @@ class Probe(Node):
         """
         msg = TwistStamped()
         if stamp is not None:
+            assert stamp > 0.0, "a stamp must be positive (zero means now)"
             msg.header.stamp.sec = int(stamp)
             msg.header.stamp.nanosec = round((stamp - int(stamp)) * 1e9) % 1_000_000_000
         msg.twist.linear.x = v

@@ -75,6 +75,7 @@ def test_old_commands_ignored_acceleration_limited_and_stale_commands_brake(
         probe = Probe(ros_context, [""])
         try:
             probe.wait_ready()
+            probe.spin_until(lambda: probe.now >= 1.5, 10.0)  # room for stamps 1 s in the past
             probe.drive({"": (0.5, 0.0)}, 1.0, stamp_offset=-1.0)
             probe.wait_sim(0.2)
             still = probe.truth[""][-1]
