@@ -121,7 +121,14 @@ class DrakeSimNode(Node):
             odom_in_world_frame=p["odom_in_world_frame"],
         )
         starts = np.array([[r.start.x, r.start.y, r.start.yaw] for r in self._robots.robots])
-        self._diagram = build_fleet_diagram(starts, config)
+        if p["model"] == "reduced":
+            self._diagram = build_fleet_diagram(starts, config)
+        elif p["model"] == "multibody":
+            from sim_drake.multibody import build_multibody_fleet
+
+            self._diagram = build_multibody_fleet(starts, config)
+        else:
+            raise ValueError(f"model must be 'reduced' or 'multibody', not {p['model']!r}")
         self._simulator = Simulator(self._diagram)
         self._sim_context = self._simulator.get_mutable_context()
         self._simulator.Initialize()
@@ -141,7 +148,7 @@ class DrakeSimNode(Node):
         self._last_report = (time.monotonic(), 0)
         names = ", ".join(f"{r.name}@{r.namespace or '/'}" for r in self._robots.robots)
         self.get_logger().info(
-            f"Drake sim ready: {n} robot(s) [{names}], "
+            f"Drake sim ready ({p['model']} model): {n} robot(s) [{names}], "
             f"dt={config.time_step * 1e3:.1f} ms, /clock {p['clock_rate']:.0f} Hz, "
             f"odometry {p['odom_rate']:.0f} Hz, real_time_factor={self._rtf_target:g}, "
             f"imu_noise={p['imu_noise']} seed={p['seed']}, tf={'on' if self._publish_tf else 'off'}"
@@ -155,6 +162,7 @@ class DrakeSimNode(Node):
         """
         defaults: dict[str, object] = {
             "robots_file": "",
+            "model": "reduced",
             "real_time_factor": 1.0,
             "seed": 0,
             "imu_noise": True,
@@ -316,7 +324,8 @@ class DrakeSimNode(Node):
                 deadline += wall_period
                 if now - deadline > 0.25:
                     deadline = now
-                executor.spin_once(timeout_sec=0.0)
+                if time.monotonic() >= deadline:  # no idle time left before the next tick
+                    executor.spin_once(timeout_sec=0.0)
             else:
                 executor.spin_once(timeout_sec=deadline - now)
             if now >= next_report:
