@@ -220,8 +220,6 @@ def _loc_to_path(loc: tuple[Any, ...]) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("float", "str", "int", "list", "dict", "none") or "[" in str(part):
-            continue  # union branch labels pydantic inserts
         else:
             out += f".{part}" if out else str(part)
     return out or "(root)"

@@ -102,7 +102,8 @@ class _Robot:
         params_inflight: A SetParameters call is pending.
         pose: Last feedback pose ``(x, y, yaw)``.
         resync: On resume: cancel whatever goal a dead runner left running before sending.
-        resync_client: Client of the server's ``_action/cancel_goal`` service (cancel-all request).
+        resync_client: Client of the server's ``_action/cancel_goal`` service.
+        result_client: Client of the server's ``_action/get_result`` service (adoption on resume).
         hold_until: Steady time before which no goal is sent (lets a canceled orphan finish).
         last_sample: Last path sample ``(wall time, x, y)``.
     """
@@ -129,6 +130,7 @@ class _Robot:
     pose: tuple[float, float, float] | None = None
     resync: bool = False
     resync_client: Any = None
+    result_client: Any = None
     hold_until: float = 0.0
     last_sample: tuple[float, float, float] = field(default=(0.0, math.inf, math.inf))
 
@@ -272,7 +274,7 @@ class MissionRunner(Node):
                     self._finish(robot, Outcome.REJECTED, msg=msg)
                 else:
                     self._configure(robot)
-            elif robot.state in ("sending", "active"):
+            elif robot.state in ("sending", "active", "adopting"):
                 ready = robot.client.server_is_ready()
                 robot.not_ready_since = None if ready else (robot.not_ready_since or now)
                 gone = (
@@ -284,7 +286,7 @@ class MissionRunner(Node):
                     why = "undiscoverable" if gone else "silent"
                     self._lose(robot, f"action server vanished mid-goal ({why})")
                 elif (
-                    robot.state == "active"
+                    robot.state in ("active", "adopting")
                     and robot.ros_deadline is not None
                     and self._ros_now() > robot.ros_deadline
                 ):
@@ -293,14 +295,44 @@ class MissionRunner(Node):
                 self._lose(robot, "no result after cancel", outcome=robot.pending_outcome)
 
     def _resync(self, robot: _Robot) -> None:
-        """On resume, cancel every goal on the robot's server (a cancel-all request, zero goal id).
+        """On resume, deal with the goal a crashed runner left on the server.
 
-        The goal a crashed runner left executing would otherwise keep the robot busy and make the
-        server reject the resent goal. Sending resumes one second after the answer.
+        When the report holds the interrupted goal's id, the runner adopts it: it asks the server
+        for that goal's result (``_action/get_result``), which answers when the goal ends, or at
+        once if it already ended, so the goal is neither repeated nor lost; an unknown id (server
+        restarted) means the goal is sent again. Without an id (the crash came before acceptance),
+        every goal on the server is canceled (a cancel request with a zero id) and the goal is sent
+        again one second later: the GP2 server would reject a second goal while one runs.
 
         Args:
             robot: The robot whose server is ready.
         """
+        goal = robot.current
+        assert goal is not None
+        if goal.goal_id:
+            if robot.result_client is None:
+                robot.result_client = self.create_client(
+                    NavigateToGoal.Impl.GetResultService,
+                    f"{robot.namespace}/navigate_to_goal/_action/get_result",
+                )
+            if not robot.result_client.service_is_ready():
+                return
+            robot.resync = False
+            robot.state = "adopting"
+            robot.token += 1
+            robot.not_ready_since = None
+            robot.ros_deadline = (
+                goal.started_ros + goal.timeout if goal.timeout and goal.started_ros else None
+            )
+            goal.outcome = Outcome.ACTIVE
+            self.get_logger().warn(
+                f"[{robot.name}] adopting goal {goal.index + 1} left running by a previous runner"
+            )
+            request = NavigateToGoal.Impl.GetResultService.Request()
+            request.goal_id.uuid = list(bytes.fromhex(goal.goal_id))
+            future = robot.result_client.call_async(request)
+            future.add_done_callback(partial(self._on_result, robot, robot.token))
+            return
         if robot.resync_client is None:
             robot.resync_client = self.create_client(
                 CancelGoal, f"{robot.namespace}/navigate_to_goal/_action/cancel_goal"
@@ -444,6 +476,7 @@ class MissionRunner(Node):
             handle.cancel_goal_async()
         else:
             robot.state = "active"
+        self._save()  # the goal id lets a resumed runner adopt this goal
 
     def _on_feedback(self, robot: _Robot, token: int, msg: Any) -> None:
         """Record feedback (liveness, distance remaining, sampled path).
@@ -475,13 +508,32 @@ class MissionRunner(Node):
             token: The send token.
             future: The get_result future.
         """
-        if token != robot.token or robot.state not in ("active", "canceling", "sending"):
+        if token != robot.token or robot.state not in (
+            "active",
+            "canceling",
+            "sending",
+            "adopting",
+        ):
             return
         if future.exception() is not None:
             self._finish(robot, Outcome.LOST, msg=f"result request failed: {future.exception()}")
             return
         response = future.result()
-        result, status = response.result, response.status
+        if robot.state == "adopting" and response.status == GoalStatus.STATUS_UNKNOWN:
+            # The server does not know the goal (it restarted): send it again.
+            self.get_logger().warn(f"[{robot.name}] interrupted goal unknown to the server: resend")
+            robot.state, robot.deadline = "waiting", self._now() + self.server_timeout
+            return
+        self._handle_result(robot, response.status, response.result)
+
+    def _handle_result(self, robot: _Robot, status: int, result: Any) -> None:
+        """Map a terminal goal status and result to the goal's outcome and finish it.
+
+        Args:
+            robot: The robot.
+            status: ``action_msgs/GoalStatus`` value.
+            result: The NavigateToGoal result.
+        """
         if status == GoalStatus.STATUS_SUCCEEDED and result.success:
             outcome, msg = Outcome.SUCCEEDED, "goal reached"
         elif status == GoalStatus.STATUS_CANCELED:
@@ -533,8 +585,24 @@ class MissionRunner(Node):
             return
         if robot.handle is not None:
             robot.handle.cancel_goal_async()
+        elif robot.state == "adopting":
+            self._cancel_by_id(robot)
         robot.state = "canceling"
         self.get_logger().warn(f"[{robot.name}] canceling goal ({outcome.value})")
+
+    def _cancel_by_id(self, robot: _Robot) -> None:
+        """Cancel an adopted goal (no handle of ours) by its id on the server's cancel service.
+
+        Args:
+            robot: The robot.
+        """
+        if robot.resync_client is None:
+            robot.resync_client = self.create_client(
+                CancelGoal, f"{robot.namespace}/navigate_to_goal/_action/cancel_goal"
+            )
+        request = CancelGoal.Request()
+        request.goal_info.goal_id.uuid = list(bytes.fromhex(robot.current.goal_id))
+        robot.resync_client.call_async(request)
 
     def _finish(
         self, robot: _Robot, outcome: Outcome, *, result: Any = None, msg: str = ""
@@ -561,11 +629,15 @@ class MissionRunner(Node):
         if result is not None:
             goal.success = bool(result.success)
             goal.total_distance, goal.elapsed_time = result.total_distance, result.elapsed_time
-        log = self.get_logger().info if outcome == Outcome.SUCCEEDED else self.get_logger().error
-        log(
+        line = (
             f"[{robot.name}] goal {goal.index + 1}/{len(robot.goals)} {outcome.value}: {msg} "
             f"(total_distance={goal.total_distance:.2f}, elapsed_time={goal.elapsed_time:.2f}s)"
         )
+        # rclpy loggers fix the severity per call site, so each severity gets its own call.
+        if outcome == Outcome.SUCCEEDED:
+            self.get_logger().info(line)
+        else:
+            self.get_logger().error(line)
         if outcome in _FAILURES and robot.stop is None:
             policy = goal.on_failure
             if policy == FailurePolicy.ABORT_ROBOT:

@@ -1,0 +1,129 @@
+"""Report tests: planning, atomic writes, resume semantics, the plot, the terminal tables."""
+
+import os
+from pathlib import Path
+
+import pytest
+from rich.console import Console
+
+from fleet.allocation import allocate
+from fleet.mission import FailurePolicy, load_mission
+from fleet.plot import plot_report
+from fleet.report import Outcome, load_report, plan_mission, prepare_resume, write_report
+from fleet.view import allocation_table, summary_table
+
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+
+
+def test_plan_resolves_defaults_and_allocates_pool() -> None:
+    """Goal records carry resolved policy/timeout/tolerances; a pool is allocated exactly."""
+    report, alloc = plan_mission(load_mission(MISSIONS / "swap.yaml"), MISSIONS / "swap.yaml")
+    assert alloc is None and report.allocation is None
+    first = report.robot_goals("robot1")[0]
+    assert (first.goal_tolerance, first.yaw_tolerance, first.timeout) == (0.2, 0.3, 90.0)
+    assert first.on_failure == FailurePolicy.CONTINUE
+    assert report.robot_goals("robot1")[1].goal_tolerance is None
+    pool = MISSIONS / "task_pool.yaml"
+    report, alloc = plan_mission(load_mission(pool), pool)
+    mission = load_mission(pool)
+    expected = allocate(
+        [(r.start.x, r.start.y) for r in mission.robots], [(t.x, t.y) for t in mission.tasks]
+    )
+    assert alloc == expected and report.allocation["optimal"] is True
+    assert sorted(g.task for g in report.goals) == sorted(t.name for t in mission.tasks)
+    text = Console(width=120, record=True)
+    text.print(allocation_table(report, alloc))
+    assert "total travel" in text.export_text()
+
+
+def test_write_is_atomic_and_round_trips(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The report goes through a temp file and os.replace; a failed write keeps the old file.
+
+    Args:
+        tmp_path: Per-test folder.
+        monkeypatch: Pytest monkeypatch fixture.
+    """
+    report, _ = plan_mission(load_mission(MISSIONS / "gp2.yaml"), MISSIONS / "gp2.yaml")
+    path = tmp_path / "r" / "report.json"
+    calls: list[tuple[str, str]] = []
+    real_replace = os.replace
+
+    def spy(src: str, dst: str) -> None:
+        """Record and perform os.replace.
+
+        Args:
+            src: Source.
+            dst: Destination.
+        """
+        calls.append((str(src), str(dst)))
+        real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", spy)
+    write_report(report, path)
+    assert calls and calls[0][1] == str(path) and Path(calls[0][0]).parent == path.parent
+    assert load_report(path) == report
+    before = path.read_bytes()
+
+    def boom(src: str, dst: str) -> None:
+        """Fail like a crash between write and rename.
+
+        Args:
+            src: Source.
+            dst: Destination.
+
+        Raises:
+            OSError: Always.
+        """
+        raise OSError("simulated crash")
+
+    monkeypatch.setattr(os, "replace", boom)
+    report.goals[0].outcome = Outcome.SUCCEEDED
+    with pytest.raises(OSError):
+        write_report(report, path)
+    assert path.read_bytes() == before
+    assert [p.name for p in path.parent.iterdir()] == ["report.json"]  # no temp file left
+
+
+def test_resume_keeps_finished_goals_and_resends_the_interrupted_one(tmp_path: Path) -> None:
+    """Terminal goals stay, the active one becomes pending again, nothing is dropped.
+
+    Args:
+        tmp_path: Per-test folder.
+    """
+    mission_file = tmp_path / "m.yaml"
+    mission_file.write_bytes((MISSIONS / "gp2.yaml").read_bytes())
+    report, _ = plan_mission(load_mission(mission_file), mission_file)
+    g1, g2, g3 = report.goals
+    g1.outcome, g1.attempts = Outcome.SUCCEEDED, 1
+    g2.outcome, g2.attempts = Outcome.ACTIVE, 1
+    write_report(report, tmp_path / "report.json")
+    resumed = prepare_resume(load_report(tmp_path / "report.json"), mission_file)
+    assert [g.outcome for g in resumed.goals] == [
+        Outcome.SUCCEEDED,
+        Outcome.PENDING,
+        Outcome.PENDING,
+    ]
+    assert resumed.goals[1].attempts == 1 and resumed.state == "running"
+    mission_file.write_text(mission_file.read_text() + "\n# edited\n")
+    with pytest.raises(ValueError, match="changed"):
+        prepare_resume(load_report(tmp_path / "report.json"), mission_file)
+
+
+def test_plot_and_summary(tmp_path: Path) -> None:
+    """The plot is a PNG; the summary lists every goal and per-robot totals.
+
+    Args:
+        tmp_path: Per-test folder.
+    """
+    mission_file = MISSIONS / "triangle_3robots.yaml"
+    report, _ = plan_mission(load_mission(mission_file), mission_file)
+    for i, goal in enumerate(report.goals):
+        goal.outcome = Outcome.SUCCEEDED if i % 2 else Outcome.FAILED
+        goal.total_distance = 1.0
+    report.robots[0].path = [(0.0, 1.0, 0.0), (1.0, 3.0, 0.5)]
+    png = plot_report(report, tmp_path / "p.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    console = Console(width=200, record=True)
+    console.print(summary_table(report))
+    text = console.export_text()
+    assert text.count("succeeded") >= 4 and "total" in text and "3.00" in text
