@@ -6,6 +6,9 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.requirements.stamp
 PACKAGES := group_gp2_interfaces group_gp2 sim_drake fleet
 BASE_PATHS := $(wildcard $(PACKAGES))
+# tf2_msgs has no PyPI wheel: also build sim_drake's vendored TFMessage (sim_drake/vendor/README.md)
+# unless a tf2_msgs from outside this repository is importable, e.g. from a ROS install.
+TF2_MSGS_VENDOR = $(shell $(PY) -c "import os, tf2_msgs; raise SystemExit(os.path.realpath(tf2_msgs.__file__).startswith(os.path.realpath('.') + os.sep))" >/dev/null 2>&1 || echo sim_drake/vendor/tf2_msgs)
 
 .PHONY: setup build lint test clean
 
@@ -20,7 +23,7 @@ $(STAMP): requirements.txt scripts/fix_ros_wheels.py
 
 build: $(STAMP)
 	GP2_ENV_NO_OVERLAY=1 source scripts/env.sh && \
-	  colcon --log-base log build --symlink-install --base-paths $(BASE_PATHS) \
+	  colcon --log-base log build --symlink-install --base-paths $(BASE_PATHS) $(TF2_MSGS_VENDOR) \
 	    --event-handlers console_cohesion- summary+ \
 	    --cmake-args -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF
 
