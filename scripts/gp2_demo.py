@@ -1,0 +1,114 @@
+"""``make demo``: the GP2 mission on the headless Drake sim, with a plot and a JSON report.
+
+Starts the simulator, the NavigateToGoal server (tolerances from the launch file's argument
+defaults) and the client (``config/goals.yaml``, the file the launch file loads), shows the
+client's log as it runs, then writes ``gp2_mission.png`` (ground-truth and odometry paths, the
+three goal markers red/green/blue with heading arrows) and ``report.json`` (per goal: totals, sim
+and wall durations, final errors against ground truth and against odometry) to the output folder
+printed at the end.
+
+Usage::
+
+    python scripts/gp2_demo.py [--real-time | --rtf 5.0] [--no-imu-noise] [--out out/gp2_demo]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import gp2_sim_mission as mission  # noqa: E402
+
+
+def _print_summary(report: dict, record: mission.MissionRecord) -> None:
+    """Print the per-goal table and the control-rate line.
+
+    Args:
+        report: Output of ``mission.analyse``.
+        record: The run.
+    """
+    print("--- summary ---")
+    print(
+        f"{'goal':>4} {'status':>10} {'sim s':>7} {'wall s':>7} {'dist m':>7} {'gt path':>8} "
+        f"{'gt pos err':>10} {'gt yaw err':>10} {'odom pos err':>12} {'odom yaw err':>12}"
+    )
+    for g in report["goals"]:
+        print(
+            f"{g['goal']:>4} {g['status']:>10} {g['sim_duration_s']:7.2f} "
+            f"{g['wall_duration_s']:7.2f} {g.get('result_total_distance_m', float('nan')):7.2f} "
+            f"{g['ground_truth_path_m']:8.2f} {g['final_position_error_m']:10.3f} "
+            f"{g['final_yaw_error_rad']:10.3f} {g['odometry_final_position_error_m']:12.3f} "
+            f"{g['odometry_final_yaw_error_rad']:12.3f}"
+        )
+    c = report["cmd_vel"]
+    print(
+        f"cmd_vel: {c['rate_hz']:.2f} Hz of sim time, p99 |period - 50 ms| = "
+        f"{c['p99_abs_period_error'] * 1000:.1f} ms; client exit status {record.client_rc}; "
+        f"wall time {record.wall_duration:.1f} s"
+    )
+    print(
+        "(errors are m / rad; 'gt' = against the sim's ground truth, 'odom' = against "
+        "odometry/filtered, which is all the controller sees: with the noisy gyro the estimate "
+        "drifts, so ground-truth errors grow along the mission)"
+    )
+
+
+def main() -> int:
+    """Run the demo.
+
+    Returns:
+        0 when all three goals succeeded, 1 otherwise.
+    """
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--real-time", action="store_true", help="run the sim at real time")
+    parser.add_argument("--rtf", type=float, default=5.0, help="sim speed-up (default 5x)")
+    parser.add_argument(
+        "--no-imu-noise", action="store_true", help="noise-free gyro (odometry = ground truth)"
+    )
+    parser.add_argument("--out", type=Path, default=mission.REPO_DIR / "out" / "gp2_demo")
+    args = parser.parse_args()
+    rtf = 1.0 if args.real_time else args.rtf
+
+    from conftest import _reserve_domain_id  # the same domain locks as the test suite
+
+    domain_id, lock_fd = _reserve_domain_id()
+    env = mission.isolated_env(domain_id)
+    defaults = mission.launch_defaults()
+    print(
+        f"GP2 demo: Drake sim at {rtf:g}x real time (imu_noise={not args.no_imu_noise}), "
+        f"ROS_DOMAIN_ID={domain_id}\n"
+        f"  server tolerances: launch defaults of "
+        f"{mission.LAUNCH_FILE.relative_to(mission.REPO_DIR)} "
+        f"(goal_tolerance={defaults['goal_tolerance']}, "
+        f"yaw_tolerance={defaults['yaw_tolerance']})\n"
+        f"  client goals: {mission.GOALS_FILE.relative_to(mission.REPO_DIR)}\n"
+        "--- navigate_to_goal_client output ---",
+        flush=True,
+    )
+    sim_args = ("imu_noise:=false",) if args.no_imu_noise else ()
+    try:
+        record = mission.run_mission(
+            env, args.out, rtf, timeout=max(150.0, 400.0 / rtf), echo=True, sim_args=sim_args
+        )
+    finally:
+        os.close(lock_fd)
+    report = mission.analyse(record, float(defaults["goal_tolerance"]))
+    report["settings"] = {
+        "real_time_factor": rtf,
+        "imu_noise": not args.no_imu_noise,
+        **{k: float(v) for k, v in defaults.items() if k != "use_sim_time"},
+    }
+    png = mission.write_outputs(record, report, args.out)
+    _print_summary(report, record)
+    print(f"Output folder: {args.out.resolve()}")
+    print(f"  plot: {png.name}   report: report.json   logs: client.log server.log sim.log")
+    return 0 if record.client_rc == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
