@@ -35,3 +35,18 @@ test: setup lint
 
 clean:
 	rm -rf build install log
+
+# --- GP2 (group_gp2): demo, cancel demo, team data, submission -----------------------------------
+.PHONY: demo cancel-demo team submission
+# `make demo REAL_TIME=1` runs the sim at real time; DEMO_ARGS passes more flags (see --help).
+demo: setup
+	source scripts/env.sh && python scripts/gp2_demo.py $(if $(REAL_TIME),--real-time) $(DEMO_ARGS)
+
+cancel-demo: setup
+	source scripts/env.sh && python scripts/gp2_cancel_demo.py
+
+team: $(STAMP)
+	$(PY) scripts/gp2_team.py
+
+submission: $(STAMP)
+	$(PY) scripts/gp2_submission.py
