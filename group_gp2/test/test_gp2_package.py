@@ -1,0 +1,198 @@
+"""Package layout, metadata, the team-file generator and the submission archive."""
+
+import ast
+import importlib.util
+import sys
+import types
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import pytest
+from gp2_test_utils import PACKAGE_DIR, REPO_DIR
+
+REQUIRED_FILES = [
+    "group_gp2/__init__.py",
+    "group_gp2/navigate_to_goal_server.py",
+    "group_gp2/navigate_to_goal_client.py",
+    "group_gp2/scripts/__init__.py",
+    "group_gp2/scripts/main_navigate_to_goal_server.py",
+    "group_gp2/scripts/main_navigate_to_goal_client.py",
+    "launch/gp2.launch.py",
+    "config/goals.yaml",
+    "resource/group_gp2",
+    "package.xml",
+    "setup.py",
+    "setup.cfg",
+    "README.md",
+]
+
+
+def _script(name: str) -> types.ModuleType:
+    """Import one of the repository's scripts/*.py.
+
+    Args:
+        name: Module name without ``.py``.
+
+    Returns:
+        The module.
+    """
+    path = REPO_DIR / "scripts" / f"{name}.py"
+    if not path.exists():
+        pytest.skip(f"{path} is not part of this checkout")
+    sys.path.insert(0, str(path.parent))
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_layout() -> None:
+    """Every file of the course's minimum layout exists, plus a test/ folder."""
+    missing = [f for f in REQUIRED_FILES if not (PACKAGE_DIR / f).exists()]
+    assert not missing
+    assert (PACKAGE_DIR / "test").is_dir()
+
+
+def test_package_xml() -> None:
+    """package.xml: ament_python, Apache-2.0, maintainers with e-mails, every rosdep key."""
+    root = ET.parse(PACKAGE_DIR / "package.xml").getroot()
+    assert root.get("format") == "3" and root.findtext("name") == "group_gp2"
+    assert root.findtext("license") == "Apache-2.0"
+    assert len(" ".join(root.findtext("description").split())) > 80
+    maintainers = root.findall("maintainer")
+    assert maintainers and all("@" in m.get("email", "") and m.text for m in maintainers)
+    deps = {e.text for e in root.findall("exec_depend")} | {e.text for e in root.findall("depend")}
+    for key in (
+        "rclpy",
+        "action_msgs",
+        "geometry_msgs",
+        "nav_msgs",
+        "rcl_interfaces",
+        "group_gp2_interfaces",
+        "python3-scipy",
+        "python3-yaml",
+        "launch",
+        "launch_ros",
+        "ament_index_python",
+    ):
+        assert key in deps, key
+    assert root.find("export/build_type").text == "ament_python"
+
+
+def test_setup_py() -> None:
+    """setup.py installs launch/ and config/, registers both executables, carries the metadata."""
+    text = (PACKAGE_DIR / "setup.py").read_text()
+    tree = ast.parse(text)
+    call = next(
+        n
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "setup"
+    )
+    kw = {k.arg: k.value for k in call.keywords}
+    assert ast.literal_eval(kw["license"]) == "Apache-2.0"
+    assert len(ast.literal_eval(kw["description"])) > 40
+    assert {"maintainer", "maintainer_email"} <= set(kw)
+    scripts = ast.literal_eval(kw["entry_points"])["console_scripts"]
+    assert sorted(s.split("=")[0].strip() for s in scripts) == [
+        "navigate_to_goal_client",
+        "navigate_to_goal_server",
+    ]
+    data = ast.dump(kw["data_files"])
+    assert "launch/*.launch.py" in data and "config/*.yaml" in data
+    assert "resource/" in data and "package.xml" in data
+    assert "script_dir=$base/lib/group_gp2" in (PACKAGE_DIR / "setup.cfg").read_text()
+
+
+def test_installed_share_and_executables() -> None:
+    """After colcon build the launch file, goals.yaml and both executables are installed."""
+    install = REPO_DIR / "install" / "group_gp2"
+    if not install.exists():
+        pytest.skip("not built with colcon in this checkout")
+    assert (install / "share/group_gp2/launch/gp2.launch.py").exists()
+    assert (install / "share/group_gp2/config/goals.yaml").exists()
+    for exe in ("navigate_to_goal_server", "navigate_to_goal_client"):
+        assert (install / "lib/group_gp2" / exe).exists()
+
+
+def test_team_generator_renders_every_file(tmp_path: Path) -> None:
+    """One team.yaml fills README, both package.xml files and setup.py; checks catch problems.
+
+    Args:
+        tmp_path: Per-test directory.
+    """
+    team = _script("gp2_team")
+    team_file = tmp_path / "team.yaml"
+    team_file.write_text(
+        "members:\n"
+        "  - name: Ada Lovelace\n    email: ada@umd.edu\n"
+        "    contributions: Wrote the server. Tested cancel on the sim.\n"
+        "  - name: Alan Turing\n    email: alan@umd.edu\n"
+        "    contributions: Wrote the client and its tests. Documented the launch file. Done!\n"
+    )
+    members = team.load_team(team_file)
+    assert not team.problems(members)
+    readme = team.render_readme(members)
+    assert readme.startswith("# Contributions\n")
+    assert "**Ada Lovelace** (ada@umd.edu): Wrote the server. Tested cancel on the sim." in readme
+    assert readme.count("\n#") == 0, "only the contributions section"
+    xml = team.render_package_xml((PACKAGE_DIR / "package.xml").read_text(), members)
+    names = [(m.get("email"), m.text) for m in ET.fromstring(xml).findall("maintainer")]
+    assert names == [("ada@umd.edu", "Ada Lovelace"), ("alan@umd.edu", "Alan Turing")]
+    iface = (REPO_DIR / "group_gp2_interfaces" / "package.xml").read_text()
+    assert len(ET.fromstring(team.render_package_xml(iface, members)).findall("maintainer")) == 2
+    setup_text = team.render_setup_py((PACKAGE_DIR / "setup.py").read_text(), members)
+    namespace: dict[str, object] = {}
+    block = setup_text.split(team.PY_BEGIN)[1].split(team.PY_END)[0]
+    exec(block, namespace)  # noqa: S102 - the generated block is two assignments
+    assert namespace["MAINTAINER"] == "Ada Lovelace, Alan Turing"
+    assert namespace["MAINTAINER_EMAIL"] == "ada@umd.edu, alan@umd.edu"
+
+    team_file.write_text(
+        "members:\n  - name: PLACEHOLDER name\n    email: x@umd.edu\n    contributions: One.\n"
+    )
+    found = team.problems(team.load_team(team_file))
+    assert any("placeholder" in p for p in found)
+    assert any("1 sentence" in p for p in found) and any("2 or 3" in p for p in found)
+    team_file.write_text("members:\n  - name: A\n    email: not-an-email\n    contributions: x\n")
+    with pytest.raises(ValueError, match="invalid e-mail"):
+        team.load_team(team_file)
+
+
+def test_generated_files_match_team_yaml() -> None:
+    """README, package.xml files and setup.py in the repository are in sync with team.yaml."""
+    team = _script("gp2_team")
+    if not team.TEAM_FILE.exists():
+        pytest.skip("team.yaml is not part of this checkout")
+    stale = [p for p in team.check() if "out of date" in p]
+    assert not stale
+
+
+def test_submission_archive(tmp_path: Path) -> None:
+    """The zip holds gp2/ with the two packages and cancel_demo.txt only, no caches.
+
+    Args:
+        tmp_path: Per-test directory.
+    """
+    submission = _script("gp2_submission")
+    if not submission.CANCEL_DEMO.exists():
+        pytest.skip("cancel_demo.txt not recorded yet")
+    # A stray cache inside a package must not be shipped.
+    cache = PACKAGE_DIR / "group_gp2" / "__pycache__"
+    cache.mkdir(exist_ok=True)
+    output = tmp_path / "group_gp2.zip"
+    submission.build(output, allow_placeholders=True)
+    names = zipfile.ZipFile(output).namelist()
+    assert "gp2/cancel_demo.txt" in names
+    assert all(n.startswith(("gp2/group_gp2/", "gp2/group_gp2_interfaces/")) or
+               n == "gp2/cancel_demo.txt" for n in names)  # fmt: skip
+    bad = [n for n in names if "__pycache__" in n or n.endswith(".pyc") or "egg-info" in n]
+    assert not bad
+    for required in REQUIRED_FILES:
+        assert f"gp2/group_gp2/{required}" in names
+    assert "gp2/group_gp2_interfaces/action/NavigateToGoal.action" in names
+    if submission.gp2_team.problems(submission.gp2_team.load_team()):
+        with pytest.raises(SystemExit, match="refusing to build group_gp2.zip"):
+            submission.build(tmp_path / "refused.zip")
+        assert not (tmp_path / "refused.zip").exists()
