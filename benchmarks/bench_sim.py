@@ -9,7 +9,8 @@ Usage (from the repository root, after ``source scripts/env.sh``)::
 "sim alone" steps the Drake diagram the way the node does (one command refresh and one
 ``AdvanceTo`` per 10 ms clock tick) as fast as possible. "node" adds the ROS publishing of the
 ``drake_sim`` node (/clock every tick, odometry + ground truth + TF at 20 Hz per robot) and one
-``spin_once`` per tick. Numbers depend on the machine's load; note it with the results.
+``spin_once`` per tick. Each row shows the best of ``--repeat`` runs; numbers still depend on the
+machine's load, which the script prints: note it with the results.
 """
 
 import argparse
@@ -210,6 +211,7 @@ def main() -> None:
     parser.add_argument("--node", action="store_true", help="also time the full ROS node")
     parser.add_argument("--sim-seconds", type=float, default=10.0, help="sim time per row")
     parser.add_argument("--models", default="reduced,multibody", help="comma-separated models")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per row; the best is shown")
     args = parser.parse_args()
     models = args.models.split(",")
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} (shared)")
@@ -226,10 +228,13 @@ def main() -> None:
     print(header + (f" {'node RTF':>9s} {'ms/tick':>8s}" if args.node else ""))
     for model in models:
         for n in (1, 5, 10, 20):
-            rtf, cost = time_sim(model, n, args.sim_seconds)
+            # Best of several runs: on a shared machine the fastest run is the least disturbed.
+            rtf, cost = max(time_sim(model, n, args.sim_seconds) for _ in range(args.repeat))
             row = f"  {model:9s} {n:6d} {rtf:8.2f} {cost:8.3f}"
             if args.node:
-                node_rtf, node_cost = time_node(model, n, args.sim_seconds)
+                node_rtf, node_cost = max(
+                    time_node(model, n, args.sim_seconds) for _ in range(args.repeat)
+                )
                 row += f" {node_rtf:9.2f} {node_cost:8.3f}"
             print(row, flush=True)
 

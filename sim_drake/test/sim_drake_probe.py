@@ -3,7 +3,6 @@
 Not a test module (no ``test_`` prefix); the sim_drake tests import it from this directory.
 """
 
-import math
 import signal
 import subprocess
 import sys
@@ -20,6 +19,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from scipy.spatial.transform import Rotation
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,8 @@ def sample_of(msg: Odometry) -> Sample:
         The sample.
     """
     q = msg.pose.pose.orientation
-    yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    # Decoded the way the GP2 server decodes it (SPEC §2), which also checks the quaternion order.
+    yaw = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_euler("xyz")[2]
     return Sample(
         msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec,
         msg.pose.pose.position.x,

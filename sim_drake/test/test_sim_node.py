@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from sim_drake_probe import Probe, at, running_sim  # pytest puts this test directory on sys.path
 from std_msgs.msg import Float64
@@ -151,6 +153,51 @@ def test_console_script_reports_the_achieved_real_time_factor(
             probe.close()
     assert 0.8 * 5.0 <= reports[-1] <= 1.05 * 5.0
     assert "achieved real-time factor" in (tmp_path / "sim.log").read_text()
+
+
+def test_sim_time_timer_holds_20_hz_at_ten_times_real_time(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """A use_sim_time node's 20 Hz timer under SingleThreadedExecutor keeps 20 Hz of sim time.
+
+    This is the control-loop situation of the GP2 server (SPEC §4) with the sim's 100 Hz /clock.
+    """
+    fired: list[int] = []
+    with running_sim(ros_env, tmp_path / "sim.log", {"real_time_factor": 10.0}):
+        probe = Probe(ros_context, [""])
+        timed = Node(
+            "sim_time_timer",
+            context=ros_context,
+            parameter_overrides=[Parameter("use_sim_time", value=True)],
+        )
+        timed.create_timer(0.05, lambda: fired.append(timed.get_clock().now().nanoseconds))
+        probe.executor_.add_node(timed)
+        try:
+            probe.wait_ready()
+            probe.wait_sim(1.0)
+            fired.clear()
+            probe.wait_sim(10.0)
+        finally:
+            probe.executor_.remove_node(timed)
+            timed.destroy_node()
+            probe.close()
+    span = (fired[-1] - fired[0]) * 1e-9
+    assert (len(fired) - 1) / span == pytest.approx(20.0, abs=1.0)
+    periods = [(b - a) * 1e-9 for a, b in zip(fired, fired[1:], strict=False)]
+    assert max(periods) < 0.1
+
+
+def test_unknown_model_parameter_is_a_startup_error(ros_env: dict[str, str]) -> None:
+    """``model`` other than reduced/multibody: exit status 1 and a fatal log saying so."""
+    result = subprocess.run(
+        [sys.executable, "-m", "sim_drake.node", "--ros-args", "-p", "model:=gazebo"],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 1
+    assert "model must be 'reduced' or 'multibody', not 'gazebo'" in result.stdout + result.stderr
 
 
 def test_bad_robots_file_stops_the_sim_with_a_clear_error(
