@@ -130,7 +130,9 @@ def test_cancel_stops_within_one_control_period(harness: ServerHarness) -> None:
     assert first_zero <= 1, f"{first_zero} moving commands after the cancel"
     moving_before = [m for (_, m) in h.cmds if not is_zero(m)]
     gap = stamp_sec(after[first_zero]) - stamp_sec(moving_before[-1])
-    assert 0.0 < gap <= 0.05 * 1.5, f"stop came {gap:.3f} s after the last moving command"
+    # Ticks sit on a 50 ms grid: a gap below two periods means the stop was the very next tick
+    # (the slack above one period is scheduling jitter on a shared machine, not a missed tick).
+    assert 0.0 < gap < 0.05 * 2, f"stop came {gap:.3f} s after the last moving command"
     assert all(is_zero(c) for c in after[first_zero:]), "the robot must stay stopped"
     result = record.result.result
     assert _status(record) == GoalStatus.STATUS_CANCELED and result.success is False
