@@ -285,12 +285,12 @@ class MissionRunner(Node):
                 if gone or silent or (robot.state == "sending" and now > robot.deadline):
                     why = "undiscoverable" if gone else "silent"
                     self._lose(robot, f"action server vanished mid-goal ({why})")
-                elif (
-                    robot.state in ("active", "adopting")
-                    and robot.ros_deadline is not None
-                    and self._ros_now() > robot.ros_deadline
-                ):
-                    self._request_cancel(robot, Outcome.TIMEOUT)
+                elif robot.state in ("active", "adopting") and robot.ros_deadline is not None:
+                    ros_now = self._ros_now()
+                    if robot.ros_deadline < 0.0 and ros_now > 0.0:  # first clock since the send
+                        robot.ros_deadline = ros_now - robot.ros_deadline
+                    elif robot.ros_deadline >= 0.0 and ros_now > robot.ros_deadline:
+                        self._request_cancel(robot, Outcome.TIMEOUT)
             elif robot.state == "canceling" and now > robot.cancel_deadline:
                 self._lose(robot, "no result after cancel", outcome=robot.pending_outcome)
 
@@ -441,6 +441,8 @@ class MissionRunner(Node):
         goal.started_at, goal.started_ros = time.time(), self._ros_now()
         goal.finished_at = goal.finished_ros = None
         robot.ros_deadline = goal.started_ros + goal.timeout if goal.timeout else None
+        if goal.timeout and goal.started_ros == 0.0:
+            robot.ros_deadline = -goal.timeout  # no /clock yet: the tick starts the timeout later
         self.get_logger().info(
             f"[{robot.name}] sending goal {goal.index + 1}/{len(robot.goals)}: "
             f"({goal.x:.2f}, {goal.y:.2f}, final_heading={goal.final_heading:.2f})"

@@ -270,6 +270,7 @@ def test_external_cancel_reject_timeout_lost_and_missing_server(
         """
         assert spin_until(executor, lambda: servers["ext"].active and servers["gone"].active, 10)
         servers["ext"].duration = 0.3  # its second goal finishes quickly
+        servers["slow"].duration = 2.0  # still longer than the 0.8 s timeout of its first goal
         other = servers["rej"].node.create_client(
             CancelGoal, "/ext/navigate_to_goal/_action/cancel_goal"
         )

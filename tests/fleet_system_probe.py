@@ -1,0 +1,227 @@
+"""Test support for the fleet system tests: observe ground truth, commands and /clock.
+
+Not a test module. A :class:`Watch` node records, per robot namespace, ``ground_truth/odom`` and
+``cmd_vel`` with the wall time of arrival, while a background thread spins it, so the test's
+main thread can run and poll ``fleet`` subprocesses.
+"""
+
+import math
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+
+@dataclass(frozen=True)
+class Truth:
+    """A ground-truth sample.
+
+    Attributes:
+        wall: Wall time of arrival.
+        t: Sim stamp (s).
+        x: x (m).
+        y: y (m).
+        yaw: Heading (rad).
+        v: Planar speed (m/s).
+    """
+
+    wall: float
+    t: float
+    x: float
+    y: float
+    yaw: float
+    v: float
+
+
+@dataclass(frozen=True)
+class Command:
+    """A cmd_vel sample.
+
+    Attributes:
+        wall: Wall time of arrival.
+        stamp: Header stamp (s, sim time).
+        v: Linear x.
+        w: Angular z.
+    """
+
+    wall: float
+    stamp: float
+    v: float
+    w: float
+
+
+class Watch(Node):
+    """Records ground truth, commands and the sim clock for a set of namespaces."""
+
+    def __init__(self, context: Context, namespaces: list[str]) -> None:
+        """Subscribe and start spinning in a thread.
+
+        Args:
+            context: rclpy context on the test's domain.
+            namespaces: Robot namespaces.
+        """
+        super().__init__("fleet_test_watch", context=context)
+        self.truth: dict[str, list[Truth]] = {ns: [] for ns in namespaces}
+        self.cmds: dict[str, list[Command]] = {ns: [] for ns in namespaces}
+        self.sim_time = 0.0
+        qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        for ns in namespaces:
+            self.create_subscription(Odometry, f"{ns}/ground_truth/odom", self._truth(ns), qos)
+            self.create_subscription(TwistStamped, f"{ns}/cmd_vel", self._cmd(ns), qos)
+        self.create_subscription(Clock, "/clock", self._on_clock, 10)
+        self._executor = SingleThreadedExecutor(context=context)
+        self._executor.add_node(self)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        """Spin until closed."""
+        while not self._stop.is_set():
+            self._executor.spin_once(timeout_sec=0.05)
+
+    def _on_clock(self, msg: Clock) -> None:
+        """Keep the latest sim time.
+
+        Args:
+            msg: Clock message.
+        """
+        self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+    def _truth(self, ns: str) -> Callable[[Odometry], None]:
+        """Make a ground-truth recorder.
+
+        Args:
+            ns: Namespace.
+
+        Returns:
+            The callback.
+        """
+
+        def record(msg: Odometry) -> None:
+            """Append one sample.
+
+            Args:
+                msg: Odometry.
+            """
+            q = msg.pose.pose.orientation
+            yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+            t = msg.twist.twist.linear
+            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            p = msg.pose.pose.position
+            self.truth[ns].append(Truth(time.time(), stamp, p.x, p.y, yaw, math.hypot(t.x, t.y)))
+
+        return record
+
+    def _cmd(self, ns: str) -> Callable[[TwistStamped], None]:
+        """Make a command recorder.
+
+        Args:
+            ns: Namespace.
+
+        Returns:
+            The callback.
+        """
+
+        def record(msg: TwistStamped) -> None:
+            """Append one command.
+
+            Args:
+                msg: The command.
+            """
+            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            self.cmds[ns].append(
+                Command(time.time(), stamp, msg.twist.linear.x, msg.twist.angular.z)
+            )
+
+        return record
+
+    def truth_at(self, ns: str, wall: float) -> Truth:
+        """The last ground-truth sample that arrived before ``wall``.
+
+        Args:
+            ns: Namespace.
+            wall: Wall time.
+
+        Returns:
+            The sample.
+        """
+        before = [s for s in self.truth[ns] if s.wall <= wall]
+        return before[-1] if before else self.truth[ns][0]
+
+    def close(self) -> None:
+        """Stop spinning and destroy the node."""
+        self._stop.set()
+        self._thread.join(5)
+        self._executor.shutdown()
+        self.destroy_node()
+
+
+def write_mission(path: Path, robots: list[dict], goals: dict, **defaults: object) -> Path:
+    """Write a mission file.
+
+    Args:
+        path: Destination.
+        robots: Robot entries.
+        goals: Goals by robot name.
+        **defaults: Mission defaults.
+
+    Returns:
+        The path.
+    """
+    doc = {"name": path.stem, "defaults": defaults, "robots": robots, "goals": goals}
+    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def fleet(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen[bytes]:
+    """Start ``fleet`` (python -m fleet.cli) with output to a log file.
+
+    Args:
+        args: CLI arguments.
+        env: Environment (the test's ROS domain).
+        log: Log file.
+
+    Returns:
+        The process.
+    """
+    with open(log, "wb") as out:
+        return subprocess.Popen(
+            [sys.executable, "-m", "fleet.cli", *args], env=env, stdout=out,
+            stderr=subprocess.STDOUT,
+        )  # fmt: skip
+
+
+def wait_for(
+    predicate: Callable[[], bool], timeout: float, proc: subprocess.Popen | None = None
+) -> bool:
+    """Poll until ``predicate()`` holds, ``timeout`` passes or ``proc`` exits.
+
+    Args:
+        predicate: Condition.
+        timeout: Bound (s).
+        proc: Process whose exit ends the wait early.
+
+    Returns:
+        Whether the predicate held.
+    """
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        if proc is not None and proc.poll() is not None:
+            return predicate()
+        time.sleep(0.05)
+    return predicate()

@@ -1,0 +1,324 @@
+"""Fleet system tests: `fleet run` with the real Drake sim and the real GP2 servers over Fast DDS.
+
+Every test runs on its own ROS domain (``ros_env`` / ``ros_context``), keeps to few robots and
+short goals, and runs the sim faster than real time where the check allows it.
+"""
+
+import math
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+from fleet_system_probe import Watch, fleet, wait_for, write_mission
+from rclpy.context import Context
+from std_srvs.srv import Trigger
+
+from fleet.bringup import Bringup
+from fleet.mission import load_mission
+from fleet.report import load_report
+
+R = 1.5  # triangle radius (m): short legs keep the test quick
+A = (R, 0.0, 0.0)
+B = (-R / 2, R * math.sqrt(3) / 2, 2 * math.pi / 3)
+C = (-R / 2, -R * math.sqrt(3) / 2, -2 * math.pi / 3)
+GOAL_TOL, YAW_TOL = 0.10, 0.05  # the GP2 server defaults
+# Success is decided on the EKF odometry. With the sim's gyro noise and bias on, the EKF drifts
+# from ground truth (measured 0.18 m after ~8 m of driving), so the ground-truth checks run with
+# imu_noise:=false, where the estimate follows the (noise-free) wheel odometry; the slack covers
+# the last 50 ms control period and the sample timing.
+TRUTH_SLACK_M, TRUTH_SLACK_RAD = 0.02, 0.02
+NO_NOISE = ["--sim-param", "imu_noise:=false"]
+
+
+def _goal(p: tuple[float, float, float]) -> dict:
+    """A goal entry.
+
+    Args:
+        p: (x, y, final_heading).
+
+    Returns:
+        The mission goal.
+    """
+    return {"x": p[0], "y": p[1], "final_heading": p[2]}
+
+
+def _robot(name: str, x: float, y: float, yaw: float = 0.0) -> dict:
+    """A robot entry in namespace /<name>.
+
+    Args:
+        name: Name.
+        x: Start x.
+        y: Start y.
+        yaw: Start yaw.
+
+    Returns:
+        The robot entry.
+    """
+    return {"name": name, "namespace": f"/{name}", "start": {"x": x, "y": y, "yaw": yaw}}
+
+
+def _run_args(mission: Path, out: Path, rtf: float, timeout: float = 120.0) -> list[str]:
+    """Arguments of `fleet run` for a test.
+
+    Args:
+        mission: Mission file.
+        out: Output folder.
+        rtf: Real-time factor.
+        timeout: Wall-clock mission limit.
+
+    Returns:
+        The argument list.
+    """
+    return [
+        "run", str(mission), "--out", str(out), "--rtf", str(rtf), "--timeout", str(timeout),
+        "--no-view", "--server-timeout", "40",
+    ]  # fmt: skip
+
+
+def _log(path: Path) -> str:
+    """Tail of a log file for assertion messages.
+
+    Args:
+        path: The file.
+
+    Returns:
+        Its last 3000 characters.
+    """
+    return path.read_text(errors="replace")[-3000:] if path.exists() else "(no log)"
+
+
+def test_three_robot_mission_reaches_every_goal_in_order_and_in_parallel(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """Three robots tour a triangle from different starts at 5x real time.
+
+    Every goal is reached within tolerance by ground truth, each robot's goals are strictly
+    sequential (report timestamps) and the robots' goals overlap in time.
+
+    Args:
+        ros_env: Subprocess environment on the test's domain.
+        ros_context: rclpy context on the same domain.
+        tmp_path: Per-test folder.
+    """
+    robots = [_robot("robot1", 0.4, 0.0), _robot("robot2", -0.2, 0.35, 2.1),
+              _robot("robot3", -0.2, -0.35, -2.1)]  # fmt: skip
+    goals = {
+        "robot1": [_goal(A), _goal(B), _goal(C)],
+        "robot2": [_goal(B), _goal(C), _goal(A)],
+        "robot3": [_goal(C), _goal(A), _goal(B)],
+    }
+    mission = write_mission(tmp_path / "tri3.yaml", robots, goals, timeout=60.0)
+    watch = Watch(ros_context, [r["namespace"] for r in robots])
+    log = tmp_path / "fleet.log"
+    try:
+        proc = fleet([*_run_args(mission, tmp_path / "out", 5.0), *NO_NOISE], ros_env, log)
+        assert proc.wait(150) == 0, _log(log)
+    finally:
+        watch.close()
+    report = load_report(tmp_path / "out" / "report.json")
+    assert report.state == "succeeded" and (tmp_path / "out" / "paths.png").stat().st_size > 0
+    for robot in robots:
+        recs = report.robot_goals(robot["name"])
+        assert [(g.x, g.y) for g in recs] == [(g["x"], g["y"]) for g in goals[robot["name"]]]
+        for a, b in zip(recs, recs[1:], strict=False):
+            assert a.finished_at <= b.started_at, "goal k+1 sent before result k"
+        for g in recs:
+            assert g.success and g.total_distance > 0 and g.elapsed_time > 0
+            truth = watch.truth_at(robot["namespace"], g.finished_at)
+            err = math.hypot(truth.x - g.x, truth.y - g.y)
+            yaw_err = abs(math.remainder(truth.yaw - g.final_heading, 2 * math.pi))
+            assert err <= GOAL_TOL + TRUTH_SLACK_M, (robot["name"], g.index, err)
+            assert yaw_err <= YAW_TOL + TRUTH_SLACK_RAD, (robot["name"], g.index, yaw_err)
+    first = [report.robot_goals(r["name"])[0] for r in robots]
+    assert max(g.started_at for g in first) < min(g.finished_at for g in first), "no overlap"
+
+
+def test_cancel_one_robot_mid_goal_stops_it_and_the_others_finish(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """Cancel robot2 through the runner's service mid-goal: it stops, the others finish.
+
+    The zero command must come within one control period (50 ms of sim time, plus transport).
+
+    Args:
+        ros_env: Subprocess environment.
+        ros_context: rclpy context.
+        tmp_path: Per-test folder.
+    """
+    robots = [_robot("robot1", 0.0, 1.0), _robot("robot2", 0.0, 0.0), _robot("robot3", 0.0, -1.0)]
+    goals = {
+        "robot1": [_goal((1.5, 1.0, 0.0))],
+        "robot2": [_goal((6.0, 0.0, 0.0)), _goal((0.0, 0.0, 0.0))],
+        "robot3": [_goal((1.5, -1.0, 0.0)), _goal((0.5, -1.0, 0.0))],
+    }
+    mission = write_mission(tmp_path / "cancel1.yaml", robots, goals, timeout=60.0)
+    watch = Watch(ros_context, [r["namespace"] for r in robots])
+    log = tmp_path / "fleet.log"
+    try:
+        proc = fleet(_run_args(mission, tmp_path / "out", 2.0), ros_env, log)
+        moving = lambda: any(s.v > 0.3 for s in watch.truth["/robot2"][-5:])  # noqa: E731
+        assert wait_for(moving, 60, proc), _log(log)
+        client = watch.create_client(Trigger, "/fleet_runner/cancel/robot2")
+        assert wait_for(client.service_is_ready, 10)
+        sim_at_cancel, wall_at_cancel = watch.sim_time, time.time()
+        future = client.call_async(Trigger.Request())
+        assert wait_for(future.done, 10) and future.result().success
+        assert proc.wait(90) == 1, _log(log)  # canceled => not a success
+        cmds = [c for c in watch.cmds["/robot2"] if c.wall >= wall_at_cancel]
+        zero = next(c for c in cmds if c.v == 0.0 and c.w == 0.0)
+        latency = zero.stamp - sim_at_cancel
+        print(f"cancel -> zero command: {latency * 1000:.0f} ms of sim time")
+        assert latency <= 0.05 + 0.05, latency  # one control period + request transport
+        stopped = [s for s in watch.truth["/robot2"] if s.t > zero.stamp + 1.0]
+        assert stopped and all(s.v < 0.01 for s in stopped), "robot2 did not stop"
+    finally:
+        watch.close()
+    report = load_report(tmp_path / "out" / "report.json")
+    outcomes = {
+        r.name: [g.outcome.value for g in report.robot_goals(r.name)] for r in report.robots
+    }
+    assert outcomes == {
+        "robot1": ["succeeded"],
+        "robot2": ["operator_canceled", "operator_canceled"],
+        "robot3": ["succeeded", "succeeded"],
+    }
+    assert report.robot_goals("robot2")[1].attempts == 0  # never sent
+
+
+def test_cancel_all_with_the_cli_stops_every_robot(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """`fleet cancel --all` mid-mission: every robot stops, every goal is operator_canceled.
+
+    Args:
+        ros_env: Subprocess environment.
+        ros_context: rclpy context.
+        tmp_path: Per-test folder.
+    """
+    robots = [_robot("robot1", 0.0, 0.5), _robot("robot2", 0.0, -0.5)]
+    goals = {n["name"]: [_goal((6.0, n["start"]["y"], 0.0)), _goal(A)] for n in robots}
+    mission = write_mission(tmp_path / "cancelall.yaml", robots, goals)
+    watch = Watch(ros_context, [r["namespace"] for r in robots])
+    log = tmp_path / "fleet.log"
+    try:
+        proc = fleet(_run_args(mission, tmp_path / "out", 5.0), ros_env, log)
+        moving = lambda: all(t and t[-1].v > 0.3 for t in watch.truth.values())  # noqa: E731
+        assert wait_for(moving, 60, proc), _log(log)
+        cancel = fleet(["cancel", "--all"], ros_env, tmp_path / "cancel.log")
+        assert cancel.wait(30) == 0, _log(tmp_path / "cancel.log")
+        assert proc.wait(60) == 1, _log(log)
+        time.sleep(0.5)
+        assert all(t[-1].v < 0.01 for t in watch.truth.values())
+    finally:
+        watch.close()
+    report = load_report(tmp_path / "out" / "report.json")
+    assert report.state == "canceled"
+    assert {g.outcome.value for g in report.goals} == {"operator_canceled"}
+
+
+def test_abort_mission_policy_on_a_timed_out_goal(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """robot1's goal times out (2 s of sim time for 4 m): policy abort_mission cancels robot2.
+
+    Args:
+        ros_env: Subprocess environment.
+        ros_context: rclpy context.
+        tmp_path: Per-test folder.
+    """
+    robots = [_robot("robot1", 0.0, 0.5), _robot("robot2", 0.0, -0.5)]
+    goals = {
+        "robot1": [{**_goal((4.0, 0.5, 0.0)), "timeout": 2.0}, _goal((0.0, 0.5, 0.0))],
+        "robot2": [_goal((6.0, -0.5, 0.0)), _goal((0.0, -0.5, 0.0))],
+    }
+    mission = write_mission(
+        tmp_path / "abort.yaml", robots, goals, on_failure="abort_mission", timeout=60.0
+    )
+    watch = Watch(ros_context, [r["namespace"] for r in robots])
+    log = tmp_path / "fleet.log"
+    try:
+        proc = fleet(_run_args(mission, tmp_path / "out", 5.0), ros_env, log)
+        assert proc.wait(90) == 1, _log(log)
+        time.sleep(0.5)
+        assert all(t[-1].v < 0.01 for t in watch.truth.values())
+    finally:
+        watch.close()
+    report = load_report(tmp_path / "out" / "report.json")
+    outcomes = {
+        r.name: [g.outcome.value for g in report.robot_goals(r.name)] for r in report.robots
+    }
+    assert outcomes == {"robot1": ["timeout", "skipped"], "robot2": ["aborted", "skipped"]}
+    assert report.state == "failed"
+
+
+def test_resume_after_killed_runner_on_the_sim(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """Kill the runner (SIGKILL) during goal 2 while sim and servers keep running; resume.
+
+    Goal 1 is not repeated, goal 2 is adopted (not lost, not resent), goal 3 runs, and every goal
+    is reached by ground truth.
+
+    Args:
+        ros_env: Subprocess environment.
+        ros_context: rclpy context.
+        tmp_path: Per-test folder.
+    """
+    robots = [_robot("robot1", 0.0, 0.0)]
+    goals = {
+        "robot1": [_goal((1.0, 0.0, 0.0)), _goal((1.0, 2.5, 1.5707963)), _goal((0.0, 0.0, 0.0))]
+    }
+    mission_file = write_mission(tmp_path / "resume.yaml", robots, goals, timeout=60.0)
+    report_path = tmp_path / "report.json"
+    args = ["runner", str(mission_file), "--use-sim-time", "--no-view", "--report",
+            str(report_path), "--server-timeout", "40"]  # fmt: skip
+    watch = Watch(ros_context, ["/robot1"])
+    with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
+        bringup.start_sim(load_mission(mission_file), 2.0, ["imu_noise:=false"])
+        bringup.start_servers(["/robot1"])
+        try:
+            first = fleet(args, ros_env, tmp_path / "first.log")
+
+            def in_goal_2() -> bool:
+                """Goal 1 done and goal 2 running with the robot moving.
+
+                Returns:
+                    Whether the runner is mid goal 2.
+                """
+                if not report_path.exists():
+                    return False
+                recs = load_report(report_path).goals
+                return recs[1].outcome.value == "active" and recs[1].goal_id is not None
+
+            assert wait_for(in_goal_2, 90, first), _log(tmp_path / "first.log")
+            time.sleep(1.0)
+            os.kill(first.pid, signal.SIGKILL)
+            first.wait(5)
+            second = fleet([*args, "--resume", str(report_path)], ros_env, tmp_path / "second.log")
+            assert second.wait(90) == 0, _log(tmp_path / "second.log")
+        finally:
+            watch.close()
+            assert not bringup.dead(), bringup.dead()
+    report = load_report(report_path)
+    assert [g.outcome.value for g in report.goals] == ["succeeded"] * 3
+    assert [g.attempts for g in report.goals] == [1, 1, 1]  # nothing sent twice
+    assert "adopting goal 2" in _log(tmp_path / "second.log")
+    for g in report.goals:
+        truth = watch.truth_at("/robot1", g.finished_at)
+        assert math.hypot(truth.x - g.x, truth.y - g.y) <= GOAL_TOL + TRUTH_SLACK_M
+
+
+@pytest.mark.skipif(os.environ.get("FLEET_GP2_E2E") != "1", reason="long: set FLEET_GP2_E2E=1")
+def test_gp2_mission_file_end_to_end(ros_env: dict[str, str], tmp_path: Path) -> None:
+    """`fleet run missions/gp2.yaml` (the GP2 mission) succeeds at 5x (opt-in: ~25 s).
+
+    Args:
+        ros_env: Subprocess environment.
+        tmp_path: Per-test folder.
+    """
+    mission = Path(__file__).resolve().parents[1] / "missions" / "gp2.yaml"
+    log = tmp_path / "fleet.log"
+    proc = fleet(_run_args(mission, tmp_path / "out", 5.0), ros_env, log)
+    assert proc.wait(150) == 0, _log(log)
