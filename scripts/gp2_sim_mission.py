@@ -343,7 +343,7 @@ def run_mission(
         ):
             executor.spin_once(timeout_sec=0.02)
         client_cmd = [py, "-m", CLIENT_MODULE, "--ros-args", "--params-file", str(goals_file)]
-        client_cmd += ["-p", "use_sim_time:=true"]
+        # The client has only steady-clock timers: sim time would just cost /clock callbacks.
         start = time.monotonic()
         client = _start(client_cmd, env, client_log)
         procs.append(client)

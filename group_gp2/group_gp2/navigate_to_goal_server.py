@@ -191,6 +191,7 @@ class NavigateToGoalServer(Node):
         self._run: _GoalRun | None = None
         # True between goal acceptance and the start of execution (reserves the single slot).
         self._goal_pending = False
+        self._pending_since = 0.0
         self._last_tick_wall = time.monotonic()
 
         self._cmd_pub = self.create_publisher(TwistStamped, "cmd_vel", 10)
@@ -319,6 +320,7 @@ class NavigateToGoalServer(Node):
             return GoalResponse.REJECT
         # Reserve the single slot now: execution starts only after the response is sent.
         self._goal_pending = True
+        self._pending_since = time.monotonic()
         self.get_logger().info(f"Goal accepted: {text}")
         return GoalResponse.ACCEPT
 
@@ -475,6 +477,11 @@ class NavigateToGoalServer(Node):
         odometry wait timeout and stale odometry, so a goal can never hang with the robot moving.
         """
         run = self._run
+        if run is None and self._goal_pending and time.monotonic() - self._pending_since > 5.0:
+            # An accepted goal whose execution never started (rclpy failed to create its handle)
+            # must not block the single goal slot forever.
+            self.get_logger().warn("Accepted goal never started executing; freeing the goal slot.")
+            self._goal_pending = False
         if run is None or run.done.done():
             return
         if time.monotonic() - self._last_tick_wall <= self._params["odom_timeout"]:

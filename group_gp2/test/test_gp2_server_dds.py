@@ -172,8 +172,9 @@ def test_feedback_and_command_rates_in_both_phases(harness: ServerHarness) -> No
     assert all(c.twist.linear.x == 0.0 for c in phase2_cmds)
     assert all(c.twist.angular.z == pytest.approx(0.8) for c in phase2_cmds)
     assert record.feedback[-1][1].distance_remaining == pytest.approx(0.0)
-    rate, worst = rate_stats([stamp_sec(c) for c in phase1_cmds + phase2_cmds])
-    assert rate == pytest.approx(20.0, rel=0.05), f"cmd_vel at {rate:.2f} Hz"
+    for name, cmds in (("phase 1", phase1_cmds), ("phase 2", phase2_cmds)):
+        rate, _ = rate_stats([stamp_sec(c) for c in cmds])
+        assert rate == pytest.approx(20.0, rel=0.05), f"{name} cmd_vel at {rate:.2f} Hz"
 
 
 def test_odometry_dropout_aborts_and_stops(harness: ServerHarness) -> None:
