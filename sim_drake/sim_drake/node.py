@@ -26,6 +26,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TransformStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from pydrake.systems.analysis import Simulator
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -78,6 +79,42 @@ def _fill_odometry(msg: Odometry, stamp: Time, pose: np.ndarray, body: np.ndarra
     msg.twist.twist.angular.z = float(body[1])
 
 
+def _sim_config(p: dict[str, object]) -> SimConfig:
+    """Check the node's parameters and turn them into the simulation configuration.
+
+    Args:
+        p: Parameter values by name.
+
+    Returns:
+        The configuration.
+
+    Raises:
+        ValueError: When a parameter is out of range; the message names it.
+    """
+    if p["model"] not in ("reduced", "multibody"):
+        raise ValueError(f"model must be 'reduced' or 'multibody', not {p['model']!r}")
+    for name in ("clock_rate", "odom_rate", "time_step", "cmd_vel_timeout", "report_period"):
+        if not p[name] > 0.0:
+            raise ValueError(f"{name} must be positive, not {p[name]!r}")
+    ratio = p["clock_rate"] / p["odom_rate"]
+    if abs(ratio - round(ratio)) > 1e-9:
+        raise ValueError("clock_rate must be an integer multiple of odom_rate")
+    if not 0.0 <= p["gyro_weight"] <= 1.0:
+        raise ValueError(f"gyro_weight must be in [0, 1], not {p['gyro_weight']!r}")
+    return SimConfig(
+        time_step=p["time_step"],
+        controller=DiffDriveParams(cmd_vel_timeout=p["cmd_vel_timeout"]),
+        imu=ImuParams(
+            gyro_noise_stddev=p["gyro_noise_stddev"],
+            gyro_bias=p["gyro_bias"],
+            enabled_noise=p["imu_noise"],
+            seed=p["seed"],
+        ),
+        gyro_weight=p["gyro_weight"],
+        odom_in_world_frame=p["odom_in_world_frame"],
+    )
+
+
 class DrakeSimNode(Node):
     """Simulates every robot of the robots file in one Drake diagram and bridges it to ROS.
 
@@ -99,36 +136,18 @@ class DrakeSimNode(Node):
         p = self._declare_parameters()
         self._robots = load_robots(p["robots_file"]) if p["robots_file"] else default_robots()
         n = len(self._robots.robots)
-        if p["clock_rate"] <= 0.0 or p["odom_rate"] <= 0.0:
-            raise ValueError("clock_rate and odom_rate must be positive")
-        ratio = p["clock_rate"] / p["odom_rate"]
-        if abs(ratio - round(ratio)) > 1e-9:
-            raise ValueError("clock_rate must be an integer multiple of odom_rate")
-        self._odom_every = round(ratio)
+        config = _sim_config(p)
+        self._odom_every = round(p["clock_rate"] / p["odom_rate"])
         self._period_ns = round(1e9 / p["clock_rate"])
         self._rtf_target = p["real_time_factor"]
         self._report_period = p["report_period"]
-        config = SimConfig(
-            time_step=p["time_step"],
-            controller=DiffDriveParams(cmd_vel_timeout=p["cmd_vel_timeout"]),
-            imu=ImuParams(
-                gyro_noise_stddev=p["gyro_noise_stddev"],
-                gyro_bias=p["gyro_bias"],
-                enabled_noise=p["imu_noise"],
-                seed=p["seed"],
-            ),
-            gyro_weight=p["gyro_weight"],
-            odom_in_world_frame=p["odom_in_world_frame"],
-        )
         starts = np.array([[r.start.x, r.start.y, r.start.yaw] for r in self._robots.robots])
-        if p["model"] == "reduced":
-            self._diagram = build_fleet_diagram(starts, config)
-        elif p["model"] == "multibody":
-            from sim_drake.multibody import build_multibody_fleet
+        if p["model"] == "multibody":
+            from sim_drake.multibody import build_multibody_fleet  # only this model needs it
 
             self._diagram = build_multibody_fleet(starts, config)
         else:
-            raise ValueError(f"model must be 'reduced' or 'multibody', not {p['model']!r}")
+            self._diagram = build_fleet_diagram(starts, config)
         self._simulator = Simulator(self._diagram)
         self._sim_context = self._simulator.get_mutable_context()
         self._simulator.Initialize()
@@ -149,8 +168,8 @@ class DrakeSimNode(Node):
         names = ", ".join(f"{r.name}@{r.namespace or '/'}" for r in self._robots.robots)
         self.get_logger().info(
             f"Drake sim ready ({p['model']} model): {n} robot(s) [{names}], "
-            f"dt={config.time_step * 1e3:.1f} ms, /clock {p['clock_rate']:.0f} Hz, "
-            f"odometry {p['odom_rate']:.0f} Hz, real_time_factor={self._rtf_target:g}, "
+            f"dt={config.time_step * 1e3:.1f} ms, /clock {p['clock_rate']:g} Hz, "
+            f"odometry {p['odom_rate']:g} Hz, real_time_factor={self._rtf_target:g}, "
             f"imu_noise={p['imu_noise']} seed={p['seed']}, tf={'on' if self._publish_tf else 'off'}"
         )
 
@@ -177,7 +196,19 @@ class DrakeSimNode(Node):
             "publish_tf": True,
             "report_period": 5.0,
         }
-        return {name: self.declare_parameter(name, value).value for name, value in defaults.items()}
+        values = {}
+        for name, default in defaults.items():
+            if isinstance(default, float):
+                # Accept `-p real_time_factor:=5` (an integer) as well as 5.0.
+                descriptor = ParameterDescriptor(dynamic_typing=True)
+                value = self.declare_parameter(name, default, descriptor).value
+                try:
+                    values[name] = float(value)
+                except (TypeError, ValueError):
+                    raise ValueError(f"parameter {name} must be a number, not {value!r}") from None
+            else:
+                values[name] = self.declare_parameter(name, default).value
+        return values
 
     def _make_interfaces(self) -> None:
         """Create the /clock, per-robot and report publishers and the cmd_vel subscriptions."""
@@ -324,7 +355,14 @@ class DrakeSimNode(Node):
         while self.context.ok():
             now = time.monotonic()
             if now >= deadline:
-                self.step()
+                try:
+                    self.step()
+                except Exception:
+                    # A signal (SIGINT/SIGTERM) shuts the context down between the check above and
+                    # the publish calls; that is a normal end, anything else is not.
+                    if self.context.ok():
+                        raise
+                    break
                 deadline += wall_period
                 if now - deadline > 0.25:
                     deadline = now
