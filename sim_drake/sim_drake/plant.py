@@ -1,14 +1,20 @@
 """Reduced ROSbot model: body and wheel dynamics for N robots in one pydrake LeafSystem.
 
-Why a reduced model and not a MultibodyPlant with wheel-ground contact: see the package README
-("Model choice"), which records the measurements. The model takes the controller's calibrated
-kinematics (separation 0.186 x 1.36 m, radius 0.0425 x 0.95 m) as the ground truth and keeps the
-dynamics that matter to the navigation stack:
+Why a reduced model and not the MultibodyPlant with wheel-ground contact (``multibody.py``, kept
+as ``model:=multibody``): measured on the issue's checks, rigid contact rolls on the full 0.0425 m
+radius, 1/0.95 faster than the controller's calibrated kinematics assume, so "0.5 m/s for 4 s"
+travels 2.105 m (+5.25 %, outside 2.0 m ± 5 %) and the encoder odometry is 5.0 % short of the
+truth; its skid-steer yaw rate depends on contact settings (0.89-1.05 rad/s for 1.0 rad/s); and
+20 robots run at only ~2x real time. This model gives 2.000 m, odometry within 0.4 % (gyro noise),
+1.000 rad/s, and 15-45x real time for 20 robots. Details: the package README ("Model choice").
+
+The model takes the controller's calibrated kinematics (separation 0.186 x 1.36 m, radius
+0.0425 x 0.95 m) as the ground truth and keeps the dynamics that matter to the navigation stack:
 
 - each side's wheels follow the controller's wheel-speed set-point through a first-order velocity
   servo (time constant ``servo_time_constant``), saturated at the joint velocity limit (24 rad/s)
   and at the angular acceleration the joint torque limit (2 x 1.5 N·m per side) can give the
-  robot's mass (about 1600 rad/s², ~66 m/s², never reached under the 1 m/s² controller limit);
+  robot's mass (about 1700 rad/s², ~68 m/s², never reached under the 1 m/s² controller limit);
 - the body moves without slip with the effective kinematics: v = r (ωR + ωL) / 2,
   w = r (ωR − ωL) / B, integrated exactly along a circular arc over each step.
 
