@@ -168,7 +168,11 @@ class NavigateToGoalServer(Node):
         """
         super().__init__(node_name, **node_kwargs)
         for name, (default, description) in {**GAIN_PARAMETERS, **TIMING_PARAMETERS}.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+            # dynamic_typing: "k_rho:=1" (an integer) is accepted like 1.0; anything that is not
+            # a finite positive number is refused by validate_parameter with a clear reason.
+            self.declare_parameter(
+                name, default, ParameterDescriptor(description=description, dynamic_typing=True)
+            )
         names = [*GAIN_PARAMETERS, *TIMING_PARAMETERS]
         values = {name: self.get_parameter(name).value for name in names}
         errors = [r for r in (validate_parameter(n, v) for n, v in values.items()) if r]

@@ -92,7 +92,7 @@ class ServerHarness:
         self,
         context: Context,
         namespace: str = "",
-        overrides: dict[str, float] | None = None,
+        overrides: dict[str, float | bool] | None = None,
         start_server: bool = True,
     ) -> None:
         """Create the server (optional), the odometry publisher, the cmd_vel recorder, a client.
@@ -110,9 +110,7 @@ class ServerHarness:
             self.server = NavigateToGoalServer(
                 context=context,
                 namespace=namespace,
-                parameter_overrides=[
-                    Parameter(k, value=float(v)) for k, v in (overrides or {}).items()
-                ],
+                parameter_overrides=[Parameter(k, value=v) for k, v in (overrides or {}).items()],
             )
             self.executor.add_node(self.server)
         self.node: Node = rclpy.create_node(

@@ -233,8 +233,17 @@ def test_parameters_are_validated(ros_context: Context) -> None:
         NavigateToGoalServer(
             context=ros_context, parameter_overrides=[Parameter("feedback_rate", value=10.0)]
         )
-    node = NavigateToGoalServer(context=ros_context)
+    with pytest.raises(ValueError, match="yaw_tolerance"):
+        NavigateToGoalServer(
+            context=ros_context, parameter_overrides=[Parameter("yaw_tolerance", value="small")]
+        )
+    node = NavigateToGoalServer(
+        context=ros_context, parameter_overrides=[Parameter("k_alpha", value=1)]
+    )
     try:
+        assert node.gains.k_alpha == 1.0, "an integer override is taken as a double"
+        results = node.set_parameters([Parameter("k_rho", value="fast")])
+        assert not results[0].successful and "k_rho" in results[0].reason
         assert node.gains.goal_tolerance == 0.10
         results = node.set_parameters([Parameter("goal_tolerance", value=math.nan)])
         assert not results[0].successful and "goal_tolerance" in results[0].reason
@@ -294,3 +303,57 @@ def test_node_shutdown_stops_the_robot(harness: ServerHarness) -> None:
     server.destroy_node()
     h.server = None
     assert h.spin_until(lambda: is_zero(h.cmds[-1][1]), 2.0)
+
+
+def test_frozen_sim_clock_still_stops_and_cancels(ros_context: Context) -> None:
+    """Under use_sim_time a frozen /clock (dead simulator) still aborts, stops and cancels.
+
+    The control timer follows /clock, so it stops with it; the steady-clock watchdog then
+    takes over cancel, the odometry wait and the stale-odometry abort.
+
+    Args:
+        ros_context: The test's rclpy context.
+    """
+    from rosgraph_msgs.msg import Clock
+
+    h = ServerHarness(ros_context, overrides={"use_sim_time": True})
+    h.pose = None
+    clock_pub = h.node.create_publisher(Clock, "/clock", 10)
+    sim = {"t": 1.0, "running": False}
+
+    def tick_clock() -> None:
+        """Advance and publish sim time at 100 Hz while the 'simulator' runs."""
+        if sim["running"]:
+            sim["t"] += 0.01
+            msg = Clock()
+            msg.clock.sec = int(sim["t"])
+            msg.clock.nanosec = int((sim["t"] % 1.0) * 1e9)
+            clock_pub.publish(msg)
+
+    h.node.create_timer(0.01, tick_clock)
+    try:
+        h.wait_ready()
+        # 1. No clock, no odometry yet: the goal waits and a cancel is honoured.
+        record = h.send_goal(2.0, 0.0, 0.0)
+        assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+        h.spin_for(1.5)
+        record.handle.cancel_goal_async()
+        assert h.spin_until(lambda: record.result is not None, 5.0)
+        assert record.result.status == GoalStatus.STATUS_CANCELED
+        # 2. The simulator runs: a goal drives on sim time.
+        sim["running"] = True
+        h.pose = (0.0, 0.0, 0.0)
+        record = h.send_goal(5.0, 0.0, 0.0)
+        assert h.spin_until(lambda: len(record.feedback) >= 2, 10.0)
+        assert not is_zero(h.cmds[-1][1])
+        # 3. The simulator dies: /clock and odometry stop together.
+        sim["running"] = False
+        h.pose = None
+        died = time.monotonic()
+        assert h.spin_until(lambda: record.result is not None, 5.0)
+        assert record.result.status == GoalStatus.STATUS_ABORTED
+        assert time.monotonic() - died < 3.0
+        h.spin_for(0.2)
+        assert is_zero(h.cmds[-1][1])
+    finally:
+        h.close()
