@@ -110,6 +110,7 @@ class _GoalRun:
         total_distance: Path length integrated from odometry during the goal (m).
         last_xy: Last odometry position used for the path integration.
         ticks: Control ticks executed for this goal.
+        next_feedback_ns: Node-clock time (ns) at or after which the next feedback is due.
         waiting_since_wall: Steady time when waiting for odometry started.
     """
 
@@ -123,6 +124,7 @@ class _GoalRun:
     total_distance: float = 0.0
     last_xy: tuple[float, float] | None = None
     ticks: int = 0
+    next_feedback_ns: int | None = None
     waiting_since_wall: float = field(default_factory=time.monotonic)
 
     def describe(self) -> str:
@@ -433,8 +435,7 @@ class NavigateToGoalServer(Node):
         )
         self._log_phase_change(run, cmd.phase, cmd.rho, cmd.yaw_error)
         run.phase = cmd.phase
-        if run.ticks % self._feedback_every() == 0:
-            self._publish_feedback(run, cmd.rho)
+        self._maybe_publish_feedback(run, cmd.rho)
         run.ticks += 1
         if cmd.reached:
             self._finish(run, "succeed")
@@ -505,13 +506,27 @@ class NavigateToGoalServer(Node):
         except Exception as exc:  # any failure must stop the robot
             self._finish(run, "abort", f"watchdog error: {exc!r}")
 
-    def _feedback_every(self) -> int:
-        """Number of control ticks between two feedback messages.
+    def _maybe_publish_feedback(self, run: _GoalRun, rho: float) -> None:
+        """Publish feedback when it is due: every ``1 / feedback_rate`` s of the node clock.
 
-        Returns:
-            ``round(CONTROL_RATE_HZ / feedback_rate)``, at least 1.
+        The schedule is kept on the node clock rather than by counting ticks, so feedback stays
+        steady in sim time even when a starved process skips a control tick; it never bursts to
+        catch up.
+
+        Args:
+            run: The active goal.
+            rho: Distance to the goal position (m).
         """
-        return max(1, round(CONTROL_RATE_HZ / self._params["feedback_rate"]))
+        now = self.get_clock().now().nanoseconds
+        # Half a control period of slack: ticks jitter around the grid the schedule started on.
+        half_tick = round(0.5e9 / CONTROL_RATE_HZ)
+        if run.next_feedback_ns is not None and now + half_tick < run.next_feedback_ns:
+            return
+        period = round(1e9 / self._params["feedback_rate"])
+        # A tick lands up to one period late; keep the grid instead of drifting by that much.
+        base = now if run.next_feedback_ns is None else run.next_feedback_ns
+        run.next_feedback_ns = base + period if base + period > now else now + period
+        self._publish_feedback(run, rho)
 
     def _log_phase_change(self, run: _GoalRun, phase: Phase, rho: float, yaw_error: float) -> None:
         """Log a phase transition (they are rare thanks to the hysteresis).
