@@ -39,10 +39,14 @@ clean:
 # --- GP2 (group_gp2): demo, cancel demo, team data, submission -----------------------------------
 .PHONY: demo cancel-demo team submission
 # `make demo REAL_TIME=1` runs the sim at real time; DEMO_ARGS passes more flags (see --help).
-demo: setup
+# The colcon build runs only when a package is not built yet (--symlink-install: edits need none).
+GP2_BUILT = test -d install/group_gp2 -a -d install/sim_drake -a -d install/group_gp2_interfaces
+demo: $(STAMP)
+	$(GP2_BUILT) || $(MAKE) build
 	source scripts/env.sh && python scripts/gp2_demo.py $(if $(REAL_TIME),--real-time) $(DEMO_ARGS)
 
-cancel-demo: setup
+cancel-demo: $(STAMP)
+	$(GP2_BUILT) || $(MAKE) build
 	source scripts/env.sh && python scripts/gp2_cancel_demo.py
 
 team: $(STAMP)
