@@ -109,7 +109,7 @@ class _GoalRun:
         phase: Phase of the previous control tick.
         total_distance: Path length integrated from odometry during the goal (m).
         last_xy: Last odometry position used for the path integration.
-        ticks: Control ticks executed for this goal.
+        ticks: Control ticks that ran the control law for this goal (0 = no fresh odometry yet).
         next_feedback_ns: Node-clock time (ns) at or after which the next feedback is due.
         waiting_since_wall: Steady time when waiting for odometry started.
     """
@@ -181,6 +181,8 @@ class NavigateToGoalServer(Node):
         if errors:
             message = "Invalid server parameters: " + "; ".join(errors)
             self.get_logger().error(message)
+            # Nothing else exists yet: release the bare node so it does not linger in the context.
+            Node.destroy_node(self)
             raise ValueError(message)
         self._params: dict[str, float] = {k: float(v) for k, v in values.items()}
         self._gains = Gains(**{k: self._params[k] for k in GAIN_PARAMETERS})
@@ -420,6 +422,11 @@ class NavigateToGoalServer(Node):
             self._odom_announced = True
             self.get_logger().info("First odometry received. Control loop active.")
         age = (self.get_clock().now().nanoseconds - self._odom_node_time_ns) * 1e-9
+        if age > self._params["odom_timeout"] and run.ticks == 0:
+            # Odometry was stale before this goal started (e.g. the simulator restarts): that is
+            # the bounded wait for odometry, not a dropout during the goal.
+            self._wait_for_odometry(run)
+            return
         if age > self._params["odom_timeout"]:
             self._finish(
                 run,
@@ -494,7 +501,7 @@ class NavigateToGoalServer(Node):
         try:
             if run.handle.is_cancel_requested:
                 self._finish(run, "cancel")
-            elif self._odom_wall is None:
+            elif self._odom_wall is None or run.ticks == 0:
                 self._wait_for_odometry(run)
             elif time.monotonic() - self._odom_wall > self._params["odom_timeout"]:
                 self._finish(

@@ -173,8 +173,13 @@ def test_feedback_and_command_rates_in_both_phases(harness: ServerHarness) -> No
     assert all(c.twist.angular.z == pytest.approx(0.8) for c in phase2_cmds)
     assert record.feedback[-1][1].distance_remaining == pytest.approx(0.0)
     for name, cmds in (("phase 1", phase1_cmds), ("phase 2", phase2_cmds)):
-        rate, _ = rate_stats([stamp_sec(c) for c in cmds])
-        assert rate == pytest.approx(20.0, rel=0.05), f"{name} cmd_vel at {rate:.2f} Hz"
+        stamps = [stamp_sec(c) for c in cmds]
+        periods = sorted(b - a for a, b in zip(stamps, stamps[1:], strict=False))
+        rate, _ = rate_stats(stamps)
+        # The timer period is 50 ms (median); the mean only drops when a starved process skips
+        # ticks (measured 20.0 Hz on an idle machine; the bound leaves room for a loaded one).
+        assert periods[len(periods) // 2] == pytest.approx(0.05, abs=0.003), name
+        assert 17.0 <= rate <= 20.5, f"{name} cmd_vel at {rate:.2f} Hz"
 
 
 def test_odometry_dropout_aborts_and_stops(harness: ServerHarness) -> None:
@@ -357,3 +362,26 @@ def test_frozen_sim_clock_still_stops_and_cancels(ros_context: Context) -> None:
         assert is_zero(h.cmds[-1][1])
     finally:
         h.close()
+
+
+def test_stale_odometry_before_a_goal_is_waited_for(harness: ServerHarness) -> None:
+    """Odometry that went quiet before the goal is a bounded wait, not an instant abort.
+
+    Args:
+        harness: The server harness.
+    """
+    h = harness
+    h.spin_for(0.3)
+    h.pose = None
+    h.spin_for(1.5)  # older than odom_timeout
+    record = h.send_goal(3.0, 0.0, 0.0)
+    assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+    h.spin_for(1.5)
+    assert record.result is None, "the goal must wait for fresh odometry"
+    assert not [c for (_, c) in h.cmds if not is_zero(c)], "no motion on stale odometry"
+    h.pose = (0.0, 0.0, 0.0)
+    assert h.spin_until(lambda: len(record.feedback) >= 2, 5.0)
+    assert h.spin_until(lambda: any(not is_zero(c) for (_, c) in h.cmds), 2.0)
+    record.handle.cancel_goal_async()
+    assert h.spin_until(lambda: record.result is not None, 5.0)
+    assert record.result.status == GoalStatus.STATUS_CANCELED
