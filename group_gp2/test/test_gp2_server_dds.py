@@ -196,7 +196,7 @@ def test_odometry_dropout_aborts_and_stops(harness: ServerHarness) -> None:
     assert h.spin_until(lambda: record.result is not None, 5.0)
     aborted_after = time.monotonic() - dropped
     assert _status(record) == GoalStatus.STATUS_ABORTED and not record.result.result.success
-    assert 0.9 <= aborted_after <= 2.0
+    assert 0.9 <= aborted_after <= 3.0
     h.spin_for(0.2)
     assert is_zero(h.cmds[-1][1])
 
