@@ -44,6 +44,8 @@ except ImportError:  # pragma: no cover - depends on the machine
     TFMessage = None
 
 NODE_NAME = "drake_sim"
+# Wall seconds the paced loop may fall behind before it drops the backlog (no sim-time bursts).
+MAX_CATCH_UP = 0.02
 _POSE_COVARIANCE = np.diag([1e-3, 1e-3, 1e-6, 1e-6, 1e-6, 1e-3]).ravel().tolist()
 _TWIST_COVARIANCE = np.diag([1e-4, 1e-6, 1e-6, 1e-6, 1e-6, 1e-4]).ravel().tolist()
 
@@ -342,9 +344,10 @@ class DrakeSimNode(Node):
     def spin(self, executor: SingleThreadedExecutor) -> None:
         """Run the paced simulation loop until the context shuts down.
 
-        Between steps the executor takes incoming commands; when the loop falls behind the wall
-        schedule by more than 0.25 s it drops the backlog instead of bursting (the achieved factor
-        then shows it).
+        Between steps the executor takes incoming commands. When the loop falls behind the wall
+        schedule by more than ``MAX_CATCH_UP`` it drops the backlog instead of bursting: like
+        Gazebo, it then runs slower than the target (the achieved factor shows it), because a
+        burst of sim time would make slower consumers see stale odometry.
 
         Args:
             executor: The single-threaded executor this node was added to.
@@ -364,7 +367,7 @@ class DrakeSimNode(Node):
                         raise
                     break
                 deadline += wall_period
-                if now - deadline > 0.25:
+                if now - deadline > MAX_CATCH_UP:
                     deadline = now
                 if time.monotonic() >= deadline:  # no idle time left before the next tick
                     executor.spin_once(timeout_sec=0.0)
