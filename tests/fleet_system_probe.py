@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
+from action_msgs.msg import GoalStatusArray
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
@@ -76,10 +77,17 @@ class Watch(Node):
         self.truth: dict[str, list[Truth]] = {ns: [] for ns in namespaces}
         self.cmds: dict[str, list[Command]] = {ns: [] for ns in namespaces}
         self.sim_time = 0.0
+        #: Per namespace: (wall, sim time, statuses) of each navigate_to_goal status message.
+        self.goal_status: dict[str, list[tuple[float, float, list[int]]]] = {
+            ns: [] for ns in namespaces
+        }
         qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
         for ns in namespaces:
             self.create_subscription(Odometry, f"{ns}/ground_truth/odom", self._truth(ns), qos)
             self.create_subscription(TwistStamped, f"{ns}/cmd_vel", self._cmd(ns), qos)
+            self.create_subscription(
+                GoalStatusArray, f"{ns}/navigate_to_goal/_action/status", self._status(ns), qos
+            )
         self.create_subscription(Clock, "/clock", self._on_clock, 10)
         self._executor = SingleThreadedExecutor(context=context)
         self._executor.add_node(self)
@@ -145,6 +153,27 @@ class Watch(Node):
             self.cmds[ns].append(
                 Command(time.time(), stamp, msg.twist.linear.x, msg.twist.angular.z)
             )
+
+        return record
+
+    def _status(self, ns: str) -> Callable[[GoalStatusArray], None]:
+        """Make an action-status recorder.
+
+        Args:
+            ns: Namespace.
+
+        Returns:
+            The callback.
+        """
+
+        def record(msg: GoalStatusArray) -> None:
+            """Append the statuses with the arrival time.
+
+            Args:
+                msg: The status array.
+            """
+            codes = [s.status for s in msg.status_list]
+            self.goal_status[ns].append((time.time(), self.sim_time, codes))
 
         return record
 

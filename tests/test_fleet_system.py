@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from action_msgs.msg import GoalStatus
 from fleet_system_probe import Watch, fleet, wait_for, write_mission
 from rclpy.context import Context
 from std_srvs.srv import Trigger
@@ -140,7 +141,9 @@ def test_cancel_one_robot_mid_goal_stops_it_and_the_others_finish(
 ) -> None:
     """Cancel robot2 through the runner's service mid-goal: it stops, the others finish.
 
-    The zero command must come within one control period (50 ms of sim time, plus transport).
+    The zero command must follow the server's acceptance of the cancel (the CANCELING status it
+    publishes) within one control period, 50 ms of sim time; the sim runs at real time here so
+    DDS latency does not count five-fold.
 
     Args:
         ros_env: Subprocess environment.
@@ -151,26 +154,35 @@ def test_cancel_one_robot_mid_goal_stops_it_and_the_others_finish(
     goals = {
         "robot1": [_goal((1.5, 1.0, 0.0))],
         "robot2": [_goal((6.0, 0.0, 0.0)), _goal((0.0, 0.0, 0.0))],
-        "robot3": [_goal((1.5, -1.0, 0.0)), _goal((0.5, -1.0, 0.0))],
+        "robot3": [_goal((1.2, -1.0, 0.0)), _goal((0.5, -1.0, 0.0))],
     }
     mission = write_mission(tmp_path / "cancel1.yaml", robots, goals, timeout=60.0)
     watch = Watch(ros_context, [r["namespace"] for r in robots])
     log = tmp_path / "fleet.log"
     try:
-        proc = fleet(_run_args(mission, tmp_path / "out", 2.0), ros_env, log)
+        proc = fleet(_run_args(mission, tmp_path / "out", 1.0), ros_env, log)
         moving = lambda: any(s.v > 0.3 for s in watch.truth["/robot2"][-5:])  # noqa: E731
         assert wait_for(moving, 60, proc), _log(log)
         client = watch.create_client(Trigger, "/fleet_runner/cancel/robot2")
         assert wait_for(client.service_is_ready, 10)
-        sim_at_cancel, wall_at_cancel = watch.sim_time, time.time()
+        sim_at_request, wall_at_request = watch.sim_time, time.time()
         future = client.call_async(Trigger.Request())
         assert wait_for(future.done, 10) and future.result().success
         assert proc.wait(90) == 1, _log(log)  # canceled => not a success
-        cmds = [c for c in watch.cmds["/robot2"] if c.wall >= wall_at_cancel]
+        canceling = next(
+            (w, t) for w, t, codes in watch.goal_status["/robot2"]
+            if w >= wall_at_request and GoalStatus.STATUS_CANCELING in codes
+        )  # fmt: skip
+        cmds = [c for c in watch.cmds["/robot2"] if c.wall >= wall_at_request]
         zero = next(c for c in cmds if c.v == 0.0 and c.w == 0.0)
-        latency = zero.stamp - sim_at_cancel
-        print(f"cancel -> zero command: {latency * 1000:.0f} ms of sim time")
-        assert latency <= 0.05 + 0.05, latency  # one control period + request transport
+        latency = zero.stamp - canceling[1]
+        print(
+            f"cancel accepted -> zero command: {latency * 1000:.0f} ms sim; operator request -> "
+            f"zero command: {(zero.stamp - sim_at_request) * 1000:.0f} ms sim"
+        )
+        # One control period, plus 20 ms for the 100 Hz /clock granularity of both stamps.
+        assert latency <= 0.05 + 0.02, latency
+        assert all(c.v == 0.0 for c in cmds if c.stamp > zero.stamp)
         stopped = [s for s in watch.truth["/robot2"] if s.t > zero.stamp + 1.0]
         assert stopped and all(s.v < 0.01 for s in stopped), "robot2 did not stop"
     finally:
@@ -308,6 +320,52 @@ def test_resume_after_killed_runner_on_the_sim(
     for g in report.goals:
         truth = watch.truth_at("/robot1", g.finished_at)
         assert math.hypot(truth.x - g.x, truth.y - g.y) <= GOAL_TOL + TRUTH_SLACK_M
+
+
+def test_server_vanishing_mid_goal_is_handled_by_the_policy(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """SIGKILL the servers process mid-goal: lost, then policy continue, then no_server.
+
+    The robot brakes (the sim's cmd_vel timeout) and the run fails.
+
+    Args:
+        ros_env: Subprocess environment.
+        ros_context: rclpy context.
+        tmp_path: Per-test folder.
+    """
+    robots = [_robot("robot1", 0.0, 0.0)]
+    goals = {"robot1": [_goal((6.0, 0.0, 0.0)), _goal((0.0, 0.0, 0.0))]}
+    mission_file = write_mission(tmp_path / "vanish.yaml", robots, goals, on_failure="continue")
+    args = [
+        "runner",
+        str(mission_file),
+        "--use-sim-time",
+        "--no-view",
+        "--report",
+        str(tmp_path / "report.json"),
+        "--server-timeout",
+        "3",
+        "--feedback-timeout",
+        "2",
+    ]
+    watch = Watch(ros_context, ["/robot1"])
+    with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
+        bringup.start_sim(load_mission(mission_file), 2.0)
+        (servers,) = bringup.start_servers(["/robot1"])
+        try:
+            runner = fleet(args, ros_env, tmp_path / "runner.log")
+            moving = lambda: any(s.v > 0.3 for s in watch.truth["/robot1"][-5:])  # noqa: E731
+            assert wait_for(moving, 60, runner), _log(tmp_path / "runner.log")
+            servers.kill()
+            assert runner.wait(60) == 1, _log(tmp_path / "runner.log")
+            time.sleep(0.5)
+            assert watch.truth["/robot1"][-1].v < 0.01  # the sim's cmd_vel timeout braked it
+        finally:
+            watch.close()
+    report = load_report(tmp_path / "report.json")
+    assert [g.outcome.value for g in report.goals] == ["lost", "no_server"]
+    assert "vanished" in report.goals[0].message
 
 
 @pytest.mark.skipif(os.environ.get("FLEET_GP2_E2E") != "1", reason="long: set FLEET_GP2_E2E=1")

@@ -130,21 +130,27 @@ class Bringup:
         return self._spawn("sim", cmd)
 
     def start_servers(
-        self, namespaces: list[str], params: list[str] | None = None
-    ) -> subprocess.Popen[bytes]:
-        """Start one process hosting a GP2 server node per namespace (with use_sim_time).
+        self, namespaces: list[str], params: list[str] | None = None, processes: int = 1
+    ) -> list[subprocess.Popen[bytes]]:
+        """Start processes hosting one GP2 server node per namespace (with use_sim_time).
 
         Args:
             namespaces: Robot namespaces ("" = root).
             params: ``NAME=VALUE`` server parameters.
+            processes: How many host processes to spread the namespaces over (round robin).
 
         Returns:
-            The process.
+            The processes.
         """
-        cmd = [sys.executable, "-m", "fleet.servers", *[ns or "/" for ns in namespaces]]
-        for param in params or []:
-            cmd += ["--param", param]
-        return self._spawn("servers", cmd)
+        processes = max(1, min(processes, len(namespaces)))
+        procs = []
+        for k in range(processes):
+            chunk = namespaces[k::processes]
+            cmd = [sys.executable, "-m", "fleet.servers", *[ns or "/" for ns in chunk]]
+            for param in params or []:
+                cmd += ["--param", param]
+            procs.append(self._spawn("servers" if processes == 1 else f"servers{k}", cmd))
+        return procs
 
     def dead(self) -> list[str]:
         """Labels of children that have exited.
@@ -162,7 +168,7 @@ class Bringup:
         Args:
             timeout: Seconds to wait after each signal.
         """
-        for label in sorted(self.procs, key=lambda k: k != "servers"):
+        for label in sorted(self.procs, key=lambda k: not k.startswith("servers")):
             proc = self.procs[label]
             for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
                 if proc.poll() is not None:

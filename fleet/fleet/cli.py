@@ -20,6 +20,8 @@ from fleet.mission import MissionError, json_schema, load_mission
 from fleet.report import Report, load_report, plan_mission, prepare_resume, write_report
 from fleet.view import allocation_table, live_table, summary_table
 
+#: Default number of GP2 server nodes per host process (see the benchmark in fleet/README.md).
+SERVERS_PER_PROCESS = 10
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_CHILD_DIED, EXIT_TIMEOUT, EXIT_INTERRUPTED = (
     0,
     1,
@@ -112,13 +114,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         if not args.no_sim:
             bringup.start_sim(mission, args.real_time_factor, args.sim_param)
         if not args.no_servers:
-            bringup.start_servers([r.namespace for r in report.robots], args.server_param)
+            namespaces = [r.namespace for r in report.robots]
+            procs = args.server_processes or -(-len(namespaces) // SERVERS_PER_PROCESS)
+            bringup.start_servers(namespaces, args.server_param, procs)
         rclpy.init(context=context)
         use_sim_time = not args.no_sim or args.use_sim_time
         runner = MissionRunner(
             report,
             report_path,
             server_timeout=args.server_timeout,
+            feedback_timeout=args.feedback_timeout,
             context=context,
             parameter_overrides=[Parameter("use_sim_time", value=use_sim_time)],
         )
@@ -141,9 +146,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                     live_table(runner.snapshot(), f"{report.mission}  {now - started:.0f} s")
                 )
             if state["exit"] is None and bringup.dead():
+                # No cancel here: the runner sees the servers vanish (lost / no_server) and
+                # applies each goal's failure policy, exactly as with a remote server crash.
                 runner.get_logger().error(f"child process died: {', '.join(bringup.dead())}")
                 state["exit"] = EXIT_CHILD_DIED
-                runner.cancel_all()
             if state["exit"] is None and deadline is not None and now > deadline:
                 runner.get_logger().error(f"mission timeout ({args.timeout} s): canceling all")
                 state["exit"] = EXIT_TIMEOUT
@@ -164,7 +170,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             state["exit"] = EXIT_INTERRUPTED
             report.state = "interrupted" if not runner.done else report.state
             write_report(report, report_path)
-        status = state["exit"] or (EXIT_OK if report.succeeded() else EXIT_FAILED)
+        status = EXIT_OK if report.succeeded() else state["exit"] or EXIT_FAILED
         executor.shutdown()
     finally:
         if runner is not None:
@@ -314,12 +320,21 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--plot", help="plot path (default <out>/paths.png)")
         p.add_argument("--timeout", type=float, default=0.0, help="wall-clock limit (s), 0 = none")
         p.add_argument("--server-timeout", type=float, default=30.0, help="wait per server (s)")
+        p.add_argument(
+            "--feedback-timeout", type=float, default=20.0, help="silent server is lost after (s)"
+        )
         p.add_argument("--no-view", action="store_true", help="no live terminal view")
         p.add_argument("--verbose", action="store_true", help="runner info logs with the view")
         p.add_argument("--use-sim-time", action="store_true", help="runner on /clock")
         p.add_argument("--real-time-factor", "--rtf", type=float, default=1.0)
         p.add_argument("--sim-param", action="append", default=[], help="NAME:=VALUE for the sim")
         p.add_argument("--server-param", action="append", default=[], help="NAME=VALUE, servers")
+        p.add_argument(
+            "--server-processes",
+            type=int,
+            default=0,
+            help=f"server host processes (default: one per {SERVERS_PER_PROCESS} robots)",
+        )
         p.add_argument("--no-sim", action="store_true", default=name == "runner")
         p.add_argument("--no-servers", action="store_true", default=name == "runner")
         p.set_defaults(func=cmd_run)

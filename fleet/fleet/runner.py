@@ -144,7 +144,7 @@ class MissionRunner(Node):
         report_path: str | Path | None = None,
         *,
         server_timeout: float = 30.0,
-        feedback_timeout: float = 10.0,
+        feedback_timeout: float = 20.0,
         lost_grace: float = 2.0,
         server_node: str = "navigate_to_goal_server",
         node_name: str = "fleet_runner",
@@ -193,6 +193,8 @@ class MissionRunner(Node):
         # Supervision runs on the steady clock: bounded waits must expire even if /clock stops.
         self.create_timer(0.1, self._tick, clock=self._steady)
         self._started = False
+        self._start_requested = False
+        self._start_wait = self._now()
 
     # ------------------------------------------------------------------ helpers
     def _now(self) -> float:
@@ -218,9 +220,21 @@ class MissionRunner(Node):
 
     # ------------------------------------------------------------------ dispatch
     def start(self) -> None:
-        """Start every robot on its first open goal (robots run in parallel)."""
+        """Start every robot on its first open goal (robots run in parallel).
+
+        Under ``use_sim_time`` the dispatch waits (bounded by ``server_timeout``, from the tick)
+        for the first ``/clock`` message: without it goal timeouts and ROS timestamps would be 0.
+        """
         if self._started:
             return
+        self._start_requested = True
+        if self.get_parameter("use_sim_time").value and self._ros_now() == 0.0:
+            waited = self._now() - self._start_wait
+            if waited < self.server_timeout:
+                return  # the tick calls start() again
+            self.get_logger().error(
+                f"no /clock within {self.server_timeout:.0f} s: starting anyway"
+            )
         self._started = True
         for robot in self.robots.values():
             self._next(robot)
@@ -246,6 +260,8 @@ class MissionRunner(Node):
     def _tick(self) -> None:
         """10 Hz supervision: server waits, timeouts, lost servers, cancel bounds."""
         if not self._started:
+            if self._start_requested:
+                self.start()
             return
         now = self._now()
         for robot in self.robots.values():
@@ -282,7 +298,12 @@ class MissionRunner(Node):
                     and now - robot.not_ready_since > self.lost_grace
                 )
                 silent = robot.state == "active" and now - robot.last_alive > self.feedback_timeout
-                if gone or silent or (robot.state == "sending" and now > robot.deadline):
+                if robot.state == "sending" and now > robot.deadline and not gone:
+                    # Discoverable but mute: a crashed server stays in the graph until its DDS
+                    # lease expires.
+                    msg = f"no answer to the goal request within {self.server_timeout:.0f} s"
+                    self._lose(robot, msg, outcome=Outcome.NO_SERVER)
+                elif gone or silent:
                     why = "undiscoverable" if gone else "silent"
                     self._lose(robot, f"action server vanished mid-goal ({why})")
                 elif robot.state in ("active", "adopting") and robot.ros_deadline is not None:
@@ -564,6 +585,9 @@ class MissionRunner(Node):
             robot.handle.cancel_goal_async()
         robot.token += 1  # late callbacks of this goal are now stale
         self._finish(robot, outcome or Outcome.LOST, msg=msg)
+        # If the server was only slow, give the cancel time to land before the next goal (the
+        # GP2 server rejects a goal while another one runs).
+        robot.hold_until = self._now() + 1.0
 
     def _request_cancel(
         self, robot: _Robot, outcome: Outcome, stop: tuple[Outcome, str] | None = None
