@@ -5,8 +5,9 @@ subscribes ``ns/cmd_vel`` (geometry_msgs/TwistStamped, reliable depth 10, like
 ``diff_drive_controller``) and publishes, at ``odom_rate`` (20 Hz) of simulation time:
 ``ns/odometry/filtered`` (nav_msgs/Odometry, frame ``odom``, child ``base_link``, reliable
 depth 10), and, while someone subscribes, ``ns/ground_truth/odom`` (frame ``world``) and TF
-odom→base_link on ``ns/tf`` (when tf2_msgs is importable; see the package README). It publishes ``/clock`` at ``clock_rate``
-(100 Hz) of simulation time and is itself the time source: it does not use use_sim_time.
+odom→base_link on ``ns/tf`` (when tf2_msgs is importable; see the package README). It publishes
+``/clock`` at ``clock_rate`` (100 Hz) of simulation time and is itself the time source: it does
+not use use_sim_time.
 
 Time: the main loop advances the Drake simulator one clock period per tick, paced by the wall clock
 to ``real_time_factor`` (≤ 0: as fast as possible), and in between spins a
