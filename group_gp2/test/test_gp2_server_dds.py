@@ -176,10 +176,12 @@ def test_feedback_and_command_rates_in_both_phases(harness: ServerHarness) -> No
         stamps = [stamp_sec(c) for c in cmds]
         periods = sorted(b - a for a, b in zip(stamps, stamps[1:], strict=False))
         rate, _ = rate_stats(stamps)
-        # The timer period is 50 ms (median); the mean only drops when a starved process skips
-        # ticks (measured 20.0 Hz on an idle machine; the bound leaves room for a loaded one).
+        # The contract is the 50 ms timer period (median). The mean drops only when this test
+        # process (server + harness on one thread) is starved and the rcl timer skips ticks:
+        # 20.0 Hz measured on a quiet machine, down to 15 Hz under the teammates' test load
+        # (load average > 10 on 2 cores), hence the loose sanity bound.
         assert periods[len(periods) // 2] == pytest.approx(0.05, abs=0.003), name
-        assert 17.0 <= rate <= 20.5, f"{name} cmd_vel at {rate:.2f} Hz"
+        assert 10.0 <= rate <= 20.5, f"{name} cmd_vel at {rate:.2f} Hz"
 
 
 def test_odometry_dropout_aborts_and_stops(harness: ServerHarness) -> None:
