@@ -293,8 +293,11 @@ class NavigateToGoalClient(Node):
         """
         if self.mission_done.done():
             return
-        handle: ClientGoalHandle | None = future.result()
         n = self._index + 1
+        if future.exception() is not None:
+            self._abort(f"Sending goal {n}/{len(self.goals)} failed: {future.exception()!r}.")
+            return
+        handle: ClientGoalHandle | None = future.result()
         if handle is None or not handle.accepted:
             self._abort(f"Goal {n}/{len(self.goals)} was rejected by the server.")
             return
@@ -330,6 +333,11 @@ class NavigateToGoalClient(Node):
             return
         self._in_flight = False
         self._goal_handle = None
+        if future.exception() is not None:
+            self._abort(
+                f"Goal {self._index + 1}/{len(self.goals)}: no result ({future.exception()!r})."
+            )
+            return
         response = future.result()
         result = response.result
         index = self._index

@@ -5,6 +5,7 @@ the servers are small real rclpy action servers in the test process that succeed
 or vanish on purpose.
 """
 
+import signal
 import subprocess
 import time
 from collections.abc import Callable
@@ -40,6 +41,7 @@ class ScriptedServer:
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.goals: list[tuple[float, float, float]] = []
+        self.cancels = 0
         self.events: list[tuple[str, float]] = []
         self._pending: list[tuple[float, Future]] = []
         self.server = ActionServer(
@@ -48,9 +50,21 @@ class ScriptedServer:
             "navigate_to_goal",
             execute_callback=self._execute,
             goal_callback=self._on_goal,
-            cancel_callback=lambda _h: CancelResponse.ACCEPT,
+            cancel_callback=self._on_cancel,
         )
         self.node.create_timer(0.05, self._tick)
+
+    def _on_cancel(self, handle: ServerGoalHandle) -> CancelResponse:
+        """Count and accept a cancel request.
+
+        Args:
+            handle: The goal to cancel.
+
+        Returns:
+            ``CancelResponse.ACCEPT``.
+        """
+        self.cancels += 1
+        return CancelResponse.ACCEPT
 
     def _on_goal(self, goal: NavigateToGoal.Goal) -> GoalResponse:
         """Record the goal and accept or reject it.
@@ -292,3 +306,28 @@ def test_bounded_server_wait(ros_env: dict[str, str], tmp_path: Path) -> None:
     text = log.read_text()
     assert code == 3, text
     assert text.count("Waiting for action server...") >= 2 and "No goal sent" in text
+
+
+def test_ctrl_c_cancels_the_active_goal(
+    ros_context: Context, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """Ctrl-C on the client cancels the goal in flight and exits with status 130.
+
+    Args:
+        ros_context: The test's rclpy context.
+        ros_env: Environment for subprocesses on the test's domain.
+        tmp_path: Per-test directory.
+    """
+    server = ScriptedServer(ros_context, "hang")
+    log = tmp_path / "client.log"
+    proc = _run_client(ros_env, log, GOALS_FILE)
+    try:
+        server.spin_while(lambda: "Goal accepted." not in log.read_text(), 20.0)
+        proc.send_signal(signal.SIGINT)
+        server.spin_while(lambda: proc.poll() is None, 10.0)
+    finally:
+        code = stop_process(proc)
+        server.close()
+    text = log.read_text()
+    assert code == 130, text
+    assert server.cancels == 1 and "Canceling goal 1/3" in text
