@@ -436,6 +436,11 @@ class NavigateToGoalServer(Node):
             )
             return
 
+        # Two-phase transition: phase 1 (drive to the position) until rho <= goal_tolerance, then
+        # phase 2 (turn in place to final_heading). The phase is re-decided every tick from the
+        # previous one, with hysteresis so it does not chatter at the boundary, and falls back to
+        # phase 1 if the robot drifts out (controller.next_phase). Success needs both
+        # tolerances on this same odometry sample.
         x, y, yaw = self._pose
         cmd = compute_command(
             x, y, yaw, run.goal_x, run.goal_y, run.goal_yaw, self._gains, run.phase
