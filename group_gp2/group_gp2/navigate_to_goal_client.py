@@ -149,7 +149,11 @@ class NavigateToGoalClient(Node):
         """
         super().__init__(node_name, **node_kwargs)
         self._goals_file = goals_file
-        self.goals = self._load_goals()
+        try:
+            self.goals = self._load_goals()
+        except GoalsConfigError:
+            self.destroy_node()  # nothing else exists yet; do not leave the node behind
+            raise
         self.declare_parameter(
             "server_wait_timeout",
             0.0,
