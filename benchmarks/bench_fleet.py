@@ -198,7 +198,7 @@ def main() -> int:
     parser.add_argument("--per-robot", action="store_true", help="print every robot's numbers")
     parser.add_argument("--keep", help="keep missions, logs and reports in this folder")
     parser.add_argument(
-        "--server-processes", type=int, default=0, help="server hosts (0: one per 10 robots)"
+        "--server-processes", type=int, default=0, help="server hosts (0: one per 5 robots)"
     )
     args = parser.parse_args()
     results = []
@@ -208,7 +208,7 @@ def main() -> int:
         for n in args.sizes:
             print(f"running {n} robot(s) at target real-time factor {args.rtf} ...", flush=True)
             results.append(_run(n, args.rtf, work, args.domain, args.server_processes))
-    hosts = args.server_processes or "1 per 10 robots"
+    hosts = args.server_processes or "1 per 5 robots"
     print(f"\nfleet benchmark, target RTF {args.rtf}, server processes: {hosts} (shared 2 cores)")
     header = (
         f"{'robots':>6} {'goals ok':>9} {'achieved RTF':>12} {'control rate Hz min/med/max':>28}"

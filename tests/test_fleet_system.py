@@ -10,7 +10,6 @@ import signal
 import time
 from pathlib import Path
 
-import pytest
 from action_msgs.msg import GoalStatus
 from fleet_system_probe import Watch, fleet, wait_for, write_mission
 from rclpy.context import Context
@@ -368,9 +367,8 @@ def test_server_vanishing_mid_goal_is_handled_by_the_policy(
     assert "vanished" in report.goals[0].message
 
 
-@pytest.mark.skipif(os.environ.get("FLEET_GP2_E2E") != "1", reason="long: set FLEET_GP2_E2E=1")
 def test_gp2_mission_file_end_to_end(ros_env: dict[str, str], tmp_path: Path) -> None:
-    """`fleet run missions/gp2.yaml` (the GP2 mission) succeeds at 5x (opt-in: ~25 s).
+    """`fleet run missions/gp2.yaml`: the GP2 triangle in the root namespace succeeds at 5x.
 
     Args:
         ros_env: Subprocess environment.
@@ -380,3 +378,10 @@ def test_gp2_mission_file_end_to_end(ros_env: dict[str, str], tmp_path: Path) ->
     log = tmp_path / "fleet.log"
     proc = fleet(_run_args(mission, tmp_path / "out", 5.0), ros_env, log)
     assert proc.wait(150) == 0, _log(log)
+    report = load_report(tmp_path / "out" / "report.json")
+    assert [r.namespace for r in report.robots] == [""]
+    assert [(g.x, g.y, g.final_heading) for g in report.goals] == [
+        (5.0, 0.0, 0.0), (-2.5, 4.330127, 2.0943951), (-2.5, -4.330127, -2.0943951),
+    ]  # fmt: skip
+    assert all(g.success and g.total_distance > 0 for g in report.goals)
+    assert "Mission gp2: succeeded" in log.read_text()

@@ -21,7 +21,7 @@ from fleet.report import Report, load_report, plan_mission, prepare_resume, writ
 from fleet.view import allocation_table, live_table, summary_table
 
 #: Default number of GP2 server nodes per host process (see the benchmark in fleet/README.md).
-SERVERS_PER_PROCESS = 10
+SERVERS_PER_PROCESS = 5
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_CHILD_DIED, EXIT_TIMEOUT, EXIT_INTERRUPTED = (
     0,
     1,
@@ -101,6 +101,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.logging import LoggingSeverity
     from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
 
     from fleet.bringup import Bringup
     from fleet.plot import plot_report
@@ -117,7 +118,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             namespaces = [r.namespace for r in report.robots]
             procs = args.server_processes or -(-len(namespaces) // SERVERS_PER_PROCESS)
             bringup.start_servers(namespaces, args.server_param, procs)
-        rclpy.init(context=context)
+        # No rclpy signal handler: Ctrl-C must raise KeyboardInterrupt here so that the goals are
+        # canceled (robots stopped) while the context still works.
+        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
         use_sim_time = not args.no_sim or args.use_sim_time
         runner = MissionRunner(
             report,
@@ -165,6 +168,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             else:
                 spin_until_done(runner, executor, None, watch)
         except KeyboardInterrupt:
+            runner.get_logger().warn("Ctrl-C: canceling every robot's goals")
             runner.cancel_all()
             spin_until_done(runner, executor, 8.0)
             state["exit"] = EXIT_INTERRUPTED

@@ -717,6 +717,12 @@ class MissionRunner(Node):
             A short description of what was done.
         """
         robot = self.robots[name]
+        if not self._started and any(g.outcome == Outcome.PENDING for g in robot.goals):
+            robot.stop = (Outcome.OPERATOR_CANCELED, "canceled by the operator before dispatch")
+            self._close_remaining(robot, *robot.stop)
+            robot.final = "canceled"
+            self._save()
+            return f"{name}: canceled before dispatch"
         if robot.current is None:
             return f"{name}: nothing left to cancel"
         index = robot.current.index + 1
@@ -749,7 +755,10 @@ class MissionRunner(Node):
         Returns:
             The response.
         """
-        res.success = self.robots[name].current is not None
+        robot = self.robots[name]
+        res.success = robot.current is not None or (
+            not self._started and any(g.outcome == Outcome.PENDING for g in robot.goals)
+        )
         res.message = self.cancel_robot(name)
         return res
 
@@ -799,6 +808,8 @@ class MissionRunner(Node):
             index = goal.index + 1 if goal else sum(g.outcome not in OPEN for g in robot.goals)
             fb = robot.feedback
             state = robot.state if robot.state != "done" else robot.final
+            if not self._started and self._start_requested:
+                state = "waiting for /clock"
             views.append(
                 RobotView(
                     name=robot.name,
