@@ -68,8 +68,9 @@ def test_three_goal_mission_on_the_sim(ros_env: dict[str, str], tmp_path: Path) 
         phase2 = [t for (t, gid, d) in record.feedback if d <= 0.10]
         if len(phase2) >= 3 and g["feedback_rate_phase2_hz"] > 0.0:
             assert 1.0 <= g["feedback_rate_phase2_hz"] <= 5.0, g
-        # elapsed_time is wall-clock: at 5x the sim time is ~5x longer.
-        assert g["sim_duration_s"] > 3.0 * g["result_elapsed_time_s"]
+        # elapsed_time is wall-clock (the sim's achieved speed-up varies with machine load, so
+        # compare with the wall time the recorder saw, not with sim time).
+        assert g["result_elapsed_time_s"] == pytest.approx(g["wall_duration_s"], abs=0.5, rel=0.1)
     # Goals 2 and 3 turn ~0.65 rad in place, long enough to measure phase-2 feedback.
     assert all(1.0 <= g["feedback_rate_phase2_hz"] <= 5.0 for g in report["goals"][1:])
     # 20 Hz of sim time: the typical (median) period is 50 ms. At 5x on a shared 2-core machine
