@@ -115,6 +115,9 @@ class Probe(Node):
         self.executor_ = SingleThreadedExecutor(context=context)
         self.executor_.add_node(self)
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        # Deep reader queues: on the shared machine this process can be starved for a moment, and
+        # the DDS threads keep receiving into the reader's history; depth 10 would drop samples.
+        deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.now = 0.0
         self.clock_stamps: list[float] = []
         self.odom: dict[str, list[Sample]] = {ns: [] for ns in namespaces}
@@ -123,13 +126,13 @@ class Probe(Node):
         self.cmd_pubs = {
             ns: self.create_publisher(TwistStamped, f"{ns}/cmd_vel", reliable) for ns in namespaces
         }
-        self.create_subscription(Clock, "/clock", self._on_clock, QoSProfile(depth=10))
+        self.create_subscription(Clock, "/clock", self._on_clock, deep)
         for ns in namespaces:
             self.create_subscription(
-                Odometry, f"{ns}/odometry/filtered", self._recorder(self.odom[ns], ns), reliable
+                Odometry, f"{ns}/odometry/filtered", self._recorder(self.odom[ns], ns), deep
             )
             self.create_subscription(
-                Odometry, f"{ns}/ground_truth/odom", self._recorder(self.truth[ns], None), reliable
+                Odometry, f"{ns}/ground_truth/odom", self._recorder(self.truth[ns], None), deep
             )
 
     def _on_clock(self, msg: Clock) -> None:
