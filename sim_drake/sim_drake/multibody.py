@@ -1,14 +1,15 @@
 """The ROSbot as a Drake MultibodyPlant with four wheels and ground contact (the evaluated model).
 
-Each robot is one model instance: a free box body (SPEC §3 mass and inertia, no collision
-geometry) and four wheel bodies on revolute joints (radius 0.0425 m, width 0.036 m, 0.074 kg;
-track 0.192 m, wheelbase 0.106 m) whose cylinders touch a ground half-space with Coulomb friction.
-Each wheel joint has an actuator with the 1.5 N·m effort limit and an implicit PD velocity servo
-(p = 0) tracking the controller's wheel speed for its side. The same ``DiffDriveController`` and
+Each robot is one model instance: a free box body (SPEC §3 mass and inertia, no collision geometry)
+and four wheel bodies on revolute joints (radius 0.0425 m, width 0.036 m, 0.074 kg; track 0.192 m,
+wheelbase 0.106 m) whose cylinders touch a ground half-space with Coulomb friction. Each wheel joint
+has an actuator with the 1.5 N·m effort limit and an implicit PD velocity servo (p = 0) tracking the
+controller's wheel speed for its side (Drake does not enforce the 24 rad/s joint velocity limit; the
+controller only asks for more above 0.97 m/s). The same ``DiffDriveController`` and
 ``OdometryEstimator`` as the reduced model close the loop, and the diagram exports the same ports as
 :func:`sim_drake.diagram.build_fleet_diagram`, so the node can run either model
-(``model:=multibody``) and ``benchmarks/bench_sim.py`` measures both on the same checks. The
-package README records the measurements and why the reduced model is the default.
+(``model:=multibody``) and ``benchmarks/bench_sim.py`` measures both on the same checks. The package
+README records the measurements and why the reduced model is the default.
 """
 
 from dataclasses import dataclass
