@@ -6,7 +6,7 @@ radius, 1/0.95 faster than the controller's calibrated kinematics assume, so "0.
 travels 2.105 m (+5.25 %, outside 2.0 m ± 5 %) and the encoder odometry is 5.0 % short of the
 truth; its skid-steer yaw rate depends on contact settings (0.89-1.05 rad/s for 1.0 rad/s); and
 20 robots run at only ~2x real time. This model gives 2.000 m, odometry within 0.4 % (gyro noise),
-1.000 rad/s, and 15-45x real time for 20 robots. Details: the package README ("Model choice").
+1.000 rad/s, and 15-40x real time for 20 robots. Details: the package README ("Model choice").
 
 The model takes the controller's calibrated kinematics (separation 0.186 x 1.36 m, radius
 0.0425 x 0.95 m) as the ground truth and keeps the dynamics that matter to the navigation stack:
