@@ -123,6 +123,8 @@ class Report(BaseModel):
         state: ``running``, ``succeeded``, ``failed``, ``canceled`` or ``interrupted``.
         robots: The robots.
         goals: Every goal of every robot, grouped by robot and in order.
+        totals: Per robot name and for ``mission``: goals, finished, succeeded, total_distance,
+            elapsed_time (refreshed on every write).
     """
 
     version: int = REPORT_VERSION
@@ -135,6 +137,7 @@ class Report(BaseModel):
     state: str = "running"
     robots: list[RobotRecord]
     goals: list[GoalRecord]
+    totals: dict[str, dict[str, float]] = {}
 
     def robot_goals(self, robot: str) -> list[GoalRecord]:
         """Return one robot's goals, in order.
@@ -146,6 +149,34 @@ class Report(BaseModel):
             The robot's goal records sorted by index.
         """
         return sorted((g for g in self.goals if g.robot == robot), key=lambda g: g.index)
+
+    def compute_totals(self) -> dict[str, dict[str, float]]:
+        """Sum the goals per robot and for the whole mission.
+
+        Returns:
+            ``{robot or "mission": {goals, finished, succeeded, total_distance, elapsed_time}}``.
+        """
+
+        def total(goals: list[GoalRecord]) -> dict[str, float]:
+            """Totals of some goals.
+
+            Args:
+                goals: The goals.
+
+            Returns:
+                The totals.
+            """
+            return {
+                "goals": len(goals),
+                "finished": sum(g.outcome not in OPEN for g in goals),
+                "succeeded": sum(g.outcome == Outcome.SUCCEEDED for g in goals),
+                "total_distance": sum(g.total_distance for g in goals),
+                "elapsed_time": sum(g.elapsed_time for g in goals),
+            }
+
+        out = {r.name: total(self.robot_goals(r.name)) for r in self.robots}
+        out["mission"] = total(self.goals)
+        return out
 
     def succeeded(self) -> bool:
         """Whether every goal succeeded.
@@ -241,6 +272,7 @@ def write_report(report: Report, path: str | Path) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     report.updated = time.time()
+    report.totals = report.compute_totals()
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:

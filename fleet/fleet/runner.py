@@ -25,7 +25,7 @@ from action_msgs.msg import GoalStatus
 from action_msgs.srv import CancelGoal
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.action import ActionClient
 from rclpy.action.client import ClientGoalHandle
 from rclpy.clock import Clock, ClockType
@@ -95,7 +95,10 @@ class _Robot:
         pending_outcome: Outcome to record when the result of a cancel we sent arrives.
         cancel_deadline: Steady-clock bound on waiting for that result.
         feedback: Last feedback message.
-        param_client: Client of the server's ``set_parameters`` service (per-goal tolerances).
+        param_clients: Clients of the server node's parameter services, by service name.
+        original: The server's tolerances before the first per-goal override.
+        applied: Tolerances this runner set on the server.
+        pending_params: Tolerances of the SetParameters call in flight.
         final: Robot-level end state (done, aborted, canceled).
         stop: Set by an operator cancel or a mission abort: the outcome and reason given to every
             remaining goal once the current one ends, whatever its outcome.
@@ -123,7 +126,10 @@ class _Robot:
     pending_outcome: Outcome | None = None
     cancel_deadline: float = 0.0
     feedback: Any = None
-    param_client: Any = None
+    param_clients: dict[str, Any] = field(default_factory=dict)
+    original: dict[str, float] = field(default_factory=dict)
+    applied: dict[str, float] = field(default_factory=dict)
+    pending_params: dict[str, float] = field(default_factory=dict)
     final: str = ""
     stop: tuple[Outcome, str] | None = None
     params_inflight: bool = False
@@ -383,63 +389,97 @@ class MissionRunner(Node):
         robot.resync_client.call_async(CancelGoal.Request()).add_done_callback(done)
 
     def _configure(self, robot: _Robot) -> None:
-        """Set per-goal tolerances on the robot's server if the goal has any, then send it.
+        """Apply the goal's tolerances on the robot's server, then send the goal.
 
-        Called from the tick while the robot is ``waiting`` (server ready) or ``configuring``
-        (waiting, bounded, for the server's parameter service).
+        A goal with a tolerance sets that server parameter (``set_parameters``) first; the values
+        the server had before the first override are read once (``get_parameters``) and restored
+        for later goals without an override, so "no tolerance" always means the server's own.
+        Called from the tick while ``waiting`` (server ready) or ``configuring`` (bounded wait for
+        the parameter services).
 
         Args:
             robot: The robot whose server is ready.
         """
         goal = robot.current
         assert goal is not None
-        params = [
-            (n, v)
-            for n, v in (
-                ("goal_tolerance", goal.goal_tolerance),
-                ("yaw_tolerance", goal.yaw_tolerance),
-            )
-            if v is not None
-        ]
-        if not params:
+        wanted = {"goal_tolerance": goal.goal_tolerance, "yaw_tolerance": goal.yaw_tolerance}
+        need = {n: v for n, v in wanted.items() if v is not None}
+        if need and not robot.original:
+            request: Any = GetParameters.Request(names=list(wanted))
+            self._param_call(robot, GetParameters, "get_parameters", request)
+            return
+        desired = {**{n: v for n, v in robot.original.items() if n not in need}, **need}
+        changes = {
+            n: v for n, v in desired.items() if robot.applied.get(n, robot.original.get(n)) != v
+        }
+        if not changes:
             self._send(robot)
             return
-        if robot.param_client is None:
-            robot.param_client = self.create_client(
-                SetParameters, f"{robot.namespace}/{self.server_node}/set_parameters"
-            )
-        if robot.state != "configuring":
-            robot.state = "configuring"
-            robot.deadline = self._now() + self.server_timeout
-        if robot.params_inflight or not robot.param_client.service_is_ready():
-            return
         request = SetParameters.Request()
-        for name, value in params:
+        for name, value in changes.items():
             value_msg = ParameterValue(
                 type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)
             )
             request.parameters.append(Parameter(name=name, value=value_msg))
+        robot.pending_params = changes
+        self._param_call(robot, SetParameters, "set_parameters", request)
+
+    def _param_call(self, robot: _Robot, srv_type: Any, service: str, request: Any) -> None:
+        """Call one of the server node's parameter services (bounded wait, never blocking).
+
+        Args:
+            robot: The robot.
+            srv_type: GetParameters or SetParameters.
+            service: Service name below the server node.
+            request: The request.
+        """
+        if robot.state != "configuring":
+            robot.state = "configuring"
+            robot.deadline = self._now() + self.server_timeout
+        client = robot.param_clients.get(service)
+        if client is None:
+            name = f"{robot.namespace}/{self.server_node}/{service}"
+            client = robot.param_clients[service] = self.create_client(srv_type, name)
+        if robot.params_inflight or not client.service_is_ready():
+            return  # the tick calls _configure again
         robot.token += 1
         robot.params_inflight = True
-        future = robot.param_client.call_async(request)
-        future.add_done_callback(partial(self._on_params_set, robot, robot.token))
+        future = client.call_async(request)
+        future.add_done_callback(partial(self._on_params, robot, robot.token, service))
 
-    def _on_params_set(self, robot: _Robot, token: int, future: Future) -> None:
-        """Send the goal once the server accepted its tolerances.
+    def _on_params(self, robot: _Robot, token: int, service: str, future: Future) -> None:
+        """Record the server's original tolerances or the applied ones, then continue.
 
         Args:
             robot: The robot.
             token: The send token this call belongs to.
-            future: The SetParameters future.
+            service: ``get_parameters`` or ``set_parameters``.
+            future: The service future.
         """
         if token != robot.token or robot.state != "configuring":
             return
         robot.params_inflight = False
-        results = future.result().results if future.exception() is None else []
-        bad = [r.reason for r in results if not r.successful]
-        if future.exception() is not None or bad:
+        if future.exception() is not None:
+            self._finish(robot, Outcome.REJECTED, msg=f"{service} failed: {future.exception()}")
+            return
+        response = future.result()
+        if service == "get_parameters":
+            names = ("goal_tolerance", "yaw_tolerance")
+            robot.original = {
+                n: v.double_value
+                for n, v in zip(names, response.values, strict=False)
+                if v.type == ParameterType.PARAMETER_DOUBLE
+            }
+            if not robot.original:
+                self._finish(robot, Outcome.REJECTED, msg="server has no tolerance parameters")
+                return
+            self._configure(robot)
+            return
+        bad = [r.reason for r in response.results if not r.successful]
+        if bad:
             self._finish(robot, Outcome.REJECTED, msg=f"server refused tolerances: {bad}")
             return
+        robot.applied.update(robot.pending_params)
         self._send(robot)
 
     def _send(self, robot: _Robot) -> None:

@@ -62,6 +62,7 @@ def test_write_is_atomic_and_round_trips(tmp_path: Path, monkeypatch: pytest.Mon
     write_report(report, path)
     assert calls and calls[0][1] == str(path) and Path(calls[0][0]).parent == path.parent
     assert load_report(path) == report
+    assert report.totals["mission"]["goals"] == 3 and report.totals["rosbot"]["succeeded"] == 0
     before = path.read_bytes()
 
     def boom(src: str, dst: str) -> None:

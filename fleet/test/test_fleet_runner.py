@@ -143,7 +143,9 @@ def test_sequential_per_robot_parallel_across_robots(ros_context: Context, tmp_p
             assert b.start >= a.end
     r1, r2 = saved.robot_goals("r1"), saved.robot_goals("r2")
     assert r1[0].started_at < r2[0].finished_at and r2[0].started_at < r1[0].finished_at
-    assert servers["r1"].goals[1].goal_tolerance == pytest.approx(0.3)  # per-goal tolerance set
+    # The per-goal tolerance is applied for goal 2 only; goal 3 gets the server's own value back.
+    assert [g.goal_tolerance for g in servers["r1"].goals] == pytest.approx([0.1, 0.3, 0.1])
+    assert [g.goal_tolerance for g in servers["r2"].goals] == pytest.approx([0.1, 0.1, 0.1])
     assert statuses, "no status received"
     names = {s.name for s in statuses[-1].status}
     assert names == {"fleet/r1", "fleet/r2", "fleet/mission"}
