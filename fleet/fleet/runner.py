@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import time
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -32,10 +33,18 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from std_srvs.srv import Trigger
+from unique_identifier_msgs.msg import UUID
 
 from fleet.mission import FailurePolicy
 from fleet.report import OPEN, GoalRecord, Outcome, Report, write_report
 from group_gp2_interfaces.action import NavigateToGoal
+
+#: Seconds a server must have been discoverable before the first goal request: a request sent the
+#: moment discovery completes on our side can be lost while the server side still matches.
+SETTLE_S = 1.0
+#: Seconds to wait for the answer to a goal request before it is sent again (with a new id, after
+#: canceling the old id in case only the answer was lost), and how many extra requests are made.
+REQUEST_TIMEOUT_S, REQUEST_RETRIES = 5.0, 2
 
 #: Failure outcomes to which the failure policy applies.
 _FAILURES = (
@@ -105,6 +114,10 @@ class _Robot:
         params_inflight: A SetParameters call is pending.
         pose: Last feedback pose ``(x, y, yaw)``.
         resync: On resume: cancel whatever goal a dead runner left running before sending.
+        ready_since: Steady time since when the action server has been discoverable.
+        request_uuid: Goal id (hex) of the goal request in flight.
+        request_tries: Goal requests sent for the current goal.
+        request_deadline: Steady deadline for the answer to the goal request in flight.
         resync_client: Client of the server's ``_action/cancel_goal`` service.
         result_client: Client of the server's ``_action/get_result`` service (adoption on resume).
         hold_until: Steady time before which no goal is sent (lets a canceled orphan finish).
@@ -135,6 +148,10 @@ class _Robot:
     params_inflight: bool = False
     pose: tuple[float, float, float] | None = None
     resync: bool = False
+    ready_since: float | None = None
+    request_uuid: str = ""
+    request_tries: int = 0
+    request_deadline: float = 0.0
     resync_client: Any = None
     result_client: Any = None
     hold_until: float = 0.0
@@ -254,6 +271,7 @@ class MissionRunner(Node):
             robot: The robot.
         """
         robot.current, robot.handle, robot.pending_outcome = None, None, None
+        robot.request_tries = 0
         nxt = next((g for g in robot.goals if g.outcome == Outcome.PENDING), None)
         if nxt is None:
             robot.state = "done"
@@ -278,11 +296,15 @@ class MissionRunner(Node):
                 if now < robot.hold_until:
                     continue
                 if robot.client.server_is_ready():
+                    robot.ready_since = robot.ready_since or now
+                    if now - robot.ready_since < SETTLE_S:
+                        continue
                     if robot.resync:
                         self._resync(robot)
                     else:
                         self._configure(robot)
                 elif now > robot.deadline:
+                    robot.ready_since = None
                     self._finish(
                         robot,
                         Outcome.NO_SERVER,
@@ -304,11 +326,14 @@ class MissionRunner(Node):
                     and now - robot.not_ready_since > self.lost_grace
                 )
                 silent = robot.state == "active" and now - robot.last_alive > self.feedback_timeout
-                if robot.state == "sending" and now > robot.deadline and not gone:
-                    # Discoverable but mute: a crashed server stays in the graph until its DDS
-                    # lease expires.
-                    msg = f"no answer to the goal request within {self.server_timeout:.0f} s"
-                    self._lose(robot, msg, outcome=Outcome.NO_SERVER)
+                if robot.state == "sending" and now > robot.request_deadline and not gone:
+                    if robot.request_tries <= REQUEST_RETRIES:
+                        self._retry_request(robot)
+                    else:
+                        # Discoverable but mute: a crashed server stays in the graph until its
+                        # DDS lease expires.
+                        msg = f"no answer to {robot.request_tries} goal requests"
+                        self._lose(robot, msg, outcome=Outcome.NO_SERVER)
                 elif gone or silent:
                     why = "undiscoverable" if gone else "silent"
                     self._lose(robot, f"action server vanished mid-goal ({why})")
@@ -508,11 +533,36 @@ class MissionRunner(Node):
             f"[{robot.name}] sending goal {goal.index + 1}/{len(robot.goals)}: "
             f"({goal.x:.2f}, {goal.y:.2f}, final_heading={goal.final_heading:.2f})"
         )
+        goal_uuid = uuid.uuid4().bytes
+        robot.request_uuid, robot.request_tries = goal_uuid.hex(), robot.request_tries + 1
+        robot.request_deadline = self._now() + min(REQUEST_TIMEOUT_S, self.server_timeout)
         future = robot.client.send_goal_async(
-            msg, feedback_callback=partial(self._on_feedback, robot, robot.token)
+            msg,
+            feedback_callback=partial(self._on_feedback, robot, robot.token),
+            goal_uuid=UUID(uuid=list(goal_uuid)),
         )
         future.add_done_callback(partial(self._on_goal_response, robot, robot.token))
         self._save()
+
+    def _retry_request(self, robot: _Robot) -> None:
+        """Resend an unanswered goal request, one second later and with a new id.
+
+        The old id is canceled first, in case only the answer was lost and the goal runs.
+
+        Args:
+            robot: The robot.
+        """
+        self.get_logger().warn(
+            f"[{robot.name}] no answer to goal request {robot.request_tries}: sending it again"
+        )
+        self._cancel_by_id(robot, robot.request_uuid)
+        robot.token += 1  # a late answer to the old request is ignored
+        now = self._now()
+        robot.state, robot.hold_until, robot.deadline = (
+            "waiting",
+            now + 1.0,
+            now + self.server_timeout,
+        )
 
     def _on_goal_response(self, robot: _Robot, token: int, future: Future) -> None:
         """Handle acceptance or rejection of a sent goal.
@@ -652,22 +702,23 @@ class MissionRunner(Node):
         if robot.handle is not None:
             robot.handle.cancel_goal_async()
         elif robot.state == "adopting":
-            self._cancel_by_id(robot)
+            self._cancel_by_id(robot, robot.current.goal_id)
         robot.state = "canceling"
         self.get_logger().warn(f"[{robot.name}] canceling goal ({outcome.value})")
 
-    def _cancel_by_id(self, robot: _Robot) -> None:
-        """Cancel an adopted goal (no handle of ours) by its id on the server's cancel service.
+    def _cancel_by_id(self, robot: _Robot, goal_id: str) -> None:
+        """Cancel a goal we hold no handle for (adopted, or unanswered) by its id.
 
         Args:
             robot: The robot.
+            goal_id: Goal id in hex.
         """
         if robot.resync_client is None:
             robot.resync_client = self.create_client(
                 CancelGoal, f"{robot.namespace}/navigate_to_goal/_action/cancel_goal"
             )
         request = CancelGoal.Request()
-        request.goal_info.goal_id.uuid = list(bytes.fromhex(robot.current.goal_id))
+        request.goal_info.goal_id.uuid = list(bytes.fromhex(goal_id))
         robot.resync_client.call_async(request)
 
     def _finish(
