@@ -22,6 +22,7 @@ from action_msgs.msg import GoalStatus
 from rclpy.action import ActionClient
 from rclpy.signals import SignalHandlerOptions
 
+from group_gp2.scripts.stop_signal import POLL_SEC, StopSignal
 from group_gp2_interfaces.action import NavigateToGoal
 
 _STATUS = {
@@ -84,6 +85,9 @@ def main() -> int:
         print(f"only NavigateToGoal is supported, not {args.action_type}", file=sys.stderr)
         return 2
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    # Ctrl-C sets a flag polled between callbacks (a KeyboardInterrupt raised inside rclpy's
+    # C++ layer can surface as an unrelated TypeError; see group_gp2.scripts.stop_signal).
+    stop = StopSignal()
     node = rclpy.create_node("ros2cli_send_goal_stand_in")
     client = ActionClient(node, NavigateToGoal, args.action_name)
     goal = NavigateToGoal.Goal()
@@ -112,7 +116,10 @@ def main() -> int:
             return 1
         print(f"Goal accepted with ID: {bytes(handle.goal_id.uuid).hex()}\n", flush=True)
         result_future = handle.get_result_async()
-        rclpy.spin_until_future_complete(node, result_future)
+        while not result_future.done() and not stop.requested:
+            rclpy.spin_once(node, timeout_sec=POLL_SEC)
+        if stop.requested and not result_future.done():
+            raise KeyboardInterrupt
     except KeyboardInterrupt:
         if handle is None:
             return 130

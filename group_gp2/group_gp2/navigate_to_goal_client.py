@@ -10,6 +10,7 @@ is the process exit status (0 after the mission-complete summary, non-zero on an
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -239,19 +240,22 @@ class NavigateToGoalClient(Node):
 
     # ------------------------------------------------------------------ mission
 
-    def wait_for_server(self) -> bool:
+    def wait_for_server(self, should_stop: Callable[[], bool] = lambda: False) -> bool:
         """Wait for the action server with bounded attempts, logging each one.
 
         Called from ``main`` before spinning, never from a callback. Discovery runs in the DDS
         threads, so the waits need no spinning.
 
+        Args:
+            should_stop: Polled between attempts (Ctrl-C); True ends the wait.
+
         Returns:
-            True once the server is available; False when ``server_wait_timeout`` (> 0) passed or
-            the context was shut down.
+            True once the server is available; False when ``server_wait_timeout`` (> 0) passed,
+            ``should_stop()`` became true or the context was shut down.
         """
         limit = float(self.get_parameter("server_wait_timeout").value)
         start = self._steady.now()
-        while self.context.ok():
+        while self.context.ok() and not should_stop():
             self.get_logger().info("Waiting for action server...")
             if self._action_client.wait_for_server(timeout_sec=1.0):
                 return True

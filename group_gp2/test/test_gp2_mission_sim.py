@@ -120,5 +120,5 @@ def test_ctrl_c_on_the_server_stops_the_robot(
         stop_process(server)
         h.close()
     log = (tmp_path / "server.log").read_text()
-    assert "Interrupted: stopping the robot" in log and "Goal aborted" in log
+    assert "Interrupted (SIGINT): stopping the robot" in log and "Goal aborted" in log
     assert math.isfinite(record.result.result.elapsed_time)

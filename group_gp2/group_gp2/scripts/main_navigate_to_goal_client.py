@@ -2,14 +2,12 @@
 
 Exit status: 0 after the mission-complete summary, 1 when a goal was rejected / failed or the server
 vanished, 2 when goals.yaml is incomplete or mistyped, 3 when no server appeared within
-``server_wait_timeout``, 130 after Ctrl-C (the active goal is canceled first).
+``server_wait_timeout``, 130 after Ctrl-C / SIGTERM (the active goal is canceled first).
 """
 
 from __future__ import annotations
 
-import signal
 import sys
-from types import FrameType
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -23,22 +21,10 @@ from group_gp2.navigate_to_goal_client import (
     NavigateToGoalClient,
     params_file_from_args,
 )
+from group_gp2.scripts.stop_signal import POLL_SEC, StopSignal
 
 CANCEL_WAIT_SEC = 2.0
 """How long Ctrl-C waits for the server to acknowledge the cancel of the active goal."""
-
-
-def _raise_keyboard_interrupt(signum: int, frame: FrameType | None) -> None:
-    """Turn SIGTERM into the same clean stop as Ctrl-C.
-
-    Args:
-        signum: The signal number.
-        frame: The interrupted frame.
-
-    Raises:
-        KeyboardInterrupt: Always.
-    """
-    raise KeyboardInterrupt
 
 
 def main(args: list[str] | None = None) -> int:
@@ -52,7 +38,7 @@ def main(args: list[str] | None = None) -> int:
     """
     argv = sys.argv if args is None else args
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    stop = StopSignal()  # a flag polled below; see stop_signal for why not KeyboardInterrupt
     try:
         node = NavigateToGoalClient(goals_file=params_file_from_args(argv))
     except GoalsConfigError:
@@ -62,19 +48,24 @@ def main(args: list[str] | None = None) -> int:
     executor.add_node(node)
     status = EXIT_INTERRUPTED
     try:
-        if not node.wait_for_server():
-            status = EXIT_NO_SERVER
+        if not node.wait_for_server(should_stop=lambda: stop.requested):
+            status = EXIT_INTERRUPTED if stop.requested else EXIT_NO_SERVER
         else:
             node.start()
-            executor.spin_until_future_complete(node.mission_done)
-            status = int(node.mission_done.result()) if node.mission_done.done() else 1
-    except KeyboardInterrupt:
-        node.get_logger().warn("Interrupted: canceling the active goal and exiting.")
-        cancel = node.cancel_active_goal()
-        if cancel is not None and rclpy.ok():
-            executor.spin_until_future_complete(cancel, timeout_sec=CANCEL_WAIT_SEC)
-    except ExternalShutdownException:
-        pass
+            while rclpy.ok() and not stop.requested and not node.mission_done.done():
+                executor.spin_once(timeout_sec=POLL_SEC)
+            if node.mission_done.done():
+                status = int(node.mission_done.result())
+        if stop.requested and not node.mission_done.done():
+            node.get_logger().warn(
+                f"Interrupted ({stop.signal_name}): canceling the active goal and exiting."
+            )
+            cancel = node.cancel_active_goal()
+            if cancel is not None and rclpy.ok():
+                executor.spin_until_future_complete(cancel, timeout_sec=CANCEL_WAIT_SEC)
+            status = EXIT_INTERRUPTED
+    except (KeyboardInterrupt, ExternalShutdownException):
+        status = EXIT_INTERRUPTED
     finally:
         executor.remove_node(node)
         node.destroy_node()

@@ -6,36 +6,22 @@ result is given a moment to reach the client, then the node is destroyed.
 
 from __future__ import annotations
 
-import signal
 import sys
 import time
-from types import FrameType
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from group_gp2.navigate_to_goal_server import NavigateToGoalServer
+from group_gp2.scripts.stop_signal import POLL_SEC, StopSignal
 
 SHUTDOWN_FLUSH_SEC = 0.5
 """How long the executor keeps spinning after Ctrl-C so the abort result reaches the client."""
 
 
-def _raise_keyboard_interrupt(signum: int, frame: FrameType | None) -> None:
-    """Turn SIGTERM into the same clean stop as Ctrl-C.
-
-    Args:
-        signum: The signal number.
-        frame: The interrupted frame.
-
-    Raises:
-        KeyboardInterrupt: Always.
-    """
-    raise KeyboardInterrupt
-
-
 def main(args: list[str] | None = None) -> int:
-    """Run the NavigateToGoal server until Ctrl-C.
+    """Run the NavigateToGoal server until Ctrl-C / SIGTERM.
 
     Args:
         args: Command-line arguments (defaults to ``sys.argv``).
@@ -43,10 +29,10 @@ def main(args: list[str] | None = None) -> int:
     Returns:
         The process exit status: 0 after a clean stop, 1 when the parameters are invalid.
     """
-    # rclpy's own SIGINT handler would shut the context down before we could publish the final
-    # zero command, so Ctrl-C is handled here as a KeyboardInterrupt instead.
+    # rclpy's own SIGINT handler would shut the context down before the final zero command could
+    # be published, so the signals only set a flag that the spin loop below polls.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    stop = StopSignal()
     try:
         node = NavigateToGoalServer()
     except ValueError:
@@ -55,15 +41,18 @@ def main(args: list[str] | None = None) -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        executor.spin()
-    except KeyboardInterrupt:
-        node.get_logger().warn("Interrupted: stopping the robot and shutting down.")
-        if node.abort_active_goal("server interrupted (Ctrl-C / SIGTERM)"):
-            deadline = time.monotonic() + SHUTDOWN_FLUSH_SEC
-            while time.monotonic() < deadline and rclpy.ok():
-                executor.spin_once(timeout_sec=0.05)
-    except ExternalShutdownException:
-        pass
+        while rclpy.ok() and not stop.requested:
+            executor.spin_once(timeout_sec=POLL_SEC)
+        if stop.requested:
+            node.get_logger().warn(
+                f"Interrupted ({stop.signal_name}): stopping the robot and shutting down."
+            )
+            if node.abort_active_goal(f"server interrupted ({stop.signal_name})"):
+                deadline = time.monotonic() + SHUTDOWN_FLUSH_SEC
+                while time.monotonic() < deadline and rclpy.ok():
+                    executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        node.abort_active_goal("server interrupted")
     finally:
         node.publish_stop()
         executor.remove_node(node)
