@@ -209,12 +209,13 @@ def test_cancel_all_with_the_cli_stops_every_robot(
         tmp_path: Per-test folder.
     """
     robots = [_robot("robot1", 0.0, 0.5), _robot("robot2", 0.0, -0.5)]
-    goals = {n["name"]: [_goal((6.0, n["start"]["y"], 0.0)), _goal(A)] for n in robots}
+    # 8 m at 2x real time: about 8 s of wall time for the CLI to start and cancel mid-goal.
+    goals = {n["name"]: [_goal((8.0, n["start"]["y"], 0.0)), _goal(A)] for n in robots}
     mission = write_mission(tmp_path / "cancelall.yaml", robots, goals)
     watch = Watch(ros_context, [r["namespace"] for r in robots])
     log = tmp_path / "fleet.log"
     try:
-        proc = fleet(_run_args(mission, tmp_path / "out", 5.0), ros_env, log)
+        proc = fleet(_run_args(mission, tmp_path / "out", 2.0), ros_env, log)
         moving = lambda: all(t and t[-1].v > 0.3 for t in watch.truth.values())  # noqa: E731
         assert wait_for(moving, 60, proc), _log(log)
         cancel = fleet(["cancel", "--all"], ros_env, tmp_path / "cancel.log")
