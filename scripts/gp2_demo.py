@@ -53,8 +53,8 @@ def _print_summary(report: dict, record: mission.MissionRecord) -> None:
     )
     print(
         "(errors are m / rad; 'gt' = against the sim's ground truth, 'odom' = against "
-        "odometry/filtered, which is all the controller sees: with the noisy gyro the estimate "
-        "drifts, so ground-truth errors grow along the mission)"
+        "odometry/filtered, which is all the controller sees; the gap between the two is the "
+        "error of the robot's own estimate)"
     )
 
 

@@ -1,8 +1,8 @@
 """End to end on the headless Drake sim: sim, server and client as real processes.
 
-The sim runs at 5x real time with a noise-free IMU, so odometry equals ground truth up to the
-model and the final ground-truth errors can be held to the server's tolerances (with the default
-noisy gyro the estimate drifts by design; ``make demo`` shows that drift).
+The sim runs at 5x real time with its default IMU (gyro bias and noise on, heading held by the
+IMU's absolute yaw as on the real robot's EKF), so the final ground-truth errors are held to the
+server's tolerances through the robot's own estimate.
 """
 
 import importlib.util
@@ -51,9 +51,7 @@ def test_three_goal_mission_on_the_sim(ros_env: dict[str, str], tmp_path: Path) 
         tmp_path: Per-test directory.
     """
     mission = _mission_module()
-    record = mission.run_mission(
-        ros_env, tmp_path, real_time_factor=5.0, timeout=150.0, sim_args=("imu_noise:=false",)
-    )
+    record = mission.run_mission(ros_env, tmp_path, real_time_factor=5.0, timeout=150.0)
     assert record.client_rc == 0, record.client_log + record.server_log
     report = mission.analyse(record)
     assert [g["status"] for g in report["goals"]] == ["SUCCEEDED"] * 3

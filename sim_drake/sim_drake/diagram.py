@@ -84,11 +84,13 @@ def build_fleet_diagram(start_poses: np.ndarray, config: SimConfig) -> Diagram:
             config.imu,
             config.gyro_weight,
             config.controller.update_period,
+            odom_start[:, 2] - start_poses[:, 2],
         ),
     )
     builder.Connect(controller.GetOutputPort("wheel_speed_command"), plant.get_input_port())
     builder.Connect(plant.GetOutputPort("wheel_speeds"), odometry.GetInputPort("wheel_speeds"))
     builder.Connect(plant.GetOutputPort("velocity"), odometry.GetInputPort("true_velocity"))
+    builder.Connect(plant.GetOutputPort("pose"), odometry.GetInputPort("true_pose"))
     builder.ExportInput(controller.get_input_port(), "command")
     builder.ExportOutput(plant.GetOutputPort("pose"), "ground_truth_pose")
     builder.ExportOutput(plant.GetOutputPort("velocity"), "ground_truth_velocity")

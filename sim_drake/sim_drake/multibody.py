@@ -279,10 +279,12 @@ def build_multibody_fleet(
             config.imu,
             config.gyro_weight,
             config.controller.update_period,
+            odom_start[:, 2] - start_poses[:, 2],
         ),
     )
     builder.Connect(truth.GetOutputPort("wheel_speeds"), odometry.GetInputPort("wheel_speeds"))
     builder.Connect(truth.GetOutputPort("velocity"), odometry.GetInputPort("true_velocity"))
+    builder.Connect(truth.GetOutputPort("pose"), odometry.GetInputPort("true_pose"))
     builder.ExportInput(controller.get_input_port(), "command")
     builder.ExportOutput(truth.GetOutputPort("pose"), "ground_truth_pose")
     builder.ExportOutput(truth.GetOutputPort("velocity"), "ground_truth_velocity")

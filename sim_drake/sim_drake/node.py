@@ -102,6 +102,9 @@ def _sim_config(p: dict[str, object]) -> SimConfig:
     ratio = p["clock_rate"] / p["odom_rate"]
     if abs(ratio - round(ratio)) > 1e-9:
         raise ValueError("clock_rate must be an integer multiple of odom_rate")
+    if not p["imu_yaw_time_constant"] >= 0.0:
+        value = p["imu_yaw_time_constant"]
+        raise ValueError(f"imu_yaw_time_constant must be >= 0 (0 = no IMU yaw), not {value!r}")
     if not 0.0 <= p["gyro_weight"] <= 1.0:
         raise ValueError(f"gyro_weight must be in [0, 1], not {p['gyro_weight']!r}")
     return SimConfig(
@@ -111,6 +114,7 @@ def _sim_config(p: dict[str, object]) -> SimConfig:
             gyro_noise_stddev=p["gyro_noise_stddev"],
             gyro_bias=p["gyro_bias"],
             enabled_noise=p["imu_noise"],
+            yaw_time_constant=p["imu_yaw_time_constant"],
             seed=p["seed"],
         ),
         gyro_weight=p["gyro_weight"],
@@ -191,6 +195,7 @@ class DrakeSimNode(Node):
             "gyro_noise_stddev": ImuParams.gyro_noise_stddev,
             "gyro_bias": ImuParams.gyro_bias,
             "gyro_weight": 1.0,
+            "imu_yaw_time_constant": ImuParams.yaw_time_constant,
             "cmd_vel_timeout": DiffDriveParams.cmd_vel_timeout,
             "time_step": SimConfig.time_step,
             "clock_rate": 100.0,

@@ -82,16 +82,20 @@ class DiffDriveParams:
 
 @dataclass(frozen=True)
 class ImuParams:
-    """Gyro model of the ROSbot IMU used by the odometry estimate.
+    """IMU model of the ROSbot used by the odometry estimate.
 
     Attributes:
         gyro_noise_stddev: White-noise standard deviation of one yaw-rate sample in rad/s.
         gyro_bias: Constant yaw-rate bias in rad/s.
         enabled_noise: When False, the gyro reads the true yaw rate (no noise, no bias).
         seed: Seed of the noise generator (runs with the same seed are identical).
+        yaw_time_constant: Time constant in s with which the fused yaw follows the IMU's absolute
+            yaw (Gazebo's IMU reports the true orientation; its noise acts on the rates); 0 turns
+            the correction off, and the estimate's yaw then drifts by the integrated gyro bias.
     """
 
     gyro_noise_stddev: float = 5.24e-3
     gyro_bias: float = 2e-3
     enabled_noise: bool = True
     seed: int = 0
+    yaw_time_constant: float = 0.2

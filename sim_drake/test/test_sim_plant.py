@@ -201,12 +201,42 @@ def test_noise_is_reproducible_by_seed_and_can_be_switched_off() -> None:
     assert np.allclose(odom[:3], truth, atol=2e-3)
 
 
-def test_gyro_bias_makes_the_estimate_drift_at_the_bias_rate() -> None:
-    """With noise on, a robot at rest sees its estimated yaw drift by bias × time."""
-    fleet = Fleet([(0.0, 0.0, 0.0)], SimConfig(imu=ImuParams(gyro_bias=2e-3, seed=1)))
+def test_gyro_alone_drifts_at_the_bias_rate() -> None:
+    """Without the IMU yaw correction, a robot at rest sees its yaw drift by bias × time."""
+    imu = ImuParams(gyro_bias=2e-3, seed=1, yaw_time_constant=0.0)
+    fleet = Fleet([(0.0, 0.0, 0.0)], SimConfig(imu=imu))
     fleet.drive(0.0, 0.0, 10.0)
     assert fleet.output("odometry", 5)[0, 2] == pytest.approx(0.02, abs=0.005)
     assert fleet.output("ground_truth_pose", 3)[0, 2] == 0.0
+
+
+def test_imu_yaw_holds_the_noisy_estimate_to_the_truth() -> None:
+    """With the default noisy gyro, the IMU yaw keeps heading and position on the ground truth.
+
+    A minute of driving and turning: gyro integration alone would be ~0.12 rad off by now.
+    """
+    fleet = Fleet([(1.0, -2.0, 0.5)], SimConfig(imu=ImuParams(seed=3)))
+    for v, w in [(0.5, 0.0), (0.3, 0.8), (0.0, -1.0), (0.5, 0.2)] * 3:
+        fleet.drive(v, w, 5.0)
+    # Compare at rest: while moving, the 4 ms plant and the 10 ms estimator sample apart.
+    fleet.drive(0.0, 0.0, 1.0)
+    truth, odom = fleet.output("ground_truth_pose", 3)[0], fleet.output("odometry", 5)[0]
+    yaw_error = math.atan2(math.sin(odom[2] - truth[2]), math.cos(odom[2] - truth[2]))
+    assert abs(yaw_error) < 3e-3
+    assert math.hypot(odom[0] - truth[0], odom[1] - truth[1]) < 0.02
+
+
+def test_imu_yaw_is_expressed_in_each_robots_odom_frame() -> None:
+    """An odom frame that starts at (0, 0, 0) sees the IMU yaw relative to the start heading."""
+    config = SimConfig(imu=ImuParams(seed=2), odom_in_world_frame=False)
+    fleet = Fleet([(3.0, 1.0, 1.2), (0.0, 0.0, -2.5)], config)
+    fleet.drive(0.2, 0.6, 4.0)
+    fleet.drive(0.0, 0.0, 1.0)
+    truth, odom = fleet.output("ground_truth_pose", 3), fleet.output("odometry", 5)
+    for robot, start_yaw in enumerate((1.2, -2.5)):
+        relative = truth[robot, 2] - start_yaw
+        error = math.atan2(math.sin(odom[robot, 2] - relative), math.cos(odom[robot, 2] - relative))
+        assert abs(error) < 3e-3
 
 
 def test_controller_pure_functions() -> None:
