@@ -24,12 +24,10 @@ A = (R, 0.0, 0.0)
 B = (-R / 2, R * math.sqrt(3) / 2, 2 * math.pi / 3)
 C = (-R / 2, -R * math.sqrt(3) / 2, -2 * math.pi / 3)
 GOAL_TOL, YAW_TOL = 0.10, 0.05  # the GP2 server defaults
-# Success is decided on the EKF odometry. With the sim's gyro noise and bias on, the EKF drifts
-# from ground truth (measured 0.18 m after ~8 m of driving), so the ground-truth checks run with
-# imu_noise:=false, where the estimate follows the (noise-free) wheel odometry; the slack covers
-# the last 50 ms control period and the sample timing.
+# Success is decided on the EKF odometry; the sim runs with its default noisy IMU (its estimate
+# holds the heading to the IMU's absolute yaw, as the ROSbot EKF does). The slack covers the last
+# 50 ms control period, the sample timing and the estimate's few-mm error.
 TRUTH_SLACK_M, TRUTH_SLACK_RAD = 0.02, 0.02
-NO_NOISE = ["--sim-param", "imu_noise:=false"]
 
 
 def _goal(p: tuple[float, float, float]) -> dict:
@@ -117,7 +115,7 @@ def test_three_robot_mission_reaches_every_goal_in_order_and_in_parallel(
     watch = Watch(ros_context, [r["namespace"] for r in robots])
     log = tmp_path / "fleet.log"
     try:
-        proc = fleet([*_run_args(mission, tmp_path / "out", 5.0), *NO_NOISE], ros_env, log)
+        proc = fleet(_run_args(mission, tmp_path / "out", 5.0), ros_env, log)
         assert proc.wait(150) == 0, _log(log)
     finally:
         watch.close()
@@ -292,7 +290,7 @@ def test_resume_after_killed_runner_on_the_sim(
             str(report_path), "--server-timeout", "40"]  # fmt: skip
     watch = Watch(ros_context, ["/robot1"])
     with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
-        bringup.start_sim(load_mission(mission_file), 2.0, ["imu_noise:=false"])
+        bringup.start_sim(load_mission(mission_file), 2.0)
         bringup.start_servers(["/robot1"])
         try:
             first = fleet(args, ros_env, tmp_path / "first.log")
