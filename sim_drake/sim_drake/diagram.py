@@ -8,7 +8,7 @@
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
 from sim_drake.controller import DiffDriveController
 from sim_drake.odometry import OdometryEstimator
@@ -75,6 +75,32 @@ def build_fleet_diagram(start_poses: np.ndarray, config: SimConfig) -> Diagram:
     plant = builder.AddNamedSystem(
         "rosbots", ReducedRosbotPlant(start_poses, model, config.time_step)
     )
+    builder.Connect(controller.GetOutputPort("wheel_speed_command"), plant.get_input_port())
+    return finish_fleet_diagram(builder, controller, plant, start_poses, config, "rosbot_fleet")
+
+
+def finish_fleet_diagram(
+    builder: DiagramBuilder,
+    controller: DiffDriveController,
+    truth: LeafSystem,
+    start_poses: np.ndarray,
+    config: SimConfig,
+    name: str,
+) -> Diagram:
+    """Add the odometry estimate, export the common ports and build (shared by both models).
+
+    Args:
+        builder: The builder holding the controller and the robot model.
+        controller: The diff_drive_controller emulation.
+        truth: The system whose ``pose``, ``velocity`` and ``wheel_speeds`` outputs are the
+            ground truth (the reduced plant, or the multibody model's truth extractor).
+        start_poses: (x, y, yaw) per robot in the world frame, shape (N, 3).
+        config: Simulation configuration.
+        name: Name of the diagram.
+
+    Returns:
+        The diagram, with the exported ports described in the module docstring.
+    """
     odom_start = start_poses if config.odom_in_world_frame else np.zeros_like(start_poses)
     odometry = builder.AddNamedSystem(
         "odometry",
@@ -87,15 +113,14 @@ def build_fleet_diagram(start_poses: np.ndarray, config: SimConfig) -> Diagram:
             odom_start[:, 2] - start_poses[:, 2],
         ),
     )
-    builder.Connect(controller.GetOutputPort("wheel_speed_command"), plant.get_input_port())
-    builder.Connect(plant.GetOutputPort("wheel_speeds"), odometry.GetInputPort("wheel_speeds"))
-    builder.Connect(plant.GetOutputPort("velocity"), odometry.GetInputPort("true_velocity"))
-    builder.Connect(plant.GetOutputPort("pose"), odometry.GetInputPort("true_pose"))
+    builder.Connect(truth.GetOutputPort("wheel_speeds"), odometry.GetInputPort("wheel_speeds"))
+    builder.Connect(truth.GetOutputPort("velocity"), odometry.GetInputPort("true_velocity"))
+    builder.Connect(truth.GetOutputPort("pose"), odometry.GetInputPort("true_pose"))
     builder.ExportInput(controller.get_input_port(), "command")
-    builder.ExportOutput(plant.GetOutputPort("pose"), "ground_truth_pose")
-    builder.ExportOutput(plant.GetOutputPort("velocity"), "ground_truth_velocity")
+    builder.ExportOutput(truth.GetOutputPort("pose"), "ground_truth_pose")
+    builder.ExportOutput(truth.GetOutputPort("velocity"), "ground_truth_velocity")
     builder.ExportOutput(odometry.GetOutputPort("estimate"), "odometry")
     builder.ExportOutput(controller.GetOutputPort("body_command"), "body_command")
     diagram = builder.Build()
-    diagram.set_name("rosbot_fleet")
+    diagram.set_name(name)
     return diagram

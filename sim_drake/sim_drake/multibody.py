@@ -37,8 +37,7 @@ from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuil
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from sim_drake.controller import DiffDriveController
-from sim_drake.diagram import SimConfig
-from sim_drake.odometry import OdometryEstimator
+from sim_drake.diagram import SimConfig, finish_fleet_diagram
 from sim_drake.rosbot import RosbotGeometry
 
 # Wheel order inside a robot (= actuator order): front-left, rear-left, front-right, rear-right.
@@ -270,26 +269,6 @@ def build_multibody_fleet(
         plant.get_body_spatial_velocities_output_port(),
         truth.GetInputPort("body_spatial_velocities"),
     )
-    odom_start = start_poses if config.odom_in_world_frame else np.zeros_like(start_poses)
-    odometry = builder.AddNamedSystem(
-        "odometry",
-        OdometryEstimator(
-            odom_start,
-            config.controller,
-            config.imu,
-            config.gyro_weight,
-            config.controller.update_period,
-            odom_start[:, 2] - start_poses[:, 2],
-        ),
+    return finish_fleet_diagram(
+        builder, controller, truth, start_poses, config, "rosbot_fleet_multibody"
     )
-    builder.Connect(truth.GetOutputPort("wheel_speeds"), odometry.GetInputPort("wheel_speeds"))
-    builder.Connect(truth.GetOutputPort("velocity"), odometry.GetInputPort("true_velocity"))
-    builder.Connect(truth.GetOutputPort("pose"), odometry.GetInputPort("true_pose"))
-    builder.ExportInput(controller.get_input_port(), "command")
-    builder.ExportOutput(truth.GetOutputPort("pose"), "ground_truth_pose")
-    builder.ExportOutput(truth.GetOutputPort("velocity"), "ground_truth_velocity")
-    builder.ExportOutput(odometry.GetOutputPort("estimate"), "odometry")
-    builder.ExportOutput(controller.GetOutputPort("body_command"), "body_command")
-    diagram = builder.Build()
-    diagram.set_name("rosbot_fleet_multibody")
-    return diagram
