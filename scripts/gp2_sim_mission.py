@@ -117,18 +117,20 @@ class MissionRecord:
     server_log: str = ""
 
 
-def _yaw(q: Any) -> float:
-    """Yaw of a geometry_msgs quaternion with scipy (same convention as the server).
+def _pose_sample(msg: Any) -> tuple[float, float, float, float]:
+    """Turn an Odometry message into a (stamp, x, y, yaw) sample.
 
     Args:
-        q: The quaternion message.
+        msg: nav_msgs/Odometry.
 
     Returns:
-        Yaw (rad).
+        Stamp (s), x and y (m) and yaw (rad, the server's scipy conversion).
     """
-    from scipy.spatial.transform import Rotation
+    from group_gp2.controller import yaw_from_quaternion
 
-    return float(Rotation.from_quat([q.x, q.y, q.z, q.w]).as_euler("xyz")[2])
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return t, p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)
 
 
 class _Recorder:
@@ -186,9 +188,7 @@ class _Recorder:
         Args:
             msg: Odometry.
         """
-        p = msg.pose.pose.position
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.record.ground_truth.append((t, p.x, p.y, _yaw(msg.pose.pose.orientation)))
+        self.record.ground_truth.append(_pose_sample(msg))
 
     def _on_odom(self, msg: Any) -> None:
         """Record odometry.
@@ -196,9 +196,7 @@ class _Recorder:
         Args:
             msg: Odometry.
         """
-        p = msg.pose.pose.position
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.record.odometry.append((t, p.x, p.y, _yaw(msg.pose.pose.orientation)))
+        self.record.odometry.append(_pose_sample(msg))
 
     def _on_cmd(self, msg: Any) -> None:
         """Record a command stamp.
