@@ -177,17 +177,21 @@ class Watch(Node):
 
         return record
 
-    def truth_at(self, ns: str, wall: float) -> Truth:
-        """The last ground-truth sample that arrived before ``wall``.
+    def truth_at(self, ns: str, sim_time: float) -> Truth:
+        """The last ground-truth sample stamped at or before ``sim_time``.
+
+        Chosen by the sample's sim stamp, not by its arrival: on a loaded machine this node's
+        spin thread can receive samples half a second of sim time late, and a sample picked by
+        arrival then shows the robot before it had finished turning.
 
         Args:
             ns: Namespace.
-            wall: Wall time.
+            sim_time: Sim time (s), e.g. a report's ``finished_ros``.
 
         Returns:
             The sample.
         """
-        before = [s for s in self.truth[ns] if s.wall <= wall]
+        before = [s for s in self.truth[ns] if s.t <= sim_time]
         return before[-1] if before else self.truth[ns][0]
 
     def close(self) -> None:

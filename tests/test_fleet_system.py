@@ -128,7 +128,7 @@ def test_three_robot_mission_reaches_every_goal_in_order_and_in_parallel(
             assert a.finished_at <= b.started_at, "goal k+1 sent before result k"
         for g in recs:
             assert g.success and g.total_distance > 0 and g.elapsed_time > 0
-            truth = watch.truth_at(robot["namespace"], g.finished_at)
+            truth = watch.truth_at(robot["namespace"], g.finished_ros)
             err = math.hypot(truth.x - g.x, truth.y - g.y)
             yaw_err = abs(math.remainder(truth.yaw - g.final_heading, 2 * math.pi))
             assert err <= GOAL_TOL + TRUTH_SLACK_M, (robot["name"], g.index, err)
@@ -320,7 +320,7 @@ def test_resume_after_killed_runner_on_the_sim(
     assert [g.attempts for g in report.goals] == [1, 1, 1]  # nothing sent twice
     assert "adopting goal 2" in _log(tmp_path / "second.log")
     for g in report.goals:
-        truth = watch.truth_at("/robot1", g.finished_at)
+        truth = watch.truth_at("/robot1", g.finished_ros)
         assert math.hypot(truth.x - g.x, truth.y - g.y) <= GOAL_TOL + TRUTH_SLACK_M
 
 
