@@ -69,13 +69,9 @@ def _run_args(mission: Path, out: Path, rtf: float, timeout: float = 120.0) -> l
     Returns:
         The argument list.
     """
-    # The GP2 server aborts a goal when odometry is older than odom_timeout (1.0 s of sim time,
-    # only 0.2 s of wall time at 5x): on this shared machine a scheduling hiccup did that. Give it
-    # the same wall-clock budget as at 2x real time.
-    odom_timeout = max(1.0, 0.5 * rtf)
     return [
         "run", str(mission), "--out", str(out), "--rtf", str(rtf), "--timeout", str(timeout),
-        "--no-view", "--server-timeout", "40", "--server-param", f"odom_timeout={odom_timeout}",
+        "--no-view", "--server-timeout", "40",
     ]  # fmt: skip
 
 

@@ -58,8 +58,9 @@ TIMING_PARAMETERS: dict[str, tuple[float, str]] = {
     ),
     "odom_timeout": (
         1.0,
-        "Seconds without odometry during a goal after which the robot is stopped and the goal "
-        "aborted.",
+        "Seconds without odometry during a goal after which the goal is aborted (with a stop); "
+        "under sim time the odometry must be this old on both the node clock and the wall "
+        "clock, and the robot holds still while it is old on the node clock only.",
     ),
     "feedback_rate": (2.0, "Feedback rate (Hz) on the node clock; must be within [1, 5]."),
 }
@@ -428,11 +429,25 @@ class NavigateToGoalServer(Node):
             self._wait_for_odometry(run)
             return
         if age > self._params["odom_timeout"]:
-            self._finish(
-                run,
-                "abort",
-                f"odometry on '{self._odom_sub.topic_name}' is stale ({age:.2f} s old > "
-                f"odom_timeout={self._params['odom_timeout']} s)",
+            # Old on the node clock. Under a simulator faster than real time a starved process
+            # sees that after a short stall (the /clock backlog is read before the odometry
+            # backlog), so abort only when the odometry is old on the wall clock as well, and
+            # hold still meanwhile rather than drive on an old pose.
+            wall_age = time.monotonic() - (self._odom_wall or 0.0)
+            if wall_age > self._params["odom_timeout"]:
+                self._finish(
+                    run,
+                    "abort",
+                    f"odometry on '{self._odom_sub.topic_name}' is stale ({age:.2f} s old on "
+                    f"the node clock, {wall_age:.2f} s of wall time > "
+                    f"odom_timeout={self._params['odom_timeout']} s)",
+                )
+                return
+            self._publish_cmd(0.0, 0.0)
+            self.get_logger().warn(
+                f"Odometry is {age:.2f} s old on the node clock but {wall_age:.2f} s of wall "
+                "time: holding still until it catches up.",
+                throttle_duration_sec=LOG_THROTTLE,
             )
             return
 

@@ -9,7 +9,7 @@ import time
 
 import pytest
 from action_msgs.msg import GoalStatus
-from gp2_test_utils import ServerHarness, is_zero, rate_stats, stamp_sec
+from gp2_test_utils import ServerHarness, is_zero, make_odometry, rate_stats, stamp_sec
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
@@ -361,6 +361,68 @@ def test_frozen_sim_clock_still_stops_and_cancels(ros_context: Context) -> None:
         assert h.spin_until(lambda: record.result is not None, 5.0)
         assert record.result.status == GoalStatus.STATUS_ABORTED
         assert time.monotonic() - died < 3.0
+        h.spin_for(0.2)
+        assert is_zero(h.cmds[-1][1])
+    finally:
+        h.close()
+
+
+def test_sim_clock_ahead_of_odometry_holds_still_instead_of_aborting(
+    ros_context: Context,
+) -> None:
+    """Under a clock 10x faster than real time, sparse odometry is a hold, not an abort.
+
+    Odometry every 0.2 s of wall time is 2 s of sim time apart, older than odom_timeout on the
+    node clock but not on the wall clock (what a starved process sees under a fast simulator):
+    the goal holds still between samples and still succeeds. Odometry that stops for good
+    aborts it within about odom_timeout of wall time.
+
+    Args:
+        ros_context: The test's rclpy context.
+    """
+    from rosgraph_msgs.msg import Clock
+
+    h = ServerHarness(ros_context, overrides={"use_sim_time": True})
+    h.pose = None  # the harness's own 20 Hz odometry stays off; this test publishes its own
+    clock_pub = h.node.create_publisher(Clock, "/clock", 10)
+    sim = {"t": 1.0, "pose": (0.0, 0.0, 0.0), "last_odom": 0.0}
+
+    def tick_clock() -> None:
+        """Advance sim time by 0.1 s every 10 ms of wall time (10x real time)."""
+        sim["t"] += 0.1
+        msg = Clock()
+        msg.clock.sec = int(sim["t"])
+        msg.clock.nanosec = int((sim["t"] % 1.0) * 1e9)
+        clock_pub.publish(msg)
+
+    def sparse_odometry() -> None:
+        """Publish the pose every 0.2 s of wall time, while there is one."""
+        if sim["pose"] is not None:
+            h.odom_pub.publish(make_odometry(*sim["pose"]))
+            sim["last_odom"] = time.monotonic()
+
+    h.node.create_timer(0.01, tick_clock)
+    h.node.create_timer(0.2, sparse_odometry)
+    try:
+        h.wait_ready()
+        record = h.send_goal(2.0, 0.0, 0.0)
+        assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+        started = time.monotonic()
+        h.spin_for(2.0)
+        assert record.result is None, "sparse odometry on a fast clock must not abort the goal"
+        during = [c for (t, c) in h.cmds if t >= started]
+        assert any(not is_zero(c) for c in during), "it drives on fresh odometry"
+        assert any(is_zero(c) for c in during), "it holds still while odometry is old"
+        sim["pose"] = (1.95, 0.0, 0.0)
+        assert h.spin_until(lambda: record.result is not None, 5.0)
+        assert record.result.status == GoalStatus.STATUS_SUCCEEDED
+        record = h.send_goal(5.0, 0.0, 0.0)
+        assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+        h.spin_for(0.5)
+        sim["pose"] = None
+        assert h.spin_until(lambda: record.result is not None, 5.0)
+        assert record.result.status == GoalStatus.STATUS_ABORTED
+        assert 0.9 <= time.monotonic() - sim["last_odom"] <= 3.0
         h.spin_for(0.2)
         assert is_zero(h.cmds[-1][1])
     finally:
