@@ -162,6 +162,8 @@ class DrakeSimNode(Node):
         self._commands = np.zeros((n, 3))
         self._commands[:, 2] = np.nan  # no command received yet
         self._commands_dirty = True
+        self._cmd_vel_timeout = p["cmd_vel_timeout"]
+        self._stale_on_arrival = 0  # commands already older than cmd_vel_timeout when received
         self._tick = 0
         self._publish_tf = p["publish_tf"] and TFMessage is not None
         if p["publish_tf"] and TFMessage is None:
@@ -221,6 +223,10 @@ class DrakeSimNode(Node):
     def _make_interfaces(self) -> None:
         """Create the /clock, per-robot and report publishers and the cmd_vel subscriptions."""
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        # Only a robot's newest command matters (diff_drive_controller keeps just the latest).
+        # A deeper queue made a backlogged sim, which takes one callback per step, apply commands
+        # from its queue that were already older than cmd_vel_timeout: robots stood still.
+        latest = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
         # Reliable keep-last-1 is compatible with both best-effort (rclpy/rclcpp TimeSource) and
         # reliable subscribers.
         self._clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=1))
@@ -234,7 +240,7 @@ class DrakeSimNode(Node):
         for index, robot in enumerate(self._robots.robots):
             ns = robot.namespace
             self.create_subscription(
-                TwistStamped, f"{ns}/cmd_vel", self._cmd_vel_callback(index), reliable
+                TwistStamped, f"{ns}/cmd_vel", self._cmd_vel_callback(index), latest
             )
             self._odom_pubs.append(
                 self.create_publisher(Odometry, f"{ns}/odometry/filtered", reliable)
@@ -274,14 +280,21 @@ class DrakeSimNode(Node):
             """
             stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             now = self._sim_context.get_time()
-            self._commands[index] = (
-                msg.twist.linear.x,
-                msg.twist.angular.z,
-                resolve_stamp(stamp, now),
-            )
+            stamp = resolve_stamp(stamp, now)
+            if now - stamp > self._cmd_vel_timeout:
+                self._stale_on_arrival += 1
+            self._commands[index] = (msg.twist.linear.x, msg.twist.angular.z, stamp)
             self._commands_dirty = True
 
         return callback
+
+    @property
+    def commands(self) -> np.ndarray:
+        """The command each robot's controller applies next: rows of (v, w, stamp in s).
+
+        A copy; the stamp is NaN before the robot's first command.
+        """
+        return self._commands.copy()
 
     @property
     def sim_time_ns(self) -> int:
@@ -346,6 +359,13 @@ class DrakeSimNode(Node):
             f"sim time {self.sim_time_ns * 1e-9:.2f} s, achieved real-time factor "
             f"{achieved:.2f} (target {target})"
         )
+        if self._stale_on_arrival:
+            self.get_logger().warn(
+                f"{self._stale_on_arrival} cmd_vel message(s) arrived older than "
+                f"cmd_vel_timeout={self._cmd_vel_timeout:g} s and were ignored (is the "
+                "publisher's clock behind /clock?)"
+            )
+            self._stale_on_arrival = 0
 
     def spin(self, executor: SingleThreadedExecutor) -> None:
         """Run the paced simulation loop until the context shuts down.

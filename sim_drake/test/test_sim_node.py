@@ -78,7 +78,7 @@ def test_old_commands_ignored_acceleration_limited_and_stale_commands_brake(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
     """Commands 1 s old do nothing; 0 → 0.5 m/s takes ≈ 0.5 s; silence brakes to 0 in 0.5 s."""
-    with running_sim(ros_env, tmp_path / "sim.log", FAST):
+    with running_sim(ros_env, tmp_path / "sim.log", {**FAST, "report_period": 0.2}):
         probe = Probe(ros_context, [""])
         try:
             probe.wait_ready()
@@ -98,6 +98,47 @@ def test_old_commands_ignored_acceleration_limited_and_stale_commands_brake(
     assert at(samples, last + 0.45).v > 0.45  # the last command is still fresh
     assert at(samples, last + 0.8).v < 0.45  # ignored after the 0.5 s timeout: braking
     assert abs(at(samples, last + 1.2).v) < 0.01  # stopped within 0.5 s of the timeout
+    assert "arrived older than cmd_vel_timeout=0.5 s" in (tmp_path / "sim.log").read_text()
+
+
+def test_a_backlogged_sim_applies_the_newest_command(ros_context: Context) -> None:
+    """Ten commands queued while the sim is busy: its one next callback takes the newest.
+
+    The sim runs in this process and is not spun while the burst is delivered, as when it is
+    behind schedule and takes one callback per step.
+
+    Args:
+        ros_context: The test's rclpy context.
+    """
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.qos import ReliabilityPolicy
+
+    from sim_drake.node import DrakeSimNode
+
+    sim = DrakeSimNode(context=ros_context)
+    sender = Node("burst_sender", context=ros_context)
+    pub = sender.create_publisher(
+        TwistStamped, "/cmd_vel", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    )
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sim)
+    try:
+        deadline = time.monotonic() + 10.0
+        while pub.get_subscription_count() < 1:
+            assert time.monotonic() < deadline, "the sim's cmd_vel subscription never matched"
+            time.sleep(0.05)
+        for k in range(1, 11):
+            msg = TwistStamped()
+            msg.twist.linear.x = 0.05 * k
+            pub.publish(msg)
+        time.sleep(0.5)  # DDS delivers into the reader's queue without any spinning
+        executor.spin_once(timeout_sec=2.0)
+        v, _, stamp = sim.commands[0]
+    finally:
+        executor.shutdown()
+        sender.destroy_node()
+        sim.destroy_node()
+    assert v == pytest.approx(0.5) and math.isfinite(stamp)
 
 
 def test_several_robots_are_independent_in_their_namespaces(
