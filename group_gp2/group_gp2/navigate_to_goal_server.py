@@ -444,6 +444,9 @@ class NavigateToGoalServer(Node):
                 )
                 return
             self._publish_cmd(0.0, 0.0)
+            x, y, _ = self._pose
+            # Feedback goes on (the last pose is still the best known), so clients see progress.
+            self._maybe_publish_feedback(run, math.hypot(run.goal_x - x, run.goal_y - y))
             self.get_logger().warn(
                 f"Odometry is {age:.2f} s old on the node clock but {wall_age:.2f} s of wall "
                 "time: holding still until it catches up.",

@@ -374,8 +374,8 @@ def test_sim_clock_ahead_of_odometry_holds_still_instead_of_aborting(
 
     Odometry every 0.2 s of wall time is 2 s of sim time apart, older than odom_timeout on the
     node clock but not on the wall clock (what a starved process sees under a fast simulator):
-    the goal holds still between samples and still succeeds. Odometry that stops for good
-    aborts it within about odom_timeout of wall time.
+    the goal holds still between samples, keeps its feedback going and still succeeds. Odometry
+    that stops for good aborts it within about odom_timeout of wall time.
 
     Args:
         ros_context: The test's rclpy context.
@@ -407,9 +407,22 @@ def test_sim_clock_ahead_of_odometry_holds_still_instead_of_aborting(
         h.wait_ready()
         record = h.send_goal(2.0, 0.0, 0.0)
         assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
-        started = time.monotonic()
-        h.spin_for(2.0)
+        assert h.spin_until(lambda: len(record.feedback) >= 1, 5.0)
+        started, arrivals = time.monotonic(), [sim["t"]]
+
+        def note_feedback() -> bool:
+            """Note the sim time at which each new feedback message arrived.
+
+            Returns:
+                False, so the spin runs its full time.
+            """
+            arrivals.extend([sim["t"]] * (len(record.feedback) - len(arrivals)))
+            return False
+
+        h.spin_until(note_feedback, 2.0)
         assert record.result is None, "sparse odometry on a fast clock must not abort the goal"
+        gap = max(b - a for a, b in zip(arrivals, arrivals[1:], strict=False))
+        assert gap <= 0.8, f"feedback paused {gap:.1f} s of sim time while holding (2 Hz due)"
         during = [c for (t, c) in h.cmds if t >= started]
         assert any(not is_zero(c) for c in during), "it drives on fresh odometry"
         assert any(is_zero(c) for c in during), "it holds still while odometry is old"
