@@ -146,6 +146,30 @@ def _run_client(
     return start_process(python_module_cmd(CLIENT_MODULE, *ros_args), env, log)
 
 
+def _mission_against(
+    ros_context: Context, ros_env: dict[str, str], log: Path, mode: str
+) -> tuple[int, str, int]:
+    """Run the client with GOALS_FILE against a scripted server until the client exits.
+
+    Args:
+        ros_context: The test's rclpy context (the server's).
+        ros_env: Environment for the client process on the test's domain.
+        log: Where the client's output goes.
+        mode: The scripted server's behaviour.
+
+    Returns:
+        The client's exit status, its log and how many goals the server received.
+    """
+    server = ScriptedServer(ros_context, mode)
+    proc = _run_client(ros_env, log, GOALS_FILE)
+    try:
+        server.spin_while(lambda: proc.poll() is None, 30.0)
+    finally:
+        code = stop_process(proc)
+        server.close()
+    return code, log.read_text(), len(server.goals)
+
+
 def test_sequential_mission_waits_for_the_server(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
@@ -196,17 +220,11 @@ def test_failed_goal_aborts_the_mission(
         ros_env: Environment for subprocesses on the test's domain.
         tmp_path: Per-test directory.
     """
-    server = ScriptedServer(ros_context, "abort")
-    log = tmp_path / "client.log"
-    proc = _run_client(ros_env, log, GOALS_FILE)
-    try:
-        server.spin_while(lambda: proc.poll() is None, 30.0)
-    finally:
-        code = stop_process(proc)
-        server.close()
-    text = log.read_text()
+    code, text, goals_sent = _mission_against(
+        ros_context, ros_env, tmp_path / "client.log", "abort"
+    )
     assert code == 1, text
-    assert len(server.goals) == 1
+    assert goals_sent == 1
     assert "[ERROR]" in text and "Goal 1/3 failed (status ABORTED, success=False)" in text
     assert "2 remaining goal(s) not sent" in text
     assert "Mission complete" not in text
@@ -222,17 +240,11 @@ def test_rejected_goal_aborts_the_mission(
         ros_env: Environment for subprocesses on the test's domain.
         tmp_path: Per-test directory.
     """
-    server = ScriptedServer(ros_context, "reject")
-    log = tmp_path / "client.log"
-    proc = _run_client(ros_env, log, GOALS_FILE)
-    try:
-        server.spin_while(lambda: proc.poll() is None, 30.0)
-    finally:
-        code = stop_process(proc)
-        server.close()
-    text = log.read_text()
+    code, text, goals_sent = _mission_against(
+        ros_context, ros_env, tmp_path / "client.log", "reject"
+    )
     assert code == 1, text
-    assert len(server.goals) == 1 and "Goal 1/3 was rejected by the server" in text
+    assert goals_sent == 1 and "Goal 1/3 was rejected by the server" in text
 
 
 def test_server_vanishing_mid_goal_aborts(
