@@ -30,7 +30,6 @@ class Truth:
     """A ground-truth sample.
 
     Attributes:
-        wall: Wall time of arrival.
         t: Sim stamp (s).
         x: x (m).
         y: y (m).
@@ -38,7 +37,6 @@ class Truth:
         v: Planar speed (m/s).
     """
 
-    wall: float
     t: float
     x: float
     y: float
@@ -129,7 +127,7 @@ class Watch(Node):
             t = msg.twist.twist.linear
             stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             p = msg.pose.pose.position
-            self.truth[ns].append(Truth(time.time(), stamp, p.x, p.y, yaw, math.hypot(t.x, t.y)))
+            self.truth[ns].append(Truth(stamp, p.x, p.y, yaw, math.hypot(t.x, t.y)))
 
         return record
 
