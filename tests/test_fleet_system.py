@@ -246,16 +246,26 @@ def test_abort_mission_policy_on_a_timed_out_goal(
     mission = write_mission(
         tmp_path / "abort.yaml", robots, goals, on_failure="abort_mission", timeout=60.0
     )
+    report_path = tmp_path / "report.json"
+    args = ["runner", str(mission), "--use-sim-time", "--no-view", "--report", str(report_path),
+            "--server-timeout", "40"]  # fmt: skip
     watch = Watch(ros_context, [r["namespace"] for r in robots])
-    log = tmp_path / "fleet.log"
-    try:
-        proc = fleet(_run_args(mission, tmp_path / "out", 5.0), ros_env, log)
-        assert proc.wait(90) == 1, _log(log)
-        time.sleep(0.5)
-        assert all(t[-1].v < 0.01 for t in watch.truth.values())
-    finally:
-        watch.close()
-    report = load_report(tmp_path / "out" / "report.json")
+    log = tmp_path / "runner.log"
+    # The mission is over within about a second of wall time, which may be less than the watch
+    # needs to discover the sim on a loaded machine: start the sim first and wait for its data.
+    with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
+        bringup.start_sim(load_mission(mission), 5.0)
+        bringup.start_servers([r["namespace"] for r in robots])
+        try:
+            assert wait_for(lambda: all(watch.truth.values()), 60), "no ground truth from the sim"
+            runner = fleet(args, ros_env, log)
+            assert runner.wait(90) == 1, _log(log)
+            time.sleep(0.5)
+            assert all(t[-1].v < 0.01 for t in watch.truth.values())
+        finally:
+            watch.close()
+            assert not bringup.dead(), bringup.dead()
+    report = load_report(report_path)
     outcomes = {
         r.name: [g.outcome.value for g in report.robot_goals(r.name)] for r in report.robots
     }
