@@ -1,8 +1,8 @@
 """Test support for the fleet system tests: observe ground truth, commands and /clock.
 
-Not a test module. A :class:`Watch` node records, per robot namespace, ``ground_truth/odom`` and
-``cmd_vel`` with the wall time of arrival, while a background thread spins it, so the test's
-main thread can run and poll ``fleet`` subprocesses.
+Not a test module. A :class:`Watch` node records, per robot namespace, ``ground_truth/odom`` (with
+its sim stamp), ``cmd_vel`` (with the wall time of arrival) and the action status, while a
+background thread spins it, so the test's main thread can run and poll ``fleet`` subprocesses.
 """
 
 import math
