@@ -24,6 +24,18 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from sim_drake.rosbot import DiffDriveParams
+
+#: The sim's braking limit (m/s², diff_drive_controller's |dv/dt|) and command timeout (s).
+BRAKE_DECEL = DiffDriveParams().max_linear_acceleration
+CMD_VEL_TIMEOUT = DiffDriveParams().cmd_vel_timeout
+#: Planar speed (m/s) below which a robot counts as at rest.
+REST_SPEED = 0.01
+#: Sim-time slack (s) on a braking bound: the command's delivery into a sim that runs behind its
+#: schedule on a loaded machine (measured up to 0.26 s of wall time at 1x), the 100 Hz controller
+#: update, the wheel servo's 20 ms time constant and the 20 Hz ground-truth sampling.
+BRAKE_SLACK = 1.0
+
 
 @dataclass(frozen=True)
 class Truth:
@@ -198,6 +210,41 @@ class Watch(Node):
         self._thread.join(5)
         self._executor.shutdown()
         self.destroy_node()
+
+
+def rest_time(samples: list[Truth], after: float, hold: float = 0.5) -> float | None:
+    """Sim stamp from which a robot stays at rest, looking only at samples after ``after``.
+
+    Args:
+        samples: Ground-truth samples of one robot in arrival order.
+        after: Sim time (s) from which to look, e.g. the stamp of its zero command.
+        hold: Sim seconds the rest must have lasted up to the newest sample.
+
+    Returns:
+        The stamp of the first sample after ``after`` from which every later sample is slower
+        than :data:`REST_SPEED`, or None when the robot has not been at rest for ``hold``.
+    """
+    later = sorted((s for s in samples if s.t >= after), key=lambda s: s.t)
+    if not later or later[-1].v >= REST_SPEED:
+        return None
+    k = len(later) - 1
+    while k > 0 and later[k - 1].v < REST_SPEED:
+        k -= 1
+    return later[k].t if later[-1].t - later[k].t >= hold else None
+
+
+def braking_bound(speed: float, delay: float = 0.0) -> float:
+    """Sim seconds a robot may take to come to rest from ``speed`` once its command stops.
+
+    Args:
+        speed: Planar speed (m/s) when the stop was commanded.
+        delay: Extra sim seconds before the sim brakes (e.g. its cmd_vel timeout when the
+            commanding server died instead of sending a zero command).
+
+    Returns:
+        ``delay + speed / BRAKE_DECEL + BRAKE_SLACK``.
+    """
+    return delay + speed / BRAKE_DECEL + BRAKE_SLACK
 
 
 def write_mission(path: Path, robots: list[dict], goals: dict, **defaults: object) -> Path:

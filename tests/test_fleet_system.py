@@ -11,7 +11,15 @@ import time
 from pathlib import Path
 
 from action_msgs.msg import GoalStatus
-from fleet_system_probe import Watch, fleet, wait_for, write_mission
+from fleet_system_probe import (
+    CMD_VEL_TIMEOUT,
+    Watch,
+    braking_bound,
+    fleet,
+    rest_time,
+    wait_for,
+    write_mission,
+)
 from rclpy.context import Context
 from std_srvs.srv import Trigger
 
@@ -73,6 +81,48 @@ def _run_args(mission: Path, out: Path, rtf: float, timeout: float = 120.0) -> l
         "run", str(mission), "--out", str(out), "--rtf", str(rtf), "--timeout", str(timeout),
         "--no-view", "--server-timeout", "40",
     ]  # fmt: skip
+
+
+def _runner_args(mission: Path, report: Path, *extra: str) -> list[str]:
+    """Arguments of `fleet runner` (no bring-up) for a test whose sim and servers outlive it.
+
+    Args:
+        mission: Mission file.
+        report: Report path.
+        *extra: More arguments.
+
+    Returns:
+        The argument list.
+    """
+    return ["runner", str(mission), "--use-sim-time", "--no-view", "--report", str(report),
+            "--server-timeout", "40", *extra]  # fmt: skip
+
+
+def _assert_comes_to_rest(watch: Watch, ns: str, since_wall: float) -> None:
+    """The robot's last motion command is followed by a zero command, and it comes to rest.
+
+    Measured on sim time: from the zero command's stamp the robot must be at rest within the
+    sim's braking time from the speed it had then (``braking_bound``), and stay at rest. A zero
+    command in mid-goal (the server holds still on stale odometry under load) is not the stop:
+    the stop is the first command after the last non-zero one.
+
+    Args:
+        watch: The recording node (the sim must still be running).
+        ns: Robot namespace.
+        since_wall: Wall time after which the stop must have been commanded.
+    """
+    cmds = sorted(watch.cmds[ns], key=lambda c: c.stamp)
+    last_move = max((c.stamp for c in cmds if c.v != 0.0 or c.w != 0.0), default=-1.0)
+    zero = next((c for c in cmds if c.stamp > last_move), None)
+    assert zero is not None and zero.wall >= since_wall, (ns, "no stop command")
+    assert zero.v == 0.0 and zero.w == 0.0
+    speed = watch.truth_at(ns, zero.stamp).v
+    assert wait_for(lambda: rest_time(watch.truth[ns], zero.stamp) is not None, 30), (
+        ns, "not at rest", watch.truth[ns][-1]
+    )  # fmt: skip
+    took = rest_time(watch.truth[ns], zero.stamp) - zero.stamp
+    print(f"{ns}: at rest {took:.2f} s of sim time after the zero command (from {speed:.2f} m/s)")
+    assert took <= braking_bound(speed), (ns, took, speed)
 
 
 def _log(path: Path) -> str:
@@ -165,23 +215,27 @@ def test_cancel_one_robot_mid_goal_stops_it_and_the_others_finish(
         sim_at_request, wall_at_request = watch.sim_time, time.time()
         future = client.call_async(Trigger.Request())
         assert wait_for(future.done, 10) and future.result().success
+        # Checked while the others still drive (the sim runs until `fleet run` ends).
+        _assert_comes_to_rest(watch, "/robot2", wall_at_request)
         assert proc.wait(90) == 1, _log(log)  # canceled => not a success
-        canceling = next(
-            (w, t) for w, t, codes in watch.goal_status["/robot2"]
+        canceling_wall = next(
+            w for w, _t, codes in watch.goal_status["/robot2"]
             if w >= wall_at_request and GoalStatus.STATUS_CANCELING in codes
         )  # fmt: skip
-        cmds = [c for c in watch.cmds["/robot2"] if c.wall >= wall_at_request]
-        zero = next(c for c in cmds if c.v == 0.0 and c.w == 0.0)
-        latency = zero.stamp - canceling[1]
+        cmds = sorted(watch.cmds["/robot2"], key=lambda c: c.stamp)
+        last_move = max(c.stamp for c in cmds if c.v != 0.0 or c.w != 0.0)
+        zero = next(c for c in cmds if c.stamp > last_move)
+        # Both stamps are the server's own clock: the command it sent last before it published
+        # CANCELING, and its stop. Picking the former by arrival at this node can be one message
+        # early (the status and cmd_vel topics are separate readers), hence two periods.
+        before = max(c.stamp for c in cmds if c.wall <= canceling_wall)
+        latency = zero.stamp - before
         print(
             f"cancel accepted -> zero command: {latency * 1000:.0f} ms sim; operator request -> "
             f"zero command: {(zero.stamp - sim_at_request) * 1000:.0f} ms sim"
         )
-        # One control period, plus 20 ms for the 100 Hz /clock granularity of both stamps.
-        assert latency <= 0.05 + 0.02, latency
-        assert all(c.v == 0.0 for c in cmds if c.stamp > zero.stamp)
-        stopped = [s for s in watch.truth["/robot2"] if s.t > zero.stamp + 1.0]
-        assert stopped and all(s.v < 0.01 for s in stopped), "robot2 did not stop"
+        # Two control periods, plus 20 ms for the 100 Hz /clock granularity of both stamps.
+        assert latency <= 2 * 0.05 + 0.02, latency
     finally:
         watch.close()
     report = load_report(tmp_path / "out" / "report.json")
@@ -201,6 +255,10 @@ def test_cancel_all_with_the_cli_stops_every_robot(
 ) -> None:
     """`fleet cancel --all` mid-mission: every robot stops, every goal is operator_canceled.
 
+    The test starts the sim and servers itself and runs `fleet runner`, so the sim outlives the
+    runner and each robot's braking is observed to the end instead of being cut off when
+    `fleet run` stops the sim (what made this test flaky).
+
     Args:
         ros_env: Subprocess environment.
         ros_context: rclpy context.
@@ -210,20 +268,28 @@ def test_cancel_all_with_the_cli_stops_every_robot(
     # 8 m at 2x real time: about 8 s of wall time for the CLI to start and cancel mid-goal.
     goals = {n["name"]: [_goal((8.0, n["start"]["y"], 0.0)), _goal(A)] for n in robots}
     mission = write_mission(tmp_path / "cancelall.yaml", robots, goals)
-    watch = Watch(ros_context, [r["namespace"] for r in robots])
-    log = tmp_path / "fleet.log"
-    try:
-        proc = fleet(_run_args(mission, tmp_path / "out", 2.0), ros_env, log)
-        moving = lambda: all(t and t[-1].v > 0.3 for t in watch.truth.values())  # noqa: E731
-        assert wait_for(moving, 60, proc), _log(log)
-        cancel = fleet(["cancel", "--all"], ros_env, tmp_path / "cancel.log")
-        assert cancel.wait(30) == 0, _log(tmp_path / "cancel.log")
-        assert proc.wait(60) == 1, _log(log)
-        time.sleep(0.5)
-        assert all(t[-1].v < 0.01 for t in watch.truth.values())
-    finally:
-        watch.close()
-    report = load_report(tmp_path / "out" / "report.json")
+    report_path = tmp_path / "report.json"
+    namespaces = [r["namespace"] for r in robots]
+    watch = Watch(ros_context, namespaces)
+    log = tmp_path / "runner.log"
+    with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
+        bringup.start_sim(load_mission(mission), 2.0)
+        bringup.start_servers(namespaces)
+        try:
+            assert wait_for(lambda: all(watch.truth.values()), 60), "no ground truth from the sim"
+            runner = fleet(_runner_args(mission, report_path), ros_env, log)
+            moving = lambda: all(t and t[-1].v > 0.3 for t in watch.truth.values())  # noqa: E731
+            assert wait_for(moving, 60, runner), _log(log)
+            wall_at_request = time.time()
+            cancel = fleet(["cancel", "--all"], ros_env, tmp_path / "cancel.log")
+            assert cancel.wait(30) == 0, _log(tmp_path / "cancel.log")
+            assert runner.wait(60) == 1, _log(log)
+            for ns in namespaces:
+                _assert_comes_to_rest(watch, ns, wall_at_request)
+        finally:
+            watch.close()
+            assert not bringup.dead(), bringup.dead()
+    report = load_report(report_path)
     assert report.state == "canceled"
     assert {g.outcome.value for g in report.goals} == {"operator_canceled"}
 
@@ -247,8 +313,7 @@ def test_abort_mission_policy_on_a_timed_out_goal(
         tmp_path / "abort.yaml", robots, goals, on_failure="abort_mission", timeout=60.0
     )
     report_path = tmp_path / "report.json"
-    args = ["runner", str(mission), "--use-sim-time", "--no-view", "--report", str(report_path),
-            "--server-timeout", "40"]  # fmt: skip
+    args = _runner_args(mission, report_path)
     watch = Watch(ros_context, [r["namespace"] for r in robots])
     log = tmp_path / "runner.log"
     # The mission is over within about a second of wall time, which may be less than the watch
@@ -258,10 +323,11 @@ def test_abort_mission_policy_on_a_timed_out_goal(
         bringup.start_servers([r["namespace"] for r in robots])
         try:
             assert wait_for(lambda: all(watch.truth.values()), 60), "no ground truth from the sim"
+            started = time.time()
             runner = fleet(args, ros_env, log)
             assert runner.wait(90) == 1, _log(log)
-            time.sleep(0.5)
-            assert all(t[-1].v < 0.01 for t in watch.truth.values())
+            for r in robots:
+                _assert_comes_to_rest(watch, r["namespace"], started)
         finally:
             watch.close()
             assert not bringup.dead(), bringup.dead()
@@ -292,8 +358,7 @@ def test_resume_after_killed_runner_on_the_sim(
     }
     mission_file = write_mission(tmp_path / "resume.yaml", robots, goals, timeout=60.0)
     report_path = tmp_path / "report.json"
-    args = ["runner", str(mission_file), "--use-sim-time", "--no-view", "--report",
-            str(report_path), "--server-timeout", "40"]  # fmt: skip
+    args = _runner_args(mission_file, report_path)
     watch = Watch(ros_context, ["/robot1"])
     with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
         bringup.start_sim(load_mission(mission_file), 2.0)
@@ -367,8 +432,13 @@ def test_server_vanishing_mid_goal_is_handled_by_the_policy(
             assert wait_for(moving, 60, runner), _log(tmp_path / "runner.log")
             servers.kill()
             assert runner.wait(60) == 1, _log(tmp_path / "runner.log")
-            time.sleep(0.5)
-            assert watch.truth["/robot1"][-1].v < 0.01  # the sim's cmd_vel timeout braked it
+            # No zero command from a killed server: the sim's cmd_vel timeout brakes the robot.
+            last = max(watch.cmds["/robot1"], key=lambda c: c.stamp)
+            speed = watch.truth_at("/robot1", last.stamp).v
+            truth = watch.truth["/robot1"]
+            assert wait_for(lambda: rest_time(truth, last.stamp) is not None, 30), truth[-1]
+            took = rest_time(truth, last.stamp) - last.stamp
+            assert took <= braking_bound(speed, delay=CMD_VEL_TIMEOUT), (took, speed)
         finally:
             watch.close()
     report = load_report(tmp_path / "report.json")
