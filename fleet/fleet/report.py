@@ -202,6 +202,9 @@ def file_sha256(path: str | Path) -> str:
 def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Allocation | None]:
     """Turn a validated mission into a fresh report (the plan), allocating a task pool if any.
 
+    Every goal record gets a finite timeout (``Mission.timeout_for``: the goal's, the mission
+    default, else one derived from the travel predicted along the planned path).
+
     Args:
         mission: The validated mission.
         mission_file: Its file (hashed into the report).
@@ -222,7 +225,11 @@ def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Al
     d = mission.defaults
     goals: list[GoalRecord] = []
     for robot in mission.robots:
+        # Default time bounds follow the planned path: start pose, then each goal's pose.
+        here = (robot.start.x, robot.start.y, robot.start.yaw)
         for index, (g, task) in enumerate(plan[robot.name]):
+            timeout = mission.timeout_for(g, here)
+            here = (g.x, g.y, g.final_heading)
             goals.append(
                 GoalRecord(
                     robot=robot.name,
@@ -233,7 +240,7 @@ def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Al
                     final_heading=g.final_heading,
                     goal_tolerance=g.goal_tolerance or d.goal_tolerance,
                     yaw_tolerance=g.yaw_tolerance or d.yaw_tolerance,
-                    timeout=g.timeout or d.timeout,
+                    timeout=timeout,
                     on_failure=mission.policy_for(robot.name, g),
                 )
             )
