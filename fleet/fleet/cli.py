@@ -9,14 +9,27 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import re
 import sys
 import time
+import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 from rich.console import Console
 
-from fleet.mission import MissionError, json_schema, load_mission
+from fleet.mission import (
+    MAX_NAME_LENGTH,
+    NAME_PATTERN,
+    Mission,
+    MissionError,
+    full_name_problem,
+    json_schema,
+    load_mission,
+    shown,
+)
 from fleet.report import Report, load_report, plan_mission, prepare_resume, write_report
 from fleet.view import allocation_table, live_table, summary_table
 
@@ -39,6 +52,176 @@ def _console() -> Console:
         A rich console (plain text when stdout is not a terminal).
     """
     return Console(highlight=False, width=None if sys.stdout.isatty() else 160)
+
+
+#: Fast DDS derives its ports from the domain id; above this it cannot open them (and aborts).
+MAX_DOMAIN_ID = 232
+
+
+def _load_checked(path: str | Path) -> Mission | None:
+    """Load a mission; print every problem (or note) as one ``file: field: message`` line.
+
+    The one place the CLI turns a :class:`~fleet.mission.MissionError` into output: problems go to
+    stderr, one line each, nothing else (no traceback, no header).
+
+    Args:
+        path: The mission file.
+
+    Returns:
+        The mission, or None when it is invalid (the caller exits with ``EXIT_INVALID``).
+    """
+    try:
+        mission = load_mission(path)
+    except MissionError as exc:
+        print(exc, file=sys.stderr)
+        return None
+    for loc, message in mission.notes:
+        print(f"{path}: {loc}: note: {message}", file=sys.stderr)
+    return mission
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception's message on one line, without rcl's ``, at /path/file.c:123`` suffixes.
+
+    Args:
+        exc: The exception.
+
+    Returns:
+        The cleaned message.
+    """
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return re.sub(r", at \S+:\d+", "", text)
+
+
+def _ros_environment_problem(environ: dict[str, str] | None = None) -> str | None:
+    """Check the ROS environment variables that would make rclpy fail or abort the process.
+
+    Args:
+        environ: The environment (default ``os.environ``).
+
+    Returns:
+        What is wrong, or None.
+    """
+    env = os.environ if environ is None else environ
+    domain = env.get("ROS_DOMAIN_ID", "").strip()
+    if domain and not (domain.isdigit() and int(domain) <= MAX_DOMAIN_ID):
+        return f"ROS_DOMAIN_ID={shown(domain)} is not an integer from 0 to {MAX_DOMAIN_ID}"
+    return None
+
+
+def _start_ros(prog: str) -> tuple[object, object] | str:
+    """Initialise rclpy (default context) and create a node for a short-lived CLI command.
+
+    Args:
+        prog: Command name, for the node name.
+
+    Returns:
+        ``(rclpy module, node)``, or one line saying why ROS could not start (bad
+        ``ROS_DOMAIN_ID``, a ``ROS_SECURITY_*`` keystore that is missing or unusable, ...).
+    """
+    problem = _ros_environment_problem()
+    if problem is not None:
+        return problem
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+
+    try:
+        rclpy.init()
+        with warnings.catch_warnings():  # rclpy warns while it cleans up a node it failed to make
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return rclpy, rclpy.create_node(f"fleet_{prog}_{os.getpid()}")
+    except rclpy_implementation.RCLError as exc:
+        rclpy.try_shutdown()
+        return f"cannot start ROS: {_one_line(exc)}"
+
+
+def _number(
+    kind: Callable[[str], float], minimum: float, *, inclusive: bool, what: str
+) -> Callable[[str], float]:
+    """Build an argparse type for a finite number with a lower bound.
+
+    Args:
+        kind: ``float`` or ``int``.
+        minimum: The lower bound.
+        inclusive: Whether ``minimum`` itself is allowed.
+        what: Description for the error message (``a positive number of seconds``).
+
+    Returns:
+        The type function.
+    """
+
+    def parse(text: str) -> float:
+        """Parse and check one value.
+
+        Args:
+            text: The argument.
+
+        Returns:
+            The value.
+
+        Raises:
+            argparse.ArgumentTypeError: When it is not a finite number within the bound.
+        """
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
+        if not math.isfinite(value) or value < minimum or (value == minimum and not inclusive):
+            raise argparse.ArgumentTypeError(f"{text!r} is not {what}")
+        return value
+
+    return parse
+
+
+_positive_seconds = _number(float, 0.0, inclusive=False, what="a positive number of seconds")
+_optional_seconds = _number(
+    float, 0.0, inclusive=True, what="a number of seconds >= 0 (0 = no limit)"
+)
+_positive_factor = _number(float, 0.0, inclusive=False, what="a positive finite factor")
+_process_count = _number(int, 0, inclusive=True, what="a whole number >= 0 (0 = automatic)")
+
+
+def _robot_name(text: str) -> str:
+    """Argparse type of a robot name: an identifier, as in mission files.
+
+    Args:
+        text: The argument.
+
+    Returns:
+        The name.
+
+    Raises:
+        argparse.ArgumentTypeError: When it is not an identifier.
+    """
+    if len(text) > MAX_NAME_LENGTH or not re.fullmatch(NAME_PATTERN, text):
+        raise argparse.ArgumentTypeError(
+            f"invalid robot name {shown(text)}: a letter, then letters, digits or '_' "
+            f"(at most {MAX_NAME_LENGTH})"
+        )
+    return text
+
+
+def _runner_node(text: str) -> str:
+    """Argparse type of the runner's node name (``/fleet_runner``; relative means under ``/``).
+
+    Args:
+        text: The argument.
+
+    Returns:
+        The absolute node name.
+
+    Raises:
+        argparse.ArgumentTypeError: When rclpy would refuse it or its service names.
+    """
+    name = text if text.startswith("/") else f"/{text}"
+    problem = full_name_problem(name)
+    if problem is None:
+        problem = full_name_problem(f"{name}/cancel_all")
+    if problem is None and not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name.rsplit("/", 1)[1]):
+        problem = "must end with a node name"
+    if problem is not None:
+        raise argparse.ArgumentTypeError(f"invalid runner node name {shown(text)}: {problem}")
+    return name
 
 
 def _plan(args: argparse.Namespace, console: Console) -> tuple[Report, Path] | int:
@@ -191,20 +374,24 @@ def cmd_cancel(args: argparse.Namespace) -> int:
     """``fleet cancel ROBOT`` / ``fleet cancel --all``: call the runner's Trigger services.
 
     Args:
-        args: Parsed arguments.
+        args: Parsed arguments (``robot`` and ``all`` are mutually exclusive, one is required).
 
     Returns:
-        0 when the runner accepted the cancel, 1 when it had nothing to cancel, 2 when unreachable.
+        0 when the runner accepted the cancel, 1 when it had nothing to cancel, 2 when unreachable
+        or ROS cannot start.
     """
-    if not args.all and not args.robot:
-        print("fleet cancel: name a robot or pass --all", file=sys.stderr)
+    service = f"{args.runner}/cancel_all" if args.all else f"{args.runner}/cancel/{args.robot}"
+    problem = full_name_problem(service)
+    if problem is not None:
+        print(f"fleet cancel: invalid service name {shown(service)}: {problem}", file=sys.stderr)
         return EXIT_INVALID
-    import rclpy
+    started = _start_ros("cancel")
+    if isinstance(started, str):
+        print(f"fleet cancel: {started}", file=sys.stderr)
+        return EXIT_INVALID
+    rclpy, node = started
     from std_srvs.srv import Trigger
 
-    service = f"{args.runner}/cancel_all" if args.all else f"{args.runner}/cancel/{args.robot}"
-    rclpy.init()
-    node = rclpy.create_node(f"fleet_cancel_{os.getpid()}")
     try:
         client = node.create_client(Trigger, service)
         if not client.wait_for_service(timeout_sec=args.timeout):
@@ -226,6 +413,9 @@ def cmd_cancel(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     """``fleet validate FILE...``: check mission files without moving anything.
 
+    Problems go to stderr (one ``file: field: message`` line each), the verdict of every valid
+    file to stdout.
+
     Args:
         args: Parsed arguments.
 
@@ -234,10 +424,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
     """
     status = EXIT_OK
     for path in args.missions:
-        try:
-            mission = load_mission(path)
-        except MissionError as exc:
-            print(exc)
+        mission = _load_checked(path)
+        if mission is None:
             status = EXIT_INVALID
             continue
         n_goals = sum(len(g) for g in (mission.goals or {}).values()) + len(mission.tasks or [])
@@ -254,17 +442,17 @@ def cmd_allocate(args: argparse.Namespace) -> int:
     Returns:
         The exit status.
     """
-    try:
-        mission = load_mission(args.mission)
-    except MissionError as exc:
-        print(exc)
+    mission = _load_checked(args.mission)
+    if mission is None:
         return EXIT_INVALID
     report, allocation = plan_mission(mission, args.mission)
     console = _console()
     if allocation is not None:
         console.print(allocation_table(report, allocation))
     for robot in report.robots:
-        goals = ", ".join(f"({g.x:.2f}, {g.y:.2f})" for g in report.robot_goals(robot.name))
+        goals = ", ".join(
+            f"({g.x:.2f}, {g.y:.2f}; {g.timeout:.0f} s)" for g in report.robot_goals(robot.name)
+        )
         print(f"{robot.name} [{robot.namespace or '/'}]: {goals or '(idle)'}")
     return EXIT_OK
 
@@ -276,12 +464,21 @@ def cmd_plot(args: argparse.Namespace) -> int:
         args: Parsed arguments.
 
     Returns:
-        The exit status.
+        The exit status: 2 when the report cannot be read or the plot not written.
     """
     from fleet.plot import plot_report
 
+    try:
+        report = load_report(args.report)
+    except (OSError, ValueError) as exc:  # missing, not JSON, not a report (pydantic)
+        print(f"fleet plot: cannot read report {args.report}: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_INVALID
     out = args.output or Path(args.report).with_suffix(".png")
-    print(plot_report(load_report(args.report), out))
+    try:
+        print(plot_report(report, out))
+    except OSError as exc:
+        print(f"fleet plot: cannot write {out}: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_INVALID
     return EXIT_OK
 
 
@@ -322,20 +519,33 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--out", help="output folder (default out/<mission name>)")
         p.add_argument("--report", help="report path (default <out>/report.json)")
         p.add_argument("--plot", help="plot path (default <out>/paths.png)")
-        p.add_argument("--timeout", type=float, default=0.0, help="wall-clock limit (s), 0 = none")
-        p.add_argument("--server-timeout", type=float, default=30.0, help="wait per server (s)")
         p.add_argument(
-            "--feedback-timeout", type=float, default=20.0, help="silent server is lost after (s)"
+            "--timeout", type=_optional_seconds, default=0.0, help="wall-clock limit (s), 0 = none"
+        )
+        p.add_argument(
+            "--server-timeout", type=_positive_seconds, default=30.0, help="wait per server (s)"
+        )
+        p.add_argument(
+            "--feedback-timeout",
+            type=_positive_seconds,
+            default=20.0,
+            help="silent server is lost after (s)",
         )
         p.add_argument("--no-view", action="store_true", help="no live terminal view")
         p.add_argument("--verbose", action="store_true", help="runner info logs with the view")
         p.add_argument("--use-sim-time", action="store_true", help="runner on /clock")
-        p.add_argument("--real-time-factor", "--rtf", type=float, default=1.0)
+        p.add_argument(
+            "--real-time-factor",
+            "--rtf",
+            type=_positive_factor,
+            default=1.0,
+            help="sim speed, > 0 (1 = real time)",
+        )
         p.add_argument("--sim-param", action="append", default=[], help="NAME:=VALUE for the sim")
         p.add_argument("--server-param", action="append", default=[], help="NAME=VALUE, servers")
         p.add_argument(
             "--server-processes",
-            type=int,
+            type=_process_count,
             default=0,
             help=f"server host processes (default: one per {SERVERS_PER_PROCESS} robots)",
         )
@@ -343,10 +553,18 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--no-servers", action="store_true", default=name == "runner")
         p.set_defaults(func=cmd_run)
     p = sub.add_parser("cancel", help="cancel one robot or the whole mission")
-    p.add_argument("robot", nargs="?", help="robot name")
-    p.add_argument("--all", action="store_true", help="cancel the whole mission")
-    p.add_argument("--runner", default="/fleet_runner", help="runner node (default /fleet_runner)")
-    p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the runner")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("robot", nargs="?", type=_robot_name, help="robot name")
+    which.add_argument("--all", action="store_true", help="cancel the whole mission")
+    p.add_argument(
+        "--runner",
+        type=_runner_node,
+        default="/fleet_runner",
+        help="runner node (default /fleet_runner)",
+    )
+    p.add_argument(
+        "--timeout", type=_positive_seconds, default=5.0, help="seconds to wait for the runner"
+    )
     p.set_defaults(func=cmd_cancel)
     p = sub.add_parser("validate", help="check mission files")
     p.add_argument("missions", nargs="+")

@@ -615,10 +615,11 @@ def _message(error: Any) -> str:
         float(value)
     except ValueError:
         return error["msg"]
-    exponent = re.fullmatch(r"([-+]?[0-9]+)[eE]([-+]?[0-9]+)", value.strip())
+    exponent = re.fullmatch(r"([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+))[eE]([-+]?)([0-9]+)", value)
     if exponent:
-        fix = f"{exponent[1]}.0e{exponent[2]}"
-        hint = f"YAML reads an exponent without a decimal point as text; write {fix}"
+        mantissa = exponent[1] if "." in exponent[1] else f"{exponent[1]}.0"
+        fix = f"{mantissa}e{exponent[2] or '+'}{exponent[3]}"
+        hint = f"YAML 1.1 needs a decimal point and a signed exponent; write {fix}"
     else:
         hint = "write numbers without quotes"
     return f"{error['msg']} (got the string {shown(value)}: {hint})"

@@ -315,8 +315,20 @@ MALFORMED: list[tuple[str, object, str]] = [
     (
         "exponent_read_as_text",
         "robots: [{name: r1}]\ngoals: {r1: [{x: 1e12, y: 0}]}\n",
-        "goals.r1[0].x: Input should be a valid number (got the string '1e12': YAML reads an "
-        "exponent without a decimal point as text; write 1.0e12)",
+        "goals.r1[0].x: Input should be a valid number (got the string '1e12': YAML 1.1 needs "
+        "a decimal point and a signed exponent; write 1.0e+12)",
+    ),
+    (
+        "unsigned_exponent_read_as_text",
+        "robots: [{name: r1}]\ngoals: {r1: [{x: 1, y: -2.5E3}]}\n",
+        "goals.r1[0].y: Input should be a valid number (got the string '-2.5E3': YAML 1.1 needs "
+        "a decimal point and a signed exponent; write -2.5e+3)",
+    ),
+    (
+        "quoted_number",
+        "robots: [{name: r1}]\ngoals: {r1: [{x: '1.5', y: 0}]}\n",
+        "goals.r1[0].x: Input should be a valid number (got the string '1.5': write numbers "
+        "without quotes)",
     ),
     (
         "huge_timeout",
@@ -505,7 +517,7 @@ def test_every_problem_of_a_file_is_listed(tmp_path: Path) -> None:
         "name: ../out\n"
         "robots:\n"
         '  - {name: r1, namespace: "/a b"}\n'
-        "  - {name: r-2, start: {x: 1.0e12, y: 0}}\n"
+        "  - {name: r-2, start: {x: 1.0e+12, y: 0}}\n"
         "goals: {r1: [{x: .nan, y: 0, timeout: -1}]}\n"
     )
     path = tmp_path / "many.yaml"
