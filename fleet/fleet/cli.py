@@ -15,7 +15,7 @@ import re
 import sys
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from rich.console import Console
@@ -93,7 +93,7 @@ def _one_line(exc: BaseException) -> str:
     return re.sub(r", at \S+:\d+", "", text)
 
 
-def _ros_environment_problem(environ: dict[str, str] | None = None) -> str | None:
+def _ros_environment_problem(environ: Mapping[str, str] | None = None) -> str | None:
     """Check the ROS environment variables that would make rclpy fail or abort the process.
 
     Args:

@@ -849,7 +849,7 @@ def _duplicate_keys(root: yaml.Node) -> list[tuple[str, str]]:
     Returns:
         ``(field path, message)`` pairs, one per repeated key.
     """
-    problems: list[tuple[str, str]] = []
+    found: list[tuple[int, str, str]] = []  # (line, field path, message)
     stack: list[tuple[yaml.Node, tuple[Any, ...]]] = [(root, ())]
     seen: set[int] = set()
     while stack:
@@ -866,18 +866,16 @@ def _duplicate_keys(root: yaml.Node) -> list[tuple[str, str]]:
                     line = key.start_mark.line + 1
                     ident = (key.tag, key.value)
                     if ident in first:
-                        problems.append(
-                            (
-                                _loc_to_path(loc),
-                                f"duplicate key {key.value!r} at line {line} "
-                                f"(first at line {first[ident]})",
-                            )
+                        message = (
+                            f"duplicate key {shown(key.value)} at line {line} "
+                            f"(first at line {first[ident]})"
                         )
+                        found.append((line, _loc_to_path(loc), message))
                     first.setdefault(ident, line)
                     stack.append((value, (*loc, key.value)))
                 else:
                     stack.append((value, loc))
-    return sorted(problems, key=lambda p: int(p[1].split(" at line ")[1].split(" ")[0]))
+    return [(loc, message) for _, loc, message in sorted(found)]
 
 
 def _yaml_problem(exc: yaml.YAMLError, text: str) -> tuple[str, str]:
