@@ -8,7 +8,7 @@ one line each.
 Input rules (the limits are module constants, documented in ``fleet/README.md``):
 
 * the file is at most :data:`MAX_FILE_BYTES` of UTF-8 YAML (checked before it is parsed), one
-  document, no duplicate keys at any level;
+  document of at most :data:`MAX_YAML_NODES` values, no duplicate keys at any level;
 * at most :data:`MAX_ROBOTS` robots, :data:`MAX_GOALS` goals and :data:`MAX_TASKS` tasks;
 * mission, robot and task names are identifiers (:data:`NAME_PATTERN`, at most
   :data:`MAX_NAME_LENGTH` characters): the mission name becomes a folder, a robot name a service;
@@ -47,6 +47,10 @@ from pydantic_core import PydanticCustomError
 #: Mission files larger than this (bytes) are refused before they are parsed (1 MiB; 10 000 goals
 #: take about 0.7 MB and parse in about 1 s).
 MAX_FILE_BYTES = 1 << 20
+#: At most this many YAML nodes (scalars, lists, mappings, aliases), counted on the parser's event
+#: stream before the document is built: 1 MiB of ``[1,1,1,...]`` would otherwise take about 4 s
+#: and 350 MB to load. A mission of 10 000 goals has about 82 000.
+MAX_YAML_NODES = 200_000
 #: At most this many robots per mission.
 MAX_ROBOTS = 100
 #: At most this many goals per mission (all robots' goal lists together).
@@ -899,6 +903,36 @@ def _yaml_problem(exc: yaml.YAMLError, text: str) -> tuple[str, str]:
     return where, f"YAML syntax error: {' '.join(detail.split())}"
 
 
+_NODE_EVENTS = (yaml.ScalarEvent, yaml.SequenceStartEvent, yaml.MappingStartEvent, yaml.AliasEvent)
+
+
+def _check_node_count(text: str, source: str | Path) -> None:
+    """Refuse documents with more than :data:`MAX_YAML_NODES` nodes, streaming (no tree is built).
+
+    Args:
+        text: The document.
+        source: File name used in error messages.
+
+    Raises:
+        MissionError: When the budget is exceeded, or on a syntax error.
+    """
+    loader = _Loader(text)
+    count = 0
+    try:
+        while loader.check_event():
+            if isinstance(loader.get_event(), _NODE_EVENTS):
+                count += 1
+                if count > MAX_YAML_NODES:
+                    raise MissionError(
+                        source,
+                        [("(file)", f"more than {MAX_YAML_NODES:,} YAML values; not a mission")],
+                    )
+    except yaml.YAMLError as exc:
+        raise MissionError(source, [_yaml_problem(exc, text)]) from None
+    finally:
+        loader.dispose()
+
+
 def load_yaml(text: str, source: str | Path = "<mission>") -> Any:
     """Parse one YAML document, refusing duplicate keys.
 
@@ -912,6 +946,7 @@ def load_yaml(text: str, source: str | Path = "<mission>") -> Any:
     Raises:
         MissionError: On a syntax error, several documents, or duplicate keys (all of them).
     """
+    _check_node_count(text, source)
     loader = _Loader(text)
     try:
         node = loader.get_single_node()

@@ -17,6 +17,7 @@ from fleet.mission import (
     MAX_GOALS,
     MAX_ROBOTS,
     MAX_TASKS,
+    MAX_YAML_NODES,
     TIMEOUT_FACTOR,
     TIMEOUT_MARGIN,
     FailurePolicy,
@@ -401,6 +402,11 @@ MALFORMED: list[tuple[str, object, str]] = [
         + "}\n",
         f"goals: {MAX_GOALS + 1} goals; at most {MAX_GOALS} are allowed",
     ),  # fmt: skip
+    (
+        "too_many_yaml_values",
+        "robots: [{name: r1}]\njunk: " + _many(MAX_YAML_NODES, "1") + "\n",
+        f"(file): more than {MAX_YAML_NODES:,} YAML values; not a mission",
+    ),
     (
         "too_many_tasks",
         "robots: [{name: r1}]\ntasks: " + _many(MAX_TASKS + 1, "{name: t, x: 1, y: 1}") + "\n",
