@@ -14,9 +14,19 @@ to ``real_time_factor`` (≤ 0: as fast as possible), and in between spins a
 ``SingleThreadedExecutor`` (SPEC §4: the MultiThreadedExecutor of rclpy 7.1.6 starves timers under
 fast sim time) so that ``cmd_vel`` messages are taken in between steps. The achieved real-time
 factor is logged every ``report_period`` wall seconds and published on ``~/real_time_factor``.
+
+Signals: SIGINT (Ctrl-C, also what ``ros2 launch`` sends) and SIGTERM only set a flag that the main
+loop polls between steps, and the process exits 0 without a traceback. rclpy's own handler is not
+installed: it shuts the context down at an arbitrary point of the loop (a ``wait set`` or publish
+on a shut-down context then raises) and re-raises ``KeyboardInterrupt`` wherever the main thread
+happens to be. A second Ctrl-C re-installs Python's default handler, so a third one interrupts at
+once. Once the node is cleaned up, both signals are ignored: under ``ros2 launch`` a Ctrl-C arrives
+twice (from the terminal and forwarded by launch), and one landing in the interpreter's teardown,
+where Python has restored the default handlers, would kill the process (exit status -2).
 """
 
 import math
+import signal
 import sys
 import time
 from collections.abc import Callable
@@ -31,6 +41,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -367,8 +378,10 @@ class DrakeSimNode(Node):
             )
             self._stale_on_arrival = 0
 
-    def spin(self, executor: SingleThreadedExecutor) -> None:
-        """Run the paced simulation loop until the context shuts down.
+    def spin(
+        self, executor: SingleThreadedExecutor, should_stop: Callable[[], bool] = lambda: False
+    ) -> None:
+        """Run the paced simulation loop until the context shuts down or ``should_stop()``.
 
         Between steps the executor takes incoming commands. When the loop falls behind the wall
         schedule by more than ``MAX_CATCH_UP`` it drops the backlog instead of bursting: like
@@ -377,11 +390,13 @@ class DrakeSimNode(Node):
 
         Args:
             executor: The single-threaded executor this node was added to.
+            should_stop: Polled every tick (at least every clock period of wall time); True ends
+                the loop (a signal was received).
         """
         wall_period = 1e-9 * self._period_ns / self._rtf_target if self._rtf_target > 0 else 0.0
         deadline = time.monotonic()
         next_report = deadline + self._report_period
-        while self.context.ok():
+        while self.context.ok() and not should_stop():
             now = time.monotonic()
             if now >= deadline:
                 try:
@@ -404,16 +419,45 @@ class DrakeSimNode(Node):
                 next_report = now + self._report_period
 
 
+class _StopRequest:
+    """Set by SIGINT / SIGTERM; polled by the main loop (see the module docstring)."""
+
+    def __init__(self) -> None:
+        """Install the handlers for SIGINT and SIGTERM."""
+        self.requested = False
+        signal.signal(signal.SIGINT, self._handle)
+        signal.signal(signal.SIGTERM, self._handle)
+
+    def _handle(self, signum: int, frame: object) -> None:
+        """Record the request; a second Ctrl-C re-installs the default handler.
+
+        Args:
+            signum: The signal number.
+            frame: The interrupted frame.
+        """
+        if self.requested and signum == signal.SIGINT:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+        self.requested = True
+
+    @staticmethod
+    def ignore_further() -> None:
+        """Ignore SIGINT and SIGTERM from now on (the process is exiting)."""
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
 def main(args: list[str] | None = None) -> int:
-    """Run the ``drake_sim`` node until shutdown.
+    """Run the ``drake_sim`` node until SIGINT / SIGTERM or shutdown.
 
     Args:
         args: Command-line arguments (``--ros-args ...``); defaults to ``sys.argv``.
 
     Returns:
-        The process exit status (1 on an invalid robots file or parameter).
+        The process exit status: 0 after a signal or shutdown, 1 on an invalid robots file or
+        parameter.
     """
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = _StopRequest()
     try:
         node = DrakeSimNode()
     except (RobotsFileError, ValueError) as exc:
@@ -423,13 +467,14 @@ def main(args: list[str] | None = None) -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        node.spin(executor)
+        node.spin(executor, should_stop=lambda: stop.requested)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        pass  # a second Ctrl-C, or a shutdown from elsewhere: still a normal end
     finally:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+        stop.ignore_further()  # see the module docstring: the exit must not be killed
     return 0
 
 
