@@ -1,44 +1,18 @@
 """Test isolation shared by every test in the repository.
 
-Each test that touches ROS gets its own ``ROS_DOMAIN_ID``, reserved with an exclusive file lock so
-that concurrent pytest runs on the same machine never share a domain, and DDS discovery is limited
-to this host. Subprocesses started by a test inherit both through ``ros_env``.
+Each test that touches ROS gets its own ``ROS_DOMAIN_ID``, reserved with an exclusive file lock
+(``sim_drake.domain``, shared with the scripts and benchmarks) so that concurrent pytest runs on the
+same machine never share a domain, and DDS discovery is limited to this host.
+Subprocesses started by a test inherit both through ``ros_env``.
 """
 
-import fcntl
 import os
-import random
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 
-# Fast DDS derives its UDP ports from the domain id; ids above 232 overflow the port range.
-_MAX_DOMAIN_ID = 232
-_LOCK_DIR = Path(os.environ.get("TMPDIR", "/tmp")) / "gp2_ros_domain_locks"
-
-
-def _reserve_domain_id() -> tuple[int, int]:
-    """Find a domain id no other process holds and lock it.
-
-    Returns:
-        The domain id and the open file descriptor that holds its lock.
-
-    Raises:
-        RuntimeError: When every domain id is taken.
-    """
-    _LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    start = random.randrange(1, _MAX_DOMAIN_ID)
-    for offset in range(_MAX_DOMAIN_ID):
-        domain_id = 1 + (start + offset) % _MAX_DOMAIN_ID
-        fd = os.open(_LOCK_DIR / f"{domain_id}.lock", os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            continue
-        return domain_id, fd
-    raise RuntimeError("no free ROS_DOMAIN_ID between 1 and 232")
+# The one domain-lock mechanism of the repository (scripts and benchmarks use it too).
+from sim_drake.domain import reserve_domain_id as _reserve_domain_id
 
 
 @pytest.fixture(autouse=True, scope="session")

@@ -194,7 +194,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 5, 10, 20])
     parser.add_argument("--rtf", type=float, default=1.0, help="target real-time factor")
-    parser.add_argument("--domain", type=int, default=200 + os.getpid() % 30)
+    parser.add_argument(
+        "--domain", type=int, help="ROS domain id (default: one reserved like the tests' own)"
+    )
     parser.add_argument("--per-robot", action="store_true", help="print every robot's numbers")
     parser.add_argument("--keep", help="keep missions, logs and reports in this folder")
     parser.add_argument(
@@ -202,12 +204,18 @@ def main() -> int:
     )
     args = parser.parse_args()
     results = []
+    from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
+
+    domain, lock_fd = (args.domain, None) if args.domain is not None else reserve_domain_id()
+    print(f"ROS_DOMAIN_ID={domain}", flush=True)
     with tempfile.TemporaryDirectory(prefix="bench_fleet_") as tmp:
         work = Path(args.keep or tmp)
         work.mkdir(parents=True, exist_ok=True)
         for n in args.sizes:
             print(f"running {n} robot(s) at target real-time factor {args.rtf} ...", flush=True)
-            results.append(_run(n, args.rtf, work, args.domain, args.server_processes))
+            results.append(_run(n, args.rtf, work, domain, args.server_processes))
+    if lock_fd is not None:
+        os.close(lock_fd)
     hosts = args.server_processes or "1 per 5 robots"
     print(f"\nfleet benchmark, target RTF {args.rtf}, server processes: {hosts} (shared 2 cores)")
     header = (

@@ -119,9 +119,9 @@ def main() -> int:
     parser.add_argument("--no-imu-noise", action="store_true", help="noise-free gyro")
     parser.add_argument("--out", type=Path, default=REPO_DIR / "out" / "bench_gp2")
     args = parser.parse_args()
-    from conftest import _reserve_domain_id
+    from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
 
-    domain_id, lock_fd = _reserve_domain_id()
+    domain_id, lock_fd = reserve_domain_id()
     try:
         record = mission.run_mission(
             mission.isolated_env(domain_id),

@@ -153,13 +153,14 @@ def time_sim(model: str, n: int, sim_seconds: float) -> tuple[float, float]:
     return sim_seconds / wall, 1e3 * wall / ticks
 
 
-def time_node(model: str, n: int, sim_seconds: float) -> tuple[float, float]:
+def time_node(model: str, n: int, sim_seconds: float, domain_id: int) -> tuple[float, float]:
     """Step the full ROS node in-process as fast as possible (nobody subscribed).
 
     Args:
         model: "reduced" or "multibody".
         n: Number of robots.
         sim_seconds: Simulated time to run.
+        domain_id: ROS domain id (reserved by the caller).
 
     Returns:
         Achieved real-time factor and wall cost per 10 ms tick in ms.
@@ -179,7 +180,7 @@ def time_node(model: str, n: int, sim_seconds: float) -> tuple[float, float]:
         ]
         robots.write_text("\n".join(lines) + "\n", encoding="utf-8")
         context = Context()
-        rclpy.init(context=context, domain_id=int(os.environ.get("ROS_DOMAIN_ID", "0")))
+        rclpy.init(context=context, domain_id=domain_id)
         rclpy.logging.set_logger_level("drake_sim", rclpy.logging.LoggingSeverity.ERROR)
         try:
             node = DrakeSimNode(
@@ -214,6 +215,11 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3, help="runs per row; the best is shown")
     args = parser.parse_args()
     models = args.models.split(",")
+    domain_id = None
+    if args.node:
+        from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
+
+        domain_id, _lock_fd = reserve_domain_id()  # held until the process exits
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} (shared)")
     if args.accuracy:
         print(
@@ -233,7 +239,7 @@ def main() -> None:
             row = f"  {model:9s} {n:6d} {rtf:8.2f} {cost:8.3f}"
             if args.node:
                 node_rtf, node_cost = max(
-                    time_node(model, n, args.sim_seconds) for _ in range(args.repeat)
+                    time_node(model, n, args.sim_seconds, domain_id) for _ in range(args.repeat)
                 )
                 row += f" {node_rtf:9.2f} {node_cost:8.3f}"
             print(row, flush=True)

@@ -30,9 +30,9 @@ def main() -> int:
     Returns:
         0 when the goal ended CANCELED and the file was written.
     """
-    from conftest import _reserve_domain_id
+    from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
 
-    domain_id, lock_fd = _reserve_domain_id()
+    domain_id, lock_fd = reserve_domain_id()
     env = {
         **os.environ,
         "ROS_DOMAIN_ID": str(domain_id),

@@ -74,9 +74,9 @@ def main() -> int:
     args = parser.parse_args()
     rtf = 1.0 if args.real_time else args.rtf
 
-    from conftest import _reserve_domain_id  # the same domain locks as the test suite
+    from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
 
-    domain_id, lock_fd = _reserve_domain_id()
+    domain_id, lock_fd = reserve_domain_id()
     env = mission.isolated_env(domain_id)
     defaults = mission.launch_defaults()
     print(

@@ -428,11 +428,18 @@ def period_stats(stamps: list[float], nominal: float = 0.05) -> dict[str, float]
         nominal: Nominal period (s).
 
     Returns:
-        ``rate_hz``, ``mean_period``, ``p99_abs_period_error``, ``max_period``, ``count``.
+        ``rate_hz``, ``mean_period``, ``p99_abs_period_error``, ``max_period``, ``count``; always
+        all five keys, zeros (and ``count`` 0) when fewer than two increasing stamps were recorded.
     """
     periods = sorted(b - a for a, b in zip(stamps, stamps[1:], strict=False) if b > a)
     if not periods:
-        return {"rate_hz": 0.0, "mean_period": 0.0, "p99_abs_period_error": 0.0, "count": 0}
+        return {
+            "rate_hz": 0.0,
+            "mean_period": 0.0,
+            "p99_abs_period_error": 0.0,
+            "max_period": 0.0,
+            "count": 0,
+        }
     errors = sorted(abs(p - nominal) for p in periods)
     mean = sum(periods) / len(periods)
     return {
@@ -584,17 +591,17 @@ def write_outputs(record: MissionRecord, report: dict[str, Any], out_dir: Path) 
     return png
 
 
-def isolated_env(domain_id: int | None = None) -> dict[str, str]:
+def isolated_env(domain_id: int) -> dict[str, str]:
     """Environment for a mission on its own ROS domain and localhost discovery.
 
     Args:
-        domain_id: Domain to use; a pid-derived one when None.
+        domain_id: Domain to use, reserved by the caller with ``sim_drake.domain``.
 
     Returns:
         A copy of ``os.environ`` with ROS_DOMAIN_ID and the discovery range set.
     """
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain_id if domain_id is not None else 150 + os.getpid() % 80)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_LOCALHOST_ONLY", None)
     return env

@@ -196,3 +196,16 @@ def test_submission_archive(tmp_path: Path) -> None:
         with pytest.raises(SystemExit, match="refusing to build group_gp2.zip"):
             submission.build(tmp_path / "refused.zip")
         assert not (tmp_path / "refused.zip").exists()
+
+
+def test_period_stats_has_every_key_also_without_data() -> None:
+    """period_stats has every key also with fewer than two stamps (bench_gp2 reads them all)."""
+    mission = _script("gp2_sim_mission")
+    full = mission.period_stats([0.0, 0.05, 0.10, 0.20])
+    assert set(full) == {"rate_hz", "mean_period", "p99_abs_period_error", "max_period", "count"}
+    assert full["count"] == 3 and abs(full["max_period"] - 0.10) < 1e-12
+    assert abs(full["mean_period"] - 0.2 / 3) < 1e-12
+    for stamps in ([], [1.0], [2.0, 2.0]):
+        empty = mission.period_stats(stamps)
+        assert set(empty) == set(full), stamps
+        assert empty["count"] == 0 and empty["max_period"] == 0.0 and empty["rate_hz"] == 0.0
