@@ -180,7 +180,9 @@ class NavigateToGoalClient(Node):
         self.outcomes: list[GoalOutcome] = []
         self._index = 0
         self._goal_handle: ClientGoalHandle | None = None
+        self._goal_request: Future | None = None
         self._in_flight = False
+        self._stopped: Future | None = None
         self._server_missing_since: float | None = None
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         # Liveness of the server while a goal is in flight, on the steady clock.
@@ -291,6 +293,7 @@ class NavigateToGoalClient(Node):
         self._in_flight = True
         self._server_missing_since = None
         future = self._action_client.send_goal_async(msg, feedback_callback=self._feedback_callback)
+        self._goal_request = future
         future.add_done_callback(self._goal_response_callback)
 
     def _goal_response_callback(self, future: Future) -> None:
@@ -304,14 +307,19 @@ class NavigateToGoalClient(Node):
         n = self._index + 1
         if future.exception() is not None:
             self._abort(f"Sending goal {n}/{len(self.goals)} failed: {future.exception()!r}.")
+            self._stop_finished()
             return
         handle: ClientGoalHandle | None = future.result()
         if handle is None or not handle.accepted:
             self._abort(f"Goal {n}/{len(self.goals)} was rejected by the server.")
+            self._stop_finished()
             return
         self._goal_handle = handle
         self.get_logger().info("Goal accepted.")
         handle.get_result_async().add_done_callback(self._result_callback)
+        if self._stopped is not None:
+            # Interrupted while this goal's request was in flight: it must not keep running.
+            self._cancel(handle)
 
     def _feedback_callback(self, feedback_msg: NavigateToGoal.Impl.FeedbackMessage) -> None:
         """Log feedback at info level, at most once per second.
@@ -341,6 +349,18 @@ class NavigateToGoalClient(Node):
             return
         self._in_flight = False
         self._goal_handle = None
+        if self._stopped is not None:
+            # Interrupted: the goal ended (canceled or not); no further goal is sent.
+            response = future.result() if future.exception() is None else None
+            if response is not None:
+                status = _STATUS_NAMES.get(response.status, str(response.status))
+                self.get_logger().warn(
+                    f"Goal {self._index + 1}/{len(self.goals)} ended with status {status} "
+                    f"after the interrupt. total_distance={response.result.total_distance:.2f}, "
+                    f"elapsed_time={response.result.elapsed_time:.2f}s"
+                )
+            self._stop_finished()
+            return
         if future.exception() is not None:
             self._abort(
                 f"Goal {self._index + 1}/{len(self.goals)}: no result ({future.exception()!r})."
@@ -417,13 +437,52 @@ class NavigateToGoalClient(Node):
         if not self.mission_done.done():
             self.mission_done.set_result(EXIT_GOAL_FAILED)
 
-    def cancel_active_goal(self) -> Future | None:
-        """Request cancellation of the goal in flight (used on Ctrl-C).
+    @property
+    def awaiting_goal_response(self) -> bool:
+        """Whether the current goal was sent and the server has not answered accept / reject yet.
 
         Returns:
-            The cancel future, or None when no goal is active.
+            True between ``send_goal_async`` and the goal-response callback.
         """
-        if self._goal_handle is None:
-            return None
+        return self._in_flight and self._goal_handle is None
+
+    def interrupt(self) -> Future:
+        """Stop the mission on Ctrl-C / SIGTERM without leaving a goal running on the server.
+
+        No further goal is sent. An accepted goal is canceled. A goal whose request is still in
+        flight is canceled as soon as the server accepts it (the goal-response callback does it),
+        so a Ctrl-C between sending and acceptance does not leave it running. The caller spins
+        until the returned future is done, with its own time bound.
+
+        Returns:
+            A future done when nothing is left to wait for: the cancel was answered, the goal was
+            rejected or ended, or no goal was active.
+        """
+        if self._stopped is not None:
+            return self._stopped
+        self._stopped = Future()
+        n = f"{self._index + 1}/{len(self.goals)}"
+        if not self._in_flight or self.mission_done.done():
+            self._stop_finished()
+        elif self._goal_handle is not None:
+            self._cancel(self._goal_handle)
+        else:
+            self.get_logger().warn(
+                f"Goal {n} was sent but not answered yet: waiting for the server's response to "
+                "cancel it if it is accepted."
+            )
+        return self._stopped
+
+    def _cancel(self, handle: ClientGoalHandle) -> None:
+        """Request the cancel of an accepted goal; the stop is finished when it is answered.
+
+        Args:
+            handle: The accepted goal.
+        """
         self.get_logger().warn(f"Canceling goal {self._index + 1}/{len(self.goals)}.")
-        return self._goal_handle.cancel_goal_async()
+        handle.cancel_goal_async().add_done_callback(lambda _f: self._stop_finished())
+
+    def _stop_finished(self) -> None:
+        """Complete the future returned by :meth:`interrupt` (no-op without an interrupt)."""
+        if self._stopped is not None and not self._stopped.done():
+            self._stopped.set_result(True)

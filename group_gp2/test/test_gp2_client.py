@@ -15,6 +15,7 @@ import rclpy
 from gp2_test_utils import GOALS_FILE, python_module_cmd, start_process, stop_process
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.task import Future
@@ -27,23 +28,29 @@ CLIENT_MODULE = "group_gp2.scripts.main_navigate_to_goal_client"
 class ScriptedServer:
     """A NavigateToGoal server whose behaviour per goal is chosen by the test."""
 
-    def __init__(self, context: Context, mode: str, duration: float = 0.3) -> None:
+    def __init__(
+        self, context: Context, mode: str, duration: float = 0.3, response_delay: float = 0.0
+    ) -> None:
         """Create the node and the action server.
 
         Args:
             context: The test's rclpy context.
-            mode: ``"succeed"``, ``"abort"``, ``"reject"`` or ``"hang"``.
+            mode: ``"succeed"``, ``"abort"``, ``"reject"`` or ``"hang"`` (runs until canceled).
             duration: Seconds each goal takes before it finishes.
+            response_delay: Seconds between a goal request's arrival and the server's answer.
         """
         self.mode = mode
         self.duration = duration
+        self.response_delay = response_delay
         self.node = rclpy.create_node("scripted_server", context=context)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.goals: list[tuple[float, float, float]] = []
         self.cancels = 0
         self.events: list[tuple[str, float]] = []
-        self._pending: list[tuple[float, Future]] = []
+        self.outcomes: list[str] = []
+        self.responses = 0
+        self._pending: list[tuple[float, Future, ServerGoalHandle | None]] = []
         self.server = ActionServer(
             self.node,
             NavigateToGoal,
@@ -52,7 +59,9 @@ class ScriptedServer:
             goal_callback=self._on_goal,
             cancel_callback=self._on_cancel,
         )
-        self.node.create_timer(0.05, self._tick)
+        # Its own group: a delayed goal callback keeps the action server's group busy while it
+        # awaits, and this timer is what answers it.
+        self.node.create_timer(0.05, self._tick, callback_group=MutuallyExclusiveCallbackGroup())
 
     def _on_cancel(self, handle: ServerGoalHandle) -> CancelResponse:
         """Count and accept a cancel request.
@@ -66,8 +75,8 @@ class ScriptedServer:
         self.cancels += 1
         return CancelResponse.ACCEPT
 
-    def _on_goal(self, goal: NavigateToGoal.Goal) -> GoalResponse:
-        """Record the goal and accept or reject it.
+    async def _on_goal(self, goal: NavigateToGoal.Goal) -> GoalResponse:
+        """Record the goal, wait ``response_delay`` (without blocking), then accept or reject it.
 
         Args:
             goal: The goal request.
@@ -77,14 +86,23 @@ class ScriptedServer:
         """
         self.goals.append((goal.goal_position.x, goal.goal_position.y, goal.final_heading))
         self.events.append(("goal", time.monotonic()))
+        if self.response_delay > 0.0:
+            answer = Future()
+            self._pending.append((time.monotonic() + self.response_delay, answer, None))
+            await answer
+        self.responses += 1
         return GoalResponse.REJECT if self.mode == "reject" else GoalResponse.ACCEPT
 
     def _tick(self) -> None:
-        """Complete goals whose time is up."""
+        """Answer delayed goal requests and complete goals whose time is up or were canceled."""
         now = time.monotonic()
-        for due, fut in list(self._pending):
-            if now >= due and self.mode != "hang":
-                self._pending.remove((due, fut))
+        for entry in list(self._pending):
+            due, fut, handle = entry
+            if handle is not None and handle.is_cancel_requested:
+                self._pending.remove(entry)
+                fut.set_result(False)
+            elif now >= due and (handle is None or self.mode != "hang"):
+                self._pending.remove(entry)
                 fut.set_result(True)
 
     async def _execute(self, handle: ServerGoalHandle) -> NavigateToGoal.Result:
@@ -100,9 +118,14 @@ class ScriptedServer:
         fb.current_pose.orientation.w = 1.0
         handle.publish_feedback(fb)
         fut = Future()
-        self._pending.append((time.monotonic() + self.duration, fut))
-        await fut
+        self._pending.append((time.monotonic() + self.duration, fut, handle))
+        finished = await fut
         self.events.append(("result", time.monotonic()))
+        if not finished:
+            handle.canceled()
+            self.outcomes.append("canceled")
+            return NavigateToGoal.Result(success=False, total_distance=0.2, elapsed_time=0.1)
+        self.outcomes.append(self.mode)
         if self.mode == "succeed":
             handle.succeed()
             return NavigateToGoal.Result(success=True, total_distance=1.5, elapsed_time=0.3)
@@ -343,3 +366,71 @@ def test_ctrl_c_cancels_the_active_goal(
     text = log.read_text()
     assert code == 130, text
     assert server.cancels == 1 and "Canceling goal 1/3" in text
+
+
+def test_ctrl_c_before_the_goal_is_accepted_cancels_it(
+    ros_context: Context, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """Ctrl-C between sending a goal and its acceptance: the goal is canceled once accepted.
+
+    The server answers goal requests 2 s after they arrive; the client is interrupted as soon as
+    the request is there, so the interrupt lands while the response is in flight.
+
+    Args:
+        ros_context: The test's rclpy context.
+        ros_env: Environment for subprocesses on the test's domain.
+        tmp_path: Per-test directory.
+    """
+    server = ScriptedServer(ros_context, "hang", response_delay=2.0)
+    log = tmp_path / "client.log"
+    proc = _run_client(ros_env, log, GOALS_FILE)
+    try:
+        server.spin_while(lambda: not server.goals, 20.0)
+        assert server.goals, log.read_text()
+        proc.send_signal(signal.SIGINT)
+        server.spin_while(lambda: proc.poll() is None, 15.0)
+        server.spin_while(lambda: not server.outcomes, 2.0)
+    finally:
+        code = stop_process(proc)
+        server.close()
+    text = log.read_text()
+    assert code == 130, text
+    assert "Goal 1/3 was sent but not answered yet" in text, "the interrupt missed the window"
+    assert server.responses == 1 and "Goal accepted." in text, text
+    assert server.cancels == 1 and "Canceling goal 1/3" in text
+    assert server.outcomes == ["canceled"], "the accepted goal kept running on the server"
+    assert len(server.goals) == 1
+
+
+def test_ctrl_c_waits_a_bounded_time_for_an_unanswered_goal(
+    ros_context: Context, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """A server that never answers the goal request does not keep the interrupted client alive.
+
+    Args:
+        ros_context: The test's rclpy context.
+        ros_env: Environment for subprocesses on the test's domain.
+        tmp_path: Per-test directory.
+    """
+    from group_gp2.scripts.main_navigate_to_goal_client import STOP_WAIT_SEC
+
+    server = ScriptedServer(ros_context, "hang", response_delay=120.0)
+    log = tmp_path / "client.log"
+    proc = _run_client(ros_env, log, GOALS_FILE)
+    try:
+        server.spin_while(lambda: not server.goals, 20.0)
+        proc.send_signal(signal.SIGINT)
+        interrupted = time.monotonic()
+        server.spin_while(lambda: proc.poll() is None, STOP_WAIT_SEC + 10.0)
+        waited = time.monotonic() - interrupted
+    finally:
+        code = stop_process(proc)
+        server.close()
+    text = log.read_text()
+    assert code == 130, text
+    assert (
+        f"No reply from the server within {STOP_WAIT_SEC:g} s (its answer to the goal request)"
+        in text
+    )
+    assert waited >= STOP_WAIT_SEC - 0.5
+    assert waited < STOP_WAIT_SEC + 10.0

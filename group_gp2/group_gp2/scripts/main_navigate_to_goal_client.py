@@ -2,7 +2,9 @@
 
 Exit status: 0 after the mission-complete summary, 1 when a goal was rejected / failed or the server
 vanished, 2 when goals.yaml is incomplete or mistyped, 3 when no server appeared within
-``server_wait_timeout``, 130 after Ctrl-C / SIGTERM (the active goal is canceled first).
+``server_wait_timeout``, 130 after Ctrl-C / SIGTERM. On Ctrl-C / SIGTERM the active goal is canceled
+first, also one whose request was sent but not yet answered: the client then waits up to
+``STOP_WAIT_SEC`` for the server's answer and cancels the goal if it was accepted.
 """
 
 from __future__ import annotations
@@ -23,8 +25,11 @@ from group_gp2.navigate_to_goal_client import (
 )
 from group_gp2.scripts.stop_signal import POLL_SEC, StopSignal
 
-CANCEL_WAIT_SEC = 2.0
-"""How long Ctrl-C waits for the server to acknowledge the cancel of the active goal."""
+STOP_WAIT_SEC = 4.0
+"""Bound of the wait after Ctrl-C: for the answer to a goal request in flight and for the cancel.
+
+Below ``ros2 launch``'s 5 s between its SIGINT and SIGTERM, so a launch never escalates.
+"""
 
 
 def main(args: list[str] | None = None) -> int:
@@ -60,9 +65,19 @@ def main(args: list[str] | None = None) -> int:
             node.get_logger().warn(
                 f"Interrupted ({stop.signal_name}): canceling the active goal and exiting."
             )
-            cancel = node.cancel_active_goal()
-            if cancel is not None and rclpy.ok():
-                executor.spin_until_future_complete(cancel, timeout_sec=CANCEL_WAIT_SEC)
+            stopped = node.interrupt()
+            if rclpy.ok():
+                executor.spin_until_future_complete(stopped, timeout_sec=STOP_WAIT_SEC)
+            if not stopped.done():
+                waiting_for = (
+                    "its answer to the goal request"
+                    if node.awaiting_goal_response
+                    else "the cancel to be acknowledged"
+                )
+                node.get_logger().error(
+                    f"No reply from the server within {STOP_WAIT_SEC:g} s ({waiting_for}): the "
+                    "goal may still be running on the server."
+                )
             status = EXIT_INTERRUPTED
     except (KeyboardInterrupt, ExternalShutdownException):
         status = EXIT_INTERRUPTED
@@ -71,6 +86,7 @@ def main(args: list[str] | None = None) -> int:
         node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown()
+        stop.ignore_further()  # exiting: see stop_signal
     return status
 
 

@@ -59,6 +59,7 @@ def main(args: list[str] | None = None) -> int:
         node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown()
+        stop.ignore_further()  # exiting: see stop_signal
     return 0
 
 

@@ -4,6 +4,11 @@ Raising ``KeyboardInterrupt`` from the signal handler is unsafe with rclpy: when
 while rclpy's C++ layer is converting a message, pybind11 turns the exception into an unrelated
 ``TypeError`` and the process dies before it can stop the robot. The handler therefore only sets
 a flag, and the spin loops poll it between callbacks (at least every ``POLL_SEC``).
+
+Once a main has cleaned up it calls :meth:`StopSignal.ignore_further`: under ``ros2 launch`` a
+Ctrl-C arrives twice (from the terminal and forwarded by launch), and one landing in the
+interpreter's teardown, where Python has restored the default handlers, would kill the process with
+exit status -2 instead of its own.
 """
 
 from __future__ import annotations
@@ -36,3 +41,9 @@ class StopSignal:
             signal.signal(signal.SIGINT, signal.default_int_handler)
         self.requested = True
         self.signal_name = signal.Signals(signum).name
+
+    @staticmethod
+    def ignore_further() -> None:
+        """Ignore SIGINT and SIGTERM from now on (called when the process is about to exit)."""
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
