@@ -5,16 +5,70 @@ The simulation is not included: start it in another terminal first. Usage::
     ros2 launch group_gp2 gp2.launch.py
     ros2 launch group_gp2 gp2.launch.py goal_tolerance:=0.05 yaw_tolerance:=0.02
     ros2 launch group_gp2 gp2.launch.py --show-args
+
+The tolerance arguments reach the server as doubles (``goal_tolerance:=1`` is 1.0, not an integer).
+
+The launch ends when the client ends; the server is then stopped with SIGINT. Exit status of
+``ros2 launch``: 0 after a completed mission; 1 when the client ended on its own with a non-zero
+status (a goal rejected or failed, the server lost, a bad goals.yaml, no server: the client's log
+and launch's error line give its status); 0 after Ctrl-C, as for any launch (the client cancels
+its goal and says so). ``ros2 launch`` cannot pass the client's own status on: it exits with what
+``LaunchService.run()`` returns, which is 0, or 1 when an exception reached the launch service
+(launch 3.4, ``launch_service.py``). A failed mission therefore raises one, which launch logs as
+``Caught exception in launch (see debug for traceback): navigate_to_goal_client exited with status
+N (...)`` before it shuts the server down.
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch import LaunchContext, LaunchDescription
+from launch.actions import DeclareLaunchArgument, LogInfo, RegisterEventHandler, Shutdown
+from launch.event_handlers import OnProcessExit
+from launch.events.process import ProcessExited
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
+
+_CLIENT_STATUS = {
+    1: "a goal was rejected or failed, or the server was lost",
+    2: "goals.yaml is incomplete or mistyped",
+    3: "no action server appeared",
+    130: "interrupted",
+}
+"""What the client's exit statuses mean (its main module's docstring)."""
+
+
+class MissionFailedError(RuntimeError):
+    """The client ended the mission with a non-zero exit status (makes ``ros2 launch`` exit 1)."""
+
+
+def end_launch_with_client(event: ProcessExited, context: LaunchContext) -> list:
+    """End the launch when the client exits; a failed mission makes the launch fail.
+
+    Args:
+        event: The client's exit event (carries its return code).
+        context: The launch context.
+
+    Returns:
+        The actions that shut the launch down after a successful mission, or nothing when the
+        launch is already shutting down (Ctrl-C: the client was stopped, it did not fail).
+
+    Raises:
+        MissionFailedError: When the client exited on its own with a non-zero status; launch
+            logs it, shuts down the server and exits with status 1.
+    """
+    code = event.returncode
+    if code == 0:
+        reason = "navigate_to_goal_client completed the mission"
+        return [LogInfo(msg=f"{reason} (exit status 0): shutting down."), Shutdown(reason=reason)]
+    if context.is_shutdown:
+        return []
+    meaning = _CLIENT_STATUS.get(code, "see its log above")
+    raise MissionFailedError(
+        f"navigate_to_goal_client exited with status {code} ({meaning}): the mission failed, "
+        "shutting down"
+    )
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -74,7 +128,12 @@ def generate_launch_description() -> LaunchDescription:
         parameters=[goals_file, {"use_sim_time": use_sim_time}],
     )
 
-    # 5. Arguments first, then the nodes.
+    # 5. The launch ends with the client, successful or not (see the module docstring).
+    end_with_client = RegisterEventHandler(
+        OnProcessExit(target_action=client, on_exit=end_launch_with_client)
+    )
+
+    # 6. Arguments first, then the nodes.
     return LaunchDescription(
-        [goal_tolerance_arg, yaw_tolerance_arg, use_sim_time_arg, server, client]
+        [goal_tolerance_arg, yaw_tolerance_arg, use_sim_time_arg, server, client, end_with_client]
     )
