@@ -74,7 +74,8 @@ def test_cmake_and_package_xml_entries() -> None:
     ]
     assert [e.text for e in root.findall("exec_depend")] == ["rosidl_default_runtime"]
     assert [e.text for e in root.findall("member_of_group")] == ["rosidl_interface_packages"]
-    assert [e.text for e in root.findall("depend")] == ["geometry_msgs"]
+    # action_msgs: rosidl_generate_interfaces fails without it for an action (rosidl_cmake).
+    assert [e.text for e in root.findall("depend")] == ["geometry_msgs", "action_msgs"]
     assert root.findtext("license") == "Apache-2.0"
     assert len(" ".join(root.findtext("description").split())) > 40
     maintainers = root.findall("maintainer")
