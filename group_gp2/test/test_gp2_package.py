@@ -2,6 +2,9 @@
 
 import ast
 import importlib.util
+import os
+import shutil
+import subprocess
 import sys
 import types
 import xml.etree.ElementTree as ET
@@ -107,8 +110,13 @@ def test_setup_py() -> None:
 
 def test_installed_share_and_executables() -> None:
     """After colcon build the launch file, goals.yaml and both executables are installed."""
-    install = REPO_DIR / "install" / "group_gp2"
-    if not install.exists():
+    # This repository (install/ next to the packages) or a course workspace (ws/src/gp2/...).
+    candidates = [
+        REPO_DIR / "install" / "group_gp2",
+        PACKAGE_DIR.parents[2] / "install" / "group_gp2",
+    ]
+    install = next((c for c in candidates if c.exists()), None)
+    if install is None:
         pytest.skip("not built with colcon in this checkout")
     assert (install / "share/group_gp2/launch/gp2.launch.py").exists()
     assert (install / "share/group_gp2/config/goals.yaml").exists()
@@ -209,3 +217,96 @@ def test_period_stats_has_every_key_also_without_data() -> None:
         empty = mission.period_stats(stamps)
         assert set(empty) == set(full), stamps
         assert empty["count"] == 0 and empty["max_period"] == 0.0 and empty["rate_hz"] == 0.0
+
+
+def test_fallback_fixtures_are_the_same_in_both_packages() -> None:
+    """Both packages' test folders carry the same fallback conftest.py (each runs on its own)."""
+    iface = REPO_DIR / "group_gp2_interfaces" / "test" / "conftest.py"
+    if not iface.exists():
+        pytest.skip("group_gp2_interfaces is not next to group_gp2 here")
+    assert iface.read_text() == (PACKAGE_DIR / "test" / "conftest.py").read_text()
+
+
+def _env_without(*prefixes: Path) -> dict[str, str]:
+    """``os.environ`` with every path entry under ``prefixes`` removed (the repository's overlay).
+
+    Args:
+        *prefixes: The folders whose entries go.
+
+    Returns:
+        The environment.
+    """
+    env = dict(os.environ)
+    for key in ("PYTHONPATH", "AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH", "COLCON_PREFIX_PATH",
+                "LD_LIBRARY_PATH", "PATH"):  # fmt: skip
+        if key in env:
+            kept = [
+                p
+                for p in env[key].split(os.pathsep)
+                if p and not any(p.startswith(str(prefix)) for prefix in prefixes)
+            ]
+            env[key] = os.pathsep.join(kept)
+    return env
+
+
+@pytest.mark.timeout(1200)
+def test_submission_builds_and_passes_its_tests_in_a_course_workspace(tmp_path: Path) -> None:
+    """The zip, extracted to ``ws/src/gp2`` and colcon-built there, passes its own tests alone.
+
+    Only the zip's files are used: the repository's build and install spaces are removed from the
+    environment (the tests import the packages built in the workspace) and there is no root
+    conftest.py, so the packages' own fallback fixtures must carry the ROS tests. Launch and sim
+    tests may skip there; nothing may fail or error.
+
+    Args:
+        tmp_path: Per-test directory.
+    """
+    submission = _script("gp2_submission")
+    if not submission.CANCEL_DEMO.exists():
+        pytest.skip("cancel_demo.txt not recorded yet")
+    if shutil.which("colcon") is None:
+        pytest.skip("colcon is not installed")
+    archive = tmp_path / "group_gp2.zip"
+    submission.build(archive, allow_placeholders=True)
+    ws = tmp_path / "ws"
+    (ws / "src").mkdir(parents=True)
+    with zipfile.ZipFile(archive) as z:
+        z.extractall(ws / "src")
+    gp2 = ws / "src" / "gp2"
+    assert sorted(p.name for p in gp2.iterdir()) == [
+        "cancel_demo.txt",
+        "group_gp2",
+        "group_gp2_interfaces",
+    ]
+    # --symlink-install puts both install/ and build/ on the paths.
+    env = _env_without(REPO_DIR / "install", REPO_DIR / "build")
+    env.update(PYTHONUNBUFFERED="1", RCUTILS_COLORIZED_OUTPUT="0")
+    build = subprocess.run(
+        ["colcon", "build", "--packages-select", "group_gp2_interfaces", "group_gp2"],
+        cwd=ws, env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert build.returncode == 0, build.stdout + build.stderr
+    tests = [str(gp2 / "group_gp2_interfaces" / "test"), str(gp2 / "group_gp2" / "test")]
+    results = ws / "results.xml"
+    script = (
+        "source install/local_setup.bash && "
+        "python -c 'import group_gp2, group_gp2_interfaces; "
+        "print(group_gp2.__file__); print(group_gp2_interfaces.__file__)' && "
+        f"python -m pytest -q -p no:cacheprovider -rs --timeout=300 --junitxml={results} "
+        + " ".join(tests)
+    )
+    run = subprocess.run(
+        ["bash", "-c", script], cwd=ws, env=env, capture_output=True, text=True, timeout=1100
+    )
+    out = run.stdout + run.stderr
+    assert run.returncode == 0, out
+    first, second = out.splitlines()[:2]
+    assert first.startswith(str(ws / "install")) and second.startswith(str(ws / "install")), out
+    outcomes = {}
+    for case in ET.parse(results).getroot().iter("testcase"):
+        kinds = [child.tag for child in case if child.tag in ("failure", "error", "skipped")]
+        outcomes[case.get("name")] = kinds[0] if kinds else "passed"
+    assert not [n for n, o in outcomes.items() if o in ("failure", "error")], out
+    # The tests that need the fallback fixtures ran (not skipped) and passed.
+    for name in ("test_goal_feedback_result_round_trip", "test_ctrl_c_cancels_the_active_goal"):
+        assert outcomes.get(name) == "passed", (name, out)
