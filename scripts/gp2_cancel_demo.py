@@ -2,15 +2,31 @@
 
 The scenario of the assignment: the simulator and the NavigateToGoal server run, a goal (8, 0) is
 sent with ``ros2 action send_goal ... --feedback`` and Ctrl-C is pressed after a few feedback
-messages. Here the CLI is ``scripts/gp2_send_goal.py`` (same output, same Ctrl-C cancel; ros2cli
-is not installable on this machine) and the Ctrl-C is a real SIGINT sent after the third feedback
-message. The sim runs at real time, as in the course. The file holds the server's and the client's
-real, unedited output.
+messages; here the Ctrl-C is a real SIGINT sent by this script after the third feedback message.
+The sim runs at real time, as in the course.
+
+Terminal 2 runs the real ``ros2 action send_goal`` when ros2cli with ros2action is installed (a
+Jazzy install, or an overlay built from the ros2cli sources), else the stand-in
+``scripts/gp2_send_goal.py`` (``--cli`` chooses). The file's header says which one produced the
+output, how the server was started, and the command's exit status; the outputs below it are the
+processes' own, unedited. The stand-in is not the ROS 2 CLI: its YAML layout differs, and on Ctrl-C
+it waits for the cancel response and prints ``Goal canceled.`` and the result, whereas Jazzy's
+``ros2 action send_goal`` prints ``Exception while canceling goal: None`` and exits 1 (its
+context is already shut down by rclpy's SIGINT handler when it waits for the cancel response,
+ros2/rclpy#1390), although its cancel request does reach the server.
+
+Usage::
+
+    python scripts/gp2_cancel_demo.py [--cli auto|ros2|stand-in]
 """
 
 from __future__ import annotations
 
+import argparse
+import importlib.metadata
+import importlib.util
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -20,16 +36,116 @@ from pathlib import Path
 REPO_DIR = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO_DIR))
 OUT = REPO_DIR / "cancel_demo.txt"
+ACTION = ("/navigate_to_goal", "group_gp2_interfaces/action/NavigateToGoal")
 GOAL = "{goal_position: {x: 8.0, y: 0.0, z: 0.0}, final_heading: 0.0}"
 FEEDBACK_BEFORE_CTRL_C = 3
+SERVER_MODULE = "group_gp2.scripts.main_navigate_to_goal_server"
+
+
+def real_cli_available() -> bool:
+    """Tell whether the real ``ros2 action`` verb is installed.
+
+    Returns:
+        True when the ``ros2`` executable and the ``ros2action`` package are both there.
+    """
+    return shutil.which("ros2") is not None and importlib.util.find_spec("ros2action") is not None
+
+
+def _version(dist: str) -> str:
+    """Installed version of a distribution.
+
+    Args:
+        dist: Distribution name.
+
+    Returns:
+        Its version, or ``"unknown version"``.
+    """
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown version"
+
+
+def _header(real: bool, client_rc: int | None, canceled_on_server: bool) -> str:
+    """The truthful description of how the file was made.
+
+    Args:
+        real: Whether terminal 2 ran the real ``ros2 action send_goal``.
+        client_rc: Exit status of terminal 2's command (None: killed after the time limit).
+        canceled_on_server: Whether the server logged the goal as canceled.
+
+    Returns:
+        The header text.
+    """
+    stamp = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
+    course_cmd = f'  ros2 action send_goal {ACTION[0]} {ACTION[1]} \\\n    "{GOAL}" --feedback\n'
+    lines = [
+        f"GP2 cancel demo: recorded by scripts/gp2_cancel_demo.py (make cancel-demo) on {stamp}",
+        "Setup: headless Drake sim of the ROSbot (sim_drake, real time, /clock). Terminal 1: the",
+        "server, started by the script as",
+        f"  python -m {SERVER_MODULE} --ros-args -p use_sim_time:=true",
+        "(the module that `ros2 run group_gp2 navigate_to_goal_server` runs).",
+    ]
+    if real:
+        lines += [
+            "Terminal 2: the course's command, run with the real ROS 2 Jazzy CLI (ros2cli "
+            f"{_version('ros2cli')},",
+            f"ros2action {_version('ros2action')}, built from the Jazzy sources into an overlay):",
+            course_cmd.rstrip("\n"),
+            f"Ctrl-C (SIGINT sent by the script) after {FEEDBACK_BEFORE_CTRL_C} feedback messages.",
+            "Jazzy's ros2 action send_goal then prints 'Canceling goal...' and 'Exception while",
+            "canceling goal: None' and exits 1: rclpy's SIGINT handler has already shut its",
+            "context down when it waits for the cancel response (ros2/rclpy#1390). Its cancel",
+            "request is sent all the same; terminal 1 shows what the server did with it.",
+        ]
+    else:
+        lines += [
+            "Terminal 2: NOT the ROS 2 CLI ("
+            + (
+                "chosen with --cli stand-in"
+                if real_cli_available()
+                else "ros2cli was not installed where this was recorded"
+            )
+            + ") but the stand-in",
+            "scripts/gp2_send_goal.py, run as",
+            f"  python scripts/gp2_send_goal.py {ACTION[0]} {ACTION[1]} \\",
+            f'    "{GOAL}" --feedback',
+            "in place of the course's command",
+            course_cmd.rstrip("\n"),
+            f"Ctrl-C (SIGINT sent by the script) after {FEEDBACK_BEFORE_CTRL_C} feedback messages.",
+            "The stand-in's YAML layout is its own, and on Ctrl-C it waits for the cancel response",
+            "and prints 'Goal canceled.' and the result; Jazzy's ros2 action send_goal instead",
+            "prints 'Exception while canceling goal: None' and exits 1 (ros2/rclpy#1390).",
+        ]
+    status = "killed after the time limit" if client_rc is None else str(client_rc)
+    lines += [
+        f"Exit status of the terminal 2 command: {status}. The server "
+        + ("logged the goal as canceled." if canceled_on_server else "did NOT log a cancel."),
+        "Both outputs below are unedited (server: its log; terminal 2: stdout and stderr).",
+    ]
+    return "\n".join(lines) + "\n"
 
 
 def main() -> int:
     """Run the scenario and write cancel_demo.txt.
 
     Returns:
-        0 when the goal ended CANCELED and the file was written.
+        0 when the server canceled the goal and the file was written.
     """
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--cli",
+        choices=("auto", "ros2", "stand-in"),
+        default="auto",
+        help="terminal 2's command: the real ros2 action send_goal, the stand-in, or the real "
+        "one when installed (default)",
+    )
+    args = parser.parse_args()
+    real = args.cli == "ros2" or (args.cli == "auto" and real_cli_available())
+    if real and not real_cli_available():
+        print("--cli ros2: the ros2 CLI with ros2action is not installed", file=sys.stderr)
+        return 2
+
     from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
 
     domain_id, lock_fd = reserve_domain_id()
@@ -44,15 +160,15 @@ def main() -> int:
     py = sys.executable
     logs = {name: REPO_DIR / "out" / "cancel_demo" / f"{name}.log" for name in ("sim", "server")}
     logs["sim"].parent.mkdir(parents=True, exist_ok=True)
-    server_cmd = [
-        py, "-m", "group_gp2.scripts.main_navigate_to_goal_server",
-        "--ros-args", "-p", "use_sim_time:=true",
-    ]  # fmt: skip
-    client_cmd = [
-        py, str(REPO_DIR / "scripts" / "gp2_send_goal.py"), "/navigate_to_goal",
-        "group_gp2_interfaces/action/NavigateToGoal", GOAL, "--feedback",
-    ]  # fmt: skip
+    server_cmd = [py, "-m", SERVER_MODULE, "--ros-args", "-p", "use_sim_time:=true"]
+    if real:
+        client_cmd = ["ros2", "action", "send_goal", *ACTION, GOAL, "--feedback"]
+    else:
+        client_cmd = [py, str(REPO_DIR / "scripts" / "gp2_send_goal.py"), *ACTION, GOAL]
+        client_cmd.append("--feedback")
     procs = []
+    client_rc: int | None = None
+    client_lines: list[str] = []
     try:
         for name, cmd in (
             ("sim", [py, "-m", "sim_drake.node", "--ros-args", "-p", "real_time_factor:=1.0"]),
@@ -64,7 +180,6 @@ def main() -> int:
         client = subprocess.Popen(
             client_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
         )
-        client_lines: list[str] = []
         feedback = 0
         deadline = time.monotonic() + 90.0
         interrupted = False
@@ -79,7 +194,8 @@ def main() -> int:
                 client.kill()
                 break
         client.wait(10)
-        time.sleep(0.5)
+        client_rc = None if time.monotonic() > deadline else client.returncode
+        time.sleep(1.0)  # the server finishes the cancel before it is stopped
     finally:
         for proc in reversed(procs):
             if proc.poll() is None:
@@ -91,31 +207,21 @@ def main() -> int:
         os.close(lock_fd)
     server_text = logs["server"].read_text(encoding="utf-8")
     client_text = "".join(client_lines)
-    header = (
-        "GP2 cancel demo: recorded by scripts/gp2_cancel_demo.py (make cancel-demo) on "
-        + time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
-        + "\n"
-        "Setup: headless Drake sim of the ROSbot (sim_drake, real time, /clock), the server\n"
-        "  ros2 run group_gp2 navigate_to_goal_server --ros-args -p use_sim_time:=true\n"
-        "and, in a second terminal, the course's command\n"
-        "  ros2 action send_goal /navigate_to_goal group_gp2_interfaces/action/NavigateToGoal \\\n"
-        f'    "{GOAL}" --feedback\n'
-        f"with Ctrl-C (SIGINT) after {FEEDBACK_BEFORE_CTRL_C} feedback messages. ros2cli is not\n"
-        "installable on this machine, so the command is scripts/gp2_send_goal.py, which prints\n"
-        "the same output and cancels on Ctrl-C the same way. Both outputs below are unedited.\n"
-    )
+    canceled = "Goal canceled: total_distance=" in server_text
+    command = " ".join(client_cmd[:3] if real else ["python", "scripts/gp2_send_goal.py"])
     OUT.write_text(
-        header
+        _header(real, client_rc, canceled)
         + "\n===== Terminal 1: navigate_to_goal_server =====\n"
         + server_text
-        + "\n===== Terminal 2: ros2 action send_goal ... --feedback (Ctrl-C after "
+        + f"\n===== Terminal 2: {command} ... --feedback (Ctrl-C after "
         + f"{FEEDBACK_BEFORE_CTRL_C} feedback messages) =====\n"
         + client_text,
         encoding="utf-8",
     )
-    ok = "Goal canceled." in client_text and "Goal canceled: total_distance=" in server_text
-    print(f"wrote {OUT} ({'cancel recorded' if ok else 'WARNING: no cancel recorded'})")
-    return 0 if ok else 1
+    tool = "real ros2 action send_goal" if real else "stand-in scripts/gp2_send_goal.py"
+    result = "goal canceled on the server" if canceled else "WARNING: no cancel recorded"
+    print(f"wrote {OUT} ({tool}, exit status {client_rc}; {result})")
+    return 0 if canceled else 1
 
 
 if __name__ == "__main__":

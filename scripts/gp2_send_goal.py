@@ -1,8 +1,12 @@
-r"""Stand-in for ``ros2 action send_goal <name> <type> <goal> --feedback`` (no ros2cli here).
+r"""Stand-in for ``ros2 action send_goal <name> <type> <goal> --feedback`` where ros2cli is missing.
 
-Same output format as the ROS 2 CLI (goal, ``Goal accepted with ID``, each ``Feedback:``, the
-result and the final status), and the same Ctrl-C behaviour: SIGINT cancels the active goal,
-prints ``Goal canceled.`` and then the result. Used by ``scripts/gp2_cancel_demo.py``.
+It is not the ROS 2 CLI and does not print the same output. It prints the same kinds of lines
+(``Waiting for an action server...``, the goal, ``Goal accepted with ID``, each ``Feedback:``, the
+result and the final status) in its own YAML layout. On Ctrl-C it cancels the active goal, waits
+for the cancel response and prints ``Goal canceled.`` and then the result; Jazzy's
+``ros2 action send_goal`` instead prints ``Canceling goal...`` and ``Exception while canceling
+goal: None`` and exits 1 (ros2/rclpy#1390), although its cancel request reaches the server. Used
+by ``scripts/gp2_cancel_demo.py`` when ros2cli is not installed.
 
 Usage::
 
@@ -33,7 +37,7 @@ _STATUS = {
 
 
 def to_yaml(msg: Any, indent: int = 0) -> str:
-    """Render a ROS message as the CLI's YAML.
+    """Render a ROS message as YAML (the stand-in's own layout, not the CLI's).
 
     Args:
         msg: A generated message instance.
@@ -99,7 +103,7 @@ def main() -> int:
         print("Sending goal:\n" + to_yaml(goal, 5).replace(" " * 5, "     ", 1) + "\n", flush=True)
 
         def on_feedback(msg: Any) -> None:
-            """Print one feedback message like the CLI.
+            """Print one feedback message (the stand-in's layout).
 
             Args:
                 msg: The feedback message.
@@ -123,7 +127,6 @@ def main() -> int:
     except KeyboardInterrupt:
         if handle is None:
             return 130
-        print("^C", flush=True)
         cancel_future = handle.cancel_goal_async()
         rclpy.spin_until_future_complete(node, cancel_future, timeout_sec=5.0)
         if cancel_future.done() and len(cancel_future.result().goals_canceling) == 1:

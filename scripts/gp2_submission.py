@@ -65,7 +65,9 @@ def refusals(allow_placeholders: bool) -> list[str]:
         Human-readable reasons; empty when the archive may be built.
     """
     found = [] if allow_placeholders else gp2_team.check()
-    if not CANCEL_DEMO.exists() or "Goal canceled" not in CANCEL_DEMO.read_text(encoding="utf-8"):
+    # The server's own line: a goal really canceled (whatever terminal 2's CLI printed).
+    canceled = "Goal canceled: total_distance="
+    if not CANCEL_DEMO.exists() or canceled not in CANCEL_DEMO.read_text(encoding="utf-8"):
         found.append("cancel_demo.txt is missing or holds no canceled goal: run `make cancel-demo`")
     return found
 
