@@ -332,7 +332,11 @@ def _installed_launch_file() -> Path:
     Returns:
         Its path.
     """
-    pytest.importorskip("launch_ros", reason="launch / launch_ros are not installed here")
+    pytest.importorskip(
+        "launch_ros",
+        reason="launch / launch_ros are not installed here (no PyPI wheel): running the launch "
+        "file needs a ROS 2 install or an overlay built from their Jazzy sources",
+    )
     from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
     try:
