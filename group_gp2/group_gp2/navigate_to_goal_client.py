@@ -180,7 +180,6 @@ class NavigateToGoalClient(Node):
         self.outcomes: list[GoalOutcome] = []
         self._index = 0
         self._goal_handle: ClientGoalHandle | None = None
-        self._goal_request: Future | None = None
         self._in_flight = False
         self._stopped: Future | None = None
         self._server_missing_since: float | None = None
@@ -293,7 +292,6 @@ class NavigateToGoalClient(Node):
         self._in_flight = True
         self._server_missing_since = None
         future = self._action_client.send_goal_async(msg, feedback_callback=self._feedback_callback)
-        self._goal_request = future
         future.add_done_callback(self._goal_response_callback)
 
     def _goal_response_callback(self, future: Future) -> None:
