@@ -431,7 +431,25 @@ def period_stats(stamps: list[float], nominal: float = 0.05) -> dict[str, float]
         ``rate_hz``, ``mean_period``, ``p99_abs_period_error``, ``max_period``, ``count``; always
         all five keys, zeros (and ``count`` 0) when fewer than two increasing stamps were recorded.
     """
-    periods = sorted(b - a for a, b in zip(stamps, stamps[1:], strict=False) if b > a)
+    return segment_period_stats([stamps], nominal)
+
+
+def segment_period_stats(segments: list[list[float]], nominal: float = 0.05) -> dict[str, float]:
+    """:func:`period_stats` over several series, without the gaps between them.
+
+    The periods are taken within each segment (e.g. one goal's commands); the time from the end of
+    one segment to the start of the next is not a period of the control loop.
+
+    Args:
+        segments: Series of increasing times (s).
+        nominal: Nominal period (s).
+
+    Returns:
+        The keys of :func:`period_stats`.
+    """
+    periods = sorted(
+        b - a for stamps in segments for a, b in zip(stamps, stamps[1:], strict=False) if b > a
+    )
     if not periods:
         return {
             "rate_hz": 0.0,
@@ -520,16 +538,17 @@ def analyse(record: MissionRecord, tolerance: float = 0.10) -> dict[str, Any]:
                 }
             )
         per_goal.append(entry)
+    # Per goal: the pause between one goal's end and the next goal's start is not a period.
     in_goal = [
-        t
-        for t in record.cmd_stamps
-        if any(w.end is not None and w.start <= t <= w.end for w in record.goals)
+        [t for t in record.cmd_stamps if w.start <= t <= w.end]
+        for w in record.goals
+        if w.end is not None
     ]
     return {
         "client_exit_status": record.client_rc,
         "wall_duration_s": record.wall_duration,
         "goals": per_goal,
-        "cmd_vel": period_stats(in_goal),
+        "cmd_vel": segment_period_stats(in_goal),
     }
 
 

@@ -217,6 +217,10 @@ def test_period_stats_has_every_key_also_without_data() -> None:
         empty = mission.period_stats(stamps)
         assert set(empty) == set(full), stamps
         assert empty["count"] == 0 and empty["max_period"] == 0.0 and empty["rate_hz"] == 0.0
+    # Several goals: the pause between two goals is not a control period.
+    both = mission.segment_period_stats([[0.0, 0.05, 0.10], [5.0, 5.05]])
+    assert both["count"] == 3 and abs(both["max_period"] - 0.05) < 1e-12
+    assert mission.segment_period_stats([[], [1.0]]) == mission.period_stats([])
 
 
 def test_fallback_fixtures_are_the_same_in_both_packages() -> None:
