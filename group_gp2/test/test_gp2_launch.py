@@ -346,19 +346,29 @@ def _installed_launch_file() -> Path:
     return share / "launch" / "gp2.launch.py"
 
 
-def _run_launch(env: dict[str, str], log: Path, *arguments: str) -> subprocess.Popen:
+def _run_launch(
+    env: dict[str, str], log: Path, *arguments: str, own_group: bool = False
+) -> subprocess.Popen:
     """Start the real launch of the installed gp2.launch.py as a subprocess.
 
     Args:
         env: The test's ROS environment.
         log: Where launch's output goes.
         *arguments: ``name:=value`` launch arguments.
+        own_group: Start it in its own process group (a terminal's foreground job), so that a
+            Ctrl-C can be sent to launch and its processes at once.
 
     Returns:
         The launch process.
     """
     cmd = [sys.executable, "-c", _RUNNER, str(_installed_launch_file()), *arguments]
-    return start_process(cmd, {**env, "RCUTILS_COLORIZED_OUTPUT": "0"}, log)
+    env = {**env, "RCUTILS_COLORIZED_OUTPUT": "0"}
+    if not own_group:
+        return start_process(cmd, env, log)
+    out = open(log, "w", encoding="utf-8")  # noqa: SIM115 - closed with the process
+    return subprocess.Popen(
+        cmd, env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True
+    )
 
 
 def _client_pid(log: Path) -> int | None:
@@ -403,6 +413,39 @@ def test_launch_fails_when_the_client_fails(ros_env: dict[str, str], tmp_path: P
     assert "Caught exception in launch" in text
     assert "navigate_to_goal_client exited with status 130 (interrupted)" in text
     assert re.search(r"\[navigate_to_goal_server-\d+\]: process has finished cleanly", text), text
+
+
+def test_ctrl_c_of_the_launch_is_a_clean_stop(ros_env: dict[str, str], tmp_path: Path) -> None:
+    """Ctrl-C in the launch's terminal (SIGINT to its process group) is a clean stop, exit 0.
+
+    The client cancels its goal, and every process exits by itself: none is killed by the second
+    SIGINT that launch forwards right after the terminal's.
+
+    Args:
+        ros_env: Environment for subprocesses on the test's domain.
+        tmp_path: Per-test directory.
+    """
+    log = tmp_path / "launch.log"
+    proc = _run_launch(ros_env, log, own_group=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while "Goal accepted." not in log.read_text() and time.monotonic() < deadline:
+            assert proc.poll() is None, log.read_text()
+            time.sleep(0.2)
+        assert "Goal accepted." in log.read_text(), log.read_text()
+        os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C reaches the whole group
+        code = proc.wait(30.0)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    text = log.read_text()
+    assert code == 0, text
+    assert "user interrupted with ctrl-c (SIGINT)" in text
+    assert "Canceling goal 1/3." in text
+    assert "Caught exception in launch" not in text, "a Ctrl-C is not a failed mission"
+    assert re.search(r"\[navigate_to_goal_server-\d+\]: process has finished cleanly", text), text
+    assert "exit code -2" not in text and "Traceback" not in text, text
 
 
 @pytest.mark.skipif(not sim_available(), reason="sim_drake is not built")
