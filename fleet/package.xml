@@ -19,6 +19,7 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>unique_identifier_msgs</exec_depend>
   <exec_depend>group_gp2_interfaces</exec_depend>
   <exec_depend>group_gp2</exec_depend>
   <exec_depend>sim_drake</exec_depend>

@@ -18,6 +18,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import yaml
@@ -71,13 +72,18 @@ class Bringup:
         procs: Started children by label.
     """
 
-    def __init__(self, out_dir: str | Path, env: dict[str, str] | None = None) -> None:
+    def __init__(
+        self, out_dir: str | Path, env: dict[str, str] | None = None, *, append: bool = False
+    ) -> None:
         """Prepare (nothing is started yet).
 
         Args:
             out_dir: Folder for the robots file and logs.
             env: Environment for the children; defaults to ``os.environ``.
+            append: Append to existing logs after a separator line instead of replacing them
+                (``--resume`` keeps the interrupted run's logs).
         """
+        self.append = append
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.env = dict(os.environ if env is None else env)
@@ -95,7 +101,12 @@ class Bringup:
         Returns:
             The process.
         """
-        log = open(self.out_dir / f"{label}.log", "wb")  # noqa: SIM115 - closed in stop()
+        path = self.out_dir / f"{label}.log"
+        log = open(path, "ab" if self.append else "wb")  # noqa: SIM115 - closed in stop()
+        if self.append and log.tell():
+            stamp = time.strftime("%Y-%m-%d %H:%M:%S")
+            log.write(f"\n===== {stamp}: resumed run, {' '.join(cmd)} =====\n".encode())
+            log.flush()
         self._logs.append(log)
         proc = subprocess.Popen(
             cmd,
@@ -163,24 +174,31 @@ class Bringup:
     def stop(self, timeout: float = 5.0) -> None:
         """Stop every child: SIGINT, then SIGTERM, then SIGKILL, each waiting ``timeout`` s.
 
-        Servers go first so their shutdown zero command still reaches a running sim.
+        Servers go first (their shutdown zero command must still reach a running sim), all server
+        processes at once, then the sim; so the whole stop takes at most about ``6 * timeout``
+        seconds however many children there are.
 
         Args:
             timeout: Seconds to wait after each signal.
         """
-        for label in sorted(self.procs, key=lambda k: not k.startswith("servers")):
-            proc = self.procs[label]
+        servers = [p for k, p in self.procs.items() if k.startswith("servers")]
+        others = [p for k, p in self.procs.items() if not k.startswith("servers")]
+        for group in (servers, others):
             for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-                if proc.poll() is not None:
+                alive = [p for p in group if p.poll() is None]
+                if not alive:
                     break
-                try:
-                    os.killpg(proc.pid, sig)
-                except ProcessLookupError:
-                    break
-                try:
-                    proc.wait(timeout=timeout)
-                except subprocess.TimeoutExpired:
-                    continue
+                for proc in alive:
+                    try:
+                        os.killpg(proc.pid, sig)
+                    except ProcessLookupError:
+                        pass
+                end = time.monotonic() + timeout
+                for proc in alive:
+                    try:
+                        proc.wait(timeout=max(0.0, end - time.monotonic()))
+                    except subprocess.TimeoutExpired:
+                        pass
         for log in self._logs:
             log.close()  # type: ignore[attr-defined]
         self._logs.clear()

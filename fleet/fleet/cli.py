@@ -1,8 +1,9 @@
 """The ``fleet`` command line: run, cancel, validate, allocate, plot, schema, servers.
 
 Exit status of ``fleet run`` / ``fleet runner``: 0 every goal succeeded, 1 the mission failed or was
-canceled, 2 invalid mission file or usage, 3 a child process (sim, servers) died, 4 the wall-clock
-``--timeout`` expired, 130 interrupted with Ctrl-C.
+canceled, 2 invalid mission file or usage (also: more robots than ``--max-robots``), 3 a child
+process (sim, servers) died, 4 the wall-clock ``--timeout`` expired, 5 another fleet runs on the ROS
+domain (nothing started), 130 interrupted with Ctrl-C or SIGTERM.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -17,7 +19,14 @@ from pathlib import Path
 from rich.console import Console
 
 from fleet.mission import MissionError, json_schema, load_mission
-from fleet.report import Report, load_report, plan_mission, prepare_resume, write_report
+from fleet.report import (
+    Report,
+    load_report,
+    pending_count,
+    plan_mission,
+    prepare_resume,
+    write_report,
+)
 from fleet.view import allocation_table, live_table, summary_table
 
 #: Default number of GP2 server nodes per host process (see the benchmark in fleet/README.md).
@@ -30,6 +39,10 @@ EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_CHILD_DIED, EXIT_TIMEOUT, EXIT_INTERRUP
     4,
     130,
 )
+#: Exit status when another fleet runs on the ROS domain (nothing was started).
+EXIT_DOMAIN_BUSY = 5
+#: Seconds the run waits for the cancels' results after a stop (timeout, Ctrl-C, SIGTERM).
+STOP_GRACE_S = 10.0
 
 
 def _console() -> Console:
@@ -41,32 +54,43 @@ def _console() -> Console:
     return Console(highlight=False, width=None if sys.stdout.isatty() else 160)
 
 
-def _plan(args: argparse.Namespace, console: Console) -> tuple[Report, Path] | int:
+def _plan(args: argparse.Namespace, console: Console) -> tuple[Report, Path, Path] | int:
     """Load and validate the mission, then plan it (or resume its report).
+
+    Outputs go to ``--out`` (default ``out/<mission name>``, or the resumed report's folder); the
+    report to ``--report``, else ``<out>/report.json`` (a resume without ``--out`` continues in
+    the report it resumes).
 
     Args:
         args: Parsed arguments (mission, resume, out, report).
         console: Where the allocation is printed.
 
     Returns:
-        The report and its path, or an exit status on error.
+        The report, its path and the output folder, or an exit status on error.
     """
     try:
         mission = load_mission(args.mission)
     except MissionError as exc:
         print(f"fleet: invalid mission file\n{exc}", file=sys.stderr)
         return EXIT_INVALID
-    out_dir = Path(args.out or Path("out") / mission.name)
     if args.resume:
         try:
             report = prepare_resume(load_report(args.resume), args.mission)
         except (OSError, ValueError) as exc:
             print(f"fleet: cannot resume from {args.resume}: {exc}", file=sys.stderr)
             return EXIT_INVALID
-        path = Path(args.report or args.resume)
-        done = sum(g.outcome.value != "pending" for g in report.goals)
+        out_dir = Path(args.out) if args.out else Path(args.resume).parent
+        path = Path(args.report) if args.report else out_dir / "report.json"
+        if not args.out and not args.report:
+            path = Path(args.resume)
+        done = len(report.goals) - pending_count(report)
         print(f"Resuming {mission.name} from {args.resume}: {done}/{len(report.goals)} goals done")
+        if not pending_count(report):
+            print(f"fleet: nothing to resume: every goal of {args.resume} ended", file=sys.stderr)
     else:
+        out_dir = Path(args.out or Path("out") / mission.name)
+        if args.report and not args.out:
+            out_dir = Path(args.report).parent
         report, allocation = plan_mission(mission, args.mission)
         path = Path(args.report or out_dir / "report.json")
         if allocation is not None:
@@ -76,11 +100,132 @@ def _plan(args: argparse.Namespace, console: Console) -> tuple[Report, Path] | i
         f"Mission {mission.name}: {len(report.robots)} robot(s), {n_goals} goal(s); report {path}"
     )
     write_report(report, path)
-    return report, path
+    return report, path, out_dir
+
+
+class _Stop(Exception):  # noqa: N818 - a signal, not an error
+    """Raised in the main thread by SIGTERM (SIGINT raises KeyboardInterrupt): stop the run."""
+
+
+def _on_sigterm(signum: int, _frame: object) -> None:
+    """SIGTERM handler: behave like Ctrl-C.
+
+    Args:
+        signum: The signal.
+        _frame: Current frame.
+
+    Raises:
+        _Stop: Always, to unwind to the run's cleanup.
+    """
+    raise _Stop(signal.Signals(signum).name)
+
+
+def _default_discovery() -> None:
+    """``fleet run`` keeps DDS discovery on this host unless the user chose a range."""
+    if not os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") and not os.environ.get(
+        "ROS_LOCALHOST_ONLY"
+    ):
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
+def _check_domain(
+    args: argparse.Namespace, report: Report, context: object, deadline: float | None, lock: object
+) -> int | None:
+    """Refuse to start where another fleet runs (see :mod:`fleet.domain`).
+
+    Args:
+        args: Parsed arguments.
+        report: The plan (its namespaces).
+        context: Initialised rclpy context.
+        deadline: Monotonic bound of the run, None for none.
+        lock: The :class:`fleet.domain.DomainLock` this run holds.
+
+    Returns:
+        None to go on, else the exit status.
+    """
+    from fleet.domain import domain_id, free_domain, look_at_domain
+
+    domain = domain_id()
+
+    def waiting(silent: list[str]) -> None:
+        """Tell the user why the start waits.
+
+        Args:
+            silent: The silent entities.
+        """
+        print(
+            f"fleet: on ROS domain {domain}, {'; '.join(silent)} did not answer: waiting up to "
+            "25 s for stale entries of a process that died to leave the DDS graph",
+            file=sys.stderr,
+        )
+
+    conflicts, silent = look_at_domain(
+        context,
+        own_sim=not args.no_sim,
+        own_servers=not args.no_servers,
+        namespaces=[r.namespace for r in report.robots],
+        runner_lock_free=not lock.previous or not _pid_alive(lock.previous.get("pid")),
+        deadline=deadline,
+        on_wait=waiting,
+    )
+    if not conflicts and not silent:
+        return None
+    what = conflicts or [f"{s} (silent: paused, overloaded or stale)" for s in silent]
+    print(
+        f"fleet: another fleet is running on ROS domain {domain}: {'; '.join(what)}. Nothing was "
+        f"started. Use a free domain, e.g. ROS_DOMAIN_ID={free_domain(domain)} "
+        f"fleet {getattr(args, 'command', 'run')} ...",
+        file=sys.stderr,
+    )
+    return EXIT_DOMAIN_BUSY
+
+
+def _pid_alive(pid: object) -> bool:
+    """Whether a process id is alive on this host.
+
+    Args:
+        pid: The id (anything else is not alive).
+
+    Returns:
+        True when the process exists.
+    """
+    if not isinstance(pid, int) or pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _finish_output(
+    report: Report, report_path: Path, plot_path: Path, status: int, console: Console
+) -> None:
+    """Print the summary and draw the plot (both bounded for big missions).
+
+    Args:
+        report: The report.
+        report_path: Where it is.
+        plot_path: Where the PNG goes.
+        status: Exit status to print.
+        console: The console.
+    """
+    from fleet.plot import plot_report
+
+    console.print(summary_table(report))
+    png = plot_report(report, plot_path)
+    print(f"Report: {report_path}\nPlot:   {png}\nResult: {report.state} (exit {status})")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``fleet run`` / ``fleet runner``: bring up (optionally) and run a mission.
+
+    Every phase honours ``--timeout`` (domain check, bring-up, waiting for ``/clock``, the
+    mission, the stop): when it expires the robots' goals are canceled (``mission_timeout``),
+    the children stopped and the report written. Ctrl-C and SIGTERM do the same with outcome
+    ``interrupted`` (sent again by ``--resume``).
 
     Args:
         args: Parsed arguments.
@@ -88,13 +233,32 @@ def cmd_run(args: argparse.Namespace) -> int:
     Returns:
         The exit status.
     """
+    began = time.monotonic()
+    deadline = began + args.timeout if args.timeout and args.timeout > 0 else None
+    command = getattr(args, "command", "run")
+    if command == "run":
+        _default_discovery()
     console = _console()
     planned = _plan(args, console)
     if isinstance(planned, int):
         return planned
-    report, report_path = planned
-    out_dir = report_path.parent
+    report, report_path, out_dir = planned
+    if args.resume and not pending_count(report):
+        return EXIT_FAILED if not report.succeeded() else EXIT_OK
     mission = load_mission(args.mission)
+    from fleet.rules import capacity_problem, capacity_warning, robot_limit
+
+    brings_up = not args.no_sim or not args.no_servers
+    limit = getattr(args, "max_robots", None)
+    limit = robot_limit() if limit is None else limit
+    if brings_up:
+        problem = capacity_problem(len(report.robots), limit, args.real_time_factor)
+        if problem:
+            print(f"fleet: {problem}", file=sys.stderr)
+            return EXIT_INVALID
+        warning = capacity_warning(len(report.robots), limit, args.real_time_factor)
+        if warning:
+            print(f"fleet: warning: {warning}", file=sys.stderr)
 
     import rclpy
     from rclpy.context import Context
@@ -104,32 +268,70 @@ def cmd_run(args: argparse.Namespace) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     from fleet.bringup import Bringup
-    from fleet.plot import plot_report
-    from fleet.runner import MissionRunner, spin_until_done
+    from fleet.domain import domain_id, free_domain, lock_domain
+    from fleet.report import Outcome
+    from fleet.runner import MissionRunner
 
-    bringup = Bringup(out_dir)
+    domain = domain_id()
+    lock = lock_domain(domain, {"mission": report.mission, "command": command})
+    if not lock.held:
+        holder = lock.holder
+        print(
+            f"fleet: another fleet is running on ROS domain {domain} on this host (pid "
+            f"{holder.get('pid', '?')}, mission {holder.get('mission', '?')}). Nothing was "
+            "started. Use a free domain, e.g. ROS_DOMAIN_ID="
+            f"{free_domain(domain)} fleet {command} ...",
+            file=sys.stderr,
+        )
+        return EXIT_DOMAIN_BUSY
+    previous_sigterm = signal.signal(signal.SIGTERM, _on_sigterm)
+    bringup = Bringup(out_dir, append=bool(args.resume))
     status = EXIT_FAILED
     context = Context()
     runner = None
+    state: dict[str, object] = {"exit": None, "last": 0.0, "stop_by": None}
+
+    def interrupted(why: str) -> None:
+        """Record an interruption before the mission started (nothing was sent).
+
+        Args:
+            why: Signal name.
+        """
+        state["exit"] = EXIT_INTERRUPTED
+        for goal in report.goals:
+            if goal.outcome == Outcome.PENDING:
+                goal.outcome, goal.message = Outcome.INTERRUPTED, f"{why} before dispatch"
+        report.state = "interrupted"
+
     try:
-        if not args.no_sim:
-            bringup.start_sim(mission, args.real_time_factor, args.sim_param)
-        if not args.no_servers:
-            namespaces = [r.namespace for r in report.robots]
-            procs = args.server_processes or -(-len(namespaces) // SERVERS_PER_PROCESS)
-            bringup.start_servers(namespaces, args.server_param, procs)
-        # No rclpy signal handler: Ctrl-C must raise KeyboardInterrupt here so that the goals are
-        # canceled (robots stopped) while the context still works.
-        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-        use_sim_time = not args.no_sim or args.use_sim_time
-        runner = MissionRunner(
-            report,
-            report_path,
-            server_timeout=args.server_timeout,
-            feedback_timeout=args.feedback_timeout,
-            context=context,
-            parameter_overrides=[Parameter("use_sim_time", value=use_sim_time)],
-        )
+        try:
+            # No rclpy signal handler: Ctrl-C must raise KeyboardInterrupt here so that the goals
+            # are canceled (robots stopped) while the context still works.
+            rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+            refused = _check_domain(args, report, context, deadline, lock)
+            if refused is not None:
+                status = refused
+                return status
+            if deadline is None or time.monotonic() < deadline:
+                if not args.no_sim:
+                    bringup.start_sim(mission, args.real_time_factor, args.sim_param)
+                if not args.no_servers:
+                    namespaces = [r.namespace for r in report.robots]
+                    procs = args.server_processes or -(-len(namespaces) // SERVERS_PER_PROCESS)
+                    bringup.start_servers(namespaces, args.server_param, procs)
+            use_sim_time = not args.no_sim or args.use_sim_time
+            runner = MissionRunner(
+                report,
+                report_path,
+                server_timeout=args.server_timeout,
+                feedback_timeout=args.feedback_timeout,
+                context=context,
+                parameter_overrides=[Parameter("use_sim_time", value=use_sim_time)],
+            )
+        except (KeyboardInterrupt, _Stop) as exc:
+            interrupted(type(exc).__name__ if isinstance(exc, KeyboardInterrupt) else str(exc))
+            write_report(report, report_path)
+            return EXIT_INTERRUPTED
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(runner)
         live_view = sys.stdout.isatty() and not args.no_view
@@ -137,8 +339,19 @@ def cmd_run(args: argparse.Namespace) -> int:
             runner.get_logger().set_level(LoggingSeverity.WARN)  # keep the live table readable
         runner.start()
         started = time.monotonic()
-        deadline = started + args.timeout if args.timeout else None
-        state = {"exit": None, "last": 0.0}
+
+        def stop_all(outcome: Outcome, reason: str, exit_status: int) -> None:
+            """Cancel every robot once with the given outcome.
+
+            Args:
+                outcome: Outcome of the canceled and remaining goals.
+                reason: Message.
+                exit_status: Exit status of the run.
+            """
+            if state["stop_by"] is None:
+                state["stop_by"] = time.monotonic()
+                state["exit"] = state["exit"] or exit_status
+                runner.cancel_all(outcome, reason)
 
         def watch() -> None:
             """Per spin step: refresh the view, watch the children and the deadline."""
@@ -153,10 +366,25 @@ def cmd_run(args: argparse.Namespace) -> int:
                 # applies each goal's failure policy, exactly as with a remote server crash.
                 runner.get_logger().error(f"child process died: {', '.join(bringup.dead())}")
                 state["exit"] = EXIT_CHILD_DIED
-            if state["exit"] is None and deadline is not None and now > deadline:
-                runner.get_logger().error(f"mission timeout ({args.timeout} s): canceling all")
-                state["exit"] = EXIT_TIMEOUT
-                runner.cancel_all()
+            if deadline is not None and now > deadline and state["stop_by"] is None:
+                runner.get_logger().error(f"mission timeout ({args.timeout:g} s): canceling all")
+                stop_all(
+                    Outcome.MISSION_TIMEOUT, f"mission timeout ({args.timeout:g} s)", EXIT_TIMEOUT
+                )
+
+        def spin(bound: float | None) -> None:
+            """Spin until the mission is done, bounded once a stop began.
+
+            Args:
+                bound: Extra seconds allowed after a stop (cancel all) began.
+            """
+            while not runner.done:
+                stop_by = state["stop_by"]
+                if stop_by is not None and bound is not None and time.monotonic() > stop_by + bound:
+                    runner.get_logger().error(f"goals still open {bound:g} s after the stop")
+                    return
+                executor.spin_once(timeout_sec=0.1)
+                watch()
 
         live = None
         try:
@@ -164,26 +392,43 @@ def cmd_run(args: argparse.Namespace) -> int:
                 from rich.live import Live
 
                 with Live(console=console, auto_refresh=True, refresh_per_second=4) as live:
-                    spin_until_done(runner, executor, None, watch)
+                    spin(STOP_GRACE_S)
             else:
-                spin_until_done(runner, executor, None, watch)
-        except KeyboardInterrupt:
-            runner.get_logger().warn("Ctrl-C: canceling every robot's goals")
-            runner.cancel_all()
-            spin_until_done(runner, executor, 8.0)
+                spin(STOP_GRACE_S)
+        except (KeyboardInterrupt, _Stop) as exc:
+            why = "Ctrl-C" if isinstance(exc, KeyboardInterrupt) else str(exc)
+            runner.get_logger().warn(f"{why}: canceling every robot's goals")
+            state["stop_by"] = None
+            stop_all(Outcome.INTERRUPTED, f"interrupted ({why})", EXIT_INTERRUPTED)
             state["exit"] = EXIT_INTERRUPTED
-            report.state = "interrupted" if not runner.done else report.state
-            write_report(report, report_path)
+            live = None
+            try:
+                spin(STOP_GRACE_S)
+            except (KeyboardInterrupt, _Stop):
+                pass  # a second Ctrl-C: stop waiting for the cancels
+        if not runner.done:
+            for goal in report.goals:  # bounded wait over: close what is still open
+                if goal.outcome.value in ("pending", "active"):
+                    goal.outcome = (
+                        Outcome.INTERRUPTED
+                        if state["exit"] != EXIT_TIMEOUT
+                        else Outcome.MISSION_TIMEOUT
+                    )
+                    goal.message = "still open when the run stopped"
+            report.state = "interrupted" if state["exit"] != EXIT_TIMEOUT else "timeout"
+        write_report(report, report_path)
         status = EXIT_OK if report.succeeded() else state["exit"] or EXIT_FAILED
         executor.shutdown()
     finally:
-        if runner is not None:
-            runner.destroy_node()
-        rclpy.try_shutdown(context=context)
-        bringup.stop()
-    console.print(summary_table(report))
-    png = plot_report(report, args.plot or out_dir / "paths.png")
-    print(f"Report: {report_path}\nPlot:   {png}\nResult: {report.state} (exit {status})")
+        try:
+            if runner is not None:
+                runner.destroy_node()
+            rclpy.try_shutdown(context=context)
+            bringup.stop()
+        finally:
+            signal.signal(signal.SIGTERM, previous_sigterm)
+            lock.release()
+    _finish_output(report, report_path, Path(args.plot or out_dir / "paths.png"), status, console)
     return status
 
 
@@ -342,6 +587,14 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--no-sim", action="store_true", default=name == "runner")
         p.add_argument("--no-servers", action="store_true", default=name == "runner")
         p.set_defaults(func=cmd_run)
+        # --- issue 8 runtime (fleet helper): capacity limit; lost-server threshold (both clocks).
+        p.add_argument(
+            "--max-robots",
+            type=int,
+            default=None,
+            help="most robots a bring-up starts (default 10 per CPU core; 0 = no limit)",
+        )
+        p.set_defaults(feedback_timeout=2.0)
     p = sub.add_parser("cancel", help="cancel one robot or the whole mission")
     p.add_argument("robot", nargs="?", help="robot name")
     p.add_argument("--all", action="store_true", help="cancel the whole mission")

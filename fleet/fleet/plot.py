@@ -13,13 +13,18 @@ import matplotlib.pyplot as plt  # noqa: E402
 from fleet.report import Outcome, Report  # noqa: E402
 
 _MARKERS = {Outcome.SUCCEEDED: "o", Outcome.PENDING: "s", Outcome.SKIPPED: "s"}
+#: Above this many goals the numbers next to the goals are left out (unreadable, and each label is
+#: a matplotlib artist: 10 000 labelled goals took a minute to draw).
+LABEL_LIMIT = 200
 
 
 def plot_report(report: Report, path: str | Path) -> Path:
     """Draw each robot's sampled path, start and numbered goals, and save a PNG.
 
     Succeeded goals are filled circles, failed ones crosses, never-reached ones hollow squares;
-    a short arrow shows each goal's final heading.
+    a short arrow shows each goal's final heading. Goals are drawn as one scatter and one quiver
+    per robot and kind, so the time does not grow with artists per goal; numbers are drawn up to
+    ``LABEL_LIMIT`` goals.
 
     Args:
         report: The mission report.
@@ -32,47 +37,57 @@ def plot_report(report: Report, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(8, 8), dpi=100)
     colors = plt.get_cmap("tab20" if len(report.robots) > 10 else "tab10")
+    by_robot: dict[str, list] = {r.name: [] for r in report.robots}
+    for goal in report.goals:
+        by_robot.setdefault(goal.robot, []).append(goal)
+    label = len(report.goals) <= LABEL_LIMIT
     for i, robot in enumerate(report.robots):
         color = colors(i % colors.N)
         xs = [robot.start.x] + [p[1] for p in robot.path]
         ys = [robot.start.y] + [p[2] for p in robot.path]
         ax.plot(xs, ys, "-", color=color, lw=1.5, label=robot.name)
         ax.plot(robot.start.x, robot.start.y, "^", color=color, ms=9, mec="k")
-        for goal in report.robot_goals(robot.name):
+        goals = sorted(by_robot.get(robot.name, []), key=lambda g: g.index)
+        kinds: dict[tuple[str, bool], list] = {}
+        for goal in goals:
             marker = _MARKERS.get(goal.outcome, "x")
-            filled = goal.outcome == Outcome.SUCCEEDED
-            ax.plot(
-                goal.x,
-                goal.y,
-                marker,
-                ms=10,
+            kinds.setdefault((marker, goal.outcome == Outcome.SUCCEEDED), []).append(goal)
+        for (marker, filled), group in kinds.items():
+            style = {"c": [color]} if marker == "x" else {
+                "facecolors": color if filled else "none", "edgecolors": color
+            }  # fmt: skip
+            ax.scatter([g.x for g in group], [g.y for g in group], s=100, marker=marker,
+                       linewidths=2, **style)  # fmt: skip
+        if goals:
+            ax.quiver(
+                [g.x for g in goals],
+                [g.y for g in goals],
+                [0.4 * math.cos(g.final_heading) for g in goals],
+                [0.4 * math.sin(g.final_heading) for g in goals],
                 color=color,
-                mfc=color if filled else "none",
-                mew=2,
+                angles="xy",
+                scale_units="xy",
+                scale=1.0,
+                width=0.004,
             )
-            ax.annotate(
-                str(goal.index + 1),
-                (goal.x, goal.y),
-                xytext=(6, 6),
-                textcoords="offset points",
-                color=color,
-                fontsize=9,
-            )
-            ax.arrow(
-                goal.x,
-                goal.y,
-                0.4 * math.cos(goal.final_heading),
-                0.4 * math.sin(goal.final_heading),
-                color=color,
-                width=0.02,
-            )
+        if label:
+            for goal in goals:
+                ax.annotate(
+                    str(goal.index + 1),
+                    (goal.x, goal.y),
+                    xytext=(6, 6),
+                    textcoords="offset points",
+                    color=color,
+                    fontsize=9,
+                )
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.set_xlabel("x [m] (odom)")
     ax.set_ylabel("y [m] (odom)")
     ok = sum(g.outcome == Outcome.SUCCEEDED for g in report.goals)
     ax.set_title(f"{report.mission}: {ok}/{len(report.goals)} goals succeeded ({report.state})")
-    ax.legend(loc="best", fontsize=8, ncol=2 if len(report.robots) > 6 else 1)
+    if len(report.robots) <= 40:
+        ax.legend(loc="best", fontsize=8, ncol=2 if len(report.robots) > 6 else 1)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

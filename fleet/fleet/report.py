@@ -38,9 +38,27 @@ class Outcome(StrEnum):
     NO_SERVER = "no_server"  # the action server never appeared within the bounded wait
     ABORTED = "aborted"  # canceled by the runner because another robot aborted the mission
     SKIPPED = "skipped"  # never sent: the robot or the mission was aborted
+    MISSION_TIMEOUT = "mission_timeout"  # stopped by the run's wall-clock limit (--timeout)
+    INTERRUPTED = "interrupted"  # stopped by Ctrl-C / SIGTERM of the run
 
 
 OPEN = (Outcome.PENDING, Outcome.ACTIVE)
+#: Outcomes a resume sends again: the goal did not end on its own, the run it belonged to was
+#: stopped (Ctrl-C, SIGTERM, a crash while active, the run's ``--timeout``). Every other terminal
+#: outcome (succeeded, failed, timeout, canceled, operator_canceled, ...) is final.
+RESEND_ON_RESUME = (Outcome.ACTIVE, Outcome.INTERRUPTED, Outcome.MISSION_TIMEOUT)
+
+
+def resent_on_resume(outcome: Outcome) -> bool:
+    """Whether a resumed run sends a goal with this outcome again.
+
+    Args:
+        outcome: The goal's outcome in the interrupted run's report.
+
+    Returns:
+        True for goals that were pending, running or stopped by the end of their run.
+    """
+    return outcome == Outcome.PENDING or outcome in RESEND_ON_RESUME
 
 
 class GoalRecord(BaseModel):
@@ -120,7 +138,8 @@ class Report(BaseModel):
         allocation: How a task pool was allocated, or None for per-robot goal lists.
         created: Wall-clock Unix time of creation.
         updated: Wall-clock Unix time of the last write.
-        state: ``running``, ``succeeded``, ``failed``, ``canceled`` or ``interrupted``.
+        state: ``running``, ``succeeded``, ``failed``, ``canceled``, ``timeout`` (the run's
+            ``--timeout``) or ``interrupted`` (Ctrl-C, SIGTERM).
         robots: The robots.
         goals: Every goal of every robot, grouped by robot and in order.
         totals: Per robot name and for ``mission``: goals, finished, succeeded, total_distance,
@@ -300,9 +319,12 @@ def load_report(path: str | Path) -> Report:
 def prepare_resume(report: Report, mission_file: str | Path | None = None) -> Report:
     """Make a report from an interrupted run ready to continue.
 
-    Terminal goals (succeeded, failed, canceled, skipped, ...) are kept and never sent again; a goal
-    that was active when the runner died is set back to pending and sent again (it never finished,
-    so it is neither repeated nor lost); pending goals stay pending.
+    Goals that ended on their own (succeeded, failed, timeout, canceled, operator_canceled,
+    skipped, ...) are kept and never sent again. Goals the run's end stopped (see
+    :func:`resent_on_resume`: active when the runner died, ``interrupted`` by Ctrl-C or SIGTERM,
+    stopped by ``mission_timeout``) are set back to pending and sent again: they never finished,
+    so they are neither repeated nor lost. A goal that was active keeps its goal id, so a resumed
+    runner can adopt it if its server still runs it. Pending goals stay pending.
 
     Args:
         report: The report of the interrupted run.
@@ -312,13 +334,28 @@ def prepare_resume(report: Report, mission_file: str | Path | None = None) -> Re
         The same report object, updated in place, with state ``running``.
 
     Raises:
-        ValueError: When the mission file changed since the report was made.
+        ValueError: When the mission file changed since the report was written.
     """
     if mission_file is not None and file_sha256(mission_file) != report.mission_sha256:
         raise ValueError(f"{mission_file} changed since the report was written; cannot resume")
     for goal in report.goals:
-        if goal.outcome == Outcome.ACTIVE:
+        if goal.outcome != Outcome.PENDING and resent_on_resume(goal.outcome):
+            was = goal.outcome.value
             goal.outcome = Outcome.PENDING
-            goal.message = "interrupted; resent on resume"
+            goal.message = f"{was} in the previous run; sent again on resume"
+            if was != Outcome.ACTIVE.value:
+                goal.goal_id = None  # it was canceled: nothing to adopt on the server
     report.state = "running"
     return report
+
+
+def pending_count(report: Report) -> int:
+    """How many goals a (resumed) run still has to send.
+
+    Args:
+        report: The report.
+
+    Returns:
+        The number of pending goals.
+    """
+    return sum(g.outcome == Outcome.PENDING for g in report.goals)

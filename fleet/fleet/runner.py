@@ -37,6 +37,7 @@ from unique_identifier_msgs.msg import UUID
 
 from fleet.mission import FailurePolicy
 from fleet.report import OPEN, GoalRecord, Outcome, Report, write_report
+from fleet.rules import ServerSilence
 from group_gp2_interfaces.action import NavigateToGoal
 
 #: Seconds a server must have been discoverable before the first goal request: a request sent the
@@ -55,6 +56,12 @@ _FAILURES = (
     Outcome.LOST,
     Outcome.NO_SERVER,
 )
+#: Report / robot end state for each outcome that stops a whole robot (operator or run end).
+_STOP_STATES = {
+    Outcome.OPERATOR_CANCELED: "canceled",
+    Outcome.MISSION_TIMEOUT: "timeout",
+    Outcome.INTERRUPTED: "interrupted",
+}
 
 
 @dataclass
@@ -122,6 +129,8 @@ class _Robot:
         result_client: Client of the server's ``_action/get_result`` service (adoption on resume).
         hold_until: Steady time before which no goal is sent (lets a canceled orphan finish).
         last_sample: Last path sample ``(wall time, x, y)``.
+        silence: Liveness of the server during the goal (feedback and probe answers).
+        probe: The probe request in flight (a ``get_result`` future), if any.
     """
 
     name: str
@@ -156,6 +165,8 @@ class _Robot:
     result_client: Any = None
     hold_until: float = 0.0
     last_sample: tuple[float, float, float] = field(default=(0.0, math.inf, math.inf))
+    silence: ServerSilence = field(default_factory=ServerSilence)
+    probe: Any = None
 
 
 class MissionRunner(Node):
@@ -167,8 +178,9 @@ class MissionRunner(Node):
         report_path: str | Path | None = None,
         *,
         server_timeout: float = 30.0,
-        feedback_timeout: float = 20.0,
+        feedback_timeout: float = 2.0,
         lost_grace: float = 2.0,
+        stalled_bound: float = 30.0,
         server_node: str = "navigate_to_goal_server",
         node_name: str = "fleet_runner",
         **node_kwargs: Any,
@@ -180,9 +192,13 @@ class MissionRunner(Node):
             report_path: Where the report is written atomically after every change (None: nowhere).
             server_timeout: Wall seconds to wait for an action server before a goal counts as
                 ``no_server``.
-            feedback_timeout: Wall seconds without feedback after which an active goal's server
-                counts as lost (the GP2 server publishes feedback at 1-5 Hz).
+            feedback_timeout: Seconds without a sign of life on both the wall clock and the ROS
+                clock after which an active goal's server counts as lost (the GP2 server sends
+                feedback at 1-5 Hz of sim time; the runner probes it once feedback is overdue).
+                See :class:`fleet.rules.ServerSilence`: a paused ``/clock`` is not a dead server.
             lost_grace: Wall seconds the server may be undiscoverable mid-goal before it is lost.
+            stalled_bound: Wall seconds without any answer after which a server is lost even
+                though ROS time stood still (a paused or dead sim).
             server_node: Node name of the servers (for their ``set_parameters`` service).
             node_name: This node's name.
             **node_kwargs: Forwarded to ``Node`` (context, namespace, parameter_overrides...).
@@ -193,6 +209,9 @@ class MissionRunner(Node):
         self.server_timeout = server_timeout
         self.feedback_timeout = feedback_timeout
         self.lost_grace = lost_grace
+        self.stalled_bound = stalled_bound
+        self._clock_seen = (0.0, 0.0)  # (ROS time, steady time when it last changed)
+        self._clock_warned = False
         self.server_node = server_node
         self.done = False
         self.done_future = Future()
@@ -203,6 +222,13 @@ class MissionRunner(Node):
             client = ActionClient(self, NavigateToGoal, f"{rec.namespace}/navigate_to_goal")
             goals = report.robot_goals(rec.name)
             robot = _Robot(rec.name, rec.namespace, client, goals)
+            robot.silence = ServerSilence(threshold=feedback_timeout, stalled_bound=stalled_bound)
+            # Created up front so that it is matched before a goal needs it: probes of a silent
+            # server (an unknown goal id, answered at once) and adoption on resume.
+            robot.result_client = self.create_client(
+                NavigateToGoal.Impl.GetResultService,
+                f"{rec.namespace}/navigate_to_goal/_action/get_result",
+            )
             # A goal with attempts but still pending was interrupted by a runner crash: its server
             # may still be executing it for the dead runner, and would reject a second goal.
             robot.resync = any(g.outcome == Outcome.PENDING and g.attempts for g in goals)
@@ -288,6 +314,7 @@ class MissionRunner(Node):
                 self.start()
             return
         now = self._now()
+        self._watch_clock(now)
         for robot in self.robots.values():
             goal = robot.current
             if goal is None:
@@ -325,7 +352,12 @@ class MissionRunner(Node):
                     robot.not_ready_since is not None
                     and now - robot.not_ready_since > self.lost_grace
                 )
-                silent = robot.state == "active" and now - robot.last_alive > self.feedback_timeout
+                verdict, why_silent = ("ok", "")
+                if robot.state in ("active", "adopting"):
+                    verdict, why_silent = robot.silence.check(now, self._ros_now())
+                    if verdict == "probe":
+                        self._probe(robot)
+                silent = verdict == "lost"
                 if robot.state == "sending" and now > robot.request_deadline and not gone:
                     if robot.request_tries <= REQUEST_RETRIES:
                         self._retry_request(robot)
@@ -335,7 +367,9 @@ class MissionRunner(Node):
                         msg = f"no answer to {robot.request_tries} goal requests"
                         self._lose(robot, msg, outcome=Outcome.NO_SERVER)
                 elif gone or silent:
-                    why = "undiscoverable" if gone else "silent"
+                    why = f"silent: {why_silent}"
+                    if gone:
+                        why = f"undiscoverable for {self.lost_grace:g} s"
                     self._lose(robot, f"action server vanished mid-goal ({why})")
                 elif robot.state in ("active", "adopting") and robot.ros_deadline is not None:
                     ros_now = self._ros_now()
@@ -345,6 +379,63 @@ class MissionRunner(Node):
                         self._request_cancel(robot, Outcome.TIMEOUT)
             elif robot.state == "canceling" and now > robot.cancel_deadline:
                 self._lose(robot, "no result after cancel", outcome=robot.pending_outcome)
+
+    def _watch_clock(self, now: float) -> None:
+        """Warn once per stall when ROS time stops advancing while goals run (sim paused or gone).
+
+        Args:
+            now: Steady time.
+        """
+        if not self.get_parameter("use_sim_time").value:
+            return
+        ros_now = self._ros_now()
+        if ros_now != self._clock_seen[0]:
+            if self._clock_warned:
+                self.get_logger().warn(
+                    f"/clock advances again after {now - self._clock_seen[1]:.1f} s"
+                )
+            self._clock_seen, self._clock_warned = (ros_now, now), False
+            return
+        if self._clock_warned or now - self._clock_seen[1] < 2.0:
+            return
+        if any(r.state in ("active", "adopting") for r in self.robots.values()):
+            self._clock_warned = True
+            self.get_logger().warn(
+                "/clock has not advanced for 2 s: the sim is paused, starved or gone; goals hold "
+                "(servers that still answer are not lost; goal timeouts count sim time)"
+            )
+
+    def _probe(self, robot: _Robot) -> None:
+        """Ask a silent server for the result of an unknown goal: any action server answers at once.
+
+        Args:
+            robot: The robot whose feedback is overdue.
+        """
+        client = robot.result_client
+        if robot.probe is not None:
+            if robot.probe.done():
+                robot.probe = None
+            else:
+                client.remove_pending_request(robot.probe)  # unanswered: send a fresh one
+                robot.probe = None
+        if not client.service_is_ready():
+            return
+        request = NavigateToGoal.Impl.GetResultService.Request()
+        request.goal_id.uuid = list(uuid.uuid4().bytes)
+        token = robot.token
+        future = client.call_async(request)
+        robot.probe = future
+
+        def answered(fut: Future) -> None:
+            """Count the answer as a sign of life of the current goal's server.
+
+            Args:
+                fut: The probe future.
+            """
+            if token == robot.token and fut.exception() is None:
+                robot.silence.answered()
+
+        future.add_done_callback(answered)
 
     def _resync(self, robot: _Robot) -> None:
         """On resume, deal with the goal a crashed runner left on the server.
@@ -362,17 +453,13 @@ class MissionRunner(Node):
         goal = robot.current
         assert goal is not None
         if goal.goal_id:
-            if robot.result_client is None:
-                robot.result_client = self.create_client(
-                    NavigateToGoal.Impl.GetResultService,
-                    f"{robot.namespace}/navigate_to_goal/_action/get_result",
-                )
             if not robot.result_client.service_is_ready():
                 return
             robot.resync = False
             robot.state = "adopting"
             robot.token += 1
             robot.not_ready_since = None
+            robot.silence.reset(self._now(), self._ros_now())
             robot.ros_deadline = (
                 goal.started_ros + goal.timeout if goal.timeout and goal.started_ros else None
             )
@@ -584,6 +671,7 @@ class MissionRunner(Node):
         robot.handle = handle
         robot.current.goal_id = bytes(handle.goal_id.uuid).hex()
         robot.last_alive = self._now()
+        robot.silence.reset(robot.last_alive, self._ros_now())
         handle.get_result_async().add_done_callback(partial(self._on_result, robot, token))
         if robot.state == "canceling":  # a cancel arrived while the request was in flight
             handle.cancel_goal_async()
@@ -603,6 +691,7 @@ class MissionRunner(Node):
             return
         robot.feedback = msg.feedback
         robot.last_alive = self._now()
+        robot.silence.feedback(self._ros_now())
         p = msg.feedback.current_pose
         q = p.orientation
         yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
@@ -657,6 +746,8 @@ class MissionRunner(Node):
                 Outcome.OPERATOR_CANCELED: "canceled by the operator",
                 Outcome.ABORTED: "canceled by the runner: mission aborted",
             }.get(outcome, "canceled")
+            if robot.stop is not None and outcome == robot.stop[0]:
+                msg = robot.stop[1]
         else:
             outcome = robot.pending_outcome or Outcome.FAILED
             msg = f"server ended the goal with status {status}, success={result.success}"
@@ -766,7 +857,7 @@ class MissionRunner(Node):
                 self.get_logger().warn(f"[{robot.name}] policy continue: next goal")
         if robot.stop is not None:
             self._close_remaining(robot, *robot.stop)
-            robot.final = "canceled" if robot.stop[0] == Outcome.OPERATOR_CANCELED else "aborted"
+            robot.final = _STOP_STATES.get(robot.stop[0], "aborted")
         self._next(robot)
         self._save()
         self._check_done()
@@ -798,40 +889,52 @@ class MissionRunner(Node):
             if robot.name != culprit:
                 self._request_cancel(robot, Outcome.ABORTED, stop)
 
-    def cancel_robot(self, name: str) -> str:
-        """Operator cancel of one robot: its current goal and all its remaining goals.
+    def cancel_robot(
+        self,
+        name: str,
+        outcome: Outcome = Outcome.OPERATOR_CANCELED,
+        reason: str = "canceled by the operator",
+    ) -> str:
+        """Stop one robot: cancel its current goal and close all its remaining goals.
 
         Args:
             name: Robot name.
+            outcome: Outcome of the canceled and remaining goals: ``operator_canceled`` (fleet
+                cancel), ``mission_timeout`` (the run's ``--timeout``) or ``interrupted`` (Ctrl-C,
+                SIGTERM; a resume sends these again).
+            reason: Message recorded with that outcome.
 
         Returns:
             A short description of what was done.
         """
         robot = self.robots[name]
         if not self._started and any(g.outcome == Outcome.PENDING for g in robot.goals):
-            robot.stop = (Outcome.OPERATOR_CANCELED, "canceled by the operator before dispatch")
+            robot.stop = (outcome, f"{reason} (before dispatch)")
             self._close_remaining(robot, *robot.stop)
-            robot.final = "canceled"
+            robot.final = _STOP_STATES.get(outcome, "canceled")
             self._save()
+            self._check_done()
             return f"{name}: canceled before dispatch"
         if robot.current is None:
             return f"{name}: nothing left to cancel"
         index = robot.current.index + 1
-        self.get_logger().warn(f"[{name}] operator cancel: goal {index} and the remaining goals")
-        self._request_cancel(
-            robot,
-            Outcome.OPERATOR_CANCELED,
-            (Outcome.OPERATOR_CANCELED, "canceled by the operator"),
-        )
+        self.get_logger().warn(f"[{name}] {reason}: goal {index} and the remaining goals")
+        self._request_cancel(robot, outcome, (outcome, reason))
         return f"{name}: canceling goal {index} and the remaining goals"
 
-    def cancel_all(self) -> str:
-        """Operator cancel of the whole mission.
+    def cancel_all(
+        self, outcome: Outcome = Outcome.OPERATOR_CANCELED, reason: str = "canceled by the operator"
+    ) -> str:
+        """Stop the whole mission (see :meth:`cancel_robot`).
+
+        Args:
+            outcome: Outcome of every canceled and remaining goal.
+            reason: Its message.
 
         Returns:
             A short description.
         """
-        return "; ".join(self.cancel_robot(n) for n in self.robots)
+        return "; ".join(self.cancel_robot(n, outcome, reason) for n in self.robots)
 
     def _on_cancel_srv(
         self, name: str, _req: Trigger.Request, res: Trigger.Response
@@ -875,10 +978,11 @@ class MissionRunner(Node):
             return
         self.done = True
         outcomes = {g.outcome for g in self.report.goals}
+        stops = [s for o, s in _STOP_STATES.items() if o in outcomes]
         if outcomes == {Outcome.SUCCEEDED}:
             self.report.state = "succeeded"
-        elif Outcome.OPERATOR_CANCELED in outcomes:
-            self.report.state = "canceled"
+        elif stops:
+            self.report.state = stops[-1]  # interrupted over timeout over canceled
         else:
             self.report.state = "failed"
         self._save()

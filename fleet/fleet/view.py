@@ -22,6 +22,9 @@ _STYLE = {
     "aborted": "red",
     "skipped": "dim",
     "pending": "dim",
+    "interrupted": "yellow",
+    "mission_timeout": "yellow",
+    "timeout": "red",
 }
 
 
@@ -89,8 +92,14 @@ def live_table(views: Sequence[RobotViewLike], title: str) -> Table:
     return table
 
 
+#: Above this many goals the summary shows per-robot totals only (the report has every goal).
+SUMMARY_GOAL_LIMIT = 200
+
+
 def summary_table(report: Report) -> Table:
     """The final summary: one row per goal with outcome and totals, plus per-robot totals.
+
+    Above ``SUMMARY_GOAL_LIMIT`` goals only the per-robot totals (with outcome counts) are shown.
 
     Args:
         report: The finished (or interrupted) report.
@@ -101,9 +110,20 @@ def summary_table(report: Report) -> Table:
     table = Table(title=f"Mission {report.mission}: {report.state}")
     for column in ("robot", "goal", "target", "outcome", "distance [m]", "time [s]", "detail"):
         table.add_column(column)
+    by_robot: dict[str, list] = {r.name: [] for r in report.robots}
+    for goal in report.goals:
+        by_robot.setdefault(goal.robot, []).append(goal)
+    every_goal = len(report.goals) <= SUMMARY_GOAL_LIMIT
     for robot in report.robots:
-        goals = report.robot_goals(robot.name)
-        for g in goals:
+        goals = sorted(by_robot[robot.name], key=lambda g: g.index)
+        if not every_goal:
+            counts: dict[str, int] = {}
+            for g in goals:
+                counts[g.outcome.value] = counts.get(g.outcome.value, 0) + 1
+            detail = ", ".join(f"{n} {o}" for o, n in sorted(counts.items()))
+        else:
+            detail = ""
+        for g in goals if every_goal else []:
             style = _STYLE.get(g.outcome.value, "red" if g.outcome != Outcome.SUCCEEDED else "")
             table.add_row(
                 robot.name,
@@ -122,7 +142,7 @@ def summary_table(report: Report) -> Table:
             f"{ok}/{len(goals)} succeeded",
             f"{sum(g.total_distance for g in goals):.2f}",
             f"{sum(g.elapsed_time for g in goals):.2f}",
-            "",
+            detail,
             end_section=True,
         )
     return table

@@ -9,7 +9,15 @@ from rich.console import Console
 from fleet.allocation import allocate
 from fleet.mission import FailurePolicy, load_mission
 from fleet.plot import plot_report
-from fleet.report import Outcome, load_report, plan_mission, prepare_resume, write_report
+from fleet.report import (
+    Outcome,
+    load_report,
+    pending_count,
+    plan_mission,
+    prepare_resume,
+    resent_on_resume,
+    write_report,
+)
 from fleet.view import allocation_table, summary_table
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
@@ -128,3 +136,66 @@ def test_plot_and_summary(tmp_path: Path) -> None:
     console.print(summary_table(report))
     text = console.export_text()
     assert text.count("succeeded") >= 4 and "total" in text and "3.00" in text
+
+
+def test_resume_resends_goals_the_end_of_the_run_stopped(tmp_path: Path) -> None:
+    """Interrupted (Ctrl-C, SIGTERM) and mission-timeout goals are sent again; others are final.
+
+    Args:
+        tmp_path: Per-test folder.
+    """
+    assert [o.value for o in Outcome if resent_on_resume(o)] == [
+        "pending", "active", "mission_timeout", "interrupted",
+    ]  # fmt: skip
+    mission_file = tmp_path / "m.yaml"
+    mission_file.write_bytes((MISSIONS / "triangle_3robots.yaml").read_bytes())
+    report, _ = plan_mission(load_mission(mission_file), mission_file)
+    ends = [Outcome.SUCCEEDED, Outcome.OPERATOR_CANCELED, Outcome.INTERRUPTED,
+            Outcome.MISSION_TIMEOUT, Outcome.TIMEOUT, Outcome.INTERRUPTED]  # fmt: skip
+    for goal, outcome in zip(report.goals, ends, strict=False):
+        goal.outcome, goal.attempts, goal.goal_id = outcome, 1, "ab" * 16
+    report.state = "interrupted"
+    write_report(report, tmp_path / "report.json")
+    resumed = prepare_resume(load_report(tmp_path / "report.json"), mission_file)
+    assert [g.outcome.value for g in resumed.goals[: len(ends)]] == [
+        "succeeded", "operator_canceled", "pending", "pending", "timeout", "pending",
+    ]  # fmt: skip
+    assert resumed.goals[2].goal_id is None  # canceled: nothing to adopt on the server
+    assert "interrupted in the previous run" in resumed.goals[2].message
+    assert pending_count(resumed) == 3 + (len(resumed.goals) - len(ends))
+
+
+def test_plot_of_a_huge_mission_does_not_grow_per_goal(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """10 000 goals: a constant number of artists per robot, no per-goal labels; a valid PNG.
+
+    Args:
+        tmp_path: Per-test folder.
+        monkeypatch: Fixture (captures the figure before it is closed).
+    """
+    import time
+
+    import matplotlib.pyplot as plt
+
+    mission_file = MISSIONS / "triangle_3robots.yaml"
+    report, _ = plan_mission(load_mission(mission_file), mission_file)
+    template = report.goals[0]
+    report.goals = [
+        template.model_copy(
+            update={"robot": report.robots[k % 3].name, "index": k // 3, "x": k * 0.01}
+        )
+        for k in range(10_000)
+    ]
+    figures = []
+    real_close = plt.close
+    monkeypatch.setattr(plt, "close", lambda fig: (figures.append(fig), real_close(fig)))
+    began = time.monotonic()
+    png = plot_report(report, tmp_path / "big.png")
+    print(f"plot of 10 000 goals: {time.monotonic() - began:.2f} s")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    ax = figures[0].axes[0]
+    assert len(ax.texts) == 0 and len(ax.get_children()) < 20 * len(report.robots)
+    console = Console(width=200, record=True)
+    console.print(summary_table(report))
+    assert console.export_text().count("\n") < 50  # per-robot totals only
