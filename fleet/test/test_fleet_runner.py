@@ -337,3 +337,62 @@ def test_resume_after_killed_runner(
         (1.0, "succeed"), (2.0, "succeed"), (3.0, "succeed"),
     ]  # fmt: skip
     assert Outcome.SUCCEEDED == final.goals[0].outcome
+
+
+def test_a_server_that_stops_feedback_but_answers_is_not_lost(
+    ros_context: Context, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """No feedback at all for a 4 s goal with a 1 s lost threshold: the probes keep it alive.
+
+    Args:
+        ros_context: rclpy context.
+        tmp_path: Per-test folder.
+        monkeypatch: Fixture (mutes the fake server's feedback).
+    """
+    from rclpy.action.server import ServerGoalHandle
+
+    monkeypatch.setattr(ServerGoalHandle, "publish_feedback", lambda self, feedback: None)
+    path = _mission(tmp_path, {"r1": _goals(1)})
+    servers = {"r1": FakeNavServer(ros_context, "/r1", duration=4.0)}
+    runner, report = _run(ros_context, path, servers, tmp_path, timeout=30, feedback_timeout=1.0)
+    assert _outcomes(report, "r1") == ["succeeded"]
+    assert runner.robots["r1"].silence.last_probe > 0  # it was probed, and answered
+
+
+def test_plan_output_folders_for_run_and_resume(tmp_path: Path) -> None:
+    """--out is honoured by a resume; without it a resume continues in the resumed report.
+
+    Args:
+        tmp_path: Per-test folder.
+    """
+    import argparse
+
+    from rich.console import Console
+
+    from fleet.cli import _plan
+
+    path = _mission(tmp_path, {"r1": _goals(2)})
+    console = Console(file=open(os.devnull, "w"))  # noqa: SIM115
+
+    def plan(**kw: object) -> tuple:
+        """Run _plan with defaults.
+
+        Args:
+            **kw: Overrides.
+
+        Returns:
+            (report, report path, out dir).
+        """
+        ns = argparse.Namespace(mission=str(path), resume=None, out=None, report=None, **{})
+        vars(ns).update(kw)
+        return _plan(ns, console)
+
+    _, first, out1 = plan(out=str(tmp_path / "a"))
+    assert (first, out1) == (tmp_path / "a" / "report.json", tmp_path / "a")
+    _, again, out2 = plan(resume=str(first), out=str(tmp_path / "b"))
+    assert (again, out2) == (tmp_path / "b" / "report.json", tmp_path / "b")
+    assert again.exists() and first.exists()
+    _, same, out3 = plan(resume=str(first))
+    assert (same, out3) == (first, tmp_path / "a")
+    _, rep, out4 = plan(report=str(tmp_path / "c" / "r.json"))
+    assert out4 == tmp_path / "c"

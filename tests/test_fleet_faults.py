@@ -1,0 +1,205 @@
+"""Fleet fault tests on the Drake sim with the real GP2 servers over Fast DDS (issue 8).
+
+Dead vs paused servers, one fleet per domain, SIGTERM and resume. Each test has its own ROS domain,
+one robot and short goals.
+"""
+
+import os
+import signal
+import time
+from pathlib import Path
+
+from fleet_system_probe import Watch, fleet, wait_for, write_mission
+from rclpy.context import Context
+
+from fleet.bringup import Bringup
+from fleet.mission import load_mission
+from fleet.report import load_report
+
+ROBOT = {"name": "robot1", "namespace": "/robot1", "start": {"x": 0.0, "y": 0.0, "yaw": 0.0}}
+#: The runner's documented lost-server threshold (s of silence on both clocks), see README.
+LOST_AFTER_S = 2.0
+
+
+def _log(path: Path) -> str:
+    """Tail of a log file for assertion messages.
+
+    Args:
+        path: The file.
+
+    Returns:
+        Its last 3000 characters.
+    """
+    return path.read_text(errors="replace")[-3000:] if path.exists() else "(no log)"
+
+
+def _runner_args(mission: Path, report: Path) -> list[str]:
+    """`fleet runner` against a sim and servers the test started, with default lost rules.
+
+    Args:
+        mission: Mission file.
+        report: Report path.
+
+    Returns:
+        The arguments.
+    """
+    return ["runner", str(mission), "--use-sim-time", "--no-view", "--report", str(report),
+            "--server-timeout", "40"]  # fmt: skip
+
+
+def _active(report: Path) -> bool:
+    """Whether the first goal was accepted.
+
+    Args:
+        report: Report path.
+
+    Returns:
+        True once goal 1 has a goal id.
+    """
+    return report.exists() and load_report(report).goals[0].goal_id is not None
+
+
+def test_dead_server_is_lost_within_the_documented_time(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """SIGKILL the server mid-goal: lost 2 s after its last feedback (it stays in the DDS graph).
+
+    Before issue 8 this took the 20 s feedback timeout. The sim runs at 2x, so the wall clock is
+    the longer of the two clocks of the rule; the bound adds the 0.5 s feedback period and load.
+
+    Args:
+        ros_env: Subprocess environment.
+        ros_context: rclpy context.
+        tmp_path: Per-test folder.
+    """
+    mission = write_mission(tmp_path / "dead.yaml", [ROBOT],
+                            {"robot1": [{"x": 6.0, "y": 0.0, "final_heading": 0.0}]},
+                            on_failure="continue", timeout=60.0)  # fmt: skip
+    report = tmp_path / "report.json"
+    with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
+        bringup.start_sim(load_mission(mission), 2.0)
+        (servers,) = bringup.start_servers(["/robot1"])
+        runner = fleet(_runner_args(mission, report), ros_env, tmp_path / "runner.log")
+        assert wait_for(lambda: _active(report), 60, runner), _log(tmp_path / "runner.log")
+        time.sleep(1.0)
+        killed = time.time()
+        servers.kill()
+        assert runner.wait(60) == 1, _log(tmp_path / "runner.log")
+    goal = load_report(report).goals[0]
+    detection = goal.finished_at - killed
+    print(f"server SIGKILL -> lost: {detection:.2f} s wall ({open('/proc/loadavg').read()[:14]})")
+    assert goal.outcome.value == "lost" and "silent" in goal.message, goal.message
+    assert detection <= LOST_AFTER_S + 0.5 + 1.5, detection
+
+
+def test_paused_sim_is_not_a_lost_server(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """SIGSTOP the sim for 3x the lost threshold mid-goal: no feedback, yet not lost.
+
+    The servers hold (their stale-odometry bound is raised to 30 s here; the server side of issue
+    8 makes a stopped clock hold by default); the runner's probes are answered while ``/clock``
+    stands still, so the goal continues and succeeds once the sim runs again.
+
+    Args:
+        ros_env: Subprocess environment.
+        ros_context: rclpy context.
+        tmp_path: Per-test folder.
+    """
+    mission = write_mission(tmp_path / "pause.yaml", [ROBOT],
+                            {"robot1": [{"x": 2.5, "y": 0.0, "final_heading": 0.0}]},
+                            on_failure="continue", timeout=60.0)  # fmt: skip
+    report = tmp_path / "report.json"
+    watch = Watch(ros_context, ["/robot1"])
+    log = tmp_path / "runner.log"
+    try:
+        with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
+            sim = bringup.start_sim(load_mission(mission), 1.0)
+            bringup.start_servers(["/robot1"], ["odom_timeout=30.0"])
+            runner = fleet(_runner_args(mission, report), ros_env, log)
+            moving = lambda: any(s.v > 0.2 for s in watch.truth["/robot1"][-5:])  # noqa: E731
+            assert wait_for(moving, 60, runner), _log(log)
+            os.kill(sim.pid, signal.SIGSTOP)
+            try:
+                time.sleep(3 * LOST_AFTER_S)
+                assert runner.poll() is None, _log(log)
+            finally:
+                os.kill(sim.pid, signal.SIGCONT)
+            assert runner.wait(60) == 0, _log(log)
+    finally:
+        watch.close()
+    goal = load_report(report).goals[0]
+    assert goal.outcome.value == "succeeded", goal.message
+    assert "/clock has not advanced" in log.read_text()
+
+
+def test_second_fleet_on_a_domain_is_refused_and_the_first_is_unaffected(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """A second `fleet run` while one runs, and one next to a foreign sim, are refused (exit 5).
+
+    Args:
+        ros_env: Subprocess environment.
+        tmp_path: Per-test folder.
+    """
+    goal = {"x": 2.0, "y": 0.0, "final_heading": 0.0}
+    mission = write_mission(tmp_path / "first.yaml", [ROBOT], {"robot1": [goal]}, timeout=60.0)
+    out = tmp_path / "out"
+    args = ["run", str(mission), "--out", str(out), "--rtf", "2", "--no-view", "--timeout", "90"]
+    first = fleet(args, ros_env, tmp_path / "first.log")
+    assert wait_for(lambda: _active(out / "report.json"), 60, first), _log(tmp_path / "first.log")
+    second = fleet([*args[:3], str(tmp_path / "out2"), *args[4:]], ros_env, tmp_path / "2.log")
+    assert second.wait(40) == 5, _log(tmp_path / "2.log")
+    text = _log(tmp_path / "2.log")
+    assert f"ROS domain {ros_env['ROS_DOMAIN_ID']}" in text and "ROS_DOMAIN_ID=" in text, text
+    assert not (tmp_path / "out2" / "sim.log").exists()  # nothing was started
+    assert first.wait(90) == 0, _log(tmp_path / "first.log")
+    rec = load_report(out / "report.json").goals[0]
+    assert rec.success and rec.total_distance < 2.5, rec  # not driven by another fleet
+    # A sim that no `fleet` started (no lock): seen on the DDS graph.
+    with Bringup(tmp_path / "foreign", env=ros_env) as bringup:
+        bringup.start_sim(load_mission(mission), 1.0)
+        time.sleep(2.0)
+        third = fleet([*args[:3], str(tmp_path / "out3"), *args[4:]], ros_env, tmp_path / "3.log")
+        assert third.wait(60) == 5, _log(tmp_path / "3.log")
+        assert "/clock publisher" in _log(tmp_path / "3.log")
+        assert not bringup.dead()
+
+
+def test_sigterm_stops_the_robot_and_resume_resends_the_interrupted_goals(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """SIGTERM mid-goal: exit 130, zero command, final report; resume resends and keeps logs.
+
+    Args:
+        ros_env: Subprocess environment.
+        ros_context: rclpy context.
+        tmp_path: Per-test folder.
+    """
+    goals = [{"x": 3.0, "y": 0.0, "final_heading": 0.0}, {"x": 1.0, "y": 0.0, "final_heading": 0.0}]
+    mission = write_mission(tmp_path / "term.yaml", [ROBOT], {"robot1": goals}, timeout=60.0)
+    out = tmp_path / "out"
+    args = ["run", str(mission), "--out", str(out), "--rtf", "3", "--no-view", "--timeout", "90"]
+    watch = Watch(ros_context, ["/robot1"])
+    try:
+        first = fleet(args, ros_env, tmp_path / "first.log")
+        moving = lambda: any(s.v > 0.3 for s in watch.truth["/robot1"][-5:])  # noqa: E731
+        assert wait_for(moving, 60, first), _log(tmp_path / "first.log")
+        first.send_signal(signal.SIGTERM)
+        assert first.wait(60) == 130, _log(tmp_path / "first.log")
+        last = watch.cmds["/robot1"][-1]
+        assert (last.v, last.w) == (0.0, 0.0), last  # the robot was commanded to stop
+    finally:
+        watch.close()
+    report = load_report(out / "report.json")
+    assert report.state == "interrupted"
+    assert [g.outcome.value for g in report.goals] == ["interrupted", "interrupted"]
+    old_sim_log = (out / "sim.log").read_bytes()
+    assert old_sim_log
+    second = fleet([*args, "--resume", str(out / "report.json")], ros_env, tmp_path / "2.log")
+    assert second.wait(90) == 0, _log(tmp_path / "2.log")
+    resumed = load_report(out / "report.json")
+    assert [g.outcome.value for g in resumed.goals] == ["succeeded", "succeeded"]
+    assert [g.attempts for g in resumed.goals] == [2, 1]  # goal 1 sent again, goal 2 once
+    new_sim_log = (out / "sim.log").read_bytes()
+    assert new_sim_log.startswith(old_sim_log) and b"resumed run" in new_sim_log
