@@ -203,3 +203,31 @@ def test_sigterm_stops_the_robot_and_resume_resends_the_interrupted_goals(
     assert [g.attempts for g in resumed.goals] == [2, 1]  # goal 1 sent again, goal 2 once
     new_sim_log = (out / "sim.log").read_bytes()
     assert new_sim_log.startswith(old_sim_log) and b"resumed run" in new_sim_log
+
+
+def test_timeout_is_honoured_while_waiting_for_servers(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """`--timeout 4` while no server ever appears: exit 4, goals `mission_timeout`, bounded stop.
+
+    Before issue 8 the deadline started after bring-up, and the stop was `operator_canceled`.
+
+    Args:
+        ros_env: Subprocess environment.
+        tmp_path: Per-test folder.
+    """
+    goals = [{"x": 1.0, "y": 0.0, "final_heading": 0.0}, {"x": 0.0, "y": 0.0, "final_heading": 0.0}]
+    mission = write_mission(tmp_path / "late.yaml", [ROBOT], {"robot1": goals}, timeout=60.0)
+    out = tmp_path / "out"
+    began = time.monotonic()
+    proc = fleet(["run", str(mission), "--out", str(out), "--no-servers", "--server-timeout", "60",
+                  "--timeout", "4", "--no-view"], ros_env, tmp_path / "run.log")  # fmt: skip
+    assert proc.wait(60) == 4, _log(tmp_path / "run.log")
+    wall = time.monotonic() - began
+    print(f"--timeout 4 with no servers: exit after {wall:.1f} s")
+    report = load_report(out / "report.json")
+    assert report.state == "timeout"
+    assert [g.outcome.value for g in report.goals] == ["mission_timeout"] * 2
+    assert all("mission timeout (4 s)" in g.message for g in report.goals)
+    # 4 s, then the stop: at most 10 s for cancels plus the children's bounded stop.
+    assert wall < 4 + 10 + 15, wall

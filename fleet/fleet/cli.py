@@ -164,7 +164,9 @@ def _check_domain(
         own_sim=not args.no_sim,
         own_servers=not args.no_servers,
         namespaces=[r.namespace for r in report.robots],
-        runner_lock_free=not lock.previous or not _pid_alive(lock.previous.get("pid")),
+        # We hold this host's lock, so no live `fleet` process here runs a runner on the domain
+        # (a stopped one keeps its lock too): a silent runner is a dead one.
+        runner_lock_free=lock.held,
         deadline=deadline,
         on_wait=waiting,
     )
@@ -178,26 +180,6 @@ def _check_domain(
         file=sys.stderr,
     )
     return EXIT_DOMAIN_BUSY
-
-
-def _pid_alive(pid: object) -> bool:
-    """Whether a process id is alive on this host.
-
-    Args:
-        pid: The id (anything else is not alive).
-
-    Returns:
-        True when the process exists.
-    """
-    if not isinstance(pid, int) or pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _finish_output(
