@@ -17,8 +17,9 @@ from fleet.mission import load_mission
 from fleet.report import load_report
 
 ROBOT = {"name": "robot1", "namespace": "/robot1", "start": {"x": 0.0, "y": 0.0, "yaw": 0.0}}
-#: The runner's documented lost-server threshold (s of silence on both clocks), see README.
-LOST_AFTER_S = 2.0
+#: The runner's documented lost-server threshold for servers it did not start (s of silence on
+#: both clocks, ``--feedback-timeout``), see fleet/README.md.
+LOST_AFTER_S = 5.0
 
 
 def _log(path: Path) -> str:
@@ -59,13 +60,36 @@ def _active(report: Path) -> bool:
     return report.exists() and load_report(report).goals[0].goal_id is not None
 
 
+def _children(pid: int) -> list[tuple[int, str]]:
+    """Child processes of a process, with their command lines.
+
+    Args:
+        pid: Parent pid.
+
+    Returns:
+        ``(pid, cmdline)`` pairs.
+    """
+    text = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    out = []
+    for child in map(int, text):
+        try:
+            out.append(
+                (child, Path(f"/proc/{child}/cmdline").read_bytes().replace(b"\0", b" ").decode())
+            )
+        except OSError:
+            continue
+    return out
+
+
 def test_dead_server_is_lost_within_the_documented_time(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """SIGKILL the server mid-goal: lost 2 s after its last feedback (it stays in the DDS graph).
+    """SIGKILL the server mid-goal: lost after the documented silence (it stays in the DDS graph).
 
-    Before issue 8 this took the 20 s feedback timeout. The sim runs at 2x, so the wall clock is
-    the longer of the two clocks of the rule; the bound adds the 0.5 s feedback period and load.
+    First a server the runner did not start (`fleet runner`): lost ``LOST_AFTER_S`` after its last
+    sign of life; before issue 8 this took the 20 s feedback timeout. The sim runs at 2x, so the
+    wall clock is the longer of the two clocks of the rule; the bound adds the 0.5 s feedback
+    period and load. Then a server process `fleet run` started: lost as soon as it exits.
 
     Args:
         ros_env: Subprocess environment.
@@ -87,15 +111,30 @@ def test_dead_server_is_lost_within_the_documented_time(
         assert runner.wait(60) == 1, _log(tmp_path / "runner.log")
     goal = load_report(report).goals[0]
     detection = goal.finished_at - killed
-    print(f"server SIGKILL -> lost: {detection:.2f} s wall ({open('/proc/loadavg').read()[:14]})")
+    print(f"external server SIGKILL -> lost: {detection:.2f} s wall "
+          f"(load {open('/proc/loadavg').read()[:14]})")  # fmt: skip
     assert goal.outcome.value == "lost" and "silent" in goal.message, goal.message
-    assert detection <= LOST_AFTER_S + 0.5 + 1.5, detection
+    assert LOST_AFTER_S - 0.5 <= detection <= LOST_AFTER_S + 0.5 + 1.5, detection
+    # A server process of `fleet run`: its exit is certain, no silence to wait for.
+    out = tmp_path / "out"
+    run = fleet(["run", str(mission), "--out", str(out), "--rtf", "2", "--no-view",
+                 "--timeout", "90"], ros_env, tmp_path / "run.log")  # fmt: skip
+    assert wait_for(lambda: _active(out / "report.json"), 60, run), _log(tmp_path / "run.log")
+    time.sleep(1.0)
+    (pid,) = [p for p, cmd in _children(run.pid) if "fleet.servers" in cmd]
+    killed = time.time()
+    os.kill(pid, signal.SIGKILL)
+    assert run.wait(60) == 3, _log(tmp_path / "run.log")  # a child died
+    goal = load_report(out / "report.json").goals[0]
+    print(f"fleet run server SIGKILL -> lost: {goal.finished_at - killed:.2f} s wall")
+    assert goal.outcome.value == "lost" and "exited with -9" in goal.message, goal.message
+    assert goal.finished_at - killed <= 1.5
 
 
 def test_paused_sim_is_not_a_lost_server(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """SIGSTOP the sim for 3x the lost threshold mid-goal: no feedback, yet not lost.
+    """SIGSTOP the sim for longer than the lost threshold mid-goal: no feedback, yet not lost.
 
     The servers hold (their stale-odometry bound is raised to 30 s here; the server side of issue
     8 makes a stopped clock hold by default); the runner's probes are answered while ``/clock``
@@ -121,7 +160,7 @@ def test_paused_sim_is_not_a_lost_server(
             assert wait_for(moving, 60, runner), _log(log)
             os.kill(sim.pid, signal.SIGSTOP)
             try:
-                time.sleep(3 * LOST_AFTER_S)
+                time.sleep(LOST_AFTER_S + 3.0)
                 assert runner.poll() is None, _log(log)
             finally:
                 os.kill(sim.pid, signal.SIGCONT)

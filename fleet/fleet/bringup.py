@@ -89,6 +89,8 @@ class Bringup:
         self.env = dict(os.environ if env is None else env)
         self.env.setdefault("PYTHONUNBUFFERED", "1")
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        #: Robot namespaces hosted by each server process, by label.
+        self.namespaces: dict[str, list[str]] = {}
         self._logs: list[object] = []
 
     def _spawn(self, label: str, cmd: list[str]) -> subprocess.Popen[bytes]:
@@ -160,7 +162,9 @@ class Bringup:
             cmd = [sys.executable, "-m", "fleet.servers", *[ns or "/" for ns in chunk]]
             for param in params or []:
                 cmd += ["--param", param]
-            procs.append(self._spawn("servers" if processes == 1 else f"servers{k}", cmd))
+            label = "servers" if processes == 1 else f"servers{k}"
+            procs.append(self._spawn(label, cmd))
+            self.namespaces[label] = chunk
         return procs
 
     def dead(self) -> list[str]:

@@ -59,7 +59,8 @@ def _plan(args: argparse.Namespace, console: Console) -> tuple[Report, Path, Pat
 
     Outputs go to ``--out`` (default ``out/<mission name>``, or the resumed report's folder); the
     report to ``--report``, else ``<out>/report.json`` (a resume without ``--out`` continues in
-    the report it resumes).
+    the report it resumes). Nothing is written here: a run refused because another fleet uses the
+    domain must not touch that fleet's report.
 
     Args:
         args: Parsed arguments (mission, resume, out, report).
@@ -99,7 +100,6 @@ def _plan(args: argparse.Namespace, console: Console) -> tuple[Report, Path, Pat
     print(
         f"Mission {mission.name}: {len(report.robots)} robot(s), {n_goals} goal(s); report {path}"
     )
-    write_report(report, path)
     return report, path, out_dir
 
 
@@ -271,7 +271,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     status = EXIT_FAILED
     context = Context()
     runner = None
-    state: dict[str, object] = {"exit": None, "last": 0.0, "stop_by": None}
+    state: dict[str, object] = {"exit": None, "last": 0.0, "stop_by": None, "dead": []}
 
     def interrupted(why: str) -> None:
         """Record an interruption before the mission started (nothing was sent).
@@ -294,6 +294,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             if refused is not None:
                 status = refused
                 return status
+            write_report(report, report_path)
             if deadline is None or time.monotonic() < deadline:
                 if not args.no_sim:
                     bringup.start_sim(mission, args.real_time_factor, args.sim_param)
@@ -343,11 +344,17 @@ def cmd_run(args: argparse.Namespace) -> int:
                 live.update(
                     live_table(runner.snapshot(), f"{report.mission}  {now - started:.0f} s")
                 )
-            if state["exit"] is None and bringup.dead():
-                # No cancel here: the runner sees the servers vanish (lost / no_server) and
+            dead = bringup.dead()
+            if len(dead) > len(state["dead"]):
+                # No cancel here: the runner loses the goals of the dead servers at once and
                 # applies each goal's failure policy, exactly as with a remote server crash.
-                runner.get_logger().error(f"child process died: {', '.join(bringup.dead())}")
-                state["exit"] = EXIT_CHILD_DIED
+                runner.get_logger().error(f"child process died: {', '.join(dead)}")
+                for label, proc in bringup.procs.items():
+                    if label in bringup.namespaces and proc.poll() is not None:
+                        why = f"server process {label} exited with {proc.returncode}"
+                        runner.servers_exited(bringup.namespaces[label], why)
+                state["dead"] = dead
+                state["exit"] = state["exit"] or EXIT_CHILD_DIED
             if deadline is not None and now > deadline and state["stop_by"] is None:
                 runner.get_logger().error(f"mission timeout ({args.timeout:g} s): canceling all")
                 stop_all(
@@ -402,6 +409,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         status = EXIT_OK if report.succeeded() else state["exit"] or EXIT_FAILED
         executor.shutdown()
     finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second SIGTERM must not cut the stop
         try:
             if runner is not None:
                 runner.destroy_node()
@@ -576,7 +584,7 @@ def _parser() -> argparse.ArgumentParser:
             default=None,
             help="most robots a bring-up starts (default 10 per CPU core; 0 = no limit)",
         )
-        p.set_defaults(feedback_timeout=2.0)
+        p.set_defaults(feedback_timeout=5.0)
     p = sub.add_parser("cancel", help="cancel one robot or the whole mission")
     p.add_argument("robot", nargs="?", help="robot name")
     p.add_argument("--all", action="store_true", help="cancel the whole mission")

@@ -45,7 +45,7 @@ class ServerSilence:
         last_probe: Wall time the last probe was sent.
     """
 
-    threshold: float = 2.0
+    threshold: float = 5.0
     stalled_bound: float = 30.0
     probe_after: float = 0.75
     probe_period: float = 0.5

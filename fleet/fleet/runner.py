@@ -178,7 +178,7 @@ class MissionRunner(Node):
         report_path: str | Path | None = None,
         *,
         server_timeout: float = 30.0,
-        feedback_timeout: float = 2.0,
+        feedback_timeout: float = 5.0,
         lost_grace: float = 2.0,
         stalled_bound: float = 30.0,
         server_node: str = "navigate_to_goal_server",
@@ -379,6 +379,29 @@ class MissionRunner(Node):
                         self._request_cancel(robot, Outcome.TIMEOUT)
             elif robot.state == "canceling" and now > robot.cancel_deadline:
                 self._lose(robot, "no result after cancel", outcome=robot.pending_outcome)
+
+    def servers_exited(self, namespaces: list[str], why: str) -> None:
+        """A server process this run started exited: its robots' running goals are lost now.
+
+        Certain and immediate, unlike the silence rule, which has to allow for a starved server
+        (a crashed process stays in the DDS graph until its lease expires). Goals not sent yet
+        wait for a server as usual (``no_server`` after ``server_timeout``).
+
+        Args:
+            namespaces: Namespaces the process hosted.
+            why: What happened (label and exit code).
+        """
+        wanted = {ns.rstrip("/") for ns in namespaces}
+        for robot in self.robots.values():
+            if robot.namespace.rstrip("/") in wanted and robot.state in (
+                "sending",
+                "active",
+                "adopting",
+                "canceling",
+                "configuring",
+            ):
+                outcome = robot.pending_outcome if robot.state == "canceling" else None
+                self._lose(robot, f"action server vanished mid-goal ({why})", outcome=outcome)
 
     def _watch_clock(self, now: float) -> None:
         """Warn once per stall when ROS time stops advancing while goals run (sim paused or gone).

@@ -21,7 +21,7 @@ from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
 
 from fleet.mission import load_mission
-from fleet.report import Outcome, Report, load_report, plan_mission
+from fleet.report import Outcome, Report, load_report, plan_mission, write_report
 from fleet.runner import MissionRunner
 
 
@@ -387,11 +387,12 @@ def test_plan_output_folders_for_run_and_resume(tmp_path: Path) -> None:
         vars(ns).update(kw)
         return _plan(ns, console)
 
-    _, first, out1 = plan(out=str(tmp_path / "a"))
+    report, first, out1 = plan(out=str(tmp_path / "a"))
     assert (first, out1) == (tmp_path / "a" / "report.json", tmp_path / "a")
+    assert not first.exists()  # _plan writes nothing (a refused run must not touch a report)
+    write_report(report, first)
     _, again, out2 = plan(resume=str(first), out=str(tmp_path / "b"))
     assert (again, out2) == (tmp_path / "b" / "report.json", tmp_path / "b")
-    assert again.exists() and first.exists()
     _, same, out3 = plan(resume=str(first))
     assert (same, out3) == (first, tmp_path / "a")
     _, rep, out4 = plan(report=str(tmp_path / "c" / "r.json"))
