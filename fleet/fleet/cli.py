@@ -254,7 +254,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     from fleet.report import Outcome
     from fleet.runner import MissionRunner
 
-    domain = domain_id()
+    try:
+        domain = domain_id()
+    except ValueError:
+        print(
+            f"fleet: ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')!r} is not a number",
+            file=sys.stderr,
+        )
+        return EXIT_INVALID
     lock = lock_domain(domain, {"mission": report.mission, "command": command})
     if not lock.held:
         holder = lock.holder
