@@ -175,7 +175,7 @@ def test_paused_sim_is_not_a_lost_server(
 def test_second_fleet_on_a_domain_is_refused_and_the_first_is_unaffected(
     ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """A second `fleet run` while one runs, and one next to a foreign sim, are refused (exit 5).
+    """A second `fleet run` while one runs, next to a foreign sim or server: refused (exit 5).
 
     Args:
         ros_env: Subprocess environment.
@@ -203,6 +203,14 @@ def test_second_fleet_on_a_domain_is_refused_and_the_first_is_unaffected(
         assert third.wait(60) == 5, _log(tmp_path / "3.log")
         assert "/clock publisher" in _log(tmp_path / "3.log")
         assert not bringup.dead()
+    # A server in the mission's namespace that no `fleet` started, for a run with its own servers.
+    with Bringup(tmp_path / "foreign_servers", env=ros_env) as bringup:
+        bringup.start_servers(["/robot1"])
+        time.sleep(2.0)
+        fourth = fleet([*args[:3], str(tmp_path / "out4"), *args[4:], "--no-sim"], ros_env,
+                       tmp_path / "4.log")  # fmt: skip
+        assert fourth.wait(60) == 5, _log(tmp_path / "4.log")
+        assert "navigate_to_goal server in namespace /robot1" in _log(tmp_path / "4.log")
 
 
 def test_sigterm_stops_the_robot_and_resume_resends_the_interrupted_goals(

@@ -275,7 +275,7 @@ def look_at_domain(
                     ok = prober.probe(
                         f"server {ns}", NavigateToGoal.Impl.GetResultService, service, request
                     )
-                    view.servers.append(GraphNode(f"'{ns}'", ok))
+                    view.servers.append(GraphNode(ns, ok))
             conflicts, silent = domain_conflicts(
                 view,
                 own_sim=own_sim,
