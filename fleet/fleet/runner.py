@@ -811,7 +811,8 @@ class MissionRunner(Node):
         robot.cancel_deadline = self._now() + 5.0
         if robot.state in ("waiting", "configuring", "resyncing"):  # nothing sent yet
             robot.token += 1
-            self._finish(robot, outcome, msg="canceled before it was sent")
+            why = robot.stop[1] if robot.stop is not None and robot.stop[0] == outcome else ""
+            self._finish(robot, outcome, msg=f"{why or 'canceled'} (before it was sent)")
             return
         if robot.handle is not None:
             robot.handle.cancel_goal_async()
