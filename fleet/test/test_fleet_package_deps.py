@@ -6,7 +6,17 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1]
 #: Python modules that are not ROS packages (covered by python3-* keys or the standard library).
-_NOT_ROS = {"fleet", "rich", "yaml", "pydantic", "scipy", "numpy", "matplotlib", "launch_ros"}
+_NOT_ROS = {
+    "fleet",
+    "rich",
+    "yaml",
+    "pydantic",
+    "pydantic_core",
+    "scipy",
+    "numpy",
+    "matplotlib",
+    "launch_ros",
+}
 
 
 def _imported_ros_packages() -> set[str]:

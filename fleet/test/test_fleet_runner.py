@@ -385,7 +385,7 @@ def test_plan_output_folders_for_run_and_resume(tmp_path: Path) -> None:
         """
         ns = argparse.Namespace(mission=str(path), resume=None, out=None, report=None, **{})
         vars(ns).update(kw)
-        return _plan(ns, console)
+        return _plan(ns, console)[1:]
 
     report, first, out1 = plan(out=str(tmp_path / "a"))
     assert (first, out1) == (tmp_path / "a" / "report.json", tmp_path / "a")
