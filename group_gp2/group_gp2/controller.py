@@ -158,6 +158,47 @@ def wrap_angle(angle: float) -> float:
     return math.atan2(math.sin(angle), math.cos(angle))
 
 
+def normalize_heading(heading: float) -> float:
+    """Reduce a finite heading to ``[-pi, pi]`` exactly, once, when a goal is accepted.
+
+    ``math.remainder`` is exact for every finite double, whereas the per-tick
+    ``atan2(sin, cos)`` wrap loses the angle completely for huge values (``sin(1e300)`` is not
+    the sine of any meaningful heading, and the error then never falls below the tolerance).
+
+    Args:
+        heading: A finite angle (rad).
+
+    Returns:
+        The equivalent angle in ``[-pi, pi]``.
+    """
+    return math.remainder(heading, 2.0 * math.pi)
+
+
+def goal_problem(x: float, y: float, heading: float, max_coordinate: float) -> str | None:
+    """Tell what is wrong with a goal, if anything.
+
+    Args:
+        x: Goal x (m, odom frame).
+        y: Goal y (m, odom frame).
+        heading: Final heading (rad).
+        max_coordinate: Largest accepted ``|x|`` and ``|y|`` (m).
+
+    Returns:
+        None for a valid goal, otherwise the reason it must be rejected.
+    """
+    if not all(math.isfinite(v) for v in (x, y, heading)):
+        return "goal_position.x/y and final_heading must be finite"
+    far = [
+        f"{name}={value:g}" for name, value in (("x", x), ("y", y)) if abs(value) > max_coordinate
+    ]
+    if far:
+        return (
+            f"goal_position {', '.join(far)} m is beyond max_goal_coordinate="
+            f"{max_coordinate:g} m (|x| and |y| must not exceed it)"
+        )
+    return None
+
+
 def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
     """Extract the yaw of an orientation quaternion with scipy.
 

@@ -9,8 +9,20 @@ Execution model (see SPEC §4): the node is meant for a ``SingleThreadedExecutor
 callback is a coroutine that only awaits a future; every control decision (control law, feedback,
 cancel, success, odometry checks) happens in the control timer on the node's clock, which follows
 ``/clock`` under ``use_sim_time``. A second, low-rate timer on the steady (wall) clock keeps cancel,
-the odometry wait timeout and the stale-odometry abort working if the node's clock stops (for
-example when the simulator dies and ``/clock`` freezes).
+feedback, the odometry wait timeout and the time rules working when the node's clock stops.
+
+Time (see :mod:`group_gp2.timing`, which holds the rules): under ``use_sim_time`` a ``/clock``
+that stops while it still has a publisher means the simulator is paused or starved, so the robot's
+world is frozen too: the goal holds still (zero command; feedback from the last pose continues on
+the wall clock, so ``ros2 action send_goal`` and cancel keep working), a throttled warning says so,
+and the goal is aborted only after ``clock_pause_timeout`` of wall time. A ``/clock`` that stopped
+and has no publisher any more (the simulator is gone) aborts after ``odom_timeout``. Odometry that
+is stale while ``/clock`` advances is the real fault and aborts after ``odom_timeout``.
+
+Goals: NaN / infinite fields and coordinates beyond ``max_goal_coordinate`` are rejected with the
+reason logged; ``final_heading`` is normalised once to ``[-pi, pi]`` on acceptance (the per-tick
+``atan2(sin, cos)`` wrap cannot recover a heading such as ``1e300``). All parameters are doubles:
+an integer override (``goal_tolerance:=1``) is stored as ``1.0``.
 """
 
 from __future__ import annotations
@@ -37,9 +49,12 @@ from group_gp2.controller import (
     Gains,
     Phase,
     compute_command,
+    goal_problem,
     is_positive_finite,
+    normalize_heading,
     yaw_from_quaternion,
 )
+from group_gp2.timing import Decision, Limits, TimeState, Verdict, decide
 from group_gp2_interfaces.action import NavigateToGoal
 
 GAIN_PARAMETERS: dict[str, tuple[float, str]] = {
@@ -62,15 +77,47 @@ TIMING_PARAMETERS: dict[str, tuple[float, str]] = {
         "under sim time the odometry must be this old on both the node clock and the wall "
         "clock, and the robot holds still while it is old on the node clock only.",
     ),
-    "feedback_rate": (2.0, "Feedback rate (Hz) on the node clock; must be within [1, 5]."),
+    "feedback_rate": (
+        2.0,
+        "Feedback rate (Hz) on the node clock (on the wall clock while the node clock is "
+        "stopped); must be within [1, 5].",
+    ),
+    "clock_pause_timeout": (
+        60.0,
+        "Seconds (wall clock) a goal holds still while /clock is stopped but still has a "
+        "publisher (simulator paused or starved) before it is aborted; only under sim time.",
+    ),
+    "max_goal_coordinate": (
+        1.0e6,
+        "Largest accepted |x| and |y| of a goal position (m, odom frame); farther goals are "
+        "rejected.",
+    ),
 }
 """Robustness parameters beyond the contract: name -> (default, description)."""
+
+POSITIVE_PARAMETERS = (
+    *GAIN_PARAMETERS,
+    "odom_wait_timeout",
+    "odom_timeout",
+    "clock_pause_timeout",
+    "max_goal_coordinate",
+)
+"""Parameters that must be finite and > 0."""
+
+DOUBLE_PARAMETERS = (*GAIN_PARAMETERS, *TIMING_PARAMETERS)
+"""Every parameter of this server: all doubles (an integer value is converted)."""
 
 FEEDBACK_RATE_RANGE = (1.0, 5.0)
 """Allowed feedback rates (Hz), from the assignment ("no faster than 5 Hz, no slower than 1 Hz")."""
 
 WATCHDOG_PERIOD = 0.1
 """Period (s, steady clock) of the watchdog that works without the node clock."""
+
+CONTROL_STALL = 0.25
+"""Wall seconds without a control tick after which the watchdog takes over (5 control periods)."""
+
+CLOCK_TOPIC = "/clock"
+"""The topic the node clock follows under ``use_sim_time``."""
 
 LOG_THROTTLE = 1.0
 """Seconds between two throttled progress lines of the control loop."""
@@ -86,7 +133,7 @@ def validate_parameter(name: str, value: Any) -> str | None:
     Returns:
         None when the value is valid, otherwise a human-readable reason.
     """
-    if name in GAIN_PARAMETERS or name in ("odom_wait_timeout", "odom_timeout"):
+    if name in POSITIVE_PARAMETERS:
         if not is_positive_finite(value):
             return f"parameter '{name}' must be a finite number > 0, got {value!r}"
     elif name == "feedback_rate":
@@ -94,6 +141,26 @@ def validate_parameter(name: str, value: Any) -> str | None:
         if not is_positive_finite(value) or not low <= value <= high:
             return f"parameter 'feedback_rate' must be within [{low}, {high}] Hz, got {value!r}"
     return None
+
+
+def as_double_parameters(parameters: list[Parameter]) -> list[Parameter]:
+    """Turn integer values of this server's parameters into doubles (``1`` -> ``1.0``).
+
+    Used as the node's pre-set parameters callback, so ``goal_tolerance:=1`` on the command
+    line, from a launch argument or from ``ros2 param set`` keeps the parameter a double.
+
+    Args:
+        parameters: The parameters about to be set.
+
+    Returns:
+        The same list with integers of the server's parameters replaced by doubles.
+    """
+    return [
+        Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+        if p.name in DOUBLE_PARAMETERS and p.type_ is Parameter.Type.INTEGER
+        else p
+        for p in parameters
+    ]
 
 
 @dataclass
@@ -112,6 +179,7 @@ class _GoalRun:
         last_xy: Last odometry position used for the path integration.
         ticks: Control ticks that ran the control law for this goal (0 = no fresh odometry yet).
         next_feedback_ns: Node-clock time (ns) at or after which the next feedback is due.
+        last_feedback_wall: Steady time of the last feedback (paces it while the clock is stopped).
         waiting_since_wall: Steady time when waiting for odometry started.
     """
 
@@ -126,6 +194,7 @@ class _GoalRun:
     last_xy: tuple[float, float] | None = None
     ticks: int = 0
     next_feedback_ns: int | None = None
+    last_feedback_wall: float = 0.0
     waiting_since_wall: float = field(default_factory=time.monotonic)
 
     def describe(self) -> str:
@@ -155,7 +224,8 @@ class NavigateToGoalServer(Node):
     """Action server ``navigate_to_goal`` that drives the robot to a pose with a P-controller.
 
     Goal policy: one goal at a time. A goal that arrives while another one is accepted or
-    executing is rejected with a logged reason; so are goals with NaN or infinite fields.
+    executing is rejected with a logged reason; so are goals with NaN or infinite fields and
+    goals beyond ``max_goal_coordinate``.
     """
 
     def __init__(self, node_name: str = "navigate_to_goal_server", **node_kwargs: Any) -> None:
@@ -170,14 +240,25 @@ class NavigateToGoalServer(Node):
             ValueError: When a gain, tolerance or timing parameter is invalid.
         """
         super().__init__(node_name, **node_kwargs)
+        # Every later change of an integer value is turned into a double before it is set.
+        self.add_pre_set_parameters_callback(as_double_parameters)
         for name, (default, description) in {**GAIN_PARAMETERS, **TIMING_PARAMETERS}.items():
-            # dynamic_typing: "k_rho:=1" (an integer) is accepted like 1.0; anything that is not
-            # a finite positive number is refused by validate_parameter with a clear reason.
+            # dynamic_typing: "k_rho:=1" (an integer) is accepted like 1.0 and stored as a
+            # double just below; anything that is not a number in range is refused by
+            # validate_parameter with a clear reason.
             self.declare_parameter(
                 name, default, ParameterDescriptor(description=description, dynamic_typing=True)
             )
-        names = [*GAIN_PARAMETERS, *TIMING_PARAMETERS]
-        values = {name: self.get_parameter(name).value for name in names}
+        # Overrides are applied at declaration, which skips the pre-set callback: convert
+        # integers here (set_parameters runs the callback), so the parameter type stays double.
+        integers = [
+            self.get_parameter(n)
+            for n in DOUBLE_PARAMETERS
+            if self.get_parameter(n).type_ is Parameter.Type.INTEGER
+        ]
+        if integers:
+            self.set_parameters(integers)
+        values = {name: self.get_parameter(name).value for name in DOUBLE_PARAMETERS}
         errors = [r for r in (validate_parameter(n, v) for n, v in values.items()) if r]
         if errors:
             message = "Invalid server parameters: " + "; ".join(errors)
@@ -196,6 +277,11 @@ class NavigateToGoalServer(Node):
         self._odom_node_time_ns: int | None = None
         self._odom_wall: float | None = None
         self._odom_announced = False
+
+        # Advance tracking of the node clock, on the wall clock (see _note_clock).
+        self._clock_seen_ns: int | None = None
+        self._clock_advanced_wall = time.monotonic()
+        self._clock_running_since = self._clock_advanced_wall
 
         self._run: _GoalRun | None = None
         # True between goal acceptance and the start of execution (reserves the single slot).
@@ -233,6 +319,12 @@ class NavigateToGoalServer(Node):
             f"yaw_tolerance={g.yaw_tolerance} rad; "
             f"odometry '{self._odom_sub.topic_name}', commands '{self._cmd_pub.topic_name}', "
             f"feedback {self._params['feedback_rate']} Hz"
+        )
+        self.get_logger().info(
+            f"Time limits: odom_timeout={self._params['odom_timeout']} s, "
+            f"odom_wait_timeout={self._params['odom_wait_timeout']} s, "
+            f"clock_pause_timeout={self._params['clock_pause_timeout']} s"
+            + (" (use_sim_time: following /clock)" if self._sim_time else "")
         )
 
     # ------------------------------------------------------------------ parameters
@@ -315,10 +407,9 @@ class NavigateToGoalServer(Node):
         """
         x, y, heading = goal.goal_position.x, goal.goal_position.y, goal.final_heading
         text = _describe_goal(x, y, heading)
-        if not all(math.isfinite(v) for v in (x, y, heading)):
-            self.get_logger().warn(
-                f"Goal rejected: {text}: goal_position.x/y and final_heading must be finite."
-            )
+        problem = goal_problem(x, y, heading, self._params["max_goal_coordinate"])
+        if problem is not None:
+            self.get_logger().warn(f"Goal rejected: {text}: {problem}.")
             return GoalResponse.REJECT
         if self._run is not None or self._goal_pending:
             active = self._run.describe() if self._run is not None else "a goal being started"
@@ -330,7 +421,15 @@ class NavigateToGoalServer(Node):
         # Reserve the single slot now: execution starts only after the response is sent.
         self._goal_pending = True
         self._pending_since = time.monotonic()
-        self.get_logger().info(f"Goal accepted: {text}")
+        normalized = normalize_heading(heading)
+        if normalized != heading:
+            # The goal is executed with the normalised heading (see _execute_callback).
+            self.get_logger().info(
+                f"Goal accepted: {_describe_goal(x, y, normalized)} "
+                f"(final_heading {heading!r} rad normalised to {normalized!r} rad)"
+            )
+        else:
+            self.get_logger().info(f"Goal accepted: {text}")
         return GoalResponse.ACCEPT
 
     def _handle_accepted_callback(self, goal_handle: ServerGoalHandle) -> None:
@@ -374,7 +473,8 @@ class NavigateToGoalServer(Node):
             handle=goal_handle,
             goal_x=goal.goal_position.x,
             goal_y=goal.goal_position.y,
-            goal_yaw=goal.final_heading,
+            # Normalised once: the per-tick wrap cannot recover a huge heading (1e300).
+            goal_yaw=normalize_heading(goal.final_heading),
             done=Future(),
         )
         if self._pose is not None:
@@ -393,11 +493,12 @@ class NavigateToGoalServer(Node):
     def _control_tick(self) -> None:
         """One 50 ms control iteration on the node clock.
 
-        Order matters: cancel first (a cancel always wins over success), then the odometry checks,
+        Order matters: cancel first (a cancel always wins over success), then the time rules,
         then the control law, feedback and the success test. Any exception stops the robot and
         aborts the goal instead of leaving the last command running.
         """
         self._last_tick_wall = time.monotonic()
+        self._note_clock()
         run = self._run
         if run is None or run.done.done():
             return
@@ -416,42 +517,13 @@ class NavigateToGoalServer(Node):
         if run.handle.is_cancel_requested:
             self._finish(run, "cancel")
             return
-        if self._pose is None or self._odom_node_time_ns is None:
-            self._wait_for_odometry(run)
-            return
-        if not self._odom_announced:
+        if self._pose is not None and not self._odom_announced:
             self._odom_announced = True
             self.get_logger().info("First odometry received. Control loop active.")
-        age = (self.get_clock().now().nanoseconds - self._odom_node_time_ns) * 1e-9
-        if age > self._params["odom_timeout"] and run.ticks == 0:
-            # Odometry was stale before this goal started (e.g. the simulator restarts): that is
-            # the bounded wait for odometry, not a dropout during the goal.
-            self._wait_for_odometry(run)
-            return
-        if age > self._params["odom_timeout"]:
-            # Old on the node clock. Under a simulator faster than real time a starved process
-            # sees that after a short stall (the /clock backlog is read before the odometry
-            # backlog), so abort only when the odometry is old on the wall clock as well, and
-            # hold still meanwhile rather than drive on an old pose.
-            wall_age = time.monotonic() - (self._odom_wall or 0.0)
-            if wall_age > self._params["odom_timeout"]:
-                self._finish(
-                    run,
-                    "abort",
-                    f"odometry on '{self._odom_sub.topic_name}' is stale ({age:.2f} s old on "
-                    f"the node clock, {wall_age:.2f} s of wall time > "
-                    f"odom_timeout={self._params['odom_timeout']} s)",
-                )
-                return
-            self._publish_cmd(0.0, 0.0)
-            x, y, _ = self._pose
-            # Feedback goes on (the last pose is still the best known), so clients see progress.
-            self._maybe_publish_feedback(run, math.hypot(run.goal_x - x, run.goal_y - y))
-            self.get_logger().warn(
-                f"Odometry is {age:.2f} s old on the node clock but {wall_age:.2f} s of wall "
-                "time: holding still until it catches up.",
-                throttle_duration_sec=LOG_THROTTLE,
-            )
+        # The node clock just advanced (this timer runs on it), so /clock is not counted here.
+        decision = decide(self._time_state(run, count_clock=False), self._limits())
+        if decision.verdict is not Verdict.RUN:
+            self._apply_decision(run, decision, wall_feedback=False)
             return
 
         # Two-phase transition: phase 1 (drive to the position) until rho <= goal_tolerance, then
@@ -484,33 +556,127 @@ class NavigateToGoalServer(Node):
                 throttle_duration_sec=LOG_THROTTLE,
             )
 
-    def _wait_for_odometry(self, run: _GoalRun) -> None:
-        """Handle a tick of a goal that has no odometry yet: hold still, bounded wait.
+    def _apply_decision(self, run: _GoalRun, decision: Decision, wall_feedback: bool) -> None:
+        """Act on a time decision other than driving: wait, hold still or abort.
 
         Args:
             run: The active goal.
+            decision: The verdict of :func:`group_gp2.timing.decide`.
+            wall_feedback: Pace feedback on the wall clock (the node clock is not advancing)
+                instead of the node clock.
         """
-        waited = time.monotonic() - run.waiting_since_wall
-        if waited > self._params["odom_wait_timeout"]:
-            self._finish(
-                run,
-                "abort",
-                f"no odometry on '{self._odom_sub.topic_name}' within "
-                f"odom_wait_timeout={self._params['odom_wait_timeout']} s",
-            )
+        if decision.verdict is Verdict.ABORT:
+            self._finish(run, "abort", decision.message)
+        elif decision.verdict is Verdict.WAIT:
+            # No usable odometry yet: nothing is commanded, the wait is bounded by decide().
+            self.get_logger().warn(decision.message, throttle_duration_sec=LOG_THROTTLE)
+        elif decision.verdict is Verdict.HOLD:
+            # Hold still rather than drive on an old pose; feedback goes on (the last pose is
+            # still the best known), so clients see progress and `ros2 action send_goal` can
+            # still be interrupted and cancel the goal.
+            self._publish_cmd(0.0, 0.0)
+            self._feedback_from_last_pose(run, wall_feedback)
+            self.get_logger().warn(decision.message, throttle_duration_sec=LOG_THROTTLE)
+        elif wall_feedback:  # RUN seen by the watchdog: the control tick is only late
+            self._feedback_from_last_pose(run, wall_feedback)
+
+    def _feedback_from_last_pose(self, run: _GoalRun, wall_clock: bool) -> None:
+        """Publish feedback from the last known pose when it is due.
+
+        Args:
+            run: The active goal.
+            wall_clock: Pace on the wall clock (True) or on the node clock (False).
+        """
+        if self._pose is None:
             return
-        self.get_logger().warn(
-            f"Waiting for odometry on '{self._odom_sub.topic_name}'...",
-            throttle_duration_sec=LOG_THROTTLE,
+        x, y, _ = self._pose
+        rho = math.hypot(run.goal_x - x, run.goal_y - y)
+        if not wall_clock:
+            self._maybe_publish_feedback(run, rho)
+        elif time.monotonic() - run.last_feedback_wall >= 1.0 / self._params["feedback_rate"]:
+            self._publish_feedback(run, rho)
+
+    def _limits(self) -> Limits:
+        """The time limits currently in force.
+
+        Returns:
+            The limits from the parameters.
+        """
+        p = self._params
+        return Limits(
+            odom_timeout=p["odom_timeout"],
+            odom_wait_timeout=p["odom_wait_timeout"],
+            clock_pause_timeout=p["clock_pause_timeout"],
+        )
+
+    @property
+    def _sim_time(self) -> bool:
+        """True when the node clock follows ``/clock`` (``use_sim_time``)."""
+        return bool(getattr(self.get_clock(), "ros_time_is_active", False))
+
+    def _note_clock(self) -> None:
+        """Record on the wall clock when the node clock last advanced, and when it resumed.
+
+        Called by both timers. Under sim time a gap of more than ``odom_timeout`` between two
+        advances is a stop of ``/clock``; the end of one is logged and restarts the wall time
+        the clock counts as running.
+        """
+        now_ns = self.get_clock().now().nanoseconds
+        if now_ns == self._clock_seen_ns:
+            return
+        wall = time.monotonic()
+        gap = wall - self._clock_advanced_wall
+        if (
+            self._sim_time
+            and self._clock_seen_ns is not None
+            and gap > self._params["odom_timeout"]
+        ):
+            self._clock_running_since = wall
+            self.get_logger().info(f"/clock is advancing again after {gap:.1f} s stopped.")
+        self._clock_seen_ns = now_ns
+        self._clock_advanced_wall = wall
+
+    def _time_state(self, run: _GoalRun, count_clock: bool) -> TimeState:
+        """Measure what the time rules need for the active goal.
+
+        Args:
+            run: The active goal.
+            count_clock: Count the ``/clock`` publishers (only needed while the clock stalls).
+
+        Returns:
+            The measurements. Without sim time the node clock is the wall clock: it never
+            stalls.
+        """
+        wall = time.monotonic()
+        sim_time = self._sim_time
+        node_age = wall_age = None
+        if self._odom_node_time_ns is not None and self._odom_wall is not None:
+            node_age = (self.get_clock().now().nanoseconds - self._odom_node_time_ns) * 1e-9
+            wall_age = wall - self._odom_wall
+        return TimeState(
+            sim_time=sim_time,
+            odom_node_age=node_age,
+            odom_wall_age=wall_age,
+            clock_stalled_for=wall - self._clock_advanced_wall if sim_time else 0.0,
+            clock_running_for=wall - self._clock_running_since if sim_time else math.inf,
+            clock_publishers=self.count_publishers(CLOCK_TOPIC)
+            if sim_time and count_clock
+            else None,
+            goal_started=run.ticks > 0,
+            waited=wall - run.waiting_since_wall,
+            odom_topic=self._odom_sub.topic_name,
         )
 
     def _watchdog_tick(self) -> None:
-        """Steady-clock backstop for when the node clock stops advancing.
+        """Steady-clock backstop for when the control loop does not run.
 
-        When the control timer has not run for longer than ``odom_timeout`` of wall time (for
-        example ``/clock`` froze because the simulator died), this handles cancel requests, the
-        odometry wait timeout and stale odometry, so a goal can never hang with the robot moving.
+        Under sim time the control timer stops with ``/clock``. When it has not run for more than
+        ``CONTROL_STALL`` of wall time, this handles cancel requests, feedback (paced on the wall
+        clock, from the last pose) and the time rules: hold still while ``/clock`` is paused,
+        abort when it is gone, when a pause outlasts ``clock_pause_timeout``, when the odometry
+        wait times out or when odometry is stale. A goal can never hang with the robot moving.
         """
+        self._note_clock()
         run = self._run
         if run is None and self._goal_pending and time.monotonic() - self._pending_since > 5.0:
             # An accepted goal whose execution never started (rclpy failed to create its handle)
@@ -519,20 +685,14 @@ class NavigateToGoalServer(Node):
             self._goal_pending = False
         if run is None or run.done.done():
             return
-        if time.monotonic() - self._last_tick_wall <= self._params["odom_timeout"]:
+        if time.monotonic() - self._last_tick_wall <= CONTROL_STALL:
             return  # the control loop is alive and does all of this itself
         try:
             if run.handle.is_cancel_requested:
                 self._finish(run, "cancel")
-            elif self._odom_wall is None or run.ticks == 0:
-                self._wait_for_odometry(run)
-            elif time.monotonic() - self._odom_wall > self._params["odom_timeout"]:
-                self._finish(
-                    run,
-                    "abort",
-                    f"odometry on '{self._odom_sub.topic_name}' is stale and the node clock "
-                    "stopped (is the simulator / /clock still running?)",
-                )
+                return
+            decision = decide(self._time_state(run, count_clock=True), self._limits())
+            self._apply_decision(run, decision, wall_feedback=True)
         except Exception as exc:  # any failure must stop the robot
             self._finish(run, "abort", f"watchdog error: {exc!r}")
 
@@ -611,6 +771,7 @@ class NavigateToGoalServer(Node):
         feedback.current_pose = self._odom_pose_msg
         feedback.distance_remaining = float(rho)
         run.handle.publish_feedback(feedback)
+        run.last_feedback_wall = time.monotonic()
 
     def _finish(self, run: _GoalRun, outcome: str, reason: str = "") -> None:
         """End the goal on any terminal path: stop the robot, set the state, complete the future.

@@ -367,3 +367,55 @@ def sim_available() -> bool:
     except ImportError:
         return False
     return True
+
+
+class ScriptedClock:
+    """A stand-in simulator clock: ``/clock`` published from the harness node at 100 Hz.
+
+    Sim time advances by ``rate * 10 ms`` per tick while running. :meth:`pause` stops it with the
+    publisher still in the graph (a paused or SIGSTOPped simulator); :meth:`destroy` removes the
+    publisher (the simulator is gone).
+    """
+
+    def __init__(self, node: Node, rate: float = 1.0, start: float = 1.0) -> None:
+        """Create the publisher and the 100 Hz timer on the harness node.
+
+        Args:
+            node: The harness node (not on sim time).
+            rate: Sim seconds per wall second.
+            start: Initial sim time (s).
+        """
+        from rosgraph_msgs.msg import Clock
+
+        self._msg_type = Clock
+        self.node = node
+        self.rate = rate
+        self.t = start
+        self.running = True
+        self.publisher = node.create_publisher(Clock, "/clock", 10)
+        self._timer = node.create_timer(0.01, self._tick)
+
+    def _tick(self) -> None:
+        """Advance and publish sim time while running."""
+        if not self.running or self.publisher is None:
+            return
+        self.t += 0.01 * self.rate
+        msg = self._msg_type()
+        msg.clock.sec = int(self.t)
+        msg.clock.nanosec = int((self.t % 1.0) * 1e9)
+        self.publisher.publish(msg)
+
+    def pause(self) -> None:
+        """Stop advancing; the publisher stays."""
+        self.running = False
+
+    def resume(self) -> None:
+        """Advance again from where it stopped."""
+        self.running = True
+
+    def destroy(self) -> None:
+        """Stop and remove the publisher from the graph."""
+        self.running = False
+        if self.publisher is not None:
+            self.node.destroy_publisher(self.publisher)
+            self.publisher = None

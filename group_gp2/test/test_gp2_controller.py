@@ -1,4 +1,4 @@
-"""Unit tests of the ROS-free two-phase controller against the restated reference law."""
+"""Unit tests of the ROS-free controller (against the restated reference law) and time rules."""
 
 import math
 import random
@@ -13,13 +13,16 @@ from group_gp2.controller import (
     Phase,
     clip,
     compute_command,
+    goal_problem,
     next_phase,
+    normalize_heading,
     orientation_command,
     position_command,
     quaternion_from_yaw,
     wrap_angle,
     yaw_from_quaternion,
 )
+from group_gp2.timing import Cause, Limits, TimeState, Verdict, decide
 
 GAINS = Gains()
 
@@ -217,3 +220,273 @@ def test_invalid_gains_are_rejected(bad: dict[str, float]) -> None:
     """
     with pytest.raises(ValueError, match=next(iter(bad))):
         Gains(**bad)
+
+
+# --------------------------------------------------------------------------- goal normalisation
+
+
+def test_huge_heading_is_normalised_exactly() -> None:
+    """final_heading 1e300 is reduced once to [-pi, pi]; the per-tick wrap alone never converges.
+
+    At that magnitude ``goal_yaw - yaw`` rounds to ``goal_yaw``: the wrapped error does not
+    depend on the robot's yaw, so turning can never reduce it (the robot spins forever).
+    """
+    raw = 1.0e300
+    stuck = {round(compute_command(0, 0, yaw, 0, 0, raw, GAINS).yaw_error, 12) for yaw in (0, 1, 2)}
+    assert len(stuck) == 1, "the raw heading's error ignores the robot's yaw"
+    goal_yaw = normalize_heading(raw)
+    assert -math.pi <= goal_yaw <= math.pi and goal_yaw == math.remainder(raw, 2 * math.pi)
+    # Turn in place on the normalised heading (kinematic integration at 20 Hz): it converges.
+    yaw = 0.0
+    for _ in range(200):
+        cmd = compute_command(0.0, 0.0, yaw, 0.0, 0.0, goal_yaw, GAINS, Phase.ORIENTATION)
+        if cmd.reached:
+            break
+        yaw += cmd.w * 0.05
+    assert cmd.reached, "the normalised heading is reached within 10 s"
+
+
+@pytest.mark.parametrize(
+    "heading", [0.0, 0.5, -3.0, math.pi, -math.pi, 3 * math.pi / 2, -7.0, 2.0943951, 1e6]
+)
+def test_normalize_heading_matches_the_wrap(heading: float) -> None:
+    """For ordinary headings the normalisation is the same angle as the reference's wrap.
+
+    Args:
+        heading: The goal's final heading.
+    """
+    normalized = normalize_heading(heading)
+    assert -math.pi <= normalized <= math.pi
+    assert abs(wrap_angle(normalized - heading)) < 1e-9
+
+
+@pytest.mark.parametrize(
+    ("goal", "expected"),
+    [
+        ((5.0, 0.0, 0.0), None),
+        ((-2.5, 4.330127, 2.0943951), None),
+        ((1.0e6, -1.0e6, 1.0e300), None),  # on the limit; any finite heading is normalised
+        ((math.nan, 0.0, 0.0), "must be finite"),
+        ((0.0, math.inf, 0.0), "must be finite"),
+        ((0.0, 0.0, -math.inf), "must be finite"),
+        ((1.0e6 + 1.0, 0.0, 0.0), "x=1e+06 m is beyond max_goal_coordinate=1e+06 m"),
+        ((0.0, -1.0e12, 0.0), "y=-1e+12 m is beyond max_goal_coordinate"),
+        ((2.0e6, 3.0e6, 0.0), "x=2e+06, y=3e+06 m is beyond"),
+    ],
+)
+def test_goal_problem(goal: tuple[float, float, float], expected: str | None) -> None:
+    """Goals are checked for finite fields and coordinates within max_goal_coordinate.
+
+    Args:
+        goal: (x, y, final_heading).
+        expected: A part of the reason, or None for a valid goal.
+    """
+    problem = goal_problem(*goal, max_coordinate=1.0e6)
+    if expected is None:
+        assert problem is None
+    else:
+        assert problem is not None and expected in problem
+
+
+# --------------------------------------------------------------------------- time rules
+
+LIMITS = Limits(odom_timeout=1.0, odom_wait_timeout=10.0, clock_pause_timeout=30.0)
+
+
+def _sim(**kwargs: object) -> TimeState:
+    """A sim-time state with fresh odometry on a running clock, overridden by ``kwargs``.
+
+    Args:
+        **kwargs: TimeState fields to change.
+
+    Returns:
+        The state.
+    """
+    base: dict[str, object] = {
+        "sim_time": True,
+        "odom_node_age": 0.05,
+        "odom_wall_age": 0.05,
+        "clock_stalled_for": 0.01,
+        "clock_publishers": 1,
+        "goal_started": True,
+        "waited": 0.0,
+    }
+    return TimeState(**{**base, **kwargs})
+
+
+def _wall(**kwargs: object) -> TimeState:
+    """A wall-clock (no sim time) state with fresh odometry, overridden by ``kwargs``.
+
+    Args:
+        **kwargs: TimeState fields to change.
+
+    Returns:
+        The state.
+    """
+    return _sim(**{"sim_time": False, "clock_publishers": None, **kwargs})
+
+
+TIME_TABLE = [
+    # (case, state, verdict, cause, part of the message)
+    ("wall: fresh", _wall(), Verdict.RUN, Cause.OK, ""),
+    ("wall: at the limit", _wall(odom_node_age=1.0, odom_wall_age=1.0), Verdict.RUN, Cause.OK, ""),
+    (
+        "wall: stale",
+        _wall(odom_node_age=1.2, odom_wall_age=1.2),
+        Verdict.ABORT,
+        Cause.ODOMETRY_STALE,
+        "is stale (1.20 s old on the node clock, 1.20 s of wall time > odom_timeout=1 s)",
+    ),
+    (
+        "wall: the wall clock never pauses",
+        _wall(clock_stalled_for=100.0, clock_publishers=0),
+        Verdict.RUN,
+        Cause.OK,
+        "",
+    ),
+    (
+        "no odometry yet",
+        _sim(odom_node_age=None, odom_wall_age=None, waited=5.0),
+        Verdict.WAIT,
+        Cause.NO_ODOMETRY,
+        "Waiting for odometry on 'odometry/filtered'",
+    ),
+    (
+        "no odometry within odom_wait_timeout",
+        _sim(odom_node_age=None, odom_wall_age=None, waited=10.5, goal_started=False),
+        Verdict.ABORT,
+        Cause.NO_ODOMETRY,
+        "no odometry on 'odometry/filtered' within odom_wait_timeout=10 s",
+    ),
+    (
+        "stale before the goal started: bounded wait",
+        _wall(odom_node_age=5.0, odom_wall_age=5.0, goal_started=False, waited=2.0),
+        Verdict.WAIT,
+        Cause.NO_ODOMETRY,
+        "Waiting",
+    ),
+    (
+        "slow sim (0.1x): odometry 3 s old on the wall clock is fresh in sim time",
+        _sim(odom_node_age=0.3, odom_wall_age=3.0, clock_stalled_for=0.1),
+        Verdict.RUN,
+        Cause.OK,
+        "",
+    ),
+    (
+        "fast sim, starved process: old on the node clock only",
+        _sim(odom_node_age=2.0, odom_wall_age=0.2),
+        Verdict.HOLD,
+        Cause.ODOMETRY_LAG,
+        "holding still until it catches up",
+    ),
+    (
+        "stale while /clock runs: the real fault",
+        _sim(odom_node_age=1.5, odom_wall_age=1.5),
+        Verdict.ABORT,
+        Cause.ODOMETRY_STALE,
+        "odometry on 'odometry/filtered' is stale",
+    ),
+    (
+        "clock stopped for less than odom_timeout: a hiccup",
+        _sim(odom_wall_age=0.9, clock_stalled_for=0.9),
+        Verdict.RUN,
+        Cause.OK,
+        "",
+    ),
+    (
+        "clock paused 4 s (SIGSTOP of the sim)",
+        _sim(odom_wall_age=4.0, clock_stalled_for=4.0),
+        Verdict.HOLD,
+        Cause.CLOCK_PAUSED,
+        "/clock has not advanced for 4.0 s of wall time (simulator paused, or starved of CPU)",
+    ),
+    (
+        "clock paused, publishers not counted: still a pause",
+        _sim(odom_wall_age=4.0, clock_stalled_for=4.0, clock_publishers=None),
+        Verdict.HOLD,
+        Cause.CLOCK_PAUSED,
+        "holding still",
+    ),
+    (
+        "clock paused longer than clock_pause_timeout",
+        _sim(odom_wall_age=31.0, clock_stalled_for=30.5),
+        Verdict.ABORT,
+        Cause.CLOCK_PAUSED,
+        "(> clock_pause_timeout=30 s) although it still has a publisher: the simulator is "
+        "paused or starved",
+    ),
+    (
+        "clock paused before the goal started: hold, not the odometry wait",
+        _sim(odom_wall_age=8.0, clock_stalled_for=8.0, goal_started=False, waited=5.0),
+        Verdict.HOLD,
+        Cause.CLOCK_PAUSED,
+        "paused",
+    ),
+    (
+        "clock gone (no publisher)",
+        _sim(odom_wall_age=1.5, clock_stalled_for=1.5, clock_publishers=0),
+        Verdict.ABORT,
+        Cause.CLOCK_GONE,
+        "/clock stopped 1.5 s ago and has no publisher any more: the simulator is gone",
+    ),
+    (
+        "clock gone before the goal started: wait for a restarting simulator",
+        _sim(clock_stalled_for=5.0, clock_publishers=0, goal_started=False, waited=3.0),
+        Verdict.WAIT,
+        Cause.NO_ODOMETRY,
+        "has no publisher: is the simulator running?",
+    ),
+    (
+        "clock gone before the goal started, wait expired",
+        _sim(clock_stalled_for=12.0, clock_publishers=0, goal_started=False, waited=10.5),
+        Verdict.ABORT,
+        Cause.NO_ODOMETRY,
+        "within odom_wait_timeout=10 s (/clock stopped 12.0 s ago and has no publisher",
+    ),
+    (
+        "just resumed after a pause: the pause's wall time is not staleness",
+        _sim(odom_node_age=1.2, odom_wall_age=5.2, clock_running_for=0.3),
+        Verdict.HOLD,
+        Cause.ODOMETRY_LAG,
+        "0.30 s of wall time with the clock running",
+    ),
+    (
+        "resumed, then odometry stayed stale",
+        _sim(odom_node_age=1.6, odom_wall_age=5.6, clock_running_for=1.6),
+        Verdict.ABORT,
+        Cause.ODOMETRY_STALE,
+        "is stale",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("state", "verdict", "cause", "message"),
+    [row[1:] for row in TIME_TABLE],
+    ids=[row[0] for row in TIME_TABLE],
+)
+def test_time_rules(state: TimeState, verdict: Verdict, cause: Cause, message: str) -> None:
+    """Slow, paused, gone and stale are told apart and handled as documented.
+
+    Args:
+        state: The measurements.
+        verdict: Expected verdict.
+        cause: Expected cause.
+        message: Expected part of the message.
+    """
+    decision = decide(state, LIMITS)
+    assert (decision.verdict, decision.cause) == (verdict, cause), decision.message
+    assert message in decision.message
+    if verdict is not Verdict.RUN:
+        assert decision.message, "every non-run verdict explains itself"
+
+
+def test_pause_is_held_until_clock_pause_timeout_then_aborted() -> None:
+    """Sweeping the stall: run below odom_timeout, hold up to clock_pause_timeout, then abort."""
+    verdicts = []
+    for tenth in range(0, 400, 5):
+        stall = tenth / 10
+        verdicts.append((stall, decide(_sim(clock_stalled_for=stall), LIMITS).verdict))
+    assert all(v is Verdict.RUN for s, v in verdicts if s <= 1.0)
+    assert all(v is Verdict.HOLD for s, v in verdicts if 1.0 < s <= 30.0)
+    assert all(v is Verdict.ABORT for s, v in verdicts if s > 30.0)

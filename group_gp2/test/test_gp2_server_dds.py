@@ -9,7 +9,14 @@ import time
 
 import pytest
 from action_msgs.msg import GoalStatus
-from gp2_test_utils import ServerHarness, is_zero, make_odometry, rate_stats, stamp_sec
+from gp2_test_utils import (
+    ScriptedClock,
+    ServerHarness,
+    is_zero,
+    make_odometry,
+    rate_stats,
+    stamp_sec,
+)
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
@@ -313,14 +320,19 @@ def test_node_shutdown_stops_the_robot(harness: ServerHarness) -> None:
     assert h.spin_until(lambda: is_zero(h.cmds[-1][1]), 2.0)
 
 
-def test_frozen_sim_clock_still_stops_and_cancels(ros_context: Context) -> None:
+def test_frozen_sim_clock_still_stops_and_cancels(
+    ros_context: Context, capfd: pytest.CaptureFixture[str]
+) -> None:
     """Under use_sim_time a frozen /clock (dead simulator) still aborts, stops and cancels.
 
     The control timer follows /clock, so it stops with it; the steady-clock watchdog then
-    takes over cancel, the odometry wait and the stale-odometry abort.
+    takes over cancel, the odometry wait and the abort. A simulator that dies takes its /clock
+    publisher with it: that is told apart from a pause (publisher still there, a long hold,
+    see test_paused_clock_holds_the_goal_then_it_succeeds) and aborts after odom_timeout.
 
     Args:
         ros_context: The test's rclpy context.
+        capfd: Captures the server's log.
     """
     from rosgraph_msgs.msg import Clock
 
@@ -354,8 +366,9 @@ def test_frozen_sim_clock_still_stops_and_cancels(ros_context: Context) -> None:
         record = h.send_goal(5.0, 0.0, 0.0)
         assert h.spin_until(lambda: len(record.feedback) >= 2, 10.0)
         assert not is_zero(h.cmds[-1][1])
-        # 3. The simulator dies: /clock and odometry stop together.
+        # 3. The simulator dies: /clock and odometry stop together, the /clock publisher goes.
         sim["running"] = False
+        h.node.destroy_publisher(clock_pub)
         h.pose = None
         died = time.monotonic()
         assert h.spin_until(lambda: record.result is not None, 5.0)
@@ -365,6 +378,8 @@ def test_frozen_sim_clock_still_stops_and_cancels(ros_context: Context) -> None:
         assert is_zero(h.cmds[-1][1])
     finally:
         h.close()
+    log = capfd.readouterr().err
+    assert "has no publisher any more: the simulator is gone" in log, log
 
 
 def test_sim_clock_ahead_of_odometry_holds_still_instead_of_aborting(
@@ -463,3 +478,205 @@ def test_stale_odometry_before_a_goal_is_waited_for(harness: ServerHarness) -> N
     record.handle.cancel_goal_async()
     assert h.spin_until(lambda: record.result is not None, 5.0)
     assert record.result.status == GoalStatus.STATUS_CANCELED
+
+
+# --------------------------------------------------------------------------- time: paused clock
+
+
+def _drive_then_freeze(h: ServerHarness, clock: ScriptedClock, goal: tuple[float, ...]) -> object:
+    """Start a goal on a running sim clock, see it drive, then freeze the 'simulator'.
+
+    Freezing stops ``/clock`` (its publisher stays) and the odometry together, as a SIGSTOP of
+    the simulator does.
+
+    Args:
+        h: The harness (server on sim time).
+        clock: The scripted clock, running.
+        goal: (x, y, final_heading).
+
+    Returns:
+        The goal record, with the goal executing and the clock paused.
+    """
+    record = h.send_goal(*goal)
+    assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+    assert h.spin_until(lambda: len(record.feedback) >= 2, 10.0)
+    assert h.spin_until(lambda: any(not is_zero(c) for c in h.cmds_after(0.0)), 5.0)
+    assert not is_zero(h.cmds[-1][1]), "the goal drives before the pause"
+    clock.pause()
+    h.pose = None
+    return record
+
+
+def test_paused_clock_holds_the_goal_then_it_succeeds(
+    ros_context: Context, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """/clock paused 4 s of wall time mid-goal: hold (zero commands, feedback), then success.
+
+    Then a second goal is canceled during a pause: the steady-clock watchdog honours it.
+
+    Args:
+        ros_context: The test's rclpy context.
+        capfd: Captures the server's log (rcutils writes to the process's stderr).
+    """
+    h = ServerHarness(ros_context, overrides={"use_sim_time": True})
+    clock = ScriptedClock(h.node, rate=1.0)
+    try:
+        h.wait_ready()
+        record = _drive_then_freeze(h, clock, (2.0, 0.0, 0.0))
+        paused = time.monotonic()
+        h.spin_for(4.0)
+        resumed = time.monotonic()
+        assert record.result is None, "a paused clock must not end the goal"
+        # A control tick already under way when /clock stopped may still land just after it.
+        during = h.cmds_after(paused + 0.2)
+        assert during, "the server holds with zero commands"
+        assert all(is_zero(c) for c in during), "no motion is commanded while the clock is paused"
+        feedback = [t for (t, _) in record.feedback if t <= resumed]
+        in_pause = [t for t in feedback if t > paused]
+        gaps = [b - a for a, b in zip(feedback, feedback[1:], strict=False) if b > paused]
+        assert len(in_pause) >= 4 and max(gaps) < 1.0, (
+            f"feedback during the pause: {len(in_pause)} messages, largest gap {max(gaps):.2f} s"
+        )
+        clock.resume()
+        h.pose = (1.0, 0.0, 0.0)
+        assert h.spin_until(lambda: any(not is_zero(c) for c in h.cmds_after(resumed)), 5.0)
+        h.pose = (1.96, 0.0, 0.01)
+        assert h.spin_until(lambda: record.result is not None, 5.0)
+        assert _status(record) == GoalStatus.STATUS_SUCCEEDED and record.result.result.success
+        # A cancel during a pause is honoured by the watchdog.
+        record = _drive_then_freeze(h, clock, (5.0, 0.0, 0.0))
+        h.spin_for(1.5)
+        assert record.result is None
+        cancel = record.handle.cancel_goal_async()
+        assert h.spin_until(lambda: cancel.done(), 5.0)
+        asked = time.monotonic()
+        assert h.spin_until(lambda: record.result is not None, 5.0)
+        assert time.monotonic() - asked < 1.0, "cancel during a pause within the watchdog period"
+        assert _status(record) == GoalStatus.STATUS_CANCELED
+        h.spin_for(0.2)
+        assert is_zero(h.cmds[-1][1])
+    finally:
+        h.close()
+    log = capfd.readouterr().err
+    assert "/clock has not advanced for" in log and "simulator paused, or starved" in log, log
+    assert "/clock is advancing again after" in log
+
+
+def test_clock_paused_beyond_clock_pause_timeout_aborts(
+    ros_context: Context, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """A pause longer than clock_pause_timeout aborts the goal with the 'paused' reason.
+
+    Args:
+        ros_context: The test's rclpy context.
+        capfd: Captures the server's log.
+    """
+    h = ServerHarness(ros_context, overrides={"use_sim_time": True, "clock_pause_timeout": 2.0})
+    clock = ScriptedClock(h.node, rate=1.0)
+    try:
+        h.wait_ready()
+        record = _drive_then_freeze(h, clock, (5.0, 0.0, 0.0))
+        paused = time.monotonic()
+        assert h.spin_until(lambda: record.result is not None, 10.0)
+        aborted_after = time.monotonic() - paused
+        assert _status(record) == GoalStatus.STATUS_ABORTED and not record.result.result.success
+        # Measured from the last /clock message the server saw, on the wall clock.
+        assert 2.0 <= aborted_after <= 3.5, f"aborted {aborted_after:.2f} s into the pause"
+        h.spin_for(0.2)
+        assert is_zero(h.cmds[-1][1])
+    finally:
+        h.close()
+    log = capfd.readouterr().err
+    assert "(> clock_pause_timeout=2 s) although it still has a publisher: the simulator is " in log
+    assert "paused or starved" in log
+
+
+def test_stale_odometry_while_the_clock_runs_aborts_after_odom_timeout(
+    ros_context: Context, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """Odometry that stops while /clock advances is the real fault: abort after odom_timeout.
+
+    Args:
+        ros_context: The test's rclpy context.
+        capfd: Captures the server's log.
+    """
+    h = ServerHarness(ros_context, overrides={"use_sim_time": True})
+    ScriptedClock(h.node, rate=1.0)
+    try:
+        h.wait_ready()
+        record = h.send_goal(5.0, 0.0, 0.0)
+        assert h.spin_until(lambda: len(record.feedback) >= 2, 10.0)
+        h.pose = None
+        dropped = time.monotonic()
+        assert h.spin_until(lambda: record.result is not None, 5.0)
+        aborted_after = time.monotonic() - dropped
+        assert _status(record) == GoalStatus.STATUS_ABORTED
+        assert 0.9 <= aborted_after <= 3.0
+        h.spin_for(0.2)
+        assert is_zero(h.cmds[-1][1])
+    finally:
+        h.close()
+    log = capfd.readouterr().err
+    assert "odometry on '/odometry/filtered' is stale" in log and "odom_timeout=1 s" in log
+
+
+# --------------------------------------------------------------------------- goals, parameters
+
+
+def test_huge_heading_is_normalised_and_far_goals_are_rejected(
+    harness: ServerHarness, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """final_heading 1e300 is executed as its normalised angle; goals beyond 1e6 m are rejected.
+
+    Args:
+        harness: The server harness.
+        capfd: Captures the server's log.
+    """
+    h = harness
+    for far in [(1.0e6 + 1.0, 0.0, 0.0), (0.0, -1.0e12, 0.0)]:
+        record = h.send_goal(*far)
+        assert h.spin_until(lambda r=record: r.answered, 5.0)
+        assert not record.accepted, f"goal {far} must be rejected"
+    heading = math.remainder(1.0e300, 2 * math.pi)
+    h.pose = (0.0, 0.0, heading + 0.5)
+    record = h.send_goal(0.0, 0.0, 1.0e300)
+    assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+    h.spin_for(0.5)
+    turning = h.cmds_after(time.monotonic() - 0.3)
+    # Phase 2 towards the normalised heading: w = clip(0.8 * -0.5, 1) = -0.4.
+    assert turning and all(c.twist.angular.z == pytest.approx(-0.4) for c in turning)
+    h.pose = (0.0, 0.0, heading + 0.01)
+    assert h.spin_until(lambda: record.result is not None, 5.0)
+    assert _status(record) == GoalStatus.STATUS_SUCCEEDED
+    log = capfd.readouterr().err
+    assert f"(final_heading 1e+300 rad normalised to {heading!r} rad)" in log, log
+    assert "is beyond max_goal_coordinate=1e+06 m" in log
+
+
+def test_integer_parameters_stay_doubles(ros_context: Context) -> None:
+    """goal_tolerance:=1 (an integer) from overrides, the command line or a set stays a double.
+
+    Args:
+        ros_context: The test's rclpy context.
+    """
+    node = NavigateToGoalServer(
+        context=ros_context,
+        parameter_overrides=[Parameter("k_rho", value=1)],
+        cli_args=["--ros-args", "-p", "goal_tolerance:=1", "-p", "clock_pause_timeout:=30"],
+    )
+    try:
+        for name, value in (("k_rho", 1.0), ("goal_tolerance", 1.0), ("clock_pause_timeout", 30.0)):
+            param = node.get_parameter(name)
+            assert param.type_ is Parameter.Type.DOUBLE and param.value == value, name
+        assert node.gains.goal_tolerance == 1.0 and node.gains.k_rho == 1.0
+        results = node.set_parameters([Parameter("yaw_tolerance", value=2)])
+        assert results[0].successful
+        param = node.get_parameter("yaw_tolerance")
+        assert param.type_ is Parameter.Type.DOUBLE and param.value == 2.0
+        assert node.gains.yaw_tolerance == 2.0
+        # Still validated after the conversion; the refused change leaves the double in force.
+        results = node.set_parameters([Parameter("odom_timeout", value=0)])
+        assert not results[0].successful and "odom_timeout" in results[0].reason
+        assert node.get_parameter("odom_timeout").type_ is Parameter.Type.DOUBLE
+    finally:
+        node.destroy_node()
