@@ -54,7 +54,7 @@ from group_gp2.controller import (
     normalize_heading,
     yaw_from_quaternion,
 )
-from group_gp2.timing import Decision, Limits, TimeState, Verdict, decide
+from group_gp2.timing import Cause, Decision, Limits, TimeState, Verdict, decide
 from group_gp2_interfaces.action import NavigateToGoal
 
 GAIN_PARAMETERS: dict[str, tuple[float, str]] = {
@@ -114,13 +114,20 @@ WATCHDOG_PERIOD = 0.1
 """Period (s, steady clock) of the watchdog that works without the node clock."""
 
 CONTROL_STALL = 0.25
-"""Wall seconds without a control tick after which the watchdog takes over (5 control periods)."""
+"""Wall seconds without a control tick after which the watchdog takes over (5 control periods).
+
+Under sim time the node clock must have stalled that long too: a slow simulator (say 0.1x real
+time) spaces the control ticks far apart in wall time, and that is not a stall.
+"""
 
 CLOCK_TOPIC = "/clock"
 """The topic the node clock follows under ``use_sim_time``."""
 
 LOG_THROTTLE = 1.0
 """Seconds between two throttled progress lines of the control loop."""
+
+PAUSE_LOG_THROTTLE = 5.0
+"""Seconds between two warnings while a goal holds on a paused ``/clock`` (it may last a minute)."""
 
 
 def validate_parameter(name: str, value: Any) -> str | None:
@@ -576,7 +583,10 @@ class NavigateToGoalServer(Node):
             # still be interrupted and cancel the goal.
             self._publish_cmd(0.0, 0.0)
             self._feedback_from_last_pose(run, wall_feedback)
-            self.get_logger().warn(decision.message, throttle_duration_sec=LOG_THROTTLE)
+            if decision.cause is Cause.CLOCK_PAUSED:
+                self.get_logger().warn(decision.message, throttle_duration_sec=PAUSE_LOG_THROTTLE)
+            else:
+                self.get_logger().warn(decision.message, throttle_duration_sec=LOG_THROTTLE)
         elif wall_feedback:  # RUN seen by the watchdog: the control tick is only late
             self._feedback_from_last_pose(run, wall_feedback)
 
@@ -671,7 +681,8 @@ class NavigateToGoalServer(Node):
         """Steady-clock backstop for when the control loop does not run.
 
         Under sim time the control timer stops with ``/clock``. When it has not run for more than
-        ``CONTROL_STALL`` of wall time, this handles cancel requests, feedback (paced on the wall
+        ``CONTROL_STALL`` of wall time (and, under sim time, the node clock has not advanced for
+        that long either), this handles cancel requests, feedback (paced on the wall
         clock, from the last pose) and the time rules: hold still while ``/clock`` is paused,
         abort when it is gone, when a pause outlasts ``clock_pause_timeout``, when the odometry
         wait times out or when odometry is stale. A goal can never hang with the robot moving.
@@ -685,8 +696,11 @@ class NavigateToGoalServer(Node):
             self._goal_pending = False
         if run is None or run.done.done():
             return
-        if time.monotonic() - self._last_tick_wall <= CONTROL_STALL:
-            return  # the control loop is alive and does all of this itself
+        now = time.monotonic()
+        if now - self._last_tick_wall <= CONTROL_STALL or (
+            self._sim_time and now - self._clock_advanced_wall <= CONTROL_STALL
+        ):
+            return  # the control loop is alive (or the clock is just slow): it does all of this
         try:
             if run.handle.is_cancel_requested:
                 self._finish(run, "cancel")

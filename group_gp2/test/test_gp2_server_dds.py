@@ -620,6 +620,39 @@ def test_stale_odometry_while_the_clock_runs_aborts_after_odom_timeout(
     assert "odometry on '/odometry/filtered' is stale" in log and "odom_timeout=1 s" in log
 
 
+def test_slow_clock_is_neither_a_pause_nor_a_fault(ros_context: Context) -> None:
+    """A sim at 0.1x real time: the goal drives on, with feedback and commands on sim time.
+
+    Control ticks are 500 ms of wall time apart there; the watchdog must not mistake that for
+    a stopped clock (no holds, no wall-clock feedback on top of the sim-time schedule).
+
+    Args:
+        ros_context: The test's rclpy context.
+    """
+    h = ServerHarness(ros_context, overrides={"use_sim_time": True})
+    clock = ScriptedClock(h.node, rate=0.1)
+    try:
+        h.wait_ready()
+        record = h.send_goal(5.0, 0.0, 0.0)
+        assert h.spin_until(lambda: len(record.feedback) >= 1, 10.0)
+        started, sim_started = time.monotonic(), clock.t
+        h.spin_for(6.0)
+        sim_elapsed = clock.t - sim_started
+        assert record.result is None
+        cmds = h.cmds_after(started)
+        assert cmds and all(c.twist.linear.x == pytest.approx(0.5) for c in cmds), "no holds"
+        # 20 Hz of sim time (a tick or two of slack for the window edges and skipped ticks).
+        assert 20.0 * sim_elapsed - 3 <= len(cmds) <= 20.0 * sim_elapsed + 2, len(cmds)
+        feedback = [t for (t, _) in record.feedback if t > started]
+        # 2 Hz of sim time over ~0.6 s of sim time, not 2 Hz of wall time.
+        assert 1 <= len(feedback) <= 2.0 * sim_elapsed + 2, (len(feedback), sim_elapsed)
+        record.handle.cancel_goal_async()
+        assert h.spin_until(lambda: record.result is not None, 5.0)
+        assert _status(record) == GoalStatus.STATUS_CANCELED
+    finally:
+        h.close()
+
+
 # --------------------------------------------------------------------------- goals, parameters
 
 
