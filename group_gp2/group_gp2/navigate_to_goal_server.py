@@ -636,11 +636,8 @@ class NavigateToGoalServer(Node):
             return
         wall = time.monotonic()
         gap = wall - self._clock_advanced_wall
-        if (
-            self._sim_time
-            and self._clock_seen_ns is not None
-            and gap > self._params["odom_timeout"]
-        ):
+        # Under sim time the clock reads 0 until the first /clock message: that is no stop.
+        if self._sim_time and self._clock_seen_ns and gap > self._params["odom_timeout"]:
             self._clock_running_since = wall
             self.get_logger().info(f"/clock is advancing again after {gap:.1f} s stopped.")
         self._clock_seen_ns = now_ns

@@ -5,6 +5,7 @@ the pose is teleported by the test, so the robot "moves" only when the test says
 """
 
 import math
+import re
 import time
 
 import pytest
@@ -559,7 +560,11 @@ def test_paused_clock_holds_the_goal_then_it_succeeds(
         h.close()
     log = capfd.readouterr().err
     assert "/clock has not advanced for" in log and "simulator paused, or starved" in log, log
-    assert "/clock is advancing again after" in log
+    stops = [
+        float(m) for m in re.findall(r"/clock is advancing again after ([\d.]+) s stopped", log)
+    ]
+    # The first pause ended (logged once, no spurious stop at start-up); the second did not.
+    assert len(stops) == 1 and stops[0] >= 3.5, f"pauses that ended: {stops}"
 
 
 def test_clock_paused_beyond_clock_pause_timeout_aborts(

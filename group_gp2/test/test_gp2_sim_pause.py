@@ -7,6 +7,7 @@ of a goal and then continued; the goal must hold still meanwhile and still succe
 
 import math
 import os
+import re
 import signal
 import time
 from pathlib import Path
@@ -114,4 +115,8 @@ def test_sigstop_of_the_sim_mid_goal_holds_and_the_goal_succeeds(
         stop_process(sim)
     log = (tmp_path / "server.log").read_text(encoding="utf-8")
     assert "/clock has not advanced for" in log and "simulator paused, or starved" in log, log
-    assert "/clock is advancing again after" in log and "Goal reached" in log, log
+    stops = [
+        float(m) for m in re.findall(r"/clock is advancing again after ([\d.]+) s stopped", log)
+    ]
+    assert len(stops) == 1 and stops[0] >= PAUSE_WALL_S - 0.5, f"one pause logged: {stops}"
+    assert "Goal reached" in log, log
