@@ -75,7 +75,9 @@ TIMING_PARAMETERS: dict[str, tuple[float, str]] = {
         1.0,
         "Seconds without odometry during a goal after which the goal is aborted (with a stop); "
         "under sim time the odometry must be this old on both the node clock and the wall "
-        "clock, and the robot holds still while it is old on the node clock only.",
+        "clock (with /clock running), and the robot holds still while it is old on the node "
+        "clock only. Also the wall time without any /clock advance after which /clock counts "
+        "as stopped (a hold; an abort when /clock has no publisher left).",
     ),
     "feedback_rate": (
         2.0,

@@ -10,7 +10,10 @@ cannot tell apart:
   CPU). The robot's world is frozen with it, so the goal holds still (zero command, feedback
   from the last pose) and is aborted only after ``clock_pause_timeout`` of wall time.
 * **gone**: ``/clock`` stopped and has no publisher any more (the simulator exited). The goal is
-  aborted after ``odom_timeout``, like a dead odometry source.
+  aborted after ``odom_timeout``, like a dead odometry source. The ROS graph only learns that a
+  process is gone when it says goodbye (a clean exit: at once) or when its DDS participant
+  lease runs out (killed, or stopped with SIGSTOP: 20 s with Fast DDS's default lease), so a
+  simulator frozen for longer than the lease is reported as gone.
 
 Odometry that is stale while ``/clock`` advances is the real fault: it aborts after
 ``odom_timeout`` on both the node clock and the wall clock (a starved process can read the
@@ -182,7 +185,8 @@ def decide(state: TimeState, limits: Limits) -> Decision:
                 Verdict.ABORT,
                 Cause.CLOCK_GONE,
                 f"/clock stopped {stall:.1f} s ago and has no publisher any more: the simulator "
-                "is gone",
+                "is gone (it exited or was killed, or has been unresponsive for longer than the "
+                "DDS liveliness lease)",
             )
         if stall > limits.clock_pause_timeout:
             return Decision(
