@@ -374,7 +374,8 @@ class ScriptedClock:
 
     Sim time advances by ``rate * 10 ms`` per tick while running. :meth:`pause` stops it with the
     publisher still in the graph (a paused or SIGSTOPped simulator); :meth:`destroy` removes the
-    publisher (the simulator is gone).
+    publisher (the simulator is gone). ``published`` holds the wall time of every message, so a
+    test can see where a starved test process stopped the clock itself.
     """
 
     def __init__(self, node: Node, rate: float = 1.0, start: float = 1.0) -> None:
@@ -392,6 +393,7 @@ class ScriptedClock:
         self.rate = rate
         self.t = start
         self.running = True
+        self.published: list[float] = []
         self.publisher = node.create_publisher(Clock, "/clock", 10)
         self._timer = node.create_timer(0.01, self._tick)
 
@@ -404,6 +406,7 @@ class ScriptedClock:
         msg.clock.sec = int(self.t)
         msg.clock.nanosec = int((self.t % 1.0) * 1e9)
         self.publisher.publish(msg)
+        self.published.append(time.monotonic())
 
     def pause(self) -> None:
         """Stop advancing; the publisher stays."""

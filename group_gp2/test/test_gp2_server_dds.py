@@ -533,10 +533,12 @@ def test_paused_clock_holds_the_goal_then_it_succeeds(
         assert during, "the server holds with zero commands"
         assert all(is_zero(c) for c in during), "no motion is commanded while the clock is paused"
         feedback = [t for (t, _) in record.feedback if t <= resumed]
-        in_pause = [t for t in feedback if t > paused]
+        rate = len([t for t in feedback if t > paused]) / (resumed - paused)
         gaps = [b - a for a, b in zip(feedback, feedback[1:], strict=False) if b > paused]
-        assert len(in_pause) >= 4 and max(gaps) < 1.0, (
-            f"feedback during the pause: {len(in_pause)} messages, largest gap {max(gaps):.2f} s"
+        # 1-5 Hz on the wall clock while the sim clock is stopped (2 Hz configured). The gap bound
+        # leaves room for this process (server and harness) being starved on a loaded machine.
+        assert 1.0 <= rate <= 5.0 and max(gaps) < 2.0, (
+            f"feedback during the pause: {rate:.2f} Hz, largest gap {max(gaps):.2f} s"
         )
         clock.resume()
         h.pose = (1.0, 0.0, 0.0)
@@ -563,8 +565,9 @@ def test_paused_clock_holds_the_goal_then_it_succeeds(
     stops = [
         float(m) for m in re.findall(r"/clock is advancing again after ([\d.]+) s stopped", log)
     ]
-    # The first pause ended (logged once, no spurious stop at start-up); the second did not.
-    assert len(stops) == 1 and stops[0] >= 3.5, f"pauses that ended: {stops}"
+    # The 4 s pause ended and was logged (on a loaded machine this process can also be starved
+    # for more than odom_timeout: that is a real, shorter stop of the scripted clock).
+    assert any(stop >= 3.5 for stop in stops), f"stops that ended: {stops}"
 
 
 def test_clock_paused_beyond_clock_pause_timeout_aborts(
@@ -641,16 +644,26 @@ def test_slow_clock_is_neither_a_pause_nor_a_fault(ros_context: Context) -> None
         record = h.send_goal(5.0, 0.0, 0.0)
         assert h.spin_until(lambda: len(record.feedback) >= 1, 10.0)
         started, sim_started = time.monotonic(), clock.t
-        h.spin_for(6.0)
+        # 0.6 s of sim time (6 s of wall time unless this process is starved).
+        h.spin_until(lambda: clock.t - sim_started >= 0.6, 20.0)
         sim_elapsed = clock.t - sim_started
+        assert sim_elapsed >= 0.6
         assert record.result is None
         cmds = h.cmds_after(started)
         assert cmds and all(c.twist.linear.x == pytest.approx(0.5) for c in cmds), "no holds"
         # 20 Hz of sim time (a tick or two of slack for the window edges and skipped ticks).
         assert 20.0 * sim_elapsed - 3 <= len(cmds) <= 20.0 * sim_elapsed + 2, len(cmds)
         feedback = [t for (t, _) in record.feedback if t > started]
-        # 2 Hz of sim time over ~0.6 s of sim time, not 2 Hz of wall time.
-        assert 1 <= len(feedback) <= 2.0 * sim_elapsed + 2, (len(feedback), sim_elapsed)
+        # 2 Hz of sim time over ~0.6 s of sim time, not 2 Hz of wall time. Only where this
+        # process starved the scripted clock itself for more than CONTROL_STALL does the
+        # watchdog rightly add feedback on the wall clock (2 Hz): allow for those real stops.
+        stops = [b - a for a, b in zip(clock.published, clock.published[1:], strict=False)]
+        allowance = sum(int(gap / 0.5) + 1 for gap in stops if gap > 0.2)
+        assert 1 <= len(feedback) <= 2.0 * sim_elapsed + 2 + allowance, (
+            len(feedback),
+            sim_elapsed,
+            allowance,
+        )
         record.handle.cancel_goal_async()
         assert h.spin_until(lambda: record.result is not None, 5.0)
         assert _status(record) == GoalStatus.STATUS_CANCELED

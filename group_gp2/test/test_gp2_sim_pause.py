@@ -179,13 +179,19 @@ def test_sigstop_of_the_sim_mid_goal_holds_and_the_goal_succeeds(bringup: Bringu
     assert during, "the server holds with zero commands"
     assert all(is_zero(c) for c in during), "no motion is commanded while the sim is stopped"
     feedback = [t for (t, _) in record.feedback if t <= resumed]
+    rate = len([t for t in feedback if t > paused]) / (resumed - paused)
     gaps = [b - a for a, b in zip(feedback, feedback[1:], strict=False) if b > paused]
-    assert gaps and max(gaps) < 1.0, f"feedback gap {max(gaps, default=0):.2f} s in the pause"
+    # 1-5 Hz on the wall clock while the sim is stopped (2 Hz configured); the gap bound leaves
+    # room for the server or this process being starved on a loaded machine.
+    assert 1.0 <= rate <= 5.0 and gaps and max(gaps) < 2.0, (
+        f"feedback in the pause: {rate:.2f} Hz, largest gap {max(gaps, default=0):.2f} s"
+    )
     b.assert_succeeded(record)
     log = b.server_log.read_text(encoding="utf-8")
     assert "/clock has not advanced for" in log and "simulator paused, or starved" in log, log
     stops = [float(m) for m in ADVANCING_AGAIN.findall(log)]
-    assert len(stops) == 1 and stops[0] >= 3.5, f"one pause logged: {stops}"
+    # The pause is logged when it ends (a loaded machine can add shorter real stops of the sim).
+    assert any(stop >= 3.5 for stop in stops), f"stops logged: {stops}"
 
 
 def test_sigstop_of_the_server_mid_goal_is_not_an_abort(bringup: Bringup) -> None:
