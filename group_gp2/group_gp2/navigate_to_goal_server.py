@@ -680,11 +680,12 @@ class NavigateToGoalServer(Node):
         """Steady-clock backstop for when the control loop does not run.
 
         Under sim time the control timer stops with ``/clock``. When it has not run for more than
-        ``CONTROL_STALL`` of wall time (and, under sim time, the node clock has not advanced for
-        that long either), this handles cancel requests, feedback (paced on the wall
-        clock, from the last pose) and the time rules: hold still while ``/clock`` is paused,
-        abort when it is gone, when a pause outlasts ``clock_pause_timeout``, when the odometry
-        wait times out or when odometry is stale. A goal can never hang with the robot moving.
+        ``CONTROL_STALL`` of wall time and the node clock has not advanced for that long either
+        (without sim time: when the loop has not run for ``odom_timeout``), this handles cancel
+        requests, feedback (paced on the wall clock, from the last pose) and the time rules:
+        hold still while ``/clock`` is paused, abort when it is gone, when a pause outlasts
+        ``clock_pause_timeout``, when the odometry wait times out or when odometry is stale. A
+        goal can never hang with the robot moving.
         """
         self._note_clock()
         run = self._run
@@ -696,10 +697,13 @@ class NavigateToGoalServer(Node):
         if run is None or run.done.done():
             return
         now = time.monotonic()
-        if now - self._last_tick_wall <= CONTROL_STALL or (
-            self._sim_time and now - self._clock_advanced_wall <= CONTROL_STALL
-        ):
-            return  # the control loop is alive (or the clock is just slow): it does all of this
+        if self._sim_time:
+            if now - self._last_tick_wall <= CONTROL_STALL:
+                return  # the control loop is alive and does all of this itself
+            if now - self._clock_advanced_wall <= CONTROL_STALL:
+                return  # the clock is slow, not stopped: the next tick comes on sim time
+        elif now - self._last_tick_wall <= self._params["odom_timeout"]:
+            return  # wall clock: only a starved process delays the loop (as before)
         try:
             if run.handle.is_cancel_requested:
                 self._finish(run, "cancel")
