@@ -388,10 +388,12 @@ def test_sim_clock_ahead_of_odometry_holds_still_instead_of_aborting(
 ) -> None:
     """Under a clock 10x faster than real time, sparse odometry is a hold, not an abort.
 
-    Odometry every 0.2 s of wall time is 2 s of sim time apart, older than odom_timeout on the
-    node clock but not on the wall clock (what a starved process sees under a fast simulator):
-    the goal holds still between samples, keeps its feedback going and still succeeds. Odometry
-    that stops for good aborts it within about odom_timeout of wall time.
+    Odometry every 15 clock steps is 1.5 s of sim time apart, older than odom_timeout on the
+    node clock, but only about 0.15 s of wall time apart (what a starved process sees under a
+    fast simulator): the goal holds still between samples, keeps its feedback going and still
+    succeeds. Both spacings are counted in clock steps, so a slower machine stretches the wall
+    gap (it stays below odom_timeout up to 6x slower) but never shortens the sim-time gap.
+    Odometry that stops for good aborts the goal within about odom_timeout of wall time.
 
     Args:
         ros_context: The test's rclpy context.
@@ -401,24 +403,21 @@ def test_sim_clock_ahead_of_odometry_holds_still_instead_of_aborting(
     h = ServerHarness(ros_context, overrides={"use_sim_time": True})
     h.pose = None  # the harness's own 20 Hz odometry stays off; this test publishes its own
     clock_pub = h.node.create_publisher(Clock, "/clock", 10)
-    sim = {"t": 1.0, "pose": (0.0, 0.0, 0.0), "last_odom": 0.0}
+    sim = {"t": 1.0, "step": 0, "pose": (0.0, 0.0, 0.0), "last_odom": 0.0}
 
     def tick_clock() -> None:
-        """Advance sim time by 0.1 s every 10 ms of wall time (10x real time)."""
+        """Advance sim time by 0.1 s every 10 ms of wall time; odometry every 15th step."""
         sim["t"] += 0.1
+        sim["step"] += 1
         msg = Clock()
         msg.clock.sec = int(sim["t"])
         msg.clock.nanosec = int((sim["t"] % 1.0) * 1e9)
         clock_pub.publish(msg)
-
-    def sparse_odometry() -> None:
-        """Publish the pose every 0.2 s of wall time, while there is one."""
-        if sim["pose"] is not None:
+        if sim["step"] % 15 == 0 and sim["pose"] is not None:
             h.odom_pub.publish(make_odometry(*sim["pose"]))
             sim["last_odom"] = time.monotonic()
 
     h.node.create_timer(0.01, tick_clock)
-    h.node.create_timer(0.2, sparse_odometry)
     try:
         h.wait_ready()
         record = h.send_goal(2.0, 0.0, 0.0)
