@@ -31,7 +31,7 @@ import gp2_sim_mission as mission  # noqa: E402
 
 from group_gp2.controller import CONTROL_RATE_HZ, Gains, Phase, compute_command  # noqa: E402
 
-# diff_drive_controller limits of the ROSbot (SPEC §3).
+# diff_drive_controller limits of the ROSbot (DESIGN §3).
 MAX_V, MAX_W = 1.0, 3.14
 MAX_DV, MAX_DW = 1.0, 4.0
 PHYSICS_DT = 0.004

@@ -2,7 +2,7 @@
 
 Goals are strictly sequential per robot (goal k+1 is sent only after the result of goal k) while all
 robots run at once. Nothing blocks the executor: every step is a future callback or a timer tick
-(SPEC §4), so the node runs on a ``SingleThreadedExecutor`` together with ``use_sim_time``.
+(DESIGN §4), so the node runs on a ``SingleThreadedExecutor`` together with ``use_sim_time``.
 
 Interfaces (relative to the node, default name ``fleet_runner``):
 - ``~/cancel_all`` (std_srvs/Trigger): cancel every robot's current and remaining goals.

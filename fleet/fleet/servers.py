@@ -2,7 +2,7 @@
 
 One Python process per server would not fit: 20 rclpy processes on the 2 cores of this machine
 spend most of their time in DDS discovery and interpreter overhead. Every server node here shares
-one ``SingleThreadedExecutor`` (SPEC §4) and runs with ``use_sim_time``.
+one ``SingleThreadedExecutor`` (DESIGN §4) and runs with ``use_sim_time``.
 
 Usage: ``python -m fleet.servers /robot1 /robot2 [--param goal_tolerance=0.1] [--no-sim-time]``
 (``""`` or ``/`` is the root namespace).

@@ -5,7 +5,7 @@ The node subscribes ``odometry/filtered`` (nav_msgs/Odometry), publishes ``cmd_v
 (group_gp2_interfaces/NavigateToGoal). All names are relative, so the same node works in the root
 namespace (GP2: ``/odometry/filtered``, ``/cmd_vel``) and under ``/robotN`` (fleet).
 
-Execution model (see SPEC §4): the node is meant for a ``SingleThreadedExecutor``. The execute
+Execution model (docs/DESIGN.md §4): the node is meant for a ``SingleThreadedExecutor``. The execute
 callback is a coroutine that only awaits a future; every control decision (control law, feedback,
 cancel, success, odometry checks) happens in the control timer on the node's clock, which follows
 ``/clock`` under ``use_sim_time``. A second, low-rate timer on the steady (wall) clock keeps cancel,

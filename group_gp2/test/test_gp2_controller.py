@@ -30,7 +30,7 @@ GAINS = Gains()
 def reference_law(
     x: float, y: float, yaw: float, gx: float, gy: float, gyaw: float, g: Gains
 ) -> tuple[int, float, float]:
-    """The SPEC's restatement of ``p_controller_demo.py``, written out independently.
+    """DESIGN §2's restatement of ``p_controller_demo.py``, written out independently.
 
     Args:
         x: Robot x.

@@ -1,6 +1,6 @@
 """Emulation of ``diff_drive_controller`` (ros2_controllers, Jazzy) as a pydrake LeafSystem.
 
-Semantics reproduced from the real controller (SPEC §3):
+Semantics reproduced from the real controller (DESIGN §3):
 
 - the command is a TwistStamped; a zero stamp means "now" (see :func:`resolve_stamp`);
 - a command older than ``cmd_vel_timeout`` is ignored and the target becomes zero (brake); the

@@ -11,7 +11,7 @@ not use use_sim_time.
 
 Time: the main loop advances the Drake simulator one clock period per tick, paced by the wall clock
 to ``real_time_factor`` (≤ 0: as fast as possible), and in between spins a
-``SingleThreadedExecutor`` (SPEC §4: the MultiThreadedExecutor of rclpy 7.1.6 starves timers under
+``SingleThreadedExecutor`` (DESIGN §4: the MultiThreadedExecutor of rclpy 7.1.6 starves timers under
 fast sim time) so that ``cmd_vel`` messages are taken in between steps. The achieved real-time
 factor is logged every ``report_period`` wall seconds and published on ``~/real_time_factor``.
 

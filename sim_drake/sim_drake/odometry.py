@@ -5,7 +5,7 @@ vx/vyaw and the IMU's yaw/vyaw) that publishes ``odometry/filtered``. At every 1
 
 - the encoders (true wheel speeds) give v and a wheel yaw rate through the controller's effective
   kinematics;
-- the gyro reads the true yaw rate plus a constant bias and white noise (SPEC §3: σ 5.24e-3 rad/s
+- the gyro reads the true yaw rate plus a constant bias and white noise (DESIGN §3: σ 5.24e-3 rad/s
   per sample, bias 2e-3 rad/s), drawn from a seeded generator so runs are reproducible; with noise
   switched off it reads the truth;
 - the fused yaw rate is ``gyro_weight · gyro + (1 − gyro_weight) · wheel`` (default weight 1: the

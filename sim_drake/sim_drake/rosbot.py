@@ -1,4 +1,4 @@
-"""ROSbot numbers (SPEC §3) shared by the controller, the plant and the odometry estimate.
+"""ROSbot numbers (DESIGN §3) shared by the controller, the plant and the odometry estimate.
 
 Everything here is plain data: no Drake, no ROS. The values are the Husarion ROSbot URDF and the
 ``diff_drive_controller`` / IMU configuration of the course's Gazebo world.

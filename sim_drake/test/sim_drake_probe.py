@@ -53,7 +53,7 @@ def sample_of(msg: Odometry) -> Sample:
         The sample.
     """
     q = msg.pose.pose.orientation
-    # Decoded the way the GP2 server decodes it (SPEC §2), which also checks the quaternion order.
+    # Decoded the way the GP2 server decodes it (DESIGN §2), which also checks the quaternion order.
     yaw = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_euler("xyz")[2]
     return Sample(
         msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec,

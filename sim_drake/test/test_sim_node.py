@@ -214,7 +214,7 @@ def test_sim_time_timer_holds_20_hz_at_five_times_real_time(
 ) -> None:
     """A use_sim_time node's 20 Hz timer under SingleThreadedExecutor keeps 20 Hz of sim time.
 
-    This is the control-loop situation of the GP2 server (SPEC §4) with the sim's 100 Hz /clock:
+    This is the control-loop situation of the GP2 server (DESIGN §4) with the sim's 100 Hz /clock:
     one node with its TimeSource, an ``odometry/filtered`` subscription and a 20 Hz timer, alone
     in its executor.
     """
