@@ -1,6 +1,6 @@
 """The ROSbot as a Drake MultibodyPlant with four wheels and ground contact (the evaluated model).
 
-Each robot is one model instance: a free box body (DESIGN §3 mass and inertia, no collision geometry)
+Each robot is one model instance: a free box body (DESIGN §3 mass and inertia, no collision)
 and four wheel bodies on revolute joints (radius 0.0425 m, width 0.036 m, 0.074 kg; track 0.192 m,
 wheelbase 0.106 m) whose cylinders touch a ground half-space with Coulomb friction. Each wheel joint
 has an actuator with the 1.5 N·m effort limit and an implicit PD velocity servo (p = 0) tracking the
