@@ -1,9 +1,9 @@
 """The evaluated MultibodyPlant contact model: same ports as the reduced one, measured bias.
 
 These checks pin the numbers the package README reports for the contact model (and why it is not
-the default): with the wheel radius 0.0425 m (DESIGN §3) the robot rolls
-0.0425 / (0.0425 × 0.95) = 1.053 times faster than the controller's calibrated kinematics assume, so "0.5 m/s for 4 s" travels
-about 2.105 m, just outside 2.0 m ± 5 %.
+the default): with the wheel radius 0.0425 m (DESIGN §3) the robot rolls 0.0425 / (0.0425 × 0.95)
+= 1.053 times faster than the controller's calibrated kinematics assume, so "0.5 m/s for 4 s"
+travels about 2.105 m, just outside 2.0 m ± 5 %.
 """
 
 import math
