@@ -247,6 +247,33 @@ def braking_bound(speed: float, delay: float = 0.0) -> float:
     return delay + speed / BRAKE_DECEL + BRAKE_SLACK
 
 
+def log_tail(path: Path) -> str:
+    """Tail of a log file for assertion messages.
+
+    Args:
+        path: The file.
+
+    Returns:
+        Its last 3000 characters.
+    """
+    return path.read_text(errors="replace")[-3000:] if path.exists() else "(no log)"
+
+
+def runner_args(mission: Path, report: Path, *extra: str) -> list[str]:
+    """Arguments of `fleet runner` (no bring-up) against a sim and servers the test started.
+
+    Args:
+        mission: Mission file.
+        report: Report path.
+        *extra: More arguments.
+
+    Returns:
+        The argument list.
+    """
+    return ["runner", str(mission), "--use-sim-time", "--no-view", "--report", str(report),
+            "--server-timeout", "40", *extra]  # fmt: skip
+
+
 def write_mission(path: Path, robots: list[dict], goals: dict, **defaults: object) -> Path:
     """Write a mission file.
 

@@ -9,7 +9,7 @@ import signal
 import time
 from pathlib import Path
 
-from fleet_system_probe import Watch, fleet, wait_for, write_mission
+from fleet_system_probe import Watch, fleet, log_tail, runner_args, wait_for, write_mission
 from rclpy.context import Context
 
 from fleet.bringup import Bringup
@@ -20,32 +20,6 @@ ROBOT = {"name": "robot1", "namespace": "/robot1", "start": {"x": 0.0, "y": 0.0,
 #: The runner's documented lost-server threshold for servers it did not start (s of silence on
 #: both clocks, ``--feedback-timeout``), see fleet/README.md.
 LOST_AFTER_S = 5.0
-
-
-def _log(path: Path) -> str:
-    """Tail of a log file for assertion messages.
-
-    Args:
-        path: The file.
-
-    Returns:
-        Its last 3000 characters.
-    """
-    return path.read_text(errors="replace")[-3000:] if path.exists() else "(no log)"
-
-
-def _runner_args(mission: Path, report: Path) -> list[str]:
-    """`fleet runner` against a sim and servers the test started, with default lost rules.
-
-    Args:
-        mission: Mission file.
-        report: Report path.
-
-    Returns:
-        The arguments.
-    """
-    return ["runner", str(mission), "--use-sim-time", "--no-view", "--report", str(report),
-            "--server-timeout", "40"]  # fmt: skip
 
 
 def _active(report: Path) -> bool:
@@ -103,12 +77,12 @@ def test_dead_server_is_lost_within_the_documented_time(
     with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
         bringup.start_sim(load_mission(mission), 2.0)
         (servers,) = bringup.start_servers(["/robot1"])
-        runner = fleet(_runner_args(mission, report), ros_env, tmp_path / "runner.log")
-        assert wait_for(lambda: _active(report), 60, runner), _log(tmp_path / "runner.log")
+        runner = fleet(runner_args(mission, report), ros_env, tmp_path / "runner.log")
+        assert wait_for(lambda: _active(report), 60, runner), log_tail(tmp_path / "runner.log")
         time.sleep(1.0)
         killed = time.time()
         servers.kill()
-        assert runner.wait(60) == 1, _log(tmp_path / "runner.log")
+        assert runner.wait(60) == 1, log_tail(tmp_path / "runner.log")
     goal = load_report(report).goals[0]
     detection = goal.finished_at - killed
     print(f"external server SIGKILL -> lost: {detection:.2f} s wall "
@@ -119,12 +93,12 @@ def test_dead_server_is_lost_within_the_documented_time(
     out = tmp_path / "out"
     run = fleet(["run", str(mission), "--out", str(out), "--rtf", "2", "--no-view",
                  "--timeout", "90"], ros_env, tmp_path / "run.log")  # fmt: skip
-    assert wait_for(lambda: _active(out / "report.json"), 60, run), _log(tmp_path / "run.log")
+    assert wait_for(lambda: _active(out / "report.json"), 60, run), log_tail(tmp_path / "run.log")
     time.sleep(1.0)
     (pid,) = [p for p, cmd in _children(run.pid) if "fleet.servers" in cmd]
     killed = time.time()
     os.kill(pid, signal.SIGKILL)
-    assert run.wait(60) == 3, _log(tmp_path / "run.log")  # a child died
+    assert run.wait(60) == 3, log_tail(tmp_path / "run.log")  # a child died
     goal = load_report(out / "report.json").goals[0]
     print(f"fleet run server SIGKILL -> lost: {goal.finished_at - killed:.2f} s wall")
     assert goal.outcome.value == "lost" and "exited with -9" in goal.message, goal.message
@@ -155,16 +129,16 @@ def test_paused_sim_is_not_a_lost_server(
         with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
             sim = bringup.start_sim(load_mission(mission), 1.0)
             bringup.start_servers(["/robot1"], ["odom_timeout=30.0"])
-            runner = fleet(_runner_args(mission, report), ros_env, log)
+            runner = fleet(runner_args(mission, report), ros_env, log)
             moving = lambda: any(s.v > 0.2 for s in watch.truth["/robot1"][-5:])  # noqa: E731
-            assert wait_for(moving, 60, runner), _log(log)
+            assert wait_for(moving, 60, runner), log_tail(log)
             os.kill(sim.pid, signal.SIGSTOP)
             try:
                 time.sleep(LOST_AFTER_S + 3.0)
-                assert runner.poll() is None, _log(log)
+                assert runner.poll() is None, log_tail(log)
             finally:
                 os.kill(sim.pid, signal.SIGCONT)
-            assert runner.wait(60) == 0, _log(log)
+            assert runner.wait(60) == 0, log_tail(log)
     finally:
         watch.close()
     goal = load_report(report).goals[0]
@@ -186,13 +160,15 @@ def test_second_fleet_on_a_domain_is_refused_and_the_first_is_unaffected(
     out = tmp_path / "out"
     args = ["run", str(mission), "--out", str(out), "--rtf", "2", "--no-view", "--timeout", "90"]
     first = fleet(args, ros_env, tmp_path / "first.log")
-    assert wait_for(lambda: _active(out / "report.json"), 60, first), _log(tmp_path / "first.log")
+    assert wait_for(lambda: _active(out / "report.json"), 60, first), log_tail(
+        tmp_path / "first.log"
+    )
     second = fleet([*args[:3], str(tmp_path / "out2"), *args[4:]], ros_env, tmp_path / "2.log")
-    assert second.wait(40) == 5, _log(tmp_path / "2.log")
-    text = _log(tmp_path / "2.log")
+    assert second.wait(40) == 5, log_tail(tmp_path / "2.log")
+    text = log_tail(tmp_path / "2.log")
     assert f"ROS domain {ros_env['ROS_DOMAIN_ID']}" in text and "ROS_DOMAIN_ID=" in text, text
     assert not (tmp_path / "out2" / "sim.log").exists()  # nothing was started
-    assert first.wait(90) == 0, _log(tmp_path / "first.log")
+    assert first.wait(90) == 0, log_tail(tmp_path / "first.log")
     rec = load_report(out / "report.json").goals[0]
     assert rec.success and rec.total_distance < 2.5, rec  # not driven by another fleet
     # A sim that no `fleet` started (no lock): seen on the DDS graph.
@@ -200,8 +176,8 @@ def test_second_fleet_on_a_domain_is_refused_and_the_first_is_unaffected(
         bringup.start_sim(load_mission(mission), 1.0)
         time.sleep(2.0)
         third = fleet([*args[:3], str(tmp_path / "out3"), *args[4:]], ros_env, tmp_path / "3.log")
-        assert third.wait(60) == 5, _log(tmp_path / "3.log")
-        assert "/clock publisher" in _log(tmp_path / "3.log")
+        assert third.wait(60) == 5, log_tail(tmp_path / "3.log")
+        assert "/clock publisher" in log_tail(tmp_path / "3.log")
         assert not bringup.dead()
     # A server in the mission's namespace that no `fleet` started, for a run with its own servers.
     with Bringup(tmp_path / "foreign_servers", env=ros_env) as bringup:
@@ -209,8 +185,8 @@ def test_second_fleet_on_a_domain_is_refused_and_the_first_is_unaffected(
         time.sleep(2.0)
         fourth = fleet([*args[:3], str(tmp_path / "out4"), *args[4:], "--no-sim"], ros_env,
                        tmp_path / "4.log")  # fmt: skip
-        assert fourth.wait(60) == 5, _log(tmp_path / "4.log")
-        assert "navigate_to_goal server in namespace /robot1" in _log(tmp_path / "4.log")
+        assert fourth.wait(60) == 5, log_tail(tmp_path / "4.log")
+        assert "navigate_to_goal server in namespace /robot1" in log_tail(tmp_path / "4.log")
 
 
 def test_sigterm_stops_the_robot_and_resume_resends_the_interrupted_goals(
@@ -231,9 +207,9 @@ def test_sigterm_stops_the_robot_and_resume_resends_the_interrupted_goals(
     try:
         first = fleet(args, ros_env, tmp_path / "first.log")
         moving = lambda: any(s.v > 0.3 for s in watch.truth["/robot1"][-5:])  # noqa: E731
-        assert wait_for(moving, 60, first), _log(tmp_path / "first.log")
+        assert wait_for(moving, 60, first), log_tail(tmp_path / "first.log")
         first.send_signal(signal.SIGTERM)
-        assert first.wait(60) == 130, _log(tmp_path / "first.log")
+        assert first.wait(60) == 130, log_tail(tmp_path / "first.log")
         last = watch.cmds["/robot1"][-1]
         assert (last.v, last.w) == (0.0, 0.0), last  # the robot was commanded to stop
     finally:
@@ -244,7 +220,7 @@ def test_sigterm_stops_the_robot_and_resume_resends_the_interrupted_goals(
     old_sim_log = (out / "sim.log").read_bytes()
     assert old_sim_log
     second = fleet([*args, "--resume", str(out / "report.json")], ros_env, tmp_path / "2.log")
-    assert second.wait(90) == 0, _log(tmp_path / "2.log")
+    assert second.wait(90) == 0, log_tail(tmp_path / "2.log")
     resumed = load_report(out / "report.json")
     assert [g.outcome.value for g in resumed.goals] == ["succeeded", "succeeded"]
     assert [g.attempts for g in resumed.goals] == [2, 1]  # goal 1 sent again, goal 2 once
@@ -269,7 +245,7 @@ def test_timeout_is_honoured_while_waiting_for_servers(
     began = time.monotonic()
     proc = fleet(["run", str(mission), "--out", str(out), "--no-servers", "--server-timeout", "60",
                   "--timeout", "4", "--no-view"], ros_env, tmp_path / "run.log")  # fmt: skip
-    assert proc.wait(60) == 4, _log(tmp_path / "run.log")
+    assert proc.wait(60) == 4, log_tail(tmp_path / "run.log")
     wall = time.monotonic() - began
     print(f"--timeout 4 with no servers: exit after {wall:.1f} s")
     report = load_report(out / "report.json")

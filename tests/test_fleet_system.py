@@ -16,7 +16,9 @@ from fleet_system_probe import (
     Watch,
     braking_bound,
     fleet,
+    log_tail,
     rest_time,
+    runner_args,
     wait_for,
     write_mission,
 )
@@ -83,21 +85,6 @@ def _run_args(mission: Path, out: Path, rtf: float, timeout: float = 120.0) -> l
     ]  # fmt: skip
 
 
-def _runner_args(mission: Path, report: Path, *extra: str) -> list[str]:
-    """Arguments of `fleet runner` (no bring-up) for a test whose sim and servers outlive it.
-
-    Args:
-        mission: Mission file.
-        report: Report path.
-        *extra: More arguments.
-
-    Returns:
-        The argument list.
-    """
-    return ["runner", str(mission), "--use-sim-time", "--no-view", "--report", str(report),
-            "--server-timeout", "40", *extra]  # fmt: skip
-
-
 def _assert_comes_to_rest(watch: Watch, ns: str, since_wall: float) -> None:
     """The robot's last motion command is followed by a zero command, and it comes to rest.
 
@@ -125,18 +112,6 @@ def _assert_comes_to_rest(watch: Watch, ns: str, since_wall: float) -> None:
     assert took <= braking_bound(speed), (ns, took, speed)
 
 
-def _log(path: Path) -> str:
-    """Tail of a log file for assertion messages.
-
-    Args:
-        path: The file.
-
-    Returns:
-        Its last 3000 characters.
-    """
-    return path.read_text(errors="replace")[-3000:] if path.exists() else "(no log)"
-
-
 def test_three_robot_mission_reaches_every_goal_in_order_and_in_parallel(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
@@ -162,7 +137,7 @@ def test_three_robot_mission_reaches_every_goal_in_order_and_in_parallel(
     log = tmp_path / "fleet.log"
     try:
         proc = fleet(_run_args(mission, tmp_path / "out", 5.0), ros_env, log)
-        assert proc.wait(150) == 0, _log(log)
+        assert proc.wait(150) == 0, log_tail(log)
     finally:
         watch.close()
     report = load_report(tmp_path / "out" / "report.json")
@@ -209,7 +184,7 @@ def test_cancel_one_robot_mid_goal_stops_it_and_the_others_finish(
     try:
         proc = fleet(_run_args(mission, tmp_path / "out", 1.0), ros_env, log)
         moving = lambda: any(s.v > 0.3 for s in watch.truth["/robot2"][-5:])  # noqa: E731
-        assert wait_for(moving, 60, proc), _log(log)
+        assert wait_for(moving, 60, proc), log_tail(log)
         client = watch.create_client(Trigger, "/fleet_runner/cancel/robot2")
         assert wait_for(client.service_is_ready, 10)
         sim_at_request, wall_at_request = watch.sim_time, time.time()
@@ -217,7 +192,7 @@ def test_cancel_one_robot_mid_goal_stops_it_and_the_others_finish(
         assert wait_for(future.done, 10) and future.result().success
         # Checked while the others still drive (the sim runs until `fleet run` ends).
         _assert_comes_to_rest(watch, "/robot2", wall_at_request)
-        assert proc.wait(90) == 1, _log(log)  # canceled => not a success
+        assert proc.wait(90) == 1, log_tail(log)  # canceled => not a success
         canceling_wall = next(
             w for w, _t, codes in watch.goal_status["/robot2"]
             if w >= wall_at_request and GoalStatus.STATUS_CANCELING in codes
@@ -277,13 +252,13 @@ def test_cancel_all_with_the_cli_stops_every_robot(
         bringup.start_servers(namespaces)
         try:
             assert wait_for(lambda: all(watch.truth.values()), 60), "no ground truth from the sim"
-            runner = fleet(_runner_args(mission, report_path), ros_env, log)
+            runner = fleet(runner_args(mission, report_path), ros_env, log)
             moving = lambda: all(t and t[-1].v > 0.3 for t in watch.truth.values())  # noqa: E731
-            assert wait_for(moving, 60, runner), _log(log)
+            assert wait_for(moving, 60, runner), log_tail(log)
             wall_at_request = time.time()
             cancel = fleet(["cancel", "--all"], ros_env, tmp_path / "cancel.log")
-            assert cancel.wait(30) == 0, _log(tmp_path / "cancel.log")
-            assert runner.wait(60) == 1, _log(log)
+            assert cancel.wait(30) == 0, log_tail(tmp_path / "cancel.log")
+            assert runner.wait(60) == 1, log_tail(log)
             for ns in namespaces:
                 _assert_comes_to_rest(watch, ns, wall_at_request)
         finally:
@@ -313,7 +288,7 @@ def test_abort_mission_policy_on_a_timed_out_goal(
         tmp_path / "abort.yaml", robots, goals, on_failure="abort_mission", timeout=60.0
     )
     report_path = tmp_path / "report.json"
-    args = _runner_args(mission, report_path)
+    args = runner_args(mission, report_path)
     watch = Watch(ros_context, [r["namespace"] for r in robots])
     log = tmp_path / "runner.log"
     # The mission is over within about a second of wall time, which may be less than the watch
@@ -325,7 +300,7 @@ def test_abort_mission_policy_on_a_timed_out_goal(
             assert wait_for(lambda: all(watch.truth.values()), 60), "no ground truth from the sim"
             started = time.time()
             runner = fleet(args, ros_env, log)
-            assert runner.wait(90) == 1, _log(log)
+            assert runner.wait(90) == 1, log_tail(log)
             for r in robots:
                 _assert_comes_to_rest(watch, r["namespace"], started)
         finally:
@@ -358,7 +333,7 @@ def test_resume_after_killed_runner_on_the_sim(
     }
     mission_file = write_mission(tmp_path / "resume.yaml", robots, goals, timeout=60.0)
     report_path = tmp_path / "report.json"
-    args = _runner_args(mission_file, report_path)
+    args = runner_args(mission_file, report_path)
     watch = Watch(ros_context, ["/robot1"])
     with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
         bringup.start_sim(load_mission(mission_file), 2.0)
@@ -377,19 +352,19 @@ def test_resume_after_killed_runner_on_the_sim(
                 recs = load_report(report_path).goals
                 return recs[1].outcome.value == "active" and recs[1].goal_id is not None
 
-            assert wait_for(in_goal_2, 90, first), _log(tmp_path / "first.log")
+            assert wait_for(in_goal_2, 90, first), log_tail(tmp_path / "first.log")
             time.sleep(1.0)
             os.kill(first.pid, signal.SIGKILL)
             first.wait(5)
             second = fleet([*args, "--resume", str(report_path)], ros_env, tmp_path / "second.log")
-            assert second.wait(90) == 0, _log(tmp_path / "second.log")
+            assert second.wait(90) == 0, log_tail(tmp_path / "second.log")
         finally:
             watch.close()
             assert not bringup.dead(), bringup.dead()
     report = load_report(report_path)
     assert [g.outcome.value for g in report.goals] == ["succeeded"] * 3
     assert [g.attempts for g in report.goals] == [1, 1, 1]  # nothing sent twice
-    assert "adopting goal 2" in _log(tmp_path / "second.log")
+    assert "adopting goal 2" in log_tail(tmp_path / "second.log")
     for g in report.goals:
         truth = watch.truth_at("/robot1", g.finished_ros)
         assert math.hypot(truth.x - g.x, truth.y - g.y) <= GOAL_TOL + TRUTH_SLACK_M
@@ -429,9 +404,9 @@ def test_server_vanishing_mid_goal_is_handled_by_the_policy(
         try:
             runner = fleet(args, ros_env, tmp_path / "runner.log")
             moving = lambda: any(s.v > 0.3 for s in watch.truth["/robot1"][-5:])  # noqa: E731
-            assert wait_for(moving, 60, runner), _log(tmp_path / "runner.log")
+            assert wait_for(moving, 60, runner), log_tail(tmp_path / "runner.log")
             servers.kill()
-            assert runner.wait(60) == 1, _log(tmp_path / "runner.log")
+            assert runner.wait(60) == 1, log_tail(tmp_path / "runner.log")
             # No zero command from a killed server: the sim's cmd_vel timeout brakes the robot.
             last = max(watch.cmds["/robot1"], key=lambda c: c.stamp)
             speed = watch.truth_at("/robot1", last.stamp).v
@@ -456,7 +431,7 @@ def test_gp2_mission_file_end_to_end(ros_env: dict[str, str], tmp_path: Path) ->
     mission = Path(__file__).resolve().parents[1] / "missions" / "gp2.yaml"
     log = tmp_path / "fleet.log"
     proc = fleet(_run_args(mission, tmp_path / "out", 5.0), ros_env, log)
-    assert proc.wait(150) == 0, _log(log)
+    assert proc.wait(150) == 0, log_tail(log)
     report = load_report(tmp_path / "out" / "report.json")
     assert [r.namespace for r in report.robots] == [""]
     assert [(g.x, g.y, g.final_heading) for g in report.goals] == [
