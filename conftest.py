@@ -6,6 +6,7 @@ same machine never share a domain, and DDS discovery is limited to this host.
 Subprocesses started by a test inherit both through ``ros_env``.
 """
 
+import gc
 import os
 from collections.abc import Iterator
 
@@ -89,3 +90,6 @@ def ros_context(ros_domain_id: int) -> Iterator[object]:
         yield context
     finally:
         rclpy.try_shutdown(context=context)
+        # Nodes a test did not destroy keep the DDS participant of the test's domain in the graph
+        # until they are collected; the domain must be empty before its lock is released.
+        gc.collect()

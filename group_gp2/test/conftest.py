@@ -10,6 +10,7 @@ file, so each package's tests run on their own.
 """
 
 import fcntl
+import gc
 import os
 import random
 from collections.abc import Iterator
@@ -22,6 +23,7 @@ _ROOT_CONFTEST = Path(__file__).resolve().parents[2] / "conftest.py"
 if not _ROOT_CONFTEST.exists():
     # Fast DDS derives its UDP ports from the domain id; ids above 232 overflow the port range.
     _MAX_DOMAIN_ID = 232
+    _USED: set[int] = set()
 
     def _reserve_domain_id() -> tuple[int, int]:
         """Lock a domain id that no other test process holds.
@@ -35,14 +37,16 @@ if not _ROOT_CONFTEST.exists():
         folder = Path(os.environ.get("TMPDIR", "/tmp")) / "gp2_ros_domain_locks"
         folder.mkdir(parents=True, exist_ok=True)
         start = random.randrange(1, _MAX_DOMAIN_ID)
-        for offset in range(_MAX_DOMAIN_ID):
-            domain_id = 1 + (start + offset) % _MAX_DOMAIN_ID
+        ids = [1 + (start + offset) % _MAX_DOMAIN_ID for offset in range(_MAX_DOMAIN_ID)]
+        # Fresh ids first: a node a test leaked keeps its domain's graph busy until collected.
+        for domain_id in sorted(ids, key=lambda i: i in _USED):
             fd = os.open(folder / f"{domain_id}.lock", os.O_CREAT | os.O_RDWR, 0o666)
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
                 os.close(fd)
                 continue
+            _USED.add(domain_id)
             return domain_id, fd
         raise RuntimeError(f"no free ROS_DOMAIN_ID between 1 and {_MAX_DOMAIN_ID}")
 
@@ -101,3 +105,5 @@ if not _ROOT_CONFTEST.exists():
             yield context
         finally:
             rclpy.try_shutdown(context=context)
+            # Nodes a test did not destroy keep the participant in the graph until collected.
+            gc.collect()

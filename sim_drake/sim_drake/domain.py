@@ -22,6 +22,11 @@ from pathlib import Path
 MAX_DOMAIN_ID = 232
 """Largest usable id: Fast DDS derives its UDP ports from the domain id; above 232 they overflow."""
 
+_used: set[int] = set()
+"""Ids this process reserved before. A participant that a test leaked (a node it never destroyed)
+stays in the DDS graph of its domain until it is garbage-collected, so a later reservation in the
+same process takes a fresh id while there is one."""
+
 
 def lock_dir() -> Path:
     """The folder that holds the lock files (``$TMPDIR`` or ``/tmp``).
@@ -44,14 +49,15 @@ def reserve_domain_id() -> tuple[int, int]:
     folder = lock_dir()
     folder.mkdir(parents=True, exist_ok=True)
     start = random.randrange(1, MAX_DOMAIN_ID)
-    for offset in range(MAX_DOMAIN_ID):
-        domain_id = 1 + (start + offset) % MAX_DOMAIN_ID
+    ids = [1 + (start + offset) % MAX_DOMAIN_ID for offset in range(MAX_DOMAIN_ID)]
+    for domain_id in sorted(ids, key=lambda i: i in _used):  # stable: fresh ids first
         fd = os.open(folder / f"{domain_id}.lock", os.O_CREAT | os.O_RDWR, 0o666)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
             continue
+        _used.add(domain_id)
         return domain_id, fd
     raise RuntimeError(f"no free ROS_DOMAIN_ID between 1 and {MAX_DOMAIN_ID} (locks in {folder})")
 

@@ -39,6 +39,29 @@ def test_held_ids_are_never_handed_out_twice(
     assert (tmp_path / "gp2_ros_domain_locks" / "1.lock").exists()
 
 
+def test_a_process_takes_fresh_ids_before_reusing_its_own(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A released id is not handed out again by this process while it has never-used ones.
+
+    A node a test forgets to destroy keeps its participant in that domain's graph until it is
+    garbage-collected; a later test of the same process must not land in that graph.
+
+    Args:
+        tmp_path: Per-test directory (the lock folder).
+        monkeypatch: Pytest's monkeypatch fixture.
+    """
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(domain, "_used", set())
+    seen = []
+    for _ in range(domain.MAX_DOMAIN_ID):
+        with domain.reserved_domain_id() as domain_id:
+            seen.append(domain_id)
+    assert sorted(seen) == list(range(1, domain.MAX_DOMAIN_ID + 1))
+    with domain.reserved_domain_id() as again:  # all used once: reuse rather than fail
+        assert 1 <= again <= domain.MAX_DOMAIN_ID
+
+
 def test_scripts_and_benchmarks_use_the_same_lock() -> None:
     """Every script / benchmark that picks a domain reserves it here; none imports conftest."""
     files = sorted((REPO_DIR / "scripts").glob("*.py")) + sorted(
