@@ -13,6 +13,7 @@ from pathlib import Path
 from action_msgs.msg import GoalStatus
 from fleet_system_probe import (
     CMD_VEL_TIMEOUT,
+    Command,
     Watch,
     braking_bound,
     fleet,
@@ -85,28 +86,52 @@ def _run_args(mission: Path, out: Path, rtf: float, timeout: float = 120.0) -> l
     ]  # fmt: skip
 
 
+def _stop_command(watch: Watch, ns: str, since_wall: float) -> Command | None:
+    """The robot's stop: the first command after its last non-zero one, if sent after a moment.
+
+    A zero command in mid-goal (the server holds still on stale odometry under load) is not the
+    stop, as the robot drives on after it.
+
+    Args:
+        watch: The recording node.
+        ns: Robot namespace.
+        since_wall: Wall time after which the stop must have arrived.
+
+    Returns:
+        The stop command, or None while there is none.
+    """
+    cmds = sorted(watch.cmds[ns], key=lambda c: c.stamp)
+    last_move = max((c.stamp for c in cmds if c.v != 0.0 or c.w != 0.0), default=-1.0)
+    zero = next((c for c in cmds if c.stamp > last_move), None)
+    return zero if zero is not None and zero.wall >= since_wall else None
+
+
 def _assert_comes_to_rest(watch: Watch, ns: str, since_wall: float) -> None:
     """The robot's last motion command is followed by a zero command, and it comes to rest.
 
-    Measured on sim time: from the zero command's stamp the robot must be at rest within the
-    sim's braking time from the speed it had then (``braking_bound``), and stay at rest. A zero
-    command in mid-goal (the server holds still on stale odometry under load) is not the stop:
-    the stop is the first command after the last non-zero one.
+    Measured on sim time: from the stop command's stamp the robot must be at rest within the
+    sim's braking time from the speed it had then (``braking_bound``), and stay at rest. Waits
+    (bounded) for both, since the stop reaches this node some time after the cancel was asked.
 
     Args:
         watch: The recording node (the sim must still be running).
         ns: Robot namespace.
         since_wall: Wall time after which the stop must have been commanded.
     """
-    cmds = sorted(watch.cmds[ns], key=lambda c: c.stamp)
-    last_move = max((c.stamp for c in cmds if c.v != 0.0 or c.w != 0.0), default=-1.0)
-    zero = next((c for c in cmds if c.stamp > last_move), None)
-    assert zero is not None and zero.wall >= since_wall, (ns, "no stop command")
+
+    def stopped() -> bool:
+        """Whether the stop arrived and the robot has been at rest since.
+
+        Returns:
+            True once both hold.
+        """
+        zero = _stop_command(watch, ns, since_wall)
+        return zero is not None and rest_time(watch.truth[ns], zero.stamp) is not None
+
+    assert wait_for(stopped, 30), (ns, "no stop, or not at rest", watch.truth[ns][-1:])
+    zero = _stop_command(watch, ns, since_wall)
     assert zero.v == 0.0 and zero.w == 0.0
     speed = watch.truth_at(ns, zero.stamp).v
-    assert wait_for(lambda: rest_time(watch.truth[ns], zero.stamp) is not None, 30), (
-        ns, "not at rest", watch.truth[ns][-1]
-    )  # fmt: skip
     took = rest_time(watch.truth[ns], zero.stamp) - zero.stamp
     print(f"{ns}: at rest {took:.2f} s of sim time after the zero command (from {speed:.2f} m/s)")
     assert took <= braking_bound(speed), (ns, took, speed)
@@ -198,8 +223,7 @@ def test_cancel_one_robot_mid_goal_stops_it_and_the_others_finish(
             if w >= wall_at_request and GoalStatus.STATUS_CANCELING in codes
         )  # fmt: skip
         cmds = sorted(watch.cmds["/robot2"], key=lambda c: c.stamp)
-        last_move = max(c.stamp for c in cmds if c.v != 0.0 or c.w != 0.0)
-        zero = next(c for c in cmds if c.stamp > last_move)
+        zero = _stop_command(watch, "/robot2", wall_at_request)
         # Both stamps are the server's own clock: the command it sent last before it published
         # CANCELING, and its stop. Picking the former by arrival at this node can be one message
         # early (the status and cmd_vel topics are separate readers), hence two periods.
