@@ -210,8 +210,9 @@ def test_sigterm_stops_the_robot_and_resume_resends_the_interrupted_goals(
         assert wait_for(moving, 60, first), log_tail(tmp_path / "first.log")
         first.send_signal(signal.SIGTERM)
         assert first.wait(60) == 130, log_tail(tmp_path / "first.log")
-        last = watch.cmds["/robot1"][-1]
-        assert (last.v, last.w) == (0.0, 0.0), last  # the robot was commanded to stop
+        # The robot was commanded to stop (the last command may reach this node after the exit).
+        cmds = watch.cmds["/robot1"]
+        assert wait_for(lambda: (cmds[-1].v, cmds[-1].w) == (0.0, 0.0), 5), cmds[-1]
     finally:
         watch.close()
     report = load_report(out / "report.json")
