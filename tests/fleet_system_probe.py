@@ -204,6 +204,22 @@ class Watch(Node):
         before = [s for s in self.truth[ns] if s.t <= sim_time]
         return before[-1] if before else self.truth[ns][0]
 
+    def driving(self, ns: str, speed: float = 0.3) -> bool:
+        """Whether the robot drives and this node already receives its commands.
+
+        A robot can be fast within a fraction of a second of its goal, before this node has
+        matched the new server's ``cmd_vel`` publisher; a check on its commands needs both.
+
+        Args:
+            ns: Robot namespace.
+            speed: Planar speed (m/s) the robot must exceed in one of its last five samples.
+
+        Returns:
+            True when both hold.
+        """
+        fast = any(s.v > speed for s in self.truth[ns][-5:])
+        return fast and any(c.v != 0.0 for c in self.cmds[ns])
+
     def close(self) -> None:
         """Stop spinning and destroy the node."""
         self._stop.set()

@@ -130,8 +130,7 @@ def test_paused_sim_is_not_a_lost_server(
             sim = bringup.start_sim(load_mission(mission), 1.0)
             bringup.start_servers(["/robot1"], ["odom_timeout=30.0"])
             runner = fleet(runner_args(mission, report), ros_env, log)
-            moving = lambda: any(s.v > 0.2 for s in watch.truth["/robot1"][-5:])  # noqa: E731
-            assert wait_for(moving, 60, runner), log_tail(log)
+            assert wait_for(lambda: watch.driving("/robot1", 0.2), 60, runner), log_tail(log)
             os.kill(sim.pid, signal.SIGSTOP)
             try:
                 time.sleep(LOST_AFTER_S + 3.0)
@@ -206,8 +205,9 @@ def test_sigterm_stops_the_robot_and_resume_resends_the_interrupted_goals(
     watch = Watch(ros_context, ["/robot1"])
     try:
         first = fleet(args, ros_env, tmp_path / "first.log")
-        moving = lambda: any(s.v > 0.3 for s in watch.truth["/robot1"][-5:])  # noqa: E731
-        assert wait_for(moving, 60, first), log_tail(tmp_path / "first.log")
+        assert wait_for(lambda: watch.driving("/robot1"), 60, first), log_tail(
+            tmp_path / "first.log"
+        )
         first.send_signal(signal.SIGTERM)
         assert first.wait(60) == 130, log_tail(tmp_path / "first.log")
         # The robot was commanded to stop (the last command may reach this node after the exit).

@@ -208,8 +208,7 @@ def test_cancel_one_robot_mid_goal_stops_it_and_the_others_finish(
     log = tmp_path / "fleet.log"
     try:
         proc = fleet(_run_args(mission, tmp_path / "out", 1.0), ros_env, log)
-        moving = lambda: any(s.v > 0.3 for s in watch.truth["/robot2"][-5:])  # noqa: E731
-        assert wait_for(moving, 60, proc), log_tail(log)
+        assert wait_for(lambda: watch.driving("/robot2"), 60, proc), log_tail(log)
         client = watch.create_client(Trigger, "/fleet_runner/cancel/robot2")
         assert wait_for(client.service_is_ready, 10)
         sim_at_request, wall_at_request = watch.sim_time, time.time()
@@ -277,7 +276,7 @@ def test_cancel_all_with_the_cli_stops_every_robot(
         try:
             assert wait_for(lambda: all(watch.truth.values()), 60), "no ground truth from the sim"
             runner = fleet(runner_args(mission, report_path), ros_env, log)
-            moving = lambda: all(t and t[-1].v > 0.3 for t in watch.truth.values())  # noqa: E731
+            moving = lambda: all(watch.driving(ns) for ns in namespaces)  # noqa: E731
             assert wait_for(moving, 60, runner), log_tail(log)
             wall_at_request = time.time()
             cancel = fleet(["cancel", "--all"], ros_env, tmp_path / "cancel.log")
@@ -427,8 +426,9 @@ def test_server_vanishing_mid_goal_is_handled_by_the_policy(
         (servers,) = bringup.start_servers(["/robot1"])
         try:
             runner = fleet(args, ros_env, tmp_path / "runner.log")
-            moving = lambda: any(s.v > 0.3 for s in watch.truth["/robot1"][-5:])  # noqa: E731
-            assert wait_for(moving, 60, runner), log_tail(tmp_path / "runner.log")
+            assert wait_for(lambda: watch.driving("/robot1"), 60, runner), log_tail(
+                tmp_path / "runner.log"
+            )
             servers.kill()
             assert runner.wait(60) == 1, log_tail(tmp_path / "runner.log")
             # No zero command from a killed server: the sim's cmd_vel timeout brakes the robot.
