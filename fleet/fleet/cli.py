@@ -286,20 +286,50 @@ def _plan(args: argparse.Namespace, console: Console) -> tuple[Mission, Report, 
 
 
 class _Stop(Exception):  # noqa: N818 - a signal, not an error
-    """Raised in the main thread by SIGTERM (SIGINT raises KeyboardInterrupt): stop the run."""
+    """Raised in the main thread by SIGTERM or SIGINT: stop the run (cancel, stop, report)."""
 
 
-def _on_sigterm(signum: int, _frame: object) -> None:
-    """SIGTERM handler: behave like Ctrl-C.
+class _StopSignals:
+    """SIGINT / SIGTERM handling of ``fleet run``: raise during bring-up, poll while spinning.
 
-    Args:
-        signum: The signal.
-        _frame: Current frame.
+    An exception raised by a signal handler while rclpy waits inside its C++ layer can surface as
+    another exception type and skip the stop, so while the executor spins the handler only records
+    the signal and :meth:`check` raises :class:`_Stop` from plain Python between spin steps.
 
-    Raises:
-        _Stop: Always, to unwind to the run's cleanup.
+    Attributes:
+        polling: Record signals instead of raising.
+        pending: Name of a recorded signal not yet acted on.
     """
-    raise _Stop(signal.Signals(signum).name)
+
+    def __init__(self) -> None:
+        """Start in raising mode with nothing pending."""
+        self.polling = False
+        self.pending: str | None = None
+
+    def handle(self, signum: int, _frame: object) -> None:
+        """Signal handler for SIGINT and SIGTERM.
+
+        Args:
+            signum: The signal.
+            _frame: Current frame.
+
+        Raises:
+            _Stop: When not polling, to unwind to the run's cleanup.
+        """
+        name = signal.Signals(signum).name
+        if not self.polling:
+            raise _Stop(name)
+        self.pending = name
+
+    def check(self) -> None:
+        """Act on a recorded signal.
+
+        Raises:
+            _Stop: When a signal arrived since the last check.
+        """
+        name, self.pending = self.pending, None
+        if name is not None:
+            raise _Stop(name)
 
 
 def _default_discovery() -> None:
@@ -452,7 +482,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_DOMAIN_BUSY
-    previous_sigterm = signal.signal(signal.SIGTERM, _on_sigterm)
+    stop_signals = _StopSignals()
+    previous = {
+        sig: signal.signal(sig, stop_signals.handle) for sig in (signal.SIGTERM, signal.SIGINT)
+    }
     bringup = Bringup(out_dir, append=bool(args.resume))
     status = EXIT_FAILED
     context = Context()
@@ -558,6 +591,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 bound: Extra seconds allowed after a stop (cancel all) began.
             """
             while not runner.done:
+                stop_signals.check()
                 stop_by = state["stop_by"]
                 if stop_by is not None and bound is not None and time.monotonic() > stop_by + bound:
                     runner.get_logger().error(f"goals still open {bound:g} s after the stop")
@@ -566,6 +600,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 watch()
 
         live = None
+        stop_signals.polling = True
         try:
             if live_view:
                 from rich.live import Live
@@ -575,7 +610,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             else:
                 spin(STOP_GRACE_S)
         except (KeyboardInterrupt, _Stop) as exc:
-            why = "Ctrl-C" if isinstance(exc, KeyboardInterrupt) else str(exc)
+            why = (
+                "Ctrl-C" if isinstance(exc, KeyboardInterrupt) or str(exc) == "SIGINT" else str(exc)
+            )
             runner.get_logger().warn(f"{why}: canceling every robot's goals")
             state["stop_by"] = None
             stop_all(Outcome.INTERRUPTED, f"interrupted ({why})", EXIT_INTERRUPTED)
@@ -599,14 +636,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         status = EXIT_OK if report.succeeded() else state["exit"] or EXIT_FAILED
         executor.shutdown()
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second SIGTERM must not cut the stop
+        for sig in previous:  # a second signal must not cut the stop
+            signal.signal(sig, signal.SIG_IGN)
         try:
             if runner is not None:
                 runner.destroy_node()
             rclpy.try_shutdown(context=context)
             bringup.stop()
         finally:
-            signal.signal(signal.SIGTERM, previous_sigterm)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
             lock.release()
     _finish_output(report, report_path, Path(args.plot or out_dir / "paths.png"), status, console)
     return status
