@@ -25,7 +25,14 @@ from gp2_test_utils import (
 )
 from rclpy.context import Context
 
-pytestmark = pytest.mark.skipif(not sim_available(), reason="sim_drake is not built")
+_MISSION_SCRIPT = REPO_DIR / "scripts" / "gp2_sim_mission.py"
+pytestmark = [
+    pytest.mark.skipif(not sim_available(), reason="sim_drake is not built"),
+    # The course workspace (the submission zip) has the package but not the repository's scripts.
+    pytest.mark.skipif(
+        not _MISSION_SCRIPT.exists(), reason=f"{_MISSION_SCRIPT} is not part of this checkout"
+    ),
+]
 
 
 def _mission_module() -> object:
@@ -34,9 +41,7 @@ def _mission_module() -> object:
     Returns:
         The module.
     """
-    spec = importlib.util.spec_from_file_location(
-        "gp2_sim_mission", REPO_DIR / "scripts" / "gp2_sim_mission.py"
-    )
+    spec = importlib.util.spec_from_file_location("gp2_sim_mission", _MISSION_SCRIPT)
     module = importlib.util.module_from_spec(spec)
     sys.modules["gp2_sim_mission"] = module  # dataclasses look their module up there
     spec.loader.exec_module(module)
