@@ -110,8 +110,8 @@ def test_paused_sim_is_not_a_lost_server(
 ) -> None:
     """SIGSTOP the sim for longer than the lost threshold mid-goal: no feedback, yet not lost.
 
-    The servers hold (their stale-odometry bound is raised to 30 s here; the server side of issue
-    8 makes a stopped clock hold by default); the runner's probes are answered while ``/clock``
+    The servers hold with their default parameters (a stopped ``/clock`` that still has a
+    publisher is a pause, not stale odometry); the runner's probes are answered while ``/clock``
     stands still, so the goal continues and succeeds once the sim runs again.
 
     Args:
@@ -128,7 +128,7 @@ def test_paused_sim_is_not_a_lost_server(
     try:
         with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
             sim = bringup.start_sim(load_mission(mission), 1.0)
-            bringup.start_servers(["/robot1"], ["odom_timeout=30.0"])
+            bringup.start_servers(["/robot1"])
             runner = fleet(runner_args(mission, report), ros_env, log)
             assert wait_for(lambda: watch.driving("/robot1", 0.2), 60, runner), log_tail(log)
             os.kill(sim.pid, signal.SIGSTOP)
