@@ -21,7 +21,7 @@ from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from sim_drake.rosbot import DiffDriveParams
@@ -91,12 +91,23 @@ class Watch(Node):
         self.goal_status: dict[str, list[tuple[float, float, list[int]]]] = {
             ns: [] for ns in namespaces
         }
+        #: Per namespace: goal id (hex) -> acceptance stamp (s) on the server's own sim clock.
+        self.accepted: dict[str, dict[str, float]] = {ns: {} for ns in namespaces}
         qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
         for ns in namespaces:
             self.create_subscription(Odometry, f"{ns}/ground_truth/odom", self._truth(ns), qos)
             self.create_subscription(TwistStamped, f"{ns}/cmd_vel", self._cmd(ns), qos)
+            # Transient local like the action server's status publisher: a late match still
+            # gets the latest array, and every array lists all goals kept by the server.
             self.create_subscription(
-                GoalStatusArray, f"{ns}/navigate_to_goal/_action/status", self._status(ns), qos
+                GoalStatusArray,
+                f"{ns}/navigate_to_goal/_action/status",
+                self._status(ns),
+                QoSProfile(
+                    depth=50,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                ),
             )
         self.create_subscription(Clock, "/clock", self._on_clock, 10)
         self._executor = SingleThreadedExecutor(context=context)
@@ -184,6 +195,9 @@ class Watch(Node):
             """
             codes = [s.status for s in msg.status_list]
             self.goal_status[ns].append((time.time(), self.sim_time, codes))
+            for s in msg.status_list:
+                stamp = s.goal_info.stamp.sec + 1e-9 * s.goal_info.stamp.nanosec
+                self.accepted[ns][bytes(s.goal_info.goal_id.uuid).hex()] = stamp
 
         return record
 
@@ -203,6 +217,24 @@ class Watch(Node):
         """
         before = [s for s in self.truth[ns] if s.t <= sim_time]
         return before[-1] if before else self.truth[ns][0]
+
+    def rest_poses(self, ns: str, goal_ids: list[str]) -> list[Truth]:
+        """Where the robot rested after each of its goals, by the server's own stamps.
+
+        A goal's rest pose is the truth at the server's acceptance of the robot's next goal (its
+        result came first, and the next goal's commands come later), or the last sample for the
+        robot's last goal. Unlike a report's ``finished_ros``, read from the runner's clock, the
+        acceptance stamp cannot lag behind the result when the runner is starved.
+
+        Args:
+            ns: Robot namespace.
+            goal_ids: The robot's goal ids (hex, report order) as the runner recorded them.
+
+        Returns:
+            One truth sample per goal.
+        """
+        stamps = [self.accepted[ns][g] for g in goal_ids[1:]] + [self.truth[ns][-1].t]
+        return [self.truth_at(ns, t) for t in stamps]
 
     def driving(self, ns: str, speed: float = 0.3) -> bool:
         """Whether the robot drives and this node already receives its commands.

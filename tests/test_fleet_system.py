@@ -142,8 +142,9 @@ def test_three_robot_mission_reaches_every_goal_in_order_and_in_parallel(
 ) -> None:
     """Three robots tour a triangle from different starts at 5x real time.
 
-    Every goal is reached within tolerance by ground truth, each robot's goals are strictly
-    sequential (report timestamps) and the robots' goals overlap in time.
+    Every goal is reached within tolerance by ground truth (the pose the robot rests at after
+    the goal), each robot's goals are strictly sequential (report timestamps) and the robots'
+    goals overlap in time.
 
     Args:
         ros_env: Subprocess environment on the test's domain.
@@ -172,9 +173,9 @@ def test_three_robot_mission_reaches_every_goal_in_order_and_in_parallel(
         assert [(g.x, g.y) for g in recs] == [(g["x"], g["y"]) for g in goals[robot["name"]]]
         for a, b in zip(recs, recs[1:], strict=False):
             assert a.finished_at <= b.started_at, "goal k+1 sent before result k"
-        for g in recs:
+        rests = watch.rest_poses(robot["namespace"], [g.goal_id for g in recs])
+        for g, truth in zip(recs, rests, strict=True):
             assert g.success and g.total_distance > 0 and g.elapsed_time > 0
-            truth = watch.truth_at(robot["namespace"], g.finished_ros)
             err = math.hypot(truth.x - g.x, truth.y - g.y)
             yaw_err = abs(math.remainder(truth.yaw - g.final_heading, 2 * math.pi))
             assert err <= GOAL_TOL + TRUTH_SLACK_M, (robot["name"], g.index, err)
@@ -388,8 +389,8 @@ def test_resume_after_killed_runner_on_the_sim(
     assert [g.outcome.value for g in report.goals] == ["succeeded"] * 3
     assert [g.attempts for g in report.goals] == [1, 1, 1]  # nothing sent twice
     assert "adopting goal 2" in log_tail(tmp_path / "second.log")
-    for g in report.goals:
-        truth = watch.truth_at("/robot1", g.finished_ros)
+    rests = watch.rest_poses("/robot1", [g.goal_id for g in report.goals])
+    for g, truth in zip(report.goals, rests, strict=True):
         assert math.hypot(truth.x - g.x, truth.y - g.y) <= GOAL_TOL + TRUTH_SLACK_M
 
 
