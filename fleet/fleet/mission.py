@@ -38,11 +38,22 @@ from pydantic import (
     PrivateAttr,
     Strict,
     ValidationError,
-    ValidationInfo,
-    field_validator,
     model_validator,
 )
-from pydantic_core import PydanticCustomError
+
+from sim_drake.robot_model import MAX_ABS_COORDINATE as MAX_ABS_COORDINATE
+from sim_drake.robot_model import MAX_NAME_LENGTH as MAX_NAME_LENGTH
+from sim_drake.robot_model import NAME_PATTERN as NAME_PATTERN
+from sim_drake.robot_model import (
+    Coordinate,
+    Finite,
+    Identifier,
+    RobotEntry,
+    full_name_problem,
+    normalize_namespace,
+    repeats,
+    shown,
+)
 
 #: Mission files larger than this (bytes) are refused before they are parsed (1 MiB; 10 000 goals
 #: take about 0.7 MB and parse in about 1 s).
@@ -57,18 +68,12 @@ MAX_ROBOTS = 100
 MAX_GOALS = 10_000
 #: At most this many pool tasks (the allocation heuristic is quadratic in the pool size).
 MAX_TASKS = 1_000
-#: Mission, robot and task names: at most this many characters.
-MAX_NAME_LENGTH = 64
-#: |x| and |y| of every goal, task, start and workspace bound are at most this (m).
-MAX_ABS_COORDINATE = 1_000.0
 #: Timeouts are at most this (s): one day.
 MAX_TIMEOUT = 86_400.0
 #: Position tolerances are at most this (m).
 MAX_GOAL_TOLERANCE = 10.0
 #: Heading tolerances are at most this (rad); pi already accepts every heading.
 MAX_YAW_TOLERANCE = math.pi
-#: Identifier: what mission, robot and task names must look like (they become folder and ROS names).
-NAME_PATTERN = r"^[A-Za-z][A-Za-z0-9_]*$"
 #: Two robots may not start closer than this (m): the ROSbot body is about 0.2 m long.
 MIN_START_SEPARATION = 0.25
 
@@ -83,11 +88,6 @@ MAX_ANGULAR = 1.0
 TIMEOUT_FACTOR = 2.0
 TIMEOUT_MARGIN = 30.0
 
-#: ``rmw``'s limits: a fully qualified topic or service name has at most 255 - 8 characters, a
-#: namespace two fewer, a node name 255.
-ROS_MAX_NAME_LENGTH = 247
-ROS_MAX_NAMESPACE_LENGTH = ROS_MAX_NAME_LENGTH - 2
-ROS_MAX_NODE_NAME_LENGTH = 255
 #: The runner's node (its cancel services are ``<runner>/cancel/<robot>``).
 RUNNER_NODE = "/fleet_runner"
 #: Every name a robot's namespace ``{ns}`` ("" for the root) and name ``{name}`` become at run
@@ -117,20 +117,11 @@ RUNTIME_NAMES = (
     RUNNER_NODE + "/cancel/{name}",
 )
 
-#: A finite number; YAML integers are accepted, strings and booleans are not.
-Finite = Annotated[float, Strict(), AllowInfNan(False)]
-#: A coordinate (m): finite and within the absolute bound.
-Coordinate = Annotated[Finite, Field(ge=-MAX_ABS_COORDINATE, le=MAX_ABS_COORDINATE)]
 #: A strictly positive finite number (tolerances, timeouts).
 Positive = Annotated[float, Strict(), AllowInfNan(False), Field(gt=0.0)]
 Timeout = Annotated[Positive, Field(le=MAX_TIMEOUT)]
 GoalTolerance = Annotated[Positive, Field(le=MAX_GOAL_TOLERANCE)]
 YawTolerance = Annotated[Positive, Field(le=MAX_YAW_TOLERANCE)]
-#: A name that becomes part of a path or a ROS name.
-Identifier = Annotated[str, Strict(), Field(pattern=NAME_PATTERN, max_length=MAX_NAME_LENGTH)]
-
-_ROS_CHARS = re.compile(r"[A-Za-z0-9_/]*")
-_NODE_CHARS = re.compile(r"[A-Za-z0-9_]*")
 
 
 class FailurePolicy(StrEnum):
@@ -151,20 +142,6 @@ class _Strict(BaseModel):
     """Base model: unknown keys are errors (they are almost always typos)."""
 
     model_config = ConfigDict(extra="forbid")
-
-
-class Pose2D(_Strict):
-    """A planar pose in the ``odom`` frame.
-
-    Attributes:
-        x: Position x (m).
-        y: Position y (m).
-        yaw: Heading (rad), normalised into (-pi, pi] when a mission is loaded.
-    """
-
-    x: Coordinate
-    y: Coordinate
-    yaw: Finite = 0.0
 
 
 class GoalSpec(_Strict):
@@ -200,47 +177,23 @@ class TaskSpec(GoalSpec):
     name: Identifier
 
 
-class RobotSpec(_Strict):
-    """One robot of the mission.
+class RobotSpec(RobotEntry):
+    """One robot of the mission: the sim's robot model plus its failure policy.
+
+    Name, namespace and start follow :class:`sim_drake.robot_model.RobotEntry` (the sim's robots
+    file reads the same entries); a mission also requires every run-time name of the robot
+    (:data:`RUNTIME_NAMES`) to be a valid ROS name.
 
     Attributes:
-        name: Unique robot name (an identifier, e.g. ``robot2``; it becomes a service name).
-        namespace: ROS namespace of its topics and action server; "" is the root namespace (GP2).
-        start: Start pose given to the simulation.
         on_failure: Failure policy for this robot's goals; None inherits the mission's.
     """
 
-    name: Identifier
-    namespace: Annotated[str, Strict()] = ""
-    start: Pose2D = Pose2D(x=0.0, y=0.0, yaw=0.0)
     on_failure: FailurePolicy | None = None
 
-    @field_validator("namespace")
     @classmethod
-    def _ros_namespace(cls, namespace: str, info: ValidationInfo) -> str:
-        """Apply rclpy's namespace rules, and to every run-time name of the robot.
-
-        Args:
-            namespace: The namespace as written.
-            info: Validation info (the robot name, when it is valid).
-
-        Returns:
-            The namespace, unchanged (normalised after the cross-robot checks).
-
-        Raises:
-            PydanticCustomError: When rclpy would refuse the namespace or a derived name.
-        """
-        ns = normalize_namespace(namespace)
-        problem = namespace_problem(ns or "/")
-        if problem is None:
-            problem = runtime_name_problem(ns, info.data.get("name", "robot"))
-        if problem is not None:
-            raise PydanticCustomError(
-                "ros_namespace",
-                "invalid ROS namespace {namespace}: {problem}",
-                {"namespace": shown(namespace), "problem": problem},
-            )
-        return namespace
+    def _name_problem(cls, namespace: str, name: str) -> str | None:
+        """Check the run-time names (the base model calls this for a valid namespace)."""
+        return runtime_name_problem(namespace, name)
 
 
 class Defaults(_Strict):
@@ -462,86 +415,6 @@ def default_timeout(start: tuple[float, float, float], goal: GoalSpec) -> float:
 
 
 # ---------------------------------------------------------------------------------- ROS names
-def shown(value: str, limit: int = 60) -> str:
-    """Quote a user-supplied string for a one-line message (escaped, long ones shortened).
-
-    Args:
-        value: The string.
-        limit: Longest part shown.
-
-    Returns:
-        ``repr(value)``, with the middle elided beyond ``limit`` characters.
-    """
-    if len(value) <= limit:
-        return repr(value)
-    return f"{value[: limit // 2]!r}...{value[-limit // 4 :]!r} ({len(value)} characters)"
-
-
-def full_name_problem(name: str) -> str | None:
-    """Check a fully qualified topic or service name with ``rmw_validate_full_topic_name``'s rules.
-
-    Args:
-        name: The name, e.g. ``/robot1/navigate_to_goal/_action/send_goal``.
-
-    Returns:
-        What is wrong, or None when rclpy accepts the name.
-    """
-    if not name:
-        return "must not be empty"
-    if name[0] != "/":
-        return "must be absolute (start with '/')"
-    if name[-1] == "/":
-        return "must not end with '/'"
-    bad = next((i for i, c in enumerate(name) if not _ROS_CHARS.fullmatch(c)), None)
-    if bad is not None:
-        return f"must contain only letters, digits, '_' and '/' ({name[bad]!r} at index {bad})"
-    if "//" in name:
-        return "must not contain '//'"
-    if re.search(r"/[0-9]", name):
-        return "no part may start with a digit"
-    if len(name) > ROS_MAX_NAME_LENGTH:
-        return f"is {len(name)} characters long; ROS allows {ROS_MAX_NAME_LENGTH}"
-    return None
-
-
-def namespace_problem(namespace: str) -> str | None:
-    """Check an absolute namespace with ``rmw_validate_namespace``'s rules (``/`` is the root).
-
-    Args:
-        namespace: The namespace.
-
-    Returns:
-        What is wrong, or None when rclpy accepts it.
-    """
-    if namespace == "/":  # the root namespace; the only name that may end with '/'
-        return None
-    problem = full_name_problem(namespace)
-    if problem is None and len(namespace) > ROS_MAX_NAMESPACE_LENGTH:
-        problem = f"is {len(namespace)} characters long; ROS allows {ROS_MAX_NAMESPACE_LENGTH}"
-    return problem
-
-
-def node_name_problem(name: str) -> str | None:
-    """Check a node name with ``rmw_validate_node_name``'s rules.
-
-    Args:
-        name: The node name (no namespace).
-
-    Returns:
-        What is wrong, or None when rclpy accepts it.
-    """
-    if not name:
-        return "must not be empty"
-    bad = next((i for i, c in enumerate(name) if not _NODE_CHARS.fullmatch(c)), None)
-    if bad is not None:
-        return f"must contain only letters, digits and '_' ({name[bad]!r} at index {bad})"
-    if name[0].isdigit():
-        return "must not start with a digit"
-    if len(name) > ROS_MAX_NODE_NAME_LENGTH:
-        return f"is {len(name)} characters long; ROS allows {ROS_MAX_NODE_NAME_LENGTH}"
-    return None
-
-
 def runtime_name_problem(namespace: str, robot: str) -> str | None:
     """Check every name a robot becomes at run time (:data:`RUNTIME_NAMES`).
 
@@ -558,22 +431,6 @@ def runtime_name_problem(namespace: str, robot: str) -> str | None:
             shown = template.format(ns="<ns>" if namespace else "", name=robot)
             return f"the run-time name '{shown}' {problem}"
     return None
-
-
-def normalize_namespace(namespace: str) -> str:
-    """Return the canonical namespace: "" for the root, else ``/a/b`` without a trailing slash.
-
-    Only the slashes at either end are removed; whitespace is kept (and then rejected as an
-    invalid character).
-
-    Args:
-        namespace: Namespace as written in the file.
-
-    Returns:
-        The canonical namespace.
-    """
-    stripped = namespace.strip("/")
-    return f"/{stripped}" if stripped else ""
 
 
 # ---------------------------------------------------------------------------------- checks
@@ -652,46 +509,27 @@ def _count_problems(data: dict[str, Any]) -> list[tuple[str, str]]:
 
 
 def _robot_problems(mission: Mission) -> list[tuple[str, str]]:
-    """Names, namespaces and start poses of the robots.
-
-    Args:
-        mission: A structurally valid mission.
-
-    Returns:
-        ``(field path, message)`` pairs.
-    """
-    problems: list[tuple[str, str]] = []
-    names: dict[str, int] = {}
-    namespaces: dict[str, int] = {}
-    for i, robot in enumerate(mission.robots):
-        if robot.name in names:
-            problems.append(
-                (
-                    f"robots[{i}].name",
-                    f"duplicate robot name '{robot.name}' (also robots[{names[robot.name]}])",
-                )
-            )
-        names.setdefault(robot.name, i)
-        ns = normalize_namespace(robot.namespace)
-        if ns in namespaces:
-            problems.append(
-                (
-                    f"robots[{i}].namespace",
-                    f"duplicate namespace '{ns or '/'}' (also robots[{namespaces[ns]}])",
-                )
-            )
-        namespaces.setdefault(ns, i)
+    """Duplicate names and namespaces, and starts too close together, in robot order."""
+    robots = mission.robots
+    found: list[tuple[int, int, str, str]] = []  # (robot, kind, field path, message)
+    for i, first in repeats(r.name for r in robots):
+        message = f"duplicate robot name '{robots[i].name}' (also robots[{first}])"
+        found.append((i, 0, f"robots[{i}].name", message))
+    namespaces = [normalize_namespace(r.namespace) for r in robots]
+    for i, first in repeats(namespaces):
+        message = f"duplicate namespace '{namespaces[i] or '/'}' (also robots[{first}])"
+        found.append((i, 1, f"robots[{i}].namespace", message))
+    for i, robot in enumerate(robots):
         for j in range(i):
-            other = mission.robots[j].start
+            other = robots[j].start
             if math.hypot(robot.start.x - other.x, robot.start.y - other.y) < MIN_START_SEPARATION:
-                problems.append(
-                    (
-                        f"robots[{i}].start",
-                        f"closer than {MIN_START_SEPARATION} m to the start "
-                        f"of robots[{j}] '{mission.robots[j].name}'",
-                    )
+                message = (
+                    f"closer than {MIN_START_SEPARATION} m to the start "
+                    f"of robots[{j}] '{robots[j].name}'"
                 )
-    return problems
+                found.append((i, 2, f"robots[{i}].start", message))
+    found.sort(key=lambda item: item[:2])  # per robot: name, namespace, starts (stable)
+    return [(where, message) for _, _, where, message in found]
 
 
 def _workspace_problems(mission: Mission) -> list[tuple[str, str]]:
@@ -759,16 +597,11 @@ def _semantic_problems(mission: Mission) -> list[tuple[str, str]]:
                     )
                 )
     if mission.tasks is not None:
-        seen: dict[str, int] = {}
-        for i, task in enumerate(mission.tasks):
-            if task.name in seen:
-                problems.append(
-                    (
-                        f"tasks[{i}].name",
-                        f"duplicate task name '{task.name}' (also tasks[{seen[task.name]}])",
-                    )
-                )
-            seen.setdefault(task.name, i)
+        tasks = mission.tasks
+        for i, first in repeats(t.name for t in tasks):
+            problems.append(
+                (f"tasks[{i}].name", f"duplicate task name '{tasks[i].name}' (also tasks[{first}])")
+            )
     return problems + _workspace_problems(mission)
 
 

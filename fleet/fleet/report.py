@@ -18,7 +18,8 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from fleet.allocation import Allocation, allocate
-from fleet.mission import FailurePolicy, Mission, Pose2D
+from fleet.mission import FailurePolicy, Mission
+from sim_drake.robot_model import StartPose
 
 REPORT_VERSION = 1
 
@@ -123,7 +124,7 @@ class RobotRecord(BaseModel):
 
     name: str
     namespace: str
-    start: Pose2D
+    start: StartPose
     path: list[tuple[float, float, float]] = []
 
 

@@ -24,15 +24,13 @@ from fleet.mission import (
     GoalSpec,
     MissionError,
     default_timeout,
-    full_name_problem,
     json_schema,
     load_mission,
-    namespace_problem,
-    node_name_problem,
     normalize_angle,
     predicted_travel_time,
 )
 from fleet.report import plan_mission
+from sim_drake.robot_model import full_name_problem, namespace_problem, node_name_problem
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 

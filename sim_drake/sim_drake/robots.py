@@ -7,108 +7,31 @@ Format (docs/CONVENTIONS.md)::
         namespace: /robot1    # "" = root namespace (GP2)
         start: {x: 0.0, y: 0.0, yaw: 0.0}
 
-A bad entry raises :class:`RobotsFileError` whose message names the file, the robot entry (index and
-name) and the field.
+An entry is a :class:`sim_drake.robot_model.RobotEntry`, the model fleet's missions share: names
+are identifiers, namespaces are normalised (``robot1`` means ``/robot1``) and checked with rclpy's
+rules, start poses are finite numbers. A bad entry raises :class:`RobotsFileError` whose message
+names the file, the robot entry (index and name) and the field.
 """
 
-import math
-import re
 from pathlib import Path
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
-_NAMESPACE = re.compile(r"^(/[A-Za-z][A-Za-z0-9_]*)+$")
+from sim_drake.robot_model import RobotEntry, StartPose, repeats
+
+__all__ = [
+    "RobotEntry",
+    "RobotsFile",
+    "RobotsFileError",
+    "StartPose",
+    "default_robots",
+    "load_robots",
+]
 
 
 class RobotsFileError(ValueError):
     """A robots file that cannot be read or does not validate."""
-
-
-class StartPose(BaseModel):
-    """A start pose in the world frame.
-
-    Attributes:
-        x: Position x in m.
-        y: Position y in m.
-        yaw: Heading in rad.
-    """
-
-    model_config = ConfigDict(extra="forbid")
-    x: float = 0.0
-    y: float = 0.0
-    yaw: float = 0.0
-
-    @field_validator("x", "y", "yaw")
-    @classmethod
-    def _finite(cls, value: float) -> float:
-        """Reject NaN and infinity.
-
-        Args:
-            value: The coordinate.
-
-        Returns:
-            The coordinate, unchanged.
-
-        Raises:
-            ValueError: When the value is not finite.
-        """
-        if not math.isfinite(value):
-            raise ValueError("must be a finite number")
-        return value
-
-
-class RobotEntry(BaseModel):
-    """One simulated robot.
-
-    Attributes:
-        name: Unique robot name (letters, digits, underscores; starts with a letter).
-        namespace: ROS namespace of its topics, "" for the root namespace.
-        start: Start pose in the world frame.
-    """
-
-    model_config = ConfigDict(extra="forbid")
-    name: str
-    namespace: str = ""
-    start: StartPose = Field(default_factory=StartPose)
-
-    @field_validator("name")
-    @classmethod
-    def _valid_name(cls, value: str) -> str:
-        """Require a ROS-name-like robot name.
-
-        Args:
-            value: The name.
-
-        Returns:
-            The name, unchanged.
-
-        Raises:
-            ValueError: When the name has characters ROS names cannot hold.
-        """
-        if not _NAME.match(value):
-            raise ValueError("must start with a letter and hold only letters, digits and '_'")
-        return value
-
-    @field_validator("namespace")
-    @classmethod
-    def _valid_namespace(cls, value: str) -> str:
-        """Require "" or an absolute ROS namespace such as ``/robot1``.
-
-        Args:
-            value: The namespace.
-
-        Returns:
-            The namespace without a trailing slash.
-
-        Raises:
-            ValueError: When the namespace is not a valid absolute ROS namespace.
-        """
-        value = value.rstrip("/") if value != "/" else ""
-        if value and not _NAMESPACE.match(value):
-            raise ValueError("must be '' or an absolute ROS namespace like '/robot1'")
-        return value
 
 
 class RobotsFile(BaseModel):
@@ -123,43 +46,28 @@ class RobotsFile(BaseModel):
 
     @model_validator(mode="after")
     def _unique(self) -> "RobotsFile":
-        """Require unique names and namespaces.
-
-        Returns:
-            The validated file.
-
-        Raises:
-            ValueError: When two robots share a name or a namespace.
-        """
+        """Require unique names and (normalised) namespaces."""
         for attribute in ("name", "namespace"):
-            seen: set[str] = set()
-            for robot in self.robots:
-                value = getattr(robot, attribute)
-                if value in seen:
-                    raise ValueError(f"robot {attribute} {value!r} is used more than once")
-                seen.add(value)
+            values = [getattr(robot, attribute) for robot in self.robots]
+            found = repeats(values)
+            if found:
+                value = values[found[0][0]]
+                raise ValueError(f"robot {attribute} {value!r} is used more than once")
         return self
 
 
 def default_robots() -> RobotsFile:
-    """The GP2 world: one robot in the root namespace at the origin, yaw 0.
+    """The GP2 world: one robot ``rosbot`` in the root namespace at the origin, yaw 0.
 
     Returns:
-        The default robots file content.
+        What the sim runs when its ``robots_file`` parameter is "" (equal to the shipped
+        ``config/robots.yaml``).
     """
     return RobotsFile(robots=[RobotEntry(name="rosbot")])
 
 
 def _describe(error: dict, raw: object) -> str:
-    """Turn one pydantic error into "robots[i] (name 'n'): field 'f': message".
-
-    Args:
-        error: One entry of ``ValidationError.errors()``.
-        raw: The parsed YAML document, used to name the robot entry.
-
-    Returns:
-        A one-line description.
-    """
+    """Turn one pydantic error into "robots[i] (name 'n'): field 'f': message"."""
     loc = list(error["loc"])
     where = "top level"
     if len(loc) >= 2 and loc[0] == "robots" and isinstance(loc[1], int):

@@ -35,6 +35,13 @@ def test_shipped_files_load() -> None:
     assert [r.namespace for r in three.robots] == ["/robot1", "/robot2", "/robot3"]
 
 
+def test_namespaces_are_normalised_as_in_launch_files(tmp_path: Path) -> None:
+    """``robot1``, ``/robot1/`` and ``/`` mean ``/robot1``, ``/robot1`` and the root namespace."""
+    text = "robots:\n  - {name: a, namespace: robot1}\n  - {name: b, namespace: /r2/}\n"
+    robots = load_robots(write(tmp_path, text + "  - {name: c, namespace: /}\n"))
+    assert [r.namespace for r in robots.robots] == ["/robot1", "/r2", ""]
+
+
 def test_defaults_fill_in_namespace_and_start(tmp_path: Path) -> None:
     """Only the name is required; namespace defaults to root, start to the origin."""
     robots = load_robots(write(tmp_path, "robots:\n  - name: solo\n"))
@@ -46,9 +53,18 @@ def test_defaults_fill_in_namespace_and_start(tmp_path: Path) -> None:
     ("body", "expected"),
     [
         (
-            "  - {name: a, namespace: /a}\n  - {name: b, namespace: /b, start: {x: nan}}\n",
-            "robots[1] (name 'b'): field 'start.x': Value error, must be a finite number",
+            "  - {name: a, namespace: /a}\n  - {name: b, namespace: /b, start: {x: .nan}}\n",
+            "robots[1] (name 'b'): field 'start.x': Input should be a finite number",
         ),
+        (  # YAML reads a bare nan as text; numbers are strict (the rule fleet's missions apply)
+            "  - {name: a, namespace: /a}\n  - {name: b, namespace: /b, start: {x: nan}}\n",
+            "robots[1] (name 'b'): field 'start.x': Input should be a valid number",
+        ),
+        (
+            "  - {name: a, namespace: /a}\n  - {name: b, namespace: /a//b}\n",
+            "robots[1] (name 'b'): field 'namespace': invalid ROS namespace '/a//b'",
+        ),
+        ("  - {name: a, namespace: a}\n  - {name: b, namespace: /a/}\n", "namespace '/a' is used"),
         (
             "  - {name: a, namespace: /a}\n  - {name: b, namespace: 'robot b'}\n",
             "robots[1] (name 'b'): field 'namespace'",
