@@ -82,11 +82,6 @@ def capacity(n_robots: int, n_tasks: int) -> int:
 def _best_paths(start: Point, tasks: list[Point], cap: int) -> tuple[list[float], list[list[int]]]:
     """Held-Karp: the shortest open path from ``start`` through every task subset of size <= cap.
 
-    Args:
-        start: The robot's start.
-        tasks: Task positions.
-        cap: Largest subset size considered.
-
     Returns:
         Per subset mask, its best path length (inf when larger than ``cap``) and the visiting order.
     """
@@ -135,11 +130,6 @@ def _best_paths(start: Point, tasks: list[Point], cap: int) -> tuple[list[float]
 def _exact(starts: list[Point], tasks: list[Point], cap: int) -> list[list[int]]:
     """Optimal capacitated allocation by dynamic programming over subsets.
 
-    Args:
-        starts: Robot start positions.
-        tasks: Task positions.
-        cap: Maximum tasks per robot.
-
     Returns:
         Per robot, the visiting order of its tasks.
     """
@@ -175,10 +165,6 @@ def _exact(starts: list[Point], tasks: list[Point], cap: int) -> list[list[int]]
 
 def _lsa_rounds(starts: list[Point], tasks: list[Point]) -> list[list[int]]:
     """Heuristic for large pools: repeated assignment rounds from each robot's current position.
-
-    Args:
-        starts: Robot start positions.
-        tasks: Task positions.
 
     Returns:
         Per robot, the visiting order of its tasks.

@@ -22,17 +22,9 @@ from pathlib import Path
 
 from rich.console import Console
 
-from fleet.mission import (
-    MAX_NAME_LENGTH,
-    NAME_PATTERN,
-    Mission,
-    MissionError,
-    full_name_problem,
-    json_schema,
-    load_mission,
-    shown,
-)
+from fleet.mission import Mission, MissionError, json_schema, load_mission
 from fleet.report import (
+    OPEN,
     Report,
     load_report,
     pending_count,
@@ -40,7 +32,9 @@ from fleet.report import (
     prepare_resume,
     write_report,
 )
+from fleet.states import MissionState
 from fleet.view import allocation_table, live_table, summary_table
+from sim_drake.robot_model import MAX_NAME_LENGTH, NAME_PATTERN, full_name_problem, shown
 
 #: Default number of GP2 server nodes per host process (see the benchmark in fleet/README.md).
 SERVERS_PER_PROCESS = 5
@@ -77,9 +71,6 @@ def _load_checked(path: str | Path) -> Mission | None:
     The one place the CLI turns a :class:`~fleet.mission.MissionError` into output: problems go to
     stderr, one line each, nothing else (no traceback, no header).
 
-    Args:
-        path: The mission file.
-
     Returns:
         The mission, or None when it is invalid (the caller exits with ``EXIT_INVALID``).
     """
@@ -94,27 +85,13 @@ def _load_checked(path: str | Path) -> Mission | None:
 
 
 def _one_line(exc: BaseException) -> str:
-    """An exception's message on one line, without rcl's ``, at /path/file.c:123`` suffixes.
-
-    Args:
-        exc: The exception.
-
-    Returns:
-        The cleaned message.
-    """
+    """An exception's message on one line, without rcl's ``, at /path/file.c:123`` suffixes."""
     text = " ".join(str(exc).split()) or type(exc).__name__
     return re.sub(r", at \S+:\d+", "", text)
 
 
 def _ros_environment_problem(environ: Mapping[str, str] | None = None) -> str | None:
-    """Check the ROS environment variables that would make rclpy fail or abort the process.
-
-    Args:
-        environ: The environment (default ``os.environ``).
-
-    Returns:
-        What is wrong, or None.
-    """
+    """Check the ROS environment variables that would make rclpy fail or abort the process."""
     env = os.environ if environ is None else environ
     domain = env.get("ROS_DOMAIN_ID", "").strip()
     if domain and not (domain.isdigit() and int(domain) <= MAX_DOMAIN_ID):
@@ -158,19 +135,10 @@ def _number(
         minimum: The lower bound.
         inclusive: Whether ``minimum`` itself is allowed.
         what: Description for the error message (``a positive number of seconds``).
-
-    Returns:
-        The type function.
     """
 
     def parse(text: str) -> float:
         """Parse and check one value.
-
-        Args:
-            text: The argument.
-
-        Returns:
-            The value.
 
         Raises:
             argparse.ArgumentTypeError: When it is not a finite number within the bound.
@@ -198,12 +166,6 @@ _robot_count = _number(int, 0, inclusive=True, what="a whole number >= 0 (0 = no
 def _robot_name(text: str) -> str:
     """Argparse type of a robot name: an identifier, as in mission files.
 
-    Args:
-        text: The argument.
-
-    Returns:
-        The name.
-
     Raises:
         argparse.ArgumentTypeError: When it is not an identifier.
     """
@@ -217,12 +179,6 @@ def _robot_name(text: str) -> str:
 
 def _runner_node(text: str) -> str:
     """Argparse type of the runner's node name (``/fleet_runner``; relative means under ``/``).
-
-    Args:
-        text: The argument.
-
-    Returns:
-        The absolute node name.
 
     Raises:
         argparse.ArgumentTypeError: When rclpy would refuse it or its service names.
@@ -360,11 +316,7 @@ def _check_domain(
     domain = domain_id()
 
     def waiting(silent: list[str]) -> None:
-        """Tell the user why the start waits.
-
-        Args:
-            silent: The silent entities.
-        """
+        """Tell the user why the start waits."""
         print(
             f"fleet: on ROS domain {domain}, {'; '.join(silent)} did not answer: waiting up to "
             "25 s for stale entries of a process that died to leave the DDS graph",
@@ -397,15 +349,7 @@ def _check_domain(
 def _finish_output(
     report: Report, report_path: Path, plot_path: Path, status: int, console: Console
 ) -> None:
-    """Print the summary and draw the plot (both bounded for big missions).
-
-    Args:
-        report: The report.
-        report_path: Where it is.
-        plot_path: Where the PNG goes.
-        status: Exit status to print.
-        console: The console.
-    """
+    """Print the summary and draw the plot (both bounded for big missions)."""
     from fleet.plot import plot_report
 
     console.print(summary_table(report))
@@ -493,16 +437,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     state: dict[str, object] = {"exit": None, "last": 0.0, "stop_by": None, "dead": []}
 
     def interrupted(why: str) -> None:
-        """Record an interruption before the mission started (nothing was sent).
-
-        Args:
-            why: Signal name.
-        """
+        """Record an interruption before the mission started (nothing was sent)."""
         state["exit"] = EXIT_INTERRUPTED
         for goal in report.goals:
             if goal.outcome == Outcome.PENDING:
                 goal.outcome, goal.message = Outcome.INTERRUPTED, f"{why} before dispatch"
-        report.state = "interrupted"
+        report.state = MissionState.INTERRUPTED
 
     try:
         try:
@@ -624,14 +564,16 @@ def cmd_run(args: argparse.Namespace) -> int:
                 pass  # a second Ctrl-C: stop waiting for the cancels
         if not runner.done:
             for goal in report.goals:  # bounded wait over: close what is still open
-                if goal.outcome.value in ("pending", "active"):
+                if goal.outcome in OPEN:
                     goal.outcome = (
                         Outcome.INTERRUPTED
                         if state["exit"] != EXIT_TIMEOUT
                         else Outcome.MISSION_TIMEOUT
                     )
                     goal.message = "still open when the run stopped"
-            report.state = "interrupted" if state["exit"] != EXIT_TIMEOUT else "timeout"
+            report.state = (
+                MissionState.INTERRUPTED if state["exit"] != EXIT_TIMEOUT else MissionState.TIMEOUT
+            )
         write_report(report, report_path)
         status = EXIT_OK if report.succeeded() else state["exit"] or EXIT_FAILED
         executor.shutdown()
@@ -781,11 +723,7 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
-    """Build the argument parser.
-
-    Returns:
-        The parser.
-    """
+    """Build the argument parser."""
     parser = argparse.ArgumentParser(prog="fleet", description="GP2 fleet mission runner")
     sub = parser.add_subparsers(dest="command", required=True)
     for name in ("run", "runner"):

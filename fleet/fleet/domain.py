@@ -46,9 +46,6 @@ def domain_id() -> int:
 def _lock_path(domain: int) -> Path:
     """Path of a domain's lock file.
 
-    Args:
-        domain: Domain id.
-
     Returns:
         The file (its folder is created).
     """
@@ -90,14 +87,7 @@ class DomainLock:
 
 
 def _read(fd: int) -> dict[str, Any]:
-    """Read a lock file's JSON content.
-
-    Args:
-        fd: Open descriptor.
-
-    Returns:
-        The content, or ``{}``.
-    """
+    """Read a lock file's JSON content (``{}`` when it is empty, unreadable or not JSON)."""
     try:
         os.lseek(fd, 0, os.SEEK_SET)
         return json.loads(os.read(fd, 4096).decode() or "{}")

@@ -144,7 +144,7 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
-class GoalSpec(_Strict):
+class MissionGoal(_Strict):
     """One navigation goal with optional per-goal overrides.
 
     Attributes:
@@ -167,7 +167,7 @@ class GoalSpec(_Strict):
     on_failure: FailurePolicy | None = None
 
 
-class TaskSpec(GoalSpec):
+class TaskSpec(MissionGoal):
     """A pool task: a goal with a unique name that the dispatcher assigns to one robot.
 
     Attributes:
@@ -232,9 +232,6 @@ class Workspace(_Strict):
     def _ordered(self) -> Workspace:
         """Reject empty rectangles.
 
-        Returns:
-            The workspace.
-
         Raises:
             ValueError: When a minimum is not below its maximum.
         """
@@ -282,7 +279,7 @@ class Mission(_Strict):
     defaults: Defaults = Defaults()
     robots: Annotated[list[RobotSpec], Field(min_length=1, max_length=MAX_ROBOTS)]
     goals: (
-        dict[str, Annotated[list[GoalSpec], Field(min_length=1, max_length=MAX_GOALS)]] | None
+        dict[str, Annotated[list[MissionGoal], Field(min_length=1, max_length=MAX_GOALS)]] | None
     ) = None
     tasks: Annotated[list[TaskSpec], Field(min_length=1, max_length=MAX_TASKS)] | None = None
     _notes: list[tuple[str, str]] = PrivateAttr(default_factory=list)
@@ -313,7 +310,7 @@ class Mission(_Strict):
                 return robot
         raise KeyError(name)
 
-    def policy_for(self, robot: str, goal: GoalSpec) -> FailurePolicy:
+    def policy_for(self, robot: str, goal: MissionGoal) -> FailurePolicy:
         """Resolve the failure policy of one goal (goal, then robot, then mission default).
 
         Args:
@@ -325,7 +322,7 @@ class Mission(_Strict):
         """
         return goal.on_failure or self.robot(robot).on_failure or self.defaults.on_failure
 
-    def timeout_for(self, goal: GoalSpec, start: tuple[float, float, float]) -> float:
+    def timeout_for(self, goal: MissionGoal, start: tuple[float, float, float]) -> float:
         """Resolve the time bound of one goal (goal, then mission default, then predicted).
 
         Args:
@@ -373,7 +370,7 @@ def normalize_angle(angle: float) -> float:
     return math.pi if wrapped <= -math.pi else wrapped
 
 
-def predicted_travel_time(start: tuple[float, float, float], goal: GoalSpec) -> float:
+def predicted_travel_time(start: tuple[float, float, float], goal: MissionGoal) -> float:
     """Time the GP2 controller needs for a goal at its speed limits (a lower bound, s).
 
     Distance over :data:`MAX_LINEAR` plus the turns over :data:`MAX_ANGULAR`: towards the goal,
@@ -398,7 +395,7 @@ def predicted_travel_time(start: tuple[float, float, float], goal: GoalSpec) -> 
     return distance / MAX_LINEAR + turn / MAX_ANGULAR
 
 
-def default_timeout(start: tuple[float, float, float], goal: GoalSpec) -> float:
+def default_timeout(start: tuple[float, float, float], goal: MissionGoal) -> float:
     """The time bound of a goal that neither the goal nor the mission defaults give.
 
     ``TIMEOUT_FACTOR * predicted_travel_time + TIMEOUT_MARGIN``; e.g. 50 s for the first 5 m goal
@@ -443,9 +440,6 @@ def _loc_to_path(loc: tuple[Any, ...]) -> str:
     Keys that are not plain words (a dict key with spaces or a newline) are shown quoted in
     brackets, so that a message always stays on one line.
 
-    Args:
-        loc: The location tuple.
-
     Returns:
         A dotted path with list indices in brackets; ``(root)`` for the empty location.
     """
@@ -461,14 +455,7 @@ def _loc_to_path(loc: tuple[Any, ...]) -> str:
 
 
 def _message(error: Any) -> str:
-    """A pydantic error's message, with a hint for numbers that YAML read as text.
-
-    Args:
-        error: One entry of ``ValidationError.errors()``.
-
-    Returns:
-        The message.
-    """
+    """A pydantic error's message, with a hint for numbers that YAML read as text."""
     value = error.get("input")
     if error["type"] != "float_type" or not isinstance(value, str):
         return error["msg"]
@@ -488,9 +475,6 @@ def _message(error: Any) -> str:
 
 def _count_problems(data: dict[str, Any]) -> list[tuple[str, str]]:
     """Refuse oversized lists before pydantic validates (and reports on) every item.
-
-    Args:
-        data: The parsed document (a mapping).
 
     Returns:
         ``(field path, message)`` pairs; empty when the counts are within the limits.
@@ -535,9 +519,6 @@ def _robot_problems(mission: Mission) -> list[tuple[str, str]]:
 def _workspace_problems(mission: Mission) -> list[tuple[str, str]]:
     """Starts, goals and tasks outside the declared workspace.
 
-    Args:
-        mission: A structurally valid mission.
-
     Returns:
         ``(field path, message)`` pairs; empty without a workspace.
     """
@@ -571,9 +552,6 @@ def _workspace_problems(mission: Mission) -> list[tuple[str, str]]:
 
 def _semantic_problems(mission: Mission) -> list[tuple[str, str]]:
     """Cross-field checks pydantic cannot express per field.
-
-    Args:
-        mission: A structurally valid mission.
 
     Returns:
         ``(field path, message)`` pairs; empty when the mission is consistent.
@@ -679,9 +657,6 @@ def _duplicate_keys(root: yaml.Node) -> list[tuple[str, str]]:
 
     PyYAML silently keeps the last of two equal keys (a second ``robot1:`` under ``goals`` drops
     the first goal list). Each node is visited once, so aliases cannot make this walk explode.
-
-    Args:
-        root: The document's root node.
 
     Returns:
         ``(field path, message)`` pairs, one per repeated key.

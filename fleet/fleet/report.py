@@ -19,6 +19,7 @@ from pydantic import BaseModel
 
 from fleet.allocation import Allocation, allocate
 from fleet.mission import FailurePolicy, Mission
+from fleet.states import MissionState
 from sim_drake.robot_model import StartPose
 
 REPORT_VERSION = 1
@@ -62,7 +63,7 @@ def resent_on_resume(outcome: Outcome) -> bool:
     return outcome == Outcome.PENDING or outcome in RESEND_ON_RESUME
 
 
-class GoalRecord(BaseModel):
+class GoalReport(BaseModel):
     """One goal of the plan and what happened to it.
 
     Attributes:
@@ -139,8 +140,7 @@ class Report(BaseModel):
         allocation: How a task pool was allocated, or None for per-robot goal lists.
         created: Wall-clock Unix time of creation.
         updated: Wall-clock Unix time of the last write.
-        state: ``running``, ``succeeded``, ``failed``, ``canceled``, ``timeout`` (the run's
-            ``--timeout``) or ``interrupted`` (Ctrl-C, SIGTERM).
+        state: The run's :class:`fleet.states.MissionState` (``running`` until it ends).
         robots: The robots.
         goals: Every goal of every robot, grouped by robot and in order.
         totals: Per robot name and for ``mission``: goals, finished, succeeded, total_distance,
@@ -154,12 +154,12 @@ class Report(BaseModel):
     allocation: dict[str, object] | None = None
     created: float
     updated: float
-    state: str = "running"
+    state: MissionState = MissionState.RUNNING
     robots: list[RobotRecord]
-    goals: list[GoalRecord]
+    goals: list[GoalReport]
     totals: dict[str, dict[str, float]] = {}
 
-    def robot_goals(self, robot: str) -> list[GoalRecord]:
+    def robot_goals(self, robot: str) -> list[GoalReport]:
         """Return one robot's goals, in order.
 
         Args:
@@ -177,15 +177,8 @@ class Report(BaseModel):
             ``{robot or "mission": {goals, finished, succeeded, total_distance, elapsed_time}}``.
         """
 
-        def total(goals: list[GoalRecord]) -> dict[str, float]:
-            """Totals of some goals.
-
-            Args:
-                goals: The goals.
-
-            Returns:
-                The totals.
-            """
+        def total(goals: list[GoalReport]) -> dict[str, float]:
+            """Totals of some goals."""
             return {
                 "goals": len(goals),
                 "finished": sum(g.outcome not in OPEN for g in goals),
@@ -243,7 +236,7 @@ def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Al
         for name, goals in (mission.goals or {}).items():
             plan[name] = [(g, None) for g in goals]
     d = mission.defaults
-    goals: list[GoalRecord] = []
+    goals: list[GoalReport] = []
     for robot in mission.robots:
         # Default time bounds follow the planned path: start pose, then each goal's pose.
         here = (robot.start.x, robot.start.y, robot.start.yaw)
@@ -251,7 +244,7 @@ def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Al
             timeout = mission.timeout_for(g, here)
             here = (g.x, g.y, g.final_heading)
             goals.append(
-                GoalRecord(
+                GoalReport(
                     robot=robot.name,
                     index=index,
                     task=task,
@@ -353,7 +346,7 @@ def prepare_resume(report: Report, mission_file: str | Path | None = None) -> Re
             goal.message = f"{was} in the previous run; sent again on resume"
             if was != Outcome.ACTIVE.value:
                 goal.goal_id = None  # it was canceled: nothing to adopt on the server
-    report.state = "running"
+    report.state = MissionState.RUNNING
     return report
 
 

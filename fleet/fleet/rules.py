@@ -10,11 +10,26 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 #: Robots one CPU core carries with the sim and the GP2 servers at real time: the benchmark in
 #: fleet/README.md (20 robots on this 2-core machine: RTF 0.97, 18-19 Hz control loops; more
 #: robots starve the sim). ``fleet run`` refuses more than this times the cores (``--max-robots``).
 ROBOTS_PER_CORE = 10
+
+
+class Liveness(StrEnum):
+    """The verdict of :meth:`ServerSilence.check` on a silent action server.
+
+    Attributes:
+        OK: Nothing to do.
+        PROBE: Send a probe (a ``get_result`` request for an unknown goal id).
+        LOST: The server counts as lost; the goal ends with outcome ``lost``.
+    """
+
+    OK = "ok"
+    PROBE = "probe"
+    LOST = "lost"
 
 
 @dataclass
@@ -79,7 +94,7 @@ class ServerSilence:
         """Record an answer to a probe: alive, although ROS time may stand still."""
         self.wall_silent = 0.0
 
-    def check(self, wall_now: float, ros_now: float) -> tuple[str, str]:
+    def check(self, wall_now: float, ros_now: float) -> tuple[Liveness, str]:
         """Advance the wall count and decide.
 
         Args:
@@ -87,7 +102,8 @@ class ServerSilence:
             ros_now: ROS time (0 when not known yet).
 
         Returns:
-            ``("ok", "")``, ``("probe", "")`` when a probe is due, or ``("lost", why)``.
+            ``(Liveness.OK, "")``, ``(Liveness.PROBE, "")`` when a probe is due, or
+            ``(Liveness.LOST, why)``.
         """
         if self.last_check is not None:
             self.wall_silent += min(max(wall_now - self.last_check, 0.0), self.max_step)
@@ -96,19 +112,19 @@ class ServerSilence:
             self.ros_last = ros_now  # ROS time became known: count from here
         ros_silent = 0.0 if self.ros_last is None else ros_now - self.ros_last
         if self.wall_silent >= self.threshold and ros_silent >= self.threshold:
-            return "lost", (
+            return Liveness.LOST, (
                 f"no feedback for {ros_silent:.1f} s of ROS time and no sign of life for "
                 f"{self.wall_silent:.1f} s of wall time"
             )
         if self.wall_silent >= self.stalled_bound:
-            return "lost", (
+            return Liveness.LOST, (
                 f"no answer for {self.wall_silent:.0f} s of wall time while ROS time (/clock) "
                 "stood still"
             )
         if self.wall_silent >= self.probe_after and wall_now - self.last_probe >= self.probe_period:
             self.last_probe = wall_now
-            return "probe", ""
-        return "ok", ""
+            return Liveness.PROBE, ""
+        return Liveness.OK, ""
 
 
 def robot_limit(cpu_count: int | None = None) -> int:
@@ -235,12 +251,7 @@ def domain_conflicts(
     waiting: list[str] = []
 
     def sort(node: GraphNode, what: str) -> None:
-        """File a conflicting entity as live or silent.
-
-        Args:
-            node: The entity.
-            what: Its description for the message.
-        """
+        """File a conflicting entity as live or silent."""
         (conflicts if node.answered else waiting).append(f"{what} {node.name}")
 
     for node in view.runners:

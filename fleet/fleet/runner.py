@@ -36,8 +36,11 @@ from std_srvs.srv import Trigger
 from unique_identifier_msgs.msg import UUID
 
 from fleet.mission import FailurePolicy
-from fleet.report import OPEN, GoalRecord, Outcome, Report, write_report
-from fleet.rules import ServerSilence
+from fleet.report import OPEN, GoalReport, Outcome, Report, write_report
+from fleet.rules import Liveness, ServerSilence
+from fleet.states import MissionState, RobotEnd, RobotState
+from fleet.view import RobotView
+from group_gp2.controller import yaw_from_quaternion
 from group_gp2_interfaces.action import NavigateToGoal
 
 #: Seconds a server must have been discoverable before the first goal request: a request sent the
@@ -58,37 +61,10 @@ _FAILURES = (
 )
 #: Report / robot end state for each outcome that stops a whole robot (operator or run end).
 _STOP_STATES = {
-    Outcome.OPERATOR_CANCELED: "canceled",
-    Outcome.MISSION_TIMEOUT: "timeout",
-    Outcome.INTERRUPTED: "interrupted",
+    Outcome.OPERATOR_CANCELED: RobotEnd.CANCELED,
+    Outcome.MISSION_TIMEOUT: RobotEnd.TIMEOUT,
+    Outcome.INTERRUPTED: RobotEnd.INTERRUPTED,
 }
-
-
-@dataclass
-class RobotView:
-    """What the terminal view and the status topic show for one robot.
-
-    Attributes:
-        name: Robot name.
-        namespace: Its namespace.
-        state: Human-readable state.
-        goal: 1-based number of the current (or last) goal.
-        goals: Number of goals.
-        distance_remaining: Last feedback's distance remaining (m), NaN before any.
-        pose: Last feedback pose ``(x, y, yaw)`` or None.
-        succeeded: Goals succeeded so far.
-        failed: Goals ended in a failure outcome so far.
-    """
-
-    name: str
-    namespace: str
-    state: str
-    goal: int
-    goals: int
-    distance_remaining: float
-    pose: tuple[float, float, float] | None
-    succeeded: int
-    failed: int
 
 
 @dataclass
@@ -100,7 +76,7 @@ class _Robot:
         namespace: Namespace.
         client: The action client on ``<namespace>/navigate_to_goal``.
         goals: This robot's goal records (shared with the report).
-        state: Phase: idle, waiting, configuring, sending, active, canceling, done.
+        state: Phase of the dispatch (:class:`fleet.states.RobotState`).
         current: The goal being worked on.
         token: Incremented per send; stale callbacks carry an old token and are ignored.
         handle: The accepted goal's handle.
@@ -115,7 +91,7 @@ class _Robot:
         original: The server's tolerances before the first per-goal override.
         applied: Tolerances this runner set on the server.
         pending_params: Tolerances of the SetParameters call in flight.
-        final: Robot-level end state (done, aborted, canceled).
+        final: How the robot's work ended, once it is done (:class:`fleet.states.RobotEnd`).
         stop: Set by an operator cancel or a mission abort: the outcome and reason given to every
             remaining goal once the current one ends, whatever its outcome.
         params_inflight: A SetParameters call is pending.
@@ -136,9 +112,9 @@ class _Robot:
     name: str
     namespace: str
     client: ActionClient
-    goals: list[GoalRecord]
-    state: str = "idle"
-    current: GoalRecord | None = None
+    goals: list[GoalReport]
+    state: RobotState = RobotState.IDLE
+    current: GoalReport | None = None
     token: int = 0
     handle: ClientGoalHandle | None = None
     deadline: float = 0.0
@@ -152,7 +128,7 @@ class _Robot:
     original: dict[str, float] = field(default_factory=dict)
     applied: dict[str, float] = field(default_factory=dict)
     pending_params: dict[str, float] = field(default_factory=dict)
-    final: str = ""
+    final: RobotEnd | None = None
     stop: tuple[Outcome, str] | None = None
     params_inflight: bool = False
     pose: tuple[float, float, float] | None = None
@@ -247,19 +223,11 @@ class MissionRunner(Node):
 
     # ------------------------------------------------------------------ helpers
     def _now(self) -> float:
-        """Steady (monotonic) seconds.
-
-        Returns:
-            Monotonic time in seconds.
-        """
+        """Steady (monotonic) seconds."""
         return self._steady.now().nanoseconds * 1e-9
 
     def _ros_now(self) -> float:
-        """ROS time (sim time under ``use_sim_time``) in seconds.
-
-        Returns:
-            Node clock time in seconds.
-        """
+        """ROS time (sim time under ``use_sim_time``) in seconds."""
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _save(self) -> None:
@@ -291,20 +259,16 @@ class MissionRunner(Node):
         self._check_done()
 
     def _next(self, robot: _Robot) -> None:
-        """Move a robot to its next pending goal, or finish it.
-
-        Args:
-            robot: The robot.
-        """
+        """Move a robot to its next pending goal, or finish it."""
         robot.current, robot.handle, robot.pending_outcome = None, None, None
         robot.request_tries = 0
         nxt = next((g for g in robot.goals if g.outcome == Outcome.PENDING), None)
         if nxt is None:
-            robot.state = "done"
-            robot.final = robot.final or "done"
+            robot.state = RobotState.DONE
+            robot.final = robot.final or RobotEnd.DONE
             return
         robot.current = nxt
-        robot.state = "waiting"
+        robot.state = RobotState.WAITING
         robot.deadline = self._now() + self.server_timeout
 
     def _tick(self) -> None:
@@ -319,7 +283,7 @@ class MissionRunner(Node):
             goal = robot.current
             if goal is None:
                 continue
-            if robot.state == "waiting":
+            if robot.state == RobotState.WAITING:
                 if now < robot.hold_until:
                     continue
                 if robot.client.server_is_ready():
@@ -339,26 +303,26 @@ class MissionRunner(Node):
                         f"'{robot.namespace}/navigate_to_goal' within "
                         f"{self.server_timeout:.0f} s",
                     )
-            elif robot.state == "configuring":
+            elif robot.state == RobotState.CONFIGURING:
                 if now > robot.deadline:
                     msg = "could not set the goal's tolerances (no parameter service)"
                     self._finish(robot, Outcome.REJECTED, msg=msg)
                 else:
                     self._configure(robot)
-            elif robot.state in ("sending", "active", "adopting"):
+            elif robot.state in (RobotState.SENDING, RobotState.ACTIVE, RobotState.ADOPTING):
                 ready = robot.client.server_is_ready()
                 robot.not_ready_since = None if ready else (robot.not_ready_since or now)
                 gone = (
                     robot.not_ready_since is not None
                     and now - robot.not_ready_since > self.lost_grace
                 )
-                verdict, why_silent = ("ok", "")
-                if robot.state in ("active", "adopting"):
+                verdict, why_silent = (Liveness.OK, "")
+                if robot.state in (RobotState.ACTIVE, RobotState.ADOPTING):
                     verdict, why_silent = robot.silence.check(now, self._ros_now())
-                    if verdict == "probe":
+                    if verdict == Liveness.PROBE:
                         self._probe(robot)
-                silent = verdict == "lost"
-                if robot.state == "sending" and now > robot.request_deadline and not gone:
+                silent = verdict == Liveness.LOST
+                if robot.state == RobotState.SENDING and now > robot.request_deadline and not gone:
                     if robot.request_tries <= REQUEST_RETRIES:
                         self._retry_request(robot)
                     else:
@@ -371,13 +335,16 @@ class MissionRunner(Node):
                     if gone:
                         why = f"undiscoverable for {self.lost_grace:g} s"
                     self._lose(robot, f"action server vanished mid-goal ({why})")
-                elif robot.state in ("active", "adopting") and robot.ros_deadline is not None:
+                elif (
+                    robot.state in (RobotState.ACTIVE, RobotState.ADOPTING)
+                    and robot.ros_deadline is not None
+                ):
                     ros_now = self._ros_now()
                     if robot.ros_deadline < 0.0 and ros_now > 0.0:  # first clock since the send
                         robot.ros_deadline = ros_now - robot.ros_deadline
                     elif robot.ros_deadline >= 0.0 and ros_now > robot.ros_deadline:
                         self._request_cancel(robot, Outcome.TIMEOUT)
-            elif robot.state == "canceling" and now > robot.cancel_deadline:
+            elif robot.state == RobotState.CANCELING and now > robot.cancel_deadline:
                 self._lose(robot, "no result after cancel", outcome=robot.pending_outcome)
 
     def servers_exited(self, namespaces: list[str], why: str) -> None:
@@ -394,21 +361,17 @@ class MissionRunner(Node):
         wanted = {ns.rstrip("/") for ns in namespaces}
         for robot in self.robots.values():
             if robot.namespace.rstrip("/") in wanted and robot.state in (
-                "sending",
-                "active",
-                "adopting",
-                "canceling",
-                "configuring",
+                RobotState.SENDING,
+                RobotState.ACTIVE,
+                RobotState.ADOPTING,
+                RobotState.CANCELING,
+                RobotState.CONFIGURING,
             ):
-                outcome = robot.pending_outcome if robot.state == "canceling" else None
+                outcome = robot.pending_outcome if robot.state == RobotState.CANCELING else None
                 self._lose(robot, f"action server vanished mid-goal ({why})", outcome=outcome)
 
     def _watch_clock(self, now: float) -> None:
-        """Warn once per stall when ROS time stops advancing while goals run (sim paused or gone).
-
-        Args:
-            now: Steady time.
-        """
+        """Warn once per stall when ROS time stops while goals run (sim paused or gone)."""
         if not self.get_parameter("use_sim_time").value:
             return
         ros_now = self._ros_now()
@@ -421,7 +384,7 @@ class MissionRunner(Node):
             return
         if self._clock_warned or now - self._clock_seen[1] < 2.0:
             return
-        if any(r.state in ("active", "adopting") for r in self.robots.values()):
+        if any(r.state in (RobotState.ACTIVE, RobotState.ADOPTING) for r in self.robots.values()):
             self._clock_warned = True
             self.get_logger().warn(
                 "/clock has not advanced for 2 s: the sim is paused, starved or gone; goals hold "
@@ -450,11 +413,7 @@ class MissionRunner(Node):
         robot.probe = future
 
         def answered(fut: Future) -> None:
-            """Count the answer as a sign of life of the current goal's server.
-
-            Args:
-                fut: The probe future.
-            """
+            """Count the answer as a sign of life of the current goal's server."""
             if token == robot.token and fut.exception() is None:
                 robot.silence.answered()
 
@@ -479,7 +438,7 @@ class MissionRunner(Node):
             if not robot.result_client.service_is_ready():
                 return
             robot.resync = False
-            robot.state = "adopting"
+            robot.state = RobotState.ADOPTING
             robot.token += 1
             robot.not_ready_since = None
             robot.silence.reset(self._now(), self._ros_now())
@@ -502,22 +461,18 @@ class MissionRunner(Node):
         if not robot.resync_client.service_is_ready():
             return
         robot.resync = False
-        robot.state = "resyncing"
+        robot.state = RobotState.RESYNCING
 
         def done(future: Future) -> None:
-            """Continue once the server answered the cancel-all request.
-
-            Args:
-                future: The CancelGoal future.
-            """
-            if robot.state != "resyncing":
+            """Continue once the server answered the cancel-all request."""
+            if robot.state != RobotState.RESYNCING:
                 return
             canceled = len(future.result().goals_canceling) if future.exception() is None else 0
             if canceled:
                 self.get_logger().warn(
                     f"[{robot.name}] canceled {canceled} goal(s) left running by a previous runner"
                 )
-            robot.state = "waiting"
+            robot.state = RobotState.WAITING
             robot.hold_until = self._now() + (1.0 if canceled else 0.0)
             robot.deadline = self._now() + self.server_timeout
 
@@ -568,8 +523,8 @@ class MissionRunner(Node):
             service: Service name below the server node.
             request: The request.
         """
-        if robot.state != "configuring":
-            robot.state = "configuring"
+        if robot.state != RobotState.CONFIGURING:
+            robot.state = RobotState.CONFIGURING
             robot.deadline = self._now() + self.server_timeout
         client = robot.param_clients.get(service)
         if client is None:
@@ -591,7 +546,7 @@ class MissionRunner(Node):
             service: ``get_parameters`` or ``set_parameters``.
             future: The service future.
         """
-        if token != robot.token or robot.state != "configuring":
+        if token != robot.token or robot.state != RobotState.CONFIGURING:
             return
         robot.params_inflight = False
         if future.exception() is not None:
@@ -618,18 +573,14 @@ class MissionRunner(Node):
         self._send(robot)
 
     def _send(self, robot: _Robot) -> None:
-        """Send the robot's current goal.
-
-        Args:
-            robot: The robot.
-        """
+        """Send the robot's current goal."""
         goal = robot.current
         assert goal is not None
         msg = NavigateToGoal.Goal()
         msg.goal_position.x, msg.goal_position.y = goal.x, goal.y
         msg.final_heading = goal.final_heading
         robot.token += 1
-        robot.state = "sending"
+        robot.state = RobotState.SENDING
         robot.deadline = self._now() + self.server_timeout
         robot.not_ready_since = None
         robot.feedback = None
@@ -658,9 +609,6 @@ class MissionRunner(Node):
         """Resend an unanswered goal request, one second later and with a new id.
 
         The old id is canceled first, in case only the answer was lost and the goal runs.
-
-        Args:
-            robot: The robot.
         """
         self.get_logger().warn(
             f"[{robot.name}] no answer to goal request {robot.request_tries}: sending it again"
@@ -669,20 +617,14 @@ class MissionRunner(Node):
         robot.token += 1  # a late answer to the old request is ignored
         now = self._now()
         robot.state, robot.hold_until, robot.deadline = (
-            "waiting",
+            RobotState.WAITING,
             now + 1.0,
             now + self.server_timeout,
         )
 
     def _on_goal_response(self, robot: _Robot, token: int, future: Future) -> None:
-        """Handle acceptance or rejection of a sent goal.
-
-        Args:
-            robot: The robot.
-            token: The send token.
-            future: The send_goal future.
-        """
-        if token != robot.token or robot.state not in ("sending", "canceling"):
+        """Handle acceptance or rejection of a sent goal."""
+        if token != robot.token or robot.state not in (RobotState.SENDING, RobotState.CANCELING):
             return
         if future.exception() is not None:
             self._finish(robot, Outcome.LOST, msg=f"goal request failed: {future.exception()}")
@@ -696,20 +638,14 @@ class MissionRunner(Node):
         robot.last_alive = self._now()
         robot.silence.reset(robot.last_alive, self._ros_now())
         handle.get_result_async().add_done_callback(partial(self._on_result, robot, token))
-        if robot.state == "canceling":  # a cancel arrived while the request was in flight
+        if robot.state == RobotState.CANCELING:  # a cancel arrived while the request was in flight
             handle.cancel_goal_async()
         else:
-            robot.state = "active"
+            robot.state = RobotState.ACTIVE
         self._save()  # the goal id lets a resumed runner adopt this goal
 
     def _on_feedback(self, robot: _Robot, token: int, msg: Any) -> None:
-        """Record feedback (liveness, distance remaining, sampled path).
-
-        Args:
-            robot: The robot.
-            token: The send token.
-            msg: The feedback message wrapper.
-        """
+        """Record feedback (liveness, distance remaining, sampled path)."""
         if token != robot.token:
             return
         robot.feedback = msg.feedback
@@ -717,7 +653,10 @@ class MissionRunner(Node):
         robot.silence.feedback(self._ros_now())
         p = msg.feedback.current_pose
         q = p.orientation
-        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        try:
+            yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
+        except ValueError:  # a zero quaternion (scipy cannot normalise it): heading 0, as before
+            yaw = 0.0
         robot.pose = (p.position.x, p.position.y, yaw)
         t, x, y = time.time(), p.position.x, p.position.y
         last = robot.last_sample
@@ -726,39 +665,27 @@ class MissionRunner(Node):
             next(r for r in self.report.robots if r.name == robot.name).path.append((t, x, y))
 
     def _on_result(self, robot: _Robot, token: int, future: Future) -> None:
-        """Turn the action result into the goal's outcome.
-
-        Args:
-            robot: The robot.
-            token: The send token.
-            future: The get_result future.
-        """
+        """Turn the action result into the goal's outcome."""
         if token != robot.token or robot.state not in (
-            "active",
-            "canceling",
-            "sending",
-            "adopting",
+            RobotState.ACTIVE,
+            RobotState.CANCELING,
+            RobotState.SENDING,
+            RobotState.ADOPTING,
         ):
             return
         if future.exception() is not None:
             self._finish(robot, Outcome.LOST, msg=f"result request failed: {future.exception()}")
             return
         response = future.result()
-        if robot.state == "adopting" and response.status == GoalStatus.STATUS_UNKNOWN:
+        if robot.state == RobotState.ADOPTING and response.status == GoalStatus.STATUS_UNKNOWN:
             # The server does not know the goal (it restarted): send it again.
             self.get_logger().warn(f"[{robot.name}] interrupted goal unknown to the server: resend")
-            robot.state, robot.deadline = "waiting", self._now() + self.server_timeout
+            robot.state, robot.deadline = RobotState.WAITING, self._now() + self.server_timeout
             return
         self._handle_result(robot, response.status, response.result)
 
     def _handle_result(self, robot: _Robot, status: int, result: Any) -> None:
-        """Map a terminal goal status and result to the goal's outcome and finish it.
-
-        Args:
-            robot: The robot.
-            status: ``action_msgs/GoalStatus`` value.
-            result: The NavigateToGoal result.
-        """
+        """Map a terminal goal status and result to the goal's outcome and finish it."""
         if status == GoalStatus.STATUS_SUCCEEDED and result.success:
             outcome, msg = Outcome.SUCCEEDED, "goal reached"
         elif status == GoalStatus.STATUS_CANCELED:
@@ -778,13 +705,7 @@ class MissionRunner(Node):
 
     # ------------------------------------------------------------------ endings
     def _lose(self, robot: _Robot, msg: str, outcome: Outcome | None = None) -> None:
-        """Give up on a goal whose server vanished (best-effort cancel, late results ignored).
-
-        Args:
-            robot: The robot.
-            msg: Why.
-            outcome: Outcome to record (default ``lost``).
-        """
+        """Give up on a goal whose server vanished (best-effort cancel, late results ignored)."""
         if robot.handle is not None:
             robot.handle.cancel_goal_async()
         robot.token += 1  # late callbacks of this goal are now stale
@@ -805,29 +726,28 @@ class MissionRunner(Node):
         """
         if stop is not None and robot.stop is None:
             robot.stop = stop
-        if robot.current is None or robot.state == "canceling":
+        if robot.current is None or robot.state == RobotState.CANCELING:
             return
         robot.pending_outcome = outcome
         robot.cancel_deadline = self._now() + 5.0
-        if robot.state in ("waiting", "configuring", "resyncing"):  # nothing sent yet
+        if robot.state in (
+            RobotState.WAITING,
+            RobotState.CONFIGURING,
+            RobotState.RESYNCING,
+        ):  # nothing sent yet
             robot.token += 1
             why = robot.stop[1] if robot.stop is not None and robot.stop[0] == outcome else ""
             self._finish(robot, outcome, msg=f"{why or 'canceled'} (before it was sent)")
             return
         if robot.handle is not None:
             robot.handle.cancel_goal_async()
-        elif robot.state == "adopting":
+        elif robot.state == RobotState.ADOPTING:
             self._cancel_by_id(robot, robot.current.goal_id)
-        robot.state = "canceling"
+        robot.state = RobotState.CANCELING
         self.get_logger().warn(f"[{robot.name}] canceling goal ({outcome.value})")
 
     def _cancel_by_id(self, robot: _Robot, goal_id: str) -> None:
-        """Cancel a goal we hold no handle for (adopted, or unanswered) by its id.
-
-        Args:
-            robot: The robot.
-            goal_id: Goal id in hex.
-        """
+        """Cancel a goal we hold no handle for (adopted, or unanswered) by its id."""
         if robot.resync_client is None:
             robot.resync_client = self.create_client(
                 CancelGoal, f"{robot.namespace}/navigate_to_goal/_action/cancel_goal"
@@ -881,19 +801,13 @@ class MissionRunner(Node):
                 self.get_logger().warn(f"[{robot.name}] policy continue: next goal")
         if robot.stop is not None:
             self._close_remaining(robot, *robot.stop)
-            robot.final = _STOP_STATES.get(robot.stop[0], "aborted")
+            robot.final = _STOP_STATES.get(robot.stop[0], RobotEnd.ABORTED)
         self._next(robot)
         self._save()
         self._check_done()
 
     def _close_remaining(self, robot: _Robot, outcome: Outcome, msg: str) -> None:
-        """Mark every still-pending goal of a robot with a terminal outcome.
-
-        Args:
-            robot: The robot.
-            outcome: Terminal outcome.
-            msg: Reason.
-        """
+        """Mark every still-pending goal of a robot with a terminal outcome."""
         for goal in robot.goals:
             if goal.outcome == Outcome.PENDING:
                 goal.outcome, goal.message = outcome, msg
@@ -935,7 +849,7 @@ class MissionRunner(Node):
         if not self._started and any(g.outcome == Outcome.PENDING for g in robot.goals):
             robot.stop = (outcome, f"{reason} (before dispatch)")
             self._close_remaining(robot, *robot.stop)
-            robot.final = _STOP_STATES.get(outcome, "canceled")
+            robot.final = _STOP_STATES.get(outcome, RobotEnd.CANCELED)
             self._save()
             self._check_done()
             return f"{name}: canceled before dispatch"
@@ -963,16 +877,7 @@ class MissionRunner(Node):
     def _on_cancel_srv(
         self, name: str, _req: Trigger.Request, res: Trigger.Response
     ) -> Trigger.Response:
-        """Service ``~/cancel/<robot>``.
-
-        Args:
-            name: Robot name (bound at creation).
-            _req: Empty request.
-            res: Response to fill.
-
-        Returns:
-            The response.
-        """
+        """Service ``~/cancel/<robot>``."""
         robot = self.robots[name]
         res.success = robot.current is not None or (
             not self._started and any(g.outcome == Outcome.PENDING for g in robot.goals)
@@ -981,15 +886,7 @@ class MissionRunner(Node):
         return res
 
     def _on_cancel_all_srv(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-        """Service ``~/cancel_all``.
-
-        Args:
-            _req: Empty request.
-            res: Response to fill.
-
-        Returns:
-            The response.
-        """
+        """Service ``~/cancel_all``."""
         res.success = not self.done
         res.message = self.cancel_all()
         return res
@@ -1002,13 +899,13 @@ class MissionRunner(Node):
             return
         self.done = True
         outcomes = {g.outcome for g in self.report.goals}
-        stops = [s for o, s in _STOP_STATES.items() if o in outcomes]
+        stops = [MissionState(s) for o, s in _STOP_STATES.items() if o in outcomes]
         if outcomes == {Outcome.SUCCEEDED}:
-            self.report.state = "succeeded"
+            self.report.state = MissionState.SUCCEEDED
         elif stops:
             self.report.state = stops[-1]  # interrupted over timeout over canceled
         else:
-            self.report.state = "failed"
+            self.report.state = MissionState.FAILED
         self._save()
         self._publish_status()
         self.get_logger().info(f"Mission {self.report.mission} finished: {self.report.state}")
@@ -1026,7 +923,7 @@ class MissionRunner(Node):
             goal = robot.current
             index = goal.index + 1 if goal else sum(g.outcome not in OPEN for g in robot.goals)
             fb = robot.feedback
-            state = robot.state if robot.state != "done" else robot.final
+            state = robot.state if robot.state != RobotState.DONE else robot.final
             if not self._started and self._start_requested:
                 state = "waiting for /clock"
             views.append(
@@ -1057,9 +954,9 @@ class MissionRunner(Node):
             status.message = view.state
             status.level = (
                 DiagnosticStatus.ERROR
-                if view.failed or view.state == "aborted"
+                if view.failed or view.state == RobotEnd.ABORTED
                 else DiagnosticStatus.WARN
-                if view.state in ("canceled", "canceling", "waiting")
+                if view.state in (RobotEnd.CANCELED, RobotState.CANCELING, RobotState.WAITING)
                 else DiagnosticStatus.OK
             )
             values: dict[str, object] = {
@@ -1080,7 +977,9 @@ class MissionRunner(Node):
             name="fleet/mission", hardware_id="fleet", message=self.report.state
         )
         mission.level = (
-            DiagnosticStatus.ERROR if self.report.state == "failed" else DiagnosticStatus.OK
+            DiagnosticStatus.ERROR
+            if self.report.state == MissionState.FAILED
+            else DiagnosticStatus.OK
         )
         total = len(self.report.goals)
         done = sum(g.outcome not in OPEN for g in self.report.goals)

@@ -17,16 +17,11 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
+from sim_drake.robot_model import normalize_namespace
+
 
 def _parse_value(text: str) -> bool | int | float | str:
-    """Parse a ``--param`` value as bool, int, float or string.
-
-    Args:
-        text: The value text.
-
-    Returns:
-        The typed value.
-    """
+    """Parse a ``--param`` value as bool, int, float or string."""
     if text.lower() in ("true", "false"):
         return text.lower() == "true"
     for kind in (int, float):
@@ -63,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for ns in args.namespaces:
             node = NavigateToGoalServer(
-                namespace=ns.strip("/") and "/" + ns.strip("/"), parameter_overrides=overrides
+                namespace=normalize_namespace(ns), parameter_overrides=overrides
             )
             nodes.append(node)
             executor.add_node(node)

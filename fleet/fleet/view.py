@@ -4,32 +4,49 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Protocol
+from dataclasses import dataclass
 
 from rich.table import Table
 
 from fleet.allocation import Allocation
 from fleet.report import Outcome, Report
+from fleet.states import RobotEnd, RobotState
 
-_STYLE = {
-    "active": "green",
-    "done": "bold green",
-    "succeeded": "green",
-    "canceling": "yellow",
-    "canceled": "yellow",
-    "operator_canceled": "yellow",
-    "waiting": "cyan",
-    "aborted": "red",
-    "skipped": "dim",
-    "pending": "dim",
-    "interrupted": "yellow",
-    "mission_timeout": "yellow",
-    "timeout": "red",
+#: Rich style of a robot state or goal outcome (members of different enums with the same text,
+#: e.g. ``RobotState.ACTIVE`` and ``Outcome.ACTIVE``, share one entry).
+_STYLE: dict[str, str] = {
+    RobotState.ACTIVE: "green",
+    RobotEnd.DONE: "bold green",
+    Outcome.SUCCEEDED: "green",
+    RobotState.CANCELING: "yellow",
+    RobotEnd.CANCELED: "yellow",
+    Outcome.OPERATOR_CANCELED: "yellow",
+    RobotState.WAITING: "cyan",
+    RobotEnd.ABORTED: "red",
+    Outcome.SKIPPED: "dim",
+    Outcome.PENDING: "dim",
+    RobotEnd.INTERRUPTED: "yellow",
+    Outcome.MISSION_TIMEOUT: "yellow",
+    RobotEnd.TIMEOUT: "red",
 }
 
 
-class RobotViewLike(Protocol):
-    """What :func:`live_table` needs from a robot's view (see ``fleet.runner.RobotView``)."""
+@dataclass
+class RobotView:
+    """What the terminal view and the status topic show for one robot.
+
+    Attributes:
+        name: Robot name.
+        namespace: Its namespace.
+        state: What the robot does: its :class:`fleet.states.RobotState`, its
+            :class:`fleet.states.RobotEnd` once done, or ``waiting for /clock``.
+        goal: 1-based number of the current (or last) goal.
+        goals: Number of goals.
+        distance_remaining: Last feedback's distance remaining (m), NaN before any.
+        pose: Last feedback pose ``(x, y, yaw)`` or None.
+        succeeded: Goals succeeded so far.
+        failed: Goals ended in a failure outcome so far.
+    """
 
     name: str
     namespace: str
@@ -37,6 +54,7 @@ class RobotViewLike(Protocol):
     goal: int
     goals: int
     distance_remaining: float
+    pose: tuple[float, float, float] | None
     succeeded: int
     failed: int
 
@@ -64,7 +82,7 @@ def allocation_table(report: Report, allocation: Allocation) -> Table:
     return table
 
 
-def live_table(views: Sequence[RobotViewLike], title: str) -> Table:
+def live_table(views: Sequence[RobotView], title: str) -> Table:
     """The live per-robot view: goal i/n, distance remaining, state.
 
     Args:

@@ -21,8 +21,8 @@ from fleet.mission import (
     TIMEOUT_FACTOR,
     TIMEOUT_MARGIN,
     FailurePolicy,
-    GoalSpec,
     MissionError,
+    MissionGoal,
     default_timeout,
     json_schema,
     load_mission,
@@ -447,21 +447,13 @@ def test_table_is_large_enough() -> None:
 
 
 def test_missing_file_names_the_file(tmp_path: Path) -> None:
-    """A file that does not exist is an error naming it.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """A file that does not exist is an error naming it."""
     with pytest.raises(MissionError, match=r"nope\.yaml: \(file\): cannot read"):
         load_mission(tmp_path / "nope.yaml")
 
 
 def test_all_problems_reported_at_once(tmp_path: Path) -> None:
-    """Several independent problems are all listed, one line each.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Several independent problems are all listed, one line each."""
     doc = _mutate({"goals": {"r1": [{"x": "a", "y": math.nan}], "r2": [{"x": 1.0}]}})
     path = tmp_path / "many.yaml"
     path.write_text(yaml.safe_dump(doc), encoding="utf-8")
@@ -486,11 +478,7 @@ def test_shipped_missions_are_valid() -> None:
 
 
 def test_policy_resolution_and_namespace_normalisation(tmp_path: Path) -> None:
-    """Goal policy overrides robot policy overrides the default; namespaces get one leading slash.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Goal policy beats robot policy beats the default; namespaces get one leading slash."""
     doc = _mutate({"defaults": {"on_failure": "abort_mission"}})
     doc["robots"][0]["namespace"] = "r1/"
     doc["robots"][1]["on_failure"] = "continue"
@@ -512,11 +500,7 @@ def test_json_schema_export_is_current() -> None:
 
 
 def test_every_problem_of_a_file_is_listed(tmp_path: Path) -> None:
-    """Independent problems anywhere in the document each get their own line.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Independent problems anywhere in the document each get their own line."""
     text = (
         "name: ../out\n"
         "robots:\n"
@@ -537,11 +521,7 @@ def test_every_problem_of_a_file_is_listed(tmp_path: Path) -> None:
 
 
 def test_every_duplicate_key_is_listed(tmp_path: Path) -> None:
-    """Duplicate keys at several levels are all reported, in file order, with both lines.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Duplicate keys at several levels are all reported, in file order, with both lines."""
     text = (
         "name: d\n"
         "name: e\n"
@@ -562,11 +542,7 @@ def test_every_duplicate_key_is_listed(tmp_path: Path) -> None:
 
 
 def test_merge_keys_and_aliases_are_not_duplicates(tmp_path: Path) -> None:
-    """A YAML merge key may be overridden, and an alias used twice is not a duplicate.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """A YAML merge key may be overridden, and an alias used twice is not a duplicate."""
     text = (
         "robots:\n"
         "  - {name: r1, namespace: /r1}\n"
@@ -588,9 +564,6 @@ def test_size_limit_is_checked_before_parsing(tmp_path: Path) -> None:
 
     The oversized file is not UTF-8 and not YAML, so any attempt to decode or parse it would give
     another error than "too large". A valid file padded to exactly the limit still loads.
-
-    Args:
-        tmp_path: Per-test folder.
     """
     big = tmp_path / "big.yaml"
     big.write_bytes(b"robots: [\xff" + b" " * (MAX_FILE_BYTES - 9))
@@ -615,11 +588,7 @@ def test_size_limit_holds_for_files_without_a_size() -> None:
 
 
 def test_a_directory_is_a_one_line_error(tmp_path: Path) -> None:
-    """A folder given as the mission file is reported, not raised.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """A folder given as the mission file is reported, not raised."""
     with pytest.raises(MissionError, match=r": \(file\): cannot read: Is a directory"):
         load_mission(tmp_path)
 
@@ -663,10 +632,6 @@ def test_names_that_validate_can_be_created_in_rclpy(ros_context: object, tmp_pa
     The server node in the namespace (with its parameter services and action server), the
     runner's action client and its cancel service: exactly what a run creates. One character
     more and the mission is rejected, and rclpy indeed refuses the server node.
-
-    Args:
-        ros_context: An initialised rclpy context on the test's domain.
-        tmp_path: Per-test folder.
     """
     import rclpy
     from rclpy.action import ActionClient, ActionServer
@@ -765,7 +730,7 @@ def test_default_timeout_follows_the_predicted_travel(
         goal: Goal pose.
         predicted: Expected predicted travel time (s).
     """
-    spec = GoalSpec(x=goal[0], y=goal[1], final_heading=goal[2])
+    spec = MissionGoal(x=goal[0], y=goal[1], final_heading=goal[2])
     assert predicted_travel_time(start, spec) == pytest.approx(predicted, abs=1e-6)
     bound = default_timeout(start, spec)
     assert bound == pytest.approx(TIMEOUT_FACTOR * predicted + TIMEOUT_MARGIN, abs=1e-6)
@@ -825,16 +790,12 @@ def test_default_timeout_leaves_room_for_the_real_controller(
         predicted: Predicted travel time (s).
     """
     took = _controller_time(start, goal)
-    bound = default_timeout(start, GoalSpec(x=goal[0], y=goal[1], final_heading=goal[2]))
+    bound = default_timeout(start, MissionGoal(x=goal[0], y=goal[1], final_heading=goal[2]))
     assert predicted <= took <= bound / 2, (predicted, took, bound)
 
 
 def test_plan_gives_every_goal_a_finite_timeout(tmp_path: Path) -> None:
-    """Goal timeout, else mission default, else derived along the planned path (also for pools).
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Goal timeout, else mission default, else derived along the planned path (also for pools)."""
     doc = {
         "name": "bounds",
         "robots": [{"name": "r1", "start": {"x": 0.0, "y": 0.0, "yaw": 0.0}}],

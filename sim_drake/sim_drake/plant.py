@@ -181,9 +181,6 @@ class ReducedRosbotPlant(LeafSystem):
     def _state(self, context: Context) -> np.ndarray:
         """Read the state as an (N, 5) array.
 
-        Args:
-            context: The system's context.
-
         Returns:
             The state, one row per robot.
         """
@@ -201,21 +198,11 @@ class ReducedRosbotPlant(LeafSystem):
         discrete_state.set_value(new.ravel())
 
     def _calc_pose(self, context: Context, output: BasicVector) -> None:
-        """Output the ground-truth poses.
-
-        Args:
-            context: The system's context.
-            output: The output vector to fill.
-        """
+        """Output the ground-truth poses."""
         output.SetFromVector(self._state(context)[:, 0:3].ravel())
 
     def _calc_velocity(self, context: Context, output: BasicVector) -> None:
-        """Output the ground-truth body velocities.
-
-        Args:
-            context: The system's context.
-            output: The output vector to fill.
-        """
+        """Output the ground-truth body velocities."""
         wheels = self._state(context)[:, 3:5]
         body = body_velocity(
             wheels, self._params.effective_radius, self._params.effective_separation
@@ -223,10 +210,5 @@ class ReducedRosbotPlant(LeafSystem):
         output.SetFromVector(body.ravel())
 
     def _calc_wheels(self, context: Context, output: BasicVector) -> None:
-        """Output the wheel speeds the encoders measure.
-
-        Args:
-            context: The system's context.
-            output: The output vector to fill.
-        """
+        """Output the wheel speeds the encoders measure."""
         output.SetFromVector(self._state(context)[:, 3:5].ravel())
