@@ -302,7 +302,7 @@ def _check_domain(
     """Refuse to start where another fleet runs (see :mod:`fleet.domain`).
 
     Args:
-        args: Parsed arguments.
+        args: ``fleet run``'s arguments (``--force`` skips the check).
         report: The plan (its namespaces).
         context: Initialised rclpy context.
         deadline: Monotonic bound of the run, None for none.
@@ -366,10 +366,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     ``interrupted`` (sent again by ``--resume``).
 
     Args:
-        args: Parsed arguments.
+        args: ``fleet run`` / ``fleet runner``'s arguments (see ``fleet run --help``).
 
     Returns:
-        The exit status.
+        ``EXIT_OK`` when every goal succeeded; else the stop's ``EXIT_*`` code (``--timeout``,
+        interrupt, dead child) or ``EXIT_FAILED``; ``EXIT_INVALID`` or ``EXIT_DOMAIN_BUSY`` when
+        nothing was started.
     """
     began = time.monotonic()
     deadline = began + args.timeout if args.timeout and args.timeout > 0 else None
@@ -640,7 +642,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     file to stdout.
 
     Args:
-        args: Parsed arguments.
+        args: ``missions``: the files to check.
 
     Returns:
         0 when every file is valid, else 2.
@@ -660,10 +662,10 @@ def cmd_allocate(args: argparse.Namespace) -> int:
     """``fleet allocate FILE``: print the plan (and a pool's allocation) without moving anything.
 
     Args:
-        args: Parsed arguments.
+        args: ``mission``: the file to plan.
 
     Returns:
-        The exit status.
+        ``EXIT_OK``, or ``EXIT_INVALID`` when the mission does not validate.
     """
     mission = _load_checked(args.mission)
     if mission is None:
@@ -684,7 +686,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     """``fleet plot REPORT``: (re)draw the path plot of a report.
 
     Args:
-        args: Parsed arguments.
+        args: ``report`` (a report JSON) and ``output`` (PNG path; default next to the report).
 
     Returns:
         The exit status: 2 when the report cannot be read or the plot not written.
@@ -709,10 +711,10 @@ def cmd_schema(args: argparse.Namespace) -> int:
     """``fleet schema``: print or write the mission JSON Schema.
 
     Args:
-        args: Parsed arguments.
+        args: ``output``: the file to write, or None for stdout.
 
     Returns:
-        The exit status.
+        ``EXIT_OK``.
     """
     text = json.dumps(json_schema(), indent=2) + "\n"
     if args.output:
@@ -816,7 +818,7 @@ def main(argv: list[str] | None = None) -> int:
         argv: Arguments without the program name; defaults to ``sys.argv[1:]``.
 
     Returns:
-        The exit status.
+        The subcommand's exit status (``EXIT_*``).
     """
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["servers"]:
@@ -831,7 +833,7 @@ def runner_main() -> int:
     """Entry point of ``mission_runner`` (launch files): ``fleet runner`` without ROS arguments.
 
     Returns:
-        The exit status.
+        The exit status of ``fleet runner``.
     """
     from rclpy.utilities import remove_ros_args
 

@@ -297,10 +297,10 @@ class Mission(_Strict):
         """Return the robot called ``name``.
 
         Args:
-            name: Robot name.
+            name: Robot name, as in ``robots[i].name``.
 
         Returns:
-            The robot's spec.
+            The robot's entry.
 
         Raises:
             KeyError: When no robot has that name.

@@ -27,11 +27,11 @@ def plot_report(report: Report, path: str | Path) -> Path:
     ``LABEL_LIMIT`` goals.
 
     Args:
-        report: The mission report.
-        path: Output PNG file.
+        report: The mission report (finished or not: open goals are drawn as never reached).
+        path: Output PNG file; missing parent folders are created.
 
     Returns:
-        The written path.
+        ``path`` as a Path.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -201,13 +201,13 @@ class Report(BaseModel):
 
 
 def file_sha256(path: str | Path) -> str:
-    """Hash a file's bytes.
+    """Hash a file's bytes (the mission file's hash ties a report to its mission on resume).
 
     Args:
-        path: The file.
+        path: The file; an OSError propagates when it cannot be read.
 
     Returns:
-        The hex SHA-256 digest.
+        The hex SHA-256 digest (64 characters).
     """
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
@@ -286,8 +286,8 @@ def write_report(report: Report, path: str | Path) -> None:
     never a half-written one.
 
     Args:
-        report: The report.
-        path: Destination file.
+        report: The report; its ``updated`` time and ``totals`` are refreshed before writing.
+        path: Destination file; missing parent folders are created.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -306,13 +306,18 @@ def write_report(report: Report, path: str | Path) -> None:
 
 
 def load_report(path: str | Path) -> Report:
-    """Read a report file.
+    """Read a report file written by :func:`write_report`.
 
     Args:
-        path: The file.
+        path: The report JSON.
 
     Returns:
-        The report.
+        The validated report.
+
+    Raises:
+        OSError: When the file cannot be read.
+        ValueError: When it is not JSON (``json.JSONDecodeError``) or not a report
+            (``pydantic.ValidationError``).
     """
     return Report.model_validate(json.loads(Path(path).read_text(encoding="utf-8")))
 
@@ -354,9 +359,9 @@ def pending_count(report: Report) -> int:
     """How many goals a (resumed) run still has to send.
 
     Args:
-        report: The report.
+        report: A report, typically after :func:`prepare_resume`.
 
     Returns:
-        The number of pending goals.
+        The number of goals with outcome ``pending``.
     """
     return sum(g.outcome == Outcome.PENDING for g in report.goals)

@@ -867,10 +867,11 @@ class MissionRunner(Node):
 
         Args:
             outcome: Outcome of every canceled and remaining goal.
-            reason: Its message.
+            reason: Message recorded with that outcome in the report.
 
         Returns:
-            A short description.
+            One :meth:`cancel_robot` description per robot, joined with ``; `` (the answer of
+            ``~/cancel_all``).
         """
         return "; ".join(self.cancel_robot(n, outcome, reason) for n in self.robots)
 

@@ -82,6 +82,15 @@ LONGEST_NS = "/" + "n" * 196
 WORKSPACE = {"x_min": -5.0, "x_max": 5.0, "y_min": -4.0, "y_max": 4.0}
 
 
+def _rejected(path: Path, content: str | dict) -> MissionError:
+    """Write YAML text (or dump a document) to ``path``; return the MissionError of loading it."""
+    text = content if isinstance(content, str) else yaml.safe_dump(content)
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(MissionError) as info:
+        load_mission(path)
+    return info.value
+
+
 def _many(n: int, item: str) -> str:
     """A YAML flow list of ``n`` copies of ``item`` (fast to write and to parse).
 
@@ -455,11 +464,7 @@ def test_missing_file_names_the_file(tmp_path: Path) -> None:
 def test_all_problems_reported_at_once(tmp_path: Path) -> None:
     """Several independent problems are all listed, one line each."""
     doc = _mutate({"goals": {"r1": [{"x": "a", "y": math.nan}], "r2": [{"x": 1.0}]}})
-    path = tmp_path / "many.yaml"
-    path.write_text(yaml.safe_dump(doc), encoding="utf-8")
-    with pytest.raises(MissionError) as info:
-        load_mission(path)
-    assert len(info.value.problems) == 3
+    assert len(_rejected(tmp_path / "many.yaml", doc).problems) == 3
 
 
 def test_shipped_missions_are_valid() -> None:
@@ -508,16 +513,13 @@ def test_every_problem_of_a_file_is_listed(tmp_path: Path) -> None:
         "  - {name: r-2, start: {x: 1.0e+12, y: 0}}\n"
         "goals: {r1: [{x: .nan, y: 0, timeout: -1}]}\n"
     )
-    path = tmp_path / "many.yaml"
-    path.write_text(text, encoding="utf-8")
-    with pytest.raises(MissionError) as info:
-        load_mission(path)
-    fields = [loc for loc, _ in info.value.problems]
+    error = _rejected(tmp_path / "many.yaml", text)
+    fields = [loc for loc, _ in error.problems]
     assert fields == [
         "name", "robots[0].namespace", "robots[1].name", "robots[1].start.x", "goals.r1[0].x",
         "goals.r1[0].timeout",
     ]  # fmt: skip
-    assert len(str(info.value).splitlines()) == 6
+    assert len(str(error).splitlines()) == 6
 
 
 def test_every_duplicate_key_is_listed(tmp_path: Path) -> None:
@@ -530,11 +532,7 @@ def test_every_duplicate_key_is_listed(tmp_path: Path) -> None:
         "  r1: [{x: 1, y: 1}]\n"
         "  r1: [{x: 2, y: 2}]\n"
     )
-    path = tmp_path / "dups.yaml"
-    path.write_text(text, encoding="utf-8")
-    with pytest.raises(MissionError) as info:
-        load_mission(path)
-    assert info.value.problems == [
+    assert _rejected(tmp_path / "dups.yaml", text).problems == [
         ("(root)", "duplicate key 'name' at line 2 (first at line 1)"),
         ("robots[0]", "duplicate key 'name' at line 3 (first at line 3)"),
         ("goals", "duplicate key 'r1' at line 6 (first at line 5)"),

@@ -187,12 +187,7 @@ class ReducedRosbotPlant(LeafSystem):
         return context.get_discrete_state_vector().value().reshape(self._n, STATE_SIZE)
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        """Step every robot by the fixed dt.
-
-        Args:
-            context: The system's context.
-            discrete_state: Where the new state is written.
-        """
+        """Step every robot by the fixed dt (Drake's discrete update)."""
         command = self._command.Eval(context).reshape(self._n, 2)
         new = reduced_step(self._state(context), command, self._params, self._dt)
         discrete_state.set_value(new.ravel())
