@@ -12,6 +12,7 @@ import pytest
 import yaml
 
 from fleet import mission as mission_module
+from fleet.bringup import write_robots_file
 from fleet.mission import (
     MAX_FILE_BYTES,
     MAX_GOALS,
@@ -30,7 +31,13 @@ from fleet.mission import (
     predicted_travel_time,
 )
 from fleet.report import plan_mission
-from sim_drake.robot_model import full_name_problem, namespace_problem, node_name_problem
+from sim_drake.robot_model import (
+    RobotEntry,
+    full_name_problem,
+    namespace_problem,
+    node_name_problem,
+)
+from sim_drake.robots import load_robots
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
@@ -815,3 +822,18 @@ def test_plan_gives_every_goal_a_finite_timeout(tmp_path: Path) -> None:
     path.write_text(text, encoding="utf-8")
     report, _ = plan_mission(load_mission(path), path)
     assert all(math.isfinite(g.timeout) and g.timeout > TIMEOUT_MARGIN for g in report.goals)
+
+
+def test_the_sim_reads_the_robots_of_a_mission_as_the_mission_does(tmp_path: Path) -> None:
+    """One robot model: the robots file fleet writes loads in the sim with the same entries."""
+    doc = _mutate({"robots": _robots({**R1, "namespace": "r1/"}, R2), "goals": ONE_GOAL})
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(doc), encoding="utf-8")
+    mission = load_mission(path)
+    robots = load_robots(write_robots_file(mission, tmp_path / "robots.yaml"))
+    assert [r.model_dump() for r in robots.robots] == [
+        RobotEntry.model_validate(r.model_dump(exclude={"on_failure"})).model_dump()
+        for r in mission.robots
+    ]
+    assert [r.namespace for r in robots.robots] == ["/r1", "/r2"]
+    assert all(isinstance(r, RobotEntry) for r in mission.robots)

@@ -1,5 +1,6 @@
 """Unit tests of the ROS-free runtime rules: server silence, capacity, domain conflicts, lock."""
 
+import json
 import os
 import subprocess
 import sys
@@ -10,12 +11,14 @@ from fleet.domain import free_domain, lock_domain
 from fleet.rules import (
     DomainView,
     GraphNode,
+    Liveness,
     ServerSilence,
     capacity_problem,
     capacity_warning,
     domain_conflicts,
     robot_limit,
 )
+from fleet.states import MissionState, RobotEnd, RobotState
 
 
 def _run(watch: ServerSilence, wall: float, ros: float, until: float, rtf: float) -> tuple:
@@ -175,3 +178,21 @@ def test_domain_lock_is_exclusive_and_released_when_the_holder_dies(
     finally:
         if child.poll() is None:
             child.kill()
+
+
+def test_state_and_model_modules_import_no_ros() -> None:
+    """The state enums, the view, the mission schema and the shared robot model stay ROS-free."""
+    code = (
+        "import sys, fleet.states, fleet.rules, fleet.view, fleet.mission, fleet.report, "
+        "sim_drake.robot_model, sim_drake.robots; "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
+
+
+def test_states_serialise_as_their_text() -> None:
+    """Enum members are the strings the report, logs and status always showed."""
+    assert json.dumps({"s": MissionState.TIMEOUT}) == '{"s": "timeout"}'
+    assert f"{RobotState.CANCELING}|{RobotEnd.ABORTED}|{Liveness.LOST}" == "canceling|aborted|lost"
