@@ -18,7 +18,9 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from fleet.allocation import Allocation, allocate
-from fleet.mission import FailurePolicy, Mission, Pose2D
+from fleet.mission import FailurePolicy, Mission
+from fleet.states import MissionState
+from sim_drake.robot_model import StartPose
 
 REPORT_VERSION = 1
 
@@ -61,7 +63,7 @@ def resent_on_resume(outcome: Outcome) -> bool:
     return outcome == Outcome.PENDING or outcome in RESEND_ON_RESUME
 
 
-class GoalRecord(BaseModel):
+class GoalReport(BaseModel):
     """One goal of the plan and what happened to it.
 
     Attributes:
@@ -123,7 +125,7 @@ class RobotRecord(BaseModel):
 
     name: str
     namespace: str
-    start: Pose2D
+    start: StartPose
     path: list[tuple[float, float, float]] = []
 
 
@@ -138,8 +140,7 @@ class Report(BaseModel):
         allocation: How a task pool was allocated, or None for per-robot goal lists.
         created: Wall-clock Unix time of creation.
         updated: Wall-clock Unix time of the last write.
-        state: ``running``, ``succeeded``, ``failed``, ``canceled``, ``timeout`` (the run's
-            ``--timeout``) or ``interrupted`` (Ctrl-C, SIGTERM).
+        state: The run's :class:`fleet.states.MissionState` (``running`` until it ends).
         robots: The robots.
         goals: Every goal of every robot, grouped by robot and in order.
         totals: Per robot name and for ``mission``: goals, finished, succeeded, total_distance,
@@ -153,12 +154,12 @@ class Report(BaseModel):
     allocation: dict[str, object] | None = None
     created: float
     updated: float
-    state: str = "running"
+    state: MissionState = MissionState.RUNNING
     robots: list[RobotRecord]
-    goals: list[GoalRecord]
+    goals: list[GoalReport]
     totals: dict[str, dict[str, float]] = {}
 
-    def robot_goals(self, robot: str) -> list[GoalRecord]:
+    def robot_goals(self, robot: str) -> list[GoalReport]:
         """Return one robot's goals, in order.
 
         Args:
@@ -176,15 +177,8 @@ class Report(BaseModel):
             ``{robot or "mission": {goals, finished, succeeded, total_distance, elapsed_time}}``.
         """
 
-        def total(goals: list[GoalRecord]) -> dict[str, float]:
-            """Totals of some goals.
-
-            Args:
-                goals: The goals.
-
-            Returns:
-                The totals.
-            """
+        def total(goals: list[GoalReport]) -> dict[str, float]:
+            """Totals of some goals."""
             return {
                 "goals": len(goals),
                 "finished": sum(g.outcome not in OPEN for g in goals),
@@ -207,13 +201,13 @@ class Report(BaseModel):
 
 
 def file_sha256(path: str | Path) -> str:
-    """Hash a file's bytes.
+    """Hash a file's bytes (the mission file's hash ties a report to its mission on resume).
 
     Args:
-        path: The file.
+        path: The file; an OSError propagates when it cannot be read.
 
     Returns:
-        The hex SHA-256 digest.
+        The hex SHA-256 digest (64 characters).
     """
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
@@ -242,7 +236,7 @@ def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Al
         for name, goals in (mission.goals or {}).items():
             plan[name] = [(g, None) for g in goals]
     d = mission.defaults
-    goals: list[GoalRecord] = []
+    goals: list[GoalReport] = []
     for robot in mission.robots:
         # Default time bounds follow the planned path: start pose, then each goal's pose.
         here = (robot.start.x, robot.start.y, robot.start.yaw)
@@ -250,7 +244,7 @@ def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Al
             timeout = mission.timeout_for(g, here)
             here = (g.x, g.y, g.final_heading)
             goals.append(
-                GoalRecord(
+                GoalReport(
                     robot=robot.name,
                     index=index,
                     task=task,
@@ -292,8 +286,8 @@ def write_report(report: Report, path: str | Path) -> None:
     never a half-written one.
 
     Args:
-        report: The report.
-        path: Destination file.
+        report: The report; its ``updated`` time and ``totals`` are refreshed before writing.
+        path: Destination file; missing parent folders are created.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -312,13 +306,18 @@ def write_report(report: Report, path: str | Path) -> None:
 
 
 def load_report(path: str | Path) -> Report:
-    """Read a report file.
+    """Read a report file written by :func:`write_report`.
 
     Args:
-        path: The file.
+        path: The report JSON.
 
     Returns:
-        The report.
+        The validated report.
+
+    Raises:
+        OSError: When the file cannot be read.
+        ValueError: When it is not JSON (``json.JSONDecodeError``) or not a report
+            (``pydantic.ValidationError``).
     """
     return Report.model_validate(json.loads(Path(path).read_text(encoding="utf-8")))
 
@@ -352,7 +351,7 @@ def prepare_resume(report: Report, mission_file: str | Path | None = None) -> Re
             goal.message = f"{was} in the previous run; sent again on resume"
             if was != Outcome.ACTIVE.value:
                 goal.goal_id = None  # it was canceled: nothing to adopt on the server
-    report.state = "running"
+    report.state = MissionState.RUNNING
     return report
 
 
@@ -360,9 +359,9 @@ def pending_count(report: Report) -> int:
     """How many goals a (resumed) run still has to send.
 
     Args:
-        report: The report.
+        report: A report, typically after :func:`prepare_resume`.
 
     Returns:
-        The number of pending goals.
+        The number of goals with outcome ``pending``.
     """
     return sum(g.outcome == Outcome.PENDING for g in report.goals)

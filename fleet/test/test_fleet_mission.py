@@ -12,6 +12,7 @@ import pytest
 import yaml
 
 from fleet import mission as mission_module
+from fleet.bringup import write_robots_file
 from fleet.mission import (
     MAX_FILE_BYTES,
     MAX_GOALS,
@@ -21,18 +22,22 @@ from fleet.mission import (
     TIMEOUT_FACTOR,
     TIMEOUT_MARGIN,
     FailurePolicy,
-    GoalSpec,
     MissionError,
+    MissionGoal,
     default_timeout,
-    full_name_problem,
     json_schema,
     load_mission,
-    namespace_problem,
-    node_name_problem,
     normalize_angle,
     predicted_travel_time,
 )
 from fleet.report import plan_mission
+from sim_drake.robot_model import (
+    RobotEntry,
+    full_name_problem,
+    namespace_problem,
+    node_name_problem,
+)
+from sim_drake.robots import load_robots
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
@@ -82,6 +87,15 @@ ONE_GOAL = {"r1": [{"x": 1.0, "y": 1.0}]}
 #: set_parameters_atomically").
 LONGEST_NS = "/" + "n" * 196
 WORKSPACE = {"x_min": -5.0, "x_max": 5.0, "y_min": -4.0, "y_max": 4.0}
+
+
+def _rejected(path: Path, content: str | dict) -> MissionError:
+    """Write YAML text (or dump a document) to ``path``; return the MissionError of loading it."""
+    text = content if isinstance(content, str) else yaml.safe_dump(content)
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(MissionError) as info:
+        load_mission(path)
+    return info.value
 
 
 def _many(n: int, item: str) -> str:
@@ -449,27 +463,15 @@ def test_table_is_large_enough() -> None:
 
 
 def test_missing_file_names_the_file(tmp_path: Path) -> None:
-    """A file that does not exist is an error naming it.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """A file that does not exist is an error naming it."""
     with pytest.raises(MissionError, match=r"nope\.yaml: \(file\): cannot read"):
         load_mission(tmp_path / "nope.yaml")
 
 
 def test_all_problems_reported_at_once(tmp_path: Path) -> None:
-    """Several independent problems are all listed, one line each.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Several independent problems are all listed, one line each."""
     doc = _mutate({"goals": {"r1": [{"x": "a", "y": math.nan}], "r2": [{"x": 1.0}]}})
-    path = tmp_path / "many.yaml"
-    path.write_text(yaml.safe_dump(doc), encoding="utf-8")
-    with pytest.raises(MissionError) as info:
-        load_mission(path)
-    assert len(info.value.problems) == 3
+    assert len(_rejected(tmp_path / "many.yaml", doc).problems) == 3
 
 
 def test_shipped_missions_are_valid() -> None:
@@ -488,11 +490,7 @@ def test_shipped_missions_are_valid() -> None:
 
 
 def test_policy_resolution_and_namespace_normalisation(tmp_path: Path) -> None:
-    """Goal policy overrides robot policy overrides the default; namespaces get one leading slash.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Goal policy beats robot policy beats the default; namespaces get one leading slash."""
     doc = _mutate({"defaults": {"on_failure": "abort_mission"}})
     doc["robots"][0]["namespace"] = "r1/"
     doc["robots"][1]["on_failure"] = "continue"
@@ -514,11 +512,7 @@ def test_json_schema_export_is_current() -> None:
 
 
 def test_every_problem_of_a_file_is_listed(tmp_path: Path) -> None:
-    """Independent problems anywhere in the document each get their own line.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Independent problems anywhere in the document each get their own line."""
     text = (
         "name: ../out\n"
         "robots:\n"
@@ -526,24 +520,17 @@ def test_every_problem_of_a_file_is_listed(tmp_path: Path) -> None:
         "  - {name: r-2, start: {x: 1.0e+12, y: 0}}\n"
         "goals: {r1: [{x: .nan, y: 0, timeout: -1}]}\n"
     )
-    path = tmp_path / "many.yaml"
-    path.write_text(text, encoding="utf-8")
-    with pytest.raises(MissionError) as info:
-        load_mission(path)
-    fields = [loc for loc, _ in info.value.problems]
+    error = _rejected(tmp_path / "many.yaml", text)
+    fields = [loc for loc, _ in error.problems]
     assert fields == [
         "name", "robots[0].namespace", "robots[1].name", "robots[1].start.x", "goals.r1[0].x",
         "goals.r1[0].timeout",
     ]  # fmt: skip
-    assert len(str(info.value).splitlines()) == 6
+    assert len(str(error).splitlines()) == 6
 
 
 def test_every_duplicate_key_is_listed(tmp_path: Path) -> None:
-    """Duplicate keys at several levels are all reported, in file order, with both lines.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Duplicate keys at several levels are all reported, in file order, with both lines."""
     text = (
         "name: d\n"
         "name: e\n"
@@ -552,11 +539,7 @@ def test_every_duplicate_key_is_listed(tmp_path: Path) -> None:
         "  r1: [{x: 1, y: 1}]\n"
         "  r1: [{x: 2, y: 2}]\n"
     )
-    path = tmp_path / "dups.yaml"
-    path.write_text(text, encoding="utf-8")
-    with pytest.raises(MissionError) as info:
-        load_mission(path)
-    assert info.value.problems == [
+    assert _rejected(tmp_path / "dups.yaml", text).problems == [
         ("(root)", "duplicate key 'name' at line 2 (first at line 1)"),
         ("robots[0]", "duplicate key 'name' at line 3 (first at line 3)"),
         ("goals", "duplicate key 'r1' at line 6 (first at line 5)"),
@@ -564,11 +547,7 @@ def test_every_duplicate_key_is_listed(tmp_path: Path) -> None:
 
 
 def test_merge_keys_and_aliases_are_not_duplicates(tmp_path: Path) -> None:
-    """A YAML merge key may be overridden, and an alias used twice is not a duplicate.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """A YAML merge key may be overridden, and an alias used twice is not a duplicate."""
     text = (
         "robots:\n"
         "  - {name: r1, namespace: /r1}\n"
@@ -590,9 +569,6 @@ def test_size_limit_is_checked_before_parsing(tmp_path: Path) -> None:
 
     The oversized file is not UTF-8 and not YAML, so any attempt to decode or parse it would give
     another error than "too large". A valid file padded to exactly the limit still loads.
-
-    Args:
-        tmp_path: Per-test folder.
     """
     big = tmp_path / "big.yaml"
     big.write_bytes(b"robots: [\xff" + b" " * (MAX_FILE_BYTES - 9))
@@ -617,11 +593,7 @@ def test_size_limit_holds_for_files_without_a_size() -> None:
 
 
 def test_a_directory_is_a_one_line_error(tmp_path: Path) -> None:
-    """A folder given as the mission file is reported, not raised.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """A folder given as the mission file is reported, not raised."""
     with pytest.raises(MissionError, match=r": \(file\): cannot read: Is a directory"):
         load_mission(tmp_path)
 
@@ -665,10 +637,6 @@ def test_names_that_validate_can_be_created_in_rclpy(ros_context: object, tmp_pa
     The server node in the namespace (with its parameter services and action server), the
     runner's action client and its cancel service: exactly what a run creates. One character
     more and the mission is rejected, and rclpy indeed refuses the server node.
-
-    Args:
-        ros_context: An initialised rclpy context on the test's domain.
-        tmp_path: Per-test folder.
     """
     import rclpy
     from rclpy.action import ActionClient, ActionServer
@@ -767,7 +735,7 @@ def test_default_timeout_follows_the_predicted_travel(
         goal: Goal pose.
         predicted: Expected predicted travel time (s).
     """
-    spec = GoalSpec(x=goal[0], y=goal[1], final_heading=goal[2])
+    spec = MissionGoal(x=goal[0], y=goal[1], final_heading=goal[2])
     assert predicted_travel_time(start, spec) == pytest.approx(predicted, abs=1e-6)
     bound = default_timeout(start, spec)
     assert bound == pytest.approx(TIMEOUT_FACTOR * predicted + TIMEOUT_MARGIN, abs=1e-6)
@@ -827,16 +795,12 @@ def test_default_timeout_leaves_room_for_the_real_controller(
         predicted: Predicted travel time (s).
     """
     took = _controller_time(start, goal)
-    bound = default_timeout(start, GoalSpec(x=goal[0], y=goal[1], final_heading=goal[2]))
+    bound = default_timeout(start, MissionGoal(x=goal[0], y=goal[1], final_heading=goal[2]))
     assert predicted <= took <= bound / 2, (predicted, took, bound)
 
 
 def test_plan_gives_every_goal_a_finite_timeout(tmp_path: Path) -> None:
-    """Goal timeout, else mission default, else derived along the planned path (also for pools).
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Goal timeout, else mission default, else derived along the planned path (also for pools)."""
     doc = {
         "name": "bounds",
         "robots": [{"name": "r1", "start": {"x": 0.0, "y": 0.0, "yaw": 0.0}}],
@@ -858,3 +822,18 @@ def test_plan_gives_every_goal_a_finite_timeout(tmp_path: Path) -> None:
     path.write_text(text, encoding="utf-8")
     report, _ = plan_mission(load_mission(path), path)
     assert all(math.isfinite(g.timeout) and g.timeout > TIMEOUT_MARGIN for g in report.goals)
+
+
+def test_the_sim_reads_the_robots_of_a_mission_as_the_mission_does(tmp_path: Path) -> None:
+    """One robot model: the robots file fleet writes loads in the sim with the same entries."""
+    doc = _mutate({"robots": _robots({**R1, "namespace": "r1/"}, R2), "goals": ONE_GOAL})
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(doc), encoding="utf-8")
+    mission = load_mission(path)
+    robots = load_robots(write_robots_file(mission, tmp_path / "robots.yaml"))
+    assert [r.model_dump() for r in robots.robots] == [
+        RobotEntry.model_validate(r.model_dump(exclude={"on_failure"})).model_dump()
+        for r in mission.robots
+    ]
+    assert [r.namespace for r in robots.robots] == ["/r1", "/r2"]
+    assert all(isinstance(r, RobotEntry) for r in mission.robots)

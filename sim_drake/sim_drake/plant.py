@@ -181,41 +181,23 @@ class ReducedRosbotPlant(LeafSystem):
     def _state(self, context: Context) -> np.ndarray:
         """Read the state as an (N, 5) array.
 
-        Args:
-            context: The system's context.
-
         Returns:
             The state, one row per robot.
         """
         return context.get_discrete_state_vector().value().reshape(self._n, STATE_SIZE)
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        """Step every robot by the fixed dt.
-
-        Args:
-            context: The system's context.
-            discrete_state: Where the new state is written.
-        """
+        """Step every robot by the fixed dt (Drake's discrete update)."""
         command = self._command.Eval(context).reshape(self._n, 2)
         new = reduced_step(self._state(context), command, self._params, self._dt)
         discrete_state.set_value(new.ravel())
 
     def _calc_pose(self, context: Context, output: BasicVector) -> None:
-        """Output the ground-truth poses.
-
-        Args:
-            context: The system's context.
-            output: The output vector to fill.
-        """
+        """Output the ground-truth poses."""
         output.SetFromVector(self._state(context)[:, 0:3].ravel())
 
     def _calc_velocity(self, context: Context, output: BasicVector) -> None:
-        """Output the ground-truth body velocities.
-
-        Args:
-            context: The system's context.
-            output: The output vector to fill.
-        """
+        """Output the ground-truth body velocities."""
         wheels = self._state(context)[:, 3:5]
         body = body_velocity(
             wheels, self._params.effective_radius, self._params.effective_separation
@@ -223,10 +205,5 @@ class ReducedRosbotPlant(LeafSystem):
         output.SetFromVector(body.ravel())
 
     def _calc_wheels(self, context: Context, output: BasicVector) -> None:
-        """Output the wheel speeds the encoders measure.
-
-        Args:
-            context: The system's context.
-            output: The output vector to fill.
-        """
+        """Output the wheel speeds the encoders measure."""
         output.SetFromVector(self._state(context)[:, 3:5].ravel())
