@@ -12,6 +12,17 @@ from collections.abc import Iterator
 
 import pytest
 
+# pytest's importlib import mode (pyproject.toml) names a test module after its path from this
+# folder: group_gp2/test/test_gp2_client.py becomes group_gp2.test.test_gp2_client. A parent name
+# that is not imported yet is then imported from this folder, as a namespace package of the bare
+# folder group_gp2/, which hides the installed package of the same name for the whole session.
+# Importing the installed packages first makes pytest hang the test modules below them instead.
+import devkit  # noqa: F401
+import fleet  # noqa: F401
+import group_gp2  # noqa: F401
+import group_gp2_interfaces  # noqa: F401
+import sim_drake  # noqa: F401
+
 # The one domain-lock mechanism of the repository (scripts and benchmarks use it too).
 from sim_drake.domain import reserve_domain_id as _reserve_domain_id
 

@@ -9,9 +9,16 @@ import signal
 import time
 from pathlib import Path
 
-from fleet_system_probe import Watch, fleet, log_tail, runner_args, wait_for, write_mission
 from rclpy.context import Context
 
+from devkit.testing.fleet_system_probe import (
+    Watch,
+    fleet,
+    log_tail,
+    runner_args,
+    wait_for,
+    write_mission,
+)
 from fleet.bringup import Bringup
 from fleet.mission import load_mission
 from fleet.report import load_report

@@ -11,7 +11,10 @@ import time
 from pathlib import Path
 
 from action_msgs.msg import GoalStatus
-from fleet_system_probe import (
+from rclpy.context import Context
+from std_srvs.srv import Trigger
+
+from devkit.testing.fleet_system_probe import (
     CMD_VEL_TIMEOUT,
     Command,
     Watch,
@@ -23,9 +26,6 @@ from fleet_system_probe import (
     wait_for,
     write_mission,
 )
-from rclpy.context import Context
-from std_srvs.srv import Trigger
-
 from fleet.bringup import Bringup
 from fleet.mission import load_mission
 from fleet.report import load_report

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from devkit.testing.launch_files import load_launch_file
+
 PACKAGE = Path(__file__).resolve().parents[1]
 
 
@@ -59,11 +61,7 @@ def test_launch_description_builds(tmp_path: Path) -> None:
     """
     from launch import LaunchContext
 
-    spec = importlib.util.spec_from_file_location(
-        "fleet_launch", PACKAGE / "launch" / "fleet.launch.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_launch_file(PACKAGE / "launch" / "fleet.launch.py", "fleet_launch")
     description = module.generate_launch_description()
     context = LaunchContext()
     mission = PACKAGE.parent / "missions" / "triangle_3robots.yaml"

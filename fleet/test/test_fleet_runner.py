@@ -15,11 +15,12 @@ import pytest
 import yaml
 from action_msgs.srv import CancelGoal
 from diagnostic_msgs.msg import DiagnosticArray
-from fleet_fake_server import FakeNavServer, spin_until
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
 
+from devkit.testing.fleet_fake_server import FakeNavServer
+from devkit.testing.spin import spin_until
 from fleet.mission import load_mission
 from fleet.report import Outcome, Report, load_report, plan_mission, write_report
 from fleet.runner import MissionRunner

@@ -7,18 +7,27 @@ equivalents are defined here: a domain id locked with ``flock`` (unique among th
 the machine at the same time), localhost-only discovery. Nothing is defined when the root one is
 present. ``group_gp2/test/conftest.py`` and ``group_gp2_interfaces/test/conftest.py`` are the same
 file, so each package's tests run on their own.
+
+The tests import their helper module (``gp2_test_utils``) from this folder. pytest's default import
+mode puts a test's folder on ``sys.path``; this repository runs pytest with
+``--import-mode=importlib``, which does not, so this file does it in every mode.
 """
 
 import fcntl
 import gc
 import os
 import random
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
-_ROOT_CONFTEST = Path(__file__).resolve().parents[2] / "conftest.py"
+_HERE = Path(__file__).resolve().parent
+if str(_HERE) not in sys.path:
+    sys.path.insert(0, str(_HERE))
+
+_ROOT_CONFTEST = _HERE.parents[1] / "conftest.py"
 
 if not _ROOT_CONFTEST.exists():
     # Fast DDS derives its UDP ports from the domain id; ids above 232 overflow the port range.

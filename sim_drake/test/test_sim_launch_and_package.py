@@ -8,26 +8,10 @@ from pathlib import Path
 import pytest
 from ament_index_python.packages import get_package_share_directory
 
+from devkit.testing.launch_files import calls, load_launch_file
+
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 LAUNCH_FILE = PACKAGE_DIR / "launch" / "drake_sim.launch.py"
-
-
-def _calls(tree: ast.AST, name: str) -> list[ast.Call]:
-    """All calls of a function or class called ``name``.
-
-    Args:
-        tree: Parsed module.
-        name: Callee name.
-
-    Returns:
-        The call nodes.
-    """
-    return [
-        n
-        for n in ast.walk(tree)
-        if isinstance(n, ast.Call)
-        and (getattr(n.func, "id", None) == name or getattr(n.func, "attr", None) == name)
-    ]
 
 
 def test_launch_file_starts_drake_sim_with_its_arguments() -> None:
@@ -36,16 +20,16 @@ def test_launch_file_starts_drake_sim_with_its_arguments() -> None:
     assert [f.name for f in tree.body if isinstance(f, ast.FunctionDef)] == [
         "generate_launch_description"
     ]
-    (node,) = _calls(tree, "Node")
+    (node,) = calls(tree, "Node")
     keywords = {k.arg: k.value for k in node.keywords}
     assert ast.literal_eval(keywords["package"]) == "sim_drake"
     assert ast.literal_eval(keywords["executable"]) == "drake_sim"
     assert ast.literal_eval(keywords["output"]) == "screen"
-    arguments = [ast.literal_eval(c.args[0]) for c in _calls(tree, "DeclareLaunchArgument")]
+    arguments = [ast.literal_eval(c.args[0]) for c in calls(tree, "DeclareLaunchArgument")]
     assert arguments == ["robots_file", "real_time_factor", "seed", "imu_noise"]
-    for call in _calls(tree, "DeclareLaunchArgument"):
+    for call in calls(tree, "DeclareLaunchArgument"):
         assert {k.arg for k in call.keywords} >= {"default_value", "description"}
-    share = _calls(tree, "get_package_share_directory")
+    share = calls(tree, "get_package_share_directory")
     assert [ast.literal_eval(c.args[0]) for c in share] == ["sim_drake"]
     assert "drake_sim = sim_drake.node:main" in (PACKAGE_DIR / "setup.py").read_text()
 
@@ -67,10 +51,9 @@ def test_launch_description_builds_with_launch_ros() -> None:
     from launch.actions import DeclareLaunchArgument
     from launch_ros.actions import Node
 
-    spec = importlib.util.spec_from_file_location("drake_sim_launch", LAUNCH_FILE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    entities = module.generate_launch_description().entities
+    entities = (
+        load_launch_file(LAUNCH_FILE, "drake_sim_launch").generate_launch_description().entities
+    )
     names = [e.name for e in entities if isinstance(e, DeclareLaunchArgument)]
     assert names == ["robots_file", "real_time_factor", "seed", "imu_noise"]
     assert len([e for e in entities if isinstance(e, Node)]) == 1

@@ -18,8 +18,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
-from sim_drake_probe import Probe, at, running_sim  # pytest puts this test directory on sys.path
 from std_msgs.msg import Float64
+
+from devkit.testing.sim_drake_probe import Probe, at, running_sim
 
 FAST = {"real_time_factor": 5.0}
 # For checks of kinematics, not of the timeout: at 5x the default 0.5 s of sim time is 0.1 s of

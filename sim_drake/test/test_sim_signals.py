@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pytest
 from rclpy.context import Context
-from sim_drake_probe import Probe  # pytest puts this test directory on sys.path
+
+from devkit.testing.sim_drake_probe import Probe
 
 RUNS = 3
 """Signalled runs per signal; the delays below spread the signal over the loop's phases."""

@@ -1,6 +1,6 @@
 """Test support: start ``drake_sim`` as a subprocess and observe it with a real rclpy node.
 
-Not a test module (no ``test_`` prefix); the sim_drake tests import it from this directory.
+Used by the sim_drake tests (``from devkit.testing.sim_drake_probe import Probe, running_sim``).
 """
 
 import signal
@@ -20,6 +20,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from scipy.spatial.transform import Rotation
+
+from devkit.testing.spin import spin_until
 
 
 @dataclass(frozen=True)
@@ -177,10 +179,9 @@ class Probe(Node):
         Raises:
             AssertionError: On timeout.
         """
-        deadline = time.monotonic() + wall_timeout
-        while not done():
-            assert time.monotonic() < deadline, "timed out waiting for the simulation"
-            self.executor_.spin_once(timeout_sec=0.01)
+        assert spin_until(self.executor_, done, wall_timeout, period=0.01), (
+            "timed out waiting for the simulation"
+        )
 
     def wait_ready(self, wall_timeout: float = 20.0) -> None:
         """Wait until every robot's odometry and ground truth arrive and cmd_vel is matched.

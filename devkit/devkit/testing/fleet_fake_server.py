@@ -7,14 +7,12 @@ it so that they do not depend on the simulation.
 """
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from geometry_msgs.msg import Pose
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
@@ -161,24 +159,3 @@ class FakeNavServer:
         """Vanish: destroy the action server and node (like a crashed server process)."""
         self.server.destroy()
         self.node.destroy_node()
-
-
-def spin_until(
-    executor: SingleThreadedExecutor, predicate: Callable[[], bool], timeout: float
-) -> bool:
-    """Spin until ``predicate()`` holds or ``timeout`` seconds pass.
-
-    Args:
-        executor: The executor.
-        predicate: Condition.
-        timeout: Upper bound (s).
-
-    Returns:
-        Whether the predicate held.
-    """
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        executor.spin_once(timeout_sec=0.05)
-    return predicate()

@@ -1,8 +1,9 @@
 """Test support for the fleet system tests: observe ground truth, commands and /clock.
 
-Not a test module. A :class:`Watch` node records, per robot namespace, ``ground_truth/odom`` (with
-its sim stamp), ``cmd_vel`` (with the wall time of arrival) and the action status, while a
-background thread spins it, so the test's main thread can run and poll ``fleet`` subprocesses.
+Used by the system tests in ``tests/``. A :class:`Watch` node records, per robot namespace,
+``ground_truth/odom`` (with its sim stamp), ``cmd_vel`` (with the wall time of arrival) and the
+action status, while a background thread spins it, so the test's main thread can run and poll
+``fleet`` subprocesses.
 """
 
 import math
@@ -24,6 +25,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from devkit.testing.spin import wait_until
 from sim_drake.rosbot import DiffDriveParams
 
 #: The sim's braking limit (m/s², diff_drive_controller's |dv/dt|) and command timeout (s).
@@ -338,11 +340,9 @@ def wait_for(
     Returns:
         Whether the predicate held.
     """
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        if proc is not None and proc.poll() is not None:
-            return predicate()
-        time.sleep(0.05)
-    return predicate()
+    return wait_until(
+        predicate,
+        timeout,
+        lambda: time.sleep(0.05),
+        give_up=lambda: proc is not None and proc.poll() is not None,
+    )
