@@ -70,9 +70,6 @@ def ros_domain_id() -> Iterator[int]:
 def ros_env(ros_domain_id: int) -> dict[str, str]:
     """Environment for subprocesses that must join the test's ROS domain.
 
-    Args:
-        ros_domain_id: The test's reserved domain id.
-
     Returns:
         A copy of ``os.environ`` with the domain and discovery settings of this test.
     """
@@ -85,9 +82,6 @@ def ros_env(ros_domain_id: int) -> dict[str, str]:
 @pytest.fixture
 def ros_context(ros_domain_id: int) -> Iterator[object]:
     """An initialised rclpy context on the test's own domain, shut down afterwards.
-
-    Args:
-        ros_domain_id: The test's reserved domain id.
 
     Yields:
         The ``rclpy.context.Context``.

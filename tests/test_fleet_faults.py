@@ -71,11 +71,6 @@ def test_dead_server_is_lost_within_the_documented_time(
     sign of life; before issue 8 this took the 20 s feedback timeout. The sim runs at 2x, so the
     wall clock is the longer of the two clocks of the rule; the bound adds the 0.5 s feedback
     period and load. Then a server process `fleet run` started: lost as soon as it exits.
-
-    Args:
-        ros_env: Subprocess environment.
-        ros_context: rclpy context.
-        tmp_path: Per-test folder.
     """
     mission = write_mission(tmp_path / "dead.yaml", [ROBOT],
                             {"robot1": [{"x": 6.0, "y": 0.0, "final_heading": 0.0}]},
@@ -120,11 +115,6 @@ def test_paused_sim_is_not_a_lost_server(
     The servers hold with their default parameters (a stopped ``/clock`` that still has a
     publisher is a pause, not stale odometry); the runner's probes are answered while ``/clock``
     stands still, so the goal continues and succeeds once the sim runs again.
-
-    Args:
-        ros_env: Subprocess environment.
-        ros_context: rclpy context.
-        tmp_path: Per-test folder.
     """
     mission = write_mission(tmp_path / "pause.yaml", [ROBOT],
                             {"robot1": [{"x": 2.5, "y": 0.0, "final_heading": 0.0}]},
@@ -155,12 +145,7 @@ def test_paused_sim_is_not_a_lost_server(
 def test_second_fleet_on_a_domain_is_refused_and_the_first_is_unaffected(
     ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """A second `fleet run` while one runs, next to a foreign sim or server: refused (exit 5).
-
-    Args:
-        ros_env: Subprocess environment.
-        tmp_path: Per-test folder.
-    """
+    """A second `fleet run` while one runs, next to a foreign sim or server: refused (exit 5)."""
     goal = {"x": 2.0, "y": 0.0, "final_heading": 0.0}
     mission = write_mission(tmp_path / "first.yaml", [ROBOT], {"robot1": [goal]}, timeout=60.0)
     out = tmp_path / "out"
@@ -198,13 +183,7 @@ def test_second_fleet_on_a_domain_is_refused_and_the_first_is_unaffected(
 def test_sigterm_stops_the_robot_and_resume_resends_the_interrupted_goals(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """SIGTERM mid-goal: exit 130, zero command, final report; resume resends and keeps logs.
-
-    Args:
-        ros_env: Subprocess environment.
-        ros_context: rclpy context.
-        tmp_path: Per-test folder.
-    """
+    """SIGTERM mid-goal: exit 130, zero command, final report; resume resends and keeps logs."""
     goals = [{"x": 3.0, "y": 0.0, "final_heading": 0.0}, {"x": 1.0, "y": 0.0, "final_heading": 0.0}]
     mission = write_mission(tmp_path / "term.yaml", [ROBOT], {"robot1": goals}, timeout=60.0)
     out = tmp_path / "out"
@@ -242,10 +221,6 @@ def test_timeout_is_honoured_while_waiting_for_servers(
     """`--timeout 4` while no server ever appears: exit 4, goals `mission_timeout`, bounded stop.
 
     Before issue 8 the deadline started after bring-up, and the stop was `operator_canceled`.
-
-    Args:
-        ros_env: Subprocess environment.
-        tmp_path: Per-test folder.
     """
     goals = [{"x": 1.0, "y": 0.0, "final_heading": 0.0}, {"x": 0.0, "y": 0.0, "final_heading": 0.0}]
     mission = write_mission(tmp_path / "late.yaml", [ROBOT], {"robot1": goals}, timeout=60.0)

@@ -191,11 +191,6 @@ def test_cancel_one_robot_mid_goal_stops_it_and_the_others_finish(
     The zero command must follow the server's acceptance of the cancel (the CANCELING status it
     publishes) within one control period, 50 ms of sim time; the sim runs at real time here so
     DDS latency does not count five-fold.
-
-    Args:
-        ros_env: Subprocess environment.
-        ros_context: rclpy context.
-        tmp_path: Per-test folder.
     """
     robots = [_robot("robot1", 0.0, 1.0), _robot("robot2", 0.0, 0.0), _robot("robot3", 0.0, -1.0)]
     goals = {
@@ -256,11 +251,6 @@ def test_cancel_all_with_the_cli_stops_every_robot(
     The test starts the sim and servers itself and runs `fleet runner`, so the sim outlives the
     runner and each robot's braking is observed to the end instead of being cut off when
     `fleet run` stops the sim (what made this test flaky).
-
-    Args:
-        ros_env: Subprocess environment.
-        ros_context: rclpy context.
-        tmp_path: Per-test folder.
     """
     robots = [_robot("robot1", 0.0, 0.5), _robot("robot2", 0.0, -0.5)]
     # 8 m at 2x real time: about 8 s of wall time for the CLI to start and cancel mid-goal.
@@ -295,13 +285,7 @@ def test_cancel_all_with_the_cli_stops_every_robot(
 def test_abort_mission_policy_on_a_timed_out_goal(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """robot1's goal times out (2 s of sim time for 4 m): policy abort_mission cancels robot2.
-
-    Args:
-        ros_env: Subprocess environment.
-        ros_context: rclpy context.
-        tmp_path: Per-test folder.
-    """
+    """robot1's goal times out (2 s of sim time for 4 m): policy abort_mission cancels robot2."""
     robots = [_robot("robot1", 0.0, 0.5), _robot("robot2", 0.0, -0.5)]
     goals = {
         "robot1": [{**_goal((4.0, 0.5, 0.0)), "timeout": 2.0}, _goal((0.0, 0.5, 0.0))],
@@ -344,11 +328,6 @@ def test_resume_after_killed_runner_on_the_sim(
 
     Goal 1 is not repeated, goal 2 is adopted (not lost, not resent), goal 3 runs, and every goal
     is reached by ground truth.
-
-    Args:
-        ros_env: Subprocess environment.
-        ros_context: rclpy context.
-        tmp_path: Per-test folder.
     """
     robots = [_robot("robot1", 0.0, 0.0)]
     goals = {
@@ -399,11 +378,6 @@ def test_server_vanishing_mid_goal_is_handled_by_the_policy(
     """SIGKILL the servers process mid-goal: lost, then policy continue, then no_server.
 
     The robot brakes (the sim's cmd_vel timeout) and the run fails.
-
-    Args:
-        ros_env: Subprocess environment.
-        ros_context: rclpy context.
-        tmp_path: Per-test folder.
     """
     robots = [_robot("robot1", 0.0, 0.0)]
     goals = {"robot1": [_goal((6.0, 0.0, 0.0)), _goal((0.0, 0.0, 0.0))]}
@@ -446,12 +420,7 @@ def test_server_vanishing_mid_goal_is_handled_by_the_policy(
 
 
 def test_gp2_mission_file_end_to_end(ros_env: dict[str, str], tmp_path: Path) -> None:
-    """`fleet run missions/gp2.yaml`: the GP2 triangle in the root namespace succeeds at 5x.
-
-    Args:
-        ros_env: Subprocess environment.
-        tmp_path: Per-test folder.
-    """
+    """`fleet run missions/gp2.yaml`: the GP2 triangle in the root namespace succeeds at 5x."""
     mission = Path(__file__).resolve().parents[1] / "missions" / "gp2.yaml"
     log = tmp_path / "fleet.log"
     proc = fleet(_run_args(mission, tmp_path / "out", 5.0), ros_env, log)

@@ -49,12 +49,7 @@ def _points(rng: random.Random, n: int) -> list[tuple[float, float]]:
     ("robots", "tasks"), [(1, 1), (3, 2), (3, 3), (1, 4), (2, 3), (2, 4), (2, 5), (3, 5), (3, 6)]
 )
 def test_allocation_matches_brute_force(robots: int, tasks: int) -> None:
-    """On 8 random cases per size, the allocation's total travel equals the brute-force optimum.
-
-    Args:
-        robots: Number of robots.
-        tasks: Number of tasks.
-    """
+    """On 8 random cases per size, the allocation's total travel equals the brute-force optimum."""
     rng = random.Random(robots * 100 + tasks)
     for _ in range(8):
         starts, points = _points(rng, robots), _points(rng, tasks)

@@ -40,12 +40,7 @@ def _fleet(
 
 
 def test_validate_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """Valid files print OK (exit 0); a bad file prints file: path: message (exit 2).
-
-    Args:
-        tmp_path: Per-test folder.
-        capsys: Output capture.
-    """
+    """Valid files print OK (exit 0); a bad file prints file: path: message (exit 2)."""
     assert cli.main(["validate", str(MISSIONS / "gp2.yaml")]) == 0
     assert "OK (1 robot(s), 3 goal(s))" in capsys.readouterr().out
     bad = tmp_path / "bad.yaml"
@@ -57,12 +52,7 @@ def test_validate_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture[str])
 def test_run_rejects_a_bad_file_before_anything_starts(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """`fleet run` on an invalid mission exits 2 without starting a process or writing a report.
-
-    Args:
-        tmp_path: Per-test folder.
-        capsys: Output capture.
-    """
+    """`fleet run` on an invalid mission exits 2 without starting a process or writing a report."""
     bad = tmp_path / "bad.yaml"
     bad.write_text("robots: []\n")
     assert cli.main(["run", str(bad), "--out", str(tmp_path / "out")]) == 2
@@ -71,12 +61,7 @@ def test_run_rejects_a_bad_file_before_anything_starts(
 
 
 def test_allocate_schema_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """`allocate` prints the pool allocation, `schema` the JSON Schema, `plot` writes a PNG.
-
-    Args:
-        tmp_path: Per-test folder.
-        capsys: Output capture.
-    """
+    """`allocate` prints the pool allocation, `schema` the JSON Schema, `plot` writes a PNG."""
     assert cli.main(["allocate", str(MISSIONS / "task_pool.yaml")]) == 0
     out = capsys.readouterr().out
     assert "exact-dp" in out and "dock_a" in out
@@ -91,12 +76,7 @@ def test_allocate_schema_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[
 def test_cancel_without_a_runner_fails_fast(
     ros_domain_id: int, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """`fleet cancel` with no runner on the domain says so and exits 2 (bounded wait).
-
-    Args:
-        ros_domain_id: The test's domain (exported as ROS_DOMAIN_ID).
-        capsys: Output capture.
-    """
+    """`fleet cancel` with no runner on the domain says so and exits 2 (bounded wait)."""
     assert cli.main(["cancel", "robot2", "--timeout", "1"]) == 2
     assert "/fleet_runner/cancel/robot2 not available" in capsys.readouterr().out
 
@@ -148,11 +128,7 @@ def _problem_lines(stderr: str, path: Path) -> list[str]:
 
 
 def test_validate_reports_every_problem_of_every_file(tmp_path: Path) -> None:
-    """``fleet validate`` on several bad files and a good one: exit 2, one line per problem.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """``fleet validate`` on several bad files and a good one: exit 2, one line per problem."""
     paths = []
     for name, content, _ in BAD_FILES:
         (tmp_path / name).write_bytes(content)
@@ -170,11 +146,7 @@ def test_validate_reports_every_problem_of_every_file(tmp_path: Path) -> None:
 
 
 def test_oversized_file_is_refused_by_every_command(tmp_path: Path) -> None:
-    """A file over the size limit: one line, exit 2, for validate, allocate and run.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """A file over the size limit: one line, exit 2, for validate, allocate and run."""
     big = tmp_path / "big.yaml"
     big.write_bytes(b"#" * (MAX_FILE_BYTES + 1))
     for command in (["validate"], ["allocate"], ["run", "--out", str(tmp_path / "out")]):
@@ -190,11 +162,7 @@ def test_oversized_file_is_refused_by_every_command(tmp_path: Path) -> None:
 
 
 def test_heading_normalisation_is_noted(tmp_path: Path) -> None:
-    """A heading far outside (-pi, pi] is normalised on load, and ``validate`` says so.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """A heading far outside (-pi, pi] is normalised on load, and ``validate`` says so."""
     path = tmp_path / "h.yaml"
     path.write_text("robots: [{name: r1}]\ngoals: {r1: [{x: 1, y: 0, final_heading: 1.0e+300}]}\n")
     proc = _fleet(["validate", str(path)])
@@ -231,10 +199,8 @@ BAD_ARGUMENTS: list[tuple[list[str], str]] = [
 def test_bad_arguments_are_usage_errors(tmp_path: Path, args: list[str], expected: str) -> None:
     """Invalid or contradicting arguments: exit 2 before anything starts, one error line.
 
-    Args:
-        tmp_path: Per-test folder (working directory: nothing may be written there).
-        args: The arguments (``M`` stands for a valid mission).
-        expected: Fragment of the error line.
+    ``M`` in ``args`` stands for a valid mission; the working directory is ``tmp_path``, where
+    nothing may be written.
     """
     args = [str(MISSIONS / "gp2.yaml") if a == "M" else a for a in args]
     proc = _fleet(args, cwd=tmp_path)
@@ -246,12 +212,7 @@ def test_bad_arguments_are_usage_errors(tmp_path: Path, args: list[str], expecte
 
 
 def test_ros_environment_errors_are_one_line(ros_env: dict[str, str], tmp_path: Path) -> None:
-    """A bad ROS_DOMAIN_ID or an unusable security keystore: one line, exit 2, no traceback.
-
-    Args:
-        ros_env: Environment on the test's own domain.
-        tmp_path: Per-test folder.
-    """
+    """A bad ROS_DOMAIN_ID or an unusable security keystore: one line, exit 2, no traceback."""
     cases = [
         ({"ROS_DOMAIN_ID": "300"}, "ROS_DOMAIN_ID='300' is not an integer from 0 to 232"),
         ({"ROS_DOMAIN_ID": "abc"}, "ROS_DOMAIN_ID='abc' is not an integer from 0 to 232"),
@@ -274,11 +235,7 @@ def test_ros_environment_errors_are_one_line(ros_env: dict[str, str], tmp_path: 
 
 
 def test_plot_of_a_bad_report_is_one_line(tmp_path: Path) -> None:
-    """``fleet plot`` of a missing file or of something that is no report: one line, exit 2.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """``fleet plot`` of a missing file or of something that is no report: one line, exit 2."""
     not_json = tmp_path / "mission.json"
     not_json.write_text("robots: []\n")
     wrong = tmp_path / "wrong.json"
@@ -293,11 +250,7 @@ def test_plot_of_a_bad_report_is_one_line(tmp_path: Path) -> None:
 
 
 def test_allocate_prints_each_goals_time_bound(capsys: pytest.CaptureFixture[str]) -> None:
-    """``fleet allocate`` shows the timeout every goal will run with.
-
-    Args:
-        capsys: Output capture.
-    """
+    """``fleet allocate`` shows the timeout every goal will run with."""
     assert cli.main(["allocate", str(MISSIONS / "gp2.yaml")]) == 0
     out = capsys.readouterr().out
     assert "rosbot [/]: (5.00, 0.00; 120 s), (-2.50, 4.33; 120 s), (-2.50, -4.33; 120 s)" in out

@@ -421,11 +421,8 @@ def test_malformed_mission_is_rejected(
 ) -> None:
     """Every malformed file is rejected with its file name, field path and the expected message.
 
-    Args:
-        tmp_path: Per-test folder.
-        case: Case id (the file name).
-        content: Raw YAML text or a document to dump.
-        expected: Fragment of the expected ``<field path>: <message>`` line.
+    ``content`` is raw YAML text or a document to dump; ``expected`` is part of the
+    ``<field path>: <message>`` line.
     """
     path = tmp_path / f"{case}.yaml"
     if isinstance(content, bytes):
@@ -449,21 +446,13 @@ def test_table_is_large_enough() -> None:
 
 
 def test_missing_file_names_the_file(tmp_path: Path) -> None:
-    """A file that does not exist is an error naming it.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """A file that does not exist is an error naming it."""
     with pytest.raises(MissionError, match=r"nope\.yaml: \(file\): cannot read"):
         load_mission(tmp_path / "nope.yaml")
 
 
 def test_all_problems_reported_at_once(tmp_path: Path) -> None:
-    """Several independent problems are all listed, one line each.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Several independent problems are all listed, one line each."""
     doc = _mutate({"goals": {"r1": [{"x": "a", "y": math.nan}], "r2": [{"x": 1.0}]}})
     path = tmp_path / "many.yaml"
     path.write_text(yaml.safe_dump(doc), encoding="utf-8")
@@ -488,11 +477,7 @@ def test_shipped_missions_are_valid() -> None:
 
 
 def test_policy_resolution_and_namespace_normalisation(tmp_path: Path) -> None:
-    """Goal policy overrides robot policy overrides the default; namespaces get one leading slash.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Goal policy beats robot policy beats the default; namespaces get one leading slash."""
     doc = _mutate({"defaults": {"on_failure": "abort_mission"}})
     doc["robots"][0]["namespace"] = "r1/"
     doc["robots"][1]["on_failure"] = "continue"
@@ -514,11 +499,7 @@ def test_json_schema_export_is_current() -> None:
 
 
 def test_every_problem_of_a_file_is_listed(tmp_path: Path) -> None:
-    """Independent problems anywhere in the document each get their own line.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Independent problems anywhere in the document each get their own line."""
     text = (
         "name: ../out\n"
         "robots:\n"
@@ -539,11 +520,7 @@ def test_every_problem_of_a_file_is_listed(tmp_path: Path) -> None:
 
 
 def test_every_duplicate_key_is_listed(tmp_path: Path) -> None:
-    """Duplicate keys at several levels are all reported, in file order, with both lines.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Duplicate keys at several levels are all reported, in file order, with both lines."""
     text = (
         "name: d\n"
         "name: e\n"
@@ -564,11 +541,7 @@ def test_every_duplicate_key_is_listed(tmp_path: Path) -> None:
 
 
 def test_merge_keys_and_aliases_are_not_duplicates(tmp_path: Path) -> None:
-    """A YAML merge key may be overridden, and an alias used twice is not a duplicate.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """A YAML merge key may be overridden, and an alias used twice is not a duplicate."""
     text = (
         "robots:\n"
         "  - {name: r1, namespace: /r1}\n"
@@ -590,9 +563,6 @@ def test_size_limit_is_checked_before_parsing(tmp_path: Path) -> None:
 
     The oversized file is not UTF-8 and not YAML, so any attempt to decode or parse it would give
     another error than "too large". A valid file padded to exactly the limit still loads.
-
-    Args:
-        tmp_path: Per-test folder.
     """
     big = tmp_path / "big.yaml"
     big.write_bytes(b"robots: [\xff" + b" " * (MAX_FILE_BYTES - 9))
@@ -617,11 +587,7 @@ def test_size_limit_holds_for_files_without_a_size() -> None:
 
 
 def test_a_directory_is_a_one_line_error(tmp_path: Path) -> None:
-    """A folder given as the mission file is reported, not raised.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """A folder given as the mission file is reported, not raised."""
     with pytest.raises(MissionError, match=r": \(file\): cannot read: Is a directory"):
         load_mission(tmp_path)
 
@@ -637,11 +603,7 @@ NAMES = [
 
 @pytest.mark.parametrize("name", NAMES, ids=[repr(n)[:20] for n in NAMES])
 def test_ros_name_rules_match_rclpy(name: str) -> None:
-    """The pure validators accept exactly what rclpy's validators accept.
-
-    Args:
-        name: A candidate name.
-    """
+    """The pure validators accept exactly what rclpy's validators accept."""
     from rclpy.exceptions import NameValidationException
     from rclpy.validate_full_topic_name import validate_full_topic_name
     from rclpy.validate_namespace import validate_namespace
@@ -665,10 +627,6 @@ def test_names_that_validate_can_be_created_in_rclpy(ros_context: object, tmp_pa
     The server node in the namespace (with its parameter services and action server), the
     runner's action client and its cancel service: exactly what a run creates. One character
     more and the mission is rejected, and rclpy indeed refuses the server node.
-
-    Args:
-        ros_context: An initialised rclpy context on the test's domain.
-        tmp_path: Per-test folder.
     """
     import rclpy
     from rclpy.action import ActionClient, ActionServer
@@ -723,13 +681,7 @@ HEADINGS = [
 
 @pytest.mark.parametrize(("written", "loaded"), HEADINGS)
 def test_headings_are_normalised_on_load(tmp_path: Path, written: float, loaded: float) -> None:
-    """final_heading and start yaw land in (-pi, pi]; a real wrap (beyond 2 pi) is noted.
-
-    Args:
-        tmp_path: Per-test folder.
-        written: The value in the file.
-        loaded: The expected value after loading.
-    """
+    """final_heading and start yaw land in (-pi, pi]; a real wrap (beyond 2 pi) is noted."""
     assert -math.pi < normalize_angle(written) <= math.pi
     assert normalize_angle(written) == pytest.approx(loaded, abs=1e-12)
     doc = _mutate({"goals": {"r1": [{"x": 1.0, "y": 1.0, "final_heading": written}]}})
@@ -760,13 +712,7 @@ TRAVEL = [
 def test_default_timeout_follows_the_predicted_travel(
     start: tuple[float, float, float], goal: tuple[float, float, float], predicted: float
 ) -> None:
-    """The default bound is factor x (distance / MAX_LINEAR + turns / MAX_ANGULAR) + margin.
-
-    Args:
-        start: Start pose.
-        goal: Goal pose.
-        predicted: Expected predicted travel time (s).
-    """
+    """The default bound is factor x (distance / MAX_LINEAR + turns / MAX_ANGULAR) + margin."""
     spec = GoalSpec(x=goal[0], y=goal[1], final_heading=goal[2])
     assert predicted_travel_time(start, spec) == pytest.approx(predicted, abs=1e-6)
     bound = default_timeout(start, spec)
@@ -820,11 +766,6 @@ def test_default_timeout_leaves_room_for_the_real_controller(
     """The GP2 controller (ideal robot, sim acceleration limits) arrives well within the bound.
 
     The prediction is a lower bound of the controller's time, and the bound is at least twice it.
-
-    Args:
-        start: Start pose.
-        goal: Goal pose.
-        predicted: Predicted travel time (s).
     """
     took = _controller_time(start, goal)
     bound = default_timeout(start, GoalSpec(x=goal[0], y=goal[1], final_heading=goal[2]))
@@ -832,11 +773,7 @@ def test_default_timeout_leaves_room_for_the_real_controller(
 
 
 def test_plan_gives_every_goal_a_finite_timeout(tmp_path: Path) -> None:
-    """Goal timeout, else mission default, else derived along the planned path (also for pools).
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Goal timeout, else mission default, else derived along the planned path (also for pools)."""
     doc = {
         "name": "bounds",
         "robots": [{"name": "r1", "start": {"x": 0.0, "y": 0.0, "yaw": 0.0}}],

@@ -54,11 +54,7 @@ def test_launch_file_parses_and_declares_arguments() -> None:
     reason="launch_ros is not installed here (PyPI ROS wheels); needs a standard ROS 2 install",
 )
 def test_launch_description_builds(tmp_path: Path) -> None:
-    """On a ROS install: the description builds and expands to sim, servers and runner.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """On a ROS install: the description builds and expands to sim, servers and runner."""
     from launch import LaunchContext
 
     module = load_launch_file(PACKAGE / "launch" / "fleet.launch.py", "fleet_launch")

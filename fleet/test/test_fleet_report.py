@@ -45,12 +45,7 @@ def test_plan_resolves_defaults_and_allocates_pool() -> None:
 
 
 def test_write_is_atomic_and_round_trips(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The report goes through a temp file and os.replace; a failed write keeps the old file.
-
-    Args:
-        tmp_path: Per-test folder.
-        monkeypatch: Pytest monkeypatch fixture.
-    """
+    """The report goes through a temp file and os.replace; a failed write keeps the old file."""
     report, _ = plan_mission(load_mission(MISSIONS / "gp2.yaml"), MISSIONS / "gp2.yaml")
     path = tmp_path / "r" / "report.json"
     calls: list[tuple[str, str]] = []
@@ -94,11 +89,7 @@ def test_write_is_atomic_and_round_trips(tmp_path: Path, monkeypatch: pytest.Mon
 
 
 def test_resume_keeps_finished_goals_and_resends_the_interrupted_one(tmp_path: Path) -> None:
-    """Terminal goals stay, the active one becomes pending again, nothing is dropped.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Terminal goals stay, the active one becomes pending again, nothing is dropped."""
     mission_file = tmp_path / "m.yaml"
     mission_file.write_bytes((MISSIONS / "gp2.yaml").read_bytes())
     report, _ = plan_mission(load_mission(mission_file), mission_file)
@@ -119,11 +110,7 @@ def test_resume_keeps_finished_goals_and_resends_the_interrupted_one(tmp_path: P
 
 
 def test_plot_and_summary(tmp_path: Path) -> None:
-    """The plot is a PNG; the summary lists every goal and per-robot totals.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """The plot is a PNG; the summary lists every goal and per-robot totals."""
     mission_file = MISSIONS / "triangle_3robots.yaml"
     report, _ = plan_mission(load_mission(mission_file), mission_file)
     for i, goal in enumerate(report.goals):
@@ -139,11 +126,7 @@ def test_plot_and_summary(tmp_path: Path) -> None:
 
 
 def test_resume_resends_goals_the_end_of_the_run_stopped(tmp_path: Path) -> None:
-    """Interrupted (Ctrl-C, SIGTERM) and mission-timeout goals are sent again; others are final.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """Interrupted (Ctrl-C, SIGTERM) and mission-timeout goals are sent again; others are final."""
     assert [o.value for o in Outcome if resent_on_resume(o)] == [
         "pending", "active", "mission_timeout", "interrupted",
     ]  # fmt: skip
@@ -170,9 +153,7 @@ def test_plot_of_a_huge_mission_does_not_grow_per_goal(
 ) -> None:
     """10 000 goals: a constant number of artists per robot, no per-goal labels; a valid PNG.
 
-    Args:
-        tmp_path: Per-test folder.
-        monkeypatch: Fixture (captures the figure before it is closed).
+    ``monkeypatch`` captures the figure before the plot closes it.
     """
     import time
 

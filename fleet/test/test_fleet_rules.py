@@ -148,12 +148,7 @@ def test_domain_conflicts() -> None:
 def test_domain_lock_is_exclusive_and_released_when_the_holder_dies(
     monkeypatch: pytest.MonkeyPatch, tmp_path: object
 ) -> None:
-    """A second lock of a held domain fails naming the holder; a killed holder frees it.
-
-    Args:
-        monkeypatch: Fixture.
-        tmp_path: Folder for the lock files.
-    """
+    """A second lock of a held domain fails naming the holder; a killed holder frees it."""
     monkeypatch.setenv("TMPDIR", str(tmp_path))
     import tempfile
 

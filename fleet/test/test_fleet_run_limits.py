@@ -8,11 +8,7 @@ import yaml
 
 
 def test_more_robots_than_the_machine_carries_are_refused(tmp_path: Path) -> None:
-    """25 robots with --max-robots 20: exit 2 naming the numbers and the override, nothing started.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """25 robots, --max-robots 20: exit 2 naming the numbers and the override, nothing started."""
     robots = [
         {"name": f"r{i}", "namespace": f"/r{i}", "start": {"x": float(i), "y": 0.0}}
         for i in range(25)

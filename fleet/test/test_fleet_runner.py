@@ -115,12 +115,7 @@ def _outcomes(report: Report, robot: str) -> list[str]:
 
 
 def test_sequential_per_robot_parallel_across_robots(ros_context: Context, tmp_path: Path) -> None:
-    """Goal k+1 starts after result k per robot; robots overlap; tolerances and status work.
-
-    Args:
-        ros_context: rclpy context on the test's domain.
-        tmp_path: Per-test folder.
-    """
+    """Goal k+1 starts after result k per robot; robots overlap; tolerances and status work."""
     goals = {"r1": _goals(3), "r2": _goals(3)}
     goals["r1"][1]["goal_tolerance"] = 0.3
     path = _mission(tmp_path, goals)
@@ -156,13 +151,7 @@ def test_sequential_per_robot_parallel_across_robots(ros_context: Context, tmp_p
 def test_operator_cancel_one_robot_then_cli_cancel_all(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """Cancel robot r1 through its service (current + remaining goals), then all via the CLI.
-
-    Args:
-        ros_context: rclpy context.
-        ros_env: Environment for the CLI subprocess.
-        tmp_path: Per-test folder.
-    """
+    """Cancel robot r1 through its service (current + remaining goals), then all via the CLI."""
     goals = {"r1": _goals(3), "r2": _goals(2), "r3": _goals(2)}
     path = _mission(tmp_path, goals)
     servers = {n: FakeNavServer(ros_context, f"/{n}", duration=60.0) for n in goals}
@@ -218,15 +207,7 @@ def test_failure_policies(
     r1_expected: list[str],
     r2_expected: list[str],
 ) -> None:
-    """r1's first goal is aborted by its server; the policy decides what happens next.
-
-    Args:
-        ros_context: rclpy context.
-        tmp_path: Per-test folder.
-        policy: Mission default failure policy.
-        r1_expected: Expected outcomes of r1.
-        r2_expected: Expected outcomes of r2.
-    """
+    """r1's first goal is aborted by its server; the policy decides what happens next."""
     path = _mission(tmp_path, {"r1": _goals(3), "r2": _goals(3)}, policy)
     servers = {
         "r1": FakeNavServer(ros_context, "/r1", duration=0.3, script={0: "abort"}),
@@ -243,12 +224,7 @@ def test_failure_policies(
 def test_external_cancel_reject_timeout_lost_and_missing_server(
     ros_context: Context, tmp_path: Path
 ) -> None:
-    """Every failure kind is detected and, with policy continue, the robot goes on.
-
-    Args:
-        ros_context: rclpy context.
-        tmp_path: Per-test folder.
-    """
+    """Every failure kind is detected and, with policy continue, the robot goes on."""
     goals = {
         "ext": _goals(2),  # goal 1 canceled by another client straight on the server
         "rej": _goals(2),  # goal 1 rejected
@@ -298,13 +274,7 @@ def test_external_cancel_reject_timeout_lost_and_missing_server(
 def test_resume_after_killed_runner(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """SIGKILL the runner mid-goal 2; the resumed runner never repeats goal 1 and loses nothing.
-
-    Args:
-        ros_context: rclpy context.
-        ros_env: Environment for the runner subprocesses.
-        tmp_path: Per-test folder.
-    """
+    """SIGKILL the runner mid-goal 2; the resumed runner never repeats goal 1 and loses nothing."""
     path = _mission(tmp_path, {"r1": _goals(3)})
     server = FakeNavServer(ros_context, "/r1", duration=1.0)
     server_exec = SingleThreadedExecutor(context=ros_context)
@@ -345,10 +315,7 @@ def test_a_server_that_stops_feedback_but_answers_is_not_lost(
 ) -> None:
     """No feedback at all for a 4 s goal with a 1 s lost threshold: the probes keep it alive.
 
-    Args:
-        ros_context: rclpy context.
-        tmp_path: Per-test folder.
-        monkeypatch: Fixture (mutes the fake server's feedback).
+    ``monkeypatch`` mutes the fake server's feedback.
     """
     from rclpy.action.server import ServerGoalHandle
 
@@ -361,11 +328,7 @@ def test_a_server_that_stops_feedback_but_answers_is_not_lost(
 
 
 def test_plan_output_folders_for_run_and_resume(tmp_path: Path) -> None:
-    """--out is honoured by a resume; without it a resume continues in the resumed report.
-
-    Args:
-        tmp_path: Per-test folder.
-    """
+    """--out is honoured by a resume; without it a resume continues in the resumed report."""
     import argparse
 
     from rich.console import Console

@@ -196,13 +196,7 @@ def _mission_against(
 def test_sequential_mission_waits_for_the_server(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """The client waits (logging), then sends goal i+1 only after result i; exit status 0.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """The client waits (logging), then sends goal i+1 only after result i; exit status 0."""
     log = tmp_path / "client.log"
     proc = _run_client(ros_env, log, GOALS_FILE)
     try:
@@ -236,13 +230,7 @@ def test_sequential_mission_waits_for_the_server(
 def test_failed_goal_aborts_the_mission(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """success=false on goal 1: error logged, goals 2 and 3 never sent, exit status 1.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """success=false on goal 1: error logged, goals 2 and 3 never sent, exit status 1."""
     code, text, goals_sent = _mission_against(
         ros_context, ros_env, tmp_path / "client.log", "abort"
     )
@@ -256,13 +244,7 @@ def test_failed_goal_aborts_the_mission(
 def test_rejected_goal_aborts_the_mission(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """A rejected goal is an error and ends the mission with a non-zero status.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """A rejected goal is an error and ends the mission with a non-zero status."""
     code, text, goals_sent = _mission_against(
         ros_context, ros_env, tmp_path / "client.log", "reject"
     )
@@ -273,13 +255,7 @@ def test_rejected_goal_aborts_the_mission(
 def test_server_vanishing_mid_goal_aborts(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """When the server goes away during a goal the client reports it and exits 1, no hang.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """When the server goes away during a goal the client reports it and exits 1, no hang."""
     server = ScriptedServer(ros_context, "hang")
     log = tmp_path / "client.log"
     proc = _run_client(ros_env, log, GOALS_FILE, "-p", "server_lost_timeout:=1.0")
@@ -299,12 +275,7 @@ def test_server_vanishing_mid_goal_aborts(
 
 
 def test_missing_and_mistyped_goals_are_errors(ros_env: dict[str, str], tmp_path: Path) -> None:
-    """Missing keys and an integer where a double belongs: error naming them and the file.
-
-    Args:
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """Missing keys and an integer where a double belongs: error naming them and the file."""
     bad = tmp_path / "bad_goals.yaml"
     bad.write_text(
         "/**:\n  ros__parameters:\n"
@@ -329,12 +300,7 @@ def test_missing_and_mistyped_goals_are_errors(ros_env: dict[str, str], tmp_path
 
 
 def test_bounded_server_wait(ros_env: dict[str, str], tmp_path: Path) -> None:
-    """With server_wait_timeout the client gives up with an error and exit status 3.
-
-    Args:
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """With server_wait_timeout the client gives up with an error and exit status 3."""
     log = tmp_path / "client.log"
     proc = _run_client(ros_env, log, GOALS_FILE, "-p", "server_wait_timeout:=2.0")
     code = proc.wait(30.0)
@@ -346,13 +312,7 @@ def test_bounded_server_wait(ros_env: dict[str, str], tmp_path: Path) -> None:
 def test_ctrl_c_cancels_the_active_goal(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """Ctrl-C on the client cancels the goal in flight and exits with status 130.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """Ctrl-C on the client cancels the goal in flight and exits with status 130."""
     server = ScriptedServer(ros_context, "hang")
     log = tmp_path / "client.log"
     proc = _run_client(ros_env, log, GOALS_FILE)
@@ -375,11 +335,6 @@ def test_ctrl_c_before_the_goal_is_accepted_cancels_it(
 
     The server answers goal requests 2 s after they arrive; the client is interrupted as soon as
     the request is there, so the interrupt lands while the response is in flight.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
     """
     server = ScriptedServer(ros_context, "hang", response_delay=2.0)
     log = tmp_path / "client.log"
@@ -405,13 +360,7 @@ def test_ctrl_c_before_the_goal_is_accepted_cancels_it(
 def test_ctrl_c_waits_a_bounded_time_for_an_unanswered_goal(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """A server that never answers the goal request does not keep the interrupted client alive.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """A server that never answers the goal request does not keep the interrupted client alive."""
     from group_gp2.scripts.main_navigate_to_goal_client import STOP_WAIT_SEC
 
     server = ScriptedServer(ros_context, "hang", response_delay=120.0)

@@ -112,12 +112,7 @@ def test_random_states_match_the_reference_law() -> None:
     ],
 )
 def test_wrap_angle(angle: float, expected: float) -> None:
-    """Angles wrap to [-pi, pi] like atan2(sin, cos).
-
-    Args:
-        angle: Input angle.
-        expected: Wrapped value.
-    """
+    """Angles wrap to [-pi, pi] like atan2(sin, cos)."""
     assert abs(wrap_angle(angle) - expected) < 1e-9 or abs(abs(expected) - math.pi) < 1e-9
 
 
@@ -195,11 +190,7 @@ def test_alternating_noise_does_not_chatter() -> None:
 
 @pytest.mark.parametrize("yaw", [0.0, 0.3, -1.2, math.pi - 1e-6, -math.pi + 1e-6, 2.0943951])
 def test_quaternion_round_trip(yaw: float) -> None:
-    """The scipy yaw extraction inverts the planar quaternion.
-
-    Args:
-        yaw: Heading to round-trip.
-    """
+    """The scipy yaw extraction inverts the planar quaternion."""
     assert wrap_angle(yaw_from_quaternion(*quaternion_from_yaw(yaw)) - yaw) == pytest.approx(
         0.0, abs=1e-9
     )
@@ -213,11 +204,7 @@ def test_quaternion_round_trip(yaw: float) -> None:
     [{"k_rho": 0.0}, {"k_alpha": -1.0}, {"k_yaw": math.nan}, {"goal_tolerance": math.inf}],
 )
 def test_invalid_gains_are_rejected(bad: dict[str, float]) -> None:
-    """Non-positive or non-finite gains raise a ValueError that names them.
-
-    Args:
-        bad: The offending override.
-    """
+    """Non-positive or non-finite gains raise a ValueError that names them."""
     with pytest.raises(ValueError, match=next(iter(bad))):
         Gains(**bad)
 
@@ -250,11 +237,7 @@ def test_huge_heading_is_normalised_exactly() -> None:
     "heading", [0.0, 0.5, -3.0, math.pi, -math.pi, 3 * math.pi / 2, -7.0, 2.0943951, 1e6]
 )
 def test_normalize_heading_matches_the_wrap(heading: float) -> None:
-    """For ordinary headings the normalisation is the same angle as the reference's wrap.
-
-    Args:
-        heading: The goal's final heading.
-    """
+    """For ordinary headings the normalisation is the same angle as the reference's wrap."""
     normalized = normalize_heading(heading)
     assert -math.pi <= normalized <= math.pi
     assert abs(wrap_angle(normalized - heading)) < 1e-9
@@ -277,9 +260,7 @@ def test_normalize_heading_matches_the_wrap(heading: float) -> None:
 def test_goal_problem(goal: tuple[float, float, float], expected: str | None) -> None:
     """Goals are checked for finite fields and coordinates within max_goal_coordinate.
 
-    Args:
-        goal: (x, y, final_heading).
-        expected: A part of the reason, or None for a valid goal.
+    ``expected`` is a part of the reason, or None for a valid goal.
     """
     problem = goal_problem(*goal, max_coordinate=1.0e6)
     if expected is None:
@@ -466,14 +447,7 @@ TIME_TABLE = [
     ids=[row[0] for row in TIME_TABLE],
 )
 def test_time_rules(state: TimeState, verdict: Verdict, cause: Cause, message: str) -> None:
-    """Slow, paused, gone and stale are told apart and handled as documented.
-
-    Args:
-        state: The measurements.
-        verdict: Expected verdict.
-        cause: Expected cause.
-        message: Expected part of the message.
-    """
+    """Slow, paused, gone and stale are told apart and handled as documented."""
     decision = decide(state, LIMITS)
     assert (decision.verdict, decision.cause) == (verdict, cause), decision.message
     assert message in decision.message

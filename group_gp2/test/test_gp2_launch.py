@@ -161,11 +161,7 @@ def _load_with_stand_ins(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
 
 
 def test_launch_description_with_stand_ins(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Executing generate_launch_description() wires arguments, server and client correctly.
-
-    Args:
-        monkeypatch: Pytest's monkeypatch fixture.
-    """
+    """Executing generate_launch_description() wires arguments, server and client correctly."""
     module = _load_with_stand_ins(monkeypatch)
     description = module.generate_launch_description()
     entities = description.args[0]
@@ -217,11 +213,7 @@ class _Context:
 
 
 def test_client_exit_decides_the_launch_outcome(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Status 0: shut down. Non-zero on its own: raise (launch exits 1). During shutdown: nothing.
-
-    Args:
-        monkeypatch: Pytest's monkeypatch fixture.
-    """
+    """Status 0: shut down. Non-zero alone: raise (launch exits 1). During shutdown: nothing."""
     module = _load_with_stand_ins(monkeypatch)
     actions = module.end_launch_with_client(_Exit(0), _Context(is_shutdown=False))
     assert [type(a).__name__ for a in actions] == ["LogInfo", "Shutdown"]
@@ -279,10 +271,6 @@ def test_tolerance_arguments_reach_the_server_as_doubles(
 
     Evaluated with launch_ros's own parameter evaluation (what ``Node`` writes to the server's
     parameters file), so an integer written on the command line does not change the type.
-
-    Args:
-        given: Launch arguments on the command line.
-        expected: The server's tolerance parameters.
     """
     description, _ = _real_launch_description()
     from launch import LaunchContext
@@ -391,10 +379,6 @@ def test_launch_fails_when_the_client_fails(ros_env: dict[str, str], tmp_path: P
 
     No simulator: the goal waits for odometry until the client is interrupted (SIGINT to the
     client alone, exit status 130, a mission that did not complete).
-
-    Args:
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
     """
     log = tmp_path / "launch.log"
     proc = _run_launch(ros_env, log)
@@ -420,10 +404,6 @@ def test_ctrl_c_of_the_launch_is_a_clean_stop(ros_env: dict[str, str], tmp_path:
 
     The client cancels its goal, and every process exits by itself: none is killed by the second
     SIGINT that launch forwards right after the terminal's.
-
-    Args:
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
     """
     log = tmp_path / "launch.log"
     proc = _run_launch(ros_env, log, own_group=True)
@@ -450,12 +430,7 @@ def test_ctrl_c_of_the_launch_is_a_clean_stop(ros_env: dict[str, str], tmp_path:
 
 @pytest.mark.skipif(not sim_available(), reason="sim_drake is not built")
 def test_launch_ends_with_the_completed_mission(ros_env: dict[str, str], tmp_path: Path) -> None:
-    """On the sim (5x real time) the launch runs the three goals, then exits 0 by itself.
-
-    Args:
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """On the sim (5x real time) the launch runs the three goals, then exits 0 by itself."""
     from gp2_test_utils import python_module_cmd
 
     sim = start_process(

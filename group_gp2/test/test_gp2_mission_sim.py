@@ -49,12 +49,7 @@ def _mission_module() -> object:
 
 
 def test_three_goal_mission_on_the_sim(ros_env: dict[str, str], tmp_path: Path) -> None:
-    """All goals succeed within tolerance of ground truth; totals, feedback and cmd_vel rates.
-
-    Args:
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """All goals succeed within tolerance of ground truth; totals, feedback and cmd_vel rates."""
     mission = _mission_module()
     record = mission.run_mission(ros_env, tmp_path, real_time_factor=5.0, timeout=150.0)
     assert record.client_rc == 0, record.client_log + record.server_log
@@ -92,13 +87,7 @@ def test_three_goal_mission_on_the_sim(ros_env: dict[str, str], tmp_path: Path) 
 def test_ctrl_c_on_the_server_stops_the_robot(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """SIGINT to a server process mid-goal: zero command, goal ABORTED, clean exit status 0.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """SIGINT to a server process mid-goal: zero command, goal ABORTED, clean exit status 0."""
     server = start_process(
         python_module_cmd("group_gp2.scripts.main_navigate_to_goal_server"),
         ros_env,

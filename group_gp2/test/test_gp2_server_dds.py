@@ -57,9 +57,7 @@ def _status(record: object) -> int:
 def test_goal_succeeds_with_totals(ros_context: Context, namespace: str) -> None:
     """Teleported odometry reaching the goal ends in SUCCEEDED with non-zero totals and a stop.
 
-    Args:
-        ros_context: The test's rclpy context.
-        namespace: Root namespace (GP2) and a fleet namespace: same code, relative names.
+    In the root namespace (GP2) and in a fleet namespace: the same code, relative names.
     """
     h = ServerHarness(ros_context, namespace=namespace)
     try:
@@ -86,11 +84,7 @@ def test_goal_succeeds_with_totals(ros_context: Context, namespace: str) -> None
 
 
 def test_nan_and_concurrent_goals_are_rejected(harness: ServerHarness) -> None:
-    """NaN / inf goals and a second goal while one executes are rejected; the first goes on.
-
-    Args:
-        harness: The server harness.
-    """
+    """NaN / inf goals and a second goal while one executes are rejected; the first goes on."""
     h = harness
     h.pose = (0.0, 0.0, 0.0)
     for bad in [(math.nan, 0.0, 0.0), (1.0, math.inf, 0.0), (1.0, 0.0, -math.inf)]:
@@ -116,11 +110,7 @@ def test_nan_and_concurrent_goals_are_rejected(harness: ServerHarness) -> None:
 
 
 def test_cancel_stops_within_one_control_period(harness: ServerHarness) -> None:
-    """Cancel: zero command on the next tick, status CANCELED, success=false, partial totals.
-
-    Args:
-        harness: The server harness.
-    """
+    """Cancel: zero command on the next tick, status CANCELED, success=false, partial totals."""
     h = harness
     record = h.send_goal(8.0, 0.0, 0.0)
     assert h.spin_until(lambda: len(record.feedback) >= 1, 5.0)
@@ -150,11 +140,7 @@ def test_cancel_stops_within_one_control_period(harness: ServerHarness) -> None:
 
 
 def test_feedback_and_command_rates_in_both_phases(harness: ServerHarness) -> None:
-    """Feedback is steady within 1-5 Hz in phase 1 and phase 2; cmd_vel runs at 20 Hz.
-
-    Args:
-        harness: The server harness.
-    """
+    """Feedback is steady within 1-5 Hz in phase 1 and phase 2; cmd_vel runs at 20 Hz."""
     h = harness
     record = h.send_goal(3.0, 0.0, 1.0)
     assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
@@ -194,11 +180,7 @@ def test_feedback_and_command_rates_in_both_phases(harness: ServerHarness) -> No
 
 
 def test_odometry_dropout_aborts_and_stops(harness: ServerHarness) -> None:
-    """Odometry that stops during a goal aborts it after odom_timeout with a zero command.
-
-    Args:
-        harness: The server harness.
-    """
+    """Odometry that stops during a goal aborts it after odom_timeout with a zero command."""
     h = harness
     record = h.send_goal(5.0, 0.0, 0.0)
     assert h.spin_until(lambda: len(record.feedback) >= 2, 5.0)
@@ -213,11 +195,7 @@ def test_odometry_dropout_aborts_and_stops(harness: ServerHarness) -> None:
 
 
 def test_odometry_wait_is_bounded_and_cancellable(ros_context: Context) -> None:
-    """Without any odometry a goal waits at most odom_wait_timeout, and cancel still works.
-
-    Args:
-        ros_context: The test's rclpy context.
-    """
+    """Without any odometry a goal waits at most odom_wait_timeout, and cancel still works."""
     h = ServerHarness(ros_context, overrides={"odom_wait_timeout": 1.0})
     h.pose = None
     try:
@@ -236,11 +214,7 @@ def test_odometry_wait_is_bounded_and_cancellable(ros_context: Context) -> None:
 
 
 def test_parameters_are_validated(ros_context: Context) -> None:
-    """Invalid gains fail start-up with a clear error; invalid changes are refused at run time.
-
-    Args:
-        ros_context: The test's rclpy context.
-    """
+    """Invalid gains fail start-up with a clear error; invalid changes are refused at run time."""
     with pytest.raises(ValueError, match="k_rho"):
         NavigateToGoalServer(
             context=ros_context, parameter_overrides=[Parameter("k_rho", value=-0.4)]
@@ -275,12 +249,7 @@ def test_parameters_are_validated(ros_context: Context) -> None:
 def test_control_loop_exception_aborts_and_stops(
     harness: ServerHarness, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """An exception inside the control law aborts the goal and publishes a stop.
-
-    Args:
-        harness: The server harness.
-        monkeypatch: Pytest's monkeypatch fixture.
-    """
+    """An exception inside the control law aborts the goal and publishes a stop."""
     h = harness
     record = h.send_goal(5.0, 0.0, 0.0)
     assert h.spin_until(lambda: len(record.feedback) >= 1, 5.0)
@@ -305,11 +274,7 @@ def test_control_loop_exception_aborts_and_stops(
 
 
 def test_node_shutdown_stops_the_robot(harness: ServerHarness) -> None:
-    """Destroying the server while a goal runs publishes a zero command first.
-
-    Args:
-        harness: The server harness.
-    """
+    """Destroying the server while a goal runs publishes a zero command first."""
     h = harness
     record = h.send_goal(5.0, 0.0, 0.0)
     assert h.spin_until(lambda: len(record.feedback) >= 1 and len(h.cmds) > 2, 5.0)
@@ -330,10 +295,6 @@ def test_frozen_sim_clock_still_stops_and_cancels(
     takes over cancel, the odometry wait and the abort. A simulator that dies takes its /clock
     publisher with it: that is told apart from a pause (publisher still there, a long hold,
     see test_paused_clock_holds_the_goal_then_it_succeeds) and aborts after odom_timeout.
-
-    Args:
-        ros_context: The test's rclpy context.
-        capfd: Captures the server's log.
     """
     from rosgraph_msgs.msg import Clock
 
@@ -394,9 +355,6 @@ def test_sim_clock_ahead_of_odometry_holds_still_instead_of_aborting(
     succeeds. Both spacings are counted in clock steps, so a slower machine stretches the wall
     gap (it stays below odom_timeout up to 6x slower) but never shortens the sim-time gap.
     Odometry that stops for good aborts the goal within about odom_timeout of wall time.
-
-    Args:
-        ros_context: The test's rclpy context.
     """
     from rosgraph_msgs.msg import Clock
 
@@ -458,11 +416,7 @@ def test_sim_clock_ahead_of_odometry_holds_still_instead_of_aborting(
 
 
 def test_stale_odometry_before_a_goal_is_waited_for(harness: ServerHarness) -> None:
-    """Odometry that went quiet before the goal is a bounded wait, not an instant abort.
-
-    Args:
-        harness: The server harness.
-    """
+    """Odometry that went quiet before the goal is a bounded wait, not an instant abort."""
     h = harness
     h.spin_for(0.3)
     h.pose = None
@@ -513,10 +467,7 @@ def test_paused_clock_holds_the_goal_then_it_succeeds(
     """/clock paused 4 s of wall time mid-goal: hold (zero commands, feedback), then success.
 
     Then a second goal is canceled during a pause: the steady-clock watchdog honours it.
-
-    Args:
-        ros_context: The test's rclpy context.
-        capfd: Captures the server's log (rcutils writes to the process's stderr).
+    ``capfd`` captures the server's log (rcutils writes to the process's stderr).
     """
     h = ServerHarness(ros_context, overrides={"use_sim_time": True})
     clock = ScriptedClock(h.node, rate=1.0)
@@ -572,12 +523,7 @@ def test_paused_clock_holds_the_goal_then_it_succeeds(
 def test_clock_paused_beyond_clock_pause_timeout_aborts(
     ros_context: Context, capfd: pytest.CaptureFixture[str]
 ) -> None:
-    """A pause longer than clock_pause_timeout aborts the goal with the 'paused' reason.
-
-    Args:
-        ros_context: The test's rclpy context.
-        capfd: Captures the server's log.
-    """
+    """A pause longer than clock_pause_timeout aborts the goal with the 'paused' reason."""
     h = ServerHarness(ros_context, overrides={"use_sim_time": True, "clock_pause_timeout": 2.0})
     clock = ScriptedClock(h.node, rate=1.0)
     try:
@@ -601,12 +547,7 @@ def test_clock_paused_beyond_clock_pause_timeout_aborts(
 def test_stale_odometry_while_the_clock_runs_aborts_after_odom_timeout(
     ros_context: Context, capfd: pytest.CaptureFixture[str]
 ) -> None:
-    """Odometry that stops while /clock advances is the real fault: abort after odom_timeout.
-
-    Args:
-        ros_context: The test's rclpy context.
-        capfd: Captures the server's log.
-    """
+    """Odometry that stops while /clock advances is the real fault: abort after odom_timeout."""
     h = ServerHarness(ros_context, overrides={"use_sim_time": True})
     ScriptedClock(h.node, rate=1.0)
     try:
@@ -632,9 +573,6 @@ def test_slow_clock_is_neither_a_pause_nor_a_fault(ros_context: Context) -> None
 
     Control ticks are 500 ms of wall time apart there; the watchdog must not mistake that for
     a stopped clock (no holds, no wall-clock feedback on top of the sim-time schedule).
-
-    Args:
-        ros_context: The test's rclpy context.
     """
     h = ServerHarness(ros_context, overrides={"use_sim_time": True})
     clock = ScriptedClock(h.node, rate=0.1)
@@ -676,12 +614,7 @@ def test_slow_clock_is_neither_a_pause_nor_a_fault(ros_context: Context) -> None
 def test_huge_heading_is_normalised_and_far_goals_are_rejected(
     harness: ServerHarness, capfd: pytest.CaptureFixture[str]
 ) -> None:
-    """final_heading 1e300 is executed as its normalised angle; goals beyond 1e6 m are rejected.
-
-    Args:
-        harness: The server harness.
-        capfd: Captures the server's log.
-    """
+    """final_heading 1e300 is executed as its normalised angle; goals beyond 1e6 m are rejected."""
     h = harness
     for far in [(1.0e6 + 1.0, 0.0, 0.0), (0.0, -1.0e12, 0.0)]:
         record = h.send_goal(*far)
@@ -704,11 +637,7 @@ def test_huge_heading_is_normalised_and_far_goals_are_rejected(
 
 
 def test_integer_parameters_stay_doubles(ros_context: Context) -> None:
-    """goal_tolerance:=1 (an integer) from overrides, the command line or a set stays a double.
-
-    Args:
-        ros_context: The test's rclpy context.
-    """
+    """goal_tolerance:=1 (an integer) from overrides, the command line or a set stays a double."""
     node = NavigateToGoalServer(
         context=ros_context,
         parameter_overrides=[Parameter("k_rho", value=1)],

@@ -165,11 +165,7 @@ def _stop_for(b: Bringup, proc: subprocess.Popen, seconds: float) -> tuple[float
 
 
 def test_sigstop_of_the_sim_mid_goal_holds_and_the_goal_succeeds(bringup: Bringup) -> None:
-    """SIGSTOP the sim 4 s mid-goal, SIGCONT: zero commands and feedback meanwhile, then success.
-
-    Args:
-        bringup: Sim, server and harness.
-    """
+    """SIGSTOP the sim 4 s mid-goal, SIGCONT: zero commands and feedback meanwhile, then success."""
     b, h = bringup, bringup.harness
     record = b.start_goal()
     paused, resumed = _stop_for(b, b.sim, 4.0)
@@ -200,9 +196,6 @@ def test_sigstop_of_the_server_mid_goal_is_not_an_abort(bringup: Bringup) -> Non
     This is what a loaded machine does to the server: when it runs again its steady-clock
     watchdog sees no /clock and no odometry for 3 s before the backlog is read. The sim meanwhile
     brakes the robot (cmd_vel_timeout); the goal resumes and succeeds.
-
-    Args:
-        bringup: Sim, server and harness.
     """
     b = bringup
     record = b.start_goal()

@@ -16,9 +16,7 @@ def test_held_ids_are_never_handed_out_twice(
 ) -> None:
     """Every id is reserved once while held; when all are held a clear error; released ids return.
 
-    Args:
-        tmp_path: Per-test directory (the lock folder, so the machine's real locks are untouched).
-        monkeypatch: Pytest's monkeypatch fixture.
+    The lock folder is ``tmp_path``, so the machine's real locks are untouched.
     """
     monkeypatch.setenv("TMPDIR", str(tmp_path))
     held = [domain.reserve_domain_id() for _ in range(domain.MAX_DOMAIN_ID)]
@@ -46,10 +44,6 @@ def test_a_process_takes_fresh_ids_before_reusing_its_own(
 
     A node a test forgets to destroy keeps its participant in that domain's graph until it is
     garbage-collected; a later test of the same process must not land in that graph.
-
-    Args:
-        tmp_path: Per-test directory (the lock folder).
-        monkeypatch: Pytest's monkeypatch fixture.
     """
     monkeypatch.setenv("TMPDIR", str(tmp_path))
     monkeypatch.setattr(domain, "_used", set())

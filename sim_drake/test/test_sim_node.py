@@ -107,9 +107,6 @@ def test_a_backlogged_sim_applies_the_newest_command(ros_context: Context) -> No
 
     The sim runs in this process and is not spun while the burst is delivered, as when it is
     behind schedule and takes one callback per step.
-
-    Args:
-        ros_context: The test's rclpy context.
     """
     from geometry_msgs.msg import TwistStamped
     from rclpy.qos import ReliabilityPolicy

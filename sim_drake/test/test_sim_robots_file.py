@@ -68,13 +68,7 @@ def test_defaults_fill_in_namespace_and_start(tmp_path: Path) -> None:
 def test_bad_entries_are_rejected_with_file_robot_and_field(
     tmp_path: Path, body: str, expected: str
 ) -> None:
-    """Every kind of bad entry raises a message naming the file, the entry and the field.
-
-    Args:
-        tmp_path: Temporary directory.
-        body: The robots list of the file.
-        expected: Text the error message must contain.
-    """
+    """Every kind of bad entry raises a message naming the file, the entry and the field."""
     path = write(tmp_path, "robots:\n" + body)
     with pytest.raises(RobotsFileError) as info:
         load_robots(path)

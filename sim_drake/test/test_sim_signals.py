@@ -28,14 +28,7 @@ RUNS = 3
 def test_signal_ends_the_sim_cleanly(
     signum: int, ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """SIGINT (twice) / SIGTERM while the sim steps and publishes: exit 0, no traceback, in 10 s.
-
-    Args:
-        signum: The signal sent.
-        ros_env: Environment of the test's ROS domain.
-        ros_context: The test's rclpy context (the probe's).
-        tmp_path: Per-test directory.
-    """
+    """SIGINT (twice) / SIGTERM while the sim steps and publishes: exit 0, no traceback, in 10 s."""
     probe = Probe(ros_context, [""])
     try:
         for run in range(RUNS):
