@@ -359,6 +359,20 @@ def _run_launch(
     )
 
 
+def _wait_for_goal_accepted(proc: subprocess.Popen, log: Path) -> None:
+    """Wait up to 60 s until the launched client logs that the server accepted its goal.
+
+    Args:
+        proc: The launch process; the test fails at once if it exits before that.
+        log: The launch's output file.
+    """
+    deadline = time.monotonic() + 60.0
+    while "Goal accepted." not in log.read_text() and time.monotonic() < deadline:
+        assert proc.poll() is None, log.read_text()
+        time.sleep(0.2)
+    assert "Goal accepted." in log.read_text(), log.read_text()
+
+
 def _client_pid(log: Path) -> int | None:
     """The client's pid as launch reported it.
 
@@ -383,11 +397,7 @@ def test_launch_fails_when_the_client_fails(ros_env: dict[str, str], tmp_path: P
     log = tmp_path / "launch.log"
     proc = _run_launch(ros_env, log)
     try:
-        deadline = time.monotonic() + 60.0
-        while "Goal accepted." not in log.read_text() and time.monotonic() < deadline:
-            assert proc.poll() is None, log.read_text()
-            time.sleep(0.2)
-        assert "Goal accepted." in log.read_text(), log.read_text()
+        _wait_for_goal_accepted(proc, log)
         os.kill(_client_pid(log), signal.SIGINT)
         code = proc.wait(30.0)
     finally:
@@ -408,11 +418,7 @@ def test_ctrl_c_of_the_launch_is_a_clean_stop(ros_env: dict[str, str], tmp_path:
     log = tmp_path / "launch.log"
     proc = _run_launch(ros_env, log, own_group=True)
     try:
-        deadline = time.monotonic() + 60.0
-        while "Goal accepted." not in log.read_text() and time.monotonic() < deadline:
-            assert proc.poll() is None, log.read_text()
-            time.sleep(0.2)
-        assert "Goal accepted." in log.read_text(), log.read_text()
+        _wait_for_goal_accepted(proc, log)
         os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C reaches the whole group
         code = proc.wait(30.0)
     finally:

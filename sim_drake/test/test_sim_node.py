@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Float64
 
-from devkit.testing.sim_drake_probe import Probe, at, running_sim
+from devkit.testing.sim_drake_probe import Probe, at, ready_probe, running_sim
 
 FAST = {"real_time_factor": 5.0}
 # For checks of kinematics, not of the timeout: at 5x the default 0.5 s of sim time is 0.1 s of
@@ -33,18 +33,16 @@ def test_straight_command_travels_two_metres_with_odometry_at_20_hz(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
     """0.5 m/s for 4 s: 2.0 m ± 5 % of ground truth, odometry within 5 %, 20 ± 1 Hz, frames."""
-    with running_sim(ros_env, tmp_path / "sim.log", STEADY):
-        probe = Probe(ros_context, [""])
-        try:
-            probe.wait_ready()
-            start = probe.truth[""][-1]
-            t0, _ = probe.drive({"": (0.5, 0.0)}, 4.0)
-            probe.drive({"": (0.0, 0.0)}, 1.0)
-            truth, odom = probe.truth[""][-1], probe.odom[""][-1]
-            window = [s.t for s in probe.odom[""] if t0 <= s.t < t0 + 4.0]
-            clock = [t for t in probe.clock_stamps if t0 <= t < t0 + 4.0]
-        finally:
-            probe.close()
+    with (
+        running_sim(ros_env, tmp_path / "sim.log", STEADY),
+        ready_probe(ros_context, [""]) as probe,
+    ):
+        start = probe.truth[""][-1]
+        t0, _ = probe.drive({"": (0.5, 0.0)}, 4.0)
+        probe.drive({"": (0.0, 0.0)}, 1.0)
+        truth, odom = probe.truth[""][-1], probe.odom[""][-1]
+        window = [s.t for s in probe.odom[""] if t0 <= s.t < t0 + 4.0]
+        clock = [t for t in probe.clock_stamps if t0 <= t < t0 + 4.0]
     travelled = math.hypot(truth.x - start.x, truth.y - start.y)
     assert travelled == pytest.approx(2.0, rel=0.05)
     assert math.hypot(odom.x - truth.x, odom.y - truth.y) < 0.05 * travelled
@@ -58,15 +56,13 @@ def test_spin_command_turns_at_the_commanded_rate_in_place(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
     """1.0 rad/s: ground-truth yaw rate within 5 % after the ramp, drift below 0.05 m."""
-    with running_sim(ros_env, tmp_path / "sim.log", STEADY):
-        probe = Probe(ros_context, [""])
-        try:
-            probe.wait_ready()
-            start = probe.truth[""][-1]
-            t0, _ = probe.drive({"": (0.0, 1.0)}, 3.0)
-            samples = list(probe.truth[""])
-        finally:
-            probe.close()
+    with (
+        running_sim(ros_env, tmp_path / "sim.log", STEADY),
+        ready_probe(ros_context, [""]) as probe,
+    ):
+        start = probe.truth[""][-1]
+        t0, _ = probe.drive({"": (0.0, 1.0)}, 3.0)
+        samples = list(probe.truth[""])
     steady = [s for s in samples if t0 + 0.5 <= s.t <= t0 + 2.9]
     assert steady and all(abs(s.w - 1.0) < 0.05 for s in steady)
     first, last = at(samples, t0 + 1.0), at(samples, t0 + 2.5)
@@ -79,19 +75,17 @@ def test_old_commands_ignored_acceleration_limited_and_stale_commands_brake(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
     """Commands 1 s old do nothing; 0 → 0.5 m/s takes ≈ 0.5 s; silence brakes to 0 in 0.5 s."""
-    with running_sim(ros_env, tmp_path / "sim.log", {**FAST, "report_period": 0.2}):
-        probe = Probe(ros_context, [""])
-        try:
-            probe.wait_ready()
-            probe.spin_until(lambda: probe.now >= 1.5, 10.0)  # room for stamps 1 s in the past
-            probe.drive({"": (0.5, 0.0)}, 1.0, stamp_offset=-1.0)
-            probe.wait_sim(0.2)
-            still = probe.truth[""][-1]
-            _, last = probe.drive({"": (0.5, 0.0)}, 2.0, zero_stamp=True)
-            probe.wait_sim(1.5)
-            samples = list(probe.truth[""])
-        finally:
-            probe.close()
+    with (
+        running_sim(ros_env, tmp_path / "sim.log", {**FAST, "report_period": 0.2}),
+        ready_probe(ros_context, [""]) as probe,
+    ):
+        probe.spin_until(lambda: probe.now >= 1.5, 10.0)  # room for stamps 1 s in the past
+        probe.drive({"": (0.5, 0.0)}, 1.0, stamp_offset=-1.0)
+        probe.wait_sim(0.2)
+        still = probe.truth[""][-1]
+        _, last = probe.drive({"": (0.5, 0.0)}, 2.0, zero_stamp=True)
+        probe.wait_sim(1.5)
+        samples = list(probe.truth[""])
     assert math.hypot(still.x, still.y) < 1e-9 and still.v == 0.0
     moving = [s for s in samples if s.v > 0.005]
     ramp = next(s.t for s in moving if s.v >= 0.49) - moving[0].t

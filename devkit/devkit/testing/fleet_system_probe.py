@@ -113,29 +113,14 @@ class Watch(Node):
             self._executor.spin_once(timeout_sec=0.05)
 
     def _on_clock(self, msg: Clock) -> None:
-        """Keep the latest sim time.
-
-        Args:
-            msg: Clock message.
-        """
+        """Keep the latest sim time."""
         self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
 
     def _truth(self, ns: str) -> Callable[[Odometry], None]:
-        """Make a ground-truth recorder.
-
-        Args:
-            ns: Namespace.
-
-        Returns:
-            The callback.
-        """
+        """The ``ground_truth/odom`` callback of namespace ``ns``: appends a :class:`Truth`."""
 
         def record(msg: Odometry) -> None:
-            """Append one sample.
-
-            Args:
-                msg: Odometry.
-            """
+            """Append one sample."""
             q = msg.pose.pose.orientation
             yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
             t = msg.twist.twist.linear
@@ -146,21 +131,10 @@ class Watch(Node):
         return record
 
     def _cmd(self, ns: str) -> Callable[[TwistStamped], None]:
-        """Make a command recorder.
-
-        Args:
-            ns: Namespace.
-
-        Returns:
-            The callback.
-        """
+        """The ``cmd_vel`` callback of namespace ``ns``: appends a :class:`Command`."""
 
         def record(msg: TwistStamped) -> None:
-            """Append one command.
-
-            Args:
-                msg: The command.
-            """
+            """Append one command with its wall time of arrival."""
             stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             self.cmds[ns].append(
                 Command(time.time(), stamp, msg.twist.linear.x, msg.twist.angular.z)
@@ -169,21 +143,10 @@ class Watch(Node):
         return record
 
     def _status(self, ns: str) -> Callable[[GoalStatusArray], None]:
-        """Make an action-status recorder.
-
-        Args:
-            ns: Namespace.
-
-        Returns:
-            The callback.
-        """
+        """The action-status callback of namespace ``ns``: appends to :attr:`goal_status`."""
 
         def record(msg: GoalStatusArray) -> None:
-            """Append the statuses with the arrival time.
-
-            Args:
-                msg: The status array.
-            """
+            """Append the statuses with the wall and sim time of arrival."""
             codes = [s.status for s in msg.status_list]
             self.goal_status[ns].append((time.time(), self.sim_time, codes))
 

@@ -276,3 +276,22 @@ def at(samples: list[Sample], t: float) -> Sample:
         The sample.
     """
     return next(s for s in samples if s.t >= t - 1e-9)
+
+
+@contextmanager
+def ready_probe(context: Context, namespaces: list[str]) -> Iterator[Probe]:
+    """A :class:`Probe` that has seen every robot of a running sim, destroyed when the block ends.
+
+    Args:
+        context: The test's rclpy context.
+        namespaces: Robot namespaces ("" = root).
+
+    Yields:
+        The probe, after :meth:`Probe.wait_ready`.
+    """
+    probe = Probe(context, namespaces)
+    try:
+        probe.wait_ready()
+        yield probe
+    finally:
+        probe.close()
