@@ -1,9 +1,11 @@
 """The docstring rule Ruff cannot express: complete Google sections where they are required.
 
-Ruff (pyproject.toml) checks the style everywhere, that an ``Args:`` section, once written, names
-every parameter (D417), and that a multi-line docstring has ``Returns:`` / ``Yields:`` where the
-function returns or yields (DOC201, DOC402; one-line docstrings are exempt). It has no rule that an
-``Args:`` section must exist, nor a per-file switch for one-line docstrings. This test adds it:
+Ruff (pyproject.toml) checks the style everywhere, and that the sections a docstring has are
+true: ``Args:`` names every parameter (D417) and no other (DOC102), no ``Returns:`` / ``Yields:``
+where nothing is returned / yielded (DOC202, DOC403). It has no rule that an ``Args:`` section must
+exist, and its rules that ``Returns:`` / ``Yields:`` must (DOC201, DOC402) cannot be limited to
+the code that needs them (they would demand restating sections of private helpers). This test
+requires them:
 
 - in the graded GP2 packages (``group_gp2``, ``group_gp2_interfaces``, as shipped in the
   submission zip) every function and method, private and nested ones too, documents each parameter
