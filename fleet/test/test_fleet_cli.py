@@ -199,10 +199,8 @@ BAD_ARGUMENTS: list[tuple[list[str], str]] = [
 def test_bad_arguments_are_usage_errors(tmp_path: Path, args: list[str], expected: str) -> None:
     """Invalid or contradicting arguments: exit 2 before anything starts, one error line.
 
-    Args:
-        tmp_path: Per-test folder (working directory: nothing may be written there).
-        args: The arguments (``M`` stands for a valid mission).
-        expected: Fragment of the error line.
+    ``M`` in ``args`` stands for a valid mission; the working directory is ``tmp_path``, where
+    nothing may be written.
     """
     args = [str(MISSIONS / "gp2.yaml") if a == "M" else a for a in args]
     proc = _fleet(args, cwd=tmp_path)

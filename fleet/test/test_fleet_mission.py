@@ -435,11 +435,8 @@ def test_malformed_mission_is_rejected(
 ) -> None:
     """Every malformed file is rejected with its file name, field path and the expected message.
 
-    Args:
-        tmp_path: Per-test folder.
-        case: Case id (the file name).
-        content: Raw YAML text or a document to dump.
-        expected: Fragment of the expected ``<field path>: <message>`` line.
+    ``content`` is raw YAML text or a document to dump; ``expected`` is part of the
+    ``<field path>: <message>`` line.
     """
     path = tmp_path / f"{case}.yaml"
     if isinstance(content, bytes):
@@ -609,11 +606,7 @@ NAMES = [
 
 @pytest.mark.parametrize("name", NAMES, ids=[repr(n)[:20] for n in NAMES])
 def test_ros_name_rules_match_rclpy(name: str) -> None:
-    """The pure validators accept exactly what rclpy's validators accept.
-
-    Args:
-        name: A candidate name.
-    """
+    """The pure validators accept exactly what rclpy's validators accept."""
     from rclpy.exceptions import NameValidationException
     from rclpy.validate_full_topic_name import validate_full_topic_name
     from rclpy.validate_namespace import validate_namespace
@@ -691,13 +684,7 @@ HEADINGS = [
 
 @pytest.mark.parametrize(("written", "loaded"), HEADINGS)
 def test_headings_are_normalised_on_load(tmp_path: Path, written: float, loaded: float) -> None:
-    """final_heading and start yaw land in (-pi, pi]; a real wrap (beyond 2 pi) is noted.
-
-    Args:
-        tmp_path: Per-test folder.
-        written: The value in the file.
-        loaded: The expected value after loading.
-    """
+    """final_heading and start yaw land in (-pi, pi]; a real wrap (beyond 2 pi) is noted."""
     assert -math.pi < normalize_angle(written) <= math.pi
     assert normalize_angle(written) == pytest.approx(loaded, abs=1e-12)
     doc = _mutate({"goals": {"r1": [{"x": 1.0, "y": 1.0, "final_heading": written}]}})
@@ -728,13 +715,7 @@ TRAVEL = [
 def test_default_timeout_follows_the_predicted_travel(
     start: tuple[float, float, float], goal: tuple[float, float, float], predicted: float
 ) -> None:
-    """The default bound is factor x (distance / MAX_LINEAR + turns / MAX_ANGULAR) + margin.
-
-    Args:
-        start: Start pose.
-        goal: Goal pose.
-        predicted: Expected predicted travel time (s).
-    """
+    """The default bound is factor x (distance / MAX_LINEAR + turns / MAX_ANGULAR) + margin."""
     spec = MissionGoal(x=goal[0], y=goal[1], final_heading=goal[2])
     assert predicted_travel_time(start, spec) == pytest.approx(predicted, abs=1e-6)
     bound = default_timeout(start, spec)
@@ -788,11 +769,6 @@ def test_default_timeout_leaves_room_for_the_real_controller(
     """The GP2 controller (ideal robot, sim acceleration limits) arrives well within the bound.
 
     The prediction is a lower bound of the controller's time, and the bound is at least twice it.
-
-    Args:
-        start: Start pose.
-        goal: Goal pose.
-        predicted: Predicted travel time (s).
     """
     took = _controller_time(start, goal)
     bound = default_timeout(start, MissionGoal(x=goal[0], y=goal[1], final_heading=goal[2]))

@@ -151,7 +151,10 @@ def test_resume_resends_goals_the_end_of_the_run_stopped(tmp_path: Path) -> None
 def test_plot_of_a_huge_mission_does_not_grow_per_goal(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """10 000 goals: a constant number of artists per robot, no per-goal labels; a valid PNG."""
+    """10 000 goals: a constant number of artists per robot, no per-goal labels; a valid PNG.
+
+    ``monkeypatch`` captures the figure before the plot closes it.
+    """
     import time
 
     import matplotlib.pyplot as plt

@@ -15,11 +15,12 @@ import pytest
 import yaml
 from action_msgs.srv import CancelGoal
 from diagnostic_msgs.msg import DiagnosticArray
-from fleet_fake_server import FakeNavServer, spin_until
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
 
+from devkit.testing.fleet_fake_server import FakeNavServer
+from devkit.testing.spin import spin_until
 from fleet.mission import load_mission
 from fleet.report import Outcome, Report, load_report, plan_mission, write_report
 from fleet.runner import MissionRunner
@@ -206,15 +207,7 @@ def test_failure_policies(
     r1_expected: list[str],
     r2_expected: list[str],
 ) -> None:
-    """r1's first goal is aborted by its server; the policy decides what happens next.
-
-    Args:
-        ros_context: rclpy context.
-        tmp_path: Per-test folder.
-        policy: Mission default failure policy.
-        r1_expected: Expected outcomes of r1.
-        r2_expected: Expected outcomes of r2.
-    """
+    """r1's first goal is aborted by its server; the policy decides what happens next."""
     path = _mission(tmp_path, {"r1": _goals(3), "r2": _goals(3)}, policy)
     servers = {
         "r1": FakeNavServer(ros_context, "/r1", duration=0.3, script={0: "abort"}),
@@ -320,7 +313,10 @@ def test_resume_after_killed_runner(
 def test_a_server_that_stops_feedback_but_answers_is_not_lost(
     ros_context: Context, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """No feedback at all for a 4 s goal with a 1 s lost threshold: the probes keep it alive."""
+    """No feedback at all for a 4 s goal with a 1 s lost threshold: the probes keep it alive.
+
+    ``monkeypatch`` mutes the fake server's feedback.
+    """
     from rclpy.action.server import ServerGoalHandle
 
     monkeypatch.setattr(ServerGoalHandle, "publish_feedback", lambda self, feedback: None)

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pytest
 from rclpy.context import Context
-from sim_drake_probe import Probe  # pytest puts this test directory on sys.path
+
+from devkit.testing.sim_drake_probe import Probe
 
 RUNS = 3
 """Signalled runs per signal; the delays below spread the signal over the loop's phases."""
@@ -27,14 +28,7 @@ RUNS = 3
 def test_signal_ends_the_sim_cleanly(
     signum: int, ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """SIGINT (twice) / SIGTERM while the sim steps and publishes: exit 0, no traceback, in 10 s.
-
-    Args:
-        signum: The signal sent.
-        ros_env: Environment of the test's ROS domain.
-        ros_context: The test's rclpy context (the probe's).
-        tmp_path: Per-test directory.
-    """
+    """SIGINT (twice) / SIGTERM while the sim steps and publishes: exit 0, no traceback, in 10 s."""
     probe = Probe(ros_context, [""])
     try:
         for run in range(RUNS):
