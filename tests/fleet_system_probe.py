@@ -24,6 +24,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from sim_drake import processes
 from sim_drake.rosbot import DiffDriveParams
 
 #: The sim's braking limit (m/s², diff_drive_controller's |dv/dt|) and command timeout (s).
@@ -310,19 +311,18 @@ def write_mission(path: Path, robots: list[dict], goals: dict, **defaults: objec
 def fleet(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen[bytes]:
     """Start ``fleet`` (python -m fleet.cli) with output to a log file.
 
+    Started with ``sim_drake.processes.start``: its own process group, SIGTERMed by Linux if the
+    test process dies, so a timed-out test leaves no fleet behind.
+
     Args:
         args: CLI arguments.
         env: Environment (the test's ROS domain).
-        log: Log file.
+        log: Log file (replaced).
 
     Returns:
-        The process.
+        The process; the test waits for it or signals it.
     """
-    with open(log, "wb") as out:
-        return subprocess.Popen(
-            [sys.executable, "-m", "fleet.cli", *args], env=env, stdout=out,
-            stderr=subprocess.STDOUT,
-        )  # fmt: skip
+    return processes.start([sys.executable, "-m", "fleet.cli", *args], log, env)
 
 
 def wait_for(

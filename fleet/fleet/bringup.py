@@ -6,16 +6,15 @@
    the mission's robots and start poses, at the requested real-time factor;
 2. ``python -m fleet.servers <ns>...``: one process hosting one GP2 server node per robot namespace;
 
-and the runner itself runs in the calling process. Children get their own process group and are
-stopped with SIGINT, then SIGTERM, then SIGKILL, each with a bounded wait. Their output goes to log
-files next to the report, so the terminal keeps the live view.
+and the runner itself runs in the calling process. Children are started and stopped with
+``sim_drake.processes``: their own process group, SIGTERMed by Linux when this process dies, stopped
+with SIGINT, then SIGTERM, then SIGKILL, each with a bounded wait. Their output goes to log files
+next to the report, so the terminal keeps the live view.
 """
 
 from __future__ import annotations
 
-import ctypes
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -24,19 +23,7 @@ from pathlib import Path
 import yaml
 
 from fleet.mission import Mission
-
-
-def _die_with_parent() -> None:
-    """In the child before exec: ask Linux to SIGTERM it when the parent dies (even by SIGKILL).
-
-    Without this, a killed ``fleet run`` would leave the sim and servers running in their own
-    sessions.
-    """
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
-    except OSError:
-        pass
+from sim_drake import processes
 
 
 def write_robots_file(mission: Mission, path: str | Path) -> Path:
@@ -91,7 +78,6 @@ class Bringup:
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         #: Robot namespaces hosted by each server process, by label.
         self.namespaces: dict[str, list[str]] = {}
-        self._logs: list[object] = []
 
     def _spawn(self, label: str, cmd: list[str]) -> subprocess.Popen[bytes]:
         """Start one child with its output in ``<out_dir>/<label>.log``.
@@ -104,20 +90,11 @@ class Bringup:
             The process.
         """
         path = self.out_dir / f"{label}.log"
-        log = open(path, "ab" if self.append else "wb")  # noqa: SIM115 - closed in stop()
-        if self.append and log.tell():
+        header = ""
+        if self.append and path.exists() and path.stat().st_size:
             stamp = time.strftime("%Y-%m-%d %H:%M:%S")
-            log.write(f"\n===== {stamp}: resumed run, {' '.join(cmd)} =====\n".encode())
-            log.flush()
-        self._logs.append(log)
-        proc = subprocess.Popen(
-            cmd,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            env=self.env,
-            start_new_session=True,
-            preexec_fn=_die_with_parent,  # noqa: PLW1509 - only calls prctl
-        )
+            header = f"\n===== {stamp}: resumed run, {' '.join(cmd)} =====\n"
+        proc = processes.start(cmd, path, self.env, append=self.append, header=header)
         self.procs[label] = proc
         return proc
 
@@ -187,38 +164,13 @@ class Bringup:
         """
         servers = [p for k, p in self.procs.items() if k.startswith("servers")]
         others = [p for k, p in self.procs.items() if not k.startswith("servers")]
-        for group in (servers, others):
-            for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-                alive = [p for p in group if p.poll() is None]
-                if not alive:
-                    break
-                for proc in alive:
-                    try:
-                        os.killpg(proc.pid, sig)
-                    except ProcessLookupError:
-                        pass
-                end = time.monotonic() + timeout
-                for proc in alive:
-                    try:
-                        proc.wait(timeout=max(0.0, end - time.monotonic()))
-                    except subprocess.TimeoutExpired:
-                        pass
-        for log in self._logs:
-            log.close()  # type: ignore[attr-defined]
-        self._logs.clear()
+        processes.stop(servers, timeout)
+        processes.stop(others, timeout)
 
     def __enter__(self) -> Bringup:
-        """Enter the context.
-
-        Returns:
-            This bring-up.
-        """
+        """Enter the context; the children are started by the ``start_*`` calls inside it."""
         return self
 
     def __exit__(self, *exc: object) -> None:
-        """Stop every child on leaving the context.
-
-        Args:
-            *exc: Exception info (ignored).
-        """
+        """Stop every child on leaving the context, also after an exception (not suppressed)."""
         self.stop()

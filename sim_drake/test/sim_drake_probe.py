@@ -3,7 +3,6 @@
 Not a test module (no ``test_`` prefix); the sim_drake tests import it from this directory.
 """
 
-import signal
 import subprocess
 import sys
 import time
@@ -20,6 +19,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from scipy.spatial.transform import Rotation
+
+from sim_drake.processes import start, stop
 
 
 @dataclass(frozen=True)
@@ -72,7 +73,10 @@ def running_sim(
     parameters: dict[str, object] | None = None,
     command: list[str] | None = None,
 ) -> Iterator[subprocess.Popen]:
-    """Run ``python -m sim_drake.node`` (or ``command``) until the block ends, then SIGINT it.
+    """Run ``python -m sim_drake.node`` (or ``command``) until the block ends, then stop it.
+
+    The sim runs in its own process group and is stopped with ``sim_drake.processes.stop``
+    (SIGINT, then SIGTERM and SIGKILL after 10 s each).
 
     Args:
         env: Environment of the test's ROS domain.
@@ -87,18 +91,11 @@ def running_sim(
     for name, value in (parameters or {}).items():
         text = str(value).lower() if isinstance(value, bool) else str(value)
         args += ["-p", f"{name}:={text}"]
-    with log_path.open("w") as log:
-        proc = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
-        try:
-            yield proc
-        finally:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+    proc = start(args, log_path, env)
+    try:
+        yield proc
+    finally:
+        stop(proc, timeout=10.0)
 
 
 class Probe(Node):
