@@ -52,6 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-sim-time", action="store_true", help="do not set use_sim_time")
     args = parser.parse_args(argv)
     from group_gp2.navigate_to_goal_server import NavigateToGoalServer
+    from group_gp2.scripts.stop_signal import shut_down
 
     overrides = [Parameter("use_sim_time", value=not args.no_sim_time)]
     for item in args.param:
@@ -71,10 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        for node in nodes:
-            node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown()
+        shut_down(nodes, executor)
     return 0
 
 

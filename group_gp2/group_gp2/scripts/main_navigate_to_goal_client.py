@@ -23,7 +23,7 @@ from group_gp2.navigate_to_goal_client import (
     NavigateToGoalClient,
     params_file_from_args,
 )
-from group_gp2.scripts.stop_signal import POLL_SEC, StopSignal
+from group_gp2.scripts.stop_signal import POLL_SEC, StopSignal, shut_down
 
 STOP_WAIT_SEC = 4.0
 """Bound of the wait after Ctrl-C: for the answer to a goal request in flight and for the cancel.
@@ -82,11 +82,7 @@ def main(args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         status = EXIT_INTERRUPTED
     finally:
-        executor.remove_node(node)
-        node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown()
-        stop.ignore_further()  # exiting: see stop_signal
+        shut_down([node], executor, stop)
     return status
 
 

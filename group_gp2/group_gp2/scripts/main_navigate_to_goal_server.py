@@ -14,7 +14,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from group_gp2.navigate_to_goal_server import NavigateToGoalServer
-from group_gp2.scripts.stop_signal import POLL_SEC, StopSignal
+from group_gp2.scripts.stop_signal import POLL_SEC, StopSignal, shut_down
 
 SHUTDOWN_FLUSH_SEC = 0.5
 """How long the executor keeps spinning after Ctrl-C so the abort result reaches the client."""
@@ -55,11 +55,7 @@ def main(args: list[str] | None = None) -> int:
         node.abort_active_goal("server interrupted")
     finally:
         node.publish_stop()
-        executor.remove_node(node)
-        node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown()
-        stop.ignore_further()  # exiting: see stop_signal
+        shut_down([node], executor, stop)
     return 0
 
 
