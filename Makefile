@@ -40,7 +40,9 @@ clean:
 .PHONY: demo cancel-demo team submission
 # `make demo REAL_TIME=1` runs the sim at real time; DEMO_ARGS passes more flags (see --help).
 # The colcon build runs only when a package is not built yet (--symlink-install: edits need none).
-GP2_BUILT = test -d install/group_gp2 -a -d install/sim_drake -a -d install/group_gp2_interfaces
+# The scripts are thin entry points into devkit (devkit/devkit/), which needs the built workspace.
+GP2_BUILT = test -d install/group_gp2 -a -d install/sim_drake -a -d install/group_gp2_interfaces \
+  -a -d install/devkit
 demo: $(STAMP)
 	$(GP2_BUILT) || $(MAKE) build
 	source scripts/env.sh && python scripts/gp2_demo.py $(if $(REAL_TIME),--real-time) $(DEMO_ARGS)
@@ -50,7 +52,9 @@ cancel-demo: $(STAMP)
 	source scripts/env.sh && python scripts/gp2_cancel_demo.py
 
 team: $(STAMP)
-	$(PY) scripts/gp2_team.py
+	$(GP2_BUILT) || $(MAKE) build
+	source scripts/env.sh && python scripts/gp2_team.py
 
 submission: $(STAMP)
-	$(PY) scripts/gp2_submission.py
+	$(GP2_BUILT) || $(MAKE) build
+	source scripts/env.sh && python scripts/gp2_submission.py

@@ -36,15 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _mission(path: Path, n: int) -> Path:
-    """Write an n-robot mission: robot i at (0, i), goals (2, i, 0) then (2, i + 0.5, pi/2).
-
-    Args:
-        path: Destination.
-        n: Number of robots.
-
-    Returns:
-        The path.
-    """
+    """Write an n-robot mission: robot i at (0, i), goals (2, i, 0) then (2, i + 0.5, pi/2)."""
     robots = [
         {"name": f"robot{i + 1}", "namespace": f"/robot{i + 1}", "start": {"x": 0.0, "y": float(i)}}
         for i in range(n)
@@ -84,11 +76,7 @@ def _observe(n: int, domain: int, stop: threading.Event, out: dict) -> None:
     out["clock"], out["cmds"] = [], {f"/robot{i + 1}": [] for i in range(n)}
 
     def on_clock(msg: Clock) -> None:
-        """Record a clock tick.
-
-        Args:
-            msg: The clock.
-        """
+        """Record a clock tick with its wall time."""
         out["clock"].append((time.time(), msg.clock.sec + 1e-9 * msg.clock.nanosec))
 
     node.create_subscription(Clock, "/clock", on_clock, 10)
@@ -96,12 +84,7 @@ def _observe(n: int, domain: int, stop: threading.Event, out: dict) -> None:
     for ns, samples in out["cmds"].items():
 
         def on_cmd(msg: TwistStamped, samples: list = samples) -> None:
-            """Record a command.
-
-            Args:
-                msg: The command.
-                samples: This robot's list.
-            """
+            """Append the command's (stamp, v, w) to this robot's ``samples``."""
             s = msg.header.stamp
             samples.append((s.sec + 1e-9 * s.nanosec, msg.twist.linear.x, msg.twist.angular.z))
 
@@ -173,15 +156,7 @@ def _run(n: int, rtf: float, work: Path, domain: int, server_procs: int) -> dict
 
 
 def _spread(values: list[float], fmt: str) -> str:
-    """Format min / median / max.
-
-    Args:
-        values: Numbers.
-        fmt: Format spec.
-
-    Returns:
-        ``min / median / max``.
-    """
+    """``min / median / max`` of ``values``, each formatted with ``fmt``."""
     return " / ".join(format(v, fmt) for v in (min(values), statistics.median(values), max(values)))
 
 

@@ -1,6 +1,6 @@
 """Benchmark of the GP2 mission on the Drake sim against the ideal control law.
 
-Runs the three-goal mission (sim + server + client, see ``scripts/gp2_sim_mission.py``) and prints
+Runs the three-goal mission (sim + server + client, see ``devkit.gp2_mission``) and prints
 a table per goal: sim time, wall time, ground-truth path length, final position / yaw errors
 (against ground truth and against odometry); the achieved control rate and its p99 period error
 (cmd_vel header stamps, sim time); and the same mission computed with the ideal control law
@@ -23,13 +23,11 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-REPO_DIR = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO_DIR / "scripts"))
-sys.path.insert(0, str(REPO_DIR))
-
-import gp2_sim_mission as mission  # noqa: E402
-
-from group_gp2.controller import CONTROL_RATE_HZ, Gains, Phase, compute_command  # noqa: E402
+from devkit.gp2_mission.analysis import analyse
+from devkit.gp2_mission.harness import isolated_env, run_mission
+from devkit.gp2_mission.package_files import launch_defaults, load_goals
+from devkit.repo import REPO_DIR
+from group_gp2.controller import CONTROL_RATE_HZ, Gains, Phase, compute_command
 
 # diff_drive_controller limits of the ROSbot (DESIGN §3).
 MAX_V, MAX_W = 1.0, 3.14
@@ -53,16 +51,7 @@ class IdealGoal:
 
 
 def _towards(current: float, target: float, max_step: float) -> float:
-    """Move ``current`` towards ``target`` by at most ``max_step``.
-
-    Args:
-        current: Present value.
-        target: Wanted value.
-        max_step: Largest change.
-
-    Returns:
-        The rate-limited value.
-    """
+    """``current`` moved towards ``target`` by at most ``max_step`` (a rate limit)."""
     return current + max(-max_step, min(max_step, target - current))
 
 
@@ -123,19 +112,19 @@ def main() -> int:
 
     domain_id, lock_fd = reserve_domain_id()
     try:
-        record = mission.run_mission(
-            mission.isolated_env(domain_id),
+        record = run_mission(
+            isolated_env(domain_id),
             args.out,
             args.rtf,
             sim_args=("imu_noise:=false",) if args.no_imu_noise else (),
         )
     finally:
         os.close(lock_fd)
-    defaults = mission.launch_defaults()
+    defaults = launch_defaults()
     tolerance = float(defaults["goal_tolerance"])
-    report = mission.analyse(record, tolerance)
+    report = analyse(record, tolerance)
     gains = Gains(goal_tolerance=tolerance, yaw_tolerance=float(defaults["yaw_tolerance"]))
-    ideal = ideal_mission(mission.load_goals(), gains)
+    ideal = ideal_mission(load_goals(), gains)
     load = os.getloadavg()
     print(
         f"GP2 benchmark: Drake sim at {args.rtf:g}x, imu_noise={not args.no_imu_noise}, "

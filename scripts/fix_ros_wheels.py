@@ -51,7 +51,8 @@ def main() -> int:
     """Run the fix on the prefix given on the command line.
 
     Returns:
-        The process exit status.
+        0 when no builder path is left, 1 when one remains (the file is named on stderr), 2 on a
+        usage error.
     """
     if len(sys.argv) != 2:
         sys.stderr.write("usage: fix_ros_wheels.py <venv-prefix>\n")

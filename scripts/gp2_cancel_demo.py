@@ -7,13 +7,14 @@ The sim runs at real time, as in the course.
 
 Terminal 2 runs the real ``ros2 action send_goal`` when ros2cli with ros2action is installed (a
 Jazzy install, or an overlay built from the ros2cli sources), else the stand-in
-``scripts/gp2_send_goal.py`` (``--cli`` chooses). The file's header says which one produced the
-output, how the server was started, and the command's exit status; the outputs below it are the
-processes' own, unedited. The stand-in is not the ROS 2 CLI: its YAML layout differs, and on Ctrl-C
-it waits for the cancel response and prints ``Goal canceled.`` and the result, whereas Jazzy's
-``ros2 action send_goal`` prints ``Exception while canceling goal: None`` and exits 1 (its
-context is already shut down by rclpy's SIGINT handler when it waits for the cancel response,
-ros2/rclpy#1390), although its cancel request does reach the server.
+``scripts/gp2_send_goal.py`` (``--cli`` chooses); the logic is ``devkit.cancel_demo``. The file's
+header says which one produced the output, how the server was started, and the command's exit
+status; the outputs below it are the processes' own, unedited. The stand-in is not the ROS 2 CLI:
+its YAML layout differs, and on Ctrl-C it waits for the cancel response and prints ``Goal
+canceled.`` and the result, whereas Jazzy's ``ros2 action send_goal`` prints ``Exception while
+canceling goal: None`` and exits 1 (its context is already shut down by rclpy's SIGINT handler when
+it waits for the cancel response, ros2/rclpy#1390), although its cancel request does reach the
+server.
 
 Usage::
 
@@ -23,114 +24,19 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import importlib.metadata
-import importlib.util
 import os
-import shutil
-import signal
-import subprocess
 import sys
-import time
-from pathlib import Path
 
-REPO_DIR = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO_DIR))
-OUT = REPO_DIR / "cancel_demo.txt"
-ACTION = ("/navigate_to_goal", "group_gp2_interfaces/action/NavigateToGoal")
-GOAL = "{goal_position: {x: 8.0, y: 0.0, z: 0.0}, final_heading: 0.0}"
-FEEDBACK_BEFORE_CTRL_C = 3
-SERVER_MODULE = "group_gp2.scripts.main_navigate_to_goal_server"
-
-
-def real_cli_available() -> bool:
-    """Tell whether the real ``ros2 action`` verb is installed.
-
-    Returns:
-        True when the ``ros2`` executable and the ``ros2action`` package are both there.
-    """
-    return shutil.which("ros2") is not None and importlib.util.find_spec("ros2action") is not None
-
-
-def _version(dist: str) -> str:
-    """Installed version of a distribution.
-
-    Args:
-        dist: Distribution name.
-
-    Returns:
-        Its version, or ``"unknown version"``.
-    """
-    try:
-        return importlib.metadata.version(dist)
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown version"
-
-
-def _header(real: bool, client_rc: int | None, canceled_on_server: bool) -> str:
-    """The truthful description of how the file was made.
-
-    Args:
-        real: Whether terminal 2 ran the real ``ros2 action send_goal``.
-        client_rc: Exit status of terminal 2's command (None: killed after the time limit).
-        canceled_on_server: Whether the server logged the goal as canceled.
-
-    Returns:
-        The header text.
-    """
-    stamp = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
-    course_cmd = f'  ros2 action send_goal {ACTION[0]} {ACTION[1]} \\\n    "{GOAL}" --feedback\n'
-    lines = [
-        f"GP2 cancel demo: recorded by scripts/gp2_cancel_demo.py (make cancel-demo) on {stamp}",
-        "Setup: headless Drake sim of the ROSbot (sim_drake, real time, /clock). Terminal 1: the",
-        "server, started by the script as",
-        f"  python -m {SERVER_MODULE} --ros-args -p use_sim_time:=true",
-        "(the module that `ros2 run group_gp2 navigate_to_goal_server` runs).",
-    ]
-    if real:
-        lines += [
-            "Terminal 2: the course's command, run with the real ROS 2 Jazzy CLI (ros2cli "
-            f"{_version('ros2cli')},",
-            f"ros2action {_version('ros2action')}, built from the Jazzy sources into an overlay):",
-            course_cmd.rstrip("\n"),
-            f"Ctrl-C (SIGINT sent by the script) after {FEEDBACK_BEFORE_CTRL_C} feedback messages.",
-            "Jazzy's ros2 action send_goal then prints 'Canceling goal...' and 'Exception while",
-            "canceling goal: None' and exits 1: rclpy's SIGINT handler has already shut its",
-            "context down when it waits for the cancel response (ros2/rclpy#1390). Its cancel",
-            "request is sent all the same; terminal 1 shows what the server did with it.",
-        ]
-    else:
-        lines += [
-            "Terminal 2: NOT the ROS 2 CLI ("
-            + (
-                "chosen with --cli stand-in"
-                if real_cli_available()
-                else "ros2cli was not installed where this was recorded"
-            )
-            + ") but the stand-in",
-            "scripts/gp2_send_goal.py, run as",
-            f"  python scripts/gp2_send_goal.py {ACTION[0]} {ACTION[1]} \\",
-            f'    "{GOAL}" --feedback',
-            "in place of the course's command",
-            course_cmd.rstrip("\n"),
-            f"Ctrl-C (SIGINT sent by the script) after {FEEDBACK_BEFORE_CTRL_C} feedback messages.",
-            "The stand-in's YAML layout is its own, and on Ctrl-C it waits for the cancel response",
-            "and prints 'Goal canceled.' and the result; Jazzy's ros2 action send_goal instead",
-            "prints 'Exception while canceling goal: None' and exits 1 (ros2/rclpy#1390).",
-        ]
-    status = "killed after the time limit" if client_rc is None else str(client_rc)
-    lines += [
-        f"Exit status of the terminal 2 command: {status}. The server "
-        + ("logged the goal as canceled." if canceled_on_server else "did NOT log a cancel."),
-        "Both outputs below are unedited (server: its log; terminal 2: stdout and stderr).",
-    ]
-    return "\n".join(lines) + "\n"
+from devkit import cancel_demo
+from devkit.gp2_mission.harness import isolated_env
 
 
 def main() -> int:
     """Run the scenario and write cancel_demo.txt.
 
     Returns:
-        0 when the server canceled the goal and the file was written.
+        0 when the server canceled the goal and the file was written, 1 when no cancel was
+        recorded, 2 when ``--cli ros2`` was asked for but is not installed.
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -141,87 +47,22 @@ def main() -> int:
         "one when installed (default)",
     )
     args = parser.parse_args()
-    real = args.cli == "ros2" or (args.cli == "auto" and real_cli_available())
-    if real and not real_cli_available():
+    available = cancel_demo.real_cli_available()
+    real = args.cli == "ros2" or (args.cli == "auto" and available)
+    if real and not available:
         print("--cli ros2: the ros2 CLI with ros2action is not installed", file=sys.stderr)
         return 2
-
     from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
 
     domain_id, lock_fd = reserve_domain_id()
-    env = {
-        **os.environ,
-        "ROS_DOMAIN_ID": str(domain_id),
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-        "PYTHONUNBUFFERED": "1",
-        "RCUTILS_COLORIZED_OUTPUT": "0",
-    }
-    env.pop("ROS_LOCALHOST_ONLY", None)
-    py = sys.executable
-    logs = {name: REPO_DIR / "out" / "cancel_demo" / f"{name}.log" for name in ("sim", "server")}
-    logs["sim"].parent.mkdir(parents=True, exist_ok=True)
-    server_cmd = [py, "-m", SERVER_MODULE, "--ros-args", "-p", "use_sim_time:=true"]
-    if real:
-        client_cmd = ["ros2", "action", "send_goal", *ACTION, GOAL, "--feedback"]
-    else:
-        client_cmd = [py, str(REPO_DIR / "scripts" / "gp2_send_goal.py"), *ACTION, GOAL]
-        client_cmd.append("--feedback")
-    procs = []
-    client_rc: int | None = None
-    client_lines: list[str] = []
     try:
-        for name, cmd in (
-            ("sim", [py, "-m", "sim_drake.node", "--ros-args", "-p", "real_time_factor:=1.0"]),
-            ("server", server_cmd),
-        ):
-            out = open(logs[name], "w", encoding="utf-8")  # noqa: SIM115 - owned by the process
-            procs.append(subprocess.Popen(cmd, env=env, stdout=out, stderr=subprocess.STDOUT))
-        time.sleep(3.0)
-        client = subprocess.Popen(
-            client_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
-        )
-        feedback = 0
-        deadline = time.monotonic() + 90.0
-        interrupted = False
-        for line in client.stdout:
-            client_lines.append(line)
-            if line.startswith("Feedback:"):
-                feedback += 1
-            if feedback >= FEEDBACK_BEFORE_CTRL_C and not interrupted and line.strip() == "":
-                client.send_signal(signal.SIGINT)  # the user's Ctrl-C
-                interrupted = True
-            if time.monotonic() > deadline:
-                client.kill()
-                break
-        client.wait(10)
-        client_rc = None if time.monotonic() > deadline else client.returncode
-        time.sleep(1.0)  # the server finishes the cancel before it is stopped
+        done = cancel_demo.record(real, isolated_env(domain_id))
     finally:
-        for proc in reversed(procs):
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.wait(10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
         os.close(lock_fd)
-    server_text = logs["server"].read_text(encoding="utf-8")
-    client_text = "".join(client_lines)
-    canceled = "Goal canceled: total_distance=" in server_text
-    command = " ".join(client_cmd[:3] if real else ["python", "scripts/gp2_send_goal.py"])
-    OUT.write_text(
-        _header(real, client_rc, canceled)
-        + "\n===== Terminal 1: navigate_to_goal_server =====\n"
-        + server_text
-        + f"\n===== Terminal 2: {command} ... --feedback (Ctrl-C after "
-        + f"{FEEDBACK_BEFORE_CTRL_C} feedback messages) =====\n"
-        + client_text,
-        encoding="utf-8",
-    )
     tool = "real ros2 action send_goal" if real else "stand-in scripts/gp2_send_goal.py"
-    result = "goal canceled on the server" if canceled else "WARNING: no cancel recorded"
-    print(f"wrote {OUT} ({tool}, exit status {client_rc}; {result})")
-    return 0 if canceled else 1
+    result = "goal canceled on the server" if done.canceled else "WARNING: no cancel recorded"
+    print(f"wrote {done.path} ({tool}, exit status {done.client_rc}; {result})")
+    return 0 if done.canceled else 1
 
 
 if __name__ == "__main__":

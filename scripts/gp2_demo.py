@@ -1,7 +1,8 @@
 """``make demo``: the GP2 mission on the headless Drake sim, with a plot and a JSON report.
 
 Starts the simulator, the NavigateToGoal server (tolerances from the launch file's argument
-defaults) and the client (``config/goals.yaml``, the file the launch file loads), shows the
+defaults) and the client (``config/goals.yaml``, the file the launch file loads) with
+``devkit.gp2_mission``, shows the
 client's log as it runs, then writes ``gp2_mission.png`` (ground-truth and odometry paths, the
 three goal markers red/green/blue with heading arrows) and ``report.json`` (per goal: totals, sim
 and wall durations, final errors against ground truth and against odometry) to the output folder
@@ -19,19 +20,16 @@ import os
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from devkit.gp2_mission import package_files
+from devkit.gp2_mission.analysis import analyse
+from devkit.gp2_mission.harness import isolated_env, run_mission
+from devkit.gp2_mission.outputs import write_outputs
+from devkit.gp2_mission.records import MissionRecord
+from devkit.repo import REPO_DIR
 
-import gp2_sim_mission as mission  # noqa: E402
 
-
-def _print_summary(report: dict, record: mission.MissionRecord) -> None:
-    """Print the per-goal table and the control-rate line.
-
-    Args:
-        report: Output of ``mission.analyse``.
-        record: The run.
-    """
+def _print_summary(report: dict, record: MissionRecord) -> None:
+    """Print the per-goal table of ``analyse``'s ``report`` and the control-rate line."""
     print("--- summary ---")
     print(
         f"{'goal':>4} {'status':>10} {'sim s':>7} {'wall s':>7} {'dist m':>7} {'gt path':>8} "
@@ -58,6 +56,12 @@ def _print_summary(report: dict, record: mission.MissionRecord) -> None:
     )
 
 
+def _shown(installed: Path) -> Path:
+    """An installed group_gp2 file as the source file it links to, relative to the checkout."""
+    source = installed.resolve()
+    return source.relative_to(REPO_DIR) if source.is_relative_to(REPO_DIR) else installed
+
+
 def main() -> int:
     """Run the demo.
 
@@ -70,40 +74,39 @@ def main() -> int:
     parser.add_argument(
         "--no-imu-noise", action="store_true", help="noise-free gyro (odometry = ground truth)"
     )
-    parser.add_argument("--out", type=Path, default=mission.REPO_DIR / "out" / "gp2_demo")
+    parser.add_argument("--out", type=Path, default=REPO_DIR / "out" / "gp2_demo")
     args = parser.parse_args()
     rtf = 1.0 if args.real_time else args.rtf
 
     from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
 
     domain_id, lock_fd = reserve_domain_id()
-    env = mission.isolated_env(domain_id)
-    defaults = mission.launch_defaults()
+    env = isolated_env(domain_id)
+    defaults = package_files.launch_defaults()
     print(
         f"GP2 demo: Drake sim at {rtf:g}x real time (imu_noise={not args.no_imu_noise}), "
         f"ROS_DOMAIN_ID={domain_id}\n"
-        f"  server tolerances: launch defaults of "
-        f"{mission.LAUNCH_FILE.relative_to(mission.REPO_DIR)} "
+        f"  server tolerances: launch defaults of {_shown(package_files.launch_file())} "
         f"(goal_tolerance={defaults['goal_tolerance']}, "
         f"yaw_tolerance={defaults['yaw_tolerance']})\n"
-        f"  client goals: {mission.GOALS_FILE.relative_to(mission.REPO_DIR)}\n"
+        f"  client goals: {_shown(package_files.goals_file())}\n"
         "--- navigate_to_goal_client output ---",
         flush=True,
     )
     sim_args = ("imu_noise:=false",) if args.no_imu_noise else ()
     try:
-        record = mission.run_mission(
+        record = run_mission(
             env, args.out, rtf, timeout=max(150.0, 400.0 / rtf), echo=True, sim_args=sim_args
         )
     finally:
         os.close(lock_fd)
-    report = mission.analyse(record, float(defaults["goal_tolerance"]))
+    report = analyse(record, float(defaults["goal_tolerance"]))
     report["settings"] = {
         "real_time_factor": rtf,
         "imu_noise": not args.no_imu_noise,
         **{k: float(v) for k, v in defaults.items() if k != "use_sim_time"},
     }
-    png = mission.write_outputs(record, report, args.out)
+    png = write_outputs(record, report, args.out)
     _print_summary(report, record)
     print(f"Output folder: {args.out.resolve()}")
     print(f"  plot: {png.name}   report: report.json   logs: client.log server.log sim.log")

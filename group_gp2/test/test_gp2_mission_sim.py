@@ -2,63 +2,34 @@
 
 The sim runs at 5x real time with its default IMU (gyro bias and noise on, heading held by the
 IMU's absolute yaw as on the real robot's EKF), so the final ground-truth errors are held to the
-server's tolerances through the robot's own estimate.
+server's tolerances through the robot's own estimate. The mission harness is ``devkit.gp2_mission``
+(shared with ``make demo`` and the benchmark); the course workspace of the submission zip has
+neither devkit nor the sim, and skips this module.
 """
 
-import importlib.util
 import math
 import signal
-import sys
 import time
 from pathlib import Path
 
 import pytest
 from action_msgs.msg import GoalStatus
-from gp2_test_utils import (
-    REPO_DIR,
-    ServerHarness,
-    is_zero,
-    python_module_cmd,
-    sim_available,
-    start_process,
-    stop_process,
-)
+from gp2_test_utils import ServerHarness, is_zero, python_module_cmd, sim_available
 from rclpy.context import Context
 
-_MISSION_SCRIPT = REPO_DIR / "scripts" / "gp2_sim_mission.py"
-pytestmark = [
-    pytest.mark.skipif(not sim_available(), reason="sim_drake is not built"),
-    # The course workspace (the submission zip) has the package but not the repository's scripts.
-    pytest.mark.skipif(
-        not _MISSION_SCRIPT.exists(), reason=f"{_MISSION_SCRIPT} is not part of this checkout"
-    ),
-]
-
-
-def _mission_module() -> object:
-    """Import scripts/gp2_sim_mission.py (shared with make demo and the benchmark).
-
-    Returns:
-        The module.
-    """
-    spec = importlib.util.spec_from_file_location("gp2_sim_mission", _MISSION_SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["gp2_sim_mission"] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
+if not sim_available():
+    pytest.skip("sim_drake is not built", allow_module_level=True)
+_NO_DEVKIT = "devkit (the repository's mission harness) is not importable: not part of the GP2 zip"
+analysis = pytest.importorskip("devkit.gp2_mission.analysis", reason=_NO_DEVKIT)
+harness = pytest.importorskip("devkit.gp2_mission.harness", reason=_NO_DEVKIT)
+processes = pytest.importorskip("sim_drake.processes", reason="sim_drake is not built")
 
 
 def test_three_goal_mission_on_the_sim(ros_env: dict[str, str], tmp_path: Path) -> None:
-    """All goals succeed within tolerance of ground truth; totals, feedback and cmd_vel rates.
-
-    Args:
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
-    mission = _mission_module()
-    record = mission.run_mission(ros_env, tmp_path, real_time_factor=5.0, timeout=150.0)
+    """All goals succeed within tolerance of ground truth; totals, feedback and cmd_vel rates."""
+    record = harness.run_mission(ros_env, tmp_path, real_time_factor=5.0, timeout=150.0)
     assert record.client_rc == 0, record.client_log + record.server_log
-    report = mission.analyse(record)
+    report = analysis.analyse(record)
     assert [g["status"] for g in report["goals"]] == ["SUCCEEDED"] * 3
     assert "Mission complete. All 3 goals reached." in record.client_log
     for g in report["goals"]:
@@ -92,17 +63,11 @@ def test_three_goal_mission_on_the_sim(ros_env: dict[str, str], tmp_path: Path) 
 def test_ctrl_c_on_the_server_stops_the_robot(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """SIGINT to a server process mid-goal: zero command, goal ABORTED, clean exit status 0.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
-    server = start_process(
+    """SIGINT to a server process mid-goal: zero command, goal ABORTED, clean exit status 0."""
+    server = processes.start(
         python_module_cmd("group_gp2.scripts.main_navigate_to_goal_server"),
-        ros_env,
         tmp_path / "server.log",
+        ros_env,
     )
     h = ServerHarness(ros_context, start_server=False)
     try:
@@ -120,7 +85,7 @@ def test_ctrl_c_on_the_server_stops_the_robot(
         assert after and is_zero(after[-1]), "the last command must be a stop"
         assert server.wait(10.0) == 0
     finally:
-        stop_process(server)
+        processes.stop(server, timeout=10.0)
         h.close()
     log = (tmp_path / "server.log").read_text()
     assert "Interrupted (SIGINT): stopping the robot" in log and "Goal aborted" in log

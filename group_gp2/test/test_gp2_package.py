@@ -1,11 +1,9 @@
 """Package layout, metadata, the team-file generator and the submission archive."""
 
 import ast
-import importlib.util
 import os
 import shutil
 import subprocess
-import sys
 import types
 import xml.etree.ElementTree as ET
 import zipfile
@@ -31,24 +29,12 @@ REQUIRED_FILES = [
 ]
 
 
-def _script(name: str) -> types.ModuleType:
-    """Import one of the repository's scripts/*.py.
-
-    Args:
-        name: Module name without ``.py``.
-
-    Returns:
-        The module.
-    """
-    path = REPO_DIR / "scripts" / f"{name}.py"
-    if not path.exists():
-        pytest.skip(f"{path} is not part of this checkout")
-    sys.path.insert(0, str(path.parent))
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+def _devkit(name: str) -> types.ModuleType:
+    """Import ``devkit.<name>`` (the repository's tooling), or skip where it is not installed."""
+    return pytest.importorskip(
+        f"devkit.{name}",
+        reason="devkit (the repository's tooling) is not importable: not part of the GP2 zip",
+    )
 
 
 def test_layout() -> None:
@@ -125,12 +111,8 @@ def test_installed_share_and_executables() -> None:
 
 
 def test_team_generator_renders_every_file(tmp_path: Path) -> None:
-    """One team.yaml fills README, both package.xml files and setup.py; checks catch problems.
-
-    Args:
-        tmp_path: Per-test directory.
-    """
-    team = _script("gp2_team")
+    """One team.yaml fills README, both package.xml files and setup.py; checks catch problems."""
+    team = _devkit("team")
     team_file = tmp_path / "team.yaml"
     team_file.write_text(
         "members:\n"
@@ -170,7 +152,7 @@ def test_team_generator_renders_every_file(tmp_path: Path) -> None:
 
 def test_generated_files_match_team_yaml() -> None:
     """README, package.xml files and setup.py in the repository are in sync with team.yaml."""
-    team = _script("gp2_team")
+    team = _devkit("team")
     if not team.TEAM_FILE.exists():
         pytest.skip("team.yaml is not part of this checkout")
     stale = [p for p in team.check() if "out of date" in p]
@@ -178,12 +160,8 @@ def test_generated_files_match_team_yaml() -> None:
 
 
 def test_submission_archive(tmp_path: Path) -> None:
-    """The zip holds gp2/ with the two packages and cancel_demo.txt only, no caches.
-
-    Args:
-        tmp_path: Per-test directory.
-    """
-    submission = _script("gp2_submission")
+    """The zip holds gp2/ with the two packages and cancel_demo.txt only, no caches."""
+    submission = _devkit("submission")
     if not submission.CANCEL_DEMO.exists():
         pytest.skip("cancel_demo.txt not recorded yet")
     # A stray cache inside a package must not be shipped.
@@ -200,7 +178,7 @@ def test_submission_archive(tmp_path: Path) -> None:
     for required in REQUIRED_FILES:
         assert f"gp2/group_gp2/{required}" in names
     assert "gp2/group_gp2_interfaces/action/NavigateToGoal.action" in names
-    if submission.gp2_team.problems(submission.gp2_team.load_team()):
+    if submission.team.problems(submission.team.load_team()):
         with pytest.raises(SystemExit, match="refusing to build group_gp2.zip"):
             submission.build(tmp_path / "refused.zip")
         assert not (tmp_path / "refused.zip").exists()
@@ -208,7 +186,7 @@ def test_submission_archive(tmp_path: Path) -> None:
 
 def test_period_stats_has_every_key_also_without_data() -> None:
     """period_stats has every key also with fewer than two stamps (bench_gp2 reads them all)."""
-    mission = _script("gp2_sim_mission")
+    mission = _devkit("gp2_mission.analysis")
     full = mission.period_stats([0.0, 0.05, 0.10, 0.20])
     assert set(full) == {"rate_hz", "mean_period", "p99_abs_period_error", "max_period", "count"}
     assert full["count"] == 3 and abs(full["max_period"] - 0.10) < 1e-12
@@ -261,11 +239,8 @@ def test_submission_builds_and_passes_its_tests_in_a_course_workspace(tmp_path: 
     environment (the tests import the packages built in the workspace) and there is no root
     conftest.py, so the packages' own fallback fixtures must carry the ROS tests. Launch and sim
     tests may skip there; nothing may fail or error.
-
-    Args:
-        tmp_path: Per-test directory.
     """
-    submission = _script("gp2_submission")
+    submission = _devkit("submission")
     if not submission.CANCEL_DEMO.exists():
         pytest.skip("cancel_demo.txt not recorded yet")
     if shutil.which("colcon") is None:

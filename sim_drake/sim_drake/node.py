@@ -63,26 +63,12 @@ _TWIST_COVARIANCE = np.diag([1e-4, 1e-6, 1e-6, 1e-6, 1e-6, 1e-4]).ravel().tolist
 
 
 def _stamp(nanoseconds: int) -> Time:
-    """Convert integer nanoseconds of simulation time to a ROS time stamp.
-
-    Args:
-        nanoseconds: Simulation time in ns.
-
-    Returns:
-        The builtin_interfaces/Time.
-    """
+    """Integer nanoseconds of simulation time as a ``builtin_interfaces/Time`` stamp."""
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
 def _fill_odometry(msg: Odometry, stamp: Time, pose: np.ndarray, body: np.ndarray) -> None:
-    """Write a planar pose and body twist into an Odometry message.
-
-    Args:
-        msg: The message to fill (frame ids are set by the caller once).
-        stamp: Its header stamp.
-        pose: (x, y, yaw).
-        body: (v, w) in the body frame.
-    """
+    """Write pose (x, y, yaw) and body-frame twist (v, w) into ``msg``; the caller sets frame ids."""
     msg.header.stamp = stamp
     msg.pose.pose.position.x = float(pose[0])
     msg.pose.pose.position.y = float(pose[1])
@@ -194,11 +180,7 @@ class DrakeSimNode(Node):
         )
 
     def _declare_parameters(self) -> dict[str, object]:
-        """Declare every parameter with its default and read it back.
-
-        Returns:
-            Parameter values by name.
-        """
+        """Declare every parameter with its default; their values by name."""
         defaults: dict[str, object] = {
             "robots_file": "",
             "model": "reduced",
@@ -274,21 +256,10 @@ class DrakeSimNode(Node):
                 self._tf_pubs.append(self.create_publisher(TFMessage, f"{ns}/tf", reliable))
 
     def _cmd_vel_callback(self, index: int) -> Callable[[TwistStamped], None]:
-        """Make the cmd_vel callback of one robot.
-
-        Args:
-            index: The robot's index in the robots file.
-
-        Returns:
-            The subscription callback.
-        """
+        """The cmd_vel callback of the robot at ``index`` in the robots file."""
 
         def callback(msg: TwistStamped) -> None:
-            """Store the robot's latest command; the controller applies it at its next update.
-
-            Args:
-                msg: The velocity command.
-            """
+            """Store the robot's latest command; the controller applies it at its next update."""
             stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             now = self._sim_context.get_time()
             stamp = resolve_stamp(stamp, now)
@@ -356,11 +327,7 @@ class DrakeSimNode(Node):
                 self._tf_pubs[i].publish(TFMessage(transforms=[transform]))
 
     def _report(self, wall_now: float) -> None:
-        """Log and publish the real-time factor achieved since the last report.
-
-        Args:
-            wall_now: Current monotonic wall time in s.
-        """
+        """Log and publish the real-time factor achieved since the last report (monotonic s)."""
         wall_then, ns_then = self._last_report
         achieved = (self.sim_time_ns - ns_then) * 1e-9 / max(wall_now - wall_then, 1e-9)
         self._last_report = (wall_now, self.sim_time_ns)
@@ -429,12 +396,7 @@ class _StopRequest:
         signal.signal(signal.SIGTERM, self._handle)
 
     def _handle(self, signum: int, frame: object) -> None:
-        """Record the request; a second Ctrl-C re-installs the default handler.
-
-        Args:
-            signum: The signal number.
-            frame: The interrupted frame.
-        """
+        """Record the request; a second Ctrl-C re-installs the default handler."""
         if self.requested and signum == signal.SIGINT:
             signal.signal(signal.SIGINT, signal.default_int_handler)
         self.requested = True

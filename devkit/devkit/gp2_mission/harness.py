@@ -1,0 +1,152 @@
+"""Run the GP2 mission: the sim, the server and the client as processes, recorded on sim time.
+
+Processes are started exactly as a user would start them (``launch`` is not installable here),
+each in its own process group with its log file (``sim_drake.processes``): the simulator, the
+server with the tolerances of the launch file's argument defaults, and the client with the
+installed ``goals.yaml`` (the file the launch file loads). A :class:`MissionRecorder` in this
+process records ground truth, odometry, every ``cmd_vel`` stamp, the action feedback and the goal
+status transitions.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+from devkit.gp2_mission.package_files import goals_file as installed_goals_file
+from devkit.gp2_mission.package_files import launch_defaults
+from devkit.gp2_mission.recorder import MissionRecorder
+from devkit.gp2_mission.records import MissionRecord
+from sim_drake import processes
+
+SERVER_MODULE = "group_gp2.scripts.main_navigate_to_goal_server"
+CLIENT_MODULE = "group_gp2.scripts.main_navigate_to_goal_client"
+SIM_MODULE = "sim_drake.node"
+STOP_TIMEOUT = 10.0
+"""Seconds each process gets after each stop signal (SIGINT, SIGTERM, SIGKILL)."""
+
+
+def run_mission(
+    env: dict[str, str],
+    out_dir: Path,
+    real_time_factor: float = 5.0,
+    timeout: float = 150.0,
+    echo: bool = False,
+    server_args: tuple[str, ...] = (),
+    goals_file: Path | None = None,
+    sim_args: tuple[str, ...] = (),
+) -> MissionRecord:
+    """Run sim + server + client until the client exits, recording everything.
+
+    Args:
+        env: Environment with ROS_DOMAIN_ID etc. (the caller chooses an isolated domain, e.g. with
+            :func:`isolated_env`).
+        out_dir: Where the three process logs (``sim.log``, ``server.log``, ``client.log``) go.
+        real_time_factor: Sim speed (1.0 = real time).
+        timeout: Wall-clock bound (s) on the client's run; the client is stopped after it.
+        echo: Copy the client's output to stdout while it runs.
+        server_args: Extra ``name:=value`` ROS parameters for the server.
+        goals_file: The client's parameters file; defaults to the installed ``goals.yaml``.
+        sim_args: Extra ``name:=value`` ROS parameters for the simulator.
+
+    Returns:
+        The record (``client_rc`` None when the timeout hit).
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    env = {**env, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
+    defaults = launch_defaults()
+    record = MissionRecord()
+    context = Context()
+    rclpy.init(context=context, domain_id=int(env.get("ROS_DOMAIN_ID", "0")))
+    recorder = MissionRecorder(context, record)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(recorder.node)
+    py = sys.executable
+    procs = []
+    client_log = out_dir / "client.log"
+    try:
+        sim_cmd = [py, "-m", SIM_MODULE, "--ros-args"]
+        sim_cmd += ["-p", f"real_time_factor:={real_time_factor}"]
+        for arg in sim_args:
+            sim_cmd += ["-p", arg]
+        procs.append(processes.start(sim_cmd, out_dir / "sim.log", env))
+        server_cmd = [py, "-m", SERVER_MODULE, "--ros-args", "-p", "use_sim_time:=true"]
+        for name in ("goal_tolerance", "yaw_tolerance"):
+            server_cmd += ["-p", f"{name}:={float(defaults[name])}"]
+        for arg in server_args:
+            server_cmd += ["-p", arg]
+        procs.append(processes.start(server_cmd, out_dir / "server.log", env))
+        # The recorder must see the sim and the server before the mission starts, or the first
+        # goal's ground truth would be missing from the record.
+        ready_by = time.monotonic() + 60.0
+        node = recorder.node
+        while time.monotonic() < ready_by and not (
+            record.ground_truth
+            and record.odometry
+            and node.count_publishers("/cmd_vel") > 0
+            and node.count_publishers("/navigate_to_goal/_action/status") > 0
+            and node.count_publishers("/navigate_to_goal/_action/feedback") > 0
+        ):
+            executor.spin_once(timeout_sec=0.02)
+        params = goals_file or installed_goals_file()
+        client_cmd = [py, "-m", CLIENT_MODULE, "--ros-args", "--params-file", str(params)]
+        # The client has only steady-clock timers: sim time would just cost /clock callbacks.
+        start = time.monotonic()
+        client = processes.start(client_cmd, client_log, env)
+        procs.append(client)
+        shown = 0
+        deadline = start + timeout
+        while client.poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+            if echo:
+                shown = _echo(client_log, shown)
+        record.wall_duration = time.monotonic() - start
+        record.client_rc = client.poll()
+        # Let the last status / ground-truth messages arrive.
+        settle = time.monotonic() + 0.5
+        while time.monotonic() < settle:
+            executor.spin_once(timeout_sec=0.01)
+        if echo:
+            _echo(client_log, shown)
+    finally:
+        for proc in reversed(procs):  # client, then server (its zero command), then the sim
+            processes.stop(proc, STOP_TIMEOUT)
+        executor.remove_node(recorder.node)
+        recorder.node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)
+    record.client_log = client_log.read_text(encoding="utf-8")
+    record.server_log = (out_dir / "server.log").read_text(encoding="utf-8")
+    return record
+
+
+def _echo(log: Path, shown: int) -> int:
+    """Copy the part of ``log`` after its first ``shown`` characters to stdout; the new count."""
+    text = log.read_text(encoding="utf-8") if log.exists() else ""
+    if len(text) > shown:
+        sys.stdout.write(text[shown:])
+        sys.stdout.flush()
+    return len(text)
+
+
+def isolated_env(domain_id: int) -> dict[str, str]:
+    """Environment for a mission on its own ROS domain with localhost-only discovery.
+
+    Args:
+        domain_id: Domain to use, reserved by the caller with
+            ``sim_drake.domain.reserve_domain_id`` (held until the mission ends).
+
+    Returns:
+        A copy of ``os.environ`` with ROS_DOMAIN_ID and the discovery range set.
+    """
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
