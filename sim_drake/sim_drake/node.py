@@ -68,7 +68,7 @@ def _stamp(nanoseconds: int) -> Time:
 
 
 def _fill_odometry(msg: Odometry, stamp: Time, pose: np.ndarray, body: np.ndarray) -> None:
-    """Write pose (x, y, yaw) and body-frame twist (v, w) into ``msg``; the caller sets frame ids."""
+    """Write pose (x, y, yaw) and body-frame twist (v, w) into ``msg``; frame ids are set once."""
     msg.header.stamp = stamp
     msg.pose.pose.position.x = float(pose[0])
     msg.pose.pose.position.y = float(pose[1])
