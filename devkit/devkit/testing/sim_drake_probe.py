@@ -3,7 +3,6 @@
 Used by the sim_drake tests (``from devkit.testing.sim_drake_probe import Probe, running_sim``).
 """
 
-import signal
 import subprocess
 import sys
 import time
@@ -22,6 +21,7 @@ from rosgraph_msgs.msg import Clock
 from scipy.spatial.transform import Rotation
 
 from devkit.testing.spin import spin_until
+from sim_drake.processes import start, stop
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,10 @@ def running_sim(
     parameters: dict[str, object] | None = None,
     command: list[str] | None = None,
 ) -> Iterator[subprocess.Popen]:
-    """Run ``python -m sim_drake.node`` (or ``command``) until the block ends, then SIGINT it.
+    """Run ``python -m sim_drake.node`` (or ``command``) until the block ends, then stop it.
+
+    The sim runs in its own process group and is stopped with ``sim_drake.processes.stop``
+    (SIGINT, then SIGTERM and SIGKILL after 10 s each).
 
     Args:
         env: Environment of the test's ROS domain.
@@ -89,18 +92,11 @@ def running_sim(
     for name, value in (parameters or {}).items():
         text = str(value).lower() if isinstance(value, bool) else str(value)
         args += ["-p", f"{name}:={text}"]
-    with log_path.open("w") as log:
-        proc = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
-        try:
-            yield proc
-        finally:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+    proc = start(args, log_path, env)
+    try:
+        yield proc
+    finally:
+        stop(proc, timeout=10.0)
 
 
 class Probe(Node):
