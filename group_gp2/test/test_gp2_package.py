@@ -30,7 +30,14 @@ REQUIRED_FILES = [
 
 
 def _devkit(name: str) -> types.ModuleType:
-    """Import ``devkit.<name>`` (the repository's tooling), or skip where it is not installed."""
+    """Import a module of the repository's tooling, or skip where it is not installed.
+
+    Args:
+        name: Module name inside ``devkit`` (``team``, ``submission``).
+
+    Returns:
+        The imported module; the calling test is skipped inside the GP2 zip, which has no devkit.
+    """
     return pytest.importorskip(
         f"devkit.{name}",
         reason="devkit (the repository's tooling) is not importable: not part of the GP2 zip",
