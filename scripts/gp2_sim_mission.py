@@ -33,22 +33,36 @@ _TERMINAL = {4: "SUCCEEDED", 5: "CANCELED", 6: "ABORTED"}
 
 
 def launch_defaults(launch_file: Path = LAUNCH_FILE) -> dict[str, str]:
-    """Read the ``DeclareLaunchArgument`` defaults of the launch file (no copied values).
+    """Read the defaults of the launch file's arguments (no copied values).
+
+    The tolerance arguments are declared in a loop over the launch file's
+    ``TOLERANCE_ARGUMENTS`` with the defaults of ``group_gp2.controller.Gains`` (as ``str``);
+    the other ``DeclareLaunchArgument`` calls are literal.
 
     Args:
         launch_file: Path of ``gp2.launch.py``.
 
     Returns:
-        Argument name -> default value string.
+        Argument name -> default value string, e.g. ``{"goal_tolerance": "0.1", ...}``.
     """
+    from group_gp2.controller import Gains, parameter_table
+
     tree = ast.parse(launch_file.read_text(encoding="utf-8"))
     defaults: dict[str, str] = {}
     for node in ast.walk(tree):
-        if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "DeclareLaunchArgument":
-            name = ast.literal_eval(node.args[0])
+        if isinstance(node, ast.Assign) and any(
+            getattr(t, "id", "") == "TOLERANCE_ARGUMENTS" for t in node.targets
+        ):
+            table = parameter_table(Gains)
+            defaults.update({name: str(table[name][0]) for name in ast.literal_eval(node.value)})
+        if (
+            isinstance(node, ast.Call)
+            and getattr(node.func, "id", "") == "DeclareLaunchArgument"
+            and isinstance(node.args[0], ast.Constant)
+        ):
             for kw in node.keywords:
                 if kw.arg == "default_value":
-                    defaults[name] = ast.literal_eval(kw.value)
+                    defaults[ast.literal_eval(node.args[0])] = ast.literal_eval(kw.value)
     return defaults
 
 

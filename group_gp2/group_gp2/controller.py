@@ -22,8 +22,9 @@ when odometry noise or a slight drift while turning in place keeps ``rho`` aroun
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 from enum import Enum
+from typing import Any
 
 from scipy.spatial.transform import Rotation
 
@@ -47,9 +48,29 @@ class Phase(Enum):
     ORIENTATION = 2
 
 
+def parameter_field(default: float, description: str) -> Any:
+    """Declare a dataclass field that is also a ROS parameter of the GP2 server.
+
+    Used for the fields of :class:`Gains` and :class:`group_gp2.timing.Limits`;
+    :func:`parameter_table` reads them back for the server's ``declare_parameter`` calls.
+
+    Args:
+        default: The parameter's default value (the unit is the field's).
+        description: The text ``ros2 param describe`` shows (and the launch argument's help).
+
+    Returns:
+        A ``dataclasses.field`` with that default and ``metadata={"description": ...}``.
+    """
+    return field(default=default, metadata={"description": description})
+
+
 @dataclass(frozen=True)
 class Gains:
-    """Gains and tolerances of the two-phase controller.
+    """Gains and tolerances of the two-phase controller: the one table of their defaults.
+
+    The field names are the server's ROS parameter names; each field's default and its
+    ``metadata["description"]`` are what the server declares (see :func:`parameter_table`) and
+    what ``launch/gp2.launch.py`` offers as launch-argument defaults for the two tolerances.
 
     Attributes:
         k_rho: Proportional gain on the distance to the goal (phase 1, linear velocity).
@@ -59,11 +80,25 @@ class Gains:
         yaw_tolerance: Yaw error (rad) below which the orientation is reached.
     """
 
-    k_rho: float = 0.4
-    k_alpha: float = 0.8
-    k_yaw: float = 0.8
-    goal_tolerance: float = 0.10
-    yaw_tolerance: float = 0.05
+    k_rho: float = parameter_field(
+        0.4, "Proportional gain on distance (linear velocity, phase 1), 1/s."
+    )
+    k_alpha: float = parameter_field(
+        0.8, "Proportional gain on heading error (angular velocity, phase 1), 1/s."
+    )
+    k_yaw: float = parameter_field(
+        0.8, "Proportional gain on yaw error (angular velocity, phase 2), 1/s."
+    )
+    goal_tolerance: float = parameter_field(
+        0.10,
+        "Position tolerance (m): the robot turns to the final heading (phase 2) once it is "
+        "this close to the goal position.",
+    )
+    yaw_tolerance: float = parameter_field(
+        0.05,
+        "Yaw tolerance (rad): the goal succeeds once the final heading error is below this "
+        "with the position within goal_tolerance.",
+    )
 
     def __post_init__(self) -> None:
         """Reject gains and tolerances that are not finite and strictly positive.
@@ -82,18 +117,29 @@ class Gains:
             )
 
     def as_dict(self) -> dict[str, float]:
-        """Return the gains as a name -> value mapping (the ROS parameter names).
+        """Return the gains keyed by their ROS parameter names, in declaration order.
 
         Returns:
-            The five values keyed by their parameter names.
+            ``{"k_rho": ..., "k_alpha": ..., "k_yaw": ..., "goal_tolerance": ...,
+            "yaw_tolerance": ...}``.
         """
-        return {
-            "k_rho": self.k_rho,
-            "k_alpha": self.k_alpha,
-            "k_yaw": self.k_yaw,
-            "goal_tolerance": self.goal_tolerance,
-            "yaw_tolerance": self.yaw_tolerance,
-        }
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def parameter_table(spec: type) -> dict[str, tuple[float, str]]:
+    """List the defaults and descriptions of a parameter dataclass such as :class:`Gains`.
+
+    The server declares its ROS parameters from this table and the launch file takes its
+    tolerance defaults from it, so each default is written once, in the dataclass.
+
+    Args:
+        spec: A dataclass whose fields carry a default and ``metadata["description"]``
+            (:class:`Gains`, :class:`group_gp2.timing.Limits`).
+
+    Returns:
+        Parameter name -> ``(default, description)``, in field order.
+    """
+    return {f.name: (f.default, f.metadata["description"]) for f in fields(spec)}
 
 
 @dataclass(frozen=True)
@@ -199,12 +245,63 @@ def goal_problem(x: float, y: float, heading: float, max_coordinate: float) -> s
     return None
 
 
-def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
-    """Extract the yaw of an orientation quaternion with scipy.
+def format_goal(x: float, y: float, final_heading: float, *, named: bool = True) -> str:
+    """Format a goal the way the course's log shows it (two decimals).
 
-    scipy orders quaternions scalar-last ``[x, y, z, w]``, the same order as
-    ``geometry_msgs/Quaternion``; the extrinsic ``"xyz"`` Euler sequence returns (roll, pitch, yaw),
-    so element 2 is the rotation about the world z axis, i.e. the heading in the odom plane.
+    The one goal formatter of the GP2 logs: the server's accept / reject / reached / aborted
+    lines and the client's "Sending goal" and summary lines use it, as do other tools that print
+    GP2 goals.
+
+    Args:
+        x: Goal x (m, odom frame).
+        y: Goal y (m, odom frame).
+        final_heading: Final heading (rad).
+        named: Label the heading (``final_heading=h``); False gives the bare triple the client
+            logs when it loads goals.yaml.
+
+    Returns:
+        ``"(5.00, 0.00, final_heading=0.00)"``, or ``"(5.00, 0.00, 0.00)"`` with ``named=False``.
+    """
+    heading = f"final_heading={final_heading:.2f}" if named else f"{final_heading:.2f}"
+    return f"({x:.2f}, {y:.2f}, {heading})"
+
+
+def format_pose(x: float, y: float, yaw: float) -> str:
+    """Format a robot pose for the progress lines of the server and the client (two decimals).
+
+    Args:
+        x: Robot x (m, odom frame).
+        y: Robot y (m, odom frame).
+        yaw: Robot heading (rad).
+
+    Returns:
+        ``"pose=(0.50, 0.00, yaw=0.01)"``.
+    """
+    return f"pose=({x:.2f}, {y:.2f}, yaw={yaw:.2f})"
+
+
+def format_totals(total_distance: float, elapsed_time: float) -> str:
+    """Format the totals of a NavigateToGoal result the way both GP2 nodes log them.
+
+    Args:
+        total_distance: Path length travelled during the goal (m).
+        elapsed_time: The goal's wall-clock duration (s).
+
+    Returns:
+        ``"total_distance=1.50, elapsed_time=0.30s"``.
+    """
+    return f"total_distance={total_distance:.2f}, elapsed_time={elapsed_time:.2f}s"
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Extract the yaw of an orientation quaternion with scipy: the repository's one yaw helper.
+
+    The GP2 contract's formula (``Rotation.from_quat([x, y, z, w]).as_euler("xyz")[2]``); the
+    server applies it to every odometry message and the client to feedback poses, and other
+    packages import it rather than writing ``atan2`` variants of their own. scipy orders
+    quaternions scalar-last ``[x, y, z, w]``, the same order as ``geometry_msgs/Quaternion``; the
+    extrinsic ``"xyz"`` Euler sequence returns (roll, pitch, yaw), so element 2 is the rotation
+    about the world z axis, i.e. the heading in the odom plane.
 
     Args:
         x: Quaternion x component.
@@ -214,6 +311,9 @@ def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
 
     Returns:
         Yaw in ``[-pi, pi]`` (rad).
+
+    Raises:
+        ValueError: For the all-zero quaternion (no rotation at all), which scipy rejects.
     """
     return float(Rotation.from_quat([x, y, z, w]).as_euler("xyz")[2])
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from enum import IntEnum
 from typing import Any
 
 from action_msgs.msg import GoalStatus
@@ -24,7 +25,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from group_gp2.controller import yaw_from_quaternion
+from group_gp2.controller import (
+    format_goal,
+    format_pose,
+    format_totals,
+    yaw_from_quaternion,
+)
 from group_gp2_interfaces.action import NavigateToGoal
 
 GOAL_NAMES = ("goal1", "goal2", "goal3")
@@ -48,15 +54,33 @@ EXIT_NO_SERVER = 3
 EXIT_INTERRUPTED = 130
 """Exit status after Ctrl-C (128 + SIGINT)."""
 
-_STATUS_NAMES = {
-    GoalStatus.STATUS_UNKNOWN: "UNKNOWN",
-    GoalStatus.STATUS_ACCEPTED: "ACCEPTED",
-    GoalStatus.STATUS_EXECUTING: "EXECUTING",
-    GoalStatus.STATUS_CANCELING: "CANCELING",
-    GoalStatus.STATUS_SUCCEEDED: "SUCCEEDED",
-    GoalStatus.STATUS_CANCELED: "CANCELED",
-    GoalStatus.STATUS_ABORTED: "ABORTED",
-}
+
+class ActionStatus(IntEnum):
+    """The ``action_msgs/GoalStatus`` codes by name, as the client's log lines print them."""
+
+    UNKNOWN = GoalStatus.STATUS_UNKNOWN
+    ACCEPTED = GoalStatus.STATUS_ACCEPTED
+    EXECUTING = GoalStatus.STATUS_EXECUTING
+    CANCELING = GoalStatus.STATUS_CANCELING
+    SUCCEEDED = GoalStatus.STATUS_SUCCEEDED
+    CANCELED = GoalStatus.STATUS_CANCELED
+    ABORTED = GoalStatus.STATUS_ABORTED
+
+
+def status_name(status: int) -> str:
+    """Name a goal status code for the log.
+
+    Args:
+        status: ``GetResult`` response status (an ``action_msgs/GoalStatus`` code).
+
+    Returns:
+        ``"SUCCEEDED"``, ``"ABORTED"``, ...; the number itself for a code the message does not
+        define.
+    """
+    try:
+        return ActionStatus(status).name
+    except ValueError:
+        return str(status)
 
 
 class GoalsConfigError(ValueError):
@@ -64,8 +88,8 @@ class GoalsConfigError(ValueError):
 
 
 @dataclass(frozen=True)
-class GoalSpec:
-    """One goal of the mission.
+class YamlGoal:
+    """One goal block (``goal1`` ... ``goal3``) of goals.yaml, as the client sends it.
 
     Attributes:
         x: Goal x in the odom frame (m).
@@ -77,13 +101,17 @@ class GoalSpec:
     y: float
     final_heading: float
 
-    def describe(self) -> str:
-        """Format the goal like the course's log.
+    def describe(self, *, named: bool = True) -> str:
+        """Format the goal for the client's log lines.
+
+        Args:
+            named: Label the heading (``final_heading=h``); False for the "Loaded 3 goals" line.
 
         Returns:
-            ``"(x, y, final_heading=h)"`` with two decimals.
+            The :func:`group_gp2.controller.format_goal` text, e.g.
+            ``"(5.00, 0.00, final_heading=0.00)"``.
         """
-        return f"({self.x:.2f}, {self.y:.2f}, final_heading={self.final_heading:.2f})"
+        return format_goal(self.x, self.y, self.final_heading, named=named)
 
 
 @dataclass(frozen=True)
@@ -100,7 +128,7 @@ class GoalOutcome:
     """
 
     index: int
-    goal: GoalSpec
+    goal: YamlGoal
     status: int
     success: bool
     total_distance: float
@@ -171,7 +199,7 @@ class NavigateToGoalClient(Node):
         )
         self.get_logger().info(
             f"Loaded {len(self.goals)} goals: ["
-            + ", ".join(f"({g.x:.2f}, {g.y:.2f}, {g.final_heading:.2f})" for g in self.goals)
+            + ", ".join(g.describe(named=False) for g in self.goals)
             + "]"
         )
         self._action_client = ActionClient(self, NavigateToGoal, "navigate_to_goal")
@@ -189,7 +217,7 @@ class NavigateToGoalClient(Node):
 
     # ------------------------------------------------------------------ configuration
 
-    def _load_goals(self) -> list[GoalSpec]:
+    def _load_goals(self) -> list[YamlGoal]:
         """Declare the nine double parameters and check that every one came from the file.
 
         Returns:
@@ -235,7 +263,7 @@ class NavigateToGoalClient(Node):
             self.get_logger().error(message)
             raise GoalsConfigError(message)
         return [
-            GoalSpec(values[f"{g}.x"], values[f"{g}.y"], values[f"{g}.final_heading"])
+            YamlGoal(values[f"{g}.x"], values[f"{g}.y"], values[f"{g}.final_heading"])
             for g in GOAL_NAMES
         ]
 
@@ -332,8 +360,7 @@ class NavigateToGoalClient(Node):
         has_rotation = (q.x, q.y, q.z, q.w) != (0.0, 0.0, 0.0, 0.0)
         yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w) if has_rotation else 0.0
         self.get_logger().info(
-            f"Feedback: pose=({p.x:.2f}, {p.y:.2f}, yaw={yaw:.2f}) "
-            f"remaining={fb.distance_remaining:.2f}",
+            f"Feedback: {format_pose(p.x, p.y, yaw)} remaining={fb.distance_remaining:.2f}",
             throttle_duration_sec=1.0,
         )
 
@@ -351,11 +378,11 @@ class NavigateToGoalClient(Node):
             # Interrupted: the goal ended (canceled or not); no further goal is sent.
             response = future.result() if future.exception() is None else None
             if response is not None:
-                status = _STATUS_NAMES.get(response.status, str(response.status))
+                status = status_name(response.status)
                 self.get_logger().warn(
                     f"Goal {self._index + 1}/{len(self.goals)} ended with status {status} "
-                    f"after the interrupt. total_distance={response.result.total_distance:.2f}, "
-                    f"elapsed_time={response.result.elapsed_time:.2f}s"
+                    "after the interrupt. "
+                    + format_totals(response.result.total_distance, response.result.elapsed_time)
                 )
             self._stop_finished()
             return
@@ -377,11 +404,9 @@ class NavigateToGoalClient(Node):
             elapsed_time=result.elapsed_time,
         )
         self.outcomes.append(outcome)
-        totals = (
-            f"total_distance={result.total_distance:.2f}, elapsed_time={result.elapsed_time:.2f}s"
-        )
+        totals = format_totals(result.total_distance, result.elapsed_time)
         if not (result.success and response.status == GoalStatus.STATUS_SUCCEEDED):
-            status = _STATUS_NAMES.get(response.status, str(response.status))
+            status = status_name(response.status)
             self._abort(
                 f"Goal {n}/{total} failed (status {status}, success={result.success}). {totals}."
             )
@@ -392,14 +417,11 @@ class NavigateToGoalClient(Node):
             return
         self.get_logger().info(f"Mission complete. All {total} goals reached.")
         for o in self.outcomes:
-            self.get_logger().info(
-                f"  Goal {o.index}: {o.goal.describe()} total_distance={o.total_distance:.2f}, "
-                f"elapsed_time={o.elapsed_time:.2f}s"
-            )
-        self.get_logger().info(
-            f"  Total: total_distance={sum(o.total_distance for o in self.outcomes):.2f}, "
-            f"elapsed_time={sum(o.elapsed_time for o in self.outcomes):.2f}s"
-        )
+            totals = format_totals(o.total_distance, o.elapsed_time)
+            self.get_logger().info(f"  Goal {o.index}: {o.goal.describe()} {totals}")
+        distance = sum(o.total_distance for o in self.outcomes)
+        elapsed = sum(o.elapsed_time for o in self.outcomes)
+        self.get_logger().info(f"  Total: {format_totals(distance, elapsed)}")
         self.mission_done.set_result(EXIT_SUCCESS)
 
     def _check_server(self) -> None:

@@ -31,6 +31,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any
 
 from geometry_msgs.msg import Pose, TwistStamped
@@ -49,45 +50,30 @@ from group_gp2.controller import (
     Gains,
     Phase,
     compute_command,
+    format_goal,
+    format_pose,
+    format_totals,
     goal_problem,
     is_positive_finite,
     normalize_heading,
+    parameter_table,
     yaw_from_quaternion,
 )
 from group_gp2.timing import Cause, Decision, Limits, TimeState, Verdict, decide
 from group_gp2_interfaces.action import NavigateToGoal
 
-GAIN_PARAMETERS: dict[str, tuple[float, str]] = {
-    "k_rho": (0.4, "Proportional gain on distance (linear velocity, phase 1)."),
-    "k_alpha": (0.8, "Proportional gain on heading error (angular velocity, phase 1)."),
-    "k_yaw": (0.8, "Proportional gain on yaw error (angular velocity, phase 2)."),
-    "goal_tolerance": (0.10, "Position tolerance (m)."),
-    "yaw_tolerance": (0.05, "Yaw tolerance (rad)."),
-}
-"""The five controller parameters of the GP2 contract: name -> (default, description)."""
+GAIN_PARAMETERS: dict[str, tuple[float, str]] = parameter_table(Gains)
+"""The five controller parameters of the GP2 contract: name -> (default, description).
+
+Derived from :class:`group_gp2.controller.Gains`, where each default is written once.
+"""
 
 TIMING_PARAMETERS: dict[str, tuple[float, str]] = {
-    "odom_wait_timeout": (
-        10.0,
-        "Seconds (wall clock) a goal waits for the first odometry message before it is aborted.",
-    ),
-    "odom_timeout": (
-        1.0,
-        "Seconds without odometry during a goal after which the goal is aborted (with a stop); "
-        "under sim time the odometry must be this old on both the node clock and the wall "
-        "clock (with /clock running), and the robot holds still while it is old on the node "
-        "clock only. Also the wall time without any /clock advance after which /clock counts "
-        "as stopped (a hold; an abort when /clock has no publisher left).",
-    ),
+    **parameter_table(Limits),
     "feedback_rate": (
         2.0,
         "Feedback rate (Hz) on the node clock (on the wall clock while the node clock is "
         "stopped); must be within [1, 5].",
-    ),
-    "clock_pause_timeout": (
-        60.0,
-        "Seconds (wall clock) a goal holds still while /clock is stopped but still has a "
-        "publisher (simulator paused or starved) before it is aborted; only under sim time.",
     ),
     "max_goal_coordinate": (
         1.0e6,
@@ -95,15 +81,13 @@ TIMING_PARAMETERS: dict[str, tuple[float, str]] = {
         "rejected.",
     ),
 }
-"""Robustness parameters beyond the contract: name -> (default, description)."""
+"""Robustness parameters beyond the contract: name -> (default, description).
 
-POSITIVE_PARAMETERS = (
-    *GAIN_PARAMETERS,
-    "odom_wait_timeout",
-    "odom_timeout",
-    "clock_pause_timeout",
-    "max_goal_coordinate",
-)
+The time limits come from :class:`group_gp2.timing.Limits`; the feedback rate and the goal range
+are used by this node only and are defined here.
+"""
+
+POSITIVE_PARAMETERS = (*GAIN_PARAMETERS, *parameter_table(Limits), "max_goal_coordinate")
 """Parameters that must be finite and > 0."""
 
 DOUBLE_PARAMETERS = (*GAIN_PARAMETERS, *TIMING_PARAMETERS)
@@ -172,6 +156,21 @@ def as_double_parameters(parameters: list[Parameter]) -> list[Parameter]:
     ]
 
 
+class GoalEnd(Enum):
+    """The three terminal paths of a goal (the server's ``_finish``).
+
+    Each one stops the robot first; ``result.success`` is true for ``SUCCEED`` only, and the
+    result carries the partial totals on the other two.
+    """
+
+    SUCCEED = "succeed"
+    """Both tolerances held on one odometry sample: ``goal_handle.succeed()``."""
+    CANCEL = "cancel"
+    """The client's cancel request was seen by a control tick or the watchdog: ``canceled()``."""
+    ABORT = "abort"
+    """A time rule, an error in the control loop or the node's shutdown ended it: ``abort()``."""
+
+
 @dataclass
 class _GoalRun:
     """Book-keeping of the goal being executed.
@@ -207,26 +206,13 @@ class _GoalRun:
     waiting_since_wall: float = field(default_factory=time.monotonic)
 
     def describe(self) -> str:
-        """Format the goal the way the course's log shows it.
+        """Format the goal for the server's log, with the heading as normalised on acceptance.
 
         Returns:
-            ``"(x, y, final_heading=h)"`` with two decimals.
+            The :func:`group_gp2.controller.format_goal` text, e.g.
+            ``"(5.00, 0.00, final_heading=0.00)"``.
         """
-        return _describe_goal(self.goal_x, self.goal_y, self.goal_yaw)
-
-
-def _describe_goal(x: float, y: float, heading: float) -> str:
-    """Format a goal the way the course's log shows it.
-
-    Args:
-        x: Goal x (m).
-        y: Goal y (m).
-        heading: Final heading (rad).
-
-    Returns:
-        ``"(x, y, final_heading=h)"`` with two decimals.
-    """
-    return f"({x:.2f}, {y:.2f}, final_heading={heading:.2f})"
+        return format_goal(self.goal_x, self.goal_y, self.goal_yaw)
 
 
 class NavigateToGoalServer(Node):
@@ -415,7 +401,7 @@ class NavigateToGoalServer(Node):
             ``GoalResponse.ACCEPT`` or ``GoalResponse.REJECT``.
         """
         x, y, heading = goal.goal_position.x, goal.goal_position.y, goal.final_heading
-        text = _describe_goal(x, y, heading)
+        text = format_goal(x, y, heading)
         problem = goal_problem(x, y, heading, self._params["max_goal_coordinate"])
         if problem is not None:
             self.get_logger().warn(f"Goal rejected: {text}: {problem}.")
@@ -434,7 +420,7 @@ class NavigateToGoalServer(Node):
         if normalized != heading:
             # The goal is executed with the normalised heading (see _execute_callback).
             self.get_logger().info(
-                f"Goal accepted: {_describe_goal(x, y, normalized)} "
+                f"Goal accepted: {format_goal(x, y, normalized)} "
                 f"(final_heading {heading!r} rad normalised to {normalized!r} rad)"
             )
         else:
@@ -514,7 +500,7 @@ class NavigateToGoalServer(Node):
         try:
             self._step(run)
         except Exception as exc:  # any failure must stop the robot
-            self._finish(run, "abort", f"control loop error: {exc!r}")
+            self._finish(run, GoalEnd.ABORT, f"control loop error: {exc!r}")
 
     def _step(self, run: _GoalRun) -> None:
         """Advance the active goal by one control tick.
@@ -524,7 +510,7 @@ class NavigateToGoalServer(Node):
         """
         # Cancel handling: checked on every iteration before anything is commanded.
         if run.handle.is_cancel_requested:
-            self._finish(run, "cancel")
+            self._finish(run, GoalEnd.CANCEL)
             return
         if self._pose is not None and not self._odom_announced:
             self._odom_announced = True
@@ -549,10 +535,10 @@ class NavigateToGoalServer(Node):
         self._maybe_publish_feedback(run, cmd.rho)
         run.ticks += 1
         if cmd.reached:
-            self._finish(run, "succeed")
+            self._finish(run, GoalEnd.SUCCEED)
             return
         self._publish_cmd(cmd.v, cmd.w)
-        pose_text = f"pose=({x:.2f}, {y:.2f}, yaw={yaw:.2f})"
+        pose_text = format_pose(x, y, yaw)
         cmd_text = f"cmd=(v={cmd.v:.2f}, w={cmd.w:.2f})"
         if cmd.phase is Phase.POSITION:
             self.get_logger().info(
@@ -575,7 +561,7 @@ class NavigateToGoalServer(Node):
                 instead of the node clock.
         """
         if decision.verdict is Verdict.ABORT:
-            self._finish(run, "abort", decision.message)
+            self._finish(run, GoalEnd.ABORT, decision.message)
         elif decision.verdict is Verdict.WAIT:
             # No usable odometry yet: nothing is commanded, the wait is bounded by decide().
             self.get_logger().warn(decision.message, throttle_duration_sec=LOG_THROTTLE)
@@ -614,12 +600,7 @@ class NavigateToGoalServer(Node):
         Returns:
             The limits from the parameters.
         """
-        p = self._params
-        return Limits(
-            odom_timeout=p["odom_timeout"],
-            odom_wait_timeout=p["odom_wait_timeout"],
-            clock_pause_timeout=p["clock_pause_timeout"],
-        )
+        return Limits(**{name: self._params[name] for name in parameter_table(Limits)})
 
     @property
     def _sim_time(self) -> bool:
@@ -706,12 +687,12 @@ class NavigateToGoalServer(Node):
             return  # wall clock: only a starved process delays the loop (as before)
         try:
             if run.handle.is_cancel_requested:
-                self._finish(run, "cancel")
+                self._finish(run, GoalEnd.CANCEL)
                 return
             decision = decide(self._time_state(run, count_clock=True), self._limits())
             self._apply_decision(run, decision, wall_feedback=True)
         except Exception as exc:  # any failure must stop the robot
-            self._finish(run, "abort", f"watchdog error: {exc!r}")
+            self._finish(run, GoalEnd.ABORT, f"watchdog error: {exc!r}")
 
     def _maybe_publish_feedback(self, run: _GoalRun, rho: float) -> None:
         """Publish feedback when it is due: every ``1 / feedback_rate`` s of the node clock.
@@ -790,13 +771,16 @@ class NavigateToGoalServer(Node):
         run.handle.publish_feedback(feedback)
         run.last_feedback_wall = time.monotonic()
 
-    def _finish(self, run: _GoalRun, outcome: str, reason: str = "") -> None:
+    def _finish(self, run: _GoalRun, end: GoalEnd, reason: str = "") -> None:
         """End the goal on any terminal path: stop the robot, set the state, complete the future.
+
+        Called by the control tick, the watchdog and :meth:`abort_active_goal`; a second call for
+        the same goal does nothing, so the first terminal path wins.
 
         Args:
             run: The goal to end.
-            outcome: ``"succeed"``, ``"cancel"`` or ``"abort"``.
-            reason: Why the goal is aborted (for ``"abort"``).
+            end: How it ends: the goal-handle transition and the log line.
+            reason: Why the goal is aborted (logged with ``GoalEnd.ABORT`` only).
         """
         if run.done.done():
             return
@@ -804,16 +788,16 @@ class NavigateToGoalServer(Node):
         self.publish_stop()
         elapsed = time.monotonic() - run.start_wall
         result = NavigateToGoal.Result(
-            success=outcome == "succeed",
+            success=end is GoalEnd.SUCCEED,
             total_distance=float(run.total_distance),
             elapsed_time=float(elapsed),
         )
-        totals = f"total_distance={run.total_distance:.2f}, elapsed_time={elapsed:.2f}s"
+        totals = format_totals(run.total_distance, elapsed)
         transition: Callable[[], None]
-        if outcome == "succeed":
+        if end is GoalEnd.SUCCEED:
             transition = run.handle.succeed
             self.get_logger().info(f"Goal reached: {run.describe()} ({totals})")
-        elif outcome == "cancel":
+        elif end is GoalEnd.CANCEL:
             transition = run.handle.canceled
             self.get_logger().info(f"Goal canceled: {totals}")
         else:
@@ -840,7 +824,7 @@ class NavigateToGoalServer(Node):
         self.publish_stop()
         if run is None or run.done.done():
             return False
-        self._finish(run, "abort", reason)
+        self._finish(run, GoalEnd.ABORT, reason)
         return True
 
     @property

@@ -29,6 +29,8 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
+from group_gp2.controller import parameter_field
+
 
 class Verdict(Enum):
     """What the server does with the active goal on this check."""
@@ -62,7 +64,10 @@ class Cause(Enum):
 
 @dataclass(frozen=True)
 class Limits:
-    """The time limits (seconds) the rules apply; the server's parameters of the same names.
+    """The time limits (seconds) the rules apply: the one table of the server's timing parameters.
+
+    The field names are the server's ROS parameter names; their defaults and descriptions are
+    what the server declares (:func:`group_gp2.controller.parameter_table`).
 
     Attributes:
         odom_timeout: Odometry age (node clock and wall clock) that aborts a running goal; also
@@ -73,9 +78,23 @@ class Limits:
             publisher, before it is aborted.
     """
 
-    odom_timeout: float = 1.0
-    odom_wait_timeout: float = 10.0
-    clock_pause_timeout: float = 60.0
+    odom_timeout: float = parameter_field(
+        1.0,
+        "Seconds without odometry during a goal after which the goal is aborted (with a stop); "
+        "under sim time the odometry must be this old on both the node clock and the wall "
+        "clock (with /clock running), and the robot holds still while it is old on the node "
+        "clock only. Also the wall time without any /clock advance after which /clock counts "
+        "as stopped (a hold; an abort when /clock has no publisher left).",
+    )
+    odom_wait_timeout: float = parameter_field(
+        10.0,
+        "Seconds (wall clock) a goal waits for the first odometry message before it is aborted.",
+    )
+    clock_pause_timeout: float = parameter_field(
+        60.0,
+        "Seconds (wall clock) a goal holds still while /clock is stopped but still has a "
+        "publisher (simulator paused or starved) before it is aborted; only under sim time.",
+    )
 
 
 @dataclass(frozen=True)

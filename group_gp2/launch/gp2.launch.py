@@ -30,6 +30,11 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
+from group_gp2.controller import Gains, parameter_table
+
+TOLERANCE_ARGUMENTS = ("goal_tolerance", "yaw_tolerance")
+"""The server parameters offered as launch arguments (defaults: :class:`Gains`)."""
+
 _CLIENT_STATUS = {
     1: "a goal was rejected or failed, or the server was lost",
     2: "goals.yaml is incomplete or mistyped",
@@ -72,25 +77,25 @@ def end_launch_with_client(event: ProcessExited, context: LaunchContext) -> list
 
 
 def generate_launch_description() -> LaunchDescription:
-    """Build the launch description: two launch arguments, the server and the client.
+    """Build the launch description: the launch arguments, the server and the client.
+
+    Called by ``ros2 launch group_gp2 gp2.launch.py``; importing ``group_gp2.controller`` needs
+    the installed package (sourced workspace), as the nodes do.
 
     Returns:
-        The launch description.
+        ``goal_tolerance``, ``yaw_tolerance`` and ``use_sim_time`` arguments, the server and
+        client nodes, and the handler that ends the launch with the client.
     """
     # 1. goals.yaml from the installed share directory, wherever the user launches from.
     goals_file = os.path.join(get_package_share_directory("group_gp2"), "config", "goals.yaml")
 
-    # 2. Launch arguments forwarded to the server (visible with --show-args).
-    goal_tolerance_arg = DeclareLaunchArgument(
-        "goal_tolerance",
-        default_value="0.10",
-        description="Position tolerance of the NavigateToGoal server (m).",
-    )
-    yaw_tolerance_arg = DeclareLaunchArgument(
-        "yaw_tolerance",
-        default_value="0.05",
-        description="Yaw tolerance of the NavigateToGoal server (rad).",
-    )
+    # 2. Launch arguments forwarded to the server (visible with --show-args): defaults and
+    #    descriptions are the controller's table (group_gp2.controller.Gains), written once.
+    gains = parameter_table(Gains)
+    tolerance_args = [
+        DeclareLaunchArgument(name, default_value=str(gains[name][0]), description=gains[name][1])
+        for name in TOLERANCE_ARGUMENTS
+    ]
     use_sim_time_arg = DeclareLaunchArgument(
         "use_sim_time",
         default_value="true",
@@ -98,24 +103,19 @@ def generate_launch_description() -> LaunchDescription:
     )
     use_sim_time = ParameterValue(LaunchConfiguration("use_sim_time"), value_type=bool)
 
-    # 3. The action server: gains keep their defaults, tolerances come from the arguments.
+    # 3. The action server: gains keep their defaults, tolerances come from the arguments (as
+    #    doubles: goal_tolerance:=1 is 1.0).
+    tolerances = {
+        name: ParameterValue(LaunchConfiguration(name), value_type=float)
+        for name in TOLERANCE_ARGUMENTS
+    }
     server = Node(
         package="group_gp2",
         executable="navigate_to_goal_server",
         name="navigate_to_goal_server",
         output="screen",
         emulate_tty=True,
-        parameters=[
-            {
-                "goal_tolerance": ParameterValue(
-                    LaunchConfiguration("goal_tolerance"), value_type=float
-                ),
-                "yaw_tolerance": ParameterValue(
-                    LaunchConfiguration("yaw_tolerance"), value_type=float
-                ),
-                "use_sim_time": use_sim_time,
-            }
-        ],
+        parameters=[{**tolerances, "use_sim_time": use_sim_time}],
     )
 
     # 4. The action client: the nine goal parameters come from goals.yaml.
@@ -134,6 +134,4 @@ def generate_launch_description() -> LaunchDescription:
     )
 
     # 6. Arguments first, then the nodes.
-    return LaunchDescription(
-        [goal_tolerance_arg, yaw_tolerance_arg, use_sim_time_arg, server, client, end_with_client]
-    )
+    return LaunchDescription([*tolerance_args, use_sim_time_arg, server, client, end_with_client])

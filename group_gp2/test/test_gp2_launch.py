@@ -26,7 +26,10 @@ import pytest
 import yaml
 from gp2_test_utils import PACKAGE_DIR, sim_available, start_process, stop_process
 
+from group_gp2.controller import Gains
+
 LAUNCH_FILE = PACKAGE_DIR / "launch" / "gp2.launch.py"
+_TOLERANCES = "Name(id='TOLERANCE_ARGUMENTS', ctx=Store())"
 
 
 def _calls(tree: ast.AST, name: str) -> list[ast.Call]:
@@ -86,18 +89,31 @@ def test_launch_file_static_structure() -> None:
     client_params = ast.dump(_kw(nodes["navigate_to_goal_client"], "parameters"))
     assert f"id='{goals_var}'" in client_params, "the client must load goals.yaml"
 
-    args = {ast.literal_eval(c.args[0]): c for c in _calls(tree, "DeclareLaunchArgument")}
-    assert ast.literal_eval(_kw(args["goal_tolerance"], "default_value")) == "0.10"
-    assert ast.literal_eval(_kw(args["yaw_tolerance"], "default_value")) == "0.05"
-    for name in ("goal_tolerance", "yaw_tolerance"):
-        assert len(ast.literal_eval(_kw(args[name], "description"))) > 10
+    # The tolerance arguments: declared and forwarded in loops over TOLERANCE_ARGUMENTS, with
+    # the defaults of the controller's table (their values: test_launch_description_with_stand_ins).
+    (names,) = (
+        n.value
+        for n in tree.body
+        if isinstance(n, ast.Assign) and [ast.dump(t) for t in n.targets] == [_TOLERANCES]
+    )
+    assert ast.literal_eval(names) == ("goal_tolerance", "yaw_tolerance")
+    loops = {
+        type(n).__name__: ast.dump(n)
+        for n in ast.walk(tree)
+        if isinstance(n, ast.ListComp | ast.DictComp)
+        and ast.dump(n.generators[0].iter) == _TOLERANCES.replace("Store", "Load")
+    }
+    assert (
+        "func=Name(id='DeclareLaunchArgument', ctx=Load()), args=[Name(id='name'"
+        in (loops["ListComp"])
+    )
+    assert (
+        "func=Name(id='LaunchConfiguration', ctx=Load()), args=[Name(id='name'"
+        in (loops["DictComp"])
+    )
+    assert "keywords=[keyword(arg='value_type', value=Name(id='float'" in loops["DictComp"]
     server_params = ast.dump(_kw(nodes["navigate_to_goal_server"], "parameters"))
-    for name in ("goal_tolerance", "yaw_tolerance"):
-        assert f"Constant(value='{name}')" in server_params
-        assert (
-            f"func=Name(id='LaunchConfiguration', ctx=Load()), args=[Constant(value='{name}')]"
-            in (server_params)
-        )
+    assert "Name(id='tolerances', ctx=Load())" in server_params
     assert not _calls(tree, "IncludeLaunchDescription"), "the simulation is not included"
     # The launch ends with the client: an OnProcessExit handler on the client's Node action.
     (on_exit,) = _calls(tree, "OnProcessExit")
@@ -171,6 +187,15 @@ def test_launch_description_with_stand_ins(monkeypatch: pytest.MonkeyPatch) -> N
     entities = description.args[0]
     kinds = [type(e).__name__ for e in entities]
     assert kinds[:2] == ["DeclareLaunchArgument", "DeclareLaunchArgument"]
+    args = {e.args[0]: e.kwargs for e in entities[:2]}
+    assert set(args) == {"goal_tolerance", "yaw_tolerance"}
+    # The contract's defaults, as the controller's table writes them (str of the double).
+    assert float(args["goal_tolerance"]["default_value"]) == 0.10
+    assert float(args["yaw_tolerance"]["default_value"]) == 0.05
+    gains = Gains()
+    for name in ("goal_tolerance", "yaw_tolerance"):
+        assert args[name]["default_value"] == str(getattr(gains, name))
+        assert len(args[name]["description"]) > 10
     assert kinds.count("Node") == 2
     server, client = (e for e in entities if type(e).__name__ == "Node")
     assert server.kwargs["executable"] == "navigate_to_goal_server"
