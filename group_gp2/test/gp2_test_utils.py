@@ -7,7 +7,6 @@ the server through a real ``ActionClient``.
 
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
 import time
@@ -25,7 +24,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from group_gp2.controller import quaternion_from_yaw
+from group_gp2.controller import quaternion_from_yaw, wrap_angle
 from group_gp2.navigate_to_goal_server import NavigateToGoalServer
 from group_gp2_interfaces.action import NavigateToGoal
 
@@ -59,7 +58,7 @@ def make_odometry(x: float, y: float, yaw: float) -> Odometry:
 
 
 @dataclass
-class GoalRecord:
+class ObservedGoal:
     """What the harness saw of one goal.
 
     Attributes:
@@ -181,7 +180,7 @@ class ServerHarness:
         odom_topic = self.node.resolve_topic_name("odometry/filtered")
         assert self.spin_until(lambda: self.node.count_subscribers(odom_topic) > 0, timeout)
 
-    def send_goal(self, x: float, y: float, heading: float) -> GoalRecord:
+    def send_goal(self, x: float, y: float, heading: float) -> ObservedGoal:
         """Send a goal asynchronously and record its response, feedback and result.
 
         Args:
@@ -192,7 +191,7 @@ class ServerHarness:
         Returns:
             The record, filled in while the executor spins.
         """
-        record = GoalRecord()
+        record = ObservedGoal()
         goal = NavigateToGoal.Goal(final_heading=float(heading))
         goal.goal_position.x = float(x)
         goal.goal_position.y = float(y)
@@ -227,6 +226,50 @@ class ServerHarness:
         future = self.client.send_goal_async(goal, feedback_callback=on_feedback)
         future.add_done_callback(on_response)
         return record
+
+    def send_accepted(
+        self, x: float, y: float, heading: float, timeout: float = 5.0
+    ) -> ObservedGoal:
+        """Send a goal and spin until the server has accepted it (the test fails otherwise).
+
+        Args:
+            x: Goal x (m, odom frame).
+            y: Goal y (m, odom frame).
+            heading: Final heading (rad).
+            timeout: Wall seconds the acceptance may take.
+
+        Returns:
+            The record of the accepted goal, filled in further while the executor spins.
+        """
+        record = self.send_goal(x, y, heading)
+        assert self.spin_until(lambda: record.answered and record.accepted, timeout), (
+            f"goal ({x}, {y}, {heading}) not accepted within {timeout} s"
+        )
+        return record
+
+    def wait_result(self, record: ObservedGoal, timeout: float = 5.0) -> int:
+        """Spin until the goal's result arrives (the test fails otherwise).
+
+        Args:
+            record: A goal sent with :meth:`send_goal` or :meth:`send_accepted`.
+            timeout: Wall seconds the result may take.
+
+        Returns:
+            Its terminal ``action_msgs/GoalStatus`` code.
+        """
+        assert self.spin_until(lambda: record.result is not None, timeout), (
+            f"no result within {timeout} s"
+        )
+        return record.result.status
+
+    def assert_stopped(self, message: str = "the last command must be a stop") -> None:
+        """Spin 0.2 s more, then check that the last ``cmd_vel`` received is the zero command.
+
+        Args:
+            message: The failure message.
+        """
+        self.spin_for(0.2)
+        assert is_zero(self.cmds[-1][1]), message
 
     def cmds_after(self, t: float) -> list[TwistStamped]:
         """Commands that arrived after wall time ``t``.
@@ -353,7 +396,7 @@ def yaw_error(a: float, b: float) -> float:
     Returns:
         ``|wrap(a - b)|``.
     """
-    return abs(math.atan2(math.sin(a - b), math.cos(a - b)))
+    return abs(wrap_angle(a - b))
 
 
 def sim_available() -> bool:

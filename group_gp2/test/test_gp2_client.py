@@ -8,9 +8,11 @@ or vanish on purpose.
 import signal
 import subprocess
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
+import pytest
 import rclpy
 from gp2_test_utils import GOALS_FILE, python_module_cmd, start_process, stop_process
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -169,10 +171,36 @@ def _run_client(
     return start_process(python_module_cmd(CLIENT_MODULE, *ros_args), env, log)
 
 
+@contextmanager
+def _client_against(
+    ros_context: Context, ros_env: dict[str, str], log: Path, mode: str, response_delay: float = 0.0
+) -> Iterator[tuple[ScriptedServer, subprocess.Popen]]:
+    """Run the client with GOALS_FILE against a scripted server; stop both on the way out.
+
+    Args:
+        ros_context: The test's rclpy context (the server's).
+        ros_env: Environment for the client process on the test's domain.
+        log: Where the client's output goes.
+        mode: The scripted server's behaviour (see :class:`ScriptedServer`).
+        response_delay: Seconds the server takes to answer each goal request.
+
+    Yields:
+        The server and the client process; the client's exit status is in ``returncode``
+        afterwards.
+    """
+    server = ScriptedServer(ros_context, mode, response_delay=response_delay)
+    proc = _run_client(ros_env, log, GOALS_FILE)
+    try:
+        yield server, proc
+    finally:
+        stop_process(proc)
+        server.close()
+
+
 def _mission_against(
     ros_context: Context, ros_env: dict[str, str], log: Path, mode: str
 ) -> tuple[int, str, int]:
-    """Run the client with GOALS_FILE against a scripted server until the client exits.
+    """Run the client against a scripted server until the client exits.
 
     Args:
         ros_context: The test's rclpy context (the server's).
@@ -183,26 +211,15 @@ def _mission_against(
     Returns:
         The client's exit status, its log and how many goals the server received.
     """
-    server = ScriptedServer(ros_context, mode)
-    proc = _run_client(ros_env, log, GOALS_FILE)
-    try:
+    with _client_against(ros_context, ros_env, log, mode) as (server, proc):
         server.spin_while(lambda: proc.poll() is None, 30.0)
-    finally:
-        code = stop_process(proc)
-        server.close()
-    return code, log.read_text(), len(server.goals)
+    return proc.returncode, log.read_text(), len(server.goals)
 
 
 def test_sequential_mission_waits_for_the_server(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """The client waits (logging), then sends goal i+1 only after result i; exit status 0.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """The client waits (logging), then sends goal i+1 only after result i; exit status 0."""
     log = tmp_path / "client.log"
     proc = _run_client(ros_env, log, GOALS_FILE)
     try:
@@ -233,53 +250,38 @@ def test_sequential_mission_waits_for_the_server(
     assert text.count("total_distance=1.50, elapsed_time=0.30s") >= 6  # results + summary
 
 
-def test_failed_goal_aborts_the_mission(
-    ros_context: Context, ros_env: dict[str, str], tmp_path: Path
+@pytest.mark.parametrize(
+    ("mode", "error"),
+    [
+        ("abort", "Goal 1/3 failed (status ABORTED, success=False)"),
+        ("reject", "Goal 1/3 was rejected by the server"),
+    ],
+    ids=["failed", "rejected"],
+)
+def test_failed_or_rejected_goal_aborts_the_mission(
+    ros_context: Context, ros_env: dict[str, str], tmp_path: Path, mode: str, error: str
 ) -> None:
-    """success=false on goal 1: error logged, goals 2 and 3 never sent, exit status 1.
+    """success=false or a rejection on goal 1: error logged, goals 2 and 3 never sent, status 1.
 
     Args:
         ros_context: The test's rclpy context.
         ros_env: Environment for subprocesses on the test's domain.
         tmp_path: Per-test directory.
+        mode: The scripted server's answer to goal 1 (abort it, or reject it).
+        error: What the client's error line must say.
     """
-    code, text, goals_sent = _mission_against(
-        ros_context, ros_env, tmp_path / "client.log", "abort"
-    )
+    code, text, goals_sent = _mission_against(ros_context, ros_env, tmp_path / "client.log", mode)
     assert code == 1, text
     assert goals_sent == 1
-    assert "[ERROR]" in text and "Goal 1/3 failed (status ABORTED, success=False)" in text
+    assert "[ERROR]" in text and error in text
     assert "2 remaining goal(s) not sent" in text
     assert "Mission complete" not in text
-
-
-def test_rejected_goal_aborts_the_mission(
-    ros_context: Context, ros_env: dict[str, str], tmp_path: Path
-) -> None:
-    """A rejected goal is an error and ends the mission with a non-zero status.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
-    code, text, goals_sent = _mission_against(
-        ros_context, ros_env, tmp_path / "client.log", "reject"
-    )
-    assert code == 1, text
-    assert goals_sent == 1 and "Goal 1/3 was rejected by the server" in text
 
 
 def test_server_vanishing_mid_goal_aborts(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """When the server goes away during a goal the client reports it and exits 1, no hang.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """When the server goes away during a goal the client reports it and exits 1, no hang."""
     server = ScriptedServer(ros_context, "hang")
     log = tmp_path / "client.log"
     proc = _run_client(ros_env, log, GOALS_FILE, "-p", "server_lost_timeout:=1.0")
@@ -299,12 +301,7 @@ def test_server_vanishing_mid_goal_aborts(
 
 
 def test_missing_and_mistyped_goals_are_errors(ros_env: dict[str, str], tmp_path: Path) -> None:
-    """Missing keys and an integer where a double belongs: error naming them and the file.
-
-    Args:
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """Missing keys and an integer where a double belongs: error naming them and the file."""
     bad = tmp_path / "bad_goals.yaml"
     bad.write_text(
         "/**:\n  ros__parameters:\n"
@@ -329,12 +326,7 @@ def test_missing_and_mistyped_goals_are_errors(ros_env: dict[str, str], tmp_path
 
 
 def test_bounded_server_wait(ros_env: dict[str, str], tmp_path: Path) -> None:
-    """With server_wait_timeout the client gives up with an error and exit status 3.
-
-    Args:
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """With server_wait_timeout the client gives up with an error and exit status 3."""
     log = tmp_path / "client.log"
     proc = _run_client(ros_env, log, GOALS_FILE, "-p", "server_wait_timeout:=2.0")
     code = proc.wait(30.0)
@@ -346,25 +338,14 @@ def test_bounded_server_wait(ros_env: dict[str, str], tmp_path: Path) -> None:
 def test_ctrl_c_cancels_the_active_goal(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """Ctrl-C on the client cancels the goal in flight and exits with status 130.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
-    server = ScriptedServer(ros_context, "hang")
+    """Ctrl-C on the client cancels the goal in flight and exits with status 130."""
     log = tmp_path / "client.log"
-    proc = _run_client(ros_env, log, GOALS_FILE)
-    try:
+    with _client_against(ros_context, ros_env, log, "hang") as (server, proc):
         server.spin_while(lambda: "Goal accepted." not in log.read_text(), 20.0)
         proc.send_signal(signal.SIGINT)
         server.spin_while(lambda: proc.poll() is None, 10.0)
-    finally:
-        code = stop_process(proc)
-        server.close()
     text = log.read_text()
-    assert code == 130, text
+    assert proc.returncode == 130, text
     assert server.cancels == 1 and "Canceling goal 1/3" in text
 
 
@@ -375,26 +356,16 @@ def test_ctrl_c_before_the_goal_is_accepted_cancels_it(
 
     The server answers goal requests 2 s after they arrive; the client is interrupted as soon as
     the request is there, so the interrupt lands while the response is in flight.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
     """
-    server = ScriptedServer(ros_context, "hang", response_delay=2.0)
     log = tmp_path / "client.log"
-    proc = _run_client(ros_env, log, GOALS_FILE)
-    try:
+    with _client_against(ros_context, ros_env, log, "hang", response_delay=2.0) as (server, proc):
         server.spin_while(lambda: not server.goals, 20.0)
         assert server.goals, log.read_text()
         proc.send_signal(signal.SIGINT)
         server.spin_while(lambda: proc.poll() is None, 15.0)
         server.spin_while(lambda: not server.outcomes, 2.0)
-    finally:
-        code = stop_process(proc)
-        server.close()
     text = log.read_text()
-    assert code == 130, text
+    assert proc.returncode == 130, text
     assert "Goal 1/3 was sent but not answered yet" in text, "the interrupt missed the window"
     assert server.responses == 1 and "Goal accepted." in text, text
     assert server.cancels == 1 and "Canceling goal 1/3" in text
@@ -405,29 +376,18 @@ def test_ctrl_c_before_the_goal_is_accepted_cancels_it(
 def test_ctrl_c_waits_a_bounded_time_for_an_unanswered_goal(
     ros_context: Context, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """A server that never answers the goal request does not keep the interrupted client alive.
-
-    Args:
-        ros_context: The test's rclpy context.
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """A server that never answers the goal request does not keep the interrupted client alive."""
     from group_gp2.scripts.main_navigate_to_goal_client import STOP_WAIT_SEC
 
-    server = ScriptedServer(ros_context, "hang", response_delay=120.0)
     log = tmp_path / "client.log"
-    proc = _run_client(ros_env, log, GOALS_FILE)
-    try:
+    with _client_against(ros_context, ros_env, log, "hang", response_delay=120.0) as (server, proc):
         server.spin_while(lambda: not server.goals, 20.0)
         proc.send_signal(signal.SIGINT)
         interrupted = time.monotonic()
         server.spin_while(lambda: proc.poll() is None, STOP_WAIT_SEC + 10.0)
         waited = time.monotonic() - interrupted
-    finally:
-        code = stop_process(proc)
-        server.close()
     text = log.read_text()
-    assert code == 130, text
+    assert proc.returncode == 130, text
     assert (
         f"No reply from the server within {STOP_WAIT_SEC:g} s (its answer to the goal request)"
         in text

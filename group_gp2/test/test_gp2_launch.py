@@ -177,11 +177,7 @@ def _load_with_stand_ins(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
 
 
 def test_launch_description_with_stand_ins(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Executing generate_launch_description() wires arguments, server and client correctly.
-
-    Args:
-        monkeypatch: Pytest's monkeypatch fixture.
-    """
+    """Executing generate_launch_description() wires arguments, server and client correctly."""
     module = _load_with_stand_ins(monkeypatch)
     description = module.generate_launch_description()
     entities = description.args[0]
@@ -242,11 +238,7 @@ class _Context:
 
 
 def test_client_exit_decides_the_launch_outcome(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Status 0: shut down. Non-zero on its own: raise (launch exits 1). During shutdown: nothing.
-
-    Args:
-        monkeypatch: Pytest's monkeypatch fixture.
-    """
+    """Status 0: shut down; non-zero on its own: raise (launch exits 1); in a shutdown: nothing."""
     module = _load_with_stand_ins(monkeypatch)
     actions = module.end_launch_with_client(_Exit(0), _Context(is_shutdown=False))
     assert [type(a).__name__ for a in actions] == ["LogInfo", "Shutdown"]
@@ -411,24 +403,31 @@ def _client_pid(log: Path) -> int | None:
     return int(m[1]) if m else None
 
 
+def _wait_for_first_goal(proc: subprocess.Popen, log: Path, timeout: float = 60.0) -> None:
+    """Wait until the launched client logged "Goal accepted." (the test fails if launch ends first).
+
+    Args:
+        proc: The launch process.
+        log: Launch's output.
+        timeout: Wall seconds the bring-up and the first goal may take.
+    """
+    deadline = time.monotonic() + timeout
+    while "Goal accepted." not in log.read_text() and time.monotonic() < deadline:
+        assert proc.poll() is None, log.read_text()
+        time.sleep(0.2)
+    assert "Goal accepted." in log.read_text(), log.read_text()
+
+
 def test_launch_fails_when_the_client_fails(ros_env: dict[str, str], tmp_path: Path) -> None:
     """The client ends on its own with a non-zero status: launch stops the server and exits 1.
 
     No simulator: the goal waits for odometry until the client is interrupted (SIGINT to the
     client alone, exit status 130, a mission that did not complete).
-
-    Args:
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
     """
     log = tmp_path / "launch.log"
     proc = _run_launch(ros_env, log)
     try:
-        deadline = time.monotonic() + 60.0
-        while "Goal accepted." not in log.read_text() and time.monotonic() < deadline:
-            assert proc.poll() is None, log.read_text()
-            time.sleep(0.2)
-        assert "Goal accepted." in log.read_text(), log.read_text()
+        _wait_for_first_goal(proc, log)
         os.kill(_client_pid(log), signal.SIGINT)
         code = proc.wait(30.0)
     finally:
@@ -445,19 +444,11 @@ def test_ctrl_c_of_the_launch_is_a_clean_stop(ros_env: dict[str, str], tmp_path:
 
     The client cancels its goal, and every process exits by itself: none is killed by the second
     SIGINT that launch forwards right after the terminal's.
-
-    Args:
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
     """
     log = tmp_path / "launch.log"
     proc = _run_launch(ros_env, log, own_group=True)
     try:
-        deadline = time.monotonic() + 60.0
-        while "Goal accepted." not in log.read_text() and time.monotonic() < deadline:
-            assert proc.poll() is None, log.read_text()
-            time.sleep(0.2)
-        assert "Goal accepted." in log.read_text(), log.read_text()
+        _wait_for_first_goal(proc, log)
         os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C reaches the whole group
         code = proc.wait(30.0)
     finally:
@@ -475,12 +466,7 @@ def test_ctrl_c_of_the_launch_is_a_clean_stop(ros_env: dict[str, str], tmp_path:
 
 @pytest.mark.skipif(not sim_available(), reason="sim_drake is not built")
 def test_launch_ends_with_the_completed_mission(ros_env: dict[str, str], tmp_path: Path) -> None:
-    """On the sim (5x real time) the launch runs the three goals, then exits 0 by itself.
-
-    Args:
-        ros_env: Environment for subprocesses on the test's domain.
-        tmp_path: Per-test directory.
-    """
+    """On the sim (5x real time) the launch runs the three goals, then exits 0 by itself."""
     from gp2_test_utils import python_module_cmd
 
     sim = start_process(

@@ -125,11 +125,7 @@ def test_installed_share_and_executables() -> None:
 
 
 def test_team_generator_renders_every_file(tmp_path: Path) -> None:
-    """One team.yaml fills README, both package.xml files and setup.py; checks catch problems.
-
-    Args:
-        tmp_path: Per-test directory.
-    """
+    """One team.yaml fills README, both package.xml files and setup.py; checks catch problems."""
     team = _script("gp2_team")
     team_file = tmp_path / "team.yaml"
     team_file.write_text(
@@ -178,11 +174,7 @@ def test_generated_files_match_team_yaml() -> None:
 
 
 def test_submission_archive(tmp_path: Path) -> None:
-    """The zip holds gp2/ with the two packages and cancel_demo.txt only, no caches.
-
-    Args:
-        tmp_path: Per-test directory.
-    """
+    """The zip holds gp2/ with the two packages and cancel_demo.txt only, no caches."""
     submission = _script("gp2_submission")
     if not submission.CANCEL_DEMO.exists():
         pytest.skip("cancel_demo.txt not recorded yet")
@@ -261,9 +253,6 @@ def test_submission_builds_and_passes_its_tests_in_a_course_workspace(tmp_path: 
     environment (the tests import the packages built in the workspace) and there is no root
     conftest.py, so the packages' own fallback fixtures must carry the ROS tests. Launch and sim
     tests may skip there; nothing may fail or error.
-
-    Args:
-        tmp_path: Per-test directory.
     """
     submission = _script("gp2_submission")
     if not submission.CANCEL_DEMO.exists():

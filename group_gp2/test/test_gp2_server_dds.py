@@ -45,7 +45,7 @@ def _status(record: object) -> int:
     """Terminal status of a goal record.
 
     Args:
-        record: A ``GoalRecord`` with a result.
+        record: An ``ObservedGoal`` with a result.
 
     Returns:
         The GoalStatus code.
@@ -73,24 +73,19 @@ def test_goal_succeeds_with_totals(ros_context: Context, namespace: str) -> None
         h.pose = (0.5, 0.0, 0.0)
         h.spin_for(0.3)
         h.pose = (0.96, 0.0, 0.01)
-        assert h.spin_until(lambda: record.result is not None, 5.0)
+        h.wait_result(record)
         result = record.result.result
         assert _status(record) == GoalStatus.STATUS_SUCCEEDED and result.success is True
         assert result.total_distance == pytest.approx(0.96, abs=1e-6)
         assert result.elapsed_time > 0.3
-        h.spin_for(0.2)
-        assert is_zero(h.cmds[-1][1]), "the last command after success must be a stop"
+        h.assert_stopped("the last command after success must be a stop")
         assert not h.server.busy
     finally:
         h.close()
 
 
 def test_nan_and_concurrent_goals_are_rejected(harness: ServerHarness) -> None:
-    """NaN / inf goals and a second goal while one executes are rejected; the first goes on.
-
-    Args:
-        harness: The server harness.
-    """
+    """NaN / inf goals and a second goal while one executes are rejected; the first goes on."""
     h = harness
     h.pose = (0.0, 0.0, 0.0)
     for bad in [(math.nan, 0.0, 0.0), (1.0, math.inf, 0.0), (1.0, 0.0, -math.inf)]:
@@ -116,11 +111,7 @@ def test_nan_and_concurrent_goals_are_rejected(harness: ServerHarness) -> None:
 
 
 def test_cancel_stops_within_one_control_period(harness: ServerHarness) -> None:
-    """Cancel: zero command on the next tick, status CANCELED, success=false, partial totals.
-
-    Args:
-        harness: The server harness.
-    """
+    """Cancel: zero command on the next tick, status CANCELED, success=false, partial totals."""
     h = harness
     record = h.send_goal(8.0, 0.0, 0.0)
     assert h.spin_until(lambda: len(record.feedback) >= 1, 5.0)
@@ -131,7 +122,7 @@ def test_cancel_stops_within_one_control_period(harness: ServerHarness) -> None:
     cancel.add_done_callback(lambda _f: accepted_at.append(time.monotonic()))
     assert h.spin_until(lambda: cancel.done(), 5.0)
     assert len(cancel.result().goals_canceling) == 1, "the server must accept the cancel"
-    assert h.spin_until(lambda: record.result is not None, 5.0)
+    h.wait_result(record)
     h.spin_for(0.2)
     # The last moving command came at most one tick after the cancel was accepted (its reply
     # reached us at accepted_at), and every command after it is a stop.
@@ -150,14 +141,9 @@ def test_cancel_stops_within_one_control_period(harness: ServerHarness) -> None:
 
 
 def test_feedback_and_command_rates_in_both_phases(harness: ServerHarness) -> None:
-    """Feedback is steady within 1-5 Hz in phase 1 and phase 2; cmd_vel runs at 20 Hz.
-
-    Args:
-        harness: The server harness.
-    """
+    """Feedback is steady within 1-5 Hz in phase 1 and phase 2; cmd_vel runs at 20 Hz."""
     h = harness
-    record = h.send_goal(3.0, 0.0, 1.0)
-    assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+    record = h.send_accepted(3.0, 0.0, 1.0)
     t0 = time.monotonic()
     h.spin_for(3.0)
     phase1_fb = [t for (t, _) in record.feedback if t > t0]
@@ -194,53 +180,37 @@ def test_feedback_and_command_rates_in_both_phases(harness: ServerHarness) -> No
 
 
 def test_odometry_dropout_aborts_and_stops(harness: ServerHarness) -> None:
-    """Odometry that stops during a goal aborts it after odom_timeout with a zero command.
-
-    Args:
-        harness: The server harness.
-    """
+    """Odometry that stops during a goal aborts it after odom_timeout with a zero command."""
     h = harness
     record = h.send_goal(5.0, 0.0, 0.0)
     assert h.spin_until(lambda: len(record.feedback) >= 2, 5.0)
     h.pose = None  # the odometry source goes silent
     dropped = time.monotonic()
-    assert h.spin_until(lambda: record.result is not None, 5.0)
+    h.wait_result(record)
     aborted_after = time.monotonic() - dropped
     assert _status(record) == GoalStatus.STATUS_ABORTED and not record.result.result.success
     assert 0.9 <= aborted_after <= 3.0
-    h.spin_for(0.2)
-    assert is_zero(h.cmds[-1][1])
+    h.assert_stopped()
 
 
 def test_odometry_wait_is_bounded_and_cancellable(ros_context: Context) -> None:
-    """Without any odometry a goal waits at most odom_wait_timeout, and cancel still works.
-
-    Args:
-        ros_context: The test's rclpy context.
-    """
+    """Without any odometry a goal waits at most odom_wait_timeout, and cancel still works."""
     h = ServerHarness(ros_context, overrides={"odom_wait_timeout": 1.0})
     h.pose = None
     try:
         h.wait_ready()
         record = h.send_goal(1.0, 1.0, 0.0)
-        assert h.spin_until(lambda: record.result is not None, 5.0)
-        assert _status(record) == GoalStatus.STATUS_ABORTED
+        assert h.wait_result(record) == GoalStatus.STATUS_ABORTED
         assert not [c for (_, c) in h.cmds if not is_zero(c)], "no motion without odometry"
-        record = h.send_goal(1.0, 1.0, 0.0)
-        assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+        record = h.send_accepted(1.0, 1.0, 0.0)
         record.handle.cancel_goal_async()
-        assert h.spin_until(lambda: record.result is not None, 5.0)
-        assert _status(record) == GoalStatus.STATUS_CANCELED
+        assert h.wait_result(record) == GoalStatus.STATUS_CANCELED
     finally:
         h.close()
 
 
 def test_parameters_are_validated(ros_context: Context) -> None:
-    """Invalid gains fail start-up with a clear error; invalid changes are refused at run time.
-
-    Args:
-        ros_context: The test's rclpy context.
-    """
+    """Invalid gains fail start-up with a clear error; invalid changes are refused at run time."""
     with pytest.raises(ValueError, match="k_rho"):
         NavigateToGoalServer(
             context=ros_context, parameter_overrides=[Parameter("k_rho", value=-0.4)]
@@ -275,12 +245,7 @@ def test_parameters_are_validated(ros_context: Context) -> None:
 def test_control_loop_exception_aborts_and_stops(
     harness: ServerHarness, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """An exception inside the control law aborts the goal and publishes a stop.
-
-    Args:
-        harness: The server harness.
-        monkeypatch: Pytest's monkeypatch fixture.
-    """
+    """An exception inside the control law aborts the goal and publishes a stop."""
     h = harness
     record = h.send_goal(5.0, 0.0, 0.0)
     assert h.spin_until(lambda: len(record.feedback) >= 1, 5.0)
@@ -298,18 +263,12 @@ def test_control_loop_exception_aborts_and_stops(
         raise RuntimeError("injected failure")
 
     monkeypatch.setattr(server_module, "compute_command", broken)
-    assert h.spin_until(lambda: record.result is not None, 5.0)
-    assert _status(record) == GoalStatus.STATUS_ABORTED
-    h.spin_for(0.2)
-    assert is_zero(h.cmds[-1][1])
+    assert h.wait_result(record) == GoalStatus.STATUS_ABORTED
+    h.assert_stopped()
 
 
 def test_node_shutdown_stops_the_robot(harness: ServerHarness) -> None:
-    """Destroying the server while a goal runs publishes a zero command first.
-
-    Args:
-        harness: The server harness.
-    """
+    """Destroying the server while a goal runs publishes a zero command first."""
     h = harness
     record = h.send_goal(5.0, 0.0, 0.0)
     assert h.spin_until(lambda: len(record.feedback) >= 1 and len(h.cmds) > 2, 5.0)
@@ -330,10 +289,6 @@ def test_frozen_sim_clock_still_stops_and_cancels(
     takes over cancel, the odometry wait and the abort. A simulator that dies takes its /clock
     publisher with it: that is told apart from a pause (publisher still there, a long hold,
     see test_paused_clock_holds_the_goal_then_it_succeeds) and aborts after odom_timeout.
-
-    Args:
-        ros_context: The test's rclpy context.
-        capfd: Captures the server's log.
     """
     from rosgraph_msgs.msg import Clock
 
@@ -355,12 +310,10 @@ def test_frozen_sim_clock_still_stops_and_cancels(
     try:
         h.wait_ready()
         # 1. No clock, no odometry yet: the goal waits and a cancel is honoured.
-        record = h.send_goal(2.0, 0.0, 0.0)
-        assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+        record = h.send_accepted(2.0, 0.0, 0.0)
         h.spin_for(1.5)
         record.handle.cancel_goal_async()
-        assert h.spin_until(lambda: record.result is not None, 5.0)
-        assert record.result.status == GoalStatus.STATUS_CANCELED
+        assert h.wait_result(record) == GoalStatus.STATUS_CANCELED
         # 2. The simulator runs: a goal drives on sim time.
         sim["running"] = True
         h.pose = (0.0, 0.0, 0.0)
@@ -372,11 +325,9 @@ def test_frozen_sim_clock_still_stops_and_cancels(
         h.node.destroy_publisher(clock_pub)
         h.pose = None
         died = time.monotonic()
-        assert h.spin_until(lambda: record.result is not None, 5.0)
-        assert record.result.status == GoalStatus.STATUS_ABORTED
+        assert h.wait_result(record) == GoalStatus.STATUS_ABORTED
         assert time.monotonic() - died < 3.0
-        h.spin_for(0.2)
-        assert is_zero(h.cmds[-1][1])
+        h.assert_stopped()
     finally:
         h.close()
     log = capfd.readouterr().err
@@ -394,9 +345,6 @@ def test_sim_clock_ahead_of_odometry_holds_still_instead_of_aborting(
     succeeds. Both spacings are counted in clock steps, so a slower machine stretches the wall
     gap (it stays below odom_timeout up to 6x slower) but never shortens the sim-time gap.
     Odometry that stops for good aborts the goal within about odom_timeout of wall time.
-
-    Args:
-        ros_context: The test's rclpy context.
     """
     from rosgraph_msgs.msg import Clock
 
@@ -420,8 +368,7 @@ def test_sim_clock_ahead_of_odometry_holds_still_instead_of_aborting(
     h.node.create_timer(0.01, tick_clock)
     try:
         h.wait_ready()
-        record = h.send_goal(2.0, 0.0, 0.0)
-        assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+        record = h.send_accepted(2.0, 0.0, 0.0)
         assert h.spin_until(lambda: len(record.feedback) >= 1, 5.0)
         started, arrivals = time.monotonic(), [sim["t"]]
 
@@ -442,33 +389,24 @@ def test_sim_clock_ahead_of_odometry_holds_still_instead_of_aborting(
         assert any(not is_zero(c) for c in during), "it drives on fresh odometry"
         assert any(is_zero(c) for c in during), "it holds still while odometry is old"
         sim["pose"] = (1.95, 0.0, 0.0)
-        assert h.spin_until(lambda: record.result is not None, 5.0)
-        assert record.result.status == GoalStatus.STATUS_SUCCEEDED
-        record = h.send_goal(5.0, 0.0, 0.0)
-        assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+        assert h.wait_result(record) == GoalStatus.STATUS_SUCCEEDED
+        record = h.send_accepted(5.0, 0.0, 0.0)
         h.spin_for(0.5)
         sim["pose"] = None
-        assert h.spin_until(lambda: record.result is not None, 5.0)
-        assert record.result.status == GoalStatus.STATUS_ABORTED
+        assert h.wait_result(record) == GoalStatus.STATUS_ABORTED
         assert 0.9 <= time.monotonic() - sim["last_odom"] <= 3.0
-        h.spin_for(0.2)
-        assert is_zero(h.cmds[-1][1])
+        h.assert_stopped()
     finally:
         h.close()
 
 
 def test_stale_odometry_before_a_goal_is_waited_for(harness: ServerHarness) -> None:
-    """Odometry that went quiet before the goal is a bounded wait, not an instant abort.
-
-    Args:
-        harness: The server harness.
-    """
+    """Odometry that went quiet before the goal is a bounded wait, not an instant abort."""
     h = harness
     h.spin_for(0.3)
     h.pose = None
     h.spin_for(1.5)  # older than odom_timeout
-    record = h.send_goal(3.0, 0.0, 0.0)
-    assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+    record = h.send_accepted(3.0, 0.0, 0.0)
     h.spin_for(1.5)
     assert record.result is None, "the goal must wait for fresh odometry"
     assert not [c for (_, c) in h.cmds if not is_zero(c)], "no motion on stale odometry"
@@ -476,8 +414,7 @@ def test_stale_odometry_before_a_goal_is_waited_for(harness: ServerHarness) -> N
     assert h.spin_until(lambda: len(record.feedback) >= 2, 5.0)
     assert h.spin_until(lambda: any(not is_zero(c) for (_, c) in h.cmds), 2.0)
     record.handle.cancel_goal_async()
-    assert h.spin_until(lambda: record.result is not None, 5.0)
-    assert record.result.status == GoalStatus.STATUS_CANCELED
+    assert h.wait_result(record) == GoalStatus.STATUS_CANCELED
 
 
 # --------------------------------------------------------------------------- time: paused clock
@@ -497,8 +434,7 @@ def _drive_then_freeze(h: ServerHarness, clock: ScriptedClock, goal: tuple[float
     Returns:
         The goal record, with the goal executing and the clock paused.
     """
-    record = h.send_goal(*goal)
-    assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+    record = h.send_accepted(*goal)
     assert h.spin_until(lambda: len(record.feedback) >= 2, 10.0)
     assert h.spin_until(lambda: any(not is_zero(c) for c in h.cmds_after(0.0)), 5.0)
     assert not is_zero(h.cmds[-1][1]), "the goal drives before the pause"
@@ -543,8 +479,7 @@ def test_paused_clock_holds_the_goal_then_it_succeeds(
         h.pose = (1.0, 0.0, 0.0)
         assert h.spin_until(lambda: any(not is_zero(c) for c in h.cmds_after(resumed)), 5.0)
         h.pose = (1.96, 0.0, 0.01)
-        assert h.spin_until(lambda: record.result is not None, 5.0)
-        assert _status(record) == GoalStatus.STATUS_SUCCEEDED and record.result.result.success
+        assert h.wait_result(record) == GoalStatus.STATUS_SUCCEEDED and record.result.result.success
         # A cancel during a pause is honoured by the watchdog.
         record = _drive_then_freeze(h, clock, (5.0, 0.0, 0.0))
         h.spin_for(1.5)
@@ -552,11 +487,10 @@ def test_paused_clock_holds_the_goal_then_it_succeeds(
         cancel = record.handle.cancel_goal_async()
         assert h.spin_until(lambda: cancel.done(), 5.0)
         asked = time.monotonic()
-        assert h.spin_until(lambda: record.result is not None, 5.0)
+        h.wait_result(record)
         assert time.monotonic() - asked < 1.0, "cancel during a pause within the watchdog period"
         assert _status(record) == GoalStatus.STATUS_CANCELED
-        h.spin_for(0.2)
-        assert is_zero(h.cmds[-1][1])
+        h.assert_stopped()
     finally:
         h.close()
     log = capfd.readouterr().err
@@ -572,12 +506,7 @@ def test_paused_clock_holds_the_goal_then_it_succeeds(
 def test_clock_paused_beyond_clock_pause_timeout_aborts(
     ros_context: Context, capfd: pytest.CaptureFixture[str]
 ) -> None:
-    """A pause longer than clock_pause_timeout aborts the goal with the 'paused' reason.
-
-    Args:
-        ros_context: The test's rclpy context.
-        capfd: Captures the server's log.
-    """
+    """A pause longer than clock_pause_timeout aborts the goal with the 'paused' reason."""
     h = ServerHarness(ros_context, overrides={"use_sim_time": True, "clock_pause_timeout": 2.0})
     clock = ScriptedClock(h.node, rate=1.0)
     try:
@@ -589,8 +518,7 @@ def test_clock_paused_beyond_clock_pause_timeout_aborts(
         assert _status(record) == GoalStatus.STATUS_ABORTED and not record.result.result.success
         # Measured from the last /clock message the server saw, on the wall clock.
         assert 2.0 <= aborted_after <= 3.5, f"aborted {aborted_after:.2f} s into the pause"
-        h.spin_for(0.2)
-        assert is_zero(h.cmds[-1][1])
+        h.assert_stopped()
     finally:
         h.close()
     log = capfd.readouterr().err
@@ -601,12 +529,7 @@ def test_clock_paused_beyond_clock_pause_timeout_aborts(
 def test_stale_odometry_while_the_clock_runs_aborts_after_odom_timeout(
     ros_context: Context, capfd: pytest.CaptureFixture[str]
 ) -> None:
-    """Odometry that stops while /clock advances is the real fault: abort after odom_timeout.
-
-    Args:
-        ros_context: The test's rclpy context.
-        capfd: Captures the server's log.
-    """
+    """Odometry that stops while /clock advances is the real fault: abort after odom_timeout."""
     h = ServerHarness(ros_context, overrides={"use_sim_time": True})
     ScriptedClock(h.node, rate=1.0)
     try:
@@ -615,12 +538,11 @@ def test_stale_odometry_while_the_clock_runs_aborts_after_odom_timeout(
         assert h.spin_until(lambda: len(record.feedback) >= 2, 10.0)
         h.pose = None
         dropped = time.monotonic()
-        assert h.spin_until(lambda: record.result is not None, 5.0)
+        h.wait_result(record)
         aborted_after = time.monotonic() - dropped
         assert _status(record) == GoalStatus.STATUS_ABORTED
         assert 0.9 <= aborted_after <= 3.0
-        h.spin_for(0.2)
-        assert is_zero(h.cmds[-1][1])
+        h.assert_stopped()
     finally:
         h.close()
     log = capfd.readouterr().err
@@ -632,9 +554,6 @@ def test_slow_clock_is_neither_a_pause_nor_a_fault(ros_context: Context) -> None
 
     Control ticks are 500 ms of wall time apart there; the watchdog must not mistake that for
     a stopped clock (no holds, no wall-clock feedback on top of the sim-time schedule).
-
-    Args:
-        ros_context: The test's rclpy context.
     """
     h = ServerHarness(ros_context, overrides={"use_sim_time": True})
     clock = ScriptedClock(h.node, rate=0.1)
@@ -664,8 +583,7 @@ def test_slow_clock_is_neither_a_pause_nor_a_fault(ros_context: Context) -> None
             allowance,
         )
         record.handle.cancel_goal_async()
-        assert h.spin_until(lambda: record.result is not None, 5.0)
-        assert _status(record) == GoalStatus.STATUS_CANCELED
+        assert h.wait_result(record) == GoalStatus.STATUS_CANCELED
     finally:
         h.close()
 
@@ -676,12 +594,7 @@ def test_slow_clock_is_neither_a_pause_nor_a_fault(ros_context: Context) -> None
 def test_huge_heading_is_normalised_and_far_goals_are_rejected(
     harness: ServerHarness, capfd: pytest.CaptureFixture[str]
 ) -> None:
-    """final_heading 1e300 is executed as its normalised angle; goals beyond 1e6 m are rejected.
-
-    Args:
-        harness: The server harness.
-        capfd: Captures the server's log.
-    """
+    """final_heading 1e300 is executed as its normalised angle; goals beyond 1e6 m are rejected."""
     h = harness
     for far in [(1.0e6 + 1.0, 0.0, 0.0), (0.0, -1.0e12, 0.0)]:
         record = h.send_goal(*far)
@@ -689,26 +602,20 @@ def test_huge_heading_is_normalised_and_far_goals_are_rejected(
         assert not record.accepted, f"goal {far} must be rejected"
     heading = math.remainder(1.0e300, 2 * math.pi)
     h.pose = (0.0, 0.0, heading + 0.5)
-    record = h.send_goal(0.0, 0.0, 1.0e300)
-    assert h.spin_until(lambda: record.answered and record.accepted, 5.0)
+    record = h.send_accepted(0.0, 0.0, 1.0e300)
     h.spin_for(0.5)
     turning = h.cmds_after(time.monotonic() - 0.3)
     # Phase 2 towards the normalised heading: w = clip(0.8 * -0.5, 1) = -0.4.
     assert turning and all(c.twist.angular.z == pytest.approx(-0.4) for c in turning)
     h.pose = (0.0, 0.0, heading + 0.01)
-    assert h.spin_until(lambda: record.result is not None, 5.0)
-    assert _status(record) == GoalStatus.STATUS_SUCCEEDED
+    assert h.wait_result(record) == GoalStatus.STATUS_SUCCEEDED
     log = capfd.readouterr().err
     assert f"(final_heading 1e+300 rad normalised to {heading!r} rad)" in log, log
     assert "is beyond max_goal_coordinate=1e+06 m" in log
 
 
 def test_integer_parameters_stay_doubles(ros_context: Context) -> None:
-    """goal_tolerance:=1 (an integer) from overrides, the command line or a set stays a double.
-
-    Args:
-        ros_context: The test's rclpy context.
-    """
+    """goal_tolerance:=1 (an integer) from overrides, the command line or a set stays a double."""
     node = NavigateToGoalServer(
         context=ros_context,
         parameter_overrides=[Parameter("k_rho", value=1)],

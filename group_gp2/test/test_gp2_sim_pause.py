@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 from action_msgs.msg import GoalStatus
 from gp2_test_utils import (
-    GoalRecord,
+    ObservedGoal,
     ServerHarness,
     is_zero,
     python_module_cmd,
@@ -71,7 +71,7 @@ class Bringup:
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         self.truth.append((stamp, p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)))
 
-    def start_goal(self) -> GoalRecord:
+    def start_goal(self) -> ObservedGoal:
         """Send GOAL and wait until the robot is about a third of the way, driving.
 
         Returns:
@@ -87,7 +87,7 @@ class Bringup:
         assert not is_zero(h.cmds[-1][1]), "the robot drives before the pause"
         return record
 
-    def assert_succeeded(self, record: GoalRecord) -> None:
+    def assert_succeeded(self, record: ObservedGoal) -> None:
         """Wait for the result: SUCCEEDED, stopped, at the goal by ground truth.
 
         Args:
