@@ -169,7 +169,7 @@ def is_positive_finite(value: object) -> bool:
     """Tell whether ``value`` is a real number that is finite and strictly positive.
 
     Args:
-        value: Anything.
+        value: A value as a caller or rclpy hands it over (a bool, str or None is possible).
 
     Returns:
         True for an int or float (not bool) that is finite and > 0.
@@ -196,7 +196,8 @@ def wrap_angle(angle: float) -> float:
     """Wrap an angle to ``[-pi, pi]`` the way the reference does, via ``atan2(sin, cos)``.
 
     Args:
-        angle: Any angle (rad).
+        angle: An angle (rad) of moderate size; a huge one (``1e300``) needs
+            :func:`normalize_heading` first.
 
     Returns:
         The equivalent angle in ``[-pi, pi]``.
@@ -212,7 +213,7 @@ def normalize_heading(heading: float) -> float:
     the sine of any meaningful heading, and the error then never falls below the tolerance).
 
     Args:
-        heading: A finite angle (rad).
+        heading: A finite angle (rad), e.g. a goal's ``final_heading`` as requested.
 
     Returns:
         The equivalent angle in ``[-pi, pi]``.
@@ -304,10 +305,10 @@ def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
     about the world z axis, i.e. the heading in the odom plane.
 
     Args:
-        x: Quaternion x component.
-        y: Quaternion y component.
-        z: Quaternion z component.
-        w: Quaternion scalar component.
+        x: Vector part x (``geometry_msgs/Quaternion.x``).
+        y: Vector part y.
+        z: Vector part z (``sin(yaw / 2)`` for a planar pose).
+        w: Scalar part (``cos(yaw / 2)`` for a planar pose).
 
     Returns:
         Yaw in ``[-pi, pi]`` (rad).
@@ -322,10 +323,10 @@ def quaternion_from_yaw(yaw: float) -> tuple[float, float, float, float]:
     """Build the planar orientation quaternion ``(x, y, z, w)`` for a yaw.
 
     Args:
-        yaw: Heading (rad).
+        yaw: Heading about the z axis (rad, odom frame).
 
     Returns:
-        The quaternion in scipy / ROS order ``(x, y, z, w)``.
+        The unit quaternion in scipy / ROS order ``(0, 0, sin(yaw / 2), cos(yaw / 2))``.
     """
     x, y, z, w = Rotation.from_euler("z", yaw).as_quat()
     return float(x), float(y), float(z), float(w)

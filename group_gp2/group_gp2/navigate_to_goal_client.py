@@ -168,7 +168,7 @@ class NavigateToGoalClient(Node):
         """Declare and validate the goal parameters and create the action client.
 
         Args:
-            node_name: ROS node name.
+            node_name: ROS node name (the contract's ``navigate_to_goal_client`` by default).
             goals_file: Path of the parameters file the goals should come from (named in errors).
             **node_kwargs: Forwarded to ``rclpy.node.Node`` (``namespace``, ``context``,
                 ``parameter_overrides``, ...).
@@ -448,7 +448,8 @@ class NavigateToGoalClient(Node):
         """Log the failure and end the mission with a non-zero exit status.
 
         Args:
-            reason: What went wrong.
+            reason: The error line's first sentence, e.g. ``"Goal 1/3 was rejected by the
+                server."``.
         """
         self._in_flight = False
         remaining = len(self.goals) - self._index - 1
@@ -497,7 +498,7 @@ class NavigateToGoalClient(Node):
         """Request the cancel of an accepted goal; the stop is finished when it is answered.
 
         Args:
-            handle: The accepted goal.
+            handle: The current goal, accepted by the server.
         """
         self.get_logger().warn(f"Canceling goal {self._index + 1}/{len(self.goals)}.")
         handle.cancel_goal_async().add_done_callback(lambda _f: self._stop_finished())

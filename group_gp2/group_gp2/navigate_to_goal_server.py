@@ -120,8 +120,8 @@ def validate_parameter(name: str, value: Any) -> str | None:
     """Check one server parameter value.
 
     Args:
-        name: Parameter name.
-        value: Proposed value.
+        name: A parameter name; names without a rule here (``use_sim_time``) always pass.
+        value: The value about to be set, of any type (the parameters are dynamically typed).
 
     Returns:
         None when the value is valid, otherwise a human-readable reason.
@@ -227,7 +227,7 @@ class NavigateToGoalServer(Node):
         """Create the node, its parameters, topics, timers and the action server.
 
         Args:
-            node_name: ROS node name.
+            node_name: ROS node name (the contract's ``navigate_to_goal_server`` by default).
             **node_kwargs: Forwarded to ``rclpy.node.Node`` (``namespace``, ``context``,
                 ``parameter_overrides``, ...), so several servers can share a process.
 
@@ -365,7 +365,8 @@ class NavigateToGoalServer(Node):
         """Keep the latest (x, y, yaw) and integrate the path length of the active goal.
 
         Args:
-            msg: The odometry message.
+            msg: An ``odometry/filtered`` message (pose in the odom frame); one with a
+                non-finite pose is ignored with a throttled warning.
         """
         position = msg.pose.pose.position
         q = msg.pose.pose.orientation
@@ -395,7 +396,8 @@ class NavigateToGoalServer(Node):
         """Accept a valid goal when no other goal is active; log the decision.
 
         Args:
-            goal: The requested goal.
+            goal: The request: ``goal_position`` (m, odom frame; z ignored) and
+                ``final_heading`` (rad).
 
         Returns:
             ``GoalResponse.ACCEPT`` or ``GoalResponse.REJECT``.
@@ -431,7 +433,7 @@ class NavigateToGoalServer(Node):
         """Start executing an accepted goal right away.
 
         Args:
-            goal_handle: The accepted goal.
+            goal_handle: The goal :meth:`_goal_callback` accepted (it holds the single slot).
         """
         goal_handle.execute()
 
@@ -458,7 +460,7 @@ class NavigateToGoalServer(Node):
         happened, including an exception or the task being dropped at shutdown.
 
         Args:
-            goal_handle: The goal to execute.
+            goal_handle: The accepted goal; rclpy runs this coroutine as an executor task.
 
         Returns:
             The result: ``success`` and the totals of this goal.
@@ -598,7 +600,8 @@ class NavigateToGoalServer(Node):
         """The time limits currently in force.
 
         Returns:
-            The limits from the parameters.
+            The ``odom_timeout``, ``odom_wait_timeout`` and ``clock_pause_timeout`` parameters
+            (s) as they are now, so a ``ros2 param set`` applies to the running goal.
         """
         return Limits(**{name: self._params[name] for name in parameter_table(Limits)})
 
@@ -815,7 +818,7 @@ class NavigateToGoalServer(Node):
         """Stop the robot and abort the active goal, if any (used at shutdown).
 
         Args:
-            reason: Logged with the abort.
+            reason: Why, for the error line and the goal's abort (e.g. the node shutting down).
 
         Returns:
             True when a goal was aborted.

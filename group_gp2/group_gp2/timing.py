@@ -145,8 +145,8 @@ def _wait(state: TimeState, limits: Limits, clock_note: str = "") -> Decision:
     """The bounded wait of a goal without usable odometry.
 
     Args:
-        state: The measurements.
-        limits: The limits.
+        state: The measurements of this check (``waited`` is the wall time so far).
+        limits: The parameters in force (``odom_wait_timeout``).
         clock_note: Extra explanation about ``/clock`` appended to the message.
 
     Returns:

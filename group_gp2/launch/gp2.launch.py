@@ -53,7 +53,8 @@ def end_launch_with_client(event: ProcessExited, context: LaunchContext) -> list
 
     Args:
         event: The client's exit event (carries its return code).
-        context: The launch context.
+        context: The launch context; ``is_shutdown`` tells a Ctrl-C of the launch from a client
+            that ended on its own.
 
     Returns:
         The actions that shut the launch down after a successful mission, or nothing when the

@@ -34,8 +34,8 @@ class StopSignal:
         """Record the request; a second Ctrl-C falls back to the default (immediate) behaviour.
 
         Args:
-            signum: The signal number.
-            frame: The interrupted frame.
+            signum: ``SIGINT`` or ``SIGTERM`` (the two signals it is installed for).
+            frame: The interrupted stack frame (unused).
         """
         if self.requested and signum == signal.SIGINT:
             signal.signal(signal.SIGINT, signal.default_int_handler)
