@@ -36,11 +36,6 @@ GOALS_FILE = PACKAGE_DIR / "config" / "goals.yaml"
 def make_odometry(x: float, y: float, yaw: float) -> Odometry:
     """Build an Odometry message for a planar pose.
 
-    Args:
-        x: Position x (m).
-        y: Position y (m).
-        yaw: Heading (rad).
-
     Returns:
         The message, frame ``odom`` / ``base_link``.
     """
@@ -124,11 +119,7 @@ class ServerHarness:
         self.client = ActionClient(self.node, NavigateToGoal, "navigate_to_goal")
 
     def _on_cmd(self, msg: TwistStamped) -> None:
-        """Record a velocity command with its arrival time.
-
-        Args:
-            msg: The command.
-        """
+        """Record a velocity command with its arrival time."""
         self.cmds.append((time.monotonic(), msg))
 
     def _publish_odometry(self) -> None:
@@ -137,34 +128,18 @@ class ServerHarness:
             self.odom_pub.publish(make_odometry(*self.pose))
 
     def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
-        """Spin until ``condition()`` holds or ``timeout`` seconds pass.
-
-        Args:
-            condition: Polled between callbacks.
-            timeout: Upper bound (s).
-
-        Returns:
-            The final value of ``condition()``.
-        """
+        """Spin until ``condition()`` holds or ``timeout`` seconds pass."""
         deadline = time.monotonic() + timeout
         while not condition() and time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.02)
         return condition()
 
     def spin_for(self, seconds: float) -> None:
-        """Spin for a fixed time.
-
-        Args:
-            seconds: Duration (s).
-        """
+        """Spin for a fixed time."""
         self.spin_until(lambda: False, seconds)
 
     def wait_ready(self, timeout: float = 15.0) -> None:
-        """Wait until the action server and the cmd_vel / feedback topics are matched.
-
-        Args:
-            timeout: Upper bound (s).
-        """
+        """Wait until the action server and the cmd_vel / feedback topics are matched."""
         feedback_topic = self.node.resolve_topic_name("navigate_to_goal") + "/_action/feedback"
         cmd_topic = self.node.resolve_topic_name("cmd_vel")
         ok = self.spin_until(
@@ -183,11 +158,6 @@ class ServerHarness:
     def send_goal(self, x: float, y: float, heading: float) -> ObservedGoal:
         """Send a goal asynchronously and record its response, feedback and result.
 
-        Args:
-            x: Goal x (m).
-            y: Goal y (m).
-            heading: Final heading (rad).
-
         Returns:
             The record, filled in while the executor spins.
         """
@@ -197,27 +167,15 @@ class ServerHarness:
         goal.goal_position.y = float(y)
 
         def on_feedback(msg: NavigateToGoal.Impl.FeedbackMessage) -> None:
-            """Record feedback.
-
-            Args:
-                msg: Feedback message.
-            """
+            """Record feedback."""
             record.feedback.append((time.monotonic(), msg.feedback))
 
         def on_result(future: rclpy.task.Future) -> None:
-            """Record the result.
-
-            Args:
-                future: Result future.
-            """
+            """Record the result."""
             record.result = future.result()
 
         def on_response(future: rclpy.task.Future) -> None:
-            """Record the goal response and ask for the result.
-
-            Args:
-                future: Goal response future.
-            """
+            """Record the goal response and ask for the result."""
             record.handle = future.result()
             record.response_time = time.monotonic()
             if record.handle.accepted:
@@ -248,14 +206,11 @@ class ServerHarness:
         return record
 
     def wait_result(self, record: ObservedGoal, timeout: float = 5.0) -> int:
-        """Spin until the goal's result arrives (the test fails otherwise).
+        """Spin until the goal's result arrives (the test fails otherwise); return its status code.
 
         Args:
             record: A goal sent with :meth:`send_goal` or :meth:`send_accepted`.
             timeout: Wall seconds the result may take.
-
-        Returns:
-            Its terminal ``action_msgs/GoalStatus`` code.
         """
         assert self.spin_until(lambda: record.result is not None, timeout), (
             f"no result within {timeout} s"
@@ -263,23 +218,12 @@ class ServerHarness:
         return record.result.status
 
     def assert_stopped(self, message: str = "the last command must be a stop") -> None:
-        """Spin 0.2 s more, then check that the last ``cmd_vel`` received is the zero command.
-
-        Args:
-            message: The failure message.
-        """
+        """Spin 0.2 s more, then check that the last ``cmd_vel`` received is the zero command."""
         self.spin_for(0.2)
         assert is_zero(self.cmds[-1][1]), message
 
     def cmds_after(self, t: float) -> list[TwistStamped]:
-        """Commands that arrived after wall time ``t``.
-
-        Args:
-            t: ``time.monotonic()`` value.
-
-        Returns:
-            The commands in arrival order.
-        """
+        """Commands that arrived after wall time ``t``."""
         return [m for (ts, m) in self.cmds if ts > t]
 
     def close(self) -> None:
@@ -296,9 +240,6 @@ class ServerHarness:
 def is_zero(cmd: TwistStamped) -> bool:
     """Tell whether a command is the zero-velocity stop.
 
-    Args:
-        cmd: The command.
-
     Returns:
         True when every velocity component is zero.
     """
@@ -310,22 +251,12 @@ def is_zero(cmd: TwistStamped) -> bool:
 
 
 def stamp_sec(cmd: TwistStamped) -> float:
-    """Header stamp of a command in seconds.
-
-    Args:
-        cmd: The command.
-
-    Returns:
-        ``sec + nanosec * 1e-9``.
-    """
+    """Header stamp of a command in seconds."""
     return cmd.header.stamp.sec + cmd.header.stamp.nanosec * 1e-9
 
 
 def rate_stats(times: list[float]) -> tuple[float, float]:
     """Mean rate and largest period of a series of event times.
-
-    Args:
-        times: Event times (s), increasing.
 
     Returns:
         (rate in Hz, maximum period in s).
@@ -336,15 +267,7 @@ def rate_stats(times: list[float]) -> tuple[float, float]:
 
 
 def python_module_cmd(module: str, *ros_args: str) -> list[str]:
-    """Command line that runs a module with the current interpreter and ROS arguments.
-
-    Args:
-        module: Dotted module name.
-        *ros_args: Arguments after ``--ros-args``.
-
-    Returns:
-        The argv list.
-    """
+    """Command line that runs a module with the current interpreter and ROS arguments."""
     cmd = [sys.executable, "-m", module]
     if ros_args:
         cmd += ["--ros-args", *ros_args]
@@ -352,30 +275,13 @@ def python_module_cmd(module: str, *ros_args: str) -> list[str]:
 
 
 def start_process(cmd: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
-    """Start a subprocess whose stdout and stderr go to ``log``.
-
-    Args:
-        cmd: The argv.
-        env: Environment (the test's ``ros_env``).
-        log: Output file.
-
-    Returns:
-        The process.
-    """
+    """Start a subprocess whose stdout and stderr go to ``log``."""
     handle = open(log, "w", encoding="utf-8")  # noqa: SIM115 - closed with the process
     return subprocess.Popen(cmd, env=env, stdout=handle, stderr=subprocess.STDOUT, cwd=REPO_DIR)
 
 
 def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> int:
-    """Stop a subprocess with SIGINT, then SIGKILL if it does not exit.
-
-    Args:
-        proc: The process.
-        timeout: Seconds to wait after SIGINT.
-
-    Returns:
-        The exit status.
-    """
+    """Stop a subprocess with SIGINT, then SIGKILL if it does not exit."""
     if proc.poll() is None:
         proc.send_signal(2)
         try:
@@ -387,15 +293,7 @@ def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> int:
 
 
 def yaw_error(a: float, b: float) -> float:
-    """Absolute wrapped difference of two angles.
-
-    Args:
-        a: Angle (rad).
-        b: Angle (rad).
-
-    Returns:
-        ``|wrap(a - b)|``.
-    """
+    """Absolute wrapped difference of two angles."""
     return abs(wrap_angle(a - b))
 
 

@@ -66,26 +66,12 @@ class ScriptedServer:
         self.node.create_timer(0.05, self._tick, callback_group=MutuallyExclusiveCallbackGroup())
 
     def _on_cancel(self, handle: ServerGoalHandle) -> CancelResponse:
-        """Count and accept a cancel request.
-
-        Args:
-            handle: The goal to cancel.
-
-        Returns:
-            ``CancelResponse.ACCEPT``.
-        """
+        """Count and accept a cancel request."""
         self.cancels += 1
         return CancelResponse.ACCEPT
 
     async def _on_goal(self, goal: NavigateToGoal.Goal) -> GoalResponse:
-        """Record the goal, wait ``response_delay`` (without blocking), then accept or reject it.
-
-        Args:
-            goal: The goal request.
-
-        Returns:
-            The response.
-        """
+        """Record the goal, wait ``response_delay`` (without blocking), then accept or reject it."""
         self.goals.append((goal.goal_position.x, goal.goal_position.y, goal.final_heading))
         self.events.append(("goal", time.monotonic()))
         if self.response_delay > 0.0:
@@ -108,14 +94,7 @@ class ScriptedServer:
                 fut.set_result(True)
 
     async def _execute(self, handle: ServerGoalHandle) -> NavigateToGoal.Result:
-        """Publish one feedback, wait, then succeed or abort.
-
-        Args:
-            handle: The goal.
-
-        Returns:
-            The result.
-        """
+        """Publish one feedback, wait, then succeed or abort."""
         fb = NavigateToGoal.Feedback(distance_remaining=1.0)
         fb.current_pose.orientation.w = 1.0
         handle.publish_feedback(fb)
@@ -135,12 +114,7 @@ class ScriptedServer:
         return NavigateToGoal.Result(success=False, total_distance=0.5, elapsed_time=0.1)
 
     def spin_while(self, condition: Callable[[], bool], timeout: float) -> None:
-        """Spin while ``condition()`` holds, at most ``timeout`` seconds.
-
-        Args:
-            condition: Polled between callbacks.
-            timeout: Upper bound (s).
-        """
+        """Spin while ``condition()`` holds, at most ``timeout`` seconds."""
         deadline = time.monotonic() + timeout
         while condition() and time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.02)
@@ -156,17 +130,7 @@ class ScriptedServer:
 def _run_client(
     env: dict[str, str], log: Path, params_file: Path | None, *extra: str
 ) -> subprocess.Popen:
-    """Start the client executable.
-
-    Args:
-        env: The test's ROS environment.
-        log: Where its output goes.
-        params_file: Parameters file or None.
-        *extra: More ROS arguments.
-
-    Returns:
-        The process.
-    """
+    """Start the client executable."""
     ros_args = [*(["--params-file", str(params_file)] if params_file else []), *extra]
     return start_process(python_module_cmd(CLIENT_MODULE, *ros_args), env, log)
 

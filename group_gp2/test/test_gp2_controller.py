@@ -30,31 +30,10 @@ GAINS = Gains()
 def reference_law(
     x: float, y: float, yaw: float, gx: float, gy: float, gyaw: float, g: Gains
 ) -> tuple[int, float, float]:
-    """DESIGN §2's restatement of ``p_controller_demo.py``, written out independently.
-
-    Args:
-        x: Robot x.
-        y: Robot y.
-        yaw: Robot yaw.
-        gx: Goal x.
-        gy: Goal y.
-        gyaw: Goal yaw.
-        g: Gains.
-
-    Returns:
-        (phase, v, w).
-    """
+    """DESIGN §2's restatement of ``p_controller_demo.py``, written out independently."""
 
     def sat(v: float, m: float) -> float:
-        """Saturate.
-
-        Args:
-            v: Value.
-            m: Limit.
-
-        Returns:
-            The clipped value.
-        """
+        """Saturate."""
         return max(-m, min(m, v))
 
     dx, dy = gx - x, gy - y
@@ -112,12 +91,7 @@ def test_random_states_match_the_reference_law() -> None:
     ],
 )
 def test_wrap_angle(angle: float, expected: float) -> None:
-    """Angles wrap to [-pi, pi] like atan2(sin, cos).
-
-    Args:
-        angle: Input angle.
-        expected: Wrapped value.
-    """
+    """Angles wrap to [-pi, pi] like atan2(sin, cos)."""
     assert abs(wrap_angle(angle) - expected) < 1e-9 or abs(abs(expected) - math.pi) < 1e-9
 
 
@@ -195,11 +169,7 @@ def test_alternating_noise_does_not_chatter() -> None:
 
 @pytest.mark.parametrize("yaw", [0.0, 0.3, -1.2, math.pi - 1e-6, -math.pi + 1e-6, 2.0943951])
 def test_quaternion_round_trip(yaw: float) -> None:
-    """The scipy yaw extraction inverts the planar quaternion.
-
-    Args:
-        yaw: Heading to round-trip.
-    """
+    """The scipy yaw extraction inverts the planar quaternion."""
     assert wrap_angle(yaw_from_quaternion(*quaternion_from_yaw(yaw)) - yaw) == pytest.approx(
         0.0, abs=1e-9
     )
@@ -213,11 +183,7 @@ def test_quaternion_round_trip(yaw: float) -> None:
     [{"k_rho": 0.0}, {"k_alpha": -1.0}, {"k_yaw": math.nan}, {"goal_tolerance": math.inf}],
 )
 def test_invalid_gains_are_rejected(bad: dict[str, float]) -> None:
-    """Non-positive or non-finite gains raise a ValueError that names them.
-
-    Args:
-        bad: The offending override.
-    """
+    """Non-positive or non-finite gains raise a ValueError that names them."""
     with pytest.raises(ValueError, match=next(iter(bad))):
         Gains(**bad)
 
@@ -250,11 +216,7 @@ def test_huge_heading_is_normalised_exactly() -> None:
     "heading", [0.0, 0.5, -3.0, math.pi, -math.pi, 3 * math.pi / 2, -7.0, 2.0943951, 1e6]
 )
 def test_normalize_heading_matches_the_wrap(heading: float) -> None:
-    """For ordinary headings the normalisation is the same angle as the reference's wrap.
-
-    Args:
-        heading: The goal's final heading.
-    """
+    """For ordinary headings the normalisation is the same angle as the reference's wrap."""
     normalized = normalize_heading(heading)
     assert -math.pi <= normalized <= math.pi
     assert abs(wrap_angle(normalized - heading)) < 1e-9
@@ -294,14 +256,7 @@ LIMITS = Limits(odom_timeout=1.0, odom_wait_timeout=10.0, clock_pause_timeout=30
 
 
 def _sim(**kwargs: object) -> TimeState:
-    """A sim-time state with fresh odometry on a running clock, overridden by ``kwargs``.
-
-    Args:
-        **kwargs: TimeState fields to change.
-
-    Returns:
-        The state.
-    """
+    """A sim-time state with fresh odometry on a running clock, overridden by ``kwargs``."""
     base: dict[str, object] = {
         "sim_time": True,
         "odom_node_age": 0.05,
@@ -315,14 +270,7 @@ def _sim(**kwargs: object) -> TimeState:
 
 
 def _wall(**kwargs: object) -> TimeState:
-    """A wall-clock (no sim time) state with fresh odometry, overridden by ``kwargs``.
-
-    Args:
-        **kwargs: TimeState fields to change.
-
-    Returns:
-        The state.
-    """
+    """A wall-clock (no sim time) state with fresh odometry, overridden by ``kwargs``."""
     return _sim(**{"sim_time": False, "clock_publishers": None, **kwargs})
 
 
@@ -466,14 +414,7 @@ TIME_TABLE = [
     ids=[row[0] for row in TIME_TABLE],
 )
 def test_time_rules(state: TimeState, verdict: Verdict, cause: Cause, message: str) -> None:
-    """Slow, paused, gone and stale are told apart and handled as documented.
-
-    Args:
-        state: The measurements.
-        verdict: Expected verdict.
-        cause: Expected cause.
-        message: Expected part of the message.
-    """
+    """Slow, paused, gone and stale are told apart and handled as documented."""
     decision = decide(state, LIMITS)
     assert (decision.verdict, decision.cause) == (verdict, cause), decision.message
     assert message in decision.message

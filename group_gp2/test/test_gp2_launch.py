@@ -33,15 +33,7 @@ _TOLERANCES = "Name(id='TOLERANCE_ARGUMENTS', ctx=Store())"
 
 
 def _calls(tree: ast.AST, name: str) -> list[ast.Call]:
-    """All calls of a function or class called ``name``.
-
-    Args:
-        tree: Parsed module.
-        name: Callee name.
-
-    Returns:
-        The call nodes.
-    """
+    """All calls of a function or class called ``name``."""
     return [
         n
         for n in ast.walk(tree)
@@ -51,15 +43,7 @@ def _calls(tree: ast.AST, name: str) -> list[ast.Call]:
 
 
 def _kw(call: ast.Call, key: str) -> ast.expr | None:
-    """Keyword argument of a call.
-
-    Args:
-        call: The call node.
-        key: Keyword name.
-
-    Returns:
-        The value node or None.
-    """
+    """Keyword argument of a call."""
     return next((k.value for k in call.keywords if k.arg == key), None)
 
 
@@ -125,25 +109,13 @@ class _Recorder:
     """Stand-in for a launch class: records its constructor arguments."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
-        """Record the arguments.
-
-        Args:
-            *args: Positional arguments.
-            **kwargs: Keyword arguments.
-        """
+        """Record the arguments."""
         self.args = args
         self.kwargs = kwargs
 
 
 def _load_with_stand_ins(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
-    """Import the launch file with recording stand-ins for launch and launch_ros.
-
-    Args:
-        monkeypatch: Pytest's monkeypatch fixture.
-
-    Returns:
-        The imported launch module.
-    """
+    """Import the launch file with recording stand-ins for launch and launch_ros."""
     fakes: dict[str, dict[str, type]] = {
         "launch": {
             "LaunchDescription": type("LaunchDescription", (_Recorder,), {}),
@@ -217,11 +189,7 @@ class _Exit:
     """Stand-in for launch's ProcessExited event: only the return code is read."""
 
     def __init__(self, returncode: int) -> None:
-        """Store the return code.
-
-        Args:
-            returncode: The process's exit status.
-        """
+        """Store the return code."""
         self.returncode = returncode
 
 
@@ -250,11 +218,7 @@ def test_client_exit_decides_the_launch_outcome(monkeypatch: pytest.MonkeyPatch)
 
 
 def _real_launch_description() -> tuple[Any, types.ModuleType]:
-    """Import the launch file with the real launch / launch_ros and build its description.
-
-    Returns:
-        The LaunchDescription and the module.
-    """
+    """Import the launch file with the real launch / launch_ros and build its description."""
     pytest.importorskip(
         "launch_ros",
         reason="launch_ros is not installable here (no PyPI wheel); the static and stand-in "
@@ -344,11 +308,7 @@ sys.exit(launch_a_launch_file(launch_file_path=args[0], launch_file_arguments=ar
 
 
 def _installed_launch_file() -> Path:
-    """The launch file in the installed share directory (what ``ros2 launch group_gp2`` runs).
-
-    Returns:
-        Its path.
-    """
+    """The launch file in the installed share directory (what ``ros2 launch group_gp2`` runs)."""
     pytest.importorskip(
         "launch_ros",
         reason="launch / launch_ros are not installed here (no PyPI wheel): running the launch "
@@ -374,9 +334,6 @@ def _run_launch(
         *arguments: ``name:=value`` launch arguments.
         own_group: Start it in its own process group (a terminal's foreground job), so that a
             Ctrl-C can be sent to launch and its processes at once.
-
-    Returns:
-        The launch process.
     """
     cmd = [sys.executable, "-c", _RUNNER, str(_installed_launch_file()), *arguments]
     env = {**env, "RCUTILS_COLORIZED_OUTPUT": "0"}
@@ -390,9 +347,6 @@ def _run_launch(
 
 def _client_pid(log: Path) -> int | None:
     """The client's pid as launch reported it.
-
-    Args:
-        log: Launch's output.
 
     Returns:
         The pid, or None before launch started the client.

@@ -36,11 +36,7 @@ pytestmark = [
 
 
 def _mission_module() -> object:
-    """Import scripts/gp2_sim_mission.py (shared with make demo and the benchmark).
-
-    Returns:
-        The module.
-    """
+    """Import scripts/gp2_sim_mission.py (shared with make demo and the benchmark)."""
     spec = importlib.util.spec_from_file_location("gp2_sim_mission", _MISSION_SCRIPT)
     module = importlib.util.module_from_spec(spec)
     sys.modules["gp2_sim_mission"] = module  # dataclasses look their module up there

@@ -32,14 +32,7 @@ REQUIRED_FILES = [
 
 
 def _script(name: str) -> types.ModuleType:
-    """Import one of the repository's scripts/*.py.
-
-    Args:
-        name: Module name without ``.py``.
-
-    Returns:
-        The module.
-    """
+    """Import one of the repository's scripts/*.py."""
     path = REPO_DIR / "scripts" / f"{name}.py"
     if not path.exists():
         pytest.skip(f"{path} is not part of this checkout")
@@ -224,14 +217,7 @@ def test_fallback_fixtures_are_the_same_in_both_packages() -> None:
 
 
 def _env_without(*prefixes: Path) -> dict[str, str]:
-    """``os.environ`` with every path entry under ``prefixes`` removed (the repository's overlay).
-
-    Args:
-        *prefixes: The folders whose entries go.
-
-    Returns:
-        The environment.
-    """
+    """``os.environ`` without the path entries under ``prefixes`` (the repository's overlay)."""
     env = dict(os.environ)
     for key in ("PYTHONPATH", "AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH", "COLCON_PREFIX_PATH",
                 "LD_LIBRARY_PATH", "PATH"):  # fmt: skip

@@ -27,14 +27,7 @@ from group_gp2.navigate_to_goal_server import NavigateToGoalServer
 
 @pytest.fixture
 def harness(ros_context: Context) -> ServerHarness:
-    """A server in the root namespace with the default parameters, ready for goals.
-
-    Args:
-        ros_context: The test's rclpy context.
-
-    Yields:
-        The harness; destroyed afterwards.
-    """
+    """A server in the root namespace with the default parameters, ready for goals."""
     h = ServerHarness(ros_context)
     h.wait_ready()
     yield h
@@ -42,14 +35,7 @@ def harness(ros_context: Context) -> ServerHarness:
 
 
 def _status(record: object) -> int:
-    """Terminal status of a goal record.
-
-    Args:
-        record: An ``ObservedGoal`` with a result.
-
-    Returns:
-        The GoalStatus code.
-    """
+    """Terminal status of a goal record."""
     return record.result.status
 
 
@@ -252,10 +238,6 @@ def test_control_loop_exception_aborts_and_stops(
 
     def broken(*args: object, **kwargs: object) -> None:
         """Fail like a bug in the law would.
-
-        Args:
-            *args: Ignored.
-            **kwargs: Ignored.
 
         Raises:
             RuntimeError: Always.

@@ -62,21 +62,13 @@ class Bringup:
     truth: list[tuple[float, float, float, float]] = field(default_factory=list)
 
     def on_truth(self, msg: Odometry) -> None:
-        """Record a ground-truth sample.
-
-        Args:
-            msg: The sim's ground-truth odometry.
-        """
+        """Record a ground-truth sample."""
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         self.truth.append((stamp, p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)))
 
     def start_goal(self) -> ObservedGoal:
-        """Send GOAL and wait until the robot is about a third of the way, driving.
-
-        Returns:
-            The goal record.
-        """
+        """Send GOAL and wait until the robot is about a third of the way, driving."""
         h = self.harness
         record = h.send_goal(*GOAL)
         assert h.spin_until(lambda: record.answered and record.accepted, 10.0)
@@ -88,11 +80,7 @@ class Bringup:
         return record
 
     def assert_succeeded(self, record: ObservedGoal) -> None:
-        """Wait for the result: SUCCEEDED, stopped, at the goal by ground truth.
-
-        Args:
-            record: The goal record.
-        """
+        """Wait for the result: SUCCEEDED, stopped, at the goal by ground truth."""
         h = self.harness
         assert h.spin_until(lambda: record.result is not None, 60.0), "goal did not finish"
         assert record.result.status == GoalStatus.STATUS_SUCCEEDED, self.server_log.read_text()
@@ -148,11 +136,6 @@ def bringup(ros_context: Context, ros_env: dict[str, str], tmp_path: Path) -> It
 def _stop_for(b: Bringup, proc: subprocess.Popen, seconds: float) -> tuple[float, float]:
     """SIGSTOP a process, keep the harness spinning, SIGCONT it.
 
-    Args:
-        b: The bring-up.
-        proc: The process to stop.
-        seconds: Wall seconds it stays stopped.
-
     Returns:
         Wall (monotonic) times of the stop and of the continue.
     """
@@ -165,11 +148,7 @@ def _stop_for(b: Bringup, proc: subprocess.Popen, seconds: float) -> tuple[float
 
 
 def test_sigstop_of_the_sim_mid_goal_holds_and_the_goal_succeeds(bringup: Bringup) -> None:
-    """SIGSTOP the sim 4 s mid-goal, SIGCONT: zero commands and feedback meanwhile, then success.
-
-    Args:
-        bringup: Sim, server and harness.
-    """
+    """SIGSTOP the sim 4 s mid-goal, SIGCONT: zero commands and feedback meanwhile, then success."""
     b, h = bringup, bringup.harness
     record = b.start_goal()
     paused, resumed = _stop_for(b, b.sim, 4.0)
@@ -200,9 +179,6 @@ def test_sigstop_of_the_server_mid_goal_is_not_an_abort(bringup: Bringup) -> Non
     This is what a loaded machine does to the server: when it runs again its steady-clock
     watchdog sees no /clock and no odometry for 3 s before the backlog is read. The sim meanwhile
     brakes the robot (cmd_vel_timeout); the goal resumes and succeeds.
-
-    Args:
-        bringup: Sim, server and harness.
     """
     b = bringup
     record = b.start_goal()
