@@ -30,31 +30,10 @@ GAINS = Gains()
 def reference_law(
     x: float, y: float, yaw: float, gx: float, gy: float, gyaw: float, g: Gains
 ) -> tuple[int, float, float]:
-    """DESIGN §2's restatement of ``p_controller_demo.py``, written out independently.
-
-    Args:
-        x: Robot x.
-        y: Robot y.
-        yaw: Robot yaw.
-        gx: Goal x.
-        gy: Goal y.
-        gyaw: Goal yaw.
-        g: Gains.
-
-    Returns:
-        (phase, v, w).
-    """
+    """DESIGN §2's restatement of ``p_controller_demo.py``, written out independently."""
 
     def sat(v: float, m: float) -> float:
-        """Saturate.
-
-        Args:
-            v: Value.
-            m: Limit.
-
-        Returns:
-            The clipped value.
-        """
+        """Saturate."""
         return max(-m, min(m, v))
 
     dx, dy = gx - x, gy - y
@@ -275,14 +254,7 @@ LIMITS = Limits(odom_timeout=1.0, odom_wait_timeout=10.0, clock_pause_timeout=30
 
 
 def _sim(**kwargs: object) -> TimeState:
-    """A sim-time state with fresh odometry on a running clock, overridden by ``kwargs``.
-
-    Args:
-        **kwargs: TimeState fields to change.
-
-    Returns:
-        The state.
-    """
+    """A sim-time state with fresh odometry on a running clock, overridden by ``kwargs``."""
     base: dict[str, object] = {
         "sim_time": True,
         "odom_node_age": 0.05,
@@ -296,14 +268,7 @@ def _sim(**kwargs: object) -> TimeState:
 
 
 def _wall(**kwargs: object) -> TimeState:
-    """A wall-clock (no sim time) state with fresh odometry, overridden by ``kwargs``.
-
-    Args:
-        **kwargs: TimeState fields to change.
-
-    Returns:
-        The state.
-    """
+    """A wall-clock (no sim time) state with fresh odometry, overridden by ``kwargs``."""
     return _sim(**{"sim_time": False, "clock_publishers": None, **kwargs})
 
 

@@ -26,19 +26,14 @@ import pytest
 import yaml
 from gp2_test_utils import PACKAGE_DIR, sim_available, start_process, stop_process
 
+from group_gp2.controller import Gains
+
 LAUNCH_FILE = PACKAGE_DIR / "launch" / "gp2.launch.py"
+_TOLERANCES = "Name(id='TOLERANCE_ARGUMENTS', ctx=Store())"
 
 
 def _calls(tree: ast.AST, name: str) -> list[ast.Call]:
-    """All calls of a function or class called ``name``.
-
-    Args:
-        tree: Parsed module.
-        name: Callee name.
-
-    Returns:
-        The call nodes.
-    """
+    """All calls of a function or class called ``name``."""
     return [
         n
         for n in ast.walk(tree)
@@ -48,15 +43,7 @@ def _calls(tree: ast.AST, name: str) -> list[ast.Call]:
 
 
 def _kw(call: ast.Call, key: str) -> ast.expr | None:
-    """Keyword argument of a call.
-
-    Args:
-        call: The call node.
-        key: Keyword name.
-
-    Returns:
-        The value node or None.
-    """
+    """Keyword argument of a call."""
     return next((k.value for k in call.keywords if k.arg == key), None)
 
 
@@ -86,18 +73,31 @@ def test_launch_file_static_structure() -> None:
     client_params = ast.dump(_kw(nodes["navigate_to_goal_client"], "parameters"))
     assert f"id='{goals_var}'" in client_params, "the client must load goals.yaml"
 
-    args = {ast.literal_eval(c.args[0]): c for c in _calls(tree, "DeclareLaunchArgument")}
-    assert ast.literal_eval(_kw(args["goal_tolerance"], "default_value")) == "0.10"
-    assert ast.literal_eval(_kw(args["yaw_tolerance"], "default_value")) == "0.05"
-    for name in ("goal_tolerance", "yaw_tolerance"):
-        assert len(ast.literal_eval(_kw(args[name], "description"))) > 10
+    # The tolerance arguments: declared and forwarded in loops over TOLERANCE_ARGUMENTS, with
+    # the defaults of the controller's table (their values: test_launch_description_with_stand_ins).
+    (names,) = (
+        n.value
+        for n in tree.body
+        if isinstance(n, ast.Assign) and [ast.dump(t) for t in n.targets] == [_TOLERANCES]
+    )
+    assert ast.literal_eval(names) == ("goal_tolerance", "yaw_tolerance")
+    loops = {
+        type(n).__name__: ast.dump(n)
+        for n in ast.walk(tree)
+        if isinstance(n, ast.ListComp | ast.DictComp)
+        and ast.dump(n.generators[0].iter) == _TOLERANCES.replace("Store", "Load")
+    }
+    assert (
+        "func=Name(id='DeclareLaunchArgument', ctx=Load()), args=[Name(id='name'"
+        in (loops["ListComp"])
+    )
+    assert (
+        "func=Name(id='LaunchConfiguration', ctx=Load()), args=[Name(id='name'"
+        in (loops["DictComp"])
+    )
+    assert "keywords=[keyword(arg='value_type', value=Name(id='float'" in loops["DictComp"]
     server_params = ast.dump(_kw(nodes["navigate_to_goal_server"], "parameters"))
-    for name in ("goal_tolerance", "yaw_tolerance"):
-        assert f"Constant(value='{name}')" in server_params
-        assert (
-            f"func=Name(id='LaunchConfiguration', ctx=Load()), args=[Constant(value='{name}')]"
-            in (server_params)
-        )
+    assert "Name(id='tolerances', ctx=Load())" in server_params
     assert not _calls(tree, "IncludeLaunchDescription"), "the simulation is not included"
     # The launch ends with the client: an OnProcessExit handler on the client's Node action.
     (on_exit,) = _calls(tree, "OnProcessExit")
@@ -109,25 +109,13 @@ class _Recorder:
     """Stand-in for a launch class: records its constructor arguments."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
-        """Record the arguments.
-
-        Args:
-            *args: Positional arguments.
-            **kwargs: Keyword arguments.
-        """
+        """Record the arguments."""
         self.args = args
         self.kwargs = kwargs
 
 
 def _load_with_stand_ins(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
-    """Import the launch file with recording stand-ins for launch and launch_ros.
-
-    Args:
-        monkeypatch: Pytest's monkeypatch fixture.
-
-    Returns:
-        The imported launch module.
-    """
+    """Import the launch file with recording stand-ins for launch and launch_ros."""
     fakes: dict[str, dict[str, type]] = {
         "launch": {
             "LaunchDescription": type("LaunchDescription", (_Recorder,), {}),
@@ -167,6 +155,15 @@ def test_launch_description_with_stand_ins(monkeypatch: pytest.MonkeyPatch) -> N
     entities = description.args[0]
     kinds = [type(e).__name__ for e in entities]
     assert kinds[:2] == ["DeclareLaunchArgument", "DeclareLaunchArgument"]
+    args = {e.args[0]: e.kwargs for e in entities[:2]}
+    assert set(args) == {"goal_tolerance", "yaw_tolerance"}
+    # The contract's defaults, as the controller's table writes them (str of the double).
+    assert float(args["goal_tolerance"]["default_value"]) == 0.10
+    assert float(args["yaw_tolerance"]["default_value"]) == 0.05
+    gains = Gains()
+    for name in ("goal_tolerance", "yaw_tolerance"):
+        assert args[name]["default_value"] == str(getattr(gains, name))
+        assert len(args[name]["description"]) > 10
     assert kinds.count("Node") == 2
     server, client = (e for e in entities if type(e).__name__ == "Node")
     assert server.kwargs["executable"] == "navigate_to_goal_server"
@@ -192,11 +189,7 @@ class _Exit:
     """Stand-in for launch's ProcessExited event: only the return code is read."""
 
     def __init__(self, returncode: int) -> None:
-        """Store the return code.
-
-        Args:
-            returncode: The process's exit status.
-        """
+        """Store the return code."""
         self.returncode = returncode
 
 
@@ -225,11 +218,7 @@ def test_client_exit_decides_the_launch_outcome(monkeypatch: pytest.MonkeyPatch)
 
 
 def _real_launch_description() -> tuple[Any, types.ModuleType]:
-    """Import the launch file with the real launch / launch_ros and build its description.
-
-    Returns:
-        The LaunchDescription and the module.
-    """
+    """Import the launch file with the real launch / launch_ros and build its description."""
     pytest.importorskip(
         "launch_ros",
         reason="launch_ros is not installable here (no PyPI wheel); the static and stand-in "
@@ -315,11 +304,7 @@ sys.exit(launch_a_launch_file(launch_file_path=args[0], launch_file_arguments=ar
 
 
 def _installed_launch_file() -> Path:
-    """The launch file in the installed share directory (what ``ros2 launch group_gp2`` runs).
-
-    Returns:
-        Its path.
-    """
+    """The launch file in the installed share directory (what ``ros2 launch group_gp2`` runs)."""
     pytest.importorskip(
         "launch_ros",
         reason="launch / launch_ros are not installed here (no PyPI wheel): running the launch "
@@ -345,9 +330,6 @@ def _run_launch(
         *arguments: ``name:=value`` launch arguments.
         own_group: Start it in its own process group (a terminal's foreground job), so that a
             Ctrl-C can be sent to launch and its processes at once.
-
-    Returns:
-        The launch process.
     """
     cmd = [sys.executable, "-c", _RUNNER, str(_installed_launch_file()), *arguments]
     env = {**env, "RCUTILS_COLORIZED_OUTPUT": "0"}
@@ -375,9 +357,6 @@ def _wait_for_goal_accepted(proc: subprocess.Popen, log: Path) -> None:
 
 def _client_pid(log: Path) -> int | None:
     """The client's pid as launch reported it.
-
-    Args:
-        log: Launch's output.
 
     Returns:
         The pid, or None before launch started the client.

@@ -217,14 +217,7 @@ def test_fallback_fixtures_are_the_same_in_both_packages() -> None:
 
 
 def _env_without(*prefixes: Path) -> dict[str, str]:
-    """``os.environ`` with every path entry under ``prefixes`` removed (the repository's overlay).
-
-    Args:
-        *prefixes: The folders whose entries go.
-
-    Returns:
-        The environment.
-    """
+    """``os.environ`` without the path entries under ``prefixes`` (the repository's overlay)."""
     env = dict(os.environ)
     for key in ("PYTHONPATH", "AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH", "COLCON_PREFIX_PATH",
                 "LD_LIBRARY_PATH", "PATH"):  # fmt: skip

@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 from action_msgs.msg import GoalStatus
 from gp2_test_utils import (
-    GoalRecord,
+    ObservedGoal,
     ServerHarness,
     is_zero,
     python_module_cmd,
@@ -62,21 +62,13 @@ class Bringup:
     truth: list[tuple[float, float, float, float]] = field(default_factory=list)
 
     def on_truth(self, msg: Odometry) -> None:
-        """Record a ground-truth sample.
-
-        Args:
-            msg: The sim's ground-truth odometry.
-        """
+        """Record a ground-truth sample."""
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         self.truth.append((stamp, p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)))
 
-    def start_goal(self) -> GoalRecord:
-        """Send GOAL and wait until the robot is about a third of the way, driving.
-
-        Returns:
-            The goal record.
-        """
+    def start_goal(self) -> ObservedGoal:
+        """Send GOAL and wait until the robot is about a third of the way, driving."""
         h = self.harness
         record = h.send_goal(*GOAL)
         assert h.spin_until(lambda: record.answered and record.accepted, 10.0)
@@ -87,12 +79,8 @@ class Bringup:
         assert not is_zero(h.cmds[-1][1]), "the robot drives before the pause"
         return record
 
-    def assert_succeeded(self, record: GoalRecord) -> None:
-        """Wait for the result: SUCCEEDED, stopped, at the goal by ground truth.
-
-        Args:
-            record: The goal record.
-        """
+    def assert_succeeded(self, record: ObservedGoal) -> None:
+        """Wait for the result: SUCCEEDED, stopped, at the goal by ground truth."""
         h = self.harness
         assert h.spin_until(lambda: record.result is not None, 60.0), "goal did not finish"
         assert record.result.status == GoalStatus.STATUS_SUCCEEDED, self.server_log.read_text()
@@ -147,11 +135,6 @@ def bringup(ros_context: Context, ros_env: dict[str, str], tmp_path: Path) -> It
 
 def _stop_for(b: Bringup, proc: subprocess.Popen, seconds: float) -> tuple[float, float]:
     """SIGSTOP a process, keep the harness spinning, SIGCONT it.
-
-    Args:
-        b: The bring-up.
-        proc: The process to stop.
-        seconds: Wall seconds it stays stopped.
 
     Returns:
         Wall (monotonic) times of the stop and of the continue.

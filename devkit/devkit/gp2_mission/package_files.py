@@ -48,7 +48,11 @@ def goals_file() -> Path:
 
 
 def launch_defaults(path: Path | None = None) -> dict[str, str]:
-    """Read the ``DeclareLaunchArgument`` defaults of the launch file (literals, read with ``ast``).
+    """Read the defaults of the launch file's arguments (no copied values).
+
+    The tolerance arguments are declared in a loop over the launch file's
+    ``TOLERANCE_ARGUMENTS`` with the defaults of ``group_gp2.controller.Gains`` (as ``str``); the
+    other ``DeclareLaunchArgument`` calls are literal and read with ``ast``.
 
     Args:
         path: A launch file; defaults to :func:`launch_file`.
@@ -56,14 +60,24 @@ def launch_defaults(path: Path | None = None) -> dict[str, str]:
     Returns:
         Argument name -> default value text, e.g. ``{"goal_tolerance": "0.1", ...}``.
     """
+    from group_gp2.controller import Gains, parameter_table
+
     tree = ast.parse((path or launch_file()).read_text(encoding="utf-8"))
     defaults: dict[str, str] = {}
     for node in ast.walk(tree):
-        if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "DeclareLaunchArgument":
-            name = ast.literal_eval(node.args[0])
+        if isinstance(node, ast.Assign) and any(
+            getattr(t, "id", "") == "TOLERANCE_ARGUMENTS" for t in node.targets
+        ):
+            table = parameter_table(Gains)
+            defaults.update({name: str(table[name][0]) for name in ast.literal_eval(node.value)})
+        if (
+            isinstance(node, ast.Call)
+            and getattr(node.func, "id", "") == "DeclareLaunchArgument"
+            and isinstance(node.args[0], ast.Constant)
+        ):
             for kw in node.keywords:
                 if kw.arg == "default_value":
-                    defaults[name] = ast.literal_eval(kw.value)
+                    defaults[ast.literal_eval(node.args[0])] = ast.literal_eval(kw.value)
     return defaults
 
 
