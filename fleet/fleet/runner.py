@@ -40,7 +40,7 @@ from fleet.report import OPEN, GoalReport, Outcome, Report, write_report
 from fleet.rules import Liveness, ServerSilence
 from fleet.states import MissionState, RobotEnd, RobotState
 from fleet.view import RobotView
-from group_gp2.controller import yaw_from_quaternion
+from group_gp2.controller import format_goal, format_totals, yaw_from_quaternion
 from group_gp2_interfaces.action import NavigateToGoal
 
 #: Seconds a server must have been discoverable before the first goal request: a request sent the
@@ -592,7 +592,7 @@ class MissionRunner(Node):
             robot.ros_deadline = -goal.timeout  # no /clock yet: the tick starts the timeout later
         self.get_logger().info(
             f"[{robot.name}] sending goal {goal.index + 1}/{len(robot.goals)}: "
-            f"({goal.x:.2f}, {goal.y:.2f}, final_heading={goal.final_heading:.2f})"
+            f"{format_goal(goal.x, goal.y, goal.final_heading)}"
         )
         goal_uuid = uuid.uuid4().bytes
         robot.request_uuid, robot.request_tries = goal_uuid.hex(), robot.request_tries + 1
@@ -783,7 +783,7 @@ class MissionRunner(Node):
             goal.total_distance, goal.elapsed_time = result.total_distance, result.elapsed_time
         line = (
             f"[{robot.name}] goal {goal.index + 1}/{len(robot.goals)} {outcome.value}: {msg} "
-            f"(total_distance={goal.total_distance:.2f}, elapsed_time={goal.elapsed_time:.2f}s)"
+            f"({format_totals(goal.total_distance, goal.elapsed_time)})"
         )
         # rclpy loggers fix the severity per call site, so each severity gets its own call.
         if outcome == Outcome.SUCCEEDED:

@@ -11,6 +11,7 @@ from rich.table import Table
 from fleet.allocation import Allocation
 from fleet.report import Outcome, Report
 from fleet.states import RobotEnd, RobotState
+from group_gp2.controller import format_goal
 
 #: Rich style of a robot state or goal outcome (members of different enums with the same text,
 #: e.g. ``RobotState.ACTIVE`` and ``Outcome.ACTIVE``, share one entry).
@@ -146,7 +147,7 @@ def summary_table(report: Report) -> Table:
             table.add_row(
                 robot.name,
                 f"{g.index + 1}/{len(goals)}" + (f" ({g.task})" if g.task else ""),
-                f"({g.x:.2f}, {g.y:.2f}, {g.final_heading:.2f})",
+                format_goal(g.x, g.y, g.final_heading, named=False),
                 f"[{style}]{g.outcome.value}[/]" if style else g.outcome.value,
                 f"{g.total_distance:.2f}",
                 f"{g.elapsed_time:.2f}",
