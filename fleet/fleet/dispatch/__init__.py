@@ -1,0 +1,80 @@
+"""ROS-free dispatch core of the fleet: per-robot state machines and the fleet-level dispatcher.
+
+Events in (:mod:`fleet.dispatch.events`), actions out (:mod:`fleet.dispatch.actions`); no rclpy
+and no clock reads: every event carries the steady time and the ROS time it needs. A Node adapter
+turns rclpy callbacks into events and the actions into ROS calls. The states and rules are
+described in fleet/README.md ("Dispatch core").
+"""
+
+from fleet.dispatch.actions import (
+    Action,
+    CancelGoal,
+    GetResult,
+    SendGoal,
+    SetTolerances,
+    TaskAccepted,
+    TaskAssigned,
+    TaskEnded,
+    Try,
+)
+from fleet.dispatch.core import (
+    DispatchConfig,
+    Dispatcher,
+    RobotStatus,
+    default_timeout,
+    travel_time,
+)
+from fleet.dispatch.events import (
+    CancelAnswered,
+    Event,
+    Feedback,
+    GoalAccepted,
+    GoalRejected,
+    OperatorCancel,
+    RequestFailed,
+    Result,
+    ServerExited,
+    ServerGone,
+    ServerReady,
+    Task,
+    TaskSubmitted,
+    Tick,
+    TolerancesSet,
+)
+from fleet.dispatch.states import FAILURES, GoalStatus, Policy, RobotState
+
+__all__ = [
+    "FAILURES",
+    "Action",
+    "CancelAnswered",
+    "CancelGoal",
+    "DispatchConfig",
+    "Dispatcher",
+    "Event",
+    "Feedback",
+    "GetResult",
+    "GoalAccepted",
+    "GoalRejected",
+    "GoalStatus",
+    "OperatorCancel",
+    "Policy",
+    "RequestFailed",
+    "Result",
+    "RobotState",
+    "RobotStatus",
+    "SendGoal",
+    "ServerExited",
+    "ServerGone",
+    "ServerReady",
+    "SetTolerances",
+    "Task",
+    "TaskAccepted",
+    "TaskAssigned",
+    "TaskEnded",
+    "TaskSubmitted",
+    "Tick",
+    "TolerancesSet",
+    "Try",
+    "default_timeout",
+    "travel_time",
+]
