@@ -20,6 +20,7 @@ from fleet.dispatch import (
     CancelGoal,
     DispatchConfig,
     Dispatcher,
+    Feedback,
     GetResult,
     GoalAccepted,
     GoalStatus,
@@ -693,3 +694,20 @@ def test_status_shows_queue_and_finish() -> None:
     assert a.predicted_finish == pytest.approx(10.0 + (math.pi / 2 + 10.0 + math.pi / 2))
     cfg = DispatchConfig()
     assert (cfg.server_timeout, cfg.request_timeout, cfg.request_retries) == (30.0, 5.0, 2)
+
+
+def test_success_moves_predicted_pose() -> None:
+    """After a success the robot's pose (the next ETA's start) is the goal, feedback or not."""
+    h = Harness().run([sub("t1", "a", x=3.0, y=4.0, final_heading=1.0), READY, SETTLE,
+                       ("run", "a")])  # fmt: skip
+    a = {s.name: s for s in h.core.status()}["a"]
+    assert a.pose == (3.0, 4.0, 1.0) and a.predicted_finish == 0.0
+
+
+def test_stale_feedback_is_no_sign_of_life() -> None:
+    """Feedback naming another goal id does not keep a silent server alive."""
+    h = Harness().run([sub("t1", "a"), READY, SETTLE, ("accept", "a"), ("mute", "a")])
+    for _ in range(60):
+        h.ev(Feedback, robot="a", goal_id="cd" * 16, pose=(0.0, 0.0, 0.0), distance_remaining=1.0)
+        h.wait(0.1)
+    assert h.outcome("t1") == OC.LOST

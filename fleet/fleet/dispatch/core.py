@@ -832,6 +832,8 @@ class Dispatcher:
             return
         if e.status == GoalStatus.SUCCEEDED and e.success:
             outcome, msg = Outcome.SUCCEEDED, "goal reached"
+            spec = self._tasks[r.current].spec
+            r.pose = (spec.x, spec.y, spec.final_heading)  # within tolerance: the next ETA's start
         elif e.status == GoalStatus.CANCELED:
             outcome = r.pending or Outcome.CANCELED
             msg = r.pending_msg or "canceled by another client on the action server"
