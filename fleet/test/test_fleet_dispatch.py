@@ -404,7 +404,8 @@ CANCELS = {
         [sub("t1", "a"), sub("t2", "a"), sub("q1", x=9.0), READY, SETTLE, ("accept", "a"),
          ("cancel_all", OC.INTERRUPTED), ("result", "a", S.CANCELED, False), ("wait", 5.2)],
         {"outcomes": {"t1": OC.INTERRUPTED, "t2": OC.INTERRUPTED, "q1": OC.INTERRUPTED},
-         "moved": [], "cancels": [("a", "t1", f"{1:032x}")],
+         # b's request was never answered: canceled by its id once the cancel bound passed
+         "moved": [], "cancels": [("a", "t1", f"{1:032x}"), ("b", "q1", f"{2:032x}")],
          "states": {"a": RobotState.OUT_OF_SERVICE, "b": RobotState.OUT_OF_SERVICE}},
     ),
     "cancel_of_ended_task_is_noop": (
@@ -711,3 +712,24 @@ def test_stale_feedback_is_no_sign_of_life() -> None:
         h.ev(Feedback, robot="a", goal_id="cd" * 16, pose=(0.0, 0.0, 0.0), distance_remaining=1.0)
         h.wait(0.1)
     assert h.outcome("t1") == OC.LOST
+
+
+def test_queue_eta_chains_goals() -> None:
+    """The queue's ETA chains each task from the previous task's goal, also after the head ends."""
+    h = Harness().run([sub("t1", "a", x=2.0), sub("t2", "a", x=4.0), sub("t3", "a", x=6.0),
+                       READY, SETTLE])  # fmt: skip
+    a = {s.name: s for s in h.core.status()}["a"]
+    assert a.predicted_finish == pytest.approx(4.0 + 4.0 + 4.0)
+    h.run([("run", "a")])  # t1 done: pose (2, 0); t2 current, t3 from t2's goal
+    a = {s.name: s for s in h.core.status()}["a"]
+    assert (a.current, a.queue) == ("t2", ("t3",))
+    assert a.predicted_finish == pytest.approx(4.0 + 4.0)
+
+
+def test_unanswered_requests_all_canceled() -> None:
+    """After 3 unanswered requests (``no_server``) every request id was canceled by id."""
+    h = Harness().run([sub("t1", "a"), READY, SETTLE, ("mute", "a"), ("wait", 18.0)])
+    assert h.outcome("t1") == OC.NO_SERVER
+    sent = [a.request_id for a in h.of(SendGoal)]
+    assert len(sent) == 3
+    assert [a.goal_id for a in h.of(CancelGoal)] == sent

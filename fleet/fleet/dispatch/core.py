@@ -446,8 +446,9 @@ class Dispatcher:
         """Make the next queued task current when the robot is idle."""
         if r.current is not None or r.state != RobotState.IDLE or not r.queue or r.stop:
             return
-        task_id, _ = r.queue.popleft()
-        self._rechain(r)
+        task_id, cost = r.queue.popleft()
+        # The next task's prediction already starts from this task's goal.
+        r.queued_eta = r.queued_eta - cost if r.queue else 0.0
         r.current = task_id
         r.state = RobotState.WAITING
         r.deadline = self._now + self.config.server_timeout
@@ -606,8 +607,12 @@ class Dispatcher:
         r.state = RobotState.CANCELING
 
     def _lose(self, r: _Robot, outcome: Outcome, msg: str) -> None:
-        """Give up on robot ``r``'s goal (best-effort cancel; hold before the next goal)."""
-        if r.accepted:
+        """Give up on robot ``r``'s goal (best-effort cancel; hold before the next goal).
+
+        The cancel names the goal id also when no acceptance arrived: a late acceptance after
+        the loss would otherwise leave a goal running that nobody follows.
+        """
+        if r.state in _IN_FLIGHT and r.request_id:
             self._cancel(r, r.request_id, f"best effort after: {msg}")
         r.hold_until = self._now + self.config.hold
         self._finish(r, outcome, msg)
