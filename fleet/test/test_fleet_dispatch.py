@@ -1,10 +1,10 @@
 """Table tests of the ROS-free dispatch core (fleet.dispatch): one row per scripted sequence.
 
-Each row is a list of steps for :class:`fleet_dispatch_harness.Harness` (events with the times and
-ids filled in) and what the core must have done. The harness also checks on every action that no
-robot has two goals in flight and that no task ends twice. Default fleet: robot ``a`` at the
-origin, ``b`` at (10, 0); ``ready`` makes servers discoverable and alive (feedback, probe
-answers), the first request follows after the 1 s settle.
+Each row is a list of steps for :class:`devkit.testing.fleet_dispatch_harness.Harness` (events
+with the times and ids filled in) and what the core must have done. The harness also checks on
+every action that no robot has two goals in flight and that no task ends twice. Default fleet:
+robot ``a`` at the origin, ``b`` at (10, 0); ``ready`` makes servers discoverable and alive
+(feedback, probe answers), the first request follows after the 1 s settle.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import re
 from typing import Any
 
 import pytest
-from fleet_dispatch_harness import Harness
 
+from devkit.testing.fleet_dispatch_harness import Harness
 from fleet.dispatch import (
     CancelGoal,
     DispatchConfig,

@@ -15,8 +15,8 @@ from __future__ import annotations
 import random
 
 import pytest
-from fleet_dispatch_harness import Harness
 
+from devkit.testing.fleet_dispatch_harness import Harness
 from fleet.dispatch import (
     CancelGoal,
     Feedback,
