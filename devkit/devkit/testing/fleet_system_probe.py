@@ -26,6 +26,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from devkit.testing.spin import wait_until
+from group_gp2.controller import yaw_from_quaternion
 from sim_drake import processes
 from sim_drake.rosbot import DiffDriveParams
 
@@ -134,7 +135,7 @@ class Watch(Node):
         def record(msg: Odometry) -> None:
             """Append one sample."""
             q = msg.pose.pose.orientation
-            yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+            yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
             t = msg.twist.twist.linear
             stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             p = msg.pose.pose.position

@@ -18,9 +18,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from scipy.spatial.transform import Rotation
 
 from devkit.testing.spin import spin_until
+from group_gp2.controller import yaw_from_quaternion
 from sim_drake.processes import start, stop
 
 
@@ -56,7 +56,7 @@ def sample_of(msg: Odometry) -> Sample:
     """
     q = msg.pose.pose.orientation
     # Decoded the way the GP2 server decodes it (DESIGN §2), which also checks the quaternion order.
-    yaw = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_euler("xyz")[2]
+    yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
     return Sample(
         msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec,
         msg.pose.pose.position.x,
