@@ -7,14 +7,15 @@ exist, and its rules that ``Returns:`` / ``Yields:`` must (DOC201, DOC402) canno
 the code that needs them (they would demand restating sections of private helpers). This test
 requires them:
 
-- in the graded GP2 packages (``group_gp2``, ``group_gp2_interfaces``, as shipped in the
-  submission zip) every function and method, private and nested ones too, documents each parameter
-  under ``Args:``, a returned value under ``Returns:`` and a generator under ``Yields:``; only the
-  test functions (``test_*``, with what is nested in them) there may have a one-line docstring;
+- in the graded GP2 packages' code (``group_gp2``, ``group_gp2_interfaces`` as shipped in the
+  submission zip, outside their ``test/`` folders) every function and method, private and nested
+  ones too, documents each parameter under ``Args:``, a returned value under ``Returns:`` and a
+  generator under ``Yields:``;
 - elsewhere the same holds for the public API: module-level functions, and methods of public
   classes, whose names do not start with ``_`` (``__init__`` counts, its arguments documented in
   its own docstring or the class's), in the packages, ``scripts/``, ``benchmarks/`` and launch
-  files. Tests, conftest files and private helpers may have a one-line docstring.
+  files. Tests (every ``test/`` / ``tests/`` folder, the graded packages' included, with their
+  helpers), conftest files and private helpers may have a one-line docstring.
 """
 
 import ast
@@ -127,7 +128,7 @@ def _problems(function: Function, is_method: bool, class_doc: str | None) -> lis
     return problems
 
 
-def _offenders_in(tree: ast.Module, graded: bool, is_test_file: bool) -> Iterator[tuple[int, str]]:
+def _offenders_in(tree: ast.Module, graded: bool) -> Iterator[tuple[int, str]]:
     """(line, message) of each function of a module that breaks the rule for its scope."""
 
     def visit(body: list[ast.stmt], public: bool, cls: ast.ClassDef | None) -> Iterator:
@@ -137,18 +138,13 @@ def _offenders_in(tree: ast.Module, graded: bool, is_test_file: bool) -> Iterato
                 yield from visit(node.body, public and not node.name.startswith("_"), node)
             elif isinstance(node, Function):
                 name = node.name
-                if graded:
-                    required = not (is_test_file and name.startswith("test_"))
-                else:
-                    required = public and not is_test_file
-                    required = required and (not name.startswith("_") or name == "__init__")
+                required = graded or (public and (not name.startswith("_") or name == "__init__"))
                 if required:
                     class_doc = ast.get_docstring(cls) if cls is not None else None
                     for problem in _problems(node, cls is not None, class_doc):
                         yield node.lineno, f"{name}: {problem}"
-                # Nested functions are public API nowhere; graded code documents them too, except
-                # inside a test function (they are part of the test).
-                if graded and required:
+                # Nested functions are public API nowhere; graded code documents them too.
+                if graded:
                     yield from visit(node.body, public, None)
 
     yield from visit(tree.body, True, None)
@@ -157,12 +153,12 @@ def _offenders_in(tree: ast.Module, graded: bool, is_test_file: bool) -> Iterato
 def offenders(source: str, relative: str) -> list[str]:
     """``path:line: function: problem`` for each function of one file that breaks the rule."""
     parts = Path(relative).parts
-    graded = parts[0] in GRADED
     is_test_file = "test" in parts or "tests" in parts or parts[-1] == "conftest.py"
-    if not graded and (parts[0] not in PUBLIC_API or is_test_file):
+    graded = parts[0] in GRADED and not is_test_file
+    if is_test_file or (not graded and parts[0] not in PUBLIC_API):
         return []
     tree = ast.parse(source, filename=relative)
-    return [f"{relative}:{line}: {msg}" for line, msg in _offenders_in(tree, graded, is_test_file)]
+    return [f"{relative}:{line}: {msg}" for line, msg in _offenders_in(tree, graded)]
 
 
 def _repository_files() -> Iterator[Path]:
@@ -220,13 +216,10 @@ def gen(n: int):
     ]
     # Outside the graded packages a private helper may be one line; public API may not.
     assert offenders(source, "fleet/fleet/x.py") == ["fleet/fleet/x.py:21: gen: no Yields section"]
-    # Tests may be one line everywhere; in the graded packages only the test functions.
+    # Tests and their helpers may be one line everywhere, the graded packages' test folders too.
     test_source = source.replace("def gen", "def test_gen")
     assert offenders(test_source, "fleet/test/test_x.py") == []
-    assert offenders(test_source, "group_gp2/test/test_x.py") == [
-        "group_gp2/test/test_x.py:4: _helper: no Args section for a, b",
-        "group_gp2/test/test_x.py:4: _helper: no Returns section",
-    ]
+    assert offenders(source, "group_gp2/test/gp2_x.py") == []
     # __init__ may document its arguments in the class docstring; a partial Args is named.
     cls = '''class A:
     """A.

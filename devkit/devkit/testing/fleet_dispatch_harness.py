@@ -143,7 +143,16 @@ class Harness:
         return goal_id in self.unknown_adoptions
 
     def last(self, kind: type, robot: str | None = None, **match: Any) -> Any:
-        """The last action of a type (for a robot, matching fields), or None."""
+        """The last action the core emitted of one type, for one robot, with matching fields.
+
+        Args:
+            kind: Action class, e.g. ``SendGoal``.
+            robot: Only actions addressed to this robot; None for any robot.
+            **match: Field values the action must have, e.g. ``goal_id=None``.
+
+        Returns:
+            The action, or None when the core never emitted one.
+        """
         for _, a in reversed(self.actions):
             if isinstance(a, kind) and (robot is None or getattr(a, "robot", None) == robot):
                 if all(getattr(a, k) == v for k, v in match.items()):
@@ -151,14 +160,32 @@ class Harness:
         return None
 
     def of(self, kind: type, **match: Any) -> list[Any]:
-        """Every action of a type matching fields."""
+        """Every action the core emitted of one type with matching fields, in order.
+
+        Args:
+            kind: Action class.
+            **match: Field values the actions must have.
+
+        Returns:
+            The actions, oldest first.
+        """
         return [
             a for _, a in self.actions
             if isinstance(a, kind) and all(getattr(a, k) == v for k, v in match.items())
         ]
 
     def goal(self, robot: str) -> str:
-        """Id of the robot's last goal request (or adopted goal)."""
+        """The goal id the scripted server answers to next for a robot.
+
+        Args:
+            robot: Robot name.
+
+        Returns:
+            Id (hex) of the robot's last goal request, or of the goal it adopts on resume.
+
+        Raises:
+            AssertionError: When the core never asked that robot for a goal.
+        """
         for _, a in reversed(self.actions):
             if getattr(a, "robot", None) != robot:
                 continue
@@ -169,17 +196,37 @@ class Harness:
         raise AssertionError(f"no goal request for {robot}")
 
     def outcome(self, task: str) -> Outcome | None:
-        """The task's outcome, None while it is open."""
+        """How a task ended.
+
+        Args:
+            task: Task id.
+
+        Returns:
+            Its outcome, or None while it is open.
+        """
         end = self.ended.get(task)
         return None if end is None else end.outcome
 
     def ev(self, kind: type, **fields: Any) -> list[Any]:
-        """Feed an event stamped with the harness times."""
+        """Feed one event to the core, stamped with the harness's steady and ROS times.
+
+        Args:
+            kind: Event class.
+            **fields: The event's other fields.
+
+        Returns:
+            The actions the core answered with.
+        """
         return self.feed(kind(now=self.now, ros_now=self.ros, **fields))
 
     # ------------------------------------------------------------------ steps
     def wait(self, seconds: float, step: float = 0.1) -> None:
-        """Tick for ``seconds``; alive servers send feedback and answer probes meanwhile."""
+        """Let time pass; alive servers send feedback and answer probes meanwhile.
+
+        Args:
+            seconds: Steady seconds to advance (ROS time advances ``rtf`` times as fast).
+            step: Tick period (s).
+        """
         end = self.now + seconds - 1e-9
         while self.now < end:
             self.now += step
@@ -196,7 +243,15 @@ class Harness:
                     self.ev(Result, robot=action.robot, goal_id=action.goal_id, status=0)
 
     def step(self, step: tuple) -> None:
-        """Run one scripted step (see the table tests for the vocabulary)."""
+        """Run one scripted step.
+
+        Args:
+            step: ``(verb, *args)``; the verbs (``submit``, ``ready``, ``accept``, ``wait``, ...)
+                are the branches below, and the table tests use them.
+
+        Raises:
+            ValueError: For an unknown verb.
+        """
         verb, *args = step
         if verb == "submit":
             task_id, kwargs = args[0], (args[1] if len(args) > 1 else {})
@@ -253,7 +308,14 @@ class Harness:
             raise ValueError(f"unknown step {step!r}")
 
     def run(self, steps: list[tuple]) -> Harness:
-        """Run every step; returns self for chaining."""
+        """Run scripted steps in order.
+
+        Args:
+            steps: The steps, as for :meth:`step`.
+
+        Returns:
+            This harness, for chaining its queries.
+        """
         for s in steps:
             self.step(s)
         return self
