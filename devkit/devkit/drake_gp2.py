@@ -15,10 +15,14 @@ Used by the ETA tests and ``benchmarks/bench_eta.py`` to measure :mod:`fleet.eta
 from __future__ import annotations
 
 import math
+import random
 from collections.abc import Iterable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+import yaml
+from ament_index_python.packages import get_package_share_directory
 from pydrake.systems.analysis import Simulator
 
 from group_gp2.controller import CONTROL_RATE_HZ, Gains, Phase, compute_command, normalize_heading
@@ -50,6 +54,46 @@ class SimulatedGoal:
     end_truth: tuple[float, float, float]
     odometry_path_m: float
     truth_path_m: float
+
+
+def gp2_goals() -> list[tuple[float, float, float]]:
+    """The GP2 triangle: ``goal1`` .. ``goal3`` of the installed ``group_gp2/config/goals.yaml``.
+
+    Returns:
+        ``[(x, y, final_heading), ...]`` in the client's order.
+    """
+    path = Path(get_package_share_directory("group_gp2")) / "config" / "goals.yaml"
+    params = yaml.safe_load(path.read_text(encoding="utf-8"))["/**"]["ros__parameters"]
+    return [(params[g]["x"], params[g]["y"], params[g]["final_heading"]) for g in sorted(params)]
+
+
+def random_goals(
+    seed: int, count: int, hop: float | None = None, half_width: float = 5.0
+) -> list[tuple[float, float, float]]:
+    """Seeded goals with uniform headings, for a chained run from the origin.
+
+    Args:
+        seed: Seed of the generator (the same seed gives the same goals).
+        count: Number of goals.
+        hop: None: positions uniform in the square ``[-half_width, half_width]^2``. Otherwise each
+            goal lies at a uniform direction from the previous one (the origin for the first), at
+            distance 0 (a turn in place) or uniform in ``[0, hop]``, with equal odds.
+        half_width: Half the side of the square (m).
+
+    Returns:
+        ``[(x, y, final_heading), ...]``.
+    """
+    rng = random.Random(seed)
+    goals = []
+    x = y = 0.0
+    for _ in range(count):
+        if hop is None:
+            x, y = rng.uniform(-half_width, half_width), rng.uniform(-half_width, half_width)
+        else:
+            angle, distance = rng.uniform(-math.pi, math.pi), rng.choice([0.0, rng.uniform(0, hop)])
+            x, y = x + distance * math.cos(angle), y + distance * math.sin(angle)
+        goals.append((x, y, rng.uniform(-math.pi, math.pi)))
+    return goals
 
 
 def _pose(values: np.ndarray) -> tuple[float, float, float]:

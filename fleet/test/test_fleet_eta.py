@@ -9,13 +9,10 @@ the loop on the in-process Drake diagram (``devkit.drake_gp2``), on simulation t
 from __future__ import annotations
 
 import math
-import random
-from pathlib import Path
 
 import pytest
-import yaml
 
-from devkit.drake_gp2 import simulate_goals
+from devkit.drake_gp2 import gp2_goals, random_goals, simulate_goals
 from fleet.eta import (
     Prediction,
     default_time_limit,
@@ -27,7 +24,6 @@ from group_gp2.controller import CONTROL_RATE_HZ, MAX_ANGULAR, MAX_LINEAR, Gains
 from sim_drake.rosbot import DiffDriveParams
 
 TICK = 1.0 / CONTROL_RATE_HZ
-GOALS_FILE = Path(__file__).resolve().parents[2] / "group_gp2" / "config" / "goals.yaml"
 ORBITING = Gains(k_rho=1.0, k_alpha=0.02)
 """Gains under which the robot circles away from a goal behind it and never converges."""
 MAX_RELATIVE_ERROR = 0.03
@@ -45,27 +41,6 @@ def _ramp_cruise_time(distance: float, v_max: float, accel: float) -> float:
 def _decay_ticks(start: float, stop: float, gain: float) -> int:
     """Ticks for an error shrinking by ``1 - gain * TICK`` per tick to fall below ``stop``."""
     return math.ceil(math.log(stop / start) / math.log(1.0 - gain * TICK))
-
-
-def _triangle() -> list[tuple[float, float, float]]:
-    """The GP2 goals of ``group_gp2/config/goals.yaml``, in order."""
-    params = yaml.safe_load(GOALS_FILE.read_text(encoding="utf-8"))["/**"]["ros__parameters"]
-    return [(g["x"], g["y"], g["final_heading"]) for _, g in sorted(params.items())]
-
-
-def _random_goals(seed: int, count: int, hop: float | None = None) -> list[tuple[float, ...]]:
-    """Seeded goals: anywhere in a 10 m square, or within ``hop`` m of the previous goal."""
-    rng = random.Random(seed)
-    goals: list[tuple[float, ...]] = []
-    x = y = 0.0
-    for _ in range(count):
-        if hop is None:
-            x, y = rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0)
-        else:
-            angle, distance = rng.uniform(-math.pi, math.pi), rng.choice([0.0, rng.uniform(0, hop)])
-            x, y = x + distance * math.cos(angle), y + distance * math.sin(angle)
-        goals.append((x, y, rng.uniform(-math.pi, math.pi)))
-    return goals
 
 
 # ---------------------------------------------------------------------------- closed forms
@@ -160,7 +135,7 @@ def test_every_prediction_ends_on_a_sample_within_both_tolerances() -> None:
     """Seeded random goals: the success sample meets the server's success rule."""
     gains = Gains()
     start = (0.0, 0.0, 0.0)
-    for goal in _random_goals(seed=3, count=20):
+    for goal in random_goals(seed=3, count=20):
         p = predict(start, goal, gains)
         last = p.samples[-1]
         assert p.reached and last.t == p.duration_s and len(p.samples) == p.ticks
@@ -188,7 +163,7 @@ def test_samples_can_be_left_out_without_changing_the_prediction() -> None:
 
 def test_queue_eta_chains_each_goal_from_the_previous_rest_pose() -> None:
     """The queue equals single predictions started where the previous one came to rest."""
-    goals = _triangle()
+    goals = gp2_goals()
     queue = queue_eta((0.0, 0.0, 0.0), goals)
     pose = (0.0, 0.0, 0.0)
     for goal, p in zip(goals, queue, strict=True):
@@ -284,9 +259,9 @@ def _relative_errors(
     return out
 
 
-def test_prediction_matches_the_drake_sim_on_the_gp2_triangle() -> None:
+def test_prediction_matches_the_drake_sim_on_the_gp2gp2_goals() -> None:
     """The GP2 triangle from the origin, chained: every goal within 3 % of the sim."""
-    goals = _triangle()
+    goals = gp2_goals()
     assert len(goals) == 3 and goals[0] == (5.0, 0.0, 0.0)
     results = _relative_errors(goals)
     errors = [f"{e:+.2%}" for _, _, e in results]
@@ -294,16 +269,16 @@ def test_prediction_matches_the_drake_sim_on_the_gp2_triangle() -> None:
 
 
 @pytest.mark.parametrize("seed", [11, 12])
-def test_prediction_matches_the_drake_sim_on_random_goals(seed: int) -> None:
+def test_prediction_matches_the_drake_sim_onrandom_goals(seed: int) -> None:
     """Seeded chained goals anywhere in 10 m x 10 m: every goal within 3 % of the sim."""
-    results = _relative_errors(_random_goals(seed, count=6))
+    results = _relative_errors(random_goals(seed, count=6))
     errors = [f"{sim:.2f} s {e:+.2%}" for _, sim, e in results]
     assert all(abs(e) <= MAX_RELATIVE_ERROR for _, _, e in results), errors
 
 
 def test_prediction_matches_the_drake_sim_on_short_hops_and_turns_in_place() -> None:
     """Hops of 0 to 0.5 m with turns, each predicted from the pose the sim started it at."""
-    goals = _random_goals(13, count=6, hop=0.5)
+    goals = random_goals(13, count=6, hop=0.5)
     simulated = simulate_goals((0.0, 0.0, 0.0), goals)
     errors = []
     for s in simulated:
@@ -323,5 +298,5 @@ def test_prediction_matches_the_drake_sim_on_short_hops_and_turns_in_place() -> 
 )
 def test_chained_prediction_of_hops_near_the_goal_tolerance_within_3_percent() -> None:
     """The short hops chained from the origin (the queue-ETA use), not from the sim's poses."""
-    results = _relative_errors(_random_goals(13, count=6, hop=0.5))
+    results = _relative_errors(random_goals(13, count=6, hop=0.5))
     assert all(abs(e) <= MAX_RELATIVE_ERROR for _, _, e in results)
