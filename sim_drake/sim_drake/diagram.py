@@ -13,7 +13,13 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from sim_drake.controller import DiffDriveController
 from sim_drake.odometry import OdometryEstimator
 from sim_drake.plant import ReducedModelParams, ReducedRosbotPlant
-from sim_drake.rosbot import DiffDriveParams, ImuParams, RosbotGeometry
+from sim_drake.rosbot import (
+    PHYSICS_TIME_STEP,
+    SERVO_TIME_CONSTANT,
+    DiffDriveParams,
+    ImuParams,
+    RosbotGeometry,
+)
 
 
 @dataclass(frozen=True)
@@ -31,12 +37,12 @@ class SimConfig:
             starts at the start pose. False: the estimate starts at (0, 0, 0) like a plain EKF.
     """
 
-    time_step: float = 0.004
+    time_step: float = PHYSICS_TIME_STEP
     geometry: RosbotGeometry = field(default_factory=RosbotGeometry)
     controller: DiffDriveParams = field(default_factory=DiffDriveParams)
     imu: ImuParams = field(default_factory=ImuParams)
     gyro_weight: float = 1.0
-    servo_time_constant: float = 0.02
+    servo_time_constant: float = SERVO_TIME_CONSTANT
     odom_in_world_frame: bool = True
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from sim_drake.rosbot import DiffDriveParams, RosbotGeometry
+from sim_drake.rosbot import SERVO_TIME_CONSTANT, DiffDriveParams, RosbotGeometry
 
 STATE_SIZE = 5
 
@@ -54,7 +54,7 @@ class ReducedModelParams:
         cls,
         geometry: RosbotGeometry,
         controller: DiffDriveParams,
-        servo_time_constant: float = 0.02,
+        servo_time_constant: float = SERVO_TIME_CONSTANT,
     ) -> "ReducedModelParams":
         """Derive the model from the URDF numbers and the controller calibration.
 

@@ -6,6 +6,12 @@ Everything here is plain data: no Drake, no ROS. The values are the Husarion ROS
 
 from dataclasses import dataclass
 
+SERVO_TIME_CONSTANT = 0.02
+"""Time constant (s) of the simulated wheels' first-order velocity servo (``sim_drake.plant``)."""
+
+PHYSICS_TIME_STEP = 0.004
+"""Fixed physics step (s) of the simulated robots (Gazebo's world uses 4 ms)."""
+
 
 @dataclass(frozen=True)
 class RosbotGeometry:
