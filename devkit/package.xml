@@ -18,6 +18,9 @@
   <exec_depend>sim_drake</exec_depend>
   <exec_depend>fleet</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- Drake (pydrake, devkit.drake_gp2) has no rosdep key: `pip install drake` (as sim_drake). -->
 
   <test_depend>python3-pytest</test_depend>
 
