@@ -10,14 +10,23 @@ The prediction replays, tick by tick, what the GP2 server and the simulated robo
   ``update_period`` (10 ms): a command older than ``cmd_vel_timeout`` counts as zero, the change
   per update is clamped to the acceleration limits, then the value to the velocity limits
   (the order of :func:`sim_drake.controller.limit_command`);
-* the robot is a unicycle that moves along the circular arc of the limited ``(v, w)`` over each
-  update period.
+* the wheels follow the limited ``(v, w)`` through the sim's first-order velocity servo
+  (``servo_time_constant``, 20 ms), stepped exactly at the sim's physics step (4 ms); a step at the
+  instant of a controller update still sees the previous limited command, as in the Drake diagram,
+  and the body's yaw integrates the wheels' yaw rate by the trapezoidal rule of the plant;
+* the pose the controller sees is the sim's odometry, not the body: every ``update_period`` it
+  integrates the wheels' ``(v, w)`` sampled at that instant along a circular arc over the coming
+  period (one update behind the body while the speed changes), then moves its yaw towards the
+  body's by ``update_period / imu_yaw_time_constant`` of the difference (the IMU correction).
 
-All numbers come from :class:`group_gp2.controller.Gains` (gains, tolerances, the controller's own
-speed limits and rate) and :class:`sim_drake.rosbot.DiffDriveParams` (velocity and acceleration
-limits, update period, command timeout); nothing is copied here. What the model leaves out is the
-simulator's wheel servo (a 20 ms lag) and its odometry noise; ``benchmarks/bench_eta.py`` measures
-the resulting error against the Drake sim.
+So the rollout is the noise-free Drake diagram (``sim_drake.diagram``, reduced model) replayed in
+plain Python. All numbers come from :class:`group_gp2.controller.Gains` (gains, tolerances, the
+controller's own speed limits and rate), :class:`sim_drake.rosbot.DiffDriveParams` (velocity and
+acceleration limits, update period, command timeout) and :class:`RobotModel` (servo time constant,
+physics step, IMU yaw time constant, whose defaults are the sim's, from :mod:`sim_drake.rosbot`);
+nothing is copied here. What it leaves out: the gyro's noise and bias, the wheels' speed and
+torque saturation (never reached under the controller's limits: at most about 15.5 of 24 rad/s),
+and the multibody model's contact. ``benchmarks/bench_eta.py`` measures the error against the sim.
 
 The rollout is bounded: it stops after ``time_limit_s`` of simulated time (by default a margin over
 the time the distance and the turns need at the controller's speed limits) and then reports
@@ -41,7 +50,12 @@ from group_gp2.controller import (
     compute_command,
     normalize_heading,
 )
-from sim_drake.rosbot import DiffDriveParams
+from sim_drake.rosbot import (
+    PHYSICS_TIME_STEP,
+    SERVO_TIME_CONSTANT,
+    DiffDriveParams,
+    ImuParams,
+)
 
 Pose = tuple[float, float, float]
 """``(x, y, yaw)`` in the odom frame (m, m, rad)."""
@@ -58,6 +72,9 @@ DEFAULT_TIME_FACTOR = 4.0
 BRAKE_STEPS_LIMIT = 10_000
 """Most updates spent braking to rest after success (a bound; real limits need a few dozen)."""
 
+REST_SPEED = 1e-6
+"""Wheel speed (m/s, rad/s) below which the servo, decaying towards zero, counts as at rest."""
+
 
 class Sample(NamedTuple):
     """The robot at one control tick of the rollout.
@@ -67,8 +84,8 @@ class Sample(NamedTuple):
         x: Position x (m, odom frame).
         y: Position y (m, odom frame).
         yaw: Heading (rad, wrapped to ``[-pi, pi]``).
-        v: Linear velocity the robot has at this instant (m/s).
-        w: Angular velocity the robot has at this instant (rad/s).
+        v: Linear velocity of the wheels (the servo's output) at this instant (m/s).
+        w: Angular velocity of the wheels at this instant (rad/s).
         phase: The phase the controller decided on this tick.
     """
 
@@ -90,8 +107,8 @@ class Prediction:
         duration_s: Time from the goal's first control tick to the tick that reports success, a
             multiple of the control period; ``math.inf`` when not reached.
         path_length_m: Distance the robot travels until success (or until the time limit).
-        end_pose: Where the robot comes to rest after the success tick's zero command (or the
-            pose at the time limit), yaw wrapped to ``[-pi, pi]``; the next goal starts here.
+        end_pose: Where the odometry comes to rest after the success tick's zero command (or the
+            pose at the time limit), yaw wrapped to ``[-pi, pi]``.
         simulated_s: Time the rollout covered (the duration, or the time limit).
         ticks: Control ticks rolled out (the success tick included).
         samples: One :class:`Sample` per control tick (empty when not kept).
@@ -198,43 +215,73 @@ def _arc(x: float, y: float, yaw: float, v: float, w: float, dt: float) -> Pose:
     return x + chord * math.cos(heading), y + chord * math.sin(heading), yaw + dyaw
 
 
-def predict(
-    start_pose: Pose,
-    goal: Goal,
-    gains: Gains | None = None,
-    limits: DiffDriveParams | None = None,
-    *,
-    start_velocity: tuple[float, float] = (0.0, 0.0),
-    time_limit_s: float | None = None,
-    keep_samples: bool = True,
-) -> Prediction:
-    """Predict one goal by rolling out the GP2 controller on the simulated robot's kinematics.
+@dataclass(frozen=True)
+class RobotModel:
+    """The simulated robot's dynamics beyond the ``diff_drive_controller`` limits.
+
+    The defaults are the sim's own numbers (:mod:`sim_drake.rosbot`, which ``SimConfig`` uses as
+    its defaults too), so a rollout with ``RobotModel()`` follows the Drake sim's defaults.
+
+    Attributes:
+        servo_time_constant: Time constant (s) of the wheels' first-order velocity servo; 0 makes
+            the wheels follow the limited command at once (the bare unicycle).
+        physics_time_step: The sim's physics step (s): the servo is stepped at this period and
+            sees a new limited command from its first step after the controller update.
+        imu_yaw_time_constant: Time constant (s) with which the odometry's yaw follows the IMU's
+            absolute yaw (:class:`sim_drake.rosbot.ImuParams`); 0 turns the correction off.
+    """
+
+    servo_time_constant: float = SERVO_TIME_CONSTANT
+    physics_time_step: float = PHYSICS_TIME_STEP
+    imu_yaw_time_constant: float = ImuParams().yaw_time_constant
+
+
+@dataclass
+class _State:
+    """Everything the rollout carries from one update to the next (one robot)."""
+
+    x: float  # odometry pose: what the controller sees
+    y: float
+    yaw: float
+    true_yaw: float  # the body's yaw, towards which the odometry's yaw is corrected
+    cv: float  # diff_drive_controller's limited command
+    cw: float
+    v: float  # the wheels' (servo) body velocity, what the encoders and the gyro measure
+    w: float
+    step_offset_us: int  # time from the current controller update to the next physics step
+
+
+class _Rates(NamedTuple):
+    """The fixed numbers of one rollout, derived once from the limits and the model."""
+
+    dt: float  # controller and odometry update period (s)
+    updates: int  # controller updates per control tick
+    fresh: int  # of those, how many still see the tick's command as fresh
+    dv: float  # largest change of v per update
+    dw: float
+    v_lim: float
+    w_lim: float
+    update_us: int  # dt in integer microseconds (the event schedule)
+    step_us: int  # physics step in integer microseconds
+    alpha: float  # servo: fraction of the error removed per physics step
+    half_step: float  # half the physics step (s), for the trapezoidal yaw
+    yaw_gain: float  # odometry: fraction of the IMU yaw innovation applied per update
+
+
+def _rates(limits: DiffDriveParams, model: RobotModel) -> _Rates:
+    """Check the limits and the model and derive the rollout's fixed numbers.
 
     Args:
-        start_pose: ``(x, y, yaw)`` of the robot when the goal starts (odom frame).
-        goal: ``(x, y, final_heading)``; the heading is normalised once, as the server does.
-        gains: Controller gains and tolerances (the server's defaults when omitted).
-        limits: The diff_drive_controller's limits (the sim's defaults when omitted).
-        start_velocity: ``(v, w)`` the robot has at the start (at rest by default).
-        time_limit_s: Cap on simulated time; ``None`` uses :func:`default_time_limit`.
-        keep_samples: Record one :class:`Sample` per control tick (off saves about a tenth of
-            the time).
+        limits: The diff_drive_controller's limits.
+        model: The robot's servo, physics step and odometry.
 
     Returns:
-        The prediction; ``reached`` is False (``duration_s`` infinite) when the controller did not
-        report success within the cap.
+        The derived numbers.
 
     Raises:
-        ValueError: When the pose, goal, start velocity or time limit is not finite (or the limit
-            is not positive), or when a limit or period of ``limits`` is not positive; the message
-            names the offending value.
+        ValueError: Naming every limit, period or time constant that is not finite and positive
+            (the time constants may be 0).
     """
-    gains = Gains() if gains is None else gains
-    limits = DiffDriveParams() if limits is None else limits
-    x, y, yaw = _finite("start_pose", start_pose, 3)
-    gx, gy, heading = _finite("goal", goal, 3)
-    v, w = _finite("start_velocity", start_velocity, 2)
-    gyaw = normalize_heading(heading)
     positive = {
         name: getattr(limits, name)
         for name in (
@@ -249,115 +296,259 @@ def predict(
     bad = [f"{k}={val!r}" for k, val in positive.items() if not (math.isfinite(val) and val > 0)]
     if bad:
         raise ValueError("limits must be finite and > 0; invalid: " + ", ".join(bad))
-    if time_limit_s is None:
-        time_limit_s = default_time_limit((x, y, yaw), (gx, gy, gyaw), limits)
-    elif not (math.isfinite(time_limit_s) and time_limit_s > 0):
-        raise ValueError(f"time_limit_s must be finite and > 0, got {time_limit_s!r}")
-
-    period = 1.0 / CONTROL_RATE_HZ
+    bad = [
+        f"{name}={val!r}"
+        for name, val, floor_ok in (
+            ("physics_time_step", model.physics_time_step, False),
+            ("servo_time_constant", model.servo_time_constant, True),
+            ("imu_yaw_time_constant", model.imu_yaw_time_constant, True),
+        )
+        if not (math.isfinite(val) and (val > 0 or (floor_ok and val == 0)))
+    ]
+    if bad:
+        raise ValueError(
+            "model must be finite (time step > 0, time constants >= 0); invalid: " + ", ".join(bad)
+        )
     dt = limits.update_period
     # Updates within one control period, and how many of them still see the command as fresh
     # (an update at age > cmd_vel_timeout brakes to zero; with a 50 ms tick and a 0.5 s timeout,
     # every update does).
-    updates = max(1, round(period / dt))
-    fresh = min(updates, math.floor(limits.cmd_vel_timeout / dt + 1e-9) + 1)
-    dv, dw = limits.max_linear_acceleration * dt, limits.max_angular_acceleration * dt
-    v_lim, w_lim = limits.max_linear_velocity, limits.max_angular_velocity
-    max_ticks = math.ceil(time_limit_s / period)
-
-    phase = Phase.POSITION
-    length = 0.0
-    samples: list[Sample] = []
-    for tick in range(max_ticks + 1):
-        cmd = compute_command(x, y, yaw, gx, gy, gyaw, gains, phase)
-        phase = cmd.phase
-        if keep_samples:
-            t = tick / CONTROL_RATE_HZ
-            samples.append(Sample(t, x, y, math.remainder(yaw, math.tau), v, w, phase))
-        if cmd.reached:
-            x, y, yaw, brake_length = _brake(x, y, yaw, v, w, dv, dw, v_lim, w_lim, dt)
-            return Prediction(
-                reached=True,
-                duration_s=tick / CONTROL_RATE_HZ,
-                path_length_m=length + brake_length,
-                end_pose=(x, y, math.remainder(yaw, math.tau)),
-                simulated_s=tick / CONTROL_RATE_HZ,
-                ticks=tick + 1,
-                samples=tuple(samples),
-            )
-        if tick == max_ticks:
-            break
-        i = 0
-        while i < updates:
-            target_v, target_w = (cmd.v, cmd.w) if i < fresh else (0.0, 0.0)
-            new_v = _towards(v, target_v, dv, v_lim)
-            new_w = _towards(w, target_w, dw, w_lim)
-            if new_v == v and new_w == w:
-                # Steady until the end of the tick (or until the command goes stale): one arc.
-                span = (fresh if i < fresh else updates) - i
-                x, y, yaw = _arc(x, y, yaw, v, w, span * dt)
-                length += abs(v) * span * dt
-                i += span
-                continue
-            v, w = new_v, new_w
-            x, y, yaw = _arc(x, y, yaw, v, w, dt)
-            length += abs(v) * dt
-            i += 1
-    return Prediction(
-        reached=False,
-        duration_s=math.inf,
-        path_length_m=length,
-        end_pose=(x, y, math.remainder(yaw, math.tau)),
-        simulated_s=max_ticks / CONTROL_RATE_HZ,
-        ticks=max_ticks + 1,
-        samples=tuple(samples),
-        reason=(
-            f"the controller did not reach goal ({gx:g}, {gy:g}, {gyaw:g}) within "
-            f"time_limit_s={time_limit_s:g} s of simulated time (last pose ({x:.3f}, {y:.3f}, "
-            f"{math.remainder(yaw, math.tau):.3f}), distance {cmd.rho:.3f} m, yaw error "
-            f"{cmd.yaw_error:.3f} rad, phase {phase.name})"
+    updates = max(1, round(1.0 / CONTROL_RATE_HZ / dt))
+    tau, step = model.servo_time_constant, model.physics_time_step
+    return _Rates(
+        dt=dt,
+        updates=updates,
+        fresh=min(updates, math.floor(limits.cmd_vel_timeout / dt + 1e-9) + 1),
+        dv=limits.max_linear_acceleration * dt,
+        dw=limits.max_angular_acceleration * dt,
+        v_lim=limits.max_linear_velocity,
+        w_lim=limits.max_angular_velocity,
+        update_us=max(1, round(dt * 1e6)),
+        step_us=max(1, round(step * 1e6)),
+        alpha=1.0 - math.exp(-step / tau) if tau > 0 else 1.0,
+        half_step=0.5 * step,
+        yaw_gain=(
+            min(1.0, dt / model.imu_yaw_time_constant) if model.imu_yaw_time_constant > 0 else 0.0
         ),
     )
 
 
-def _brake(
-    x: float,
-    y: float,
-    yaw: float,
-    v: float,
-    w: float,
-    dv: float,
-    dw: float,
-    v_lim: float,
-    w_lim: float,
-    dt: float,
-) -> tuple[float, float, float, float]:
-    """Roll the robot out under a zero command until it is at rest.
+def _update(s: _State, target_v: float, target_w: float, r: _Rates) -> float:
+    """One controller period: odometry update, physics steps, limiter update, in the sim's order.
+
+    All three run at the same instant in the sim and read each other's state from before it:
+    the odometry integrates the wheels' velocity over the coming period, a physics step at this
+    instant still sees the previous limited command, and the later steps within the period see
+    the new one.
 
     Args:
-        x: Position x (m).
-        y: Position y (m).
-        yaw: Heading (rad).
-        v: Linear velocity (m/s).
-        w: Angular velocity (rad/s).
-        dv: Largest change of ``v`` per update.
-        dw: Largest change of ``w`` per update.
-        v_lim: Linear velocity limit.
-        w_lim: Angular velocity limit.
-        dt: Update period (s).
+        s: The state, advanced in place by one update period.
+        target_v: Commanded linear velocity (zero when stale).
+        target_w: Commanded angular velocity.
+        r: The rollout's fixed numbers.
 
     Returns:
-        ``(x, y, yaw, length)``: the rest pose and the distance covered while braking.
+        The distance the odometry moved.
+    """
+    v, w, dt = s.v, s.w, r.dt
+    s.x, s.y, s.yaw = _arc(s.x, s.y, s.yaw, v, w, dt)
+    if r.yaw_gain:
+        s.yaw += r.yaw_gain * math.remainder(s.true_yaw - s.yaw, math.tau)
+    moved = abs(v) * dt
+    offset, alpha = s.step_offset_us, r.alpha
+    if offset == 0:
+        nv, nw = v + alpha * (s.cv - v), w + alpha * (s.cw - w)
+        s.true_yaw += r.half_step * (w + nw)
+        v, w = nv, nw
+        offset = r.step_us
+    s.cv = _towards(s.cv, target_v, r.dv, r.v_lim)
+    s.cw = _towards(s.cw, target_w, r.dw, r.w_lim)
+    cv, cw = s.cv, s.cw
+    while offset < r.update_us:
+        nv, nw = v + alpha * (cv - v), w + alpha * (cw - w)
+        s.true_yaw += r.half_step * (w + nw)
+        v, w = nv, nw
+        offset += r.step_us
+    s.v, s.w, s.step_offset_us = v, w, offset - r.update_us
+    return moved
+
+
+def _rollout(
+    s: _State,
+    goal: Goal,
+    gains: Gains,
+    r: _Rates,
+    time_limit_s: float,
+    keep_samples: bool,
+) -> Prediction:
+    """Roll one goal out from state ``s`` (advanced in place to one control period after the end).
+
+    Args:
+        s: The robot's state at the goal's first control tick.
+        goal: ``(x, y, yaw)`` with the yaw already normalised.
+        gains: Controller gains and tolerances.
+        r: The rollout's fixed numbers.
+        time_limit_s: Cap on simulated time.
+        keep_samples: Record one :class:`Sample` per control tick.
+
+    Returns:
+        The prediction. ``s`` is left where the next goal's first tick finds the robot: the end
+        tick's zero command held for one control period.
+    """
+    gx, gy, gyaw = goal
+    max_ticks = math.ceil(time_limit_s * CONTROL_RATE_HZ - 1e-9)
+    phase = Phase.POSITION
+    length = 0.0
+    samples: list[Sample] = []
+    reached = False
+    tick = 0
+    for tick in range(max_ticks + 1):
+        cmd = compute_command(s.x, s.y, s.yaw, gx, gy, gyaw, gains, phase)
+        phase = cmd.phase
+        if keep_samples:
+            samples.append(
+                Sample(
+                    tick / CONTROL_RATE_HZ,
+                    s.x,
+                    s.y,
+                    math.remainder(s.yaw, math.tau),
+                    s.v,
+                    s.w,
+                    phase,
+                )
+            )
+        if cmd.reached:
+            reached = True
+            break
+        if tick == max_ticks:
+            break
+        for i in range(r.updates):
+            if i < r.fresh:
+                length += _update(s, cmd.v, cmd.w, r)
+            else:
+                length += _update(s, 0.0, 0.0, r)
+    end_x, end_y, end_yaw, brake_length = (
+        _brake(_State(**vars(s)), r)
+        if reached
+        else (
+            s.x,
+            s.y,
+            s.yaw,
+            0.0,
+        )
+    )
+    for _ in range(r.updates):  # the end tick's zero command, until the next goal's first tick
+        _update(s, 0.0, 0.0, r)
+    simulated = tick / CONTROL_RATE_HZ
+    if reached:
+        return Prediction(
+            reached=True,
+            duration_s=simulated,
+            path_length_m=length + brake_length,
+            end_pose=(end_x, end_y, math.remainder(end_yaw, math.tau)),
+            simulated_s=simulated,
+            ticks=tick + 1,
+            samples=tuple(samples),
+        )
+    return Prediction(
+        reached=False,
+        duration_s=math.inf,
+        path_length_m=length,
+        end_pose=(end_x, end_y, math.remainder(end_yaw, math.tau)),
+        simulated_s=simulated,
+        ticks=tick + 1,
+        samples=tuple(samples),
+        reason=(
+            f"the controller did not reach goal ({gx:g}, {gy:g}, {gyaw:g}) within "
+            f"time_limit_s={time_limit_s:g} s of simulated time (last pose ({end_x:.3f}, "
+            f"{end_y:.3f}, {math.remainder(end_yaw, math.tau):.3f}), distance {cmd.rho:.3f} m, "
+            f"yaw error {cmd.yaw_error:.3f} rad, phase {phase.name})"
+        ),
+    )
+
+
+def _brake(s: _State, r: _Rates) -> tuple[float, float, float, float]:
+    """Roll the robot out under a zero command until the wheels are at rest.
+
+    Args:
+        s: A copy of the state at the success tick (consumed).
+        r: The rollout's fixed numbers.
+
+    Returns:
+        ``(x, y, yaw, length)``: the odometry's rest pose and the distance covered while braking.
     """
     length = 0.0
     for _ in range(BRAKE_STEPS_LIMIT):
-        if v == 0.0 and w == 0.0:
+        if s.cv == 0.0 and s.cw == 0.0 and abs(s.v) < REST_SPEED and abs(s.w) < REST_SPEED:
             break
-        v = _towards(v, 0.0, dv, v_lim)
-        w = _towards(w, 0.0, dw, w_lim)
-        x, y, yaw = _arc(x, y, yaw, v, w, dt)
-        length += abs(v) * dt
-    return x, y, yaw, length
+        length += _update(s, 0.0, 0.0, r)
+    return s.x, s.y, s.yaw, length
+
+
+def _start_state(pose: Pose, velocity: tuple[float, float]) -> _State:
+    """A robot in steady motion (or at rest) at ``pose``, its odometry agreeing with the body."""
+    x, y, yaw = pose
+    v, w = velocity
+    return _State(x, y, yaw, yaw, v, w, v, w, 0)
+
+
+def _check(
+    start_pose: Pose,
+    goal: Goal,
+    start_velocity: tuple[float, float],
+    time_limit_s: float | None,
+    limits: DiffDriveParams,
+) -> tuple[Pose, Goal, tuple[float, float], float]:
+    """Validate one goal's inputs; normalise the heading and fill in the default time limit."""
+    x, y, yaw = _finite("start_pose", start_pose, 3)
+    gx, gy, heading = _finite("goal", goal, 3)
+    v, w = _finite("start_velocity", start_velocity, 2)
+    gyaw = normalize_heading(heading)
+    if time_limit_s is None:
+        time_limit_s = default_time_limit((x, y, yaw), (gx, gy, gyaw), limits)
+    elif not (math.isfinite(time_limit_s) and time_limit_s > 0):
+        raise ValueError(f"time_limit_s must be finite and > 0, got {time_limit_s!r}")
+    return (x, y, yaw), (gx, gy, gyaw), (v, w), time_limit_s
+
+
+def predict(
+    start_pose: Pose,
+    goal: Goal,
+    gains: Gains | None = None,
+    limits: DiffDriveParams | None = None,
+    *,
+    model: RobotModel | None = None,
+    start_velocity: tuple[float, float] = (0.0, 0.0),
+    time_limit_s: float | None = None,
+    keep_samples: bool = True,
+) -> Prediction:
+    """Predict one goal by rolling out the GP2 controller on the simulated robot.
+
+    Args:
+        start_pose: ``(x, y, yaw)`` of the robot when the goal starts (odom frame).
+        goal: ``(x, y, final_heading)``; the heading is normalised once, as the server does.
+        gains: Controller gains and tolerances (the server's defaults when omitted).
+        limits: The diff_drive_controller's limits (the sim's defaults when omitted).
+        model: The wheels' servo, the physics step and the odometry's yaw correction (the sim's
+            defaults when omitted).
+        start_velocity: ``(v, w)`` the robot holds steadily at the start (at rest by default).
+        time_limit_s: Cap on simulated time; ``None`` uses :func:`default_time_limit`.
+        keep_samples: Record one :class:`Sample` per control tick.
+
+    Returns:
+        The prediction; ``reached`` is False (``duration_s`` infinite) when the controller did not
+        report success within the cap.
+
+    Raises:
+        ValueError: When the pose, goal, start velocity or time limit is not finite (or the limit
+            is not positive), or when a limit, period or time constant of ``limits`` or ``model``
+            is invalid; the message names the offending value.
+    """
+    gains = Gains() if gains is None else gains
+    limits = DiffDriveParams() if limits is None else limits
+    rates = _rates(limits, RobotModel() if model is None else model)
+    pose, goal, velocity, cap = _check(start_pose, goal, start_velocity, time_limit_s, limits)
+    return _rollout(_start_state(pose, velocity), goal, gains, rates, cap, keep_samples)
 
 
 def queue_eta(
@@ -366,38 +557,45 @@ def queue_eta(
     gains: Gains | None = None,
     limits: DiffDriveParams | None = None,
     *,
+    model: RobotModel | None = None,
     time_limit_s: float | None = None,
     keep_samples: bool = False,
 ) -> list[Prediction]:
-    """Predict a robot's queue of goals, each starting at rest where the previous one ended.
+    """Predict a robot's queue of goals, each starting one control period after the previous end.
+
+    The robot starts at rest at ``start_pose``. Each later goal starts from the whole state the
+    previous one left (pose, odometry, velocities, limiter), one control period after its end
+    tick: the earliest the server's timer can start the next goal, as in ``devkit.drake_gp2``.
 
     Args:
         start_pose: ``(x, y, yaw)`` of the robot before its first goal.
         goals: ``(x, y, final_heading)`` in execution order.
         gains: Controller gains and tolerances (the server's defaults when omitted).
         limits: The diff_drive_controller's limits (the sim's defaults when omitted).
+        model: The robot's servo, physics step and odometry (the sim's defaults when omitted).
         time_limit_s: Cap on simulated time per goal; ``None`` uses the default per goal.
         keep_samples: Record the per-tick samples of every goal.
 
     Returns:
         One prediction per goal. A goal that is not reached leaves ``duration_s`` infinite, so
         :func:`finish_times` of it and of every later goal is infinite too; the later goals are
-        still predicted from the pose where the rollout stopped.
+        still predicted from where the rollout stopped.
 
     Raises:
         ValueError: As :func:`predict`, with the goal's index in the message.
     """
-    pose = start_pose
+    gains = Gains() if gains is None else gains
+    limits = DiffDriveParams() if limits is None else limits
+    rates = _rates(limits, RobotModel() if model is None else model)
+    state = _start_state(_finite("start_pose", start_pose, 3), (0.0, 0.0))
     out: list[Prediction] = []
     for index, goal in enumerate(goals):
         try:
-            prediction = predict(
-                pose, goal, gains, limits, time_limit_s=time_limit_s, keep_samples=keep_samples
-            )
+            pose = (state.x, state.y, state.yaw)
+            _, checked, _, cap = _check(pose, goal, (0.0, 0.0), time_limit_s, limits)
         except ValueError as exc:
             raise ValueError(f"goals[{index}]: {exc}") from exc
-        out.append(prediction)
-        pose = prediction.end_pose
+        out.append(_rollout(state, checked, gains, rates, cap, keep_samples))
     return out
 
 

@@ -15,13 +15,15 @@ import pytest
 from devkit.drake_gp2 import gp2_goals, random_goals, simulate_goals
 from fleet.eta import (
     Prediction,
+    RobotModel,
     default_time_limit,
     finish_times,
     predict,
     queue_eta,
 )
 from group_gp2.controller import CONTROL_RATE_HZ, MAX_ANGULAR, MAX_LINEAR, Gains, Phase
-from sim_drake.rosbot import DiffDriveParams
+from sim_drake.diagram import SimConfig
+from sim_drake.rosbot import SERVO_TIME_CONSTANT, DiffDriveParams
 
 TICK = 1.0 / CONTROL_RATE_HZ
 ORBITING = Gains(k_rho=1.0, k_alpha=0.02)
@@ -61,7 +63,8 @@ def test_saturated_straight_line_is_a_ramp_and_a_cruise(limits: DiffDriveParams)
     distance = 3.0
     p = predict((0.0, 0.0, 0.0), (distance, 0.0, 0.0), gains, limits)
     v_max = min(MAX_LINEAR, limits.max_linear_velocity)
-    expected = _ramp_cruise_time(
+    # The wheels' first-order servo follows the ramp SERVO_TIME_CONSTANT late.
+    expected = SERVO_TIME_CONSTANT + _ramp_cruise_time(
         distance - gains.goal_tolerance, v_max, limits.max_linear_acceleration
     )
     assert p.reached
@@ -69,10 +72,10 @@ def test_saturated_straight_line_is_a_ramp_and_a_cruise(limits: DiffDriveParams)
     assert expected - limits.update_period <= p.duration_s <= expected + TICK
     assert p.duration_s == pytest.approx(round(p.duration_s / TICK) * TICK)
     assert p.end_pose[1] == 0.0 and p.end_pose[2] == 0.0  # never turned
-    # It brakes from cruise after success: the rest pose lies v^2 / 2a beyond the success sample.
-    assert p.end_pose[0] == pytest.approx(
-        p.samples[-1].x + v_max**2 / (2 * limits.max_linear_acceleration), abs=0.01
-    )
+    # It brakes from cruise after success: the rest pose lies v^2 / 2a beyond the success sample,
+    # plus the v * SERVO_TIME_CONSTANT the lagging wheels cover.
+    brake = v_max**2 / (2 * limits.max_linear_acceleration) + v_max * SERVO_TIME_CONSTANT
+    assert p.end_pose[0] == pytest.approx(p.samples[-1].x + brake, abs=0.01)
 
 
 def test_default_gains_straight_line_is_ramp_cruise_then_geometric_decay() -> None:
@@ -103,6 +106,27 @@ def test_pure_rotation_is_ramp_cruise_then_geometric_decay(heading: float) -> No
     assert p.end_pose[:2] == (1.0, 2.0)
     assert abs(math.remainder(p.end_pose[2] - heading, math.tau)) < gains.yaw_tolerance
     assert {s.phase for s in p.samples} == {Phase.ORIENTATION}
+
+
+def test_the_wheel_servo_lag_carries_the_robot_v_tau_further_after_success() -> None:
+    """Without the servo (time constant 0) the robot stops v * tau sooner after the success tick."""
+    gains, goal = Gains(k_rho=100.0), (3.0, 0.0, 0.0)
+    lagging = predict((0.0, 0.0, 0.0), goal, gains)
+    bare = predict((0.0, 0.0, 0.0), goal, gains, model=RobotModel(servo_time_constant=0.0))
+    assert bare.reached and lagging.reached
+    brake, bare_brake = (p.end_pose[0] - p.samples[-1].x for p in (lagging, bare))
+    assert brake - bare_brake == pytest.approx(MAX_LINEAR * SERVO_TIME_CONSTANT, abs=0.002)
+    assert 0.0 <= lagging.duration_s - bare.duration_s <= TICK
+
+
+def test_the_robot_model_defaults_are_the_sims_defaults() -> None:
+    """One source: the rollout's servo, physics step and yaw correction are SimConfig's."""
+    config = SimConfig()
+    assert RobotModel() == RobotModel(
+        servo_time_constant=config.servo_time_constant,
+        physics_time_step=config.time_step,
+        imu_yaw_time_constant=config.imu.yaw_time_constant,
+    )
 
 
 def test_goal_at_the_start_pose_is_reached_on_the_first_tick() -> None:
@@ -161,13 +185,18 @@ def test_samples_can_be_left_out_without_changing_the_prediction() -> None:
 # ---------------------------------------------------------------------------- chaining
 
 
-def test_queue_eta_chains_each_goal_from_the_previous_rest_pose() -> None:
-    """The queue equals single predictions started where the previous one came to rest."""
+def test_queue_eta_chains_each_goal_from_the_state_the_previous_one_left() -> None:
+    """The first goal is a single prediction; each later one starts where the robot brakes to."""
     goals = gp2_goals()
     queue = queue_eta((0.0, 0.0, 0.0), goals)
+    assert queue[0] == predict((0.0, 0.0, 0.0), goals[0], keep_samples=False)
     pose = (0.0, 0.0, 0.0)
     for goal, p in zip(goals, queue, strict=True):
-        assert p == predict(pose, goal, keep_samples=False)
+        # One control period after success the robot is still braking, a little short of the
+        # rest pose: a single prediction from that rest pose is the same within a tick.
+        alone = predict(pose, goal, keep_samples=False)
+        assert p.duration_s == pytest.approx(alone.duration_s, abs=TICK)
+        assert p.end_pose == pytest.approx(alone.end_pose, abs=0.01)
         assert math.hypot(goal[0] - p.end_pose[0], goal[1] - p.end_pose[1]) <= 0.1
         pose = p.end_pose
     finish = finish_times(queue)
@@ -227,6 +256,11 @@ def test_the_default_time_limit_bounds_a_diverging_rollout_and_admits_a_long_goa
         (
             {"limits": DiffDriveParams(max_linear_acceleration=-1.0, update_period=0.0)},
             "invalid: max_linear_acceleration=-1.0, update_period=0.0",
+        ),
+        (
+            {"model": RobotModel(physics_time_step=0.0, servo_time_constant=-1.0)},
+            r"model must be finite \(time step > 0, time constants >= 0\); invalid: "
+            r"physics_time_step=0.0, servo_time_constant=-1.0",
         ),
     ],
 )
@@ -290,13 +324,8 @@ def test_prediction_matches_the_drake_sim_on_short_hops_and_turns_in_place() -> 
     assert all(abs(e) <= MAX_RELATIVE_ERROR for e in errors), [f"{e:+.2%}" for e in errors]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known limit: a hop not much longer than goal_tolerance is decided by where the robot "
-    "stopped inside the previous goal's tolerance (millimetres apart in the prediction and the "
-    "sim); chained, goal 5 of this set (0.13 m from the sim's start) is predicted 3.3 % long",
-)
 def test_chained_prediction_of_hops_near_the_goal_tolerance_within_3_percent() -> None:
     """The short hops chained from the origin (the queue-ETA use), not from the sim's poses."""
     results = _relative_errors(random_goals(13, count=6, hop=0.5))
-    assert all(abs(e) <= MAX_RELATIVE_ERROR for _, _, e in results)
+    errors = [f"{sim:.2f} s {e:+.2%}" for _, sim, e in results]
+    assert all(abs(e) <= MAX_RELATIVE_ERROR for _, _, e in results), errors
