@@ -4,8 +4,9 @@ The loop does what ``drake_sim`` and the GP2 server do together, on simulation t
 any transport latency: every control period (``1 / CONTROL_RATE_HZ``) it reads the diagram's
 ``odometry`` output (what ``drake_sim`` publishes on ``odometry/filtered``), calls
 :func:`group_gp2.controller.compute_command` with the previous tick's phase, and fixes the command,
-stamped with the current simulation time, on the diagram's ``command`` input (what ``drake_sim``
-does with each ``cmd_vel`` message); the simulator then advances one control period. A goal
+stamped with the tick's simulation time, on the diagram's ``command`` input (what ``drake_sim``
+does with each ``cmd_vel`` message); the simulator then advances one control period (to 1 ns
+before the next tick, so every update of the tick's instant sees the tick's command). A goal
 succeeds on the first tick whose command says ``reached``; that tick commands zero, and the next
 goal's first tick comes one control period later (the earliest the server's timer can start it).
 
@@ -27,6 +28,9 @@ from pydrake.systems.analysis import Simulator
 
 from group_gp2.controller import CONTROL_RATE_HZ, Gains, Phase, compute_command, normalize_heading
 from sim_drake.diagram import SimConfig, build_fleet_diagram, command_vector
+
+EARLY_STOP_NS = 1
+"""How far before each control tick's instant the simulator stops (ns), see ``advance``."""
 
 
 @dataclass(frozen=True)
@@ -145,15 +149,21 @@ def simulate_goals(
     records = []
 
     def fix(v: float, w: float) -> None:
-        """Fix a command stamped with the current simulation time."""
+        """Fix a command stamped with the tick's simulation time."""
         now = tick * period_ns * 1e-9
         command.FixValue(context, command_vector(np.array([v]), np.array([w]), np.array([now])))
 
     def advance() -> None:
-        """Advance the simulation by one control period."""
+        """Advance the simulation by one control period, up to just before the next tick.
+
+        Stopping 1 ns short leaves every event of the tick's instant pending until the tick's
+        command is fixed. Advancing to ``tick * period`` itself handles some of them first: the
+        100 Hz updates' float times (``k * 0.01``) fall just below it at about one tick in five,
+        so the limiter's first update of that tick read the previous command.
+        """
         nonlocal tick
         tick += 1
-        simulator.AdvanceTo(tick * period_ns * 1e-9)
+        simulator.AdvanceTo((tick * period_ns - EARLY_STOP_NS) * 1e-9)
 
     for gx, gy, heading in goals:
         goal_yaw = normalize_heading(heading)

@@ -69,8 +69,8 @@ DEFAULT_TIME_MARGIN_S = 60.0
 DEFAULT_TIME_FACTOR = 4.0
 """Multiple of the minimum travel and turning time in the default cap on simulated time."""
 
-BRAKE_STEPS_LIMIT = 10_000
-"""Most updates spent braking to rest after success (a bound; real limits need a few dozen)."""
+BRAKE_TICKS_LIMIT = 2_000
+"""Most control periods spent braking to rest after success (a bound; the limits need about 20)."""
 
 REST_SPEED = 1e-6
 """Wheel speed (m/s, rad/s) below which the servo, decaying towards zero, counts as at rest."""
@@ -193,28 +193,6 @@ def _towards(current: float, target: float, max_step: float, limit: float) -> fl
     return limit if value > limit else -limit if value < -limit else value
 
 
-def _arc(x: float, y: float, yaw: float, v: float, w: float, dt: float) -> Pose:
-    """Move a pose along the circular arc of constant ``(v, w)`` over ``dt`` (exact).
-
-    Args:
-        x: Position x (m).
-        y: Position y (m).
-        yaw: Heading (rad).
-        v: Linear velocity (m/s).
-        w: Angular velocity (rad/s).
-        dt: Duration (s).
-
-    Returns:
-        The new ``(x, y, yaw)``; yaw is not wrapped.
-    """
-    dyaw = w * dt
-    half = 0.5 * dyaw
-    # Chord of the arc: v dt sin(half) / half, the straight line when the turn vanishes.
-    chord = v * dt * (math.sin(half) / half if abs(half) > 1e-9 else 1.0 - half * half / 6.0)
-    heading = yaw + half
-    return x + chord * math.cos(heading), y + chord * math.sin(heading), yaw + dyaw
-
-
 @dataclass(frozen=True)
 class RobotModel:
     """The simulated robot's dynamics beyond the ``diff_drive_controller`` limits.
@@ -333,43 +311,59 @@ def _rates(limits: DiffDriveParams, model: RobotModel) -> _Rates:
     )
 
 
-def _update(s: _State, target_v: float, target_w: float, r: _Rates) -> float:
-    """One controller period: odometry update, physics steps, limiter update, in the sim's order.
+def _tick(s: _State, cmd_v: float, cmd_w: float, fresh: int, r: _Rates) -> float:
+    """One control period: per controller update, odometry, physics steps, limiter (sim order).
 
     All three run at the same instant in the sim and read each other's state from before it:
-    the odometry integrates the wheels' velocity over the coming period, a physics step at this
-    instant still sees the previous limited command, and the later steps within the period see
-    the new one.
+    the odometry integrates the wheels' velocity sampled now over the coming period, a physics
+    step at this instant still sees the previous limited command, and the later steps within the
+    period see the new one.
 
     Args:
-        s: The state, advanced in place by one update period.
-        target_v: Commanded linear velocity (zero when stale).
-        target_w: Commanded angular velocity.
+        s: The state, advanced in place by one control period.
+        cmd_v: Commanded linear velocity of this tick.
+        cmd_w: Commanded angular velocity of this tick.
+        fresh: Updates that still see the command as fresh; the later ones brake to zero.
         r: The rollout's fixed numbers.
 
     Returns:
         The distance the odometry moved.
     """
-    v, w, dt = s.v, s.w, r.dt
-    s.x, s.y, s.yaw = _arc(s.x, s.y, s.yaw, v, w, dt)
-    if r.yaw_gain:
-        s.yaw += r.yaw_gain * math.remainder(s.true_yaw - s.yaw, math.tau)
-    moved = abs(v) * dt
-    offset, alpha = s.step_offset_us, r.alpha
-    if offset == 0:
-        nv, nw = v + alpha * (s.cv - v), w + alpha * (s.cw - w)
-        s.true_yaw += r.half_step * (w + nw)
-        v, w = nv, nw
-        offset = r.step_us
-    s.cv = _towards(s.cv, target_v, r.dv, r.v_lim)
-    s.cw = _towards(s.cw, target_w, r.dw, r.w_lim)
-    cv, cw = s.cv, s.cw
-    while offset < r.update_us:
-        nv, nw = v + alpha * (cv - v), w + alpha * (cw - w)
-        s.true_yaw += r.half_step * (w + nw)
-        v, w = nv, nw
-        offset += r.step_us
-    s.v, s.w, s.step_offset_us = v, w, offset - r.update_us
+    # Locals, not attributes, in the loop: this is the rollout's hot path.
+    x, y, yaw, true_yaw, cv, cw, v, w, offset = (
+        s.x, s.y, s.yaw, s.true_yaw, s.cv, s.cw, s.v, s.w, s.step_offset_us
+    )  # fmt: skip
+    dt, alpha, half_step, yaw_gain = r.dt, r.alpha, r.half_step, r.yaw_gain
+    update_us, step_us, dv, dw, v_lim, w_lim = r.update_us, r.step_us, r.dv, r.dw, r.v_lim, r.w_lim
+    sin, cos, remainder, tau = math.sin, math.cos, math.remainder, math.tau
+    moved = 0.0
+    for i in range(r.updates):
+        target_v, target_w = (cmd_v, cmd_w) if i < fresh else (0.0, 0.0)
+        # Odometry: the exact arc of the sampled (v, w) over dt, then the IMU yaw correction.
+        half = 0.5 * w * dt
+        chord = v * dt * (sin(half) / half if abs(half) > 1e-9 else 1.0 - half * half / 6.0)
+        heading = yaw + half
+        x += chord * cos(heading)
+        y += chord * sin(heading)
+        yaw = heading + half
+        if yaw_gain:
+            yaw += yaw_gain * remainder(true_yaw - yaw, tau)
+        moved += abs(v) * dt
+        if offset == 0:  # a physics step at this very instant: the previous limited command
+            new_v, new_w = v + alpha * (cv - v), w + alpha * (cw - w)
+            true_yaw += half_step * (w + new_w)
+            v, w = new_v, new_w
+            offset = step_us
+        cv, cw = _towards(cv, target_v, dv, v_lim), _towards(cw, target_w, dw, w_lim)
+        while offset < update_us:
+            new_v, new_w = v + alpha * (cv - v), w + alpha * (cw - w)
+            true_yaw += half_step * (w + new_w)
+            v, w = new_v, new_w
+            offset += step_us
+        offset -= update_us
+    s.x, s.y, s.yaw, s.true_yaw, s.cv, s.cw, s.v, s.w, s.step_offset_us = (
+        x, y, yaw, true_yaw, cv, cw, v, w, offset
+    )  # fmt: skip
     return moved
 
 
@@ -422,11 +416,7 @@ def _rollout(
             break
         if tick == max_ticks:
             break
-        for i in range(r.updates):
-            if i < r.fresh:
-                length += _update(s, cmd.v, cmd.w, r)
-            else:
-                length += _update(s, 0.0, 0.0, r)
+        length += _tick(s, cmd.v, cmd.w, r.fresh, r)
     end_x, end_y, end_yaw, brake_length = (
         _brake(_State(**vars(s)), r)
         if reached
@@ -437,8 +427,7 @@ def _rollout(
             0.0,
         )
     )
-    for _ in range(r.updates):  # the end tick's zero command, until the next goal's first tick
-        _update(s, 0.0, 0.0, r)
+    _tick(s, 0.0, 0.0, 0, r)  # the end tick's zero command, until the next goal's first tick
     simulated = tick / CONTROL_RATE_HZ
     if reached:
         return Prediction(
@@ -478,10 +467,10 @@ def _brake(s: _State, r: _Rates) -> tuple[float, float, float, float]:
         ``(x, y, yaw, length)``: the odometry's rest pose and the distance covered while braking.
     """
     length = 0.0
-    for _ in range(BRAKE_STEPS_LIMIT):
+    for _ in range(BRAKE_TICKS_LIMIT):
         if s.cv == 0.0 and s.cw == 0.0 and abs(s.v) < REST_SPEED and abs(s.w) < REST_SPEED:
             break
-        length += _update(s, 0.0, 0.0, r)
+        length += _tick(s, 0.0, 0.0, 0, r)
     return s.x, s.y, s.yaw, length
 
 

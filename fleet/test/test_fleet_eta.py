@@ -23,7 +23,7 @@ from fleet.eta import (
 )
 from group_gp2.controller import CONTROL_RATE_HZ, MAX_ANGULAR, MAX_LINEAR, Gains, Phase
 from sim_drake.diagram import SimConfig
-from sim_drake.rosbot import SERVO_TIME_CONSTANT, DiffDriveParams
+from sim_drake.rosbot import SERVO_TIME_CONSTANT, DiffDriveParams, ImuParams
 
 TICK = 1.0 / CONTROL_RATE_HZ
 ORBITING = Gains(k_rho=1.0, k_alpha=0.02)
@@ -293,6 +293,20 @@ def _relative_errors(
     return out
 
 
+def test_without_gyro_noise_the_prediction_is_the_drake_sim_tick_for_tick() -> None:
+    """The rollout replays the noise-free diagram: same success ticks, same odometry poses."""
+    goals = gp2_goals()[:2] + random_goals(13, count=6, hop=0.5)
+    quiet = SimConfig(imu=ImuParams(enabled_noise=False))
+    predicted = queue_eta((0.0, 0.0, 0.0), goals, keep_samples=True)
+    simulated = simulate_goals((0.0, 0.0, 0.0), goals, config=quiet)
+    for p, s in zip(predicted, simulated, strict=True):
+        assert p.reached and s.reached
+        assert p.ticks - 1 == round(s.duration_s * CONTROL_RATE_HZ), s.goal
+        last = p.samples[-1]
+        assert (last.x, last.y, last.yaw) == pytest.approx(s.end_odometry, abs=1e-9), s.goal
+        assert (p.samples[0].x, p.samples[0].y) == pytest.approx(s.start_odometry[:2], abs=1e-9)
+
+
 def test_prediction_matches_the_drake_sim_on_the_gp2gp2_goals() -> None:
     """The GP2 triangle from the origin, chained: every goal within 3 % of the sim."""
     goals = gp2_goals()
@@ -324,8 +338,21 @@ def test_prediction_matches_the_drake_sim_on_short_hops_and_turns_in_place() -> 
     assert all(abs(e) <= MAX_RELATIVE_ERROR for e in errors), [f"{e:+.2%}" for e in errors]
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="below the tick resolution: goal 4 of this set takes 1.65 s in the noise-free sim, "
+    "exactly as predicted (see the tick-for-tick test), but the default gyro noise (seed 0, "
+    "white part; the bias alone changes nothing) ends it one 50 ms tick early at 1.60 s: +3.12 %; "
+    "3 % is less than one tick for any goal under 1 / (0.03 * 20 Hz) = 1.67 s",
+)
 def test_chained_prediction_of_hops_near_the_goal_tolerance_within_3_percent() -> None:
     """The short hops chained from the origin (the queue-ETA use), not from the sim's poses."""
     results = _relative_errors(random_goals(13, count=6, hop=0.5))
     errors = [f"{sim:.2f} s {e:+.2%}" for _, sim, e in results]
     assert all(abs(e) <= MAX_RELATIVE_ERROR for _, _, e in results), errors
+
+
+def test_chained_hops_with_gyro_noise_are_off_by_at_most_one_tick() -> None:
+    """The noise floor of the short hops above: the noisy sim ends each within a tick."""
+    for p, sim, _ in _relative_errors(random_goals(13, count=6, hop=0.5)):
+        assert abs(p.duration_s - sim) <= TICK + 1e-9, (p.duration_s, sim)
