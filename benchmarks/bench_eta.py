@@ -11,6 +11,7 @@ the load average is printed with it.
 Usage (from the repository root, after ``source scripts/env.sh``)::
 
     python benchmarks/bench_eta.py [--random 20] [--seed 0] [--hops 0] [--repeat 20]
+        [--no-gyro-noise]
 """
 
 from __future__ import annotations
@@ -23,23 +24,28 @@ import time
 
 from devkit.drake_gp2 import SimulatedGoal, gp2_goals, random_goals, simulate_goals
 from fleet.eta import Prediction, predict, queue_eta
+from sim_drake.diagram import SimConfig
+from sim_drake.rosbot import ImuParams
 
 Goal = tuple[float, float, float]
 
 
-def compare(name: str, goals: list[Goal]) -> list[tuple[Prediction, Prediction, SimulatedGoal]]:
+def compare(
+    name: str, goals: list[Goal], config: SimConfig
+) -> list[tuple[Prediction, Prediction, SimulatedGoal]]:
     """Predict and simulate one chained set of goals and print its table.
 
     Args:
         name: Label of the set (the first column).
         goals: The goals, chained from the origin.
+        config: The simulation's configuration.
 
     Returns:
         Per goal: the chained prediction, the prediction from the sim's start pose, the sim.
     """
     start = (0.0, 0.0, 0.0)
     chained = queue_eta(start, goals)
-    simulated = simulate_goals(start, goals)
+    simulated = simulate_goals(start, goals, config=config)
     rows = []
     for index, (p, s) in enumerate(zip(chained, simulated, strict=True)):
         own = predict(s.start_odometry, s.goal, keep_samples=False)
@@ -120,6 +126,9 @@ def main() -> int:
         "--hops", type=int, default=0, help="also this many short hops (0-0.5 m, turns in place)"
     )
     parser.add_argument("--repeat", type=int, default=20, help="repeats of the timing")
+    parser.add_argument(
+        "--no-gyro-noise", action="store_true", help="simulate without the gyro's noise and bias"
+    )
     args = parser.parse_args()
     load_before = os.getloadavg()
     print(
@@ -131,7 +140,8 @@ def main() -> int:
     if args.hops:
         sets["hop"] = random_goals(args.seed, args.hops, hop=0.5)
     t0 = time.perf_counter()
-    results = {name: compare(name, goals) for name, goals in sets.items()}
+    config = SimConfig(imu=ImuParams(enabled_noise=not args.no_gyro_noise))
+    results = {name: compare(name, goals, config) for name, goals in sets.items()}
     sim_wall = time.perf_counter() - t0
     print()
     for name, rows in results.items():
