@@ -417,16 +417,10 @@ def _rollout(
         if tick == max_ticks:
             break
         length += _tick(s, cmd.v, cmd.w, r.fresh, r)
-    end_x, end_y, end_yaw, brake_length = (
-        _brake(_State(**vars(s)), r)
-        if reached
-        else (
-            s.x,
-            s.y,
-            s.yaw,
-            0.0,
-        )
-    )
+    if reached:
+        end_x, end_y, end_yaw, brake_length = _brake(_State(**vars(s)), r)
+    else:
+        end_x, end_y, end_yaw, brake_length = s.x, s.y, s.yaw, 0.0
     _tick(s, 0.0, 0.0, 0, r)  # the end tick's zero command, until the next goal's first tick
     simulated = tick / CONTROL_RATE_HZ
     if reached:
