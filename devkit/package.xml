@@ -21,8 +21,11 @@
   <exec_depend>action_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <!-- Drake (pydrake, devkit.drake_gp2) has no rosdep key: `pip install drake` (as sim_drake). -->
 
   <test_depend>python3-pytest</test_depend>
 

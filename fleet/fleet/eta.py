@@ -1,0 +1,601 @@
+"""Predict how long a GP2 goal takes by rolling out the server's own controller (ROS-free).
+
+The prediction replays, tick by tick, what the GP2 server and the simulated robot do with a goal:
+
+* every control tick (``1 / CONTROL_RATE_HZ`` s, 50 ms) the server calls
+  :func:`group_gp2.controller.compute_command` on the latest pose, with the previous tick's phase;
+  the goal succeeds on the first tick whose command says ``reached`` (both tolerances on the same
+  sample), and the server then commands zero;
+* the command is held until the next tick; the ``diff_drive_controller`` updates every
+  ``update_period`` (10 ms): a command older than ``cmd_vel_timeout`` counts as zero, the change
+  per update is clamped to the acceleration limits, then the value to the velocity limits
+  (the order of :func:`sim_drake.controller.limit_command`);
+* the wheels follow the limited ``(v, w)`` through the sim's first-order velocity servo
+  (``servo_time_constant``, 20 ms), stepped exactly at the sim's physics step (4 ms); a step at the
+  instant of a controller update still sees the previous limited command, as in the Drake diagram,
+  and the body's yaw integrates the wheels' yaw rate by the trapezoidal rule of the plant;
+* the pose the controller sees is the sim's odometry, not the body: every ``update_period`` it
+  integrates the wheels' ``(v, w)`` sampled at that instant along a circular arc over the coming
+  period (one update behind the body while the speed changes), then moves its yaw towards the
+  body's by ``update_period / imu_yaw_time_constant`` of the difference (the IMU correction).
+
+So the rollout is the noise-free Drake diagram (``sim_drake.diagram``, reduced model) replayed in
+plain Python. All numbers come from :class:`group_gp2.controller.Gains` (gains, tolerances, the
+controller's own speed limits and rate), :class:`sim_drake.rosbot.DiffDriveParams` (velocity and
+acceleration limits, update period, command timeout) and :class:`RobotModel` (servo time constant,
+physics step, IMU yaw time constant, whose defaults are the sim's, from :mod:`sim_drake.rosbot`);
+nothing is copied here. What it leaves out: the gyro's noise and bias, the wheels' speed and
+torque saturation (never reached under the controller's limits: at most about 15.5 of 24 rad/s),
+and the multibody model's contact. ``benchmarks/bench_eta.py`` measures the error against the sim.
+
+The rollout is bounded: it stops after ``time_limit_s`` of simulated time (by default a margin over
+the time the distance and the turns need at the controller's speed limits) and then reports
+``reached=False`` with an infinite ``duration_s``, so a goal the controller never converges on
+(say, gains that make it orbit the goal) cannot hang a caller and always sorts last.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from group_gp2.controller import (
+    CONTROL_RATE_HZ,
+    MAX_ANGULAR,
+    MAX_LINEAR,
+    Gains,
+    Phase,
+    compute_command,
+    normalize_heading,
+)
+from sim_drake.rosbot import (
+    PHYSICS_TIME_STEP,
+    SERVO_TIME_CONSTANT,
+    DiffDriveParams,
+    ImuParams,
+)
+
+Pose = tuple[float, float, float]
+"""``(x, y, yaw)`` in the odom frame (m, m, rad)."""
+
+Goal = tuple[float, float, float]
+"""``(x, y, final_heading)`` in the odom frame (m, m, rad), as in a NavigateToGoal goal."""
+
+DEFAULT_TIME_MARGIN_S = 60.0
+"""Fixed part (s) of the default cap on simulated time, see :func:`default_time_limit`."""
+
+DEFAULT_TIME_FACTOR = 4.0
+"""Multiple of the minimum travel and turning time in the default cap on simulated time."""
+
+BRAKE_TICKS_LIMIT = 2_000
+"""Most control periods spent braking to rest after success (a bound; the limits need about 20)."""
+
+REST_SPEED = 1e-6
+"""Wheel speed (m/s, rad/s) below which the servo, decaying towards zero, counts as at rest."""
+
+
+class Sample(NamedTuple):
+    """The robot at one control tick of the rollout.
+
+    Attributes:
+        t: Time since the goal's first control tick (s).
+        x: Position x (m, odom frame).
+        y: Position y (m, odom frame).
+        yaw: Heading (rad, wrapped to ``[-pi, pi]``).
+        v: Linear velocity of the wheels (the servo's output) at this instant (m/s).
+        w: Angular velocity of the wheels at this instant (rad/s).
+        phase: The phase the controller decided on this tick.
+    """
+
+    t: float
+    x: float
+    y: float
+    yaw: float
+    v: float
+    w: float
+    phase: Phase
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """The predicted execution of one goal.
+
+    Attributes:
+        reached: True when the controller reports success within the time limit.
+        duration_s: Time from the goal's first control tick to the tick that reports success, a
+            multiple of the control period; ``math.inf`` when not reached.
+        path_length_m: Distance the robot travels until success (or until the time limit).
+        end_pose: Where the odometry comes to rest after the success tick's zero command (or the
+            pose at the time limit), yaw wrapped to ``[-pi, pi]``.
+        simulated_s: Time the rollout covered (the duration, or the time limit).
+        ticks: Control ticks rolled out (the success tick included).
+        samples: One :class:`Sample` per control tick (empty when not kept).
+        reason: Empty when reached, otherwise why the prediction gave up.
+    """
+
+    reached: bool
+    duration_s: float
+    path_length_m: float
+    end_pose: Pose
+    simulated_s: float
+    ticks: int
+    samples: tuple[Sample, ...] = ()
+    reason: str = ""
+
+
+def _finite(name: str, values: Sequence[float], size: int) -> tuple[float, ...]:
+    """Check a pose or goal tuple: the right length and every element finite.
+
+    Args:
+        name: What the values are, for the error message.
+        values: The tuple to check.
+        size: Its required length.
+
+    Returns:
+        The values as floats.
+
+    Raises:
+        ValueError: Naming ``name`` and the offending element.
+    """
+    try:
+        items = tuple(float(v) for v in values)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be {size} numbers, got {values!r}") from exc
+    if len(items) != size:
+        raise ValueError(f"{name} must be {size} numbers, got {len(items)}: {values!r}")
+    bad = [f"[{i}]={v!r}" for i, v in enumerate(items) if not math.isfinite(v)]
+    if bad:
+        raise ValueError(f"{name} must be finite; invalid: {', '.join(bad)}")
+    return items
+
+
+def default_time_limit(start_pose: Pose, goal: Goal, limits: DiffDriveParams) -> float:
+    """The default cap on simulated time for one goal.
+
+    ``DEFAULT_TIME_MARGIN_S`` plus ``DEFAULT_TIME_FACTOR`` times the time the straight-line
+    distance takes at the lower of the controller's and the robot's speed limit, plus two half
+    turns at the angular limit. A converging goal needs a small fraction of it.
+
+    Args:
+        start_pose: ``(x, y, yaw)`` of the robot.
+        goal: ``(x, y, final_heading)``.
+        limits: The robot's velocity limits.
+
+    Returns:
+        The cap in seconds.
+    """
+    v_max = min(MAX_LINEAR, limits.max_linear_velocity)
+    w_max = min(MAX_ANGULAR, limits.max_angular_velocity)
+    distance = math.hypot(goal[0] - start_pose[0], goal[1] - start_pose[1])
+    return DEFAULT_TIME_MARGIN_S + DEFAULT_TIME_FACTOR * (distance / v_max + 2.0 * math.pi / w_max)
+
+
+def _towards(current: float, target: float, max_step: float, limit: float) -> float:
+    """One limiter update: clamp the change to ``max_step``, then the value to ``limit``.
+
+    Args:
+        current: The velocity after the previous update.
+        target: The commanded velocity.
+        max_step: Largest change in one update (acceleration limit times the period).
+        limit: Velocity limit.
+
+    Returns:
+        The limited velocity.
+    """
+    step = target - current
+    if step > max_step:
+        step = max_step
+    elif step < -max_step:
+        step = -max_step
+    value = current + step
+    return limit if value > limit else -limit if value < -limit else value
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """The simulated robot's dynamics beyond the ``diff_drive_controller`` limits.
+
+    The defaults are the sim's own numbers (:mod:`sim_drake.rosbot`, which ``SimConfig`` uses as
+    its defaults too), so a rollout with ``RobotModel()`` follows the Drake sim's defaults.
+
+    Attributes:
+        servo_time_constant: Time constant (s) of the wheels' first-order velocity servo; 0 makes
+            the wheels follow the limited command at once (the bare unicycle).
+        physics_time_step: The sim's physics step (s): the servo is stepped at this period and
+            sees a new limited command from its first step after the controller update.
+        imu_yaw_time_constant: Time constant (s) with which the odometry's yaw follows the IMU's
+            absolute yaw (:class:`sim_drake.rosbot.ImuParams`); 0 turns the correction off.
+    """
+
+    servo_time_constant: float = SERVO_TIME_CONSTANT
+    physics_time_step: float = PHYSICS_TIME_STEP
+    imu_yaw_time_constant: float = ImuParams().yaw_time_constant
+
+
+@dataclass
+class _State:
+    """Everything the rollout carries from one update to the next (one robot)."""
+
+    x: float  # odometry pose: what the controller sees
+    y: float
+    yaw: float
+    true_yaw: float  # the body's yaw, towards which the odometry's yaw is corrected
+    cv: float  # diff_drive_controller's limited command
+    cw: float
+    v: float  # the wheels' (servo) body velocity, what the encoders and the gyro measure
+    w: float
+    step_offset_us: int  # time from the current controller update to the next physics step
+
+
+class _Rates(NamedTuple):
+    """The fixed numbers of one rollout, derived once from the limits and the model."""
+
+    dt: float  # controller and odometry update period (s)
+    updates: int  # controller updates per control tick
+    fresh: int  # of those, how many still see the tick's command as fresh
+    dv: float  # largest change of v per update
+    dw: float
+    v_lim: float
+    w_lim: float
+    update_us: int  # dt in integer microseconds (the event schedule)
+    step_us: int  # physics step in integer microseconds
+    alpha: float  # servo: fraction of the error removed per physics step
+    half_step: float  # half the physics step (s), for the trapezoidal yaw
+    yaw_gain: float  # odometry: fraction of the IMU yaw innovation applied per update
+
+
+def _rates(limits: DiffDriveParams, model: RobotModel) -> _Rates:
+    """Check the limits and the model and derive the rollout's fixed numbers.
+
+    Args:
+        limits: The diff_drive_controller's limits.
+        model: The robot's servo, physics step and odometry.
+
+    Returns:
+        The derived numbers.
+
+    Raises:
+        ValueError: Naming every limit, period or time constant that is not finite and positive
+            (the time constants may be 0).
+    """
+    positive = {
+        name: getattr(limits, name)
+        for name in (
+            "max_linear_velocity",
+            "max_angular_velocity",
+            "max_linear_acceleration",
+            "max_angular_acceleration",
+            "update_period",
+            "cmd_vel_timeout",
+        )
+    }
+    bad = [f"{k}={val!r}" for k, val in positive.items() if not (math.isfinite(val) and val > 0)]
+    if bad:
+        raise ValueError("limits must be finite and > 0; invalid: " + ", ".join(bad))
+    bad = [
+        f"{name}={val!r}"
+        for name, val, floor_ok in (
+            ("physics_time_step", model.physics_time_step, False),
+            ("servo_time_constant", model.servo_time_constant, True),
+            ("imu_yaw_time_constant", model.imu_yaw_time_constant, True),
+        )
+        if not (math.isfinite(val) and (val > 0 or (floor_ok and val == 0)))
+    ]
+    if bad:
+        raise ValueError(
+            "model must be finite (time step > 0, time constants >= 0); invalid: " + ", ".join(bad)
+        )
+    dt = limits.update_period
+    # Updates within one control period, and how many of them still see the command as fresh
+    # (an update at age > cmd_vel_timeout brakes to zero; with a 50 ms tick and a 0.5 s timeout,
+    # every update does).
+    updates = max(1, round(1.0 / CONTROL_RATE_HZ / dt))
+    tau, step = model.servo_time_constant, model.physics_time_step
+    return _Rates(
+        dt=dt,
+        updates=updates,
+        fresh=min(updates, math.floor(limits.cmd_vel_timeout / dt + 1e-9) + 1),
+        dv=limits.max_linear_acceleration * dt,
+        dw=limits.max_angular_acceleration * dt,
+        v_lim=limits.max_linear_velocity,
+        w_lim=limits.max_angular_velocity,
+        update_us=max(1, round(dt * 1e6)),
+        step_us=max(1, round(step * 1e6)),
+        alpha=1.0 - math.exp(-step / tau) if tau > 0 else 1.0,
+        half_step=0.5 * step,
+        yaw_gain=(
+            min(1.0, dt / model.imu_yaw_time_constant) if model.imu_yaw_time_constant > 0 else 0.0
+        ),
+    )
+
+
+def _tick(s: _State, cmd_v: float, cmd_w: float, fresh: int, r: _Rates) -> float:
+    """One control period: per controller update, odometry, physics steps, limiter (sim order).
+
+    All three run at the same instant in the sim and read each other's state from before it:
+    the odometry integrates the wheels' velocity sampled now over the coming period, a physics
+    step at this instant still sees the previous limited command, and the later steps within the
+    period see the new one.
+
+    Args:
+        s: The state, advanced in place by one control period.
+        cmd_v: Commanded linear velocity of this tick.
+        cmd_w: Commanded angular velocity of this tick.
+        fresh: Updates that still see the command as fresh; the later ones brake to zero.
+        r: The rollout's fixed numbers.
+
+    Returns:
+        The distance the odometry moved.
+    """
+    # Locals, not attributes, in the loop: this is the rollout's hot path.
+    x, y, yaw, true_yaw, cv, cw, v, w, offset = (
+        s.x, s.y, s.yaw, s.true_yaw, s.cv, s.cw, s.v, s.w, s.step_offset_us
+    )  # fmt: skip
+    dt, alpha, half_step, yaw_gain = r.dt, r.alpha, r.half_step, r.yaw_gain
+    update_us, step_us, dv, dw, v_lim, w_lim = r.update_us, r.step_us, r.dv, r.dw, r.v_lim, r.w_lim
+    sin, cos, remainder, tau = math.sin, math.cos, math.remainder, math.tau
+    moved = 0.0
+    for i in range(r.updates):
+        target_v, target_w = (cmd_v, cmd_w) if i < fresh else (0.0, 0.0)
+        # Odometry: the exact arc of the sampled (v, w) over dt, then the IMU yaw correction.
+        half = 0.5 * w * dt
+        chord = v * dt * (sin(half) / half if abs(half) > 1e-9 else 1.0 - half * half / 6.0)
+        heading = yaw + half
+        x += chord * cos(heading)
+        y += chord * sin(heading)
+        yaw = heading + half
+        if yaw_gain:
+            yaw += yaw_gain * remainder(true_yaw - yaw, tau)
+        moved += abs(v) * dt
+        if offset == 0:  # a physics step at this very instant: the previous limited command
+            new_v, new_w = v + alpha * (cv - v), w + alpha * (cw - w)
+            true_yaw += half_step * (w + new_w)
+            v, w = new_v, new_w
+            offset = step_us
+        cv, cw = _towards(cv, target_v, dv, v_lim), _towards(cw, target_w, dw, w_lim)
+        while offset < update_us:
+            new_v, new_w = v + alpha * (cv - v), w + alpha * (cw - w)
+            true_yaw += half_step * (w + new_w)
+            v, w = new_v, new_w
+            offset += step_us
+        offset -= update_us
+    s.x, s.y, s.yaw, s.true_yaw, s.cv, s.cw, s.v, s.w, s.step_offset_us = (
+        x, y, yaw, true_yaw, cv, cw, v, w, offset
+    )  # fmt: skip
+    return moved
+
+
+def _rollout(
+    s: _State,
+    goal: Goal,
+    gains: Gains,
+    r: _Rates,
+    time_limit_s: float,
+    keep_samples: bool,
+) -> Prediction:
+    """Roll one goal out from state ``s`` (advanced in place to one control period after the end).
+
+    Args:
+        s: The robot's state at the goal's first control tick.
+        goal: ``(x, y, yaw)`` with the yaw already normalised.
+        gains: Controller gains and tolerances.
+        r: The rollout's fixed numbers.
+        time_limit_s: Cap on simulated time.
+        keep_samples: Record one :class:`Sample` per control tick.
+
+    Returns:
+        The prediction. ``s`` is left where the next goal's first tick finds the robot: the end
+        tick's zero command held for one control period.
+    """
+    gx, gy, gyaw = goal
+    max_ticks = math.ceil(time_limit_s * CONTROL_RATE_HZ - 1e-9)
+    phase = Phase.POSITION
+    length = 0.0
+    samples: list[Sample] = []
+    reached = False
+    tick = 0
+    for tick in range(max_ticks + 1):
+        cmd = compute_command(s.x, s.y, s.yaw, gx, gy, gyaw, gains, phase)
+        phase = cmd.phase
+        if keep_samples:
+            samples.append(
+                Sample(
+                    tick / CONTROL_RATE_HZ,
+                    s.x,
+                    s.y,
+                    math.remainder(s.yaw, math.tau),
+                    s.v,
+                    s.w,
+                    phase,
+                )
+            )
+        if cmd.reached:
+            reached = True
+            break
+        if tick == max_ticks:
+            break
+        length += _tick(s, cmd.v, cmd.w, r.fresh, r)
+    if reached:
+        end_x, end_y, end_yaw, brake_length = _brake(_State(**vars(s)), r)
+    else:
+        end_x, end_y, end_yaw, brake_length = s.x, s.y, s.yaw, 0.0
+    _tick(s, 0.0, 0.0, 0, r)  # the end tick's zero command, until the next goal's first tick
+    simulated = tick / CONTROL_RATE_HZ
+    if reached:
+        return Prediction(
+            reached=True,
+            duration_s=simulated,
+            path_length_m=length + brake_length,
+            end_pose=(end_x, end_y, math.remainder(end_yaw, math.tau)),
+            simulated_s=simulated,
+            ticks=tick + 1,
+            samples=tuple(samples),
+        )
+    return Prediction(
+        reached=False,
+        duration_s=math.inf,
+        path_length_m=length,
+        end_pose=(end_x, end_y, math.remainder(end_yaw, math.tau)),
+        simulated_s=simulated,
+        ticks=tick + 1,
+        samples=tuple(samples),
+        reason=(
+            f"the controller did not reach goal ({gx:g}, {gy:g}, {gyaw:g}) within "
+            f"time_limit_s={time_limit_s:g} s of simulated time (last pose ({end_x:.3f}, "
+            f"{end_y:.3f}, {math.remainder(end_yaw, math.tau):.3f}), distance {cmd.rho:.3f} m, "
+            f"yaw error {cmd.yaw_error:.3f} rad, phase {phase.name})"
+        ),
+    )
+
+
+def _brake(s: _State, r: _Rates) -> tuple[float, float, float, float]:
+    """Roll the robot out under a zero command until the wheels are at rest.
+
+    Args:
+        s: A copy of the state at the success tick (consumed).
+        r: The rollout's fixed numbers.
+
+    Returns:
+        ``(x, y, yaw, length)``: the odometry's rest pose and the distance covered while braking.
+    """
+    length = 0.0
+    for _ in range(BRAKE_TICKS_LIMIT):
+        if s.cv == 0.0 and s.cw == 0.0 and abs(s.v) < REST_SPEED and abs(s.w) < REST_SPEED:
+            break
+        length += _tick(s, 0.0, 0.0, 0, r)
+    return s.x, s.y, s.yaw, length
+
+
+def _start_state(pose: Pose, velocity: tuple[float, float]) -> _State:
+    """A robot in steady motion (or at rest) at ``pose``, its odometry agreeing with the body."""
+    x, y, yaw = pose
+    v, w = velocity
+    return _State(x, y, yaw, yaw, v, w, v, w, 0)
+
+
+def _check(
+    start_pose: Pose,
+    goal: Goal,
+    start_velocity: tuple[float, float],
+    time_limit_s: float | None,
+    limits: DiffDriveParams,
+) -> tuple[Pose, Goal, tuple[float, float], float]:
+    """Validate one goal's inputs; normalise the heading and fill in the default time limit."""
+    x, y, yaw = _finite("start_pose", start_pose, 3)
+    gx, gy, heading = _finite("goal", goal, 3)
+    v, w = _finite("start_velocity", start_velocity, 2)
+    gyaw = normalize_heading(heading)
+    if time_limit_s is None:
+        time_limit_s = default_time_limit((x, y, yaw), (gx, gy, gyaw), limits)
+    elif not (math.isfinite(time_limit_s) and time_limit_s > 0):
+        raise ValueError(f"time_limit_s must be finite and > 0, got {time_limit_s!r}")
+    return (x, y, yaw), (gx, gy, gyaw), (v, w), time_limit_s
+
+
+def predict(
+    start_pose: Pose,
+    goal: Goal,
+    gains: Gains | None = None,
+    limits: DiffDriveParams | None = None,
+    *,
+    model: RobotModel | None = None,
+    start_velocity: tuple[float, float] = (0.0, 0.0),
+    time_limit_s: float | None = None,
+    keep_samples: bool = True,
+) -> Prediction:
+    """Predict one goal by rolling out the GP2 controller on the simulated robot.
+
+    Args:
+        start_pose: ``(x, y, yaw)`` of the robot when the goal starts (odom frame).
+        goal: ``(x, y, final_heading)``; the heading is normalised once, as the server does.
+        gains: Controller gains and tolerances (the server's defaults when omitted).
+        limits: The diff_drive_controller's limits (the sim's defaults when omitted).
+        model: The wheels' servo, the physics step and the odometry's yaw correction (the sim's
+            defaults when omitted).
+        start_velocity: ``(v, w)`` the robot holds steadily at the start (at rest by default).
+        time_limit_s: Cap on simulated time; ``None`` uses :func:`default_time_limit`.
+        keep_samples: Record one :class:`Sample` per control tick.
+
+    Returns:
+        The prediction; ``reached`` is False (``duration_s`` infinite) when the controller did not
+        report success within the cap.
+
+    Raises:
+        ValueError: When the pose, goal, start velocity or time limit is not finite (or the limit
+            is not positive), or when a limit, period or time constant of ``limits`` or ``model``
+            is invalid; the message names the offending value.
+    """
+    gains = Gains() if gains is None else gains
+    limits = DiffDriveParams() if limits is None else limits
+    rates = _rates(limits, RobotModel() if model is None else model)
+    pose, goal, velocity, cap = _check(start_pose, goal, start_velocity, time_limit_s, limits)
+    return _rollout(_start_state(pose, velocity), goal, gains, rates, cap, keep_samples)
+
+
+def queue_eta(
+    start_pose: Pose,
+    goals: Iterable[Goal],
+    gains: Gains | None = None,
+    limits: DiffDriveParams | None = None,
+    *,
+    model: RobotModel | None = None,
+    time_limit_s: float | None = None,
+    keep_samples: bool = False,
+) -> list[Prediction]:
+    """Predict a robot's queue of goals, each starting one control period after the previous end.
+
+    The robot starts at rest at ``start_pose``. Each later goal starts from the whole state the
+    previous one left (pose, odometry, velocities, limiter), one control period after its end
+    tick: the earliest the server's timer can start the next goal, as in ``devkit.drake_gp2``.
+
+    Args:
+        start_pose: ``(x, y, yaw)`` of the robot before its first goal.
+        goals: ``(x, y, final_heading)`` in execution order.
+        gains: Controller gains and tolerances (the server's defaults when omitted).
+        limits: The diff_drive_controller's limits (the sim's defaults when omitted).
+        model: The robot's servo, physics step and odometry (the sim's defaults when omitted).
+        time_limit_s: Cap on simulated time per goal; ``None`` uses the default per goal.
+        keep_samples: Record the per-tick samples of every goal.
+
+    Returns:
+        One prediction per goal. A goal that is not reached leaves ``duration_s`` infinite, so
+        :func:`finish_times` of it and of every later goal is infinite too; the later goals are
+        still predicted from where the rollout stopped.
+
+    Raises:
+        ValueError: As :func:`predict`, with the goal's index in the message.
+    """
+    gains = Gains() if gains is None else gains
+    limits = DiffDriveParams() if limits is None else limits
+    rates = _rates(limits, RobotModel() if model is None else model)
+    state = _start_state(_finite("start_pose", start_pose, 3), (0.0, 0.0))
+    out: list[Prediction] = []
+    for index, goal in enumerate(goals):
+        try:
+            pose = (state.x, state.y, state.yaw)
+            _, checked, _, cap = _check(pose, goal, (0.0, 0.0), time_limit_s, limits)
+        except ValueError as exc:
+            raise ValueError(f"goals[{index}]: {exc}") from exc
+        out.append(_rollout(state, checked, gains, rates, cap, keep_samples))
+    return out
+
+
+def finish_times(predictions: Iterable[Prediction], gap_s: float = 0.0) -> list[float]:
+    """Cumulative finish time of each goal of a queue, from the start of the first one.
+
+    Args:
+        predictions: Predictions in queue order (as :func:`queue_eta` returns them).
+        gap_s: Time between one goal's success and the next goal's first control tick
+            (dispatch latency), added once per goal after the first.
+
+    Returns:
+        The finish time of each goal (s); infinite from the first goal that is not reached on.
+    """
+    total = 0.0
+    out = []
+    for index, prediction in enumerate(predictions):
+        total += prediction.duration_s + (gap_s if index else 0.0)
+        out.append(total)
+    return out
