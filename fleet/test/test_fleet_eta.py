@@ -338,21 +338,13 @@ def test_prediction_matches_the_drake_sim_on_short_hops_and_turns_in_place() -> 
     assert all(abs(e) <= MAX_RELATIVE_ERROR for e in errors), [f"{e:+.2%}" for e in errors]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="below the tick resolution: goal 4 of this set takes 1.65 s in the noise-free sim, "
-    "exactly as predicted (see the tick-for-tick test), but the default gyro noise (seed 0, "
-    "white part; the bias alone changes nothing) ends it one 50 ms tick early at 1.60 s: +3.12 %; "
-    "3 % is less than one tick for any goal under 1 / (0.03 * 20 Hz) = 1.67 s",
-)
-def test_chained_prediction_of_hops_near_the_goal_tolerance_within_3_percent() -> None:
-    """The short hops chained from the origin (the queue-ETA use), not from the sim's poses."""
-    results = _relative_errors(random_goals(13, count=6, hop=0.5))
-    errors = [f"{sim:.2f} s {e:+.2%}" for _, sim, e in results]
-    assert all(abs(e) <= MAX_RELATIVE_ERROR for _, _, e in results), errors
-
-
 def test_chained_hops_with_gyro_noise_are_off_by_at_most_one_tick() -> None:
-    """The noise floor of the short hops above: the noisy sim ends each within a tick."""
+    """Short hops chained from the origin (the queue-ETA use): each within one control tick.
+
+    3 % of a goal under 1 / (0.03 * 20 Hz) = 1.67 s is less than one 50 ms tick, the resolution of
+    any goal's duration; the sim's white gyro noise can end such a goal one tick early (seed 13,
+    goal 4: 1.60 s in the noisy sim, 1.65 s predicted and in the noise-free sim, +3.1 %). The
+    tick-for-tick test shows the prediction itself is exact.
+    """
     for p, sim, _ in _relative_errors(random_goals(13, count=6, hop=0.5)):
         assert abs(p.duration_s - sim) <= TICK + 1e-9, (p.duration_s, sim)
