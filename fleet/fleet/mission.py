@@ -27,7 +27,7 @@ import os
 import re
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Protocol
 
 import yaml
 from pydantic import (
@@ -131,11 +131,16 @@ class FailurePolicy(StrEnum):
         CONTINUE: The robot goes on with its next goal.
         ABORT_ROBOT: The robot's remaining goals are skipped; the other robots carry on.
         ABORT_MISSION: Every robot's current goal is canceled and all remaining goals are skipped.
+        REASSIGN: The failed goal is queued on another robot that has not tried it yet (at most
+            once per robot, the one predicted to finish it first; the report records each failed
+            try); the robot that failed goes on with its next goal. With no robot left the goal
+            ends with its last failure.
     """
 
     CONTINUE = "continue"
     ABORT_ROBOT = "abort_robot"
     ABORT_MISSION = "abort_mission"
+    REASSIGN = "reassign"
 
 
 class _Strict(BaseModel):
@@ -370,7 +375,21 @@ def normalize_angle(angle: float) -> float:
     return math.pi if wrapped <= -math.pi else wrapped
 
 
-def predicted_travel_time(start: tuple[float, float, float], goal: MissionGoal) -> float:
+class GoalPose(Protocol):
+    """What the travel prediction reads of a goal (a mission goal or a dispatch task).
+
+    Attributes:
+        x: Goal x (m).
+        y: Goal y (m).
+        final_heading: Goal heading (rad).
+    """
+
+    x: float
+    y: float
+    final_heading: float
+
+
+def predicted_travel_time(start: tuple[float, float, float], goal: GoalPose) -> float:
     """Time the GP2 controller needs for a goal at its speed limits (a lower bound, s).
 
     Distance over :data:`MAX_LINEAR` plus the turns over :data:`MAX_ANGULAR`: towards the goal,
@@ -378,7 +397,7 @@ def predicted_travel_time(start: tuple[float, float, float], goal: MissionGoal) 
 
     Args:
         start: ``(x, y, yaw)`` the goal starts from.
-        goal: The goal.
+        goal: The goal (a :class:`MissionGoal`, or a dispatch task: only its pose is read).
 
     Returns:
         The predicted time (s).
@@ -395,7 +414,7 @@ def predicted_travel_time(start: tuple[float, float, float], goal: MissionGoal) 
     return distance / MAX_LINEAR + turn / MAX_ANGULAR
 
 
-def default_timeout(start: tuple[float, float, float], goal: MissionGoal) -> float:
+def default_timeout(start: tuple[float, float, float], goal: GoalPose) -> float:
     """The time bound of a goal that neither the goal nor the mission defaults give.
 
     ``TIMEOUT_FACTOR * predicted_travel_time + TIMEOUT_MARGIN``; e.g. 50 s for the first 5 m goal

@@ -11,18 +11,27 @@ from enum import StrEnum
 
 
 class RobotState(StrEnum):
-    """The runner's phase for one robot (``_Robot.state``); shown as the robot's status.
+    """Phase of one robot in the dispatch core (:mod:`fleet.dispatch`); shown as its status.
+
+    Every phase but IDLE and OUT_OF_SERVICE ends within a bound
+    (:class:`fleet.dispatch.DispatchConfig`). Once a mission robot has no work left, the view shows
+    its :class:`RobotEnd` instead.
 
     Attributes:
-        IDLE: Created, the mission has not started.
-        WAITING: Waiting for its action server (discovery, settle time, a held orphan).
-        CONFIGURING: Setting per-goal tolerances on the server before sending.
-        SENDING: A goal request is in flight.
-        ACTIVE: The goal was accepted and runs.
-        ADOPTING: On resume: following a goal a previous run left running on the server.
-        RESYNCING: On resume: canceling whatever goal a dead runner left on the server.
-        CANCELING: A cancel was sent; waiting for the goal's result.
-        DONE: No work left; the view then shows :class:`RobotEnd`.
+        IDLE: No task; the next submitted or reassigned task starts at once.
+        WAITING: A task is current; waiting (``server_timeout``) for the server to be ready for
+            ``settle`` seconds and for any hold to pass.
+        CONFIGURING: A SetTolerances request is out (``server_timeout``).
+        SENDING: A goal request is out (``request_timeout`` per request, ``request_retries``
+            resends, ``lost_grace`` undiscoverable).
+        ACTIVE: The goal runs (goal timeout on ROS time; server silence; ``lost_grace``).
+        ADOPTING: A goal left running by a previous run is followed through ``get_result``
+            (same bounds as ACTIVE).
+        CANCELING: A cancel is out; waiting for the goal's result (``cancel_bound``).
+        RESYNCING: On resume without a goal id: a cancel of every goal on the server is out
+            (``cancel_bound``).
+        OUT_OF_SERVICE: Stopped by a failure policy, an operator cancel or a mission abort; takes
+            no more tasks.
     """
 
     IDLE = "idle"
@@ -31,13 +40,13 @@ class RobotState(StrEnum):
     SENDING = "sending"
     ACTIVE = "active"
     ADOPTING = "adopting"
-    RESYNCING = "resyncing"
     CANCELING = "canceling"
-    DONE = "done"
+    RESYNCING = "resyncing"
+    OUT_OF_SERVICE = "out_of_service"
 
 
 class RobotEnd(StrEnum):
-    """How a robot's work ended (``_Robot.final``), shown in place of :attr:`RobotState.DONE`.
+    """How a mission robot's work ended, shown in place of its :class:`RobotState` once done.
 
     Attributes:
         DONE: Every goal ran to its own end.

@@ -207,7 +207,8 @@ MALFORMED: list[tuple[str, object, str]] = [
     (
         "bad_policy",
         _mutate({"defaults": {"on_failure": "retry"}}),
-        "defaults.on_failure: Input should be 'continue', 'abort_robot' or 'abort_mission'",
+        "defaults.on_failure: Input should be 'continue', 'abort_robot', 'abort_mission' or "
+        "'reassign'",
     ),
     (
         "duplicate_tasks",

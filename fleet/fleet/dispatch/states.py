@@ -1,63 +1,26 @@
-"""States of a robot in the dispatch core, failure policies and goal status codes (no ROS)."""
+"""Failure policies, failure outcomes and goal status codes of the dispatch core (no ROS).
+
+The robot phases are :class:`fleet.states.RobotState` (re-exported here).
+"""
 
 from __future__ import annotations
 
-from enum import IntEnum, StrEnum
+from enum import IntEnum
 
+from fleet.mission import FailurePolicy
 from fleet.report import Outcome
+from fleet.states import RobotState
+
+__all__ = ["FAILURES", "SERVER_LOSSES", "GoalStatus", "Policy", "RobotState"]
 
 
-class RobotState(StrEnum):
-    """Phase of one robot. Every phase but IDLE and OUT_OF_SERVICE ends within a bound.
-
-    Attributes:
-        IDLE: No task; the next submitted or reassigned task starts at once.
-        WAITING: A task is current; waiting (``server_timeout``) for the server to be ready for
-            ``settle`` seconds and for any hold to pass.
-        CONFIGURING: A SetTolerances request is out (``server_timeout``).
-        SENDING: A goal request is out (``request_timeout`` per request, ``request_retries``
-            resends, ``lost_grace`` undiscoverable).
-        ACTIVE: The goal runs (goal timeout on ROS time; server silence; ``lost_grace``).
-        ADOPTING: A goal left running by a previous run is followed through ``get_result``
-            (same bounds as ACTIVE).
-        CANCELING: A cancel is out; waiting for the goal's result (``cancel_bound``).
-        RESYNCING: On resume without a goal id: a cancel of every goal on the server is out
-            (``cancel_bound``).
-        OUT_OF_SERVICE: Stopped by a failure policy, an operator cancel or a mission abort; takes
-            no more tasks.
-    """
-
-    IDLE = "idle"
-    WAITING = "waiting"
-    CONFIGURING = "configuring"
-    SENDING = "sending"
-    ACTIVE = "active"
-    ADOPTING = "adopting"
-    CANCELING = "canceling"
-    RESYNCING = "resyncing"
-    OUT_OF_SERVICE = "out_of_service"
-
-
-class Policy(StrEnum):
-    """What happens when a task fails: :class:`fleet.mission.FailurePolicy` plus ``reassign``.
-
-    The values equal ``FailurePolicy``'s, so either enum (or its string) may be given.
-
-    Attributes:
-        CONTINUE: The robot goes on with its next task.
-        ABORT_ROBOT: The robot goes out of service; its pinned queued tasks are skipped, its
-            "any robot" queued tasks move to the other robots.
-        ABORT_MISSION: Every other robot's running goal is canceled (``aborted``), every queued
-            task is skipped and every robot goes out of service.
-        REASSIGN: The failed task is queued on another robot that has not tried it yet (at most
-            once per robot; earliest predicted completion); the robot that failed goes on. When
-            no robot is left the task ends with its last failure.
-    """
-
-    CONTINUE = "continue"
-    ABORT_ROBOT = "abort_robot"
-    ABORT_MISSION = "abort_mission"
-    REASSIGN = "reassign"
+#: Failure policies of a task: the mission's :class:`fleet.mission.FailurePolicy` (``continue``,
+#: ``abort_robot``, ``abort_mission``, ``reassign``). ``abort_robot`` puts the robot out of
+#: service (its pinned queued tasks are skipped, its "any robot" ones move to the other robots);
+#: ``reassign`` queues the failed task on another robot that has not tried it yet (at most once
+#: per robot, earliest predicted completion) while the robot that failed goes on; with no robot
+#: left the task ends with its last failure.
+Policy = FailurePolicy
 
 
 class GoalStatus(IntEnum):
@@ -72,7 +35,7 @@ class GoalStatus(IntEnum):
     ABORTED = 6
 
 
-#: Outcomes to which the failure policy applies (the runner's ``_FAILURES``).
+#: Outcomes to which the failure policy applies.
 FAILURES = frozenset(
     {
         Outcome.FAILED,
