@@ -63,6 +63,20 @@ def resent_on_resume(outcome: Outcome) -> bool:
     return outcome == Outcome.PENDING or outcome in RESEND_ON_RESUME
 
 
+class GoalTry(BaseModel):
+    """One robot's failed try of a goal that the ``reassign`` policy then moved to another robot.
+
+    Attributes:
+        robot: The robot that tried it.
+        outcome: How that try ended.
+        message: Detail of that end.
+    """
+
+    robot: str
+    outcome: Outcome
+    message: str = ""
+
+
 class GoalReport(BaseModel):
     """One goal of the plan and what happened to it.
 
@@ -88,6 +102,10 @@ class GoalReport(BaseModel):
         started_ros: ROS time (s) when sent.
         finished_ros: ROS time (s) at the result.
         message: Human-readable detail of the outcome.
+        tries: Earlier failed tries on other robots (policy ``reassign``), oldest first; empty
+            otherwise (and in reports written before this field existed).
+        ended_on: The robot the goal ended on when the ``reassign`` policy moved it away from
+            ``robot``, else None.
     """
 
     robot: str
@@ -111,6 +129,8 @@ class GoalReport(BaseModel):
     started_ros: float | None = None
     finished_ros: float | None = None
     message: str = ""
+    tries: list[GoalTry] = []
+    ended_on: str | None = None
 
 
 class RobotRecord(BaseModel):

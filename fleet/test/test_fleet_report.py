@@ -180,3 +180,18 @@ def test_plot_of_a_huge_mission_does_not_grow_per_goal(
     console = Console(width=200, record=True)
     console.print(summary_table(report))
     assert console.export_text().count("\n") < 50  # per-robot totals only
+
+
+def test_a_report_without_tries_still_loads(tmp_path: Path) -> None:
+    """Reports written before the reassign fields (``tries``, ``ended_on``) load with defaults."""
+    import json
+
+    report, _ = plan_mission(load_mission(MISSIONS / "swap.yaml"), MISSIONS / "swap.yaml")
+    doc = json.loads(report.model_dump_json())
+    for goal in doc["goals"]:
+        del goal["tries"], goal["ended_on"]
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps(doc), encoding="utf-8")
+    loaded = load_report(old)
+    assert all(g.tries == [] and g.ended_on is None for g in loaded.goals)
+    assert [g.x for g in loaded.goals] == [g.x for g in report.goals]

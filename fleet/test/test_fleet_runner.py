@@ -221,6 +221,29 @@ def test_failure_policies(
         assert servers["r2"].goals[0].outcome == "cancel"
 
 
+def test_reassign_retries_a_failed_goal_on_another_robot(
+    ros_context: Context, tmp_path: Path
+) -> None:
+    """r1 rejects its goal (policy reassign): r2 runs it after its own; the report keeps the try."""
+    goals = {"r1": [{"x": 5.0, "y": 1.0, "on_failure": "reassign"}, {"x": 6.0, "y": 1.0}],
+             "r2": _goals(1)}  # fmt: skip
+    path = _mission(tmp_path, goals)
+    servers = {
+        "r1": FakeNavServer(ros_context, "/r1", duration=0.3, script={0: "reject"}),
+        "r2": FakeNavServer(ros_context, "/r2", duration=0.3),
+    }
+    _, report = _run(ros_context, path, servers, tmp_path)
+    assert _outcomes(report, "r1") == ["succeeded", "succeeded"]
+    assert report.state == "succeeded"
+    assert [g.x for g in servers["r1"].goals] == [6.0]  # the rejected one never ran on r1
+    assert sorted(g.x for g in servers["r2"].goals) == [1.0, 5.0]
+    saved = load_report(tmp_path / "report.json")
+    moved = saved.robot_goals("r1")[0]
+    assert [(t.robot, t.outcome) for t in moved.tries] == [("r1", Outcome.REJECTED)]
+    assert (moved.ended_on, moved.attempts) == ("r2", 2)
+    assert saved.robot_goals("r1")[1].tries == [] and saved.robot_goals("r1")[1].ended_on is None
+
+
 def test_external_cancel_reject_timeout_lost_and_missing_server(
     ros_context: Context, tmp_path: Path
 ) -> None:

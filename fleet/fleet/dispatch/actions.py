@@ -161,6 +161,8 @@ class TaskEnded:
         started_ros: ROS time of the last send, or None when never sent.
         finished_ros: ROS time of the end.
         tries: Earlier failed tries on other robots (policy ``reassign``).
+        was_current: It was its robot's current task when it ended (False: it ended while
+            queued, or was never queued).
     """
 
     task: str
@@ -175,6 +177,7 @@ class TaskEnded:
     started_ros: float | None = None
     finished_ros: float = 0.0
     tries: tuple[Try, ...] = ()
+    was_current: bool = False
 
 
 #: Anything the core emits.

@@ -32,6 +32,8 @@ from dataclasses import dataclass, field
 from fleet.dispatch import actions as act
 from fleet.dispatch import events as ev
 from fleet.dispatch.states import FAILURES, SERVER_LOSSES, GoalStatus, Policy, RobotState
+from fleet.mission import default_timeout as mission_default_timeout
+from fleet.mission import predicted_travel_time
 from fleet.report import Outcome
 from fleet.rules import ServerSilence
 
@@ -40,27 +42,14 @@ Pose = tuple[float, float, float]
 #: Predicted seconds for a robot at a pose to complete a task.
 Eta = Callable[[Pose, ev.Task], float]
 
-#: GP2 speed limits and default goal time bound, as in :mod:`fleet.mission` (a test keeps them
-#: equal): ``TIMEOUT_FACTOR * travel_time + TIMEOUT_MARGIN``.
-MAX_LINEAR, MAX_ANGULAR = 0.5, 1.0
-TIMEOUT_FACTOR, TIMEOUT_MARGIN = 2.0, 30.0
-
 #: States in which a goal request is out or a goal runs on the server.
 _IN_FLIGHT = (RobotState.SENDING, RobotState.ACTIVE, RobotState.ADOPTING, RobotState.CANCELING)
 #: States with a current task of which nothing reached the server yet.
 _NOT_SENT = (RobotState.WAITING, RobotState.CONFIGURING, RobotState.RESYNCING)
 
 
-def _wrap(angle: float) -> float:
-    """Wrap an angle into (-pi, pi]."""
-    wrapped = math.remainder(angle, 2.0 * math.pi)
-    return math.pi if wrapped <= -math.pi else wrapped
-
-
 def travel_time(pose: Pose, task: ev.Task) -> float:
-    """Default ETA: the time at the GP2 speed limits (``fleet.mission.predicted_travel_time``).
-
-    Distance over 0.5 m/s plus the turns over 1 rad/s: towards the goal, then to its heading.
+    """Default ETA: :func:`fleet.mission.predicted_travel_time` (the GP2 speed limits).
 
     Args:
         pose: ``(x, y, yaw)`` the robot starts from.
@@ -69,19 +58,11 @@ def travel_time(pose: Pose, task: ev.Task) -> float:
     Returns:
         Seconds.
     """
-    x0, y0, yaw0 = pose
-    dx, dy = task.x - x0, task.y - y0
-    distance = math.hypot(dx, dy)
-    if distance > 0.0:
-        bearing = math.atan2(dy, dx)
-        turn = abs(_wrap(bearing - yaw0)) + abs(_wrap(task.final_heading - bearing))
-    else:
-        turn = abs(_wrap(task.final_heading - yaw0))
-    return distance / MAX_LINEAR + turn / MAX_ANGULAR
+    return predicted_travel_time(pose, task)
 
 
 def default_timeout(pose: Pose, task: ev.Task) -> float:
-    """Goal timeout of a task that gives none (``fleet.mission.default_timeout``).
+    """Goal timeout of a task that gives none: :func:`fleet.mission.default_timeout`.
 
     Args:
         pose: ``(x, y, yaw)`` the goal starts from.
@@ -90,7 +71,7 @@ def default_timeout(pose: Pose, task: ev.Task) -> float:
     Returns:
         ``TIMEOUT_FACTOR * travel_time + TIMEOUT_MARGIN`` seconds.
     """
-    return TIMEOUT_FACTOR * travel_time(pose, task) + TIMEOUT_MARGIN
+    return mission_default_timeout(pose, task)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -136,6 +117,9 @@ class RobotStatus:
         distance_remaining: Last feedback's distance remaining, NaN without one.
         lost: Its server counts as lost.
         stopped: Why it is out of service ("" when in service).
+        stop_outcome: The outcome its stop gives its remaining tasks (``skipped`` for a failure
+            policy or a mission abort, else the operator cancel's), None when in service.
+        silence: Its server-silence watch (probes, last sign of life).
     """
 
     name: str
@@ -147,6 +131,8 @@ class RobotStatus:
     distance_remaining: float
     lost: bool
     stopped: str
+    stop_outcome: Outcome | None = None
+    silence: ServerSilence | None = None
 
 
 @dataclass
@@ -261,6 +247,7 @@ class Dispatcher:
         config: DispatchConfig | None = None,
         eta: Eta = travel_time,
         new_id: Callable[[], str] | None = None,
+        servers: Mapping[str, str] | None = None,
     ) -> None:
         """Create the robots, idle, with unknown servers.
 
@@ -271,6 +258,8 @@ class Dispatcher:
             eta: Predicted seconds for a robot at a pose to complete a task (default
                 :func:`travel_time`); used for robot choice, queue ETAs and the status.
             new_id: Source of request ids (32 hex digits; default random UUIDs).
+            servers: How messages name a robot's server, e.g. ``on '/r1/navigate_to_goal'``
+                (default ``for robot 'r1'``).
 
         Raises:
             ValueError: No robots.
@@ -292,6 +281,7 @@ class Dispatcher:
             )
             for i, (name, pose) in enumerate(robots.items())
         }
+        self._servers = {n: f"for robot '{n}'" for n in self._robots} | dict(servers or {})
         self._tasks: dict[str, _Task] = {}
         self._aborted = ""  # why the mission was aborted, "" while it runs
         self._stopping_all = False
@@ -375,6 +365,8 @@ class Dispatcher:
                 distance_remaining=r.distance_remaining,
                 lost=r.lost,
                 stopped=r.stop[1] if r.stop else "",
+                stop_outcome=r.stop[0] if r.stop else None,
+                silence=r.silence,
             )
             for r in self._robots.values()
         ]
@@ -650,7 +642,7 @@ class Dispatcher:
         elif policy == Policy.ABORT_MISSION:
             r.stop = (Outcome.SKIPPED, f"mission aborted by {r.name}")
         if ended:
-            self._end(ts, outcome, msg, result, robot=r.name)
+            self._end(ts, outcome, msg, result, robot=r.name, was_current=True)
         if policy == Policy.ABORT_MISSION:
             self._abort_mission(r.name)
         if outcome in SERVER_LOSSES:
@@ -667,6 +659,7 @@ class Dispatcher:
         msg: str,
         result: ev.Result | None = None,
         robot: str | None = None,
+        was_current: bool = False,
     ) -> None:
         """Emit the one TaskEnded of a task."""
         if ts.ended:
@@ -686,6 +679,7 @@ class Dispatcher:
                 started_ros=ts.started_ros,
                 finished_ros=self._ros,
                 tries=tuple(ts.tries),
+                was_current=was_current,
             )
         )
 
@@ -899,7 +893,7 @@ class Dispatcher:
                 self._finish(
                     r,
                     Outcome.NO_SERVER,
-                    f"no action server for robot '{r.name}' within {cfg.server_timeout:g} s",
+                    f"no action server {self._servers[r.name]} within {cfg.server_timeout:g} s",
                 )
         elif s == RobotState.CONFIGURING and now > r.deadline:
             why = f"could not set the goal's tolerances (no answer within {cfg.server_timeout:g} s)"
