@@ -1,9 +1,9 @@
 """ROS-free dispatch core of the fleet: per-robot state machines and the fleet-level dispatcher.
 
 Events in (:mod:`fleet.dispatch.events`), actions out (:mod:`fleet.dispatch.actions`); no rclpy
-and no clock reads: every event carries the steady time and the ROS time it needs. A Node adapter
-turns rclpy callbacks into events and the actions into ROS calls. The states and rules are
-described in fleet/README.md ("Dispatch core").
+and no clock reads: every event carries the steady time and the ROS time it needs. The Node adapter
+(:class:`fleet.adapter.FleetNode`) turns rclpy callbacks into events and the actions into ROS
+calls. The states and rules are described in fleet/README.md ("Dispatch core").
 """
 
 from fleet.dispatch.actions import (

@@ -76,7 +76,7 @@ def default_timeout(pose: Pose, task: ev.Task) -> float:
 
 @dataclass(frozen=True, kw_only=True)
 class DispatchConfig:
-    """Bounds of the dispatch rules (defaults: those of ``fleet/runner.py``).
+    """Bounds of the dispatch rules (defaults: those of ``fleet run``).
 
     Attributes:
         server_timeout: Steady s to wait for a server to be ready (``no_server``) and for a
@@ -877,7 +877,7 @@ class Dispatcher:
             self._tick_robot(r)
 
     def _tick_robot(self, r: _Robot) -> None:
-        """Bounded waits of one robot (the runner's ``_tick``)."""
+        """Bounded waits of one robot."""
         cfg, now, ros = self.config, self._now, self._ros
         gone = r.not_ready_since is not None and now - r.not_ready_since > cfg.lost_grace
         s = r.state

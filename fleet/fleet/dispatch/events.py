@@ -265,7 +265,7 @@ class CancelAnswered(Event):
 
 @dataclass(frozen=True, kw_only=True)
 class Tick(Event):
-    """Supervision step (the runner ticks at 10 Hz of steady time): every bounded wait."""
+    """Supervision step (the adapter ticks at 10 Hz of steady time): every bounded wait."""
 
 
 @dataclass(frozen=True, kw_only=True)
