@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from rclpy.context import Context
+from rclpy.node import Node
 
 from devkit.testing.fleet_system_probe import (
     Watch,
@@ -143,7 +144,7 @@ def test_paused_sim_is_not_a_lost_server(
 
 
 def test_second_fleet_on_a_domain_is_refused_and_the_first_is_unaffected(
-    ros_env: dict[str, str], tmp_path: Path
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
     """A second `fleet run` while one runs, next to a foreign sim or server: refused (exit 5)."""
     goal = {"x": 2.0, "y": 0.0, "final_heading": 0.0}
@@ -163,17 +164,24 @@ def test_second_fleet_on_a_domain_is_refused_and_the_first_is_unaffected(
     rec = load_report(out / "report.json").goals[0]
     assert rec.success and rec.total_distance < 2.5, rec  # not driven by another fleet
     # A sim that no `fleet` started (no lock): seen on the DDS graph.
+    # The refusals below are promised for a sim / a server that is on the graph: wait until it
+    # is (a fixed 2 s sleep raced the foreign process's start-up on a loaded machine, once).
+    # Each wait starts once the previous owner's entity has left the graph.
+    graph = Node("fault_test_graph", context=ros_context)
+    assert wait_for(lambda: graph.count_publishers("/clock") == 0, 30), "first sim still there"
     with Bringup(tmp_path / "foreign", env=ros_env) as bringup:
         bringup.start_sim(load_mission(mission), 1.0)
-        time.sleep(2.0)
+        assert wait_for(lambda: graph.count_publishers("/clock") > 0, 30), "no foreign sim"
         third = fleet([*args[:3], str(tmp_path / "out3"), *args[4:]], ros_env, tmp_path / "3.log")
         assert third.wait(60) == 5, log_tail(tmp_path / "3.log")
         assert "/clock publisher" in log_tail(tmp_path / "3.log")
         assert not bringup.dead()
     # A server in the mission's namespace that no `fleet` started, for a run with its own servers.
+    status = "/robot1/navigate_to_goal/_action/status"
+    assert wait_for(lambda: graph.count_publishers(status) == 0, 30), "first server still there"
     with Bringup(tmp_path / "foreign_servers", env=ros_env) as bringup:
         bringup.start_servers(["/robot1"])
-        time.sleep(2.0)
+        assert wait_for(lambda: graph.count_publishers(status) > 0, 30), "no foreign server"
         fourth = fleet([*args[:3], str(tmp_path / "out4"), *args[4:], "--no-sim"], ros_env,
                        tmp_path / "4.log")  # fmt: skip
         assert fourth.wait(60) == 5, log_tail(tmp_path / "4.log")
