@@ -29,11 +29,13 @@ from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from fleet.dispatch import actions as act
 from fleet.dispatch import events as ev
 from fleet.dispatch.states import FAILURES, SERVER_LOSSES, GoalStatus, Policy, RobotState
+from fleet.mission import MAX_LINEAR, predicted_travel_time
 from fleet.mission import default_timeout as mission_default_timeout
-from fleet.mission import predicted_travel_time
 from fleet.report import Outcome
 from fleet.rules import ServerSilence
 
@@ -46,6 +48,9 @@ Eta = Callable[[Pose, ev.Task], float]
 _IN_FLIGHT = (RobotState.SENDING, RobotState.ACTIVE, RobotState.ADOPTING, RobotState.CANCELING)
 #: States with a current task of which nothing reached the server yet.
 _NOT_SENT = (RobotState.WAITING, RobotState.CONFIGURING, RobotState.RESYNCING)
+#: ``_Robot`` fields the robot choice reads (queue ETA, queue-end pose, eligibility): setting
+#: one marks the robot for a refresh of its entry in the choice cache.
+_CHOICE_FIELDS = frozenset({"pose", "current", "queue", "queued_eta", "stop", "state", "lost"})
 
 
 def travel_time(pose: Pose, task: ev.Task) -> float:
@@ -200,6 +205,7 @@ class _Robot:
         applied: Tolerances set on the server, None for its own; None when unknown.
         wanted: Tolerances of the SetTolerances in flight.
         distance_remaining: Last feedback's distance remaining.
+        changed: The dispatcher's set of robots whose choice-cache entry is stale (shared).
     """
 
     name: str
@@ -230,6 +236,15 @@ class _Robot:
     applied: tuple[float | None, float | None] | None = (None, None)
     wanted: tuple[float | None, float | None] = (None, None)
     distance_remaining: float = math.nan
+    changed: set[int] | None = None
+
+    def __setattr__(self, name: str, value: object) -> None:
+        """Set a field; a field of :data:`_CHOICE_FIELDS` marks the robot's cache entry stale."""
+        object.__setattr__(self, name, value)
+        if name in _CHOICE_FIELDS:
+            changed = self.__dict__.get("changed")
+            if changed is not None:
+                changed.add(self.index)
 
     @property
     def in_service(self) -> bool:
@@ -248,6 +263,7 @@ class Dispatcher:
         eta: Eta = travel_time,
         new_id: Callable[[], str] | None = None,
         servers: Mapping[str, str] | None = None,
+        max_speed: float | None = None,
     ) -> None:
         """Create the robots, idle, with unknown servers.
 
@@ -260,14 +276,24 @@ class Dispatcher:
             new_id: Source of request ids (32 hex digits; default random UUIDs).
             servers: How messages name a robot's server, e.g. ``on '/r1/navigate_to_goal'``
                 (default ``for robot 'r1'``).
+            max_speed: A promise about ``eta``: ``eta(pose, task) >= distance / max_speed`` (m/s)
+                for every pose and task. The "any robot" choice then evaluates ``eta`` only for
+                robots that can still win (by the bound: queue ETA plus straight-line distance
+                over ``max_speed``), not for every robot. Default: ``MAX_LINEAR`` (0.5 m/s) with
+                the default ``eta``, None (evaluate every robot) with another one.
 
         Raises:
-            ValueError: No robots.
+            ValueError: No robots, or a ``max_speed`` that is not positive.
         """
         if not robots:
             raise ValueError("Dispatcher needs at least one robot")
+        if max_speed is None and eta is travel_time:
+            max_speed = MAX_LINEAR
+        if max_speed is not None and not max_speed > 0.0:
+            raise ValueError(f"max_speed must be positive (m/s), got {max_speed!r}")
         self.config = config or DispatchConfig()
         self._eta = eta
+        self._max_speed = max_speed
         self._new_id = new_id or (lambda: uuid.uuid4().hex)
         self._robots = {
             name: _Robot(
@@ -282,6 +308,19 @@ class Dispatcher:
             for i, (name, pose) in enumerate(robots.items())
         }
         self._servers = {n: f"for robot '{n}'" for n in self._robots} | dict(servers or {})
+        self._by_index = list(self._robots.values())
+        # The choice cache: per robot (by index) its queue ETA, queue-end position and
+        # eligibility, refreshed for the robots marked in ``_changed`` (their fields changed).
+        n = len(self._by_index)
+        self._changed: set[int] = set(range(n))
+        self._c_eta = np.zeros(n)
+        self._c_x = np.zeros(n)
+        self._c_y = np.zeros(n)
+        self._c_end: list[Pose] = [r.pose for r in self._by_index]
+        self._c_service = np.zeros(n, dtype=bool)
+        self._c_lost = np.zeros(n, dtype=bool)
+        for r in self._by_index:
+            r.changed = self._changed
         self._tasks: dict[str, _Task] = {}
         self._aborted = ""  # why the mission was aborted, "" while it runs
         self._stopping_all = False
@@ -400,8 +439,25 @@ class Dispatcher:
         spec = self._tasks[last].spec
         return (spec.x, spec.y, spec.final_heading)
 
+    def _refresh_choice_cache(self) -> None:
+        """Recompute the choice-cache entries of the robots whose fields changed."""
+        for i in self._changed:
+            r = self._by_index[i]
+            end = self._end_pose(r)
+            self._c_eta[i] = self._queue_eta(r)
+            self._c_end[i] = end
+            self._c_x[i], self._c_y[i] = end[0], end[1]
+            self._c_service[i], self._c_lost[i] = r.in_service, r.lost
+        self._changed.clear()
+
     def _choose(self, ts: _Task, exclude: set[str], healthy_only: bool) -> _Robot | None:
         """The robot with the earliest predicted completion of ``ts``.
+
+        The cost of robot ``r`` is its queue ETA plus ``eta(end of its queue, task)``; ties go to
+        the earlier robot. With a ``max_speed`` bound the robots are visited in the order of a
+        lower bound of that cost (queue ETA plus distance over ``max_speed``, vectorised) and the
+        visit stops at the first bound above the best cost: the same robot as a full scan, with
+        ``eta`` evaluated only for the robots that could have won.
 
         Args:
             ts: The task.
@@ -411,12 +467,34 @@ class Dispatcher:
         Returns:
             The robot, or None when no robot in service is left.
         """
-        pool = [r for r in self._robots.values() if r.in_service and r.name not in exclude]
-        healthy = [r for r in pool if not r.lost]
-        pool = healthy if healthy or healthy_only else pool
-        if not pool:
+        self._refresh_choice_cache()
+        eligible = self._c_service.copy()
+        for name in exclude:
+            eligible[self._robots[name].index] = False
+        healthy = eligible & ~self._c_lost
+        if healthy.any() or healthy_only:
+            eligible = healthy
+        if not eligible.any():
             return None
-        return min(pool, key=lambda r: self._queue_eta(r) + self._eta(self._end_pose(r), ts.spec))
+        spec = ts.spec
+        candidates = np.flatnonzero(eligible)
+        bounds = None
+        if self._max_speed is not None:
+            distance = np.hypot(self._c_x[candidates] - spec.x, self._c_y[candidates] - spec.y)
+            bound = self._c_eta[candidates] + distance / self._max_speed
+            bound -= 1e-9 * (1.0 + np.abs(bound))  # so that float rounding cannot prune the winner
+            order = np.argsort(bound, kind="stable")
+            candidates, bounds = candidates[order], bound[order].tolist()
+        best_cost, best = math.inf, -1
+        for k, i in enumerate(candidates.tolist()):
+            if bounds is not None and bounds[k] > best_cost:
+                break
+            cost = self._c_eta[i] + self._eta(self._c_end[i], spec)
+            if cost < best_cost or (cost == best_cost and i < best):
+                best_cost, best = cost, i
+        if best < 0:  # every cost is NaN or inf: the earliest robot, as min() would
+            best = int(candidates.min())
+        return self._by_index[best]
 
     # ------------------------------------------------------------------ queues
     def _assign(self, r: _Robot, ts: _Task, previous: str | None, reason: str) -> None:

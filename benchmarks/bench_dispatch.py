@@ -1,0 +1,263 @@
+"""Benchmark of the dispatch core alone: many simulated robots, many "any robot" tasks, no ROS.
+
+A lean scripted environment drives one :class:`fleet.dispatch.Dispatcher`: every server is ready
+from the start, accepts each goal 50 ms after the request, sends feedback once a second (pose
+interpolated along the straight line) and succeeds after the goal's predicted travel time
+(:func:`fleet.dispatch.travel_time`); the core gets a ``Tick`` every 100 ms of simulated time.
+Tasks (uniform random goals in the square the robots stand in, for any robot) arrive at a fixed
+rate. Simulated time advances as fast as the core answers: the figures are the core's cost.
+
+Printed: events handled per second of wall time, the wall time of each "any robot" dispatch
+decision (``handle(TaskSubmitted)``: the robot choice, the queue append, the notice), median and
+p99, per-event costs, total wall time, peak memory (``tracemalloc`` of the run, and the process's
+peak RSS), and the load average (the machine is shared: the numbers depend on it).
+
+Usage (from the repository root, after ``source scripts/env.sh``)::
+
+    python benchmarks/bench_dispatch.py [--robots 1000] [--tasks 10000] [--rate 100] [--seed 0]
+        [--no-tracemalloc]
+"""
+
+from __future__ import annotations
+
+import argparse
+import heapq
+import itertools
+import math
+import os
+import random
+import resource
+import statistics
+import sys
+import time
+import tracemalloc
+from collections import defaultdict
+
+from fleet.dispatch import (
+    Dispatcher,
+    Feedback,
+    GoalAccepted,
+    Result,
+    SendGoal,
+    ServerReady,
+    Task,
+    TaskEnded,
+    TaskSubmitted,
+    Tick,
+    travel_time,
+)
+from fleet.dispatch.states import GoalStatus
+
+TICK = 0.1  # s between Ticks (the adapter's 10 Hz steady tick)
+ACCEPT_DELAY = 0.05  # s from a goal request to its acceptance
+FEEDBACK_PERIOD = 1.0  # s between feedback messages of a running goal
+SPACING = 2.0  # m between robots on the grid
+
+
+def grid(n: int) -> dict[str, tuple[float, float, float]]:
+    """Start poses of ``n`` robots on a square grid, ``SPACING`` apart, heading 0.
+
+    Args:
+        n: Number of robots.
+
+    Returns:
+        Pose per robot name ``r0000``, ``r0001``, ...
+    """
+    side = math.ceil(math.sqrt(n))
+    return {f"r{i:04d}": ((i % side) * SPACING, (i // side) * SPACING, 0.0) for i in range(n)}
+
+
+class Fleet:
+    """The scripted servers: a time-ordered agenda of the events they answer with.
+
+    Attributes:
+        core: The dispatcher under test.
+        now: Simulated time (steady and ROS time are the same here).
+        agenda: ``(time, seq, kind, args)`` heap of scheduled answers.
+        counts: Events handled per event type.
+        seconds: Wall seconds in ``handle`` per event type.
+        decisions: Wall seconds of each "any robot" ``TaskSubmitted``.
+        ended: Tasks that ended, by outcome.
+    """
+
+    def __init__(self, robots: dict[str, tuple[float, float, float]]) -> None:
+        """Create the dispatcher (sequential request ids) and the empty agenda.
+
+        Args:
+            robots: Start poses.
+        """
+        ids = itertools.count(1)
+        self.core = Dispatcher(robots, new_id=lambda: f"{next(ids):032x}")
+        self.now = 1.0
+        self.agenda: list[tuple[float, int, str, tuple]] = []
+        self._seq = itertools.count()
+        self._running: dict[str, tuple[str, tuple[float, float, float], Task, float, float]] = {}
+        self._tasks: dict[str, Task] = {}
+        self.counts: dict[str, int] = defaultdict(int)
+        self.seconds: dict[str, float] = defaultdict(float)
+        self.decisions: list[float] = []
+        self.ended: dict[str, int] = defaultdict(int)
+        self._pose = dict(robots)
+
+    def at(self, t: float, kind: str, *args: object) -> None:
+        """Schedule one scripted event.
+
+        Args:
+            t: Simulated time it happens.
+            kind: ``submit``, ``accept``, ``feedback``, ``result`` or ``tick``.
+            *args: Its arguments.
+        """
+        heapq.heappush(self.agenda, (t, next(self._seq), kind, args))
+
+    def feed(self, event: object) -> None:
+        """Hand one event to the core, time it, and answer the actions it returns.
+
+        Args:
+            event: The event.
+        """
+        name = type(event).__name__
+        t0 = time.perf_counter()
+        out = self.core.handle(event)
+        dt = time.perf_counter() - t0
+        self.counts[name] += 1
+        self.seconds[name] += dt
+        if isinstance(event, TaskSubmitted) and event.task.robot is None:
+            self.decisions.append(dt)
+        for action in out:
+            if isinstance(action, SendGoal):
+                self._tasks.setdefault(
+                    action.task,
+                    Task(
+                        id=action.task, x=action.x, y=action.y, final_heading=action.final_heading
+                    ),
+                )
+                self.at(self.now + ACCEPT_DELAY, "accept", action.robot, action.request_id,
+                        action.task)  # fmt: skip
+            elif isinstance(action, TaskEnded):
+                self.ended[action.outcome.value] += 1
+
+    def _accept(self, robot: str, goal_id: str, task_id: str) -> None:
+        """Accept a goal; schedule its feedback and its success after the predicted travel."""
+        self.feed(GoalAccepted(now=self.now, ros_now=self.now, robot=robot, request_id=goal_id))
+        task = self._tasks[task_id]
+        start = self._pose[robot]
+        duration = travel_time(start, task)
+        self._running[robot] = (goal_id, start, task, self.now, duration)
+        self.at(self.now + min(FEEDBACK_PERIOD, duration), "feedback", robot, goal_id)
+        self.at(self.now + duration, "result", robot, goal_id)
+
+    def _feedback(self, robot: str, goal_id: str) -> None:
+        """Feedback on the straight line from the start to the goal; the next one a second on."""
+        held = self._running.get(robot)
+        if held is None or held[0] != goal_id:
+            return
+        _, (x0, y0, yaw0), task, t0, duration = held
+        f = min(1.0, (self.now - t0) / duration) if duration > 0 else 1.0
+        pose = (x0 + f * (task.x - x0), y0 + f * (task.y - y0), yaw0)
+        left = math.hypot(task.x - pose[0], task.y - pose[1])
+        self.feed(Feedback(now=self.now, ros_now=self.now, robot=robot, goal_id=goal_id,
+                           pose=pose, distance_remaining=left))  # fmt: skip
+        if self.now + FEEDBACK_PERIOD < t0 + duration:
+            self.at(self.now + FEEDBACK_PERIOD, "feedback", robot, goal_id)
+
+    def _result(self, robot: str, goal_id: str) -> None:
+        """The goal succeeded: the robot rests on it."""
+        _, _, task, _, _ = self._running.pop(robot)
+        self._pose[robot] = (task.x, task.y, task.final_heading)
+        self.feed(Result(now=self.now, ros_now=self.now, robot=robot, goal_id=goal_id,
+                         status=GoalStatus.SUCCEEDED, success=True, total_distance=1.0,
+                         elapsed_time=1.0))  # fmt: skip
+
+    def run(self, tasks: list[Task], rate: float) -> None:
+        """Submit ``tasks`` at ``rate`` per second and run until every task has ended.
+
+        Args:
+            tasks: "Any robot" tasks, in arrival order.
+            rate: Arrivals per simulated second.
+        """
+        for name in self.core.robots:
+            self.feed(ServerReady(now=self.now, ros_now=self.now, robot=name))
+        start = self.now + 1.5  # the servers have settled
+        for k, task in enumerate(tasks):
+            self.at(start + k / rate, "submit", task)
+        next_tick = self.now + TICK
+        total = len(tasks)
+        while sum(self.ended.values()) < total:
+            if not self.agenda or self.agenda[0][0] >= next_tick:
+                self.now = next_tick
+                next_tick += TICK
+                self.feed(Tick(now=self.now, ros_now=self.now))
+                continue
+            self.now, _, kind, args = heapq.heappop(self.agenda)
+            if kind == "submit":
+                self.feed(TaskSubmitted(now=self.now, ros_now=self.now, task=args[0]))
+            elif kind == "accept":
+                self._accept(*args)
+            elif kind == "feedback":
+                self._feedback(*args)
+            else:
+                self._result(*args)
+
+
+def main() -> int:
+    """Run the benchmark and print its table.
+
+    Returns:
+        0 when every task succeeded, else 1.
+    """
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robots", type=int, default=1000)
+    parser.add_argument("--tasks", type=int, default=10_000)
+    parser.add_argument("--rate", type=float, default=100.0, help="task arrivals per sim second")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-tracemalloc", action="store_true", help="skip the memory trace")
+    args = parser.parse_args()
+    robots = grid(args.robots)
+    side = math.ceil(math.sqrt(args.robots)) * SPACING
+    rng = random.Random(args.seed)
+    tasks = [
+        Task(id=f"t{k:05d}", x=rng.uniform(0, side), y=rng.uniform(0, side),
+             final_heading=rng.uniform(-math.pi, math.pi))
+        for k in range(args.tasks)
+    ]  # fmt: skip
+    load_before = os.getloadavg()
+    if not args.no_tracemalloc:
+        tracemalloc.start()
+    t0 = time.perf_counter()
+    fleet = Fleet(robots)
+    fleet.run(tasks, args.rate)
+    wall = time.perf_counter() - t0
+    peak = tracemalloc.get_traced_memory()[1] if not args.no_tracemalloc else math.nan
+    tracemalloc.stop()
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
+    load_after = os.getloadavg()
+    events = sum(fleet.counts.values())
+    ms = sorted(d * 1e3 for d in fleet.decisions)
+    p99 = ms[min(len(ms) - 1, math.ceil(0.99 * len(ms)) - 1)]
+    print(f"dispatch core: {args.robots} robots, {args.tasks} any-robot tasks at {args.rate:g}/s "
+          f"(seed {args.seed}), simulated {fleet.now:.0f} s")  # fmt: skip
+    print()
+    print(
+        "| robots | tasks | events | events/s | decision ms (median / p99 / max) | wall s "
+        "| peak traced MiB | peak RSS MiB | load avg (before / after) |"
+    )
+    print("| ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | --- |")
+    trace = "-" if math.isnan(peak) else f"{peak / 2**20:.0f}"
+    print(
+        f"| {args.robots} | {args.tasks} | {events} | {events / wall:,.0f} | "
+        f"{statistics.median(ms):.3f} / {p99:.3f} / {ms[-1]:.3f} | {wall:.1f} | {trace} | "
+        f"{rss:.0f} | {load_before[0]:.2f} / {load_after[0]:.2f} |"
+    )
+    print()
+    print("| event | count | total s | us per event |")
+    print("| --- | ---: | ---: | ---: |")
+    for name in sorted(fleet.counts, key=lambda n: -fleet.seconds[n]):
+        n, s = fleet.counts[name], fleet.seconds[name]
+        print(f"| {name} | {n} | {s:.2f} | {s / n * 1e6:.1f} |")
+    print()
+    print("outcomes:", dict(fleet.ended))
+    return 0 if fleet.ended.get("succeeded", 0) == args.tasks else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
