@@ -66,6 +66,8 @@ MAX_YAML_NODES = 200_000
 MAX_ROBOTS = 100
 #: At most this many goals per mission (all robots' goal lists together).
 MAX_GOALS = 10_000
+#: ``allocation: time`` makes at most this many controller rollouts (about 3 ms each: ~15 s).
+MAX_TIME_ROLLOUTS = 5000
 #: At most this many pool tasks (the allocation heuristic is quadratic in the pool size).
 MAX_TASKS = 1_000
 #: Timeouts are at most this (s): one day.
@@ -122,6 +124,19 @@ Positive = Annotated[float, Strict(), AllowInfNan(False), Field(gt=0.0)]
 Timeout = Annotated[Positive, Field(le=MAX_TIMEOUT)]
 GoalTolerance = Annotated[Positive, Field(le=MAX_GOAL_TOLERANCE)]
 YawTolerance = Annotated[Positive, Field(le=MAX_YAW_TOLERANCE)]
+
+
+class AllocationCost(StrEnum):
+    """What a task pool's allocation minimises (``allocation:``).
+
+    Attributes:
+        DISTANCE: The robots' straight-line path lengths (the default).
+        TIME: The durations the GP2 controller's rollout predicts (:mod:`fleet.eta`): turns,
+            acceleration and braking count too; at most :data:`MAX_TIME_ROLLOUTS` predictions.
+    """
+
+    DISTANCE = "distance"
+    TIME = "time"
 
 
 class FailurePolicy(StrEnum):
@@ -276,6 +291,7 @@ class Mission(_Strict):
         robots: The robots, at least one.
         goals: Ordered goals per robot name (robots without an entry stay idle), or None.
         tasks: A pool of unassigned tasks allocated by the dispatcher, or None.
+        allocation: What the pool's allocation minimises (``distance`` or ``time``).
     """
 
     name: Identifier = "mission"
@@ -287,6 +303,7 @@ class Mission(_Strict):
         dict[str, Annotated[list[MissionGoal], Field(min_length=1, max_length=MAX_GOALS)]] | None
     ) = None
     tasks: Annotated[list[TaskSpec], Field(min_length=1, max_length=MAX_TASKS)] | None = None
+    allocation: AllocationCost = AllocationCost.DISTANCE
     _notes: list[tuple[str, str]] = PrivateAttr(default_factory=list)
 
     @property
@@ -598,6 +615,16 @@ def _semantic_problems(mission: Mission) -> list[tuple[str, str]]:
         for i, first in repeats(t.name for t in tasks):
             problems.append(
                 (f"tasks[{i}].name", f"duplicate task name '{tasks[i].name}' (also tasks[{first}])")
+            )
+        rollouts = len(mission.robots) * len(tasks) + len(tasks) * (len(tasks) - 1)
+        if mission.allocation == AllocationCost.TIME and rollouts > MAX_TIME_ROLLOUTS:
+            problems.append(
+                (
+                    "allocation",
+                    f"'time' needs {rollouts} controller rollouts for {len(mission.robots)} "
+                    f"robots and {len(tasks)} tasks (robots x tasks + tasks x (tasks - 1)), at "
+                    f"most {MAX_TIME_ROLLOUTS}; use 'distance' or a smaller pool",
+                )
             )
     return problems + _workspace_problems(mission)
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from pydantic import BaseModel
 
-from fleet.allocation import Allocation, allocate
+from fleet.allocation import Allocation, allocate, allocate_time
 from fleet.mission import FailurePolicy, Mission
 from fleet.states import MissionState
 from sim_drake.robot_model import StartPose
@@ -248,8 +248,14 @@ def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Al
     allocation: Allocation | None = None
     plan: dict[str, list[tuple[object, str | None]]] = {r.name: [] for r in mission.robots}
     if mission.tasks is not None:
-        starts = [(r.start.x, r.start.y) for r in mission.robots]
-        allocation = allocate(starts, [(t.x, t.y) for t in mission.tasks])
+        if mission.allocation == "time":
+            allocation = allocate_time(
+                [(r.start.x, r.start.y, r.start.yaw) for r in mission.robots],
+                [(t.x, t.y, t.final_heading) for t in mission.tasks],
+            )
+        else:
+            starts = [(r.start.x, r.start.y) for r in mission.robots]
+            allocation = allocate(starts, [(t.x, t.y) for t in mission.tasks])
         for robot, order in zip(mission.robots, allocation.order, strict=True):
             plan[robot.name] = [(mission.tasks[i], mission.tasks[i].name) for i in order]
     else:
@@ -288,6 +294,8 @@ def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Al
             "method": allocation.method,
             "optimal": allocation.optimal,
             "total_travel": allocation.total_travel,
+            "cost": allocation.cost,
+            "total_time": allocation.total_time,
         },
         created=now,
         updated=now,
