@@ -9,13 +9,15 @@ rate. Simulated time advances as fast as the core answers: the figures are the c
 
 Printed: events handled per second of wall time, the wall time of each "any robot" dispatch
 decision (``handle(TaskSubmitted)``: the robot choice, the queue append, the notice), median and
-p99, per-event costs, total wall time, peak memory (``tracemalloc`` of the run, and the process's
-peak RSS), and the load average (the machine is shared: the numbers depend on it).
+p99, per-event costs, total wall time, peak memory (the process's peak RSS, and its value before
+the dispatcher was created; with ``--trace-memory`` also the peak that ``tracemalloc`` traced
+during the run, which slows the run about tenfold: take the timings from a run without it), and
+the load average (the machine is shared: the numbers depend on it).
 
 Usage (from the repository root, after ``source scripts/env.sh``)::
 
     python benchmarks/bench_dispatch.py [--robots 1000] [--tasks 10000] [--rate 100] [--seed 0]
-        [--no-tracemalloc]
+        [--trace-memory]
 """
 
 from __future__ import annotations
@@ -210,7 +212,9 @@ def main() -> int:
     parser.add_argument("--tasks", type=int, default=10_000)
     parser.add_argument("--rate", type=float, default=100.0, help="task arrivals per sim second")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--no-tracemalloc", action="store_true", help="skip the memory trace")
+    parser.add_argument(
+        "--trace-memory", action="store_true", help="tracemalloc peak (slows the run)"
+    )
     args = parser.parse_args()
     robots = grid(args.robots)
     side = math.ceil(math.sqrt(args.robots)) * SPACING
@@ -221,13 +225,14 @@ def main() -> int:
         for k in range(args.tasks)
     ]  # fmt: skip
     load_before = os.getloadavg()
-    if not args.no_tracemalloc:
+    rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
+    if args.trace_memory:
         tracemalloc.start()
     t0 = time.perf_counter()
     fleet = Fleet(robots)
     fleet.run(tasks, args.rate)
     wall = time.perf_counter() - t0
-    peak = tracemalloc.get_traced_memory()[1] if not args.no_tracemalloc else math.nan
+    peak = tracemalloc.get_traced_memory()[1] if args.trace_memory else math.nan
     tracemalloc.stop()
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
     load_after = os.getloadavg()
@@ -239,14 +244,14 @@ def main() -> int:
     print()
     print(
         "| robots | tasks | events | events/s | decision ms (median / p99 / max) | wall s "
-        "| peak traced MiB | peak RSS MiB | load avg (before / after) |"
+        "| peak traced MiB | peak RSS MiB (before) | load avg (before / after) |"
     )
     print("| ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | --- |")
     trace = "-" if math.isnan(peak) else f"{peak / 2**20:.0f}"
     print(
         f"| {args.robots} | {args.tasks} | {events} | {events / wall:,.0f} | "
         f"{statistics.median(ms):.3f} / {p99:.3f} / {ms[-1]:.3f} | {wall:.1f} | {trace} | "
-        f"{rss:.0f} | {load_before[0]:.2f} / {load_after[0]:.2f} |"
+        f"{rss:.0f} ({rss_before:.0f}) | {load_before[0]:.2f} / {load_after[0]:.2f} |"
     )
     print()
     print("| event | count | total s | us per event |")

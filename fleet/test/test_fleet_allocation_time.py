@@ -26,18 +26,15 @@ def _formula(start: tuple[float, float, float], goal: tuple[float, float, float]
 
 
 def _brute_force(starts: list, tasks: list) -> float:
-    """Cheapest total of every capacitated assignment and visiting order (``_formula`` legs)."""
-    cap, best = capacity(len(starts), len(tasks)), math.inf
-    for owners in itertools.product(range(len(starts)), repeat=len(tasks)):
-        groups = [[t for t, o in enumerate(owners) if o == r] for r in range(len(starts))]
-        if any(len(g) > cap for g in groups):
-            continue
-        total = 0.0
-        for start, group in zip(starts, groups, strict=True):
-            s = [_formula(start, t) for t in tasks]
-            d = [[_formula(a, b) for b in tasks] for a in tasks]
-            total += min(path_cost(s, d, list(p)) for p in itertools.permutations(group))
-        best = min(best, total)
+    """Cheapest total over every ordering of all tasks cut into one segment per robot (2 robots)."""
+    cap, n, best = capacity(len(starts), len(tasks)), len(tasks), math.inf
+    s = [[_formula(start, t) for t in tasks] for start in starts]
+    d = [[_formula(a, b) for b in tasks] for a in tasks]
+    for perm in itertools.permutations(range(n)):
+        for cut in range(n + 1):  # robot 0 takes perm[:cut], robot 1 the rest
+            first, second = list(perm[:cut]), list(perm[cut:])
+            if len(first) <= cap and len(second) <= cap:
+                best = min(best, path_cost(s[0], d, first) + path_cost(s[1], d, second))
     return best
 
 
