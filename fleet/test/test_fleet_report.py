@@ -18,6 +18,7 @@ from fleet.report import (
     resent_on_resume,
     write_report,
 )
+from fleet.states import MissionState
 from fleet.view import allocation_table, summary_table
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
@@ -137,7 +138,7 @@ def test_resume_resends_goals_the_end_of_the_run_stopped(tmp_path: Path) -> None
             Outcome.MISSION_TIMEOUT, Outcome.TIMEOUT, Outcome.INTERRUPTED]  # fmt: skip
     for goal, outcome in zip(report.goals, ends, strict=False):
         goal.outcome, goal.attempts, goal.goal_id = outcome, 1, "ab" * 16
-    report.state = "interrupted"
+    report.state = MissionState.INTERRUPTED
     write_report(report, tmp_path / "report.json")
     resumed = prepare_resume(load_report(tmp_path / "report.json"), mission_file)
     assert [g.outcome.value for g in resumed.goals[: len(ends)]] == [
