@@ -1,0 +1,98 @@
+"""The controller-rollout ETA as the dispatch core's ``eta(pose, task)`` callable (ROS-free).
+
+:func:`fleet.eta.predict` rolls out the GP2 controller tick by tick (a few ms per goal on this
+machine, fleet/README.md "ETA"). The core asks for ETAs on every "any robot" decision (one per
+robot in service), on every queue change and for every status (the current task from the
+robot's latest feedback pose), so :class:`CachedEta` keeps the answers in a bounded LRU keyed by
+the pose and goal rounded to ``quantum_m`` / ``quantum_rad``: a robot standing still, or a queue
+that did not change, costs a dictionary lookup; a moving robot costs one rollout per
+``quantum_m`` of travel at most.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+
+from fleet.dispatch.core import Pose, default_timeout
+from fleet.dispatch.events import Task
+from fleet.eta import predict
+
+
+class CachedEta:
+    """``eta(pose, task) -> seconds`` from :func:`fleet.eta.predict`, memoised and bounded.
+
+    A goal the rollout does not reach within its cap (gains that never converge) is given the
+    mission's default time bound instead of infinity, so queue sums stay finite and such a robot
+    still sorts last in practice.
+
+    Attributes:
+        maxsize: Most cached predictions (the least recently used is dropped first).
+        quantum_m: Rounding of positions in the cache key (m).
+        quantum_rad: Rounding of headings in the cache key (rad).
+        hits: Lookups answered from the cache.
+        misses: Rollouts run.
+    """
+
+    def __init__(
+        self, maxsize: int = 4096, quantum_m: float = 0.02, quantum_rad: float = 0.02
+    ) -> None:
+        """Create an empty cache.
+
+        Args:
+            maxsize: Most cached predictions (>= 1).
+            quantum_m: Position rounding (m, > 0): poses this close share one prediction.
+            quantum_rad: Heading rounding (rad, > 0).
+
+        Raises:
+            ValueError: A bound that is not positive.
+        """
+        if maxsize < 1 or not quantum_m > 0.0 or not quantum_rad > 0.0:
+            raise ValueError(
+                f"CachedEta needs maxsize >= 1 and positive quanta, got {maxsize}, "
+                f"{quantum_m}, {quantum_rad}"
+            )
+        self.maxsize, self.quantum_m, self.quantum_rad = maxsize, quantum_m, quantum_rad
+        self._cache: OrderedDict[tuple[int, ...], float] = OrderedDict()
+        self.hits = self.misses = 0
+
+    def _key(self, pose: Pose, task: Task) -> tuple[int, ...]:
+        """The rounded ``(pose, goal)`` key."""
+        qm, qr = self.quantum_m, self.quantum_rad
+        yaw = math.remainder(pose[2], 2.0 * math.pi)
+        heading = math.remainder(task.final_heading, 2.0 * math.pi)
+        return (
+            round(pose[0] / qm),
+            round(pose[1] / qm),
+            round(yaw / qr),
+            round(task.x / qm),
+            round(task.y / qm),
+            round(heading / qr),
+        )
+
+    def __call__(self, pose: Pose, task: Task) -> float:
+        """Predicted seconds for a robot at rest at ``pose`` to reach ``task``'s goal.
+
+        Args:
+            pose: ``(x, y, yaw)`` in the odom frame (m, m, rad).
+            task: The task (its goal ``x``, ``y``, ``final_heading``).
+
+        Returns:
+            The rollout's duration (sim seconds), or :func:`fleet.dispatch.default_timeout`
+            when the rollout does not reach the goal.
+        """
+        key = self._key(pose, task)
+        value = self._cache.get(key)
+        if value is not None:
+            self.hits += 1
+            self._cache.move_to_end(key)
+            return value
+        self.misses += 1
+        qm, qr = self.quantum_m, self.quantum_rad
+        start = (key[0] * qm, key[1] * qm, key[2] * qr)
+        prediction = predict(start, (task.x, task.y, task.final_heading), keep_samples=False)
+        value = prediction.duration_s if prediction.reached else default_timeout(pose, task)
+        self._cache[key] = value
+        if len(self._cache) > self.maxsize:
+            self._cache.popitem(last=False)
+        return value

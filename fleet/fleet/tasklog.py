@@ -1,0 +1,224 @@
+"""Append-only task log of ``fleet serve`` (JSON Lines, ROS-free).
+
+Every event of every task accepted by a serve session is one JSON object on its own line,
+written with one ``write`` and then flushed and ``fsync``ed, so a session killed at any instant
+loses at most the line it was writing (a torn last line). Events, in the order they happen:
+
+- ``accepted``: the task and its goal (``task``, ``robot`` (None: any robot), ``x``, ``y``,
+  ``final_heading``, ``source`` (``mission`` or ``client``));
+- ``assigned``: queued on ``robot`` (``previous``: the robot it moved from, ``predicted_finish``);
+- ``sent``: its goal request went to ``robot``'s server;
+- ``started``: that server accepted it under ``goal_id`` (``started_ros``);
+- ``ended``: its end (``outcome``, ``message``, ``success``, ``total_distance``,
+  ``elapsed_time``).
+
+Each line also carries ``wall`` (Unix time). :func:`read_log` reads a log back (a torn last line
+is dropped and reported, any other bad line is an error naming its line), :func:`open_tasks`
+folds the events into the tasks still to do after a restart: tasks that have no ``ended`` event,
+and those that ended ``interrupted`` (a Ctrl-C or SIGTERM of the session; as with ``fleet run
+--resume``, not an end of the goal itself). A task whose last known goal was accepted by a server
+is resumed on that robot by its goal id (the core adopts it), one sent but not accepted is resumed
+on that robot after a cancel of whatever its server runs, any other keeps its original pinning.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+#: Event names, in the order a task goes through them.
+EVENTS = ("accepted", "assigned", "sent", "started", "ended")
+#: An end that a restart sends again (the session was stopped, the goal did not end).
+RESENT_OUTCOMES = frozenset({"interrupted"})
+
+
+class TaskLogError(ValueError):
+    """A task log that cannot be read (not a torn last line: a real corruption or a wrong file)."""
+
+
+@dataclass(frozen=True)
+class LoggedTask:
+    """A task as the log knows it after a restart.
+
+    Attributes:
+        task: Task id.
+        robot: Robot the task must run on: its original pinning, or the robot that had started
+            it when the session died (None: any robot).
+        x: Goal x (m, odom frame).
+        y: Goal y (m, odom frame).
+        final_heading: Goal heading (rad).
+        source: ``mission`` or ``client``.
+        goal_id: Goal id (32 hex digits) the robot's server accepted it under, None when not
+            accepted (then a fresh goal is sent).
+        resumed: It was sent but its acceptance was not logged: cancel whatever the server runs
+            before sending it again.
+        started_ros: ROS time it was sent (its goal timeout counts from there), None if never.
+        attempts: Sends logged so far.
+    """
+
+    task: str
+    robot: str | None
+    x: float
+    y: float
+    final_heading: float
+    source: str
+    goal_id: str | None = None
+    resumed: bool = False
+    started_ros: float | None = None
+    attempts: int = 0
+
+
+class TaskLog:
+    """The append side: one JSON line per event, fsynced before :meth:`write` returns.
+
+    Opening an existing log first cuts off a torn last line (no newline at the end), so the next
+    event starts on a line of its own.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        """Open (create) the log for appending.
+
+        Args:
+            path: The JSON Lines file; its folder is created.
+        """
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o644)
+        size = os.fstat(self._fd).st_size
+        if size:
+            data = self.path.read_bytes()
+            if not data.endswith(b"\n"):
+                os.ftruncate(self._fd, data.rfind(b"\n") + 1)
+                os.fsync(self._fd)
+
+    def write(self, event: str, **fields: Any) -> None:
+        """Append one event (one ``write``, then ``fsync``).
+
+        Args:
+            event: One of :data:`EVENTS`.
+            **fields: The event's fields (JSON-serialisable; non-finite floats become null).
+
+        Raises:
+            ValueError: Unknown event name.
+        """
+        if event not in EVENTS:
+            raise ValueError(f"unknown task log event {event!r} (events: {', '.join(EVENTS)})")
+        record = {"event": event, "wall": time.time()}
+        for key, value in fields.items():
+            record[key] = None if isinstance(value, float) and not math.isfinite(value) else value
+        line = json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n"
+        os.write(self._fd, line.encode("utf-8"))
+        os.fsync(self._fd)
+
+    def close(self) -> None:
+        """Close the file (further writes raise ``OSError``)."""
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+
+def read_log(path: str | Path) -> tuple[list[dict[str, Any]], str | None]:
+    """Read every event of a log.
+
+    Args:
+        path: The JSON Lines file.
+
+    Returns:
+        The events in file order, and a note when a torn last line (the session died while
+        writing it) was dropped, else None.
+
+    Raises:
+        TaskLogError: A line other than a torn last one is not a JSON event, naming the file and
+            the line number.
+        OSError: The file cannot be read.
+    """
+    data = Path(path).read_bytes()
+    lines = data.split(b"\n")
+    torn = lines.pop()  # b"" when the file ends with a newline
+    events = []
+    for number, raw in enumerate(lines, 1):
+        try:
+            event = json.loads(raw)
+        except ValueError:
+            raise TaskLogError(f"{path}: line {number}: not a JSON object: {raw[:80]!r}") from None
+        if not isinstance(event, dict) or event.get("event") not in EVENTS or "task" not in event:
+            raise TaskLogError(f"{path}: line {number}: not a task log event: {raw[:80]!r}")
+        events.append(event)
+    note = None
+    if torn:
+        note = f"{path}: line {len(lines) + 1}: torn last line dropped ({len(torn)} bytes)"
+    return events, note
+
+
+def open_tasks(events: list[dict[str, Any]]) -> list[LoggedTask]:
+    """The tasks a restart must queue again, in the order they were accepted.
+
+    Args:
+        events: The events of :func:`read_log`.
+
+    Returns:
+        One :class:`LoggedTask` per accepted task that has not ended (or ended ``interrupted``).
+
+    Raises:
+        TaskLogError: An event names a task that was never accepted, or a task is accepted twice.
+    """
+    state: dict[str, dict[str, Any]] = {}
+    for k, e in enumerate(events, 1):
+        task = e["task"]
+        kind = e["event"]
+        if kind == "accepted":
+            if task in state:
+                raise TaskLogError(f"event {k}: task {task!r} accepted twice")
+            state[task] = {
+                "spec": e,
+                "ended": None,
+                "on": None,
+                "goal_id": None,
+                "sent": False,
+                "started_ros": None,
+                "attempts": 0,
+            }
+            continue
+        s = state.get(task)
+        if s is None:
+            raise TaskLogError(f"event {k}: {kind} of task {task!r}, which was never accepted")
+        if kind == "assigned":
+            s.update(on=None, goal_id=None, sent=False)
+        elif kind == "sent":
+            s.update(
+                on=e["robot"],
+                goal_id=None,
+                sent=True,
+                started_ros=e.get("started_ros"),
+                attempts=s["attempts"] + 1,
+            )
+        elif kind == "started":
+            s.update(on=e["robot"], goal_id=e["goal_id"], sent=True)
+        else:
+            s["ended"] = e.get("outcome")
+            s.update(on=None, goal_id=None, sent=False)
+    out = []
+    for task, s in state.items():
+        if s["ended"] is not None and s["ended"] not in RESENT_OUTCOMES:
+            continue
+        spec = s["spec"]
+        out.append(
+            LoggedTask(
+                task=task,
+                robot=s["on"] or spec.get("robot"),
+                x=spec["x"],
+                y=spec["y"],
+                final_heading=spec.get("final_heading", 0.0),
+                source=spec.get("source", "client"),
+                goal_id=s["goal_id"],
+                resumed=s["sent"] and s["goal_id"] is None,
+                started_ros=s["started_ros"] if s["sent"] else None,
+                attempts=s["attempts"],
+            )
+        )
+    return out

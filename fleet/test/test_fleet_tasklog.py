@@ -1,0 +1,152 @@
+"""The serve task log (real files): append, fsync'd lines, torn last line, resume rules; no ROS."""
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from fleet.dispatch.events import Task
+from fleet.eta import predict
+from fleet.eta_cache import CachedEta
+from fleet.tasklog import TaskLog, TaskLogError, open_tasks, read_log
+
+GOAL_ID = "ab" * 16
+
+
+def _accept(log: TaskLog, task: str, robot: str | None = None) -> None:
+    """Log an accepted goal at (1, 2, 0.5)."""
+    log.write("accepted", task=task, robot=robot, x=1.0, y=2.0, final_heading=0.5, source="client")
+
+
+def test_every_event_is_one_line_on_disk_before_write_returns(tmp_path: Path) -> None:
+    """Each write is a complete JSON line readable by another reader at once (no buffering)."""
+    path = tmp_path / "out" / "tasks.jsonl"
+    log = TaskLog(path)
+    _accept(log, "t1")
+    assert path.read_bytes().count(b"\n") == 1
+    log.write("assigned", task="t1", robot="r1", previous=None, predicted_finish=math.inf)
+    lines = path.read_text().splitlines()
+    assert [json.loads(x)["event"] for x in lines] == ["accepted", "assigned"]
+    assert json.loads(lines[1])["predicted_finish"] is None  # non-finite -> null, valid JSON
+    log.close()
+    with pytest.raises(ValueError, match="unknown task log event 'done'"):
+        TaskLog(path).write("done", task="t1")
+
+
+def test_a_torn_last_line_is_dropped_and_cut_before_the_next_append(tmp_path: Path) -> None:
+    """A session killed mid-write leaves a partial line: read skips it, reopening truncates it."""
+    path = tmp_path / "tasks.jsonl"
+    log = TaskLog(path)
+    _accept(log, "t1")
+    _accept(log, "t2")
+    log.close()
+    whole = path.read_bytes()
+    with path.open("ab") as f:
+        f.write(b'{"event":"ended","task":"t1","outc')
+    events, note = read_log(path)
+    assert [e["task"] for e in events] == ["t1", "t2"]
+    assert note is not None and "line 3: torn last line dropped" in note
+    log = TaskLog(path)  # the restart appends after cutting the torn tail
+    assert path.read_bytes() == whole
+    log.write("ended", task="t1", outcome="succeeded")
+    log.close()
+    events, note = read_log(path)
+    assert note is None and [e["event"] for e in events] == ["accepted", "accepted", "ended"]
+    assert [t.task for t in open_tasks(events)] == ["t2"]
+
+
+def test_a_bad_line_before_the_end_is_an_error_naming_it(tmp_path: Path) -> None:
+    """Only the last line may be torn; anything else is corruption, not silently skipped."""
+    path = tmp_path / "tasks.jsonl"
+    path.write_text('{"event":"accepted","task":"t1","x":0,"y":0}\nnot json\n{"event":"x"}\n')
+    with pytest.raises(TaskLogError, match="line 2: not a JSON object"):
+        read_log(path)
+    path.write_text('{"event":"accepted","task":"t1","x":0,"y":0}\n{"event":"nope","task":"t"}\n')
+    with pytest.raises(TaskLogError, match="line 2: not a task log event"):
+        read_log(path)
+
+
+@pytest.mark.parametrize(
+    ("events", "expected"),
+    [
+        # never assigned, queued, sent: queued again with the original pinning (any robot here)
+        ([], {"robot": None, "goal_id": None, "resumed": False}),
+        ([("assigned", {"robot": "r2"})], {"robot": None, "goal_id": None, "resumed": False}),
+        # sent, acceptance not logged: on that robot, after a cancel of what its server runs
+        (
+            [("assigned", {"robot": "r2"}), ("sent", {"robot": "r2", "started_ros": 4.0})],
+            {"robot": "r2", "goal_id": None, "resumed": True, "started_ros": 4.0, "attempts": 1},
+        ),
+        # accepted by the server: adopted on that robot by its goal id
+        (
+            [("sent", {"robot": "r2", "started_ros": 4.0}),
+             ("started", {"robot": "r2", "goal_id": GOAL_ID})],
+            {"robot": "r2", "goal_id": GOAL_ID, "resumed": False, "started_ros": 4.0},
+        ),  # fmt: skip
+        # failed on r2 and reassigned to r3 (not sent yet): a fresh task for any robot
+        (
+            [("sent", {"robot": "r2"}), ("started", {"robot": "r2", "goal_id": GOAL_ID}),
+             ("assigned", {"robot": "r3", "previous": "r2"})],
+            {"robot": None, "goal_id": None, "resumed": False, "started_ros": None},
+        ),  # fmt: skip
+        # the session was stopped (Ctrl-C): sent again, as fleet run --resume does
+        ([("ended", {"outcome": "interrupted"})], {"robot": None, "goal_id": None}),
+        # ended for good: not queued again
+        ([("ended", {"outcome": "succeeded"})], None),
+        ([("ended", {"outcome": "operator_canceled"})], None),
+        ([("ended", {"outcome": "lost"})], None),
+    ],
+)
+def test_open_tasks_follow_the_resume_rules(
+    tmp_path: Path, events: list[tuple[str, dict]], expected: dict | None
+) -> None:
+    """What a restart queues for a task, by the last events logged for it."""
+    log = TaskLog(tmp_path / "tasks.jsonl")
+    _accept(log, "t1")
+    for kind, fields in events:
+        log.write(kind, task="t1", **fields)
+    log.close()
+    tasks = open_tasks(read_log(tmp_path / "tasks.jsonl")[0])
+    if expected is None:
+        assert tasks == []
+        return
+    (task,) = tasks
+    assert (task.x, task.y, task.final_heading) == (1.0, 2.0, 0.5)
+    for key, value in expected.items():
+        assert getattr(task, key) == value, key
+
+
+def test_open_tasks_keep_acceptance_order_and_pinning(tmp_path: Path) -> None:
+    """Pinned tasks stay pinned; the order is the order of acceptance."""
+    log = TaskLog(tmp_path / "tasks.jsonl")
+    for name, robot in (("a", "r1"), ("b", None), ("c", "r2")):
+        _accept(log, name, robot)
+    log.write("ended", task="b", outcome="succeeded")
+    log.close()
+    tasks = open_tasks(read_log(tmp_path / "tasks.jsonl")[0])
+    assert [(t.task, t.robot) for t in tasks] == [("a", "r1"), ("c", "r2")]
+
+
+def test_inconsistent_logs_are_errors() -> None:
+    """An event of an unknown task, or a task accepted twice, is named."""
+    accepted = {"event": "accepted", "task": "t", "x": 0.0, "y": 0.0}
+    with pytest.raises(TaskLogError, match="event 1: ended of task 'u', which was never accepted"):
+        open_tasks([{"event": "ended", "task": "u"}])
+    with pytest.raises(TaskLogError, match="event 2: task 't' accepted twice"):
+        open_tasks([accepted, accepted])
+
+
+def test_cached_eta_is_the_rollout_and_bounded() -> None:
+    """The cached ETA equals the controller rollout; repeats hit the cache; the LRU is bounded."""
+    eta = CachedEta(maxsize=2)
+    task = Task(id="t", x=2.0, y=1.0, final_heading=0.3)
+    expected = predict((0.0, 0.0, 0.0), (2.0, 1.0, 0.3), keep_samples=False).duration_s
+    assert eta((0.0, 0.0, 0.0), task) == expected
+    assert eta((0.004, -0.004, 0.001), task) == expected  # same 2 cm cell: no rollout
+    assert (eta.hits, eta.misses) == (1, 1)
+    for x in (1.0, 2.0, 3.0):
+        eta((x, 0.0, 0.0), task)
+    assert len(eta._cache) == 2 and eta.misses == 4
+    with pytest.raises(ValueError, match="maxsize >= 1"):
+        CachedEta(maxsize=0)
