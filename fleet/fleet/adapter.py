@@ -139,6 +139,7 @@ class FleetNode(Node):
         robots: Sequence[RobotSpec],
         *,
         config: dispatch.DispatchConfig | None = None,
+        eta: dispatch.core.Eta | None = None,
         server_node: str = "navigate_to_goal_server",
         node_name: str = "fleet",
         **node_kwargs: Any,
@@ -148,6 +149,8 @@ class FleetNode(Node):
         Args:
             robots: The robots, in the fleet's order.
             config: Bounds of the dispatch rules (default :class:`fleet.dispatch.DispatchConfig`).
+            eta: Predicted seconds for a robot at a pose to complete a task (robot choice, queue
+                ETAs); default the core's :func:`fleet.dispatch.travel_time`.
             server_node: Node name of the servers (for their parameter services).
             node_name: This node's name.
             **node_kwargs: Forwarded to ``Node`` (context, namespace, parameter_overrides...).
@@ -158,6 +161,7 @@ class FleetNode(Node):
         self.core = dispatch.Dispatcher(
             {r.name: r.start for r in robots},
             config=config,
+            eta=eta or dispatch.travel_time,
             servers={r.name: f"on '{r.namespace}/navigate_to_goal'" for r in robots},
         )
         self._links: dict[str, _Link] = {}

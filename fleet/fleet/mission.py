@@ -569,15 +569,15 @@ def _workspace_problems(mission: Mission) -> list[tuple[str, str]]:
     return problems
 
 
-def _semantic_problems(mission: Mission) -> list[tuple[str, str]]:
-    """Cross-field checks pydantic cannot express per field.
+def _semantic_problems(mission: Mission, work_required: bool = True) -> list[tuple[str, str]]:
+    """Cross-field checks pydantic cannot express per field (``work_required``: goals or tasks).
 
     Returns:
         ``(field path, message)`` pairs; empty when the mission is consistent.
     """
     problems = _robot_problems(mission)
     names = {r.name for r in mission.robots}
-    if mission.goals is None and mission.tasks is None:
+    if mission.goals is None and mission.tasks is None and work_required:
         problems.append(("(root)", "no work: give either 'goals' (per robot) or 'tasks' (a pool)"))
     if mission.goals is not None and mission.tasks is not None:
         problems.append(("(root)", "give either 'goals' or 'tasks', not both"))
@@ -634,12 +634,16 @@ def _normalise(mission: Mission) -> None:
         wrap(task, "final_heading", f"tasks[{i}].final_heading")
 
 
-def parse_mission(data: Any, source: str | Path = "<mission>") -> Mission:
+def parse_mission(
+    data: Any, source: str | Path = "<mission>", *, work_required: bool = True
+) -> Mission:
     """Validate already-parsed YAML/JSON data as a mission.
 
     Args:
         data: The parsed document.
         source: File name used in error messages.
+        work_required: A mission without ``goals`` and ``tasks`` is an error (``fleet serve``
+            passes False: robots only is a valid fleet to serve).
 
     Returns:
         The validated mission with namespaces and headings normalised (see ``Mission.notes``).
@@ -659,7 +663,7 @@ def parse_mission(data: Any, source: str | Path = "<mission>") -> Mission:
     except ValidationError as exc:
         problems = [(_loc_to_path(e["loc"]), _message(e)) for e in exc.errors()]
         raise MissionError(source, problems) from None
-    problems = _semantic_problems(mission)
+    problems = _semantic_problems(mission, work_required)
     if problems:
         raise MissionError(source, problems)
     _normalise(mission)
@@ -830,11 +834,12 @@ def read_mission_text(path: str | Path) -> str:
         ) from None
 
 
-def load_mission(path: str | Path) -> Mission:
+def load_mission(path: str | Path, *, work_required: bool = True) -> Mission:
     """Read and validate a mission file (YAML or JSON).
 
     Args:
         path: The file.
+        work_required: See :func:`parse_mission` (False for ``fleet serve``).
 
     Returns:
         The validated mission.
@@ -844,7 +849,7 @@ def load_mission(path: str | Path) -> Mission:
             or is not a valid mission; every problem is listed.
     """
     text = read_mission_text(path)
-    return parse_mission(load_yaml(text, path), path)
+    return parse_mission(load_yaml(text, path), path, work_required=work_required)
 
 
 def json_schema() -> dict[str, Any]:
