@@ -426,6 +426,7 @@ class MissionRunner(FleetNode):
             One view per robot, in mission order.
         """
         views = []
+        now = self.ros_now()
         for rec, status in zip(self.report.robots, self.status(), strict=True):
             goals = self.goals_of[rec.name]
             goal = self._goals.get(status.current) if status.current else None
@@ -444,6 +445,8 @@ class MissionRunner(FleetNode):
                     pose=self._pose[rec.name],
                     succeeded=sum(g.outcome == Outcome.SUCCEEDED for g in goals),
                     failed=sum(g.outcome in FAILURES for g in goals),
+                    queue=len(status.queue),
+                    predicted_finish=now + status.predicted_finish if goal else math.nan,
                 )
             )
         return views
@@ -468,6 +471,8 @@ class MissionRunner(FleetNode):
                 "state": view.state,
                 "goal": view.goal,
                 "goals": view.goals,
+                "queue": view.queue,
+                "predicted_finish": f"{view.predicted_finish:.2f}",
                 "distance_remaining": f"{view.distance_remaining:.3f}",
                 "succeeded": view.succeeded,
                 "failed": view.failed,

@@ -47,6 +47,9 @@ class RobotView:
         pose: Last feedback pose ``(x, y, yaw)`` or None.
         succeeded: Goals succeeded so far.
         failed: Goals ended in a failure outcome so far.
+        queue: Tasks queued behind the current one.
+        predicted_finish: ROS time (s) at which its queue is predicted to be done, NaN when it
+            has no work.
     """
 
     name: str
@@ -58,6 +61,8 @@ class RobotView:
     pose: tuple[float, float, float] | None
     succeeded: int
     failed: int
+    queue: int = 0
+    predicted_finish: float = math.nan
 
 
 def allocation_table(report: Report, allocation: Allocation) -> Table:
@@ -84,7 +89,7 @@ def allocation_table(report: Report, allocation: Allocation) -> Table:
 
 
 def live_table(views: Sequence[RobotView], title: str) -> Table:
-    """The live per-robot view: goal i/n, distance remaining, state.
+    """The live per-robot view: goal i/n, queue, predicted finish, distance remaining, state.
 
     Args:
         views: One view per robot.
@@ -94,15 +99,21 @@ def live_table(views: Sequence[RobotView], title: str) -> Table:
         A rich table.
     """
     table = Table(title=title)
-    for column in ("robot", "namespace", "goal", "remaining [m]", "state", "ok", "failed"):
-        table.add_column(column, justify="right" if column in ("goal", "ok", "failed") else "left")
+    columns = ("robot", "namespace", "goal", "queue", "finish [s]", "remaining [m]", "state",
+               "ok", "failed")  # fmt: skip
+    for column in columns:
+        right = column in ("goal", "queue", "finish [s]", "ok", "failed")
+        table.add_column(column, justify="right" if right else "left")
     for v in views:
         remaining = "-" if math.isnan(v.distance_remaining) else f"{v.distance_remaining:6.2f}"
+        finish = "-" if math.isnan(v.predicted_finish) else f"{v.predicted_finish:.1f}"
         style = _STYLE.get(v.state, "")
         table.add_row(
             v.name,
             v.namespace or "/",
             f"{v.goal}/{v.goals}",
+            str(v.queue),
+            finish,
             remaining,
             f"[{style}]{v.state}[/]" if style else v.state,
             str(v.succeeded),
