@@ -1,4 +1,4 @@
-"""The ``fleet`` command line: run, cancel, validate, allocate, plot, schema, servers.
+"""The ``fleet`` command line: run, serve, submit, cancel, validate, allocate, plot, schema, ...
 
 Exit status of ``fleet run`` / ``fleet runner``: 0 every goal succeeded, 1 the mission failed or was
 canceled, 2 invalid mission file or usage (also: more robots than ``--max-robots``), 3 a child
@@ -19,6 +19,7 @@ import time
 import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 from rich.console import Console
 
@@ -33,6 +34,7 @@ from fleet.report import (
     write_report,
 )
 from fleet.states import MissionState
+from fleet.tasklog import LoggedTask, TaskLogError, open_tasks, read_log
 from fleet.view import allocation_table, live_table, summary_table
 from sim_drake.robot_model import MAX_NAME_LENGTH, NAME_PATTERN, full_name_problem, shown
 
@@ -65,17 +67,18 @@ def _console() -> Console:
 MAX_DOMAIN_ID = 232
 
 
-def _load_checked(path: str | Path) -> Mission | None:
+def _load_checked(path: str | Path, work_required: bool = True) -> Mission | None:
     """Load a mission; print every problem (or note) as one ``file: field: message`` line.
 
     The one place the CLI turns a :class:`~fleet.mission.MissionError` into output: problems go to
-    stderr, one line each, nothing else (no traceback, no header).
+    stderr, one line each, nothing else (no traceback, no header). ``work_required=False``
+    (``fleet serve``) accepts a mission with robots only.
 
     Returns:
         The mission, or None when it is invalid (the caller exits with ``EXIT_INVALID``).
     """
     try:
-        mission = load_mission(path)
+        mission = load_mission(path, work_required=work_required)
     except MissionError as exc:
         print(exc, file=sys.stderr)
         return None
@@ -595,6 +598,354 @@ def cmd_run(args: argparse.Namespace) -> int:
     return status
 
 
+def cmd_serve(args: argparse.Namespace) -> int:
+    """``fleet serve MISSION``: keep the fleet up and serve goals until Ctrl-C or SIGTERM.
+
+    Brings up the sim and the servers as ``fleet run`` does (``--no-sim``: attach to servers that
+    already run), queues the mission's goals and tasks (or, with ``--resume LOG``, the open tasks
+    of a previous session's task log), serves the action servers, and on Ctrl-C / SIGTERM cancels
+    every running goal (the GP2 servers command zero), ends every task ``interrupted``, stops the
+    children.
+
+    Args:
+        args: ``fleet serve``'s arguments.
+
+    Returns:
+        ``EXIT_INTERRUPTED`` after a stop by signal; ``EXIT_INVALID`` / ``EXIT_DOMAIN_BUSY`` when
+        nothing was started.
+    """
+    _default_discovery()
+    mission = _load_checked(args.mission, work_required=False)
+    if mission is None:
+        return EXIT_INVALID
+    resumed: list[LoggedTask] = []
+    if args.resume:
+        try:
+            events, note = read_log(args.resume)
+            resumed = open_tasks(events)
+        except (OSError, TaskLogError) as exc:
+            print(f"fleet serve: cannot resume from {args.resume}: {exc}", file=sys.stderr)
+            return EXIT_INVALID
+        if note:
+            print(f"fleet serve: note: {note}", file=sys.stderr)
+        unknown = sorted({t.robot for t in resumed if t.robot} - {r.name for r in mission.robots})
+        if unknown:
+            print(
+                f"fleet serve: {args.resume}: tasks of robots not in {args.mission}: "
+                f"{', '.join(unknown)}",
+                file=sys.stderr,
+            )
+            return EXIT_INVALID
+        log_path = Path(args.resume)
+        out_dir = Path(args.out) if args.out else log_path.parent
+    else:
+        out_dir = Path(args.out or Path("out") / mission.name)
+        log_path = out_dir / "tasks.jsonl"
+        if log_path.exists() and log_path.stat().st_size:
+            print(
+                f"fleet serve: {log_path} exists: continue it with --resume {log_path}, or "
+                "choose another --out",
+                file=sys.stderr,
+            )
+            return EXIT_INVALID
+    from fleet.rules import capacity_problem, robot_limit
+
+    if not args.no_sim:
+        problem = capacity_problem(len(mission.robots), robot_limit(), args.real_time_factor)
+        if problem:
+            print(f"fleet serve: {problem}", file=sys.stderr)
+            return EXIT_INVALID
+    problem = _ros_environment_problem()
+    if problem is not None:
+        print(f"fleet serve: {problem}", file=sys.stderr)
+        return EXIT_INVALID
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    from rclpy.logging import LoggingSeverity
+    from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
+
+    from fleet.adapter import RobotSpec
+    from fleet.bringup import Bringup
+    from fleet.dispatch import DispatchConfig
+    from fleet.domain import domain_id, free_domain, lock_domain
+    from fleet.eta_cache import CachedEta
+    from fleet.serve import ANY_ROBOT_ACTION, ServeNode, mission_tasks, robot_action
+    from fleet.tasklog import TaskLog
+
+    domain = domain_id()
+    lock = lock_domain(domain, {"mission": mission.name, "command": "serve"})
+    if not lock.held:
+        print(
+            f"fleet serve: another fleet is running on ROS domain {domain} on this host (pid "
+            f"{lock.holder.get('pid', '?')}). Nothing was started. Use a free domain, e.g. "
+            f"ROS_DOMAIN_ID={free_domain(domain)} fleet serve ...",
+            file=sys.stderr,
+        )
+        return EXIT_DOMAIN_BUSY
+    stop_signals = _StopSignals()
+    previous = {s: signal.signal(s, stop_signals.handle) for s in (signal.SIGTERM, signal.SIGINT)}
+    bringup = Bringup(out_dir, append=bool(args.resume))
+    context = Context()
+    node = None
+    log = None
+    console = _console()
+    try:
+        try:
+            try:
+                rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+            except rclpy_implementation.RCLError as exc:
+                print(f"fleet serve: cannot start ROS: {_one_line(exc)}", file=sys.stderr)
+                return EXIT_INVALID
+            args.no_servers = args.no_sim
+            refused = _check_domain(args, mission, context, None, lock)
+            if refused is not None:
+                return refused
+            if not args.no_sim:
+                bringup.start_sim(mission, args.real_time_factor, args.sim_param)
+                namespaces = [r.namespace for r in mission.robots]
+                procs = args.server_processes or -(-len(namespaces) // SERVERS_PER_PROCESS)
+                bringup.start_servers(namespaces, args.server_param, procs)
+            log = TaskLog(log_path)
+            specs = [
+                RobotSpec(r.name, r.namespace, (r.start.x, r.start.y, r.start.yaw))
+                for r in mission.robots
+            ]
+            node = ServeNode(
+                specs,
+                log,
+                config=DispatchConfig(
+                    server_timeout=args.server_timeout, feedback_timeout=args.feedback_timeout
+                ),
+                eta=CachedEta(),
+                on_failure=args.on_failure,
+                context=context,
+                parameter_overrides=[
+                    Parameter("use_sim_time", value=not args.no_sim or args.use_sim_time)
+                ],
+            )
+        except (KeyboardInterrupt, _Stop):
+            return EXIT_INTERRUPTED
+        if args.resume:
+            node.resume(resumed)
+            print(f"Resuming {len(resumed)} open task(s) of {log_path}")
+        else:
+            for task in mission_tasks(mission):
+                node.submit_logged(task, "mission", None)
+        print(
+            f"fleet serve {mission.name}: {len(specs)} robot(s); actions {ANY_ROBOT_ACTION}, "
+            f"{robot_action('<robot>')}; task log {log_path}",
+            flush=True,
+        )
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        live_view = sys.stdout.isatty() and not args.no_view
+        if live_view and not args.verbose:
+            node.get_logger().set_level(LoggingSeverity.WARN)
+        state: dict[str, Any] = {"last": 0.0, "dead": [], "began": time.monotonic()}
+
+        def watch(live: Any) -> None:
+            """Per spin step: refresh the view, lose the robots of a dead server process."""
+            now = time.monotonic()
+            if live is not None and now - state["last"] > 0.25:
+                state["last"] = now
+                live.update(
+                    live_table(
+                        node.snapshot(), f"serve {mission.name}  {now - state['began']:.0f} s"
+                    )
+                )
+            dead = bringup.dead()
+            if len(dead) > len(state["dead"]):
+                node.get_logger().error(f"child process died: {', '.join(dead)}")
+                names = {r.namespace: r.name for r in mission.robots}
+                for label, proc in bringup.procs.items():
+                    if label in bringup.namespaces and proc.poll() is not None:
+                        why = f"server process {label} exited with {proc.returncode}"
+                        for ns in bringup.namespaces[label]:
+                            node.server_exited(names[ns], why)
+                state["dead"] = dead
+
+        def spin(live: Any = None) -> None:
+            """Spin until a stop signal (raised as ``_Stop`` by ``check``)."""
+            while True:
+                stop_signals.check()
+                executor.spin_once(timeout_sec=0.1)
+                watch(live)
+
+        stop_signals.polling = True
+        why = "SIGTERM"
+        try:
+            if live_view:
+                from rich.live import Live
+
+                with Live(console=console, auto_refresh=True, refresh_per_second=4) as live:
+                    spin(live)
+            else:
+                spin()
+        except (KeyboardInterrupt, _Stop) as exc:
+            why = (
+                "Ctrl-C" if isinstance(exc, KeyboardInterrupt) or str(exc) == "SIGINT" else str(exc)
+            )
+        node.get_logger().warn(f"{why}: canceling every robot's goal and ending every task")
+        node.close(f"interrupted ({why})")
+        bound = time.monotonic() + STOP_GRACE_S
+        try:
+            # Until every task ended, then a little longer for the execute callbacks to answer.
+            settle = None
+            while time.monotonic() < bound and (settle is None or time.monotonic() < settle):
+                executor.spin_once(timeout_sec=0.1)
+                if settle is None and not node.core.open_tasks:
+                    settle = time.monotonic() + 0.5
+        except (KeyboardInterrupt, _Stop):
+            pass  # a second Ctrl-C: stop waiting for the cancels
+        executor.shutdown()
+        return EXIT_INTERRUPTED
+    finally:
+        for sig in previous:
+            signal.signal(sig, signal.SIG_IGN)
+        try:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown(context=context)
+            bringup.stop()
+            if log is not None:
+                log.close()
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+            lock.release()
+
+
+def cmd_submit(args: argparse.Namespace) -> int:
+    """``fleet submit X Y HEADING [--robot R]``: one goal to a serve session, as the GP2 client.
+
+    Prints the acceptance, the feedback (at most once per second) and the result; Ctrl-C or
+    SIGTERM cancels the goal and waits (bounded) for its result.
+
+    Args:
+        args: ``x``, ``y``, ``heading`` (m, m, rad, odom frame), ``robot`` (None: any robot),
+            ``server_timeout`` (s to wait for the serve session).
+
+    Returns:
+        0 when the goal succeeded, 1 otherwise (rejected, aborted, canceled, no server),
+        2 when ROS cannot start.
+    """
+    values = (args.x, args.y, args.heading)
+    if not all(math.isfinite(v) for v in values):
+        print(f"fleet submit: the goal must be finite, got {values}", file=sys.stderr)
+        return EXIT_INVALID
+    problem = _ros_environment_problem()
+    if problem is not None:
+        print(f"fleet submit: {problem}", file=sys.stderr)
+        return EXIT_INVALID
+    import rclpy
+    from action_msgs.msg import GoalStatus
+    from rclpy.action import ActionClient
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    from rclpy.signals import SignalHandlerOptions
+
+    from fleet.serve import ANY_ROBOT_ACTION, robot_action
+    from group_gp2.controller import format_goal, format_totals
+    from group_gp2.navigate_to_goal_client import status_name
+    from group_gp2_interfaces.action import NavigateToGoal
+
+    action = robot_action(args.robot) if args.robot else ANY_ROBOT_ACTION
+    context = Context()
+    try:
+        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    except rclpy_implementation.RCLError as exc:
+        print(f"fleet submit: cannot start ROS: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_INVALID
+    stop_signals = _StopSignals()
+    stop_signals.polling = True
+    previous = {s: signal.signal(s, stop_signals.handle) for s in (signal.SIGTERM, signal.SIGINT)}
+    node = rclpy.create_node(f"fleet_submit_{os.getpid()}", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    client = ActionClient(node, NavigateToGoal, action)
+
+    def spin_until(done: Any, seconds: float) -> bool:
+        """Spin until ``done()`` or ``seconds`` pass (signals raise ``_Stop``)."""
+        end = time.monotonic() + seconds
+        while not done() and time.monotonic() < end:
+            stop_signals.check()
+            executor.spin_once(timeout_sec=0.1)
+        return done()
+
+    handle = None
+    try:
+        try:
+            if not spin_until(client.server_is_ready, args.server_timeout):
+                print(
+                    f"fleet submit: no action server {action} within {args.server_timeout:g} s "
+                    "(is fleet serve running on this ROS domain?)"
+                )
+                return EXIT_FAILED
+            goal = NavigateToGoal.Goal(final_heading=args.heading)
+            goal.goal_position.x, goal.goal_position.y = args.x, args.y
+            last = [0.0]
+
+            def on_feedback(msg: Any) -> None:
+                """Print the feedback at most once per second."""
+                if time.monotonic() - last[0] >= 1.0:
+                    last[0] = time.monotonic()
+                    p = msg.feedback.current_pose.position
+                    print(
+                        f"feedback: at ({p.x:.2f}, {p.y:.2f}), "
+                        f"{msg.feedback.distance_remaining:.2f} m remaining",
+                        flush=True,
+                    )
+
+            sent = client.send_goal_async(goal, feedback_callback=on_feedback)
+            if not spin_until(sent.done, args.server_timeout):
+                print(f"fleet submit: no answer from {action} within {args.server_timeout:g} s")
+                return EXIT_FAILED
+            handle = sent.result()
+            if not handle.accepted:
+                print(f"Goal rejected by {action}: {format_goal(*values)}")
+                return EXIT_FAILED
+            print(
+                f"Goal accepted by {action}: {format_goal(*values)} "
+                f"(id {bytes(handle.goal_id.uuid).hex()})",
+                flush=True,
+            )
+            result = handle.get_result_async()
+            spin_until(result.done, math.inf)
+        except (KeyboardInterrupt, _Stop):
+            if handle is None:
+                print("fleet submit: interrupted before the goal was accepted")
+                return EXIT_FAILED
+            print("Interrupted: canceling the goal", flush=True)
+            handle.cancel_goal_async()
+            result = handle.get_result_async()
+            try:
+                spin_until(result.done, STOP_GRACE_S)
+            except (KeyboardInterrupt, _Stop):
+                pass
+            if not result.done():
+                print("fleet submit: no result after the cancel")
+                return EXIT_FAILED
+        response = result.result()
+        r = response.result
+        print(
+            f"Result: {status_name(response.status)}, success={r.success} "
+            f"({format_totals(r.total_distance, r.elapsed_time)})"
+        )
+        ok = response.status == GoalStatus.STATUS_SUCCEEDED and r.success
+        return EXIT_OK if ok else EXIT_FAILED
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
 def cmd_cancel(args: argparse.Namespace) -> int:
     """``fleet cancel ROBOT`` / ``fleet cancel --all``: call the runner's Trigger services.
 
@@ -724,6 +1075,66 @@ def cmd_schema(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _serve_parsers(sub: argparse._SubParsersAction) -> None:
+    """Add ``fleet serve`` and ``fleet submit`` (the serve node is :mod:`fleet.serve`)."""
+    p = sub.add_parser(
+        "serve",
+        help="bring up the fleet and serve /fleet/navigate_to_goal and /fleet/<robot>/"
+        "navigate_to_goal until Ctrl-C",
+    )
+    p.add_argument("mission", help="mission YAML file (robots only is valid)")
+    p.add_argument("--resume", metavar="LOG", help="queue again the open tasks of a task log")
+    p.add_argument("--out", help="output folder (default out/<mission name>)")
+    p.add_argument("--no-view", action="store_true", help="no live terminal view")
+    p.add_argument("--verbose", action="store_true", help="info logs with the view")
+    p.add_argument(
+        "--real-time-factor",
+        "--rtf",
+        type=_positive_factor,
+        default=1.0,
+        help="sim speed, > 0 (1 = real time)",
+    )
+    p.add_argument(
+        "--no-sim", action="store_true", help="start nothing: attach to servers that already run"
+    )
+    p.add_argument("--use-sim-time", action="store_true", help="with --no-sim: on /clock")
+    p.add_argument(
+        "--on-failure",
+        choices=("continue", "reassign"),
+        default="continue",
+        help="policy of submitted goals that fail (default continue)",
+    )
+    p.add_argument(
+        "--server-timeout", type=_positive_seconds, default=30.0, help="wait per server (s)"
+    )
+    p.add_argument(
+        "--feedback-timeout",
+        type=_positive_seconds,
+        default=5.0,
+        help="silence (s) after which a server is lost",
+    )
+    p.add_argument("--sim-param", action="append", default=[], help="NAME:=VALUE for the sim")
+    p.add_argument("--server-param", action="append", default=[], help="NAME=VALUE, servers")
+    p.add_argument(
+        "--server-processes",
+        type=_process_count,
+        default=0,
+        help=f"server host processes (default: one per {SERVERS_PER_PROCESS} robots)",
+    )
+    p.set_defaults(func=cmd_serve)
+    p = sub.add_parser("submit", help="send one goal to a running fleet serve")
+    for name, what in (("x", "m"), ("y", "m"), ("heading", "rad")):
+        p.add_argument(name, type=float, help=f"goal {name} ({what}, odom frame)")
+    p.add_argument("--robot", type=_robot_name, help="this robot only (default: any robot)")
+    p.add_argument(
+        "--server-timeout",
+        type=_positive_seconds,
+        default=10.0,
+        help="seconds to wait for the serve session",
+    )
+    p.set_defaults(func=cmd_submit)
+
+
 def _parser() -> argparse.ArgumentParser:
     """Build the argument parser."""
     parser = argparse.ArgumentParser(prog="fleet", description="GP2 fleet mission runner")
@@ -780,6 +1191,7 @@ def _parser() -> argparse.ArgumentParser:
             help="most robots a bring-up starts (default 10 per CPU core; 0 = no limit)",
         )
         p.set_defaults(func=cmd_run)
+    _serve_parsers(sub)
     p = sub.add_parser("cancel", help="cancel one robot or the whole mission")
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("robot", nargs="?", type=_robot_name, help="robot name")
