@@ -1,0 +1,398 @@
+"""`fleet serve` on the Drake sim with the real GP2 servers over Fast DDS (issue 9).
+
+A test client submits goals to the serve session's action servers while the robots run. Each test
+has its own ROS domain, runs the sim at 5x and asserts robot behaviour on sim time (stamps of the
+sim's ground truth and of the servers' commands) and the one-goal-at-a-time rule on the servers'
+own action status topics.
+"""
+
+import json
+import os
+import signal
+import time
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import yaml
+from action_msgs.msg import GoalStatus
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.action import ActionClient
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from devkit.testing.fleet_system_probe import (
+    Watch,
+    braking_bound,
+    fleet,
+    log_tail,
+    rest_time,
+    wait_for,
+)
+from devkit.testing.spin import spin_until
+from fleet.bringup import Bringup
+from fleet.mission import load_mission
+from fleet.serve import ANY_ROBOT_ACTION, robot_action
+from fleet.tasklog import read_log
+from group_gp2_interfaces.action import NavigateToGoal
+
+RTF = 5.0
+#: Goal states in which a server runs (or is about to run, or is stopping) a goal.
+_RUNNING = (GoalStatus.STATUS_ACCEPTED, GoalStatus.STATUS_EXECUTING, GoalStatus.STATUS_CANCELING)
+#: Nine goals 0.6-1.6 m from three robots standing at x = 0.
+NINE = [(x, y, 0.0) for x in (0.8, 1.2, 1.6) for y in (-1.0, 0.0, 1.0)]
+
+
+def _mission(path: Path, robots: list[tuple[str, float, float]]) -> Path:
+    """Write a mission with robots only (valid for serve: the work comes from clients)."""
+    doc = {
+        "name": path.stem,
+        "robots": [
+            {"name": n, "namespace": f"/{n}", "start": {"x": x, "y": y, "yaw": 0.0}}
+            for n, x, y in robots
+        ],
+    }
+    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    return path
+
+
+class _Client:
+    """Test client of the serve session's action servers (spun from the test's thread)."""
+
+    def __init__(self, context: Context, actions: list[str]) -> None:
+        """One action client per action name, and a subscriber of the serve status."""
+        self.node = Node("serve_test_client", context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.clients = {a: ActionClient(self.node, NavigateToGoal, a) for a in actions}
+        self.feedback: dict[int, list[Any]] = {}
+        self.status: list[DiagnosticArray] = []
+        self.node.create_subscription(
+            DiagnosticArray, "/fleet_serve/status", self.status.append, 10
+        )
+
+    def spin(self, predicate: Any, timeout: float) -> bool:
+        """Spin until ``predicate()`` or ``timeout`` wall seconds."""
+        return spin_until(self.executor, predicate, timeout)
+
+    def ready(self, timeout: float) -> bool:
+        """Wait for every action server."""
+        return self.spin(lambda: all(c.server_is_ready() for c in self.clients.values()), timeout)
+
+    def send(self, action: str, goals: list[tuple[float, float, float]], first: int = 0) -> list:
+        """Send goals at once; return their accepted handles (asserts acceptance)."""
+        futures = []
+        for k, (x, y, h) in enumerate(goals, first):
+            goal = NavigateToGoal.Goal(final_heading=h)
+            goal.goal_position.x, goal.goal_position.y = x, y
+            self.feedback[k] = []
+            futures.append(
+                self.clients[action].send_goal_async(
+                    goal, feedback_callback=partial(self._on_feedback, k)
+                )
+            )
+        assert self.spin(lambda: all(f.done() for f in futures), 30), "no goal response"
+        handles = [f.result() for f in futures]
+        assert all(h.accepted for h in handles)
+        return handles
+
+    def _on_feedback(self, k: int, msg: Any) -> None:
+        """Record goal k's feedback."""
+        self.feedback[k].append(msg.feedback)
+
+    def results(self, handles: list, timeout: float) -> list:
+        """Wait for every result."""
+        futures = [h.get_result_async() for h in handles]
+        assert self.spin(lambda: all(f.done() for f in futures), timeout), "results missing"
+        return [f.result() for f in futures]
+
+    def close(self) -> None:
+        """Destroy the node."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def _events(log: Path) -> list[dict]:
+    """The task log's events (a torn last line is dropped)."""
+    return read_log(log)[0] if log.exists() else []
+
+
+def _ends(events: list[dict]) -> dict[str, list[dict]]:
+    """``ended`` events per task."""
+    out: dict[str, list[dict]] = {}
+    for e in events:
+        if e["event"] == "ended":
+            out.setdefault(e["task"], []).append(e)
+    return out
+
+
+def _never_two_at_once(watch: Watch, ns: str) -> None:
+    """No status array of the robot's server ever shows two goals running (one at a time)."""
+    for _wall, sim, codes in watch.goal_status[ns]:
+        assert sum(c in _RUNNING for c in codes) <= 1, (ns, sim, codes)
+
+
+def _stop(proc: Any, log: Path) -> None:
+    """SIGINT serve and expect its documented exit (130) within the stop bound."""
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(60) == 130, log_tail(log)
+
+
+def test_nine_goals_at_once_share_three_robots(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """9 goals at once to /fleet/navigate_to_goal: all succeed, one goal at a time per robot.
+
+    Every robot gets work, feedback is relayed per goal, results carry the servers' totals, and
+    the status topic shows the queues and a predicted finish ahead of the sim clock.
+    """
+    robots = [("r1", 0.0, 0.0), ("r2", 0.0, 1.0), ("r3", 0.0, -1.0)]
+    mission = _mission(tmp_path / "three.yaml", robots)
+    namespaces = [f"/{n}" for n, _, _ in robots]
+    watch = Watch(ros_context, namespaces)
+    client = _Client(ros_context, [ANY_ROBOT_ACTION])
+    log = tmp_path / "serve.log"
+    out = tmp_path / "out"
+    proc = fleet(["serve", str(mission), "--out", str(out), "--rtf", str(RTF), "--no-view"],
+                 ros_env, log)  # fmt: skip
+    try:
+        assert client.ready(60), log_tail(log)
+        handles = client.send(ANY_ROBOT_ACTION, NINE)
+        responses = client.results(handles, 150)
+        # The queues as the status showed them while the robots worked.
+        assert client.spin(lambda: len(client.status) >= 2, 10)
+        _stop(proc, log)
+    finally:
+        client.close()
+        watch.close()
+        if proc.poll() is None:
+            proc.kill()
+    for k, response in enumerate(responses):
+        assert response.status == GoalStatus.STATUS_SUCCEEDED, (k, log_tail(log))
+        r = response.result
+        assert r.success and r.total_distance > 0.3 and r.elapsed_time > 0.0, (k, r)
+        assert client.feedback[k], f"goal {k}: no feedback relayed"
+        last = client.feedback[k][-1]
+        assert 0.0 <= last.distance_remaining < 1.0, (k, last.distance_remaining)
+    for ns in namespaces:
+        _never_two_at_once(watch, ns)
+        assert watch.accepted[ns], f"{ns} got no work"
+    assert sum(len(watch.accepted[ns]) for ns in namespaces) == 9
+    queued = []
+    for msg in client.status:
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        for s in msg.status:
+            values = {kv.key: kv.value for kv in s.values}
+            queued.append(int(values["queue"]))
+            if values["predicted_finish"] != "nan":
+                assert float(values["predicted_finish"]) >= stamp, (s.name, values, stamp)
+    assert max(queued) >= 1, "the status never showed a queue"
+    events = _events(out / "tasks.jsonl")
+    ends = _ends(events)
+    accepted = [e["task"] for e in events if e["event"] == "accepted"]
+    assert len(accepted) == 9 and all(len(ends[t]) == 1 for t in accepted)
+    assert {ends[t][0]["outcome"] for t in accepted} == {"succeeded"}
+
+
+def test_cancel_of_a_queued_and_of_a_running_goal(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """Pinned to one robot: a queued goal canceled never reaches its server; a running one stops.
+
+    The running goal comes from `fleet submit` (Ctrl-C cancels it: exit 1, robot commanded to
+    zero and at rest within the sim's braking bound, on sim time).
+    """
+    mission = _mission(tmp_path / "one.yaml", [("r1", 0.0, 0.0)])
+    watch = Watch(ros_context, ["/r1"])
+    client = _Client(ros_context, [robot_action("r1")])
+    log, out = tmp_path / "serve.log", tmp_path / "out"
+    proc = fleet(["serve", str(mission), "--out", str(out), "--rtf", str(RTF), "--no-view"],
+                 ros_env, log)  # fmt: skip
+    submit_log = tmp_path / "submit.log"
+    submit = None
+    try:
+        assert client.ready(60), log_tail(log)
+        submit = fleet(["submit", "5.0", "0.0", "0.0", "--robot", "r1"], ros_env, submit_log)
+        assert wait_for(lambda: watch.driving("/r1"), 60, submit), log_tail(submit_log)
+        (queued,) = client.send(robot_action("r1"), [(0.0, 1.0, 0.0)])
+        cancel = queued.cancel_goal_async()
+        assert client.spin(cancel.done, 10)
+        (response,) = client.results([queued], 10)
+        assert response.status == GoalStatus.STATUS_CANCELED and not response.result.success
+        assert watch.driving("/r1"), "the queued cancel disturbed the running goal"
+        asked = time.time()
+        submit.send_signal(signal.SIGINT)
+        assert submit.wait(30) == 1, log_tail(submit_log)
+        assert "Result: CANCELED" in submit_log.read_text(), log_tail(submit_log)
+
+        def at_rest() -> bool:
+            """A zero command after the Ctrl-C, and rest since it."""
+            zero = [c for c in watch.cmds["/r1"] if c.wall >= asked and c.v == 0.0 and c.w == 0.0]
+            return bool(zero) and rest_time(watch.truth["/r1"], zero[0].stamp) is not None
+
+        assert wait_for(at_rest, 30), watch.truth["/r1"][-3:]
+        zero = next(c for c in watch.cmds["/r1"] if c.wall >= asked and c.v == 0.0 and c.w == 0.0)
+        speed = watch.truth_at("/r1", zero.stamp).v
+        took = rest_time(watch.truth["/r1"], zero.stamp) - zero.stamp
+        assert speed > 0.1 and took <= braking_bound(speed), (speed, took)
+        _stop(proc, log)
+    finally:
+        client.close()
+        watch.close()
+        for p in (submit, proc):
+            if p is not None and p.poll() is None:
+                p.kill()
+    assert len(watch.accepted["/r1"]) == 1, "the queued goal reached the server"
+    ends = _ends(_events(out / "tasks.jsonl"))
+    queued_id = bytes(queued.goal_id.uuid).hex()
+    assert [e["outcome"] for e in ends[queued_id]] == ["operator_canceled"]
+    assert "before it was sent" in ends[queued_id][0]["message"]
+    running = [t for t in ends if t != queued_id]
+    assert [ends[t][0]["outcome"] for t in running] == ["operator_canceled"]
+
+
+def _server_pid(serve_pid: int, namespace: str) -> int | None:
+    """Pid of the server host process of ``namespace`` among serve's children."""
+    try:
+        children = Path(f"/proc/{serve_pid}/task/{serve_pid}/children").read_text().split()
+    except OSError:
+        return None
+    for child in map(int, children):
+        try:
+            cmd = Path(f"/proc/{child}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"fleet.servers" in cmd and namespace.encode() in cmd:
+            return child
+    return None
+
+
+def test_killed_server_hands_its_queued_goals_to_the_others(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """SIGKILL one robot's server process mid-queue: its queued goals finish on the others."""
+    robots = [("r1", 0.0, 0.0), ("r2", 0.0, 1.0), ("r3", 0.0, -1.0)]
+    mission = _mission(tmp_path / "kill.yaml", robots)
+    namespaces = [f"/{n}" for n, _, _ in robots]
+    watch = Watch(ros_context, namespaces)
+    client = _Client(ros_context, [ANY_ROBOT_ACTION])
+    log, out = tmp_path / "serve.log", tmp_path / "out"
+    tasks = out / "tasks.jsonl"
+    proc = fleet(["serve", str(mission), "--out", str(out), "--rtf", str(RTF), "--no-view",
+                  "--server-processes", "3"], ros_env, log)  # fmt: skip
+
+    def queued_on_r1() -> int:
+        """Tasks r1 holds but has not started (by the task log)."""
+        holder: dict[str, str | None] = {}
+        started = set()
+        for e in _events(tasks):
+            if e["event"] == "assigned":
+                holder[e["task"]] = e["robot"]
+            elif e["event"] == "sent":
+                started.add(e["task"])
+            elif e["event"] == "ended":
+                holder[e["task"]] = None
+        return sum(r == "r1" and t not in started for t, r in holder.items())
+
+    try:
+        assert client.ready(60), log_tail(log)
+        handles = client.send(ANY_ROBOT_ACTION, NINE)
+        assert wait_for(lambda: watch.driving("/r1"), 60, proc), log_tail(log)
+        assert queued_on_r1() >= 1, _events(tasks)
+        pid = _server_pid(proc.pid, "/r1")
+        assert pid is not None
+        os.kill(pid, signal.SIGKILL)
+        responses = client.results(handles, 150)
+        _stop(proc, log)
+    finally:
+        client.close()
+        watch.close()
+        if proc.poll() is None:
+            proc.kill()
+    events = _events(tasks)
+    ends = _ends(events)
+    moved = {e["task"] for e in events if e["event"] == "assigned" and e["previous"] == "r1"}
+    assert moved, "nothing was moved off r1"
+    for t in moved:
+        assert [(e["outcome"], e["robot"]) for e in ends[t]] in (
+            [("succeeded", "r2")], [("succeeded", "r3")]
+        ), ends[t]  # fmt: skip
+    by_id = {bytes(h.goal_id.uuid).hex(): r for h, r in zip(handles, responses, strict=True)}
+    lost = [t for t, e in ends.items() if e[0]["outcome"] != "succeeded"]
+    assert len(lost) == 1 and ends[lost[0]][0]["robot"] == "r1", ends  # the goal r1 was running
+    assert ends[lost[0]][0]["outcome"] == "lost"
+    for t, r in by_id.items():
+        expected = GoalStatus.STATUS_ABORTED if t in lost else GoalStatus.STATUS_SUCCEEDED
+        assert r.status == expected, (t, r.status)
+    for ns in namespaces:
+        _never_two_at_once(watch, ns)
+
+
+def test_sigkilled_serve_resumes_from_its_task_log(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """SIGKILL serve mid-queue, restart with --resume LOG: every accepted goal ends exactly once.
+
+    The sim and the servers run on (the test started them; serve attaches with --no-sim), so
+    the goal that was running is adopted by its goal id: it is not sent again (one whose
+    acceptance the log had not recorded yet is sent again after a cancel on its server).
+    """
+    robots = [("r1", 0.0, 0.0), ("r2", 0.0, 1.0)]
+    mission = _mission(tmp_path / "resume.yaml", robots)
+    namespaces = ["/r1", "/r2"]
+    watch = Watch(ros_context, namespaces)
+    client = _Client(ros_context, [ANY_ROBOT_ACTION])
+    out = tmp_path / "out"
+    tasks = out / "tasks.jsonl"
+    args = ["serve", str(mission), "--no-sim", "--use-sim-time", "--no-view"]
+    first = second = None
+    with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
+        bringup.start_sim(load_mission(mission, work_required=False), RTF)
+        bringup.start_servers(namespaces)
+        try:
+            first = fleet([*args, "--out", str(out)], ros_env, tmp_path / "first.log")
+            assert client.ready(60), log_tail(tmp_path / "first.log")
+            client.send(ANY_ROBOT_ACTION, NINE[:6])
+
+            def midway() -> bool:
+                """One goal ended and another one runs (accepted by its server)."""
+                events = _events(tasks)
+                ended = {e["task"] for e in events if e["event"] == "ended"}
+                running = {e["task"] for e in events if e["event"] == "started"} - ended
+                return bool(ended) and bool(running)
+
+            assert wait_for(midway, 90, first), log_tail(tmp_path / "first.log")
+            first.kill()
+            first.wait(10)
+            before = _events(tasks)
+            ended_before = set(_ends(before))
+            adopted = {e["task"] for e in before if e["event"] == "started"} - ended_before
+            # Sent, acceptance not logged yet: resumed by a cancel on its server and a resend.
+            resynced = {e["task"] for e in before if e["event"] == "sent"} - adopted - ended_before
+            second_log = tmp_path / "second.log"
+            second = fleet([*args, "--resume", str(tasks)], ros_env, second_log)
+            accepted = [e["task"] for e in before if e["event"] == "accepted"]
+            assert len(accepted) == 6
+            assert wait_for(lambda: set(_ends(_events(tasks))) >= set(accepted), 120, second), (
+                log_tail(second_log)
+            )
+            _stop(second, second_log)
+        finally:
+            client.close()
+            watch.close()
+            for p in (first, second):
+                if p is not None and p.poll() is None:
+                    p.kill()
+    events = _events(tasks)
+    ends = _ends(events)
+    assert all(len(ends[t]) == 1 for t in accepted), ends
+    assert {ends[t][0]["outcome"] for t in accepted} == {"succeeded"}, ends
+    after = events[len(before) :]
+    resent = {e["task"] for e in after if e["event"] == "sent"}
+    assert adopted and not adopted & resent, (adopted, resent)
+    for ns in namespaces:
+        _never_two_at_once(watch, ns)
+    assert resynced <= resent, (resent, resynced)
+    assert sum(len(watch.accepted[ns]) for ns in namespaces) == 6 + len(resynced)
+    assert json.loads(tasks.read_text().splitlines()[0])["event"] == "accepted"
