@@ -1,0 +1,95 @@
+"""`fleet serve` / `fleet submit` input checks that need no simulation and no ROS graph.
+
+Everything here is refused before rclpy starts: exit 2 with one line naming the problem.
+"""
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from fleet import cli
+from fleet.mission import MissionError, load_mission
+from fleet.serve import mission_tasks
+
+ROBOTS = [
+    {"name": "r1", "namespace": "/r1", "start": {"x": 0.0, "y": 0.0, "yaw": 0.0}},
+    {"name": "r2", "namespace": "/r2", "start": {"x": 1.0, "y": 0.0, "yaw": 0.0}},
+]
+
+
+def _write(path: Path, **doc: object) -> Path:
+    """Write a mission document."""
+    path.write_text(yaml.safe_dump({"name": "m", "robots": ROBOTS, **doc}), encoding="utf-8")
+    return path
+
+
+def test_robots_only_is_valid_for_serve_and_still_refused_by_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """Serve accepts a fleet without work; run, validate and load_mission keep refusing it."""
+    path = _write(tmp_path / "robots.yaml")
+    assert load_mission(path, work_required=False).goals is None
+    assert mission_tasks(load_mission(path, work_required=False)) == []
+    with pytest.raises(MissionError, match="no work"):
+        load_mission(path)
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "o")]) == cli.EXIT_INVALID
+    assert "(root): no work" in capsys.readouterr().err
+
+
+def test_mission_work_becomes_pinned_goals_and_any_robot_tasks(tmp_path: Path) -> None:
+    """Goal lists stay on their robots in order; a pool goes to any robot, with its settings."""
+    goals = {"r2": [{"x": 1.0, "y": 1.0, "goal_tolerance": 0.2}, {"x": 2.0, "y": 1.0}]}
+    tasks = mission_tasks(load_mission(_write(tmp_path / "g.yaml", goals=goals)))
+    assert [(t.id, t.robot, t.x, t.goal_tolerance) for t in tasks] == [
+        ("r2/1", "r2", 1.0, 0.2),
+        ("r2/2", "r2", 2.0, None),
+    ]
+    pool = [{"name": "dock", "x": 3.0, "y": 0.5, "timeout": 40, "on_failure": "reassign"}]
+    (task,) = mission_tasks(load_mission(_write(tmp_path / "p.yaml", tasks=pool)))
+    assert (task.id, task.robot, task.timeout, task.on_failure.value) == (
+        "dock", None, 40.0, "reassign",
+    )  # fmt: skip
+
+
+def test_serve_refuses_a_used_log_and_a_bad_resume(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """A log of an earlier session is never mixed into; a corrupt or foreign log is named."""
+    mission = _write(tmp_path / "m.yaml")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "tasks.jsonl").write_text('{"event":"accepted","task":"t","x":0,"y":0}\n')
+    assert cli.main(["serve", str(mission), "--out", str(out)]) == cli.EXIT_INVALID
+    assert "exists: continue it with --resume" in capsys.readouterr().err
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text('{"event":"accepted","task":"t","x":0,"y":0}\ngarbage\n{"event":"x"}\n')
+    assert cli.main(["serve", str(mission), "--resume", str(bad)]) == cli.EXIT_INVALID
+    assert "line 2: not a JSON object" in capsys.readouterr().err
+    foreign = tmp_path / "foreign.jsonl"
+    foreign.write_text('{"event":"accepted","task":"t","robot":"r9","x":0,"y":0}\n')
+    assert cli.main(["serve", str(mission), "--resume", str(foreign)]) == cli.EXIT_INVALID
+    assert "tasks of robots not in" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["submit", "nan", "0", "0"], "the goal must be finite"),
+        (["submit", "1", "0", "inf"], "the goal must be finite"),
+    ],
+)
+def test_submit_refuses_a_non_finite_goal(
+    args: list[str], message: str, capsys: pytest.CaptureFixture
+) -> None:
+    """A goal the servers would reject never leaves the machine."""
+    assert cli.main(args) == cli.EXIT_INVALID
+    assert message in capsys.readouterr().err
+
+
+def test_submit_and_serve_usage_errors() -> None:
+    """Bad robot names and factors are argparse errors (exit 2)."""
+    for args in (["submit", "1", "2", "0", "--robot", "../x"], ["serve", "m.yaml", "--rtf", "0"]):
+        with pytest.raises(SystemExit) as exc:
+            cli.main(args)
+        assert exc.value.code == 2
