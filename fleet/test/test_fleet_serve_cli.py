@@ -27,7 +27,7 @@ def _write(path: Path, **doc: object) -> Path:
 def test_robots_only_is_valid_for_serve_and_still_refused_by_run(
     tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
-    """Serve accepts a fleet without work; run, validate and load_mission keep refusing it."""
+    """Serve accepts a fleet without work; run and load_mission keep refusing it."""
     path = _write(tmp_path / "robots.yaml")
     assert load_mission(path, work_required=False).goals is None
     assert mission_tasks(load_mission(path, work_required=False)) == []
