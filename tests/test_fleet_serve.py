@@ -201,7 +201,8 @@ def test_cancel_of_a_queued_and_of_a_running_goal(
     """Pinned to one robot: a queued goal canceled never reaches its server; a running one stops.
 
     The running goal comes from `fleet submit` (Ctrl-C cancels it: exit 1, robot commanded to
-    zero and at rest within the sim's braking bound, on sim time).
+    zero and at rest within the sim's braking bound, on sim time). Then Ctrl-C of serve with a
+    goal running: the client gets aborted, the task ends ``interrupted``, the robot gets zero.
     """
     mission = _mission(tmp_path / "one.yaml", [("r1", 0.0, 0.0)])
     watch = Watch(ros_context, ["/r1"])
@@ -226,30 +227,51 @@ def test_cancel_of_a_queued_and_of_a_running_goal(
         assert submit.wait(30) == 1, log_tail(submit_log)
         assert "Result: CANCELED" in submit_log.read_text(), log_tail(submit_log)
 
-        def at_rest() -> bool:
-            """A zero command after the Ctrl-C, and rest since it."""
-            zero = [c for c in watch.cmds["/r1"] if c.wall >= asked and c.v == 0.0 and c.w == 0.0]
-            return bool(zero) and rest_time(watch.truth["/r1"], zero[0].stamp) is not None
-
-        assert wait_for(at_rest, 30), watch.truth["/r1"][-3:]
-        zero = next(c for c in watch.cmds["/r1"] if c.wall >= asked and c.v == 0.0 and c.w == 0.0)
-        speed = watch.truth_at("/r1", zero.stamp).v
-        took = rest_time(watch.truth["/r1"], zero.stamp) - zero.stamp
-        assert speed > 0.1 and took <= braking_bound(speed), (speed, took)
-        _stop(proc, log)
+        _assert_stops(watch, "/r1", asked)
+        # Ctrl-C of serve itself: the running goal is canceled on the robot, its client aborted.
+        (last,) = client.send(robot_action("r1"), [(-2.0, 0.0, 0.0)])
+        assert wait_for(lambda: watch.driving("/r1"), 60, proc), log_tail(log)
+        stopped = time.time()
+        proc.send_signal(signal.SIGINT)
+        (response,) = client.results([last], 30)
+        assert response.status == GoalStatus.STATUS_ABORTED, log_tail(log)
+        assert proc.wait(60) == 130, log_tail(log)
+        assert any(c.wall >= stopped and c.v == 0.0 and c.w == 0.0 for c in watch.cmds["/r1"])
     finally:
         client.close()
         watch.close()
         for p in (submit, proc):
             if p is not None and p.poll() is None:
                 p.kill()
-    assert len(watch.accepted["/r1"]) == 1, "the queued goal reached the server"
+    assert len(watch.accepted["/r1"]) == 2, "the queued goal reached the server"
     ends = _ends(_events(out / "tasks.jsonl"))
     queued_id = bytes(queued.goal_id.uuid).hex()
     assert [e["outcome"] for e in ends[queued_id]] == ["operator_canceled"]
     assert "before it was sent" in ends[queued_id][0]["message"]
-    running = [t for t in ends if t != queued_id]
+    last_id = bytes(last.goal_id.uuid).hex()
+    assert [e["outcome"] for e in ends[last_id]] == ["interrupted"]
+    running = [t for t in ends if t not in (queued_id, last_id)]
     assert [ends[t][0]["outcome"] for t in running] == ["operator_canceled"]
+
+
+def _assert_stops(watch: Watch, ns: str, asked: float) -> None:
+    """After wall time ``asked`` the robot gets a zero command and rests within the braking bound.
+
+    Measured on sim time: from the zero command's stamp to the first ground-truth sample of the
+    rest that follows (``rest_time``), against ``braking_bound`` of the speed it had then.
+    """
+
+    def zero() -> Any:
+        """The first zero command after ``asked``, or None."""
+        return next((c for c in watch.cmds[ns] if c.wall >= asked and c.v == 0.0 and c.w == 0.0),
+                    None)  # fmt: skip
+
+    assert wait_for(lambda: zero() is not None and rest_time(watch.truth[ns], zero().stamp)
+                    is not None, 30), watch.truth[ns][-3:]  # fmt: skip
+    stop = zero()
+    speed = watch.truth_at(ns, stop.stamp).v
+    took = rest_time(watch.truth[ns], stop.stamp) - stop.stamp
+    assert speed > 0.1 and took <= braking_bound(speed), (speed, took)
 
 
 def _server_pid(serve_pid: int, namespace: str) -> int | None:
