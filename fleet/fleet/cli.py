@@ -1075,6 +1075,39 @@ def cmd_schema(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _fleet_options(p: argparse.ArgumentParser) -> None:
+    """Options ``fleet run`` / ``fleet runner`` and ``fleet serve`` share (outputs, bring-up)."""
+    p.add_argument("--out", help="output folder (default out/<mission name>)")
+    p.add_argument(
+        "--server-timeout", type=_positive_seconds, default=30.0, help="wait per server (s)"
+    )
+    p.add_argument(
+        "--feedback-timeout",
+        type=_positive_seconds,
+        default=5.0,
+        help="a server that shows no sign of life for this long (s), on the wall clock and "
+        "on ROS time, is lost",
+    )
+    p.add_argument("--no-view", action="store_true", help="no live terminal view")
+    p.add_argument("--verbose", action="store_true", help="runner info logs with the view")
+    p.add_argument("--use-sim-time", action="store_true", help="runner on /clock")
+    p.add_argument(
+        "--real-time-factor",
+        "--rtf",
+        type=_positive_factor,
+        default=1.0,
+        help="sim speed, > 0 (1 = real time)",
+    )
+    p.add_argument("--sim-param", action="append", default=[], help="NAME:=VALUE for the sim")
+    p.add_argument("--server-param", action="append", default=[], help="NAME=VALUE, servers")
+    p.add_argument(
+        "--server-processes",
+        type=_process_count,
+        default=0,
+        help=f"server host processes (default: one per {SERVERS_PER_PROCESS} robots)",
+    )
+
+
 def _serve_parsers(sub: argparse._SubParsersAction) -> None:
     """Add ``fleet serve`` and ``fleet submit`` (the serve node is :mod:`fleet.serve`)."""
     p = sub.add_parser(
@@ -1084,42 +1117,15 @@ def _serve_parsers(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("mission", help="mission YAML file (robots only is valid)")
     p.add_argument("--resume", metavar="LOG", help="queue again the open tasks of a task log")
-    p.add_argument("--out", help="output folder (default out/<mission name>)")
-    p.add_argument("--no-view", action="store_true", help="no live terminal view")
-    p.add_argument("--verbose", action="store_true", help="info logs with the view")
-    p.add_argument(
-        "--real-time-factor",
-        "--rtf",
-        type=_positive_factor,
-        default=1.0,
-        help="sim speed, > 0 (1 = real time)",
-    )
+    _fleet_options(p)
     p.add_argument(
         "--no-sim", action="store_true", help="start nothing: attach to servers that already run"
     )
-    p.add_argument("--use-sim-time", action="store_true", help="with --no-sim: on /clock")
     p.add_argument(
         "--on-failure",
         choices=("continue", "reassign"),
         default="continue",
         help="policy of submitted goals that fail (default continue)",
-    )
-    p.add_argument(
-        "--server-timeout", type=_positive_seconds, default=30.0, help="wait per server (s)"
-    )
-    p.add_argument(
-        "--feedback-timeout",
-        type=_positive_seconds,
-        default=5.0,
-        help="silence (s) after which a server is lost",
-    )
-    p.add_argument("--sim-param", action="append", default=[], help="NAME:=VALUE for the sim")
-    p.add_argument("--server-param", action="append", default=[], help="NAME=VALUE, servers")
-    p.add_argument(
-        "--server-processes",
-        type=_process_count,
-        default=0,
-        help=f"server host processes (default: one per {SERVERS_PER_PROCESS} robots)",
     )
     p.set_defaults(func=cmd_serve)
     p = sub.add_parser("submit", help="send one goal to a running fleet serve")
@@ -1148,40 +1154,12 @@ def _parser() -> argparse.ArgumentParser:
         )
         p.add_argument("mission", help="mission YAML file")
         p.add_argument("--resume", metavar="REPORT", help="continue an interrupted run's report")
-        p.add_argument("--out", help="output folder (default out/<mission name>)")
         p.add_argument("--report", help="report path (default <out>/report.json)")
         p.add_argument("--plot", help="plot path (default <out>/paths.png)")
         p.add_argument(
             "--timeout", type=_optional_seconds, default=0.0, help="wall-clock limit (s), 0 = none"
         )
-        p.add_argument(
-            "--server-timeout", type=_positive_seconds, default=30.0, help="wait per server (s)"
-        )
-        p.add_argument(
-            "--feedback-timeout",
-            type=_positive_seconds,
-            default=5.0,
-            help="a server that shows no sign of life for this long (s), on the wall clock and "
-            "on ROS time, is lost",
-        )
-        p.add_argument("--no-view", action="store_true", help="no live terminal view")
-        p.add_argument("--verbose", action="store_true", help="runner info logs with the view")
-        p.add_argument("--use-sim-time", action="store_true", help="runner on /clock")
-        p.add_argument(
-            "--real-time-factor",
-            "--rtf",
-            type=_positive_factor,
-            default=1.0,
-            help="sim speed, > 0 (1 = real time)",
-        )
-        p.add_argument("--sim-param", action="append", default=[], help="NAME:=VALUE for the sim")
-        p.add_argument("--server-param", action="append", default=[], help="NAME=VALUE, servers")
-        p.add_argument(
-            "--server-processes",
-            type=_process_count,
-            default=0,
-            help=f"server host processes (default: one per {SERVERS_PER_PROCESS} robots)",
-        )
+        _fleet_options(p)
         p.add_argument("--no-sim", action="store_true", default=name == "runner")
         p.add_argument("--no-servers", action="store_true", default=name == "runner")
         p.add_argument(

@@ -456,33 +456,14 @@ class MissionRunner(FleetNode):
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         for view in self.snapshot():
-            status = DiagnosticStatus()
-            status.name = f"fleet/{view.name}"
-            status.hardware_id = view.namespace or "/"
-            status.message = view.state
-            status.level = (
+            level = (
                 DiagnosticStatus.ERROR
                 if view.failed or view.state == RobotEnd.ABORTED
                 else DiagnosticStatus.WARN
                 if view.state in (RobotEnd.CANCELED, RobotState.CANCELING, RobotState.WAITING)
                 else DiagnosticStatus.OK
             )
-            values: dict[str, object] = {
-                "state": view.state,
-                "goal": view.goal,
-                "goals": view.goals,
-                "queue": view.queue,
-                "predicted_finish": f"{view.predicted_finish:.2f}",
-                "distance_remaining": f"{view.distance_remaining:.3f}",
-                "succeeded": view.succeeded,
-                "failed": view.failed,
-            }
-            if view.pose is not None:
-                values.update(
-                    x=f"{view.pose[0]:.3f}", y=f"{view.pose[1]:.3f}", yaw=f"{view.pose[2]:.3f}"
-                )
-            status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-            msg.status.append(status)
+            msg.status.append(robot_diagnostic(view, level))
         mission = DiagnosticStatus(
             name="fleet/mission", hardware_id="fleet", message=self.report.state
         )
@@ -503,6 +484,38 @@ class MissionRunner(FleetNode):
         self.status_pub.publish(msg)
         if not self.done and self._started:
             self.save()  # keeps the sampled paths in the report fresh
+
+
+def robot_diagnostic(view: RobotView, level: bytes) -> DiagnosticStatus:
+    """One robot's ``DiagnosticStatus`` on a fleet status topic (``fleet run`` and ``fleet serve``).
+
+    Args:
+        view: What the robot does (its goals, queue, predicted finish, last pose).
+        level: ``DiagnosticStatus.OK`` / ``WARN`` / ``ERROR``, decided by the caller.
+
+    Returns:
+        ``fleet/<robot>`` with hardware_id = namespace (``/`` for the root), message = state and
+        the values state, goal, goals, queue, predicted_finish (ROS time, ``nan`` without
+        work), distance_remaining, succeeded, failed and, once known, x, y, yaw.
+    """
+    status = DiagnosticStatus(
+        name=f"fleet/{view.name}", hardware_id=view.namespace or "/", message=str(view.state)
+    )
+    status.level = level
+    values: dict[str, object] = {
+        "state": view.state,
+        "goal": view.goal,
+        "goals": view.goals,
+        "queue": view.queue,
+        "predicted_finish": f"{view.predicted_finish:.2f}",
+        "distance_remaining": f"{view.distance_remaining:.3f}",
+        "succeeded": view.succeeded,
+        "failed": view.failed,
+    }
+    if view.pose is not None:
+        values.update(x=f"{view.pose[0]:.3f}", y=f"{view.pose[1]:.3f}", yaw=f"{view.pose[2]:.3f}")
+    status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+    return status
 
 
 def spin_until_done(

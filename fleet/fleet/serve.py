@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.task import Future
@@ -38,6 +38,7 @@ from fleet.dispatch import FAILURES, DispatchConfig, Task
 from fleet.dispatch import actions as act
 from fleet.mission import Mission
 from fleet.report import Outcome
+from fleet.runner import robot_diagnostic
 from fleet.states import RobotState
 from fleet.tasklog import LoggedTask, TaskLog
 from fleet.view import RobotView
@@ -337,32 +338,14 @@ class ServeNode(FleetNode):
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         for view in self.snapshot():
-            status = DiagnosticStatus(
-                name=f"fleet/{view.name}",
-                hardware_id=view.namespace or "/",
-                message=str(view.state),
-            )
-            status.level = (
+            level = (
                 DiagnosticStatus.ERROR
                 if view.state == RobotState.OUT_OF_SERVICE
                 else DiagnosticStatus.WARN
                 if view.state in (RobotState.WAITING, RobotState.CANCELING)
                 else DiagnosticStatus.OK
             )
-            values: dict[str, object] = {
-                "state": view.state,
-                "queue": view.queue,
-                "predicted_finish": f"{view.predicted_finish:.2f}",
-                "distance_remaining": f"{view.distance_remaining:.3f}",
-                "succeeded": view.succeeded,
-                "failed": view.failed,
-            }
-            if view.pose is not None:
-                values.update(
-                    x=f"{view.pose[0]:.3f}", y=f"{view.pose[1]:.3f}", yaw=f"{view.pose[2]:.3f}"
-                )
-            status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-            msg.status.append(status)
+            msg.status.append(robot_diagnostic(view, level))
         self.status_pub.publish(msg)
 
 
