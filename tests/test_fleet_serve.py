@@ -304,24 +304,22 @@ def test_killed_server_hands_its_queued_goals_to_the_others(
     proc = fleet(["serve", str(mission), "--out", str(out), "--rtf", str(RTF), "--no-view",
                   "--server-processes", "3"], ros_env, log)  # fmt: skip
 
-    def queued_on_r1() -> int:
-        """Tasks r1 holds but has not started (by the task log)."""
+    def mid_queue() -> bool:
+        """r1 runs a goal (its server accepted it) and holds at least one more (by the log)."""
         holder: dict[str, str | None] = {}
-        started = set()
+        state: dict[str, str] = {}
         for e in _events(tasks):
             if e["event"] == "assigned":
-                holder[e["task"]] = e["robot"]
-            elif e["event"] == "sent":
-                started.add(e["task"])
-            elif e["event"] == "ended":
-                holder[e["task"]] = None
-        return sum(r == "r1" and t not in started for t, r in holder.items())
+                holder[e["task"]], state[e["task"]] = e["robot"], "queued"
+            elif e["event"] in ("sent", "started", "ended"):
+                state[e["task"]] = e["event"]
+        on_r1 = [state[t] for t, r in holder.items() if r == "r1"]
+        return "started" in on_r1 and "queued" in on_r1
 
     try:
         assert client.ready(60), log_tail(log)
         handles = client.send(ANY_ROBOT_ACTION, NINE)
-        assert wait_for(lambda: watch.driving("/r1"), 60, proc), log_tail(log)
-        assert queued_on_r1() >= 1, _events(tasks)
+        assert wait_for(mid_queue, 60, proc), (log_tail(log), _events(tasks))
         pid = _server_pid(proc.pid, "/r1")
         assert pid is not None
         os.kill(pid, signal.SIGKILL)
