@@ -714,13 +714,14 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 RobotSpec(r.name, r.namespace, (r.start.x, r.start.y, r.start.yaw))
                 for r in mission.robots
             ]
+            eta = CachedEta()
             node = ServeNode(
                 specs,
                 log,
                 config=DispatchConfig(
                     server_timeout=args.server_timeout, feedback_timeout=args.feedback_timeout
                 ),
-                eta=CachedEta(),
+                eta=eta,
                 on_failure=args.on_failure,
                 context=context,
                 parameter_overrides=[
@@ -790,6 +791,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 "Ctrl-C" if isinstance(exc, KeyboardInterrupt) or str(exc) == "SIGINT" else str(exc)
             )
         node.get_logger().warn(f"{why}: canceling every robot's goal and ending every task")
+        node.get_logger().info(f"ETA cache: {eta.misses} rollouts, {eta.hits} hits")
         node.close(f"interrupted ({why})")
         bound = time.monotonic() + STOP_GRACE_S
         try:

@@ -216,6 +216,10 @@ class ServeNode(FleetNode):
                 y=task.y,
                 final_heading=task.final_heading,
                 source=source,
+                goal_tolerance=task.goal_tolerance,
+                yaw_tolerance=task.yaw_tolerance,
+                timeout=task.timeout,
+                on_failure=task.on_failure.value,
             )
         self.submit(task, watch)
         return watch
@@ -234,7 +238,10 @@ class ServeNode(FleetNode):
                     x=t.x,
                     y=t.y,
                     final_heading=t.final_heading,
-                    on_failure=self.on_failure,
+                    goal_tolerance=t.goal_tolerance,
+                    yaw_tolerance=t.yaw_tolerance,
+                    timeout=t.timeout,
+                    on_failure=t.on_failure or self.on_failure,
                     goal_id=t.goal_id,
                     resumed=t.resumed,
                     started_ros=t.started_ros,

@@ -5,7 +5,9 @@ written with one ``write`` and then flushed and ``fsync``ed, so a session killed
 loses at most the line it was writing (a torn last line). Events, in the order they happen:
 
 - ``accepted``: the task and its goal (``task``, ``robot`` (None: any robot), ``x``, ``y``,
-  ``final_heading``, ``source`` (``mission`` or ``client``));
+  ``final_heading``, ``source`` (``mission`` or ``client``), and the task's ``goal_tolerance``,
+  ``yaw_tolerance``, ``timeout`` (None: the server's own / the default bound) and
+  ``on_failure``);
 - ``assigned``: queued on ``robot`` (``previous``: the robot it moved from, ``predicted_finish``);
 - ``sent``: its goal request went to ``robot``'s server;
 - ``started``: that server accepted it under ``goal_id`` (``started_ros``);
@@ -53,6 +55,10 @@ class LoggedTask:
         y: Goal y (m, odom frame).
         final_heading: Goal heading (rad).
         source: ``mission`` or ``client``.
+        goal_tolerance: Position tolerance (m) set on the server first, None for its own.
+        yaw_tolerance: Heading tolerance (rad), None for the server's own.
+        timeout: Goal timeout (s of ROS time), None for the default bound.
+        on_failure: Failure policy, None for the session's default.
         goal_id: Goal id (32 hex digits) the robot's server accepted it under, None when not
             accepted (then a fresh goal is sent).
         resumed: It was sent but its acceptance was not logged: cancel whatever the server runs
@@ -67,6 +73,10 @@ class LoggedTask:
     y: float
     final_heading: float
     source: str
+    goal_tolerance: float | None = None
+    yaw_tolerance: float | None = None
+    timeout: float | None = None
+    on_failure: str | None = None
     goal_id: str | None = None
     resumed: bool = False
     started_ros: float | None = None
@@ -215,6 +225,10 @@ def open_tasks(events: list[dict[str, Any]]) -> list[LoggedTask]:
                 y=spec["y"],
                 final_heading=spec.get("final_heading", 0.0),
                 source=spec.get("source", "client"),
+                goal_tolerance=spec.get("goal_tolerance"),
+                yaw_tolerance=spec.get("yaw_tolerance"),
+                timeout=spec.get("timeout"),
+                on_failure=spec.get("on_failure"),
                 goal_id=s["goal_id"],
                 resumed=s["sent"] and s["goal_id"] is None,
                 started_ros=s["started_ros"] if s["sent"] else None,

@@ -80,14 +80,19 @@ def test_a_bad_line_before_the_end_is_an_error_naming_it(tmp_path: Path) -> None
         ),
         # accepted by the server: adopted on that robot by its goal id
         (
-            [("sent", {"robot": "r2", "started_ros": 4.0}),
-             ("started", {"robot": "r2", "goal_id": GOAL_ID})],
+            [
+                ("sent", {"robot": "r2", "started_ros": 4.0}),
+                ("started", {"robot": "r2", "goal_id": GOAL_ID}),
+            ],
             {"robot": "r2", "goal_id": GOAL_ID, "resumed": False, "started_ros": 4.0},
         ),  # fmt: skip
         # failed on r2 and reassigned to r3 (not sent yet): a fresh task for any robot
         (
-            [("sent", {"robot": "r2"}), ("started", {"robot": "r2", "goal_id": GOAL_ID}),
-             ("assigned", {"robot": "r3", "previous": "r2"})],
+            [
+                ("sent", {"robot": "r2"}),
+                ("started", {"robot": "r2", "goal_id": GOAL_ID}),
+                ("assigned", {"robot": "r3", "previous": "r2"}),
+            ],
             {"robot": None, "goal_id": None, "resumed": False, "started_ros": None},
         ),  # fmt: skip
         # the session was stopped (Ctrl-C): sent again, as fleet run --resume does
@@ -118,14 +123,21 @@ def test_open_tasks_follow_the_resume_rules(
 
 
 def test_open_tasks_keep_acceptance_order_and_pinning(tmp_path: Path) -> None:
-    """Pinned tasks stay pinned; the order is the order of acceptance."""
+    """Pinned tasks stay pinned, settings are kept; the order is the order of acceptance."""
     log = TaskLog(tmp_path / "tasks.jsonl")
     for name, robot in (("a", "r1"), ("b", None), ("c", "r2")):
         _accept(log, name, robot)
+    settings = {"goal_tolerance": 0.2, "yaw_tolerance": None, "timeout": 40.0}
+    log.write("accepted", task="d", robot=None, x=0.0, y=0.0, source="mission",
+              on_failure="reassign", **settings)  # fmt: skip
     log.write("ended", task="b", outcome="succeeded")
     log.close()
     tasks = open_tasks(read_log(tmp_path / "tasks.jsonl")[0])
-    assert [(t.task, t.robot) for t in tasks] == [("a", "r1"), ("c", "r2")]
+    assert [(t.task, t.robot) for t in tasks] == [("a", "r1"), ("c", "r2"), ("d", None)]
+    d = tasks[-1]
+    assert (d.source, d.goal_tolerance, d.yaw_tolerance, d.timeout, d.on_failure) == (
+        "mission", 0.2, None, 40.0, "reassign",
+    )  # fmt: skip
 
 
 def test_inconsistent_logs_are_errors() -> None:
