@@ -305,7 +305,7 @@ def _check_domain(
     """Refuse to start where another fleet runs (see :mod:`fleet.domain`).
 
     Args:
-        args: ``fleet run``'s arguments (``--force`` skips the check).
+        args: ``fleet run``'s arguments (``--no-sim``, ``--no-servers``, ``command``).
         report: The plan (its namespaces).
         context: Initialised rclpy context.
         deadline: Monotonic bound of the run, None for none.
@@ -347,6 +347,26 @@ def _check_domain(
         file=sys.stderr,
     )
     return EXIT_DOMAIN_BUSY
+
+
+def _shared_names_message(args: argparse.Namespace, conflicts: list[str]) -> str:
+    """The refusal of a run whose own sim or server names another entity shares (after bring-up).
+
+    Args:
+        args: The command's arguments (``command``).
+        conflicts: What :func:`fleet.domain.own_names_shared` found.
+
+    Returns:
+        The message for stderr, with a free domain to use instead.
+    """
+    from fleet.domain import domain_id, free_domain
+
+    domain = domain_id()
+    return (
+        f"fleet: another fleet is running on ROS domain {domain}: {'; '.join(conflicts)} (seen "
+        "after bring-up). Stopping this run; its goals are left for --resume. Use a free domain, "
+        f"e.g. ROS_DOMAIN_ID={free_domain(domain)} fleet {getattr(args, 'command', 'run')} ..."
+    )
 
 
 def _finish_output(
@@ -411,7 +431,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     from fleet.bringup import Bringup
-    from fleet.domain import domain_id, free_domain, lock_domain
+    from fleet.domain import domain_id, free_domain, lock_domain, own_names_shared
     from fleet.report import Outcome
     from fleet.runner import MissionRunner
 
@@ -439,7 +459,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     status = EXIT_FAILED
     context = Context()
     runner = None
-    state: dict[str, object] = {"exit": None, "last": 0.0, "stop_by": None, "dead": []}
+    state: dict[str, object] = {
+        "exit": None, "last": 0.0, "stop_by": None, "dead": [], "own_checked": False
+    }
 
     def interrupted(why: str) -> None:
         """Record an interruption before the mission started (nothing was sent)."""
@@ -505,8 +527,22 @@ def cmd_run(args: argparse.Namespace) -> int:
                 runner.cancel_all(outcome, reason)
 
         def watch() -> None:
-            """Per spin step: refresh the view, watch the children and the deadline."""
+            """Per spin step: refresh the view, watch the children, own names and the deadline."""
             now = time.monotonic()
+            if not state["own_checked"]:
+                # The domain check before bring-up looks for a bounded time; a foreign sim or
+                # server it missed on a starved machine shows once the run's own ones are on the
+                # graph, before the core's settle time lets the first goal go.
+                ready, conflicts = own_names_shared(
+                    runner,
+                    own_sim=not args.no_sim,
+                    own_servers=not args.no_servers,
+                    namespaces=[r.namespace for r in report.robots],
+                )
+                state["own_checked"] = ready
+                if ready and conflicts:
+                    print(_shared_names_message(args, conflicts), file=sys.stderr)
+                    stop_all(Outcome.INTERRUPTED, "another fleet on the domain", EXIT_DOMAIN_BUSY)
             if live is not None and now - state["last"] > 0.25:
                 state["last"] = now
                 live.update(

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from fleet.rules import DomainView, GraphNode, domain_conflicts
+from fleet.rules import DomainView, GraphNode, domain_conflicts, shared_own_names
 
 #: Seconds every domain check looks at the graph (DDS discovery on this host takes well under
 #: one second; the margin is for a loaded machine).
@@ -285,3 +285,23 @@ def look_at_domain(
     finally:
         executor.shutdown()
         node.destroy_node()
+
+
+def own_names_shared(
+    node: Any, *, own_sim: bool, own_servers: bool, namespaces: list[str]
+) -> tuple[bool, list[str]]:
+    """Count the publishers on the run's own names now (see :func:`fleet.rules.shared_own_names`).
+
+    Args:
+        node: A node of the run's context (its participant has been discovering since start-up).
+        own_sim: The run started its sim.
+        own_servers: The run started its servers.
+        namespaces: The mission's namespaces.
+
+    Returns:
+        ``(ready, conflicts)`` as in :func:`fleet.rules.shared_own_names`.
+    """
+    servers = {ns: node.count_publishers(f"{ns}{_STATUS_SUFFIX}") for ns in namespaces}
+    return shared_own_names(
+        node.count_publishers("/clock"), servers, own_sim=own_sim, own_servers=own_servers
+    )

@@ -265,3 +265,43 @@ def domain_conflicts(
         if own_sim or (own_servers and node.name.rstrip("/") in wanted):
             sort(node, "navigate_to_goal server in namespace")
     return conflicts, waiting
+
+
+def shared_own_names(
+    clock_publishers: int,
+    servers: dict[str, int],
+    *,
+    own_sim: bool,
+    own_servers: bool,
+) -> tuple[bool, list[str]]:
+    """After bring-up: are the run's own sim and servers on the graph, and alone on their names?
+
+    The domain check before bring-up looks for a bounded time; on a starved machine a foreign
+    sim or server can stay undiscovered through it. Once the run's own entities are visible, the
+    participant has been on the graph for seconds more, and a second publisher on ``/clock`` or
+    on a robot's action status topic is another fleet's (or a stray process's): two servers on
+    one action name split the robot's goal answers, two sims fight over the clock.
+
+    Args:
+        clock_publishers: Publishers on ``/clock`` now.
+        servers: Namespace -> publishers on its ``navigate_to_goal/_action/status`` topic now.
+        own_sim: The run started its sim.
+        own_servers: The run started its servers (one per namespace).
+
+    Returns:
+        ``(ready, conflicts)``: ready once every own entity is visible; one message per name that
+        another entity shares (meaningful when ready).
+    """
+    ready = (not own_sim or clock_publishers >= 1) and (
+        not own_servers or all(n >= 1 for n in servers.values())
+    )
+    conflicts: list[str] = []
+    if own_sim and clock_publishers > 1:
+        conflicts.append(f"/clock publisher besides this run's sim ({clock_publishers} in all)")
+    if own_servers:
+        conflicts += [
+            f"navigate_to_goal server in namespace {ns or '/'} besides this run's ({n} in all)"
+            for ns, n in servers.items()
+            if n > 1
+        ]
+    return ready, conflicts

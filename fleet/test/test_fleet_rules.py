@@ -4,10 +4,15 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 import pytest
+from action_msgs.msg import GoalStatusArray
+from rclpy.context import Context
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 
-from fleet.domain import free_domain, lock_domain
+from fleet.domain import free_domain, lock_domain, own_names_shared
 from fleet.rules import (
     DomainView,
     GraphNode,
@@ -17,6 +22,7 @@ from fleet.rules import (
     capacity_warning,
     domain_conflicts,
     robot_limit,
+    shared_own_names,
 )
 from fleet.states import MissionState, RobotEnd, RobotState
 
@@ -196,3 +202,61 @@ def test_states_serialise_as_their_text() -> None:
     """Enum members are the strings the report, logs and status always showed."""
     assert json.dumps({"s": MissionState.TIMEOUT}) == '{"s": "timeout"}'
     assert f"{RobotState.CANCELING}|{RobotEnd.ABORTED}|{Liveness.LOST}" == "canceling|aborted|lost"
+
+
+@pytest.mark.parametrize(
+    ("clock", "servers", "own_sim", "own_servers", "ready", "conflicts"),
+    [
+        (0, {"/r1": 1}, True, True, False, []),  # own sim not visible yet
+        (1, {"/r1": 0, "/r2": 1}, True, True, False, []),  # a server not visible yet
+        (1, {"/r1": 1, "/r2": 1}, True, True, True, []),  # alone on every name: go
+        (2, {"/r1": 1}, True, True, True, ["/clock publisher besides this run's sim (2 in all)"]),
+        (
+            1,
+            {"/r1": 2, "": 1},
+            True,
+            True,
+            True,
+            ["navigate_to_goal server in namespace /r1 besides this run's (2 in all)"],
+        ),
+        (1, {"/r1": 2}, True, False, True, []),  # --no-servers: the servers are meant to be shared
+        (3, {"/r1": 1}, False, True, True, []),  # --no-sim: an external sim's clock is fine
+        (0, {"/r1": 0}, False, False, True, []),  # attach mode: nothing of its own to check
+    ],
+)
+def test_shared_own_names_after_bringup(
+    clock: int,
+    servers: dict[str, int],
+    own_sim: bool,
+    own_servers: bool,
+    ready: bool,
+    conflicts: list[str],
+) -> None:
+    """After bring-up a second publisher on an own name is a conflict, once the own ones show."""
+    assert shared_own_names(clock, servers, own_sim=own_sim, own_servers=own_servers) == (
+        ready,
+        conflicts,
+    )
+
+
+def test_own_names_shared_counts_the_live_graph(ros_context: Context) -> None:
+    """Real publishers on /clock and on a robot's action status topic: a second one conflicts."""
+    from devkit.testing.spin import wait_until
+
+    node = Node("own_names_check", context=ros_context)
+    others = [Node(f"other_{k}", context=ros_context) for k in range(2)]
+    try:
+        for other in others:
+            other.create_publisher(Clock, "/clock", 1)
+            other.create_publisher(GoalStatusArray, "/r1/navigate_to_goal/_action/status", 1)
+
+        def check() -> tuple[bool, list[str]]:
+            return own_names_shared(node, own_sim=True, own_servers=True, namespaces=["/r1"])
+
+        assert wait_until(lambda: len(check()[1]) == 2, 10.0, lambda: time.sleep(0.05)), check()
+        assert check()[0]
+        others[1].destroy_node()
+        assert wait_until(lambda: check() == (True, []), 10.0, lambda: time.sleep(0.05)), check()
+    finally:
+        for n in (node, others[0]):
+            n.destroy_node()
