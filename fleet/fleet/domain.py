@@ -25,9 +25,12 @@ from typing import Any
 
 from fleet.rules import DomainView, GraphNode, domain_conflicts, shared_own_names
 
-#: Seconds every domain check looks at the graph (DDS discovery on this host takes well under
-#: one second; the margin is for a loaded machine).
-DISCOVERY_S = 2.0
+#: Seconds every domain check looks at the graph. A new Fast DDS participant on localhost sees an
+#: existing one either at once or only at that one's next periodic announcement (every 3 s):
+#: measured 0.12 s or 2.0-3.0 s, alternating, over 12 fresh participants at load 6. The look covers
+#: one announcement period plus margin for a loaded machine (2 s missed a live server or sim in
+#: about one check in three).
+DISCOVERY_S = 5.0
 #: Seconds a check waits for silent entities to leave the graph (or answer): Fast DDS drops a
 #: participant 20 s after the last announcement of a process that died.
 STALE_WAIT_S = 25.0
