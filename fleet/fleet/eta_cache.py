@@ -4,9 +4,12 @@
 machine, fleet/README.md "ETA"). The core asks for ETAs on every "any robot" decision (one per
 robot in service), on every queue change and for every status (the current task from the
 robot's latest feedback pose), so :class:`CachedEta` keeps the answers in a bounded LRU keyed by
-the pose and goal rounded to ``quantum_m`` / ``quantum_rad``: a robot standing still, or a queue
-that did not change, costs a dictionary lookup; a moving robot costs one rollout per
-``quantum_m`` of travel at most.
+the pose and goal rounded to ``quantum_m`` / ``quantum_rad`` and whether the pose is within the
+goal tolerance: a robot standing still, or a queue that did not change, costs a dictionary lookup;
+a moving robot costs one rollout per ``quantum_m`` of travel at most. The rollout starts from the
+pose itself, not from its rounded cell: a robot turning to its final heading rests just inside
+the tolerance, and a start rounded outside it was predicted to drive back in first (8.35 s
+instead of 1.3 s in ``benchmarks/bench_serve.py``).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from collections import OrderedDict
 from fleet.dispatch.core import Pose, default_timeout
 from fleet.dispatch.events import Task
 from fleet.eta import predict
+from group_gp2.controller import Gains
 
 
 class CachedEta:
@@ -55,9 +59,11 @@ class CachedEta:
         self.maxsize, self.quantum_m, self.quantum_rad = maxsize, quantum_m, quantum_rad
         self._cache: OrderedDict[tuple[int, ...], float] = OrderedDict()
         self.hits = self.misses = 0
+        #: The rollout's position tolerance (its default gains): its start phase depends on it.
+        self._tolerance = Gains().goal_tolerance
 
     def _key(self, pose: Pose, task: Task) -> tuple[int, ...]:
-        """The rounded ``(pose, goal)`` key."""
+        """The rounded ``(pose, goal)`` key, and whether the pose is within the goal tolerance."""
         qm, qr = self.quantum_m, self.quantum_rad
         yaw = math.remainder(pose[2], 2.0 * math.pi)
         heading = math.remainder(task.final_heading, 2.0 * math.pi)
@@ -68,6 +74,7 @@ class CachedEta:
             round(task.x / qm),
             round(task.y / qm),
             round(heading / qr),
+            math.hypot(pose[0] - task.x, pose[1] - task.y) <= self._tolerance,
         )
 
     def __call__(self, pose: Pose, task: Task) -> float:
@@ -88,9 +95,7 @@ class CachedEta:
             self._cache.move_to_end(key)
             return value
         self.misses += 1
-        qm, qr = self.quantum_m, self.quantum_rad
-        start = (key[0] * qm, key[1] * qm, key[2] * qr)
-        prediction = predict(start, (task.x, task.y, task.final_heading), keep_samples=False)
+        prediction = predict(pose, (task.x, task.y, task.final_heading), keep_samples=False)
         value = prediction.duration_s if prediction.reached else default_timeout(pose, task)
         self._cache[key] = value
         if len(self._cache) > self.maxsize:

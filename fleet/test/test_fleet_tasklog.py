@@ -162,3 +162,21 @@ def test_cached_eta_is_the_rollout_and_bounded() -> None:
     assert len(eta._cache) == 2 and eta.misses == 4
     with pytest.raises(ValueError, match="maxsize >= 1"):
         CachedEta(maxsize=0)
+
+
+def test_cached_eta_never_rounds_a_pose_across_the_goal_tolerance() -> None:
+    """A robot turning to its final heading just inside the tolerance gets its remaining turn.
+
+    The pose is where the rollout of (1.5, 0, 0) -> ``goal`` rests 1.3 s before success (found by
+    benchmarks/bench_serve.py): 0.098 m from the goal, but its 2 cm cell's centre is 0.102 m away,
+    and a start rounded there was predicted to drive back in first (8.35 s). A pose of the same
+    cell outside the tolerance gets its own rollout.
+    """
+    goal = (-0.10725840991202407, -0.009129825816118098, -0.3173569996006864)
+    task = Task(id="t", x=goal[0], y=goal[1], final_heading=goal[2])
+    eta = CachedEta()
+    turning = (-0.06491, -0.09755, -0.169)
+    assert eta(turning, task) == predict(turning, goal, keep_samples=False).duration_s < 2.0
+    outside = (-0.055, -0.105, -0.169)  # the same cell, 0.109 m from the goal
+    assert eta(outside, task) == predict(outside, goal, keep_samples=False).duration_s > 2.0
+    assert (eta.hits, eta.misses) == (0, 2)
