@@ -119,7 +119,9 @@ def _percentiles(values: list[float]) -> tuple[float, float, float]:
 
 
 def analyse(
-    events: list[dict[str, Any]], clock: list[tuple[float, float]], robots: list[str]
+    events: list[dict[str, Any]],
+    clock: list[tuple[float, float]],
+    starts: dict[str, tuple[float, float, float]],
 ) -> dict[str, Any]:
     """The benchmark's figures from serve's task log and the recorded ``/clock``.
 
@@ -128,7 +130,9 @@ def analyse(
             stamp (Unix time of serve's write).
         clock: ``(wall, sim)`` pairs (Unix time when this process got a ``/clock`` message, its
             sim time in s), in order; wall stamps are mapped to sim time by linear interpolation.
-        robots: Robot names of the mission (robots that never ran a goal count as 0 % busy).
+        starts: Start pose ``(x, y, yaw)`` per robot of the mission (robots that never ran a
+            goal count as 0 % busy); each goal's own prediction starts from the robot's previous
+            goal (or this pose), as the core's queue ETA does.
 
     Returns:
         ``tasks``, ``succeeded``, ``outcomes`` (count per outcome), ``wall_s`` and ``sim_s`` (the
@@ -136,11 +140,16 @@ def analyse(
         ``per_min_sim``, ``utilisation`` (fraction per robot), ``gaps`` (s of sim time between an
         end and the robot's next request), ``eta`` (per group ``all`` / ``idle`` / ``queued``:
         the errors in s and relative to the predicted horizon, actual minus predicted finish, so
-        positive is late) and ``reassigned`` (tasks assigned more than once).
+        positive is late; group ``goal``: each succeeded goal's sent-to-end time against
+        :func:`fleet.eta.predict` from its start pose, relative to the predicted duration) and
+        ``reassigned`` (tasks assigned more than once).
 
     Raises:
         ValueError: No ``/clock`` was recorded, or the log has no accepted and ended task.
     """
+    from fleet.eta import predict
+
+    robots = list(starts)
     if len(clock) < 2:
         raise ValueError("no /clock recorded: cannot map the task log to sim time")
     walls, sims = np.array([c[0] for c in clock]), np.array([c[1] for c in clock])
@@ -157,12 +166,12 @@ def analyse(
     t1_wall = max(e["wall"] for e in ended.values())
     t0, t1 = sim_at(t0_wall), sim_at(t1_wall)
     busy = dict.fromkeys(robots, 0.0)
-    intervals: dict[str, list[tuple[float, float]]] = {r: [] for r in robots}
+    intervals: dict[str, list[tuple[float, float, str]]] = {r: [] for r in robots}
     first_assigned: dict[str, dict[str, Any]] = {}
     assigned_count: dict[str, int] = {}
     sent: dict[str, tuple[str, float]] = {}
     eta: dict[str, tuple[list[float], list[float]]] = {
-        g: ([], []) for g in ("all", "idle", "queued")
+        g: ([], []) for g in ("all", "idle", "queued", "goal")
     }
     open_on: dict[str, set[str]] = {r: set() for r in robots}  # assigned, not ended (queue depth)
     depth_at: dict[str, int] = {}
@@ -185,11 +194,19 @@ def analyse(
                 robot, start = sent[task]
                 end = sim_at(e["wall"])
                 busy[robot] += end - start
-                intervals[robot].append((start, end))
+                intervals[robot].append((start, end, task))
+    goal_of = {e["task"]: (e["x"], e["y"], e["final_heading"]) for e in accepted}
     gaps = []
-    for spans in intervals.values():
+    for robot, spans in intervals.items():
         spans.sort()
         gaps += [b[0] - a[1] for a, b in zip(spans, spans[1:], strict=False)]
+        pose = starts[robot]
+        for start, end, task in spans:
+            if ended[task]["outcome"] == "succeeded":
+                predicted = predict(pose, goal_of[task], keep_samples=False).duration_s
+                eta["goal"][0].append(end - start - predicted)
+                eta["goal"][1].append((end - start - predicted) / predicted)
+            pose = goal_of[task]
     for task, end in ended.items():
         a = first_assigned.get(task)
         if end["outcome"] != "succeeded" or a is None or a.get("predicted_finish") is None:
@@ -374,7 +391,8 @@ def _run(args: argparse.Namespace, work: Path, domain: int) -> dict[str, Any]:
     result["exit"] = status
     result["load"] = (load_before, _load())
     events, _note = read_log(out / "tasks.jsonl")
-    result.update(analyse(events, clock, [r["name"] for r in robots]))
+    starts = {r["name"]: (r["start"]["x"], r["start"]["y"], r["start"]["yaw"]) for r in robots}
+    result.update(analyse(events, clock, starts))
     return result
 
 
@@ -407,11 +425,16 @@ def report(r: dict[str, Any], args: argparse.Namespace) -> str:
         f"| {r['wall_s']:.1f} | {r['sim_s']:.1f} | {r['load'][0]} / {r['load'][1]} |",
         "",
         "| ETA error (sim time) | tasks | \\|error\\| s (median / p90 / max) "
-        "| \\|error\\| % of horizon (median / p90 / max) | median error s (+ late) |",
+        "| \\|error\\| % of horizon or duration (median / p90 / max) | median error s (+ late) |",
         "| --- | ---: | --- | --- | ---: |",
     ]
-    for group, label in (("all", "all"), ("idle", "assigned to an idle robot"),
-                         ("queued", "queued behind others")):  # fmt: skip
+    groups = (
+        ("all", "finish at assignment: all"),
+        ("idle", "finish at assignment: to an idle robot"),
+        ("queued", "finish at assignment: queued behind others"),
+        ("goal", "one goal: sent to end vs its rollout"),
+    )
+    for group, label in groups:
         errors, rel = r["eta"][group]
         ab, percent = [abs(v) for v in errors], [100 * abs(v) for v in rel]
         bias = statistics.median(errors) if errors else math.nan
