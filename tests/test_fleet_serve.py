@@ -21,6 +21,7 @@ from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from devkit.testing.fleet_system_probe import (
     Watch,
@@ -33,7 +34,7 @@ from devkit.testing.fleet_system_probe import (
 from devkit.testing.spin import spin_until
 from fleet.bringup import Bringup
 from fleet.mission import load_mission
-from fleet.serve import ANY_ROBOT_ACTION, robot_action
+from fleet.serve import ANY_ROBOT_ACTION, REQUEST_QUEUE_DEPTH, robot_action
 from fleet.tasklog import read_log
 from group_gp2_interfaces.action import NavigateToGoal
 
@@ -193,6 +194,42 @@ def test_nine_goals_at_once_share_three_robots(
     accepted = [e["task"] for e in events if e["event"] == "accepted"]
     assert len(accepted) == 9 and all(len(ends[t]) == 1 for t in accepted)
     assert {ends[t][0]["outcome"] for t in accepted} == {"succeeded"}
+
+
+def test_a_burst_of_goals_gets_an_answer_for_every_goal(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """60 goals sent at once (one script, as benchmarks/bench_serve.py does) are all accepted.
+
+    With rclpy's default service queue (10) serve answered 10 and lost the rest without a
+    response. ``--no-sim`` and no servers: the goals only have to be accepted and logged.
+    """
+    mission = _mission(tmp_path / "burst.yaml", [("r1", 0.0, 0.0), ("r2", 0.0, 1.0)])
+    log, out = tmp_path / "serve.log", tmp_path / "out"
+    proc = fleet(["serve", str(mission), "--out", str(out), "--no-sim", "--no-view"], ros_env, log)
+    node = Node("serve_burst_client", context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    deep = QoSProfile(depth=REQUEST_QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+    client = ActionClient(node, NavigateToGoal, ANY_ROBOT_ACTION, goal_service_qos_profile=deep)
+    try:
+        assert spin_until(executor, client.server_is_ready, 60), log_tail(log)
+        sends = []
+        for k in range(60):
+            goal = NavigateToGoal.Goal(final_heading=0.0)
+            goal.goal_position.x, goal.goal_position.y = 1.0 + 0.01 * k, 0.5
+            sends.append(client.send_goal_async(goal))
+        answered = spin_until(executor, lambda: all(f.done() for f in sends), 60)
+        assert answered, f"{sum(f.done() for f in sends)}/60 goals answered\n{log_tail(log)}"
+        assert all(f.result().accepted for f in sends)
+        _stop(proc, log)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        if proc.poll() is None:
+            proc.kill()
+    accepted = [e for e in _events(out / "tasks.jsonl") if e["event"] == "accepted"]
+    assert len(accepted) == 60
 
 
 def test_cancel_of_a_queued_and_of_a_running_goal(

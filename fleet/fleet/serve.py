@@ -31,6 +31,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from fleet.adapter import FleetNode, RobotSpec, TaskObserver
@@ -46,6 +47,10 @@ from group_gp2_interfaces.action import NavigateToGoal
 
 #: The "any robot" action of a serve session.
 ANY_ROBOT_ACTION = "/fleet/navigate_to_goal"
+#: Depth of the action servers' goal, result and cancel service queues (rclpy's default is 10:
+#: a burst of more requests than that, e.g. 200 goals sent at once, lost all but about 10 of them
+#: without an answer while the executor was busy with the first).
+REQUEST_QUEUE_DEPTH = 1000
 
 
 def robot_action(robot: str) -> str:
@@ -184,6 +189,7 @@ class ServeNode(FleetNode):
             """Submit the goal as a task and wait (without blocking) for its end."""
             return await self._execute(robot, handle)
 
+        services = QoSProfile(depth=REQUEST_QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         return ActionServer(
             self,
             NavigateToGoal,
@@ -191,6 +197,9 @@ class ServeNode(FleetNode):
             execute_callback=execute,
             goal_callback=self._on_goal,
             cancel_callback=self._on_cancel,
+            goal_service_qos_profile=services,
+            result_service_qos_profile=services,
+            cancel_service_qos_profile=services,
         )
 
     # ------------------------------------------------------------------ tasks
