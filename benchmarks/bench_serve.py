@@ -294,11 +294,12 @@ def _run(args: argparse.Namespace, work: Path, domain: int) -> dict[str, Any]:
     from rclpy.action import ActionClient
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
     from devkit.testing.fleet_system_probe import fleet, log_tail
     from devkit.testing.spin import spin_until
-    from fleet.serve import ANY_ROBOT_ACTION
+    from fleet.serve import ANY_ROBOT_ACTION, REQUEST_QUEUE_DEPTH
     from fleet.tasklog import read_log
     from group_gp2_interfaces.action import NavigateToGoal
     from sim_drake import processes
@@ -325,7 +326,12 @@ def _run(args: argparse.Namespace, work: Path, domain: int) -> dict[str, Any]:
         clock.append((time.time(), msg.clock.sec + 1e-9 * msg.clock.nanosec))
 
     node.create_subscription(Clock, "/clock", on_clock, 10)
-    client = ActionClient(node, NavigateToGoal, ANY_ROBOT_ACTION)
+    # Deep service queues on this side too: 200 answers at once overflow rclpy's default 10.
+    deep = QoSProfile(depth=REQUEST_QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+    client = ActionClient(
+        node, NavigateToGoal, ANY_ROBOT_ACTION,
+        goal_service_qos_profile=deep, result_service_qos_profile=deep,
+    )  # fmt: skip
     load_before = _load()
     cmd = ["serve", str(mission), "--out", str(out), "--rtf", str(args.rtf), "--no-view"]
     proc = fleet(cmd, env, log)

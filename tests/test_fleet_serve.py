@@ -222,14 +222,18 @@ def test_a_burst_of_goals_gets_an_answer_for_every_goal(
         answered = spin_until(executor, lambda: all(f.done() for f in sends), 60)
         assert answered, f"{sum(f.done() for f in sends)}/60 goals answered\n{log_tail(log)}"
         assert all(f.result().accepted for f in sends)
+
+        def logged() -> int:
+            """Tasks in the log (serve logs a goal once its execute callback runs)."""
+            return sum(e["event"] == "accepted" for e in _events(out / "tasks.jsonl"))
+
+        assert wait_for(lambda: logged() == 60, 30, proc), f"{logged()}/60 logged"
         _stop(proc, log)
     finally:
         executor.shutdown()
         node.destroy_node()
         if proc.poll() is None:
             proc.kill()
-    accepted = [e for e in _events(out / "tasks.jsonl") if e["event"] == "accepted"]
-    assert len(accepted) == 60
 
 
 def test_cancel_of_a_queued_and_of_a_running_goal(
