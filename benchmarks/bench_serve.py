@@ -142,7 +142,8 @@ def analyse(
         the errors in s and relative to the predicted horizon, actual minus predicted finish, so
         positive is late; group ``goal``: each succeeded goal's sent-to-end time against
         :func:`fleet.eta.predict` from its start pose, relative to the predicted duration) and
-        ``reassigned`` (tasks assigned more than once).
+        ``reassigned`` (tasks assigned more than once) and ``accept_s`` (wall s from the first
+        to the last ``accepted`` event).
 
     Raises:
         ValueError: No ``/clock`` was recorded, or the log has no accepted and ended task.
@@ -230,6 +231,7 @@ def analyse(
         "utilisation": {r: busy[r] / sim_s if sim_s > 0 else math.nan for r in robots},
         "gaps": gaps, "eta": eta,
         "reassigned": sum(1 for n in assigned_count.values() if n > 1),
+        "accept_s": max(e["wall"] for e in accepted) - t0_wall,
     }  # fmt: skip
 
 
@@ -371,12 +373,16 @@ def _run(args: argparse.Namespace, work: Path, domain: int) -> dict[str, Any]:
             sends.append(client.send_goal_async(goal))
             executor.spin_once(timeout_sec=0.0)
         result["submitted"] = len(sends)
-        spin_until(executor, lambda: all(f.done() for f in sends), 120)
+        deadline = time.monotonic() + args.timeout
+        while not all(f.done() for f in sends) and time.monotonic() < deadline:
+            if proc.poll() is not None:
+                break
+            spin_until(executor, lambda: all(f.done() for f in sends), 10.0)
+            print(f"  {sum(f.done() for f in sends)}/{len(sends)} goals answered", flush=True)
         handles = [f.result() for f in sends if f.done()]
         accepted = [h for h in handles if h.accepted]
         result["rejected"] = len(handles) - len(accepted)
         futures = [h.get_result_async() for h in accepted]
-        deadline = time.monotonic() + args.timeout
         done = 0
         while time.monotonic() < deadline and proc.poll() is None:
             now_done = sum(f.done() for f in futures)
@@ -451,7 +457,8 @@ def report(r: dict[str, Any], args: argparse.Namespace) -> str:
     lines += [
         "",
         f"outcomes {r['outcomes']}, rejected {r['rejected']}, missing results {r['missing']}, "
-        f"reassigned {r['reassigned']}",
+        f"reassigned {r['reassigned']}; accepting the goals took {r['accept_s']:.1f} wall s "
+        f"({1e3 * r['accept_s'] / max(1, r['tasks'] - 1):.0f} ms per goal)",
         f"dispatch gap end -> next request (sim s, median / p90 / max): {_spread(r['gaps'], '.2f')}"
         f" over {len(r['gaps'])} gaps",
         "CPU s during the run: "
@@ -476,7 +483,10 @@ def main() -> int:
     )  # fmt: skip
     parser.add_argument("--seed", type=int, default=0, help="seed of the random goals")
     parser.add_argument(
-        "--timeout", type=float, default=1200.0, help="wall s to wait for the results"
+        "--timeout",
+        type=float,
+        default=1200.0,
+        help="wall s to wait for the goals' answers, and again for their results",
     )
     parser.add_argument(
         "--startup-timeout", type=float, default=120.0, help="wall s for serve to come up"
