@@ -190,7 +190,9 @@ def test_console_script_reports_the_achieved_real_time_factor(
         )
         try:
             probe.wait_ready()
-            probe.spin_until(lambda: len(reports) >= 5, 20.0)
+            # Ten reports: the probe's own arrival jitter (it can be starved for a few hundred
+            # ms on the loaded machine) stays a few percent of the 8 s window it measures over.
+            probe.spin_until(lambda: len(reports) >= 10, 40.0)
         finally:
             probe.close()
     (wall_a, sim_a, _), (wall_b, sim_b, _) = reports[1], reports[-1]

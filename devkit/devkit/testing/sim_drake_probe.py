@@ -180,14 +180,18 @@ class Probe(Node):
         )
 
     def wait_ready(self, wall_timeout: float = 20.0) -> None:
-        """Wait until every robot's odometry and ground truth arrive and cmd_vel is matched.
+        """Wait until /clock, every robot's odometry and ground truth arrive and cmd_vel is matched.
+
+        The clock is waited for too: commands are stamped from it, and on a loaded machine its
+        subscription can match after the odometry's (a zero stamp would mean "now").
 
         Args:
             wall_timeout: Wall seconds before failing.
         """
         self.spin_until(
             lambda: (
-                all(self.odom.values())
+                self.now > 0.0
+                and all(self.odom.values())
                 and all(self.truth.values())
                 and all(p.get_subscription_count() > 0 for p in self.cmd_pubs.values())
             ),
