@@ -299,6 +299,23 @@ def _default_discovery() -> None:
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 
+def _start_children(bringup: object, args: argparse.Namespace, mission: object) -> None:
+    """Start the sim and the GP2 server processes the command asked for (``fleet run`` / serve).
+
+    Args:
+        bringup: The command's :class:`fleet.bringup.Bringup`.
+        args: ``--no-sim``, ``--no-servers``, ``--rtf``, ``--sim-param``, ``--server-param``,
+            ``--server-processes``.
+        mission: The mission (its robots' namespaces and start poses).
+    """
+    if not args.no_sim:
+        bringup.start_sim(mission, args.real_time_factor, args.sim_param)
+    if not args.no_servers:
+        namespaces = [r.namespace for r in mission.robots]
+        procs = args.server_processes or -(-len(namespaces) // SERVERS_PER_PROCESS)
+        bringup.start_servers(namespaces, args.server_param, procs)
+
+
 def _check_domain(
     args: argparse.Namespace, report: Report, context: object, deadline: float | None, lock: object
 ) -> int | None:
@@ -486,12 +503,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 return status
             write_report(report, report_path)
             if deadline is None or time.monotonic() < deadline:
-                if not args.no_sim:
-                    bringup.start_sim(mission, args.real_time_factor, args.sim_param)
-                if not args.no_servers:
-                    namespaces = [r.namespace for r in report.robots]
-                    procs = args.server_processes or -(-len(namespaces) // SERVERS_PER_PROCESS)
-                    bringup.start_servers(namespaces, args.server_param, procs)
+                _start_children(bringup, args, mission)
             use_sim_time = not args.no_sim or args.use_sim_time
             runner = MissionRunner(
                 report,
@@ -740,11 +752,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
             refused = _check_domain(args, mission, context, None, lock)
             if refused is not None:
                 return refused
-            if not args.no_sim:
-                bringup.start_sim(mission, args.real_time_factor, args.sim_param)
-                namespaces = [r.namespace for r in mission.robots]
-                procs = args.server_processes or -(-len(namespaces) // SERVERS_PER_PROCESS)
-                bringup.start_servers(namespaces, args.server_param, procs)
+            _start_children(bringup, args, mission)  # --no-sim: nothing (no_servers follows)
             log = TaskLog(log_path)
             specs = [
                 RobotSpec(r.name, r.namespace, (r.start.x, r.start.y, r.start.yaw))
