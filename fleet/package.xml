@@ -19,6 +19,11 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>unique_identifier_msgs</exec_depend>
   <exec_depend>group_gp2_interfaces</exec_depend>
   <exec_depend>group_gp2</exec_depend>
@@ -31,6 +36,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-rich</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- foxglove-sdk (the live view, fleet/live.py) has no rosdep key: pip, pinned in requirements.txt -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -177,6 +177,8 @@ class FleetNode(Node):
                 self.create_client(CancelGoal, f"{action}/_action/cancel_goal"),
             )
         self._observers: dict[str, TaskObserver] = {}
+        #: Open tasks by id, as submitted (the live scene shows their goals).
+        self.task_specs: dict[str, ev.Task] = {}
         self._events: deque[ev.Event] = deque()
         self._draining = False
         self._clock_seen = (0.0, 0.0)  # (ROS time, steady time when it last changed)
@@ -201,6 +203,7 @@ class FleetNode(Node):
         if task.id in self._observers or task.id in self.core.open_tasks:
             raise ValueError(f"task {task.id!r} was already submitted")
         self._observers[task.id] = observer or TaskObserver()
+        self.task_specs[task.id] = task
         self._post(ev.TaskSubmitted(task=task, **self._times()))
         return task.id
 
@@ -292,6 +295,7 @@ class FleetNode(Node):
     def _do(self, action: act.Action) -> None:
         """Carry out one action of the core."""
         if isinstance(action, act.TaskEnded):
+            self.task_specs.pop(action.task, None)
             self._observers.pop(action.task, TaskObserver()).ended(action)
             return
         if isinstance(action, act.TaskAssigned | act.TaskAccepted):

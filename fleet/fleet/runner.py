@@ -31,6 +31,7 @@ from std_srvs.srv import Trigger
 from fleet.adapter import FleetNode, RobotSpec, TaskObserver
 from fleet.dispatch import FAILURES, DispatchConfig, RobotStatus, Task
 from fleet.dispatch import actions as act
+from fleet.markers import MarkerPublisher
 from fleet.mission import FailurePolicy
 from fleet.report import OPEN, GoalReport, GoalTry, Outcome, Report, write_report
 from fleet.states import MissionState, RobotEnd, RobotState
@@ -175,6 +176,7 @@ class MissionRunner(FleetNode):
         self.create_service(Trigger, "~/cancel_all", self._on_cancel_all_srv)
         self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 10)
         self.create_timer(1.0, self._publish_status)
+        self.markers = MarkerPublisher(self)  # /fleet/markers, while subscribed
         self._started = False
         self._start_requested = False
         self._start_wait = self.steady_now()

@@ -37,6 +37,7 @@ from rclpy.task import Future
 from fleet.adapter import FleetNode, RobotSpec, TaskObserver
 from fleet.dispatch import FAILURES, DispatchConfig, Task
 from fleet.dispatch import actions as act
+from fleet.markers import MarkerPublisher
 from fleet.mission import Mission
 from fleet.report import Outcome
 from fleet.runner import robot_diagnostic
@@ -181,6 +182,7 @@ class ServeNode(FleetNode):
         self._servers += [self._action_server(robot_action(r.name), r.name) for r in robots]
         self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 10)
         self.create_timer(1.0, self.publish_status)
+        self.markers = MarkerPublisher(self)  # /fleet/markers, while subscribed
 
     def _action_server(self, name: str, robot: str | None) -> ActionServer:
         """One NavigateToGoal server whose goals become tasks (pinned to ``robot`` if given)."""

@@ -16,6 +16,7 @@ _NOT_ROS = {
     "numpy",
     "matplotlib",
     "launch_ros",
+    "foxglove",  # foxglove-sdk: pip only (requirements.txt), no rosdep key
 }
 
 
