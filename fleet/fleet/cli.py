@@ -164,6 +164,14 @@ _optional_seconds = _number(
 _positive_factor = _number(float, 0.0, inclusive=False, what="a positive finite factor")
 _process_count = _number(int, 0, inclusive=True, what="a whole number >= 0 (0 = automatic)")
 _robot_count = _number(int, 0, inclusive=True, what="a whole number >= 0 (0 = no limit)")
+_port_floor = _number(int, 0, inclusive=True, what="a TCP port 0-65535 (0 = any free port)")
+
+
+def _port(text: str) -> int:
+    """Argparse type of ``--foxglove``'s port: 0-65535 (0 = any free port)."""
+    if _port_floor(text) > 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a TCP port 0-65535 (0 = any free port)")
+    return int(text)
 
 
 def _robot_name(text: str) -> str:
@@ -397,6 +405,16 @@ def _finish_output(
     print(f"Report: {report_path}\nPlot:   {png}\nResult: {report.state} (exit {status})")
 
 
+def _live_view(node: Any, port: int | None) -> Any:
+    """Start the Foxglove live view (``--foxglove``) and print its address; None without it."""
+    from fleet.live import start_live_view
+
+    live = start_live_view(node, port)
+    if live is not None:
+        print(f"Foxglove live view: {live.url} (Foxglove app: open connection)", flush=True)
+    return live
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """``fleet run`` / ``fleet runner``: bring up (optionally) and run a mission.
 
@@ -475,7 +493,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     bringup = Bringup(out_dir, append=bool(args.resume))
     status = EXIT_FAILED
     context = Context()
-    runner = None
+    runner = live_web = None
     state: dict[str, object] = {
         "exit": None, "last": 0.0, "stop_by": None, "dead": [], "own_checked": False
     }
@@ -517,6 +535,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             interrupted(type(exc).__name__ if isinstance(exc, KeyboardInterrupt) else str(exc))
             write_report(report, report_path)
             return EXIT_INTERRUPTED
+        live_web = _live_view(runner, args.foxglove)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(runner)
         live_view = sys.stdout.isatty() and not args.no_view
@@ -634,6 +653,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         for sig in previous:  # a second signal must not cut the stop
             signal.signal(sig, signal.SIG_IGN)
         try:
+            if live_web is not None:
+                live_web.close()
             if runner is not None:
                 runner.destroy_node()
             rclpy.try_shutdown(context=context)
@@ -738,7 +759,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     previous = {s: signal.signal(s, stop_signals.handle) for s in (signal.SIGTERM, signal.SIGINT)}
     bringup = Bringup(out_dir, append=bool(args.resume))
     context = Context()
-    node = None
+    node = live_web = None
     log = None
     console = _console()
     try:
@@ -785,6 +806,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
             f"{robot_action('<robot>')}; task log {log_path}",
             flush=True,
         )
+        live_web = _live_view(node, args.foxglove)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         live_view = sys.stdout.isatty() and not args.no_view
@@ -853,6 +875,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
         for sig in previous:
             signal.signal(sig, signal.SIG_IGN)
         try:
+            if live_web is not None:
+                live_web.close()
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown(context=context)
@@ -1135,6 +1159,15 @@ def _fleet_options(p: argparse.ArgumentParser) -> None:
         "on ROS time, is lost",
     )
     p.add_argument("--no-view", action="store_true", help="no live terminal view")
+    p.add_argument(
+        "--foxglove",
+        nargs="?",
+        const=8765,
+        type=_port,
+        metavar="PORT",
+        help="Foxglove WebSocket live view on ws://127.0.0.1:PORT (default 8765; 0 = any free "
+        "port): /fleet/markers, /fleet/status, cancel services",
+    )
     p.add_argument("--verbose", action="store_true", help="runner info logs with the view")
     p.add_argument("--use-sim-time", action="store_true", help="runner on /clock")
     p.add_argument(
