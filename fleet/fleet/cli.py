@@ -406,10 +406,17 @@ def _finish_output(
 
 
 def _live_view(node: Any, port: int | None) -> Any:
-    """Start the Foxglove live view (``--foxglove``) and print its address; None without it."""
+    """Start the Foxglove live view (``--foxglove``) and print its address; None without it.
+
+    A port that cannot be bound is one warning line: the run goes on without the live view.
+    """
     from fleet.live import start_live_view
 
-    live = start_live_view(node, port)
+    try:
+        live = start_live_view(node, port)
+    except RuntimeError as exc:  # FoxgloveError: Failed to bind port ...
+        print(f"fleet: warning: --foxglove={port}: {_one_line(exc)}; no live view", file=sys.stderr)
+        return None
     if live is not None:
         print(f"Foxglove live view: {live.url} (Foxglove app: open connection)", flush=True)
     return live

@@ -190,6 +190,9 @@ BAD_ARGUMENTS: list[tuple[list[str], str]] = [
     (["run", "M", "--server-timeout", "0"], "argument --server-timeout: '0' is not a positive"),
     (["runner", "M", "--feedback-timeout", "-5"], "argument --feedback-timeout: '-5' is not"),
     (["run", "M", "--server-processes", "-1"], "argument --server-processes: '-1' is not"),
+    (["run", "M", "--foxglove=70000"], "argument --foxglove: '70000' is not a TCP port 0-65535"),
+    (["serve", "M", "--foxglove=-1"], "argument --foxglove: '-1' is not a TCP port 0-65535"),
+    (["run", "--foxglove", "M"], "is not a TCP port 0-65535"),  # PORT takes the next word
 ]
 
 
