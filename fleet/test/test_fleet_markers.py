@@ -6,7 +6,6 @@ checked with the protocol client of ``devkit.testing.foxglove_client`` over a re
 
 import json
 import threading
-import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -46,6 +45,16 @@ def _mission(tmp_path: Path) -> Path:
     return path
 
 
+def _with_servers(context: Context, node: Node) -> tuple[SingleThreadedExecutor, list]:
+    """An executor spinning ``node`` and one scripted 30 s server per robot of NAMES."""
+    servers = [FakeNavServer(context, f"/{n}", duration=30.0) for n in NAMES]
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    for s in servers:
+        executor.add_node(s.node)
+    return executor, servers
+
+
 def _footprints(msg: MarkerArray) -> list[Marker]:
     """The footprint markers of an array."""
     return [m for m in msg.markers if m.ns == "footprint"]
@@ -58,11 +67,7 @@ def test_markers_only_with_a_subscriber_one_footprint_per_robot(
     path = _mission(tmp_path)
     report, _ = plan_mission(load_mission(path), path)
     runner = MissionRunner(report, None, context=ros_context)
-    servers = [FakeNavServer(ros_context, f"/{n}", duration=30.0) for n in NAMES]
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(runner)
-    for s in servers:
-        executor.add_node(s.node)
+    executor, servers = _with_servers(ros_context, runner)
     runner.start()
     active = lambda: all(r.current for r in runner.status())  # noqa: E731
     assert spin_until(executor, lambda: active() and all(s.goals for s in servers), 30)
@@ -121,11 +126,7 @@ def test_foxglove_view_of_serve_streams_and_cancels(ros_context: Context, tmp_pa
     specs = [RobotSpec(n, f"/{n}", (0.0, float(i), 0.0)) for i, n in enumerate(NAMES)]
     log = TaskLog(tmp_path / "tasks.jsonl")
     node = ServeNode(specs, log, context=ros_context)
-    servers = [FakeNavServer(ros_context, f"/{n}", duration=30.0) for n in NAMES]
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(node)
-    for s in servers:
-        executor.add_node(s.node)
+    executor, servers = _with_servers(ros_context, node)
     watches = {}
     for i, n in enumerate(NAMES):
         for k in range(2):
@@ -173,7 +174,6 @@ def test_foxglove_view_of_serve_streams_and_cancels(ros_context: Context, tmp_pa
             assert client.wait(lambda: ended(*watches), 20)
         outcomes = {t: w.done.result().outcome for t, w in watches.items()}
         assert set(outcomes.values()) == {Outcome.OPERATOR_CANCELED}, outcomes
-        time.sleep(0.1)
     finally:
         live.close()
         node.destroy_node()
