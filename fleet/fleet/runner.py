@@ -13,6 +13,7 @@ Interfaces (relative to the node, default name ``fleet_runner``):
 - ``~/cancel/<robot>`` (std_srvs/Trigger): cancel one robot's current and remaining goals.
 - ``~/status`` (diagnostic_msgs/DiagnosticArray, 1 Hz ROS time): one status per robot and one for
   the mission.
+- ``/fleet/markers`` (visualization_msgs/MarkerArray, 2 Hz while subscribed): :mod:`fleet.markers`.
 """
 
 from __future__ import annotations

@@ -20,7 +20,8 @@ Every task event goes to the append-only :class:`fleet.tasklog.TaskLog` before a
 happens; :func:`fleet.tasklog.open_tasks` turns a log back into the tasks a restarted session
 queues again (:meth:`ServeNode.resume`).
 Status: ``/fleet_serve/status`` (diagnostic_msgs/DiagnosticArray, 1 Hz of ROS time), one status
-per robot with its queue length and predicted finish (ROS time).
+per robot with its queue length and predicted finish (ROS time); the scene on ``/fleet/markers``
+(:mod:`fleet.markers`, while subscribed).
 """
 
 from __future__ import annotations
