@@ -4,8 +4,9 @@
 current and queued goals, the path travelled, the predicted path) and any reserved space
 (:class:`Reservation`, a layer the traffic rules can feed in) into a list of :class:`Shape`
 primitives in the ``odom`` frame. :mod:`fleet.markers` turns them into a
-``visualization_msgs/MarkerArray`` (``/fleet/markers``, the Foxglove live view);
-:func:`fleet.scene_plot.draw_scene` draws them with matplotlib (the README screenshot).
+``visualization_msgs/MarkerArray`` (``/fleet/markers``, the Foxglove live view,
+:mod:`fleet.live`); ``devkit.live_snapshot`` draws such an array with matplotlib (the README's
+picture).
 
 Colours: a robot's footprint is coloured by its state (:data:`STATE_COLORS`); its goals, paths
 and reservations by the robot's own colour (:func:`robot_color`), so robots stay apart.
