@@ -13,6 +13,7 @@ Interfaces (relative to the node, default name ``fleet_runner``):
 - ``~/cancel/<robot>`` (std_srvs/Trigger): cancel one robot's current and remaining goals.
 - ``~/status`` (diagnostic_msgs/DiagnosticArray, 1 Hz ROS time): one status per robot and one for
   the mission.
+- ``/fleet/markers`` (visualization_msgs/MarkerArray, 2 Hz while subscribed): :mod:`fleet.markers`.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from std_srvs.srv import Trigger
 from fleet.adapter import FleetNode, RobotSpec, TaskObserver
 from fleet.dispatch import FAILURES, DispatchConfig, RobotStatus, Task
 from fleet.dispatch import actions as act
+from fleet.markers import MarkerPublisher
 from fleet.mission import FailurePolicy
 from fleet.report import OPEN, GoalReport, GoalTry, Outcome, Report, write_report
 from fleet.states import MissionState, RobotEnd, RobotState
@@ -175,6 +177,7 @@ class MissionRunner(FleetNode):
         self.create_service(Trigger, "~/cancel_all", self._on_cancel_all_srv)
         self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 10)
         self.create_timer(1.0, self._publish_status)
+        self.markers = MarkerPublisher(self)  # /fleet/markers, while subscribed
         self._started = False
         self._start_requested = False
         self._start_wait = self.steady_now()

@@ -20,7 +20,8 @@ Every task event goes to the append-only :class:`fleet.tasklog.TaskLog` before a
 happens; :func:`fleet.tasklog.open_tasks` turns a log back into the tasks a restarted session
 queues again (:meth:`ServeNode.resume`).
 Status: ``/fleet_serve/status`` (diagnostic_msgs/DiagnosticArray, 1 Hz of ROS time), one status
-per robot with its queue length and predicted finish (ROS time).
+per robot with its queue length and predicted finish (ROS time); the scene on ``/fleet/markers``
+(:mod:`fleet.markers`, while subscribed).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from rclpy.task import Future
 from fleet.adapter import FleetNode, RobotSpec, TaskObserver
 from fleet.dispatch import FAILURES, DispatchConfig, Task
 from fleet.dispatch import actions as act
+from fleet.markers import MarkerPublisher
 from fleet.mission import Mission
 from fleet.report import Outcome
 from fleet.runner import robot_diagnostic
@@ -181,6 +183,7 @@ class ServeNode(FleetNode):
         self._servers += [self._action_server(robot_action(r.name), r.name) for r in robots]
         self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 10)
         self.create_timer(1.0, self.publish_status)
+        self.markers = MarkerPublisher(self)  # /fleet/markers, while subscribed
 
     def _action_server(self, name: str, robot: str | None) -> ActionServer:
         """One NavigateToGoal server whose goals become tasks (pinned to ``robot`` if given)."""
