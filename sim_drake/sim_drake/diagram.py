@@ -2,7 +2,9 @@
 
 ``build_fleet_diagram`` is the only place the systems are wired. The diagram exports one input,
 ``command`` ((v, w, stamp) per robot), and the outputs ``ground_truth_pose``,
-``ground_truth_velocity``, ``odometry`` ((x, y, yaw, v, w) per robot) and ``body_command``.
+``ground_truth_velocity``, ``odometry`` ((x, y, yaw, v, w) per robot) and ``body_command``; its
+subsystem ``contacts`` (:class:`sim_drake.contact_monitor.ContactMonitor`) checks the robots'
+footprints for contact at every physics step.
 """
 
 from dataclasses import dataclass, field
@@ -10,6 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
+from sim_drake.contact import Footprint
+from sim_drake.contact_monitor import ContactMonitor
 from sim_drake.controller import DiffDriveController
 from sim_drake.odometry import OdometryEstimator
 from sim_drake.plant import ReducedModelParams, ReducedRosbotPlant
@@ -122,6 +126,13 @@ def finish_fleet_diagram(
     builder.Connect(truth.GetOutputPort("wheel_speeds"), odometry.GetInputPort("wheel_speeds"))
     builder.Connect(truth.GetOutputPort("velocity"), odometry.GetInputPort("true_velocity"))
     builder.Connect(truth.GetOutputPort("pose"), odometry.GetInputPort("true_pose"))
+    monitor = builder.AddNamedSystem(
+        "contacts",
+        ContactMonitor(
+            len(start_poses), Footprint.from_geometry(config.geometry), config.time_step
+        ),
+    )
+    builder.Connect(truth.GetOutputPort("pose"), monitor.get_input_port())
     builder.ExportInput(controller.get_input_port(), "command")
     builder.ExportOutput(truth.GetOutputPort("pose"), "ground_truth_pose")
     builder.ExportOutput(truth.GetOutputPort("velocity"), "ground_truth_velocity")

@@ -15,6 +15,13 @@ to ``real_time_factor`` (≤ 0: as fast as possible), and in between spins a
 fast sim time) so that ``cmd_vel`` messages are taken in between steps. The achieved real-time
 factor is logged every ``report_period`` wall seconds and published on ``~/real_time_factor``.
 
+Contact (issue 10): every physics step the robots' body boxes are checked for contact
+(``sim_drake.contact_monitor``). Each contact start is logged (warn) and published on
+``~/collisions`` (``/drake_sim/collisions``, sim_drake_msgs/Collision, reliable, depth 100), and
+every report the minimum clearance since the previous report and overall, with their pairs and the
+number of contacts so far, is published on ``~/separation`` (sim_drake_msgs/Separation, reliable,
+transient local depth 1: a late subscriber gets the latest). The report line counts the contacts.
+
 Signals: SIGINT (Ctrl-C, also what ``ros2 launch`` sends) and SIGTERM only set a flag that the main
 loop polls between steps, and the process exits 0 without a traceback. rclpy's own handler is not
 installed: it shuts the context down at an arbitrary point of the loop (a ``wait set`` or publish
@@ -40,15 +47,17 @@ from pydrake.systems.analysis import Simulator
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
+from sim_drake.contact_monitor import Closest, ContactMonitor, ContactStart
 from sim_drake.controller import resolve_stamp
 from sim_drake.diagram import SimConfig, build_fleet_diagram
 from sim_drake.robots import RobotsFileError, default_robots, load_robots
 from sim_drake.rosbot import DiffDriveParams, ImuParams
+from sim_drake_msgs.msg import Collision, Separation
 
 try:  # tf2_msgs has no PyPI wheel; `make setup` builds a vendored copy where it is missing.
     from tf2_msgs.msg import TFMessage
@@ -155,6 +164,7 @@ class DrakeSimNode(Node):
         self._simulator = Simulator(self._diagram)
         self._sim_context = self._simulator.get_mutable_context()
         self._simulator.Initialize()
+        self._contacts: ContactMonitor = self._diagram.GetSubsystemByName("contacts")
         self._command_port = self._diagram.GetInputPort("command")
         self._commands = np.zeros((n, 3))
         self._commands[:, 2] = np.nan  # no command received yet
@@ -224,6 +234,18 @@ class DrakeSimNode(Node):
         # reliable subscribers.
         self._clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=1))
         self._rtf_pub = self.create_publisher(Float64, "~/real_time_factor", 10)
+        self._collision_pub = self.create_publisher(
+            Collision, "~/collisions", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        )
+        self._separation_pub = self.create_publisher(
+            Separation,
+            "~/separation",
+            QoSProfile(
+                depth=1,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL,
+            ),
+        )
         self._odom_pubs = []
         self._truth_pubs = []
         self._tf_pubs = []
@@ -295,6 +317,48 @@ class DrakeSimNode(Node):
         self._clock_pub.publish(Clock(clock=stamp))
         if self._tick % self._odom_every == 0:
             self._publish_robots(stamp)
+        for start in self._contacts.drain():
+            self._publish_collision(start)
+
+    def _name(self, index: int) -> str:
+        """The robot name at ``index`` in the robots file ("" for -1, no robot)."""
+        return self._robots.robots[index].name if index >= 0 else ""
+
+    def _publish_collision(self, start: ContactStart) -> None:
+        """Log (warn) and publish one contact start."""
+        msg = Collision(
+            stamp=_stamp(round(start.time * 1e9)),
+            robot_a=self._name(start.first),
+            robot_b=self._name(start.second),
+            penetration=start.penetration,
+        )
+        msg.position.x, msg.position.y = start.x, start.y
+        self._collision_pub.publish(msg)
+        self.get_logger().warn(
+            f"collision: {msg.robot_a} and {msg.robot_b} at ({start.x:.3f}, {start.y:.3f}), "
+            f"sim time {start.time:.3f} s, penetration {start.penetration * 1e3:.1f} mm"
+        )
+
+    def publish_separation(self) -> Closest:
+        """Publish the minimum clearance since the previous call and overall on ``~/separation``.
+
+        Returns:
+            The window's minimum (what was published as ``min_clearance``).
+        """
+        window, overall = self._contacts.take_window(), self._contacts.overall
+        self._separation_pub.publish(
+            Separation(
+                stamp=_stamp(self.sim_time_ns),
+                min_clearance=window.clearance,
+                robot_a=self._name(window.first),
+                robot_b=self._name(window.second),
+                overall_min_clearance=overall.clearance,
+                overall_robot_a=self._name(overall.first),
+                overall_robot_b=self._name(overall.second),
+                collisions=self._contacts.count,
+            )
+        )
+        return window
 
     def _publish_robots(self, stamp: Time) -> None:
         """Publish odometry of every robot, and its ground truth and TF where someone listens.
@@ -332,10 +396,17 @@ class DrakeSimNode(Node):
         achieved = (self.sim_time_ns - ns_then) * 1e-9 / max(wall_now - wall_then, 1e-9)
         self._last_report = (wall_now, self.sim_time_ns)
         self._rtf_pub.publish(Float64(data=achieved))
+        window = self.publish_separation()
         target = f"{self._rtf_target:g}" if self._rtf_target > 0 else "max"
+        closest = (
+            f", min clearance {window.clearance:.3f} m ({self._name(window.first)}, "
+            f"{self._name(window.second)})"
+            if window.first >= 0
+            else ""
+        )
         self.get_logger().info(
             f"sim time {self.sim_time_ns * 1e-9:.2f} s, achieved real-time factor "
-            f"{achieved:.2f} (target {target})"
+            f"{achieved:.2f} (target {target}), {self._contacts.count} collision(s){closest}"
         )
         if self._stale_on_arrival:
             self.get_logger().warn(

@@ -19,13 +19,20 @@ The model takes the controller's calibrated kinematics (separation 0.186 x 1.36 
   w = r (ωR − ωL) / B, integrated exactly along a circular arc over each step.
 
 State per robot: (x, y, yaw, ωL, ωR); world frame, yaw in rad (unwrapped).
+
+Robots bump (:func:`bump_stop`, issue 10): their body boxes (``sim_drake.contact``) may touch and,
+in the step where they first meet, overlap by at most one step of travel; a robot whose step would
+deepen a contact it is already in keeps its previous pose and its wheel speeds drop to zero (like
+hitting a wall), while a robot commanded away from the contact leaves freely. There is no push and
+no rebound: the model stands in for a floor where a collision is a failure to be reported.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
+from sim_drake.contact import Footprint, detect, measure_pairs
 from sim_drake.rosbot import SERVO_TIME_CONSTANT, DiffDriveParams, RosbotGeometry
 
 STATE_SIZE = 5
@@ -41,6 +48,8 @@ class ReducedModelParams:
         servo_time_constant: Time constant in s of the wheel velocity servo.
         max_wheel_speed: Wheel speed saturation in rad/s.
         max_wheel_acceleration: Wheel angular acceleration limit in rad/s² (from the torque limit).
+        footprint: Body box of every robot for the bump rule; None lets robots pass through each
+            other.
     """
 
     effective_radius: float
@@ -48,6 +57,7 @@ class ReducedModelParams:
     servo_time_constant: float
     max_wheel_speed: float
     max_wheel_acceleration: float
+    footprint: Footprint | None = field(default=None)
 
     @classmethod
     def from_robot(
@@ -77,6 +87,7 @@ class ReducedModelParams:
             servo_time_constant=servo_time_constant,
             max_wheel_speed=geometry.wheel_max_speed,
             max_wheel_acceleration=2.0 * geometry.wheel_max_torque / reflected,
+            footprint=Footprint.from_geometry(geometry),
         )
 
 
@@ -139,7 +150,56 @@ def reduced_step(
     body = body_velocity(
         0.5 * (wheels + new_wheels), params.effective_radius, params.effective_separation
     )
-    return np.hstack([integrate_pose(state[:, 0:3], body, dt), new_wheels])
+    new = np.hstack([integrate_pose(state[:, 0:3], body, dt), new_wheels])
+    if params.footprint is None:
+        return new
+    return bump_stop(state, new, params.footprint)
+
+
+def bump_stop(
+    state: np.ndarray, stepped: np.ndarray, footprint: Footprint, tolerance: float = 1e-9
+) -> np.ndarray:
+    """The bump rule: robots that would deepen a contact they are in stay put, wheels stopped.
+
+    For each pair whose footprints touch or overlap in ``state`` (clearance c0 <= 0), a robot whose
+    own step (the other robot held where it was) makes the pair's clearance smaller than c0 is
+    blocked; then, until nothing changes, both robots of a pair that the remaining moves together
+    make deeper are blocked. A blocked robot keeps its pose of ``state`` and its wheel speeds become
+    0. Pairs that were apart may meet (the first touch); a robot moving out of a contact leaves.
+
+    Args:
+        state: (x, y, yaw, ωL, ωR) per robot before the step, shape (N, 5).
+        stepped: The same after the step without contact, shape (N, 5).
+        footprint: Body box of every robot.
+        tolerance: Clearance change (m) below which a move does not count as deepening (rounding).
+
+    Returns:
+        The state after the step with the bump rule applied, shape (N, 5) (a new array).
+    """
+    result = np.array(stepped, dtype=float)
+    if len(state) < 2:
+        return result
+    before = detect(state[:, 0:3], footprint, margin=0.0)
+    touching = before.in_contact
+    if not touching.any():
+        return result
+    i, j, c0 = before.first[touching], before.second[touching], before.clearance[touching]
+    old, new = state[:, 0:3], stepped[:, 0:3]
+    limit = c0 - tolerance
+    blocked = np.zeros(len(state), dtype=bool)
+    blocked[i[measure_pairs(new[i], old[j], footprint)[0] < limit]] = True
+    blocked[j[measure_pairs(old[i], new[j], footprint)[0] < limit]] = True
+    while True:
+        pose = np.where(blocked[:, None], old, new)
+        deeper = (measure_pairs(pose[i], pose[j], footprint)[0] < limit) & ~(
+            blocked[i] & blocked[j]
+        )
+        if not deeper.any():
+            break
+        blocked[i[deeper]] = blocked[j[deeper]] = True
+    result[blocked, 0:3] = old[blocked]
+    result[blocked, 3:5] = 0.0
+    return result
 
 
 class ReducedRosbotPlant(LeafSystem):
