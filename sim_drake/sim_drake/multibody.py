@@ -1,6 +1,8 @@
 """The ROSbot as a Drake MultibodyPlant with four wheels and ground contact (the evaluated model).
 
-Each robot is one model instance: a free box body (DESIGN §3 mass and inertia, no collision)
+Each robot is one model instance: a free box body (DESIGN §3 mass and inertia; its 0.197 x 0.150 x
+0.080 m box is collision geometry, so robots driven into each other touch and Drake's contact stops
+them — the box floats 2.5 mm above the ground and never touches it)
 and four wheel bodies on revolute joints (radius 0.0425 m, width 0.036 m, 0.074 kg; track 0.192 m,
 wheelbase 0.106 m) whose cylinders touch a ground half-space with Coulomb friction. Each wheel joint
 has an actuator with the 1.5 N·m effort limit and an implicit PD velocity servo (p = 0) tracking the
@@ -15,7 +17,7 @@ README records the measurements and why the reduced model is the default.
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import Cylinder, HalfSpace, ProximityProperties
+from pydrake.geometry import Box, Cylinder, HalfSpace, ProximityProperties
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
@@ -98,6 +100,9 @@ def _add_robot(
         "base_link",
         instance,
         SpatialInertia.MakeFromCentralInertia(geometry.body_mass, np.zeros(3), inertia),
+    )
+    plant.RegisterCollisionGeometry(
+        body, RigidTransform(), Box(*geometry.body_size), "body", _friction(contact.friction)
     )
     r, width, axis = geometry.wheel_radius, geometry.wheel_width, np.array([0.0, 1.0, 0.0])
     wheel_inertia = SpatialInertia(
