@@ -5,6 +5,7 @@ Usage (from the repository root, after ``source scripts/env.sh``)::
     python benchmarks/bench_sim.py              # speed table: 1, 5, 10, 20 robots, both models
     python benchmarks/bench_sim.py --accuracy   # the issue's checks on both models (no ROS)
     python benchmarks/bench_sim.py --node       # also time the full ROS node (publishing, no subs)
+    python benchmarks/bench_sim.py --contact    # only the contact check's cost: 20, 50, 100 robots
 
 "sim alone" steps the Drake diagram the way the node does (one command refresh and one
 ``AdvanceTo`` per 10 ms clock tick) as fast as possible. "node" adds the ROS publishing of the
@@ -25,11 +26,14 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram
 
+from sim_drake.contact import Footprint, detect
 from sim_drake.diagram import SimConfig, build_fleet_diagram, command_vector
 from sim_drake.multibody import build_multibody_fleet
+from sim_drake.plant import bump_stop
 from sim_drake.rosbot import ImuParams
 
 TICK = 0.01
+_FOOTPRINT = Footprint.from_geometry()
 BUILDERS: dict[str, Callable[[np.ndarray, SimConfig], Diagram]] = {
     "reduced": build_fleet_diagram,
     "multibody": build_multibody_fleet,
@@ -205,11 +209,43 @@ def time_node(model: str, n: int, sim_seconds: float, domain_id: int) -> tuple[f
     return sim_seconds / wall, 1e3 * wall / ticks
 
 
+def time_contact(n: int, touching: bool, repeat: int = 200) -> tuple[float, float]:
+    """Cost of the contact work of one physics step for n robots on a 1 m grid (10 per row).
+
+    Args:
+        n: Number of robots (random headings, seed 0).
+        touching: Move robot 1 into contact with robot 0 (the narrow phase and the bump rule run).
+        repeat: Calls timed per measurement (the best of five measurements is returned).
+
+    Returns:
+        Microseconds per call of the monitor's ``detect`` and of the reduced model's ``bump_stop``
+        (which runs ``detect`` with no margin, and more only when robots touch).
+    """
+    rng = np.random.default_rng(0)
+    grid = np.column_stack([np.arange(n) % 10, np.arange(n) // 10]).astype(float)
+    poses = np.column_stack([grid, rng.uniform(-math.pi, math.pi, n)])
+    if touching:
+        poses[1] = (0.19, 0.0, poses[0, 2])
+    state = np.column_stack([poses, np.zeros((n, 2))])
+    stepped = state + 1e-3
+    costs = []
+    for call in (lambda: detect(poses), lambda: bump_stop(state, stepped, _FOOTPRINT)):
+        best = math.inf
+        for _ in range(5):
+            start = time.perf_counter()
+            for _ in range(repeat):
+                call()
+            best = min(best, (time.perf_counter() - start) / repeat)
+        costs.append(1e6 * best)
+    return costs[0], costs[1]
+
+
 def main() -> None:
     """Parse the arguments and print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--accuracy", action="store_true", help="run the accuracy checks")
     parser.add_argument("--node", action="store_true", help="also time the full ROS node")
+    parser.add_argument("--contact", action="store_true", help="only time the contact check")
     parser.add_argument("--sim-seconds", type=float, default=10.0, help="sim time per row")
     parser.add_argument("--models", default="reduced,multibody", help="comma-separated models")
     parser.add_argument("--repeat", type=int, default=3, help="runs per row; the best is shown")
@@ -221,6 +257,14 @@ def main() -> None:
 
         domain_id, _lock_fd = reserve_domain_id()  # held until the process exits
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} (shared)")
+    print("\ncontact check per physics step (4 ms of sim time), robots on a 1 m grid")
+    print(f"  {'robots':>6s} {'pair touching':>13s} {'detect us':>10s} {'bump us':>8s}")
+    for n in (20, 50, 100):
+        for touching in (False, True):
+            monitor, bump = time_contact(n, touching)
+            print(f"  {n:6d} {str(touching):>13s} {monitor:10.1f} {bump:8.1f}", flush=True)
+    if args.contact:
+        return
     if args.accuracy:
         print(
             "\naccuracy (issue checks; targets: straight 2.0 m ±5 %, odom err <5 %, spin 1.0 ±5 %,"

@@ -25,20 +25,24 @@ What is exact and what is a bound:
   contact normal and on its perpendicular (the centre of the intersection for boxes with parallel
   edges, e.g. a head-on or side-by-side contact; inside that overlap's bounding box otherwise).
 
-Cost (``benchmarks/bench_sim.py``): tens of microseconds per call for 20 robots.
+Cost (``benchmarks/bench_sim.py --contact``): the broad phase alone when no two robots are
+within 2 R + ``margin`` of each other (tens of microseconds for 20-100 robots); the narrow phase,
+a fixed few hundred microseconds of numpy call overhead, only while some are.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from sim_drake.rosbot import RosbotGeometry
 
-#: Default broad-phase margin (m): pairs whose boxes' circumscribed circles are closer than this
-#: get an exact clearance.
-NEAR_MARGIN = 0.5
+#: Default broad-phase margin (m): pairs whose boxes' circumscribed circles are at most this far
+#: apart get an exact clearance. Small on purpose: the narrow phase costs ~0.3 ms per call on the
+#: 2-core machine (numpy's per-call overhead), the broad phase ~15 us for 20 robots.
+NEAR_MARGIN = 0.05
 
 
 @dataclass(frozen=True)
@@ -228,6 +232,28 @@ def measure_pairs(
     return clearance, np.maximum(depth, 0.0), normal, point
 
 
+@lru_cache(maxsize=8)
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair (i < j) of n robots, in ``np.triu_indices`` order (cached per n)."""
+    return np.triu_indices(n, k=1)
+
+
+def centre_bounds(poses: np.ndarray, footprint: Footprint) -> tuple[np.ndarray, ...]:
+    """The broad phase: every pair and the lower bound d - 2 R of its clearance.
+
+    Args:
+        poses: (x, y, yaw) per robot, shape (N, 3).
+        footprint: The body box of every robot.
+
+    Returns:
+        first (P,), second (P,) and the bound in m (P,) for the P = N (N - 1) / 2 pairs; a bound
+        > 0 proves the pair apart.
+    """
+    i, j = _pairs(len(poses))
+    d = np.hypot(poses[j, 0] - poses[i, 0], poses[j, 1] - poses[i, 1])
+    return i, j, d - 2.0 * footprint.half_diagonal
+
+
 def detect(
     poses: np.ndarray, footprint: Footprint | None = None, margin: float = NEAR_MARGIN
 ) -> Contacts:
@@ -244,17 +270,17 @@ def detect(
     """
     footprint = footprint or Footprint.from_geometry()
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
-    n = len(poses)
-    big_r = footprint.half_diagonal
-    i, j = np.triu_indices(n, k=1)
-    d = np.hypot(poses[j, 0] - poses[i, 0], poses[j, 1] - poses[i, 1])
-    near = d <= 2.0 * big_r + margin
+    i, j, bound = centre_bounds(poses, footprint)
+    near = bound <= margin
     far_bound, far_pair = float("inf"), (-1, -1)
     if not near.all():
         far_k = np.flatnonzero(~near)
-        k = far_k[np.argmin(d[far_k])]
-        far_bound, far_pair = float(d[k] - 2.0 * big_r), (int(i[k]), int(j[k]))
+        k = far_k[np.argmin(bound[far_k])]
+        far_bound, far_pair = float(bound[k]), (int(i[k]), int(j[k]))
     i, j = i[near], j[near]
+    if not len(i):
+        empty = np.zeros(0)
+        return Contacts(i, j, empty, empty, np.zeros((0, 2)), np.zeros((0, 2)), far_bound, far_pair)
     clearance, penetration, normal, point = measure_pairs(poses[i], poses[j], footprint)
     return Contacts(
         first=i,

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import Context, LeafSystem
 
-from sim_drake.contact import Footprint, detect
+from sim_drake.contact import NEAR_MARGIN, Footprint, centre_bounds, detect
 
 
 @dataclass(frozen=True)
@@ -99,7 +99,16 @@ class ContactMonitor(LeafSystem):
         """Run the contact check on the current poses and record what changed."""
         if self._n < 2:
             return
-        contacts = detect(self._pose.Eval(context).reshape(self._n, 3), self._footprint)
+        poses = self._pose.Eval(context).reshape(self._n, 3)
+        first, second, bound = centre_bounds(poses, self._footprint)
+        k = int(np.argmin(bound))
+        if bound[k] > NEAR_MARGIN:  # the cheap, common case: every pair far apart
+            closest = (float(bound[k]), int(first[k]), int(second[k]))
+            self._window = self._window.lower(*closest)
+            self.overall = self.overall.lower(*closest)
+            self._touching = set()
+            return
+        contacts = detect(poses, self._footprint)
         self._window = self._window.lower(*contacts.min_clearance)
         self.overall = self.overall.lower(*contacts.min_clearance)
         mask = contacts.in_contact

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from sim_drake.contact import Footprint, detect, measure_pairs
+from sim_drake.contact import Footprint, centre_bounds, detect, measure_pairs
 from sim_drake.rosbot import SERVO_TIME_CONSTANT, DiffDriveParams, RosbotGeometry
 
 STATE_SIZE = 5
@@ -177,8 +177,8 @@ def bump_stop(
         The state after the step with the bump rule applied, shape (N, 5) (a new array).
     """
     result = np.array(stepped, dtype=float)
-    if len(state) < 2:
-        return result
+    if len(state) < 2 or not (centre_bounds(state[:, 0:3], footprint)[2] <= 0.0).any():
+        return result  # the broad phase proves every pair apart (the common, cheap case)
     before = detect(state[:, 0:3], footprint, margin=0.0)
     touching = before.in_contact
     if not touching.any():

@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 from rclpy.context import Context
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sim_drake_msgs.msg import Collision, Separation
 
 from devkit.testing.sim_drake_probe import ready_probe, running_sim
+from sim_drake_msgs.msg import Collision, Separation
 
 ROBOTS = """robots:
   - {name: east, namespace: /east, start: {x: 0.0, y: 0.0, yaw: 0.0}}

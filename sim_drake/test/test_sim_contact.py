@@ -101,7 +101,7 @@ def test_many_robots_match_a_brute_force_reference() -> None:
     """60 random robots in 2 m x 2 m: every near pair's clearance equals the brute force."""
     rng = np.random.default_rng(7)
     poses = np.column_stack([rng.uniform(0, 2, (60, 2)), rng.uniform(-math.pi, math.pi, 60)])
-    c = detect(poses)
+    c = detect(poses, margin=0.5)
     box = corners(poses, BOX)
     got = {(int(i), int(j)): v for i, j, v in zip(c.first, c.second, c.clearance, strict=True)}
     touching = 0
