@@ -250,8 +250,8 @@ def centre_bounds(poses: np.ndarray, footprint: Footprint) -> tuple[np.ndarray, 
         > 0 proves the pair apart.
     """
     i, j = _pairs(len(poses))
-    d = np.hypot(poses[j, 0] - poses[i, 0], poses[j, 1] - poses[i, 1])
-    return i, j, d - 2.0 * footprint.half_diagonal
+    x, y = np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1])
+    return i, j, np.hypot(x[j] - x[i], y[j] - y[i]) - 2.0 * footprint.half_diagonal
 
 
 def detect(
