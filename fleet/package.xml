@@ -23,6 +23,7 @@
   <exec_depend>group_gp2_interfaces</exec_depend>
   <exec_depend>group_gp2</exec_depend>
   <exec_depend>sim_drake</exec_depend>
+  <exec_depend>sim_drake_msgs</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-pydantic</exec_depend>

@@ -113,9 +113,10 @@ class Bringup:
         """
         robots_file = write_robots_file(mission, self.out_dir / "robots.yaml")
         cmd = [sys.executable, "-m", "sim_drake.node", "--ros-args"]
-        for param in [f"robots_file:={robots_file}", f"real_time_factor:={real_time_factor}"] + (
-            extra or []
-        ):
+        # report_period 1 s: the sim's ~/separation windows (fleet.contact_topics) then leave at
+        # most the last wall second of a run unreported.
+        own = [f"robots_file:={robots_file}", f"real_time_factor:={real_time_factor}"]
+        for param in [*own, "report_period:=1.0"] + (extra or []):
             cmd += ["-p", param]
         return self._spawn("sim", cmd)
 

@@ -23,6 +23,7 @@ from typing import Any
 
 from rich.console import Console
 
+from fleet.contacts import proximity_warnings
 from fleet.mission import Mission, MissionError, json_schema, load_mission
 from fleet.report import (
     OPEN,
@@ -1035,8 +1036,10 @@ def cmd_cancel(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     """``fleet validate FILE...``: check mission files without moving anything.
 
-    Problems go to stderr (one ``file: field: message`` line each), the verdict of every valid
-    file to stdout.
+    Problems go to stderr (one ``file: field: message`` line each), and so do warnings
+    (``file: field: warning: message``; goals within a footprint of another robot's start or goal,
+    :func:`fleet.contacts.proximity_warnings`), which do not change the exit status; the verdict
+    of every valid file goes to stdout.
 
     Args:
         args: ``missions``: the files to check.
@@ -1050,6 +1053,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
         if mission is None:
             status = EXIT_INVALID
             continue
+        for where, message in proximity_warnings(mission):
+            print(f"{path}: {where}: warning: {message}", file=sys.stderr)
         n_goals = sum(len(g) for g in (mission.goals or {}).values()) + len(mission.tasks or [])
         print(f"{path}: OK ({len(mission.robots)} robot(s), {n_goals} goal(s))")
     return status

@@ -18,6 +18,7 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from fleet.allocation import Allocation, allocate, allocate_time
+from fleet.contacts import CollisionRecord, SeparationRecord
 from fleet.mission import FailurePolicy, Mission
 from fleet.states import MissionState
 from sim_drake.robot_model import StartPose
@@ -165,6 +166,9 @@ class Report(BaseModel):
         goals: Every goal of every robot, grouped by robot and in order.
         totals: Per robot name and for ``mission``: goals, finished, succeeded, total_distance,
             elapsed_time (refreshed on every write).
+        collisions: Contact starts between robots the sim reported (``fleet.contacts``); empty
+            in reports written before this field existed.
+        separation: The closest approach of any two robots the sim reported, or None.
     """
 
     version: int = REPORT_VERSION
@@ -178,6 +182,8 @@ class Report(BaseModel):
     robots: list[RobotRecord]
     goals: list[GoalReport]
     totals: dict[str, dict[str, float]] = {}
+    collisions: list[CollisionRecord] = []
+    separation: SeparationRecord | None = None
 
     def robot_goals(self, robot: str) -> list[GoalReport]:
         """Return one robot's goals, in order.
@@ -212,12 +218,12 @@ class Report(BaseModel):
         return out
 
     def succeeded(self) -> bool:
-        """Whether every goal succeeded.
+        """Whether every goal succeeded and no robots collided.
 
         Returns:
-            True when all goals have outcome ``succeeded``.
+            True when all goals have outcome ``succeeded`` and ``collisions`` is empty.
         """
-        return all(g.outcome == Outcome.SUCCEEDED for g in self.goals)
+        return not self.collisions and all(g.outcome == Outcome.SUCCEEDED for g in self.goals)
 
 
 def file_sha256(path: str | Path) -> str:

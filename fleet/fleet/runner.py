@@ -13,6 +13,9 @@ Interfaces (relative to the node, default name ``fleet_runner``):
 - ``~/cancel/<robot>`` (std_srvs/Trigger): cancel one robot's current and remaining goals.
 - ``~/status`` (diagnostic_msgs/DiagnosticArray, 1 Hz ROS time): one status per robot and one for
   the mission.
+- subscribes the sim's ``/drake_sim/collisions`` and ``/drake_sim/separation``
+  (:mod:`fleet.contact_topics`): collisions and the closest approach go into the report, and a
+  mission with a collision ends ``collided``, never ``succeeded`` (:mod:`fleet.contacts`).
 """
 
 from __future__ import annotations
@@ -29,6 +32,8 @@ from rclpy.task import Future
 from std_srvs.srv import Trigger
 
 from fleet.adapter import FleetNode, RobotSpec, TaskObserver
+from fleet.contact_topics import ContactRecorder
+from fleet.contacts import final_state
 from fleet.dispatch import FAILURES, DispatchConfig, RobotStatus, Task
 from fleet.dispatch import actions as act
 from fleet.mission import FailurePolicy
@@ -173,6 +178,7 @@ class MissionRunner(FleetNode):
                 Trigger, f"~/cancel/{rec.name}", partial(self._on_cancel_srv, rec.name)
             )
         self.create_service(Trigger, "~/cancel_all", self._on_cancel_all_srv)
+        self.contacts = ContactRecorder(self, report, self._contacts_changed)
         self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 10)
         self.create_timer(1.0, self._publish_status)
         self._started = False
@@ -398,6 +404,13 @@ class MissionRunner(FleetNode):
         res.message = self.cancel_all()
         return res
 
+    def _contacts_changed(self, collision: bool) -> None:
+        """The sim reported a collision or a closer approach: a finished mission is re-judged."""
+        if collision and self.done:
+            self.report.state = final_state(self.report.state, len(self.report.collisions))
+        if collision or self.done:
+            self.save()
+
     def _check_done(self) -> None:
         """Finish the mission when no robot has work left."""
         if self.done or self.core.open_tasks:
@@ -413,6 +426,7 @@ class MissionRunner(FleetNode):
             self.report.state = stops[-1]  # interrupted over timeout over canceled
         else:
             self.report.state = MissionState.FAILED
+        self.report.state = final_state(self.report.state, len(self.report.collisions))
         self.save()
         self._publish_status()
         self.get_logger().info(f"Mission {self.report.mission} finished: {self.report.state}")
@@ -469,7 +483,7 @@ class MissionRunner(FleetNode):
         )
         mission.level = (
             DiagnosticStatus.ERROR
-            if self.report.state == MissionState.FAILED
+            if self.report.state in (MissionState.FAILED, MissionState.COLLIDED)
             else DiagnosticStatus.OK
         )
         total = len(self.report.goals)

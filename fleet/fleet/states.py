@@ -70,6 +70,8 @@ class MissionState(StrEnum):
         RUNNING: Goals are open (also the state of a report a crashed run left).
         SUCCEEDED: Every goal succeeded.
         FAILED: Some goal ended in another outcome, none by a run-level stop.
+        COLLIDED: Robots collided in the sim (no run-level stop); never ``succeeded``, even when
+            every goal was reached (``fleet.contacts``).
         CANCELED: The operator canceled (``fleet cancel``).
         TIMEOUT: The run's ``--timeout`` stopped it.
         INTERRUPTED: Ctrl-C / SIGTERM stopped it.
@@ -78,6 +80,7 @@ class MissionState(StrEnum):
     RUNNING = "running"
     SUCCEEDED = "succeeded"
     FAILED = "failed"
+    COLLIDED = "collided"
     CANCELED = "canceled"
     TIMEOUT = "timeout"
     INTERRUPTED = "interrupted"

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from rich.table import Table
 
 from fleet.allocation import Allocation
+from fleet.contacts import summary as contact_summary
 from fleet.report import Outcome, Report
 from fleet.states import RobotEnd, RobotState
 from group_gp2.controller import format_goal
@@ -129,6 +130,8 @@ SUMMARY_GOAL_LIMIT = 200
 def summary_table(report: Report) -> Table:
     """The final summary: one row per goal with outcome and totals, plus per-robot totals.
 
+    Its caption gives the closest approach of two robots and the collisions (``fleet.contacts``).
+
     Above ``SUMMARY_GOAL_LIMIT`` goals only the per-robot totals (with outcome counts) are shown.
 
     Args:
@@ -137,7 +140,11 @@ def summary_table(report: Report) -> Table:
     Returns:
         A rich table.
     """
-    table = Table(title=f"Mission {report.mission}: {report.state}")
+    table = Table(
+        title=f"Mission {report.mission}: {report.state}",
+        caption=contact_summary(report.collisions, report.separation),
+        caption_justify="left",
+    )
     for column in ("robot", "goal", "target", "outcome", "distance [m]", "time [s]", "detail"):
         table.add_column(column)
     by_robot: dict[str, list] = {r.name: [] for r in report.robots}
