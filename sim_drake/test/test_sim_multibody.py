@@ -66,23 +66,25 @@ def test_contact_model_spins_near_the_commanded_rate() -> None:
 
 
 def test_contact_model_robots_driven_into_each_other_do_not_pass_through() -> None:
-    """Two multibody robots 1 m apart driven head-on for 4 s: their boxes stop each other."""
-    starts = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, math.pi]])
+    """Driven head-on 0.1 m off-centre for 4 s: their body boxes meet and never overlap deeply.
+
+    With the offset the wheels (y in 0.078-0.114 m either side) miss each other; without the body
+    boxes' collision geometry these two robots drove through each other (measured: 2.9 m apart,
+    sides swapped).
+    """
+    starts = np.array([[0.0, 0.0, 0.0], [1.0, 0.1, math.pi]])
     diagram = build_multibody_fleet(starts, SimConfig(imu=ImuParams(enabled_noise=False)))
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     simulator.Initialize()
     monitor = diagram.GetSubsystemByName("contacts")
-    gaps = []
     for k in range(400):
         t = k * 0.01
         diagram.GetInputPort("command").FixValue(
             context, command_vector(np.full(2, 0.5), np.zeros(2), np.full(2, t))
         )
         simulator.AdvanceTo(t + 0.01)
-        poses = diagram.GetOutputPort("ground_truth_pose").Eval(context).reshape(2, 3)
-        gaps.append(poses[1, 0] - poses[0, 0])
-    # Without collision geometry they would have swapped sides (2 m each at 0.5 m/s).
-    assert min(gaps) > 0.197 - 0.02  # the boxes never overlap by more than 2 cm
-    assert gaps[-1] == pytest.approx(0.197, abs=0.02)  # and they end nose to nose
-    assert monitor.count >= 1 and len(monitor.drain()) == monitor.count
+    poses = diagram.GetOutputPort("ground_truth_pose").Eval(context).reshape(2, 3)
+    assert monitor.count >= 1  # they touched
+    assert monitor.overall.clearance > -0.02  # every step: less than 2 cm of overlap
+    assert poses[0, 0] < 1.0 and poses[1, 0] > 0.0  # neither got through to the other side

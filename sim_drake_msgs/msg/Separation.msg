@@ -1,7 +1,8 @@
 # Minimum clearance between any two robots' body footprints, published every report period.
 # Clearance: the gap between two footprints (m); <= 0 while they touch or overlap (then minus the
-# penetration depth). Robots farther apart than the broad phase (centre distance > 1 m) are not
-# measured; with no pair inside it, clearance fields are +inf and the robot names empty.
+# penetration depth). Exact for robots whose centres are within 0.30 m (2 x half diagonal + 0.05 m),
+# a lower bound (centre distance - 0.248 m) for pairs farther apart (sim_drake/contact.py). With
+# fewer than two robots the clearance fields are +inf and the robot names empty.
 
 # Simulation time at which the message is published.
 builtin_interfaces/Time stamp
