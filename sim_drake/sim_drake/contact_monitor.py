@@ -6,6 +6,9 @@ on them, and records each contact *start* (a pair that touches now and did not a
 tick) and the minimum clearance between any two robots. The sim node drains both after each step
 (:meth:`ContactMonitor.drain`) and publishes them. Both robot models use it
 (:func:`sim_drake.diagram.finish_fleet_diagram`).
+
+What it records lives in the system object, not in the Drake context (a publish event has no state
+to write): one monitor serves one simulator run; building a new diagram starts afresh.
 """
 
 from __future__ import annotations
