@@ -14,6 +14,9 @@ Interfaces (relative to the node, default name ``fleet_runner``):
 - ``~/status`` (diagnostic_msgs/DiagnosticArray, 1 Hz ROS time): one status per robot and one for
   the mission.
 - ``/fleet/markers`` (visualization_msgs/MarkerArray, 2 Hz while subscribed): :mod:`fleet.markers`.
+- subscribes the sim's ``/drake_sim/collisions`` and ``/drake_sim/separation``
+  (:mod:`fleet.contact_topics`): collisions and the closest approach go into the report, and a
+  mission with a collision ends ``collided``, never ``succeeded`` (:mod:`fleet.contacts`).
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ from rclpy.task import Future
 from std_srvs.srv import Trigger
 
 from fleet.adapter import FleetNode, RobotSpec, TaskObserver
+from fleet.contact_topics import ContactRecorder
+from fleet.contacts import final_state
 from fleet.dispatch import FAILURES, DispatchConfig, RobotStatus, Task
 from fleet.dispatch import actions as act
 from fleet.markers import MarkerPublisher
@@ -175,6 +180,7 @@ class MissionRunner(FleetNode):
                 Trigger, f"~/cancel/{rec.name}", partial(self._on_cancel_srv, rec.name)
             )
         self.create_service(Trigger, "~/cancel_all", self._on_cancel_all_srv)
+        self.contacts = ContactRecorder(self, report, self._contacts_changed)
         self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 10)
         self.create_timer(1.0, self._publish_status)
         self.markers = MarkerPublisher(self)  # /fleet/markers, while subscribed
@@ -401,6 +407,13 @@ class MissionRunner(FleetNode):
         res.message = self.cancel_all()
         return res
 
+    def _contacts_changed(self, collision: bool) -> None:
+        """The sim reported a collision or a closer approach: a finished mission is re-judged."""
+        if collision and self.done:
+            self.report.state = final_state(self.report.state, len(self.report.collisions))
+        if collision or self.done:
+            self.save()
+
     def _check_done(self) -> None:
         """Finish the mission when no robot has work left."""
         if self.done or self.core.open_tasks:
@@ -416,6 +429,7 @@ class MissionRunner(FleetNode):
             self.report.state = stops[-1]  # interrupted over timeout over canceled
         else:
             self.report.state = MissionState.FAILED
+        self.report.state = final_state(self.report.state, len(self.report.collisions))
         self.save()
         self._publish_status()
         self.get_logger().info(f"Mission {self.report.mission} finished: {self.report.state}")
@@ -472,7 +486,7 @@ class MissionRunner(FleetNode):
         )
         mission.level = (
             DiagnosticStatus.ERROR
-            if self.report.state == MissionState.FAILED
+            if self.report.state in (MissionState.FAILED, MissionState.COLLIDED)
             else DiagnosticStatus.OK
         )
         total = len(self.report.goals)
