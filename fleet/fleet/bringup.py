@@ -5,6 +5,8 @@
 1. ``python -m sim_drake.node`` with a robots file (the sim's format, CONVENTIONS.md) written from
    the mission's robots and start poses, at the requested real-time factor;
 2. ``python -m fleet.servers <ns>...``: one process hosting one GP2 server node per robot namespace;
+3. ``python -m fleet.recorder run.mcap ...``: the run's bag (:mod:`fleet.recorder`), unless
+   ``--no-record``;
 
 and the runner itself runs in the calling process. Children are started and stopped with
 ``sim_drake.processes``: their own process group, SIGTERMed by Linux when this process dies, stopped
@@ -24,6 +26,9 @@ import yaml
 
 from fleet.mission import Mission
 from sim_drake import processes
+
+RECORDED_STATUS_TOPICS = ("/fleet_runner/status", "/fleet_serve/status")
+"""The fleet status topics (``~/status`` of the runner and the serve node) the recorder records."""
 
 
 def write_robots_file(mission: Mission, path: str | Path) -> Path:
@@ -78,6 +83,8 @@ class Bringup:
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         #: Robot namespaces hosted by each server process, by label.
         self.namespaces: dict[str, list[str]] = {}
+        #: The bag :meth:`start_recorder` writes, None when not recording.
+        self.bag: Path | None = None
 
     def _spawn(self, label: str, cmd: list[str]) -> subprocess.Popen[bytes]:
         """Start one child with its output in ``<out_dir>/<label>.log``.
@@ -144,13 +151,44 @@ class Bringup:
             self.namespaces[label] = chunk
         return procs
 
+    def start_recorder(self, namespaces: list[str], topics: list[str] = ()) -> Path:
+        """Start the run's recorder (:mod:`fleet.recorder`, niced) writing ``<out_dir>/run.mcap``.
+
+        A resumed run (``append``) keeps the earlier bag and writes ``run-1.mcap``, ``run-2...``.
+
+        Args:
+            namespaces: Robot namespaces whose topics are recorded.
+            topics: More topics; by default both fleet status topics (only existing ones are
+                recorded).
+
+        Returns:
+            The bag's path.
+        """
+        bag = self.out_dir / "run.mcap"
+        n = 0
+        while self.append and bag.exists():
+            n += 1
+            bag = self.out_dir / f"run-{n}.mcap"
+        cmd = [sys.executable, "-m", "fleet.recorder", str(bag)]
+        for ns in namespaces:
+            cmd += ["--namespace", ns or "/"]
+        for name in topics or RECORDED_STATUS_TOPICS:
+            cmd += ["--topic", name]
+        self._spawn("recorder", cmd)
+        self.bag = bag
+        return bag
+
     def dead(self) -> list[str]:
-        """Labels of children that have exited.
+        """Labels of the sim and server children that have exited (the recorder is not watched).
 
         Returns:
             Labels with their exit codes, e.g. ``["sim (exit 1)"]``.
         """
-        return [f"{k} (exit {p.returncode})" for k, p in self.procs.items() if p.poll() is not None]
+        return [
+            f"{k} (exit {p.returncode})"
+            for k, p in self.procs.items()
+            if p.poll() is not None and k != "recorder"  # the run goes on without its bag
+        ]
 
     def stop(self, timeout: float = 5.0) -> None:
         """Stop every child: SIGINT, then SIGTERM, then SIGKILL, each waiting ``timeout`` s.
@@ -163,9 +201,11 @@ class Bringup:
             timeout: Seconds to wait after each signal.
         """
         servers = [p for k, p in self.procs.items() if k.startswith("servers")]
-        others = [p for k, p in self.procs.items() if not k.startswith("servers")]
+        others = [p for k, p in self.procs.items() if not k.startswith(("servers", "recorder"))]
         processes.stop(servers, timeout)
         processes.stop(others, timeout)
+        if "recorder" in self.procs:  # last: it records the servers' final zero commands
+            processes.stop(self.procs["recorder"], timeout)
 
     def __enter__(self) -> Bringup:
         """Enter the context; the children are started by the ``start_*`` calls inside it."""

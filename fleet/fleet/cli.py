@@ -304,10 +304,12 @@ def _start_children(bringup: object, args: argparse.Namespace, mission: object) 
 
     Args:
         bringup: The command's :class:`fleet.bringup.Bringup`.
-        args: ``--no-sim``, ``--no-servers``, ``--rtf``, ``--sim-param``, ``--server-param``,
-            ``--server-processes``.
+        args: ``--no-record``, ``--no-sim``, ``--no-servers``, ``--rtf``, ``--sim-param``,
+            ``--server-param``, ``--server-processes``.
         mission: The mission (its robots' namespaces and start poses).
     """
+    if not args.no_record:
+        bringup.start_recorder([r.namespace for r in mission.robots])
     if not args.no_sim:
         bringup.start_sim(mission, args.real_time_factor, args.sim_param)
     if not args.no_servers:
@@ -387,14 +389,21 @@ def _shared_names_message(args: argparse.Namespace, conflicts: list[str]) -> str
 
 
 def _finish_output(
-    report: Report, report_path: Path, plot_path: Path, status: int, console: Console
+    report: Report,
+    report_path: Path,
+    plot_path: Path,
+    status: int,
+    console: Console,
+    bag: Path | None = None,
 ) -> None:
-    """Print the summary and draw the plot (both bounded for big missions)."""
-    from fleet.plot import plot_report
+    """Print the summary and draw the plot (paths from the bag when recorded; bounded)."""
+    from fleet.plot import plot_run
 
     console.print(summary_table(report))
-    png = plot_report(report, plot_path)
+    png = plot_run(plot_path, report, bag)
     print(f"Report: {report_path}\nPlot:   {png}\nResult: {report.state} (exit {status})")
+    if bag is not None:
+        print(f"Bag:    {bag}")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -642,7 +651,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
             lock.release()
-    _finish_output(report, report_path, Path(args.plot or out_dir / "paths.png"), status, console)
+    plot = Path(args.plot or out_dir / "paths.png")
+    _finish_output(report, report_path, plot, status, console, bringup.bag)
     return status
 
 
@@ -1080,26 +1090,22 @@ def cmd_allocate(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    """``fleet plot REPORT``: (re)draw the path plot of a report.
+    """``fleet plot REPORT|BAG``: (re)draw the path plot of a report or a bag (``run.mcap``).
 
     Args:
-        args: ``report`` (a report JSON) and ``output`` (PNG path; default next to the report).
+        args: ``report`` (a report JSON, drawn with the ``run.mcap`` next to it, or a bag) and
+            ``output`` (PNG path; default next to the input).
 
     Returns:
-        The exit status: 2 when the report cannot be read or the plot not written.
+        The exit status: 2 when the input cannot be read or the plot not written.
     """
-    from fleet.plot import plot_report
+    from fleet.plot import plot_target
 
     try:
-        report = load_report(args.report)
-    except (OSError, ValueError) as exc:  # missing, not JSON, not a report (pydantic)
-        print(f"fleet plot: cannot read report {args.report}: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_INVALID
-    out = args.output or Path(args.report).with_suffix(".png")
-    try:
-        print(plot_report(report, out))
-    except OSError as exc:
-        print(f"fleet plot: cannot write {out}: {_one_line(exc)}", file=sys.stderr)
+        print(plot_target(args.report, args.output))
+    except (OSError, ValueError) as exc:  # missing, not JSON, not a report (pydantic), no PNG
+        what = "bag" if str(args.report).endswith(".mcap") else "report"
+        print(f"fleet plot: cannot read {what} {args.report}: {_one_line(exc)}", file=sys.stderr)
         return EXIT_INVALID
     return EXIT_OK
 
@@ -1135,6 +1141,7 @@ def _fleet_options(p: argparse.ArgumentParser) -> None:
         "on ROS time, is lost",
     )
     p.add_argument("--no-view", action="store_true", help="no live terminal view")
+    p.add_argument("--no-record", action="store_true", help="no bag (<out>/run.mcap) of the run")
     p.add_argument("--verbose", action="store_true", help="runner info logs with the view")
     p.add_argument("--use-sim-time", action="store_true", help="runner on /clock")
     p.add_argument(
@@ -1236,7 +1243,7 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("allocate", help="print a mission's plan / pool allocation")
     p.add_argument("mission")
     p.set_defaults(func=cmd_allocate)
-    p = sub.add_parser("plot", help="draw a report's paths")
+    p = sub.add_parser("plot", help="draw a report's or a bag's (run.mcap) paths")
     p.add_argument("report")
     p.add_argument("-o", "--output")
     p.set_defaults(func=cmd_plot)
