@@ -4,7 +4,8 @@ Starts the simulator, the NavigateToGoal server (tolerances from the launch file
 defaults) and the client (``config/goals.yaml``, the file the launch file loads) with
 ``devkit.gp2_mission``, shows the
 client's log as it runs, then writes ``gp2_mission.png`` (ground-truth and odometry paths, the
-three goal markers red/green/blue with heading arrows) and ``report.json`` (per goal: totals, sim
+three goal markers red/green/blue with heading arrows, drawn from the recorded bag ``run.mcap``)
+and ``report.json`` (per goal: totals, sim
 and wall durations, final errors against ground truth and against odometry) to the output folder
 printed at the end.
 
@@ -109,7 +110,10 @@ def main() -> int:
     png = write_outputs(record, report, args.out)
     _print_summary(report, record)
     print(f"Output folder: {args.out.resolve()}")
-    print(f"  plot: {png.name}   report: report.json   logs: client.log server.log sim.log")
+    print(
+        f"  plot: {png.name}   report: report.json   bag: run.mcap (the recorded run)   "
+        "logs: client.log server.log sim.log recorder.log"
+    )
     return 0 if record.client_rc == 0 else 1
 
 

@@ -1,8 +1,8 @@
 """Read a recorded run (``run.mcap``, :mod:`fleet.recorder`): the one source of plots and tables.
 
-ROS-free: messages are decoded with ``mcap_ros2`` from the ``ros2msg`` schemas in the file, so a
-bag can be read anywhere the ``mcap`` packages are installed. Used by ``fleet plot``, the summary of
-``fleet run`` and the GP2 demo (``devkit.gp2_mission``).
+ROS-free (no rclpy): messages are decoded with ``mcap_ros2`` from the ``ros2msg`` schemas in the
+file, so a bag can be read anywhere the ``mcap`` packages are installed. Used by ``fleet plot``,
+the summary of ``fleet run`` and the GP2 demo (``devkit.gp2_mission``).
 
 A finished file (the recorder got SIGINT / SIGTERM) is read through its summary section; an
 unfinished one (the recorder was killed) is read from the start up to the last complete chunk,
@@ -174,18 +174,6 @@ def stamp(msg: Any) -> float:
     return s.sec + s.nanosec * 1e-9
 
 
-def yaw(q: Any) -> float:
-    """Yaw of a quaternion (rotation about z).
-
-    Args:
-        q: Has ``x``, ``y``, ``z``, ``w``.
-
-    Returns:
-        Radians in ``(-pi, pi]``.
-    """
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
 def pose_sample(msg: Any) -> tuple[float, float, float, float]:
     """``(stamp, x, y, yaw)`` of a decoded ``nav_msgs/Odometry``.
 
@@ -195,8 +183,10 @@ def pose_sample(msg: Any) -> tuple[float, float, float, float]:
     Returns:
         Header stamp (s), position (m) and yaw (rad) in the message's frame.
     """
-    p = msg.pose.pose
-    return stamp(msg), p.position.x, p.position.y, yaw(p.orientation)
+    from group_gp2.controller import yaw_from_quaternion  # the repository's one yaw helper
+
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    return stamp(msg), p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)
 
 
 class SimClock:

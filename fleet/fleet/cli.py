@@ -486,7 +486,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     context = Context()
     runner = None
     state: dict[str, object] = {
-        "exit": None, "last": 0.0, "stop_by": None, "dead": [], "own_checked": False
+        "exit": None,
+        "last": 0.0,
+        "stop_by": None,
+        "dead": [],
+        "own_checked": False,
     }
 
     def interrupted(why: str) -> None:

@@ -253,6 +253,26 @@ class BagRecorder:
         return sorted(self.topics - set(self._subs))
 
 
+def recorder_missing(node: Any, topics: list[str] | tuple[str, ...]) -> list[str]:
+    """Topics the run's recorder (node :data:`NODE_NAME`) has not subscribed yet, seen on the graph.
+
+    Who starts a recorder and then the part of a run that must be in the bag waits until this is
+    empty (e.g. the GP2 harness before the client starts).
+
+    Args:
+        node: Any rclpy node on the run's domain.
+        topics: Fully qualified topic names.
+
+    Returns:
+        Those without a subscription of the recorder.
+    """
+    return [
+        t
+        for t in topics
+        if not any(i.node_name == NODE_NAME for i in node.get_subscriptions_info_by_topic(t))
+    ]
+
+
 def _share_dir(package: str) -> Path:
     """``share/<package>`` through the ament index (LookupError when not installed)."""
     from ament_index_python.packages import get_package_share_directory

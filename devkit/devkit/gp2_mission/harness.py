@@ -3,9 +3,11 @@
 Processes are started exactly as a user would start them (``launch`` is not installable here),
 each in its own process group with its log file (``sim_drake.processes``): the simulator, the
 server with the tolerances of the launch file's argument defaults, and the client with the
-installed ``goals.yaml`` (the file the launch file loads). A :class:`MissionRecorder` in this
-process records ground truth, odometry, every ``cmd_vel`` stamp, the action feedback and the goal
-status transitions.
+installed ``goals.yaml`` (the file the launch file loads). The run's recorder
+(:mod:`fleet.recorder`, a niced process like the others) writes ``run.mcap`` to the output
+folder: ``/clock``, ground truth, odometry, ``cmd_vel``, TF, the action feedback and status; the
+returned :class:`MissionRecord` is read back from that bag
+(:func:`~devkit.gp2_mission.records.record_from_bag`).
 """
 
 from __future__ import annotations
@@ -17,13 +19,24 @@ from pathlib import Path
 
 from devkit.gp2_mission.package_files import goals_file as installed_goals_file
 from devkit.gp2_mission.package_files import launch_defaults
-from devkit.gp2_mission.recorder import MissionRecorder
-from devkit.gp2_mission.records import MissionRecord
+from devkit.gp2_mission.records import MissionRecord, record_from_bag
 from sim_drake import processes
 
 SERVER_MODULE = "group_gp2.scripts.main_navigate_to_goal_server"
 CLIENT_MODULE = "group_gp2.scripts.main_navigate_to_goal_client"
 SIM_MODULE = "sim_drake.node"
+RECORDER_MODULE = "fleet.recorder"
+BAG = "run.mcap"
+"""The bag's name in the output folder."""
+READY_TOPICS = (
+    "/clock",
+    "/ground_truth/odom",
+    "/odometry/filtered",
+    "/cmd_vel",
+    "/navigate_to_goal/_action/status",
+    "/navigate_to_goal/_action/feedback",
+)
+"""Topics the recorder must have subscribed before the client starts."""
 STOP_TIMEOUT = 10.0
 """Seconds each process gets after each stop signal (SIGINT, SIGTERM, SIGKILL)."""
 
@@ -43,7 +56,8 @@ def run_mission(
     Args:
         env: Environment with ROS_DOMAIN_ID etc. (the caller chooses an isolated domain, e.g. with
             :func:`isolated_env`).
-        out_dir: Where the three process logs (``sim.log``, ``server.log``, ``client.log``) go.
+        out_dir: Where the bag ``run.mcap`` and the process logs (``sim.log``, ``server.log``,
+            ``client.log``, ``recorder.log``) go.
         real_time_factor: Sim speed (1.0 = real time).
         timeout: Wall-clock bound (s) on the client's run; the client is stopped after it.
         echo: Copy the client's output to stdout while it runs.
@@ -52,24 +66,28 @@ def run_mission(
         sim_args: Extra ``name:=value`` ROS parameters for the simulator.
 
     Returns:
-        The record (``client_rc`` None when the timeout hit).
+        The record read from the bag (``client_rc`` None when the timeout hit).
     """
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
+    from fleet.recorder import recorder_missing
+
     out_dir.mkdir(parents=True, exist_ok=True)
     env = {**env, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
     defaults = launch_defaults()
-    record = MissionRecord()
     context = Context()
     rclpy.init(context=context, domain_id=int(env.get("ROS_DOMAIN_ID", "0")))
-    recorder = MissionRecorder(context, record)
+    node = rclpy.create_node("gp2_mission_harness", context=context)
     executor = SingleThreadedExecutor(context=context)
-    executor.add_node(recorder.node)
+    executor.add_node(node)
     py = sys.executable
     procs = []
     client_log = out_dir / "client.log"
+    recorder_cmd = [py, "-m", RECORDER_MODULE, str(out_dir / BAG), "--namespace", "/"]
+    recorder = processes.start(recorder_cmd, out_dir / "recorder.log", env)
+    wall_duration, client_rc = 0.0, None
     try:
         sim_cmd = [py, "-m", SIM_MODULE, "--ros-args"]
         sim_cmd += ["-p", f"real_time_factor:={real_time_factor}"]
@@ -82,18 +100,11 @@ def run_mission(
         for arg in server_args:
             server_cmd += ["-p", arg]
         procs.append(processes.start(server_cmd, out_dir / "server.log", env))
-        # The recorder must see the sim and the server before the mission starts, or the first
-        # goal's ground truth would be missing from the record.
+        # The recorder must record the sim and the server before the mission starts, or the
+        # first goal's ground truth would be missing from the bag.
         ready_by = time.monotonic() + 60.0
-        node = recorder.node
-        while time.monotonic() < ready_by and not (
-            record.ground_truth
-            and record.odometry
-            and node.count_publishers("/cmd_vel") > 0
-            and node.count_publishers("/navigate_to_goal/_action/status") > 0
-            and node.count_publishers("/navigate_to_goal/_action/feedback") > 0
-        ):
-            executor.spin_once(timeout_sec=0.02)
+        while time.monotonic() < ready_by and recorder_missing(node, READY_TOPICS):
+            executor.spin_once(timeout_sec=0.05)
         params = goals_file or installed_goals_file()
         client_cmd = [py, "-m", CLIENT_MODULE, "--ros-args", "--params-file", str(params)]
         # The client has only steady-clock timers: sim time would just cost /clock callbacks.
@@ -106,8 +117,8 @@ def run_mission(
             executor.spin_once(timeout_sec=0.01)
             if echo:
                 shown = _echo(client_log, shown)
-        record.wall_duration = time.monotonic() - start
-        record.client_rc = client.poll()
+        wall_duration = time.monotonic() - start
+        client_rc = client.poll()
         # Let the last status / ground-truth messages arrive.
         settle = time.monotonic() + 0.5
         while time.monotonic() < settle:
@@ -117,10 +128,13 @@ def run_mission(
     finally:
         for proc in reversed(procs):  # client, then server (its zero command), then the sim
             processes.stop(proc, STOP_TIMEOUT)
-        executor.remove_node(recorder.node)
-        recorder.node.destroy_node()
+        processes.stop(recorder, STOP_TIMEOUT)  # last; SIGINT finishes the bag
+        executor.remove_node(node)
+        node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown(context=context)
+    record = record_from_bag(out_dir / BAG)
+    record.wall_duration, record.client_rc = wall_duration, client_rc
     record.client_log = client_log.read_text(encoding="utf-8")
     record.server_log = (out_dir / "server.log").read_text(encoding="utf-8")
     return record

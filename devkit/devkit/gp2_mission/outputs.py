@@ -1,10 +1,13 @@
-"""Files of a GP2 mission run: ``report.json``, ``record.json`` and the plot ``gp2_mission.png``."""
+"""Files of a GP2 mission run: ``report.json`` and the plot ``gp2_mission.png`` (from the bag).
+
+The run's data is its bag ``run.mcap`` (written by the recorder while the mission runs); the
+plot is drawn from the :class:`MissionRecord` read back from it, the report from its analysis.
+"""
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +19,7 @@ def write_outputs(record: MissionRecord, report: dict[str, Any], out_dir: Path) 
     """Write the JSON report and the PNG plot.
 
     Args:
-        record: The run (written without its logs as ``record.json``).
+        record: The run, as read from its bag.
         report: The output of :func:`~devkit.gp2_mission.analysis.analyse` (``report.json``).
         out_dir: Output folder (exists).
 
@@ -30,10 +33,6 @@ def write_outputs(record: MissionRecord, report: dict[str, Any], out_dir: Path) 
     import matplotlib.pyplot as plt
 
     (out_dir / "report.json").write_text(json.dumps(report, indent=2), encoding="utf-8")
-    (out_dir / "record.json").write_text(
-        json.dumps({k: v for k, v in asdict(record).items() if k.endswith("_log") is False}),
-        encoding="utf-8",
-    )
     fig, ax = plt.subplots(figsize=(8, 8))
     if record.ground_truth:
         ax.plot(
