@@ -10,6 +10,7 @@ import signal
 import time
 from pathlib import Path
 
+import pytest
 from action_msgs.msg import GoalStatus
 from rclpy.context import Context
 from std_srvs.srv import Trigger
@@ -26,6 +27,7 @@ from devkit.testing.fleet_system_probe import (
     wait_for,
     write_mission,
 )
+from fleet import bag
 from fleet.bringup import Bringup
 from fleet.mission import load_mission
 from fleet.report import load_report
@@ -433,3 +435,13 @@ def test_gp2_mission_file_end_to_end(ros_env: dict[str, str], tmp_path: Path) ->
     ]  # fmt: skip
     assert all(g.success and g.total_distance > 0 for g in report.goals)
     assert "Mission gp2: succeeded" in log.read_text()
+    # The run's bag: finished, with the fleet status, and the robot's recorded path is the
+    # distance the server reported (the plot and the summary's distances are drawn from it).
+    path = tmp_path / "out" / "run.mcap"
+    recorded = bag.info(path)
+    assert recorded.finished, recorded
+    assert recorded.counts["/fleet_runner/status"] > 0 and recorded.counts["/clock"] > 0
+    (row,) = bag.robot_summary(path, [("rosbot", "")])
+    reported = sum(g.total_distance for g in report.goals)
+    assert row["ground_truth_m"] == pytest.approx(reported, rel=0.05), (row, reported)
+    assert "rosbot: travelled" in log.read_text()

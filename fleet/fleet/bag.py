@@ -277,3 +277,40 @@ def path_length(samples: list[tuple[float, ...]]) -> float:
     return sum(
         math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in zip(samples, samples[1:], strict=False)
     )
+
+
+SUMMARY_LINE = (
+    "  {robot}: travelled {ground_truth_m:.2f} m (odometry {odometry_m:.2f} m) in {sim_s:.1f} s "
+    "of sim time, {cmd_vel} cmd_vel recorded"
+)
+"""One robot's line of the recorded summary (the keys of :func:`robot_summary`)."""
+
+
+def robot_summary(path: str | Path, robots: list[tuple[str, str]]) -> list[dict[str, Any]]:
+    """Per-robot numbers of a recorded run (the ``fleet run`` summary's recorded part).
+
+    Args:
+        path: The bag.
+        robots: ``(name, namespace)`` of each robot.
+
+    Returns:
+        Per robot: ``robot``, ``ground_truth_m`` and ``odometry_m`` (path lengths),
+        ``sim_s`` (first to last ground-truth stamp), ``cmd_vel`` (commands recorded).
+    """
+    spaces = [ns for _, ns in robots]
+    truth = robot_paths(path, spaces)
+    odom = robot_paths(path, spaces, "odometry/filtered")
+    counts = info(path).counts
+    rows = []
+    for name, ns in robots:
+        t = truth[ns]
+        rows.append(
+            {
+                "robot": name,
+                "ground_truth_m": path_length(t),
+                "odometry_m": path_length(odom[ns]),
+                "sim_s": t[-1][0] - t[0][0] if t else 0.0,
+                "cmd_vel": counts.get(topic(ns, "cmd_vel"), 0),
+            }
+        )
+    return rows

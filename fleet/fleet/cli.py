@@ -397,13 +397,16 @@ def _finish_output(
     bag: Path | None = None,
 ) -> None:
     """Print the summary and draw the plot (paths from the bag when recorded; bounded)."""
+    from fleet.bag import SUMMARY_LINE, robot_summary
     from fleet.plot import plot_run
 
     console.print(summary_table(report))
     png = plot_run(plot_path, report, bag)
     print(f"Report: {report_path}\nPlot:   {png}\nResult: {report.state} (exit {status})")
-    if bag is not None:
+    if bag is not None and bag.is_file():
         print(f"Bag:    {bag}")
+        for row in robot_summary(bag, [(r.name, r.namespace) for r in report.robots]):
+            print(SUMMARY_LINE.format(**row))
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -486,11 +489,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     context = Context()
     runner = None
     state: dict[str, object] = {
-        "exit": None,
-        "last": 0.0,
-        "stop_by": None,
-        "dead": [],
-        "own_checked": False,
+        "exit": None, "last": 0.0, "stop_by": None, "dead": [], "own_checked": False
     }
 
     def interrupted(why: str) -> None:
