@@ -34,6 +34,17 @@ ROBOT_TOPICS = [f"{NS}/{t}" for t in recorder.ROBOT_TOPICS]
 # ------------------------------------------------------------------ ros2msg text (ROS-free)
 
 
+SHARE_FILES = {
+    "a/msg/Top.msg": "# top\nb/Leaf leaf\nMid mid  # same package\nb/Leaf[] more\n",
+    "a/msg/Mid.msg": "b/Leaf x\nuint8 K = 1\nstring name\n",
+    "b/msg/Leaf.msg": "float64 v\n",
+    "p/action/Go.action": "int32 g\n---\nbool ok\n---\nc/Pt here\n",
+    "c/msg/Pt.msg": "float64 x\n",
+    "unique_identifier_msgs/msg/UUID.msg": "uint8[16] uuid\n",
+}
+"""A small installed share tree: messages, a nested dependency, an action."""
+
+
 def _share(tmp_path: Path, files: dict[str, str]) -> msgdef.ShareDir:
     """A fake ament share tree of ``pkg/kind/File`` texts; its lookup function."""
     for rel, text in files.items():
@@ -52,14 +63,7 @@ def _share(tmp_path: Path, files: dict[str, str]) -> msgdef.ShareDir:
 
 def test_full_text_is_rosbag2s_ros2msg_format(tmp_path: Path) -> None:
     """Root text, then each dependency once, sorted, depth first, after 80 '=' and 'MSG: p/T'."""
-    share = _share(
-        tmp_path,
-        {
-            "a/msg/Top.msg": "# top\nb/Leaf leaf\nMid mid  # same package\nb/Leaf[] more\n",
-            "a/msg/Mid.msg": "b/Leaf x\nuint8 K = 1\nstring name\n",
-            "b/msg/Leaf.msg": "float64 v\n",
-        },
-    )
+    share = _share(tmp_path, SHARE_FILES)
     assert msgdef.full_text("a/msg/Top", share) == (
         "# top\nb/Leaf leaf\nMid mid  # same package\nb/Leaf[] more\n"
         f"\n{SEP}\nMSG: a/Mid\nb/Leaf x\nuint8 K = 1\nstring name\n"
@@ -69,14 +73,7 @@ def test_full_text_is_rosbag2s_ros2msg_format(tmp_path: Path) -> None:
 
 def test_action_types_are_built_from_the_action_file(tmp_path: Path) -> None:
     """Goal / result / feedback sections and the generated FeedbackMessage, which rosbag2 lacks."""
-    share = _share(
-        tmp_path,
-        {
-            "p/action/Go.action": "int32 g\n---\nbool ok\n---\nc/Pt here\n",
-            "c/msg/Pt.msg": "float64 x\n",
-            "unique_identifier_msgs/msg/UUID.msg": "uint8[16] uuid\n",
-        },
-    )
+    share = _share(tmp_path, SHARE_FILES)
     assert msgdef.definition("p/action/Go_Goal", share) == "int32 g\n"
     assert msgdef.definition("p/action/Go_Result", share) == "bool ok\n"
     assert msgdef.full_text("p/action/Go_FeedbackMessage", share) == (
