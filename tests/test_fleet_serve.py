@@ -32,6 +32,7 @@ from devkit.testing.fleet_system_probe import (
     wait_for,
 )
 from devkit.testing.spin import spin_until
+from fleet import bag
 from fleet.bringup import Bringup
 from fleet.mission import load_mission
 from fleet.serve import ANY_ROBOT_ACTION, REQUEST_QUEUE_DEPTH, robot_action
@@ -194,6 +195,18 @@ def test_nine_goals_at_once_share_three_robots(
     accepted = [e["task"] for e in events if e["event"] == "accepted"]
     assert len(accepted) == 9 and all(len(ends[t]) == 1 for t in accepted)
     assert {ends[t][0]["outcome"] for t in accepted} == {"succeeded"}
+    # The serve's bag: finished, with its status, and the nine goals succeeding on the robots'
+    # action status topics.
+    recorded = bag.info(out / "run.mcap")
+    assert recorded.finished and recorded.counts["/fleet_serve/status"] > 0, recorded.counts
+    topics = [bag.topic(ns, "navigate_to_goal/_action/status") for ns in namespaces]
+    succeeded = {
+        bytes(s.goal_info.goal_id.uuid)
+        for m in bag.messages(out / "run.mcap", topics)
+        for s in m.msg.status_list
+        if s.status == GoalStatus.STATUS_SUCCEEDED
+    }
+    assert len(succeeded) == 9, len(succeeded)
 
 
 def test_a_burst_of_goals_gets_an_answer_for_every_goal(

@@ -1224,7 +1224,7 @@ def _parser() -> argparse.ArgumentParser:
             default=None,
             help="most robots a bring-up starts (default 10 per CPU core; 0 = no limit)",
         )
-        p.set_defaults(func=cmd_run)
+        p.set_defaults(func=cmd_run, **({"no_record": True} if name == "runner" else {}))
     _serve_parsers(sub)
     p = sub.add_parser("cancel", help="cancel one robot or the whole mission")
     which = p.add_mutually_exclusive_group(required=True)

@@ -20,6 +20,7 @@ from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
+from devkit.gp2_mission import outputs, records
 from devkit.testing.spin import spin_until, wait_until
 from fleet import bag, msgdef, plot, recorder
 from fleet.bringup import Bringup
@@ -206,6 +207,13 @@ def test_recording_of_a_goal_on_the_sim(
     # `fleet plot run.mcap` draws the recorded robot (no report next to the bag).
     png = plot.plot_target(path)
     assert png == out / "run.png" and png.stat().st_size > 10_000
+    # The GP2 demo's record, plot and report come from the same bag (no record.json).
+    record = records.record_from_bag(path, NS)
+    assert [(w.status, w.end is not None) for w in record.goals] == [("SUCCEEDED", True)]
+    assert len(record.feedback) == len(seen["feedback"]) and record.cmd_stamps
+    assert record.goals[0].start <= record.goals[0].end <= record.ground_truth[-1][0]
+    demo = outputs.write_outputs(record, {"goals": []}, out)
+    assert demo.stat().st_size > 10_000 and not (out / "record.json").exists()
 
 
 def test_kill_9_leaves_a_readable_prefix(ros_env: dict[str, str], tmp_path: Path) -> None:
