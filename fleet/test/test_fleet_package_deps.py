@@ -16,6 +16,8 @@ _NOT_ROS = {
     "numpy",
     "matplotlib",
     "launch_ros",
+    "mcap",  # pip (requirements.txt), no rosdep key: named in a comment of package.xml
+    "mcap_ros2",
 }
 
 
