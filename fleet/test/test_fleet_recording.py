@@ -21,6 +21,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from devkit.gp2_mission import outputs, records
+from devkit.testing.fleet_system_probe import fleet
 from devkit.testing.spin import spin_until, wait_until
 from fleet import bag, msgdef, plot, recorder
 from fleet.bringup import Bringup
@@ -255,3 +256,26 @@ def test_kill_9_leaves_a_readable_prefix(ros_env: dict[str, str], tmp_path: Path
         except Exception:  # noqa: BLE001 - the truncated tail
             pass
     assert n == sum(info.counts.values())
+
+
+def test_fleet_run_records_by_default_and_not_with_no_record(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """`fleet run` leaves a finished run.mcap next to the report; `--no-record` leaves none."""
+    mission = Path(__file__).resolve().parents[2] / "missions" / "gp2.yaml"
+    for extra in ([], ["--no-record"]):
+        out = tmp_path / ("norec" if extra else "rec")
+        log = tmp_path / f"{out.name}.log"
+        args = ["run", str(mission), "--out", str(out), "--no-sim", "--no-servers"]
+        args += ["--no-view", "--timeout", "20", *extra]  # > domain check (5 s)
+        proc = fleet(args, ros_env, log)
+        try:
+            assert proc.wait(60) == 4, log.read_text()  # the --timeout exit: nothing to run on
+        finally:
+            processes.stop(proc, 5.0)
+        assert (out / "report.json").is_file()
+        if extra:
+            assert not (out / "run.mcap").exists() and "Bag:" not in log.read_text()
+        else:
+            assert bag.info(out / "run.mcap").finished, log.read_text()
+            assert f"Bag:    {out / 'run.mcap'}" in log.read_text()
