@@ -17,6 +17,8 @@ _NOT_ROS = {
     "matplotlib",
     "launch_ros",
     "foxglove",  # foxglove-sdk: pip only (requirements.txt), no rosdep key
+    "mcap",  # pip (requirements.txt), no rosdep key: named in a comment of package.xml
+    "mcap_ros2",
 }
 
 
