@@ -21,6 +21,11 @@ class RobotState(StrEnum):
         IDLE: No task; the next submitted or reassigned task starts at once.
         WAITING: A task is current; waiting (``server_timeout``) for the server to be ready for
             ``settle`` seconds and for any hold to pass.
+        BLOCKED: Traffic: the current goal's predicted path crosses space another robot holds;
+            the robot stands still until it is free (re-checked on every feedback, result and
+            tick). Bounded by the blockers: a moving one ends its goal, a cycle of waits or a
+            parked robot with no more goals is resolved by a side-step or fails the robots
+            (:mod:`fleet.traffic`).
         CONFIGURING: A SetTolerances request is out (``server_timeout``).
         SENDING: A goal request is out (``request_timeout`` per request, ``request_retries``
             resends, ``lost_grace`` undiscoverable).
@@ -36,6 +41,7 @@ class RobotState(StrEnum):
 
     IDLE = "idle"
     WAITING = "waiting"
+    BLOCKED = "blocked"
     CONFIGURING = "configuring"
     SENDING = "sending"
     ACTIVE = "active"

@@ -23,6 +23,7 @@ _STYLE: dict[str, str] = {
     RobotEnd.CANCELED: "yellow",
     Outcome.OPERATOR_CANCELED: "yellow",
     RobotState.WAITING: "cyan",
+    RobotState.BLOCKED: "magenta",
     RobotEnd.ABORTED: "red",
     Outcome.SKIPPED: "dim",
     Outcome.PENDING: "dim",

@@ -55,7 +55,7 @@ class Harness:
 
     Attributes:
         robots: Start poses.
-        config: Bounds.
+        config: Bounds (default: traffic management off, the rules the tables describe).
         eta: ETA callable, None for the default.
         now: Steady time.
         ros: ROS time.
@@ -68,7 +68,7 @@ class Harness:
     """
 
     robots: dict[str, tuple[float, float, float]] = field(default_factory=lambda: dict(FLEET))
-    config: DispatchConfig = field(default_factory=DispatchConfig)
+    config: DispatchConfig = field(default_factory=lambda: DispatchConfig(traffic=False))
     eta: Any = None
     now: float = 100.0
     ros: float = 50.0

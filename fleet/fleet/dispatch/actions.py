@@ -103,6 +103,9 @@ class TaskAssigned:
         previous: The robot it came from, or None.
         reason: Why it is there.
         predicted_finish: Predicted seconds from now until the robot has finished it.
+        inserted: The dispatcher made the task up (a traffic side-step); ``reason`` says why.
+        x: Goal x (m) of the task.
+        y: Goal y (m) of the task.
     """
 
     task: str
@@ -110,6 +113,9 @@ class TaskAssigned:
     previous: str | None
     reason: str
     predicted_finish: float
+    inserted: bool = False
+    x: float = 0.0
+    y: float = 0.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -163,6 +169,7 @@ class TaskEnded:
         tries: Earlier failed tries on other robots (policy ``reassign``).
         was_current: It was its robot's current task when it ended (False: it ended while
             queued, or was never queued).
+        inserted: The dispatcher made the task up (a traffic side-step), no submitted task.
     """
 
     task: str
@@ -178,6 +185,7 @@ class TaskEnded:
     finished_ros: float = 0.0
     tries: tuple[Try, ...] = ()
     was_current: bool = False
+    inserted: bool = False
 
 
 #: Anything the core emits.

@@ -19,6 +19,12 @@ Rules (fleet/README.md, "Dispatch core"):
   canceled on the server (its result, or ``cancel_bound``, ends it).
 - Resume: a task with a goal id of a previous run is adopted (``get_result``) before anything is
   sent; one sent but never accepted first cancels every goal on its server.
+- Traffic (``DispatchConfig.traffic``, :mod:`fleet.traffic`): a goal is sent only once the space
+  its predicted path sweeps overlaps no space another robot holds (parked robots hold their
+  footprint; a driving robot releases its path behind it as feedback shows progress); until
+  then its robot is BLOCKED. A cycle of waits, or a wait for a parked robot with no more goals,
+  gets a side-step goal inserted for one robot (marked ``inserted``); without one the waiting
+  robots fail, naming the conflict.
 """
 
 from __future__ import annotations
@@ -38,16 +44,24 @@ from fleet.mission import MAX_LINEAR, predicted_travel_time
 from fleet.mission import default_timeout as mission_default_timeout
 from fleet.report import Outcome
 from fleet.rules import ServerSilence
+from fleet.traffic import Reservations, Space, body_radius, describe, find_cycle, predicted_path
+from fleet.traffic import sidestep as find_sidestep
 
 #: ``(x, y, yaw)`` in the ``odom`` frame.
 Pose = tuple[float, float, float]
 #: Predicted seconds for a robot at a pose to complete a task.
 Eta = Callable[[Pose, ev.Task], float]
+#: Predicted ``(x, y)`` positions, shape ``(n, 2)``, of a robot at a pose driving to a task.
+PathFn = Callable[[Pose, ev.Task], np.ndarray]
 
 #: States in which a goal request is out or a goal runs on the server.
 _IN_FLIGHT = (RobotState.SENDING, RobotState.ACTIVE, RobotState.ADOPTING, RobotState.CANCELING)
 #: States with a current task of which nothing reached the server yet.
-_NOT_SENT = (RobotState.WAITING, RobotState.CONFIGURING, RobotState.RESYNCING)
+_NOT_SENT = (
+    RobotState.WAITING, RobotState.BLOCKED, RobotState.CONFIGURING, RobotState.RESYNCING,
+)  # fmt: skip
+#: States of a current task that has not been started (it may still move to another robot).
+_UNSTARTED = (RobotState.WAITING, RobotState.BLOCKED)
 #: ``_Robot`` fields the robot choice reads (queue ETA, queue-end pose, eligibility): setting
 #: one marks the robot for a refresh of its entry in the choice cache.
 _CHOICE_FIELDS = frozenset({"pose", "current", "queue", "queued_eta", "stop", "state", "lost"})
@@ -95,6 +109,13 @@ class DispatchConfig:
             resume resync.
         feedback_timeout: :class:`fleet.rules.ServerSilence` threshold.
         stalled_bound: :class:`fleet.rules.ServerSilence` stalled bound.
+        traffic: Traffic management (zone reservations, deadlock side-steps); False: every
+            robot drives as if alone (the behaviour before traffic management).
+        traffic_margin: Clearance (m) added around the ROSbot body's circle.
+        traffic_bounds: ``(x_min, x_max, y_min, y_max)`` a side-step must stay inside (the
+            mission's workspace), None for anywhere.
+        traffic_sidesteps: Side-steps a robot may make between two starts of submitted goals
+            (of any robot); beyond that the conflict counts as unresolvable.
     """
 
     server_timeout: float = 30.0
@@ -106,6 +127,10 @@ class DispatchConfig:
     cancel_bound: float = 5.0
     feedback_timeout: float = 5.0
     stalled_bound: float = 30.0
+    traffic: bool = True
+    traffic_margin: float = 0.10
+    traffic_bounds: tuple[float, float, float, float] | None = None
+    traffic_sidesteps: int = 3
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -125,6 +150,9 @@ class RobotStatus:
         stop_outcome: The outcome its stop gives its remaining tasks (``skipped`` for a failure
             policy or a mission abort, else the operator cancel's), None when in service.
         silence: Its server-silence watch (probes, last sign of life).
+        waits_for: Traffic: the robots whose held space its next goal's path crosses (BLOCKED).
+        held: Traffic: the space it holds (None with traffic off).
+        wanted: Traffic: the space its blocked goal's path needs (None unless BLOCKED).
     """
 
     name: str
@@ -138,6 +166,9 @@ class RobotStatus:
     stopped: str
     stop_outcome: Outcome | None = None
     silence: ServerSilence | None = None
+    waits_for: tuple[str, ...] = ()
+    held: Space | None = None
+    wanted: Space | None = None
 
 
 @dataclass
@@ -154,6 +185,7 @@ class _Task:
         resync: Cancel every goal on the server before sending (resume without an id).
         started_ros: ROS time of the last send.
         tries: Failed tries of the reassign policy.
+        inserted: Why the dispatcher inserted it (a traffic side-step), "" for submitted ones.
     """
 
     spec: ev.Task
@@ -165,6 +197,7 @@ class _Task:
     resync: bool = False
     started_ros: float | None = None
     tries: list[act.Try] = field(default_factory=list)
+    inserted: str = ""
 
     @property
     def movable(self) -> bool:
@@ -206,6 +239,9 @@ class _Robot:
         wanted: Tolerances of the SetTolerances in flight.
         distance_remaining: Last feedback's distance remaining.
         changed: The dispatcher's set of robots whose choice-cache entry is stale (shared).
+        waits_for: Traffic: robots it waits for (BLOCKED).
+        want: Traffic: the space its blocked goal needs.
+        sidesteps: Traffic: side-steps since the last start of a submitted goal.
     """
 
     name: str
@@ -237,6 +273,9 @@ class _Robot:
     wanted: tuple[float | None, float | None] = (None, None)
     distance_remaining: float = math.nan
     changed: set[int] | None = None
+    waits_for: tuple[str, ...] = ()
+    want: Space | None = None
+    sidesteps: int = 0
 
     def __setattr__(self, name: str, value: object) -> None:
         """Set a field; a field of :data:`_CHOICE_FIELDS` marks the robot's cache entry stale."""
@@ -264,6 +303,7 @@ class Dispatcher:
         new_id: Callable[[], str] | None = None,
         servers: Mapping[str, str] | None = None,
         max_speed: float | None = None,
+        path: PathFn | None = None,
     ) -> None:
         """Create the robots, idle, with unknown servers.
 
@@ -281,6 +321,8 @@ class Dispatcher:
                 robots that can still win (by the bound: queue ETA plus straight-line distance
                 over ``max_speed``), not for every robot. Default: ``MAX_LINEAR`` (0.5 m/s) with
                 the default ``eta``, None (evaluate every robot) with another one.
+            path: Traffic: predicted positions of a robot driving to a task (default
+                :func:`fleet.traffic.predicted_path`, the controller rollout).
 
         Raises:
             ValueError: No robots, or a ``max_speed`` that is not positive.
@@ -322,6 +364,14 @@ class Dispatcher:
         for r in self._by_index:
             r.changed = self._changed
         self._tasks: dict[str, _Task] = {}
+        self._path = path or predicted_path
+        self.reservations: Reservations | None = None
+        if self.config.traffic:
+            radius = body_radius(self.config.traffic_margin)
+            self.reservations = Reservations({n: r.pose for n, r in self._robots.items()}, radius)
+        self._inserted = 0
+        self._retrying = False
+        self._retry_again = False
         self._aborted = ""  # why the mission was aborted, "" while it runs
         self._stopping_all = False
         self._now = 0.0
@@ -406,6 +456,9 @@ class Dispatcher:
                 stopped=r.stop[1] if r.stop else "",
                 stop_outcome=r.stop[0] if r.stop else None,
                 silence=r.silence,
+                waits_for=r.waits_for,
+                held=self.reservations.held(r.name) if self.reservations else None,
+                wanted=r.want if r.state == RobotState.BLOCKED else None,
             )
             for r in self._robots.values()
         ]
@@ -508,7 +561,7 @@ class Dispatcher:
         self._emit(
             act.TaskAssigned(
                 task=ts.spec.id, robot=r.name, previous=previous, reason=reason,
-                predicted_finish=finish,
+                predicted_finish=finish, inserted=bool(ts.inserted), x=ts.spec.x, y=ts.spec.y,
             )
         )  # fmt: skip
 
@@ -554,7 +607,7 @@ class Dispatcher:
         if self._aborted or self._stopping_all:
             return
         movable = [t for t, _ in r.queue if self._tasks[t].movable]
-        if r.current and r.state == RobotState.WAITING and self._tasks[r.current].movable:
+        if r.current and r.state in _UNSTARTED and self._tasks[r.current].movable:
             movable.insert(0, r.current)
         for task_id in movable:
             ts = self._tasks[task_id]
@@ -562,7 +615,7 @@ class Dispatcher:
             if target is None:
                 continue
             if task_id == r.current:
-                r.current, r.state = None, RobotState.IDLE
+                r.current, r.state, r.waits_for, r.want = None, RobotState.IDLE, (), None
             self._take(r, task_id)
             self._assign(target, ts, r.name, why)
         self._pump(r)
@@ -598,6 +651,9 @@ class Dispatcher:
             r.state, r.accepted = RobotState.ADOPTING, True
             r.timeout = ts.spec.timeout or default_timeout(r.pose, ts.spec)
             r.ros_deadline = ts.started_ros + r.timeout if ts.started_ros else None
+            if self.reservations is not None:  # it drives already: hold its path, come what may
+                path = self._path(r.pose, ts.spec)
+                self.reservations.reserve(r.name, self.reservations.wanted(path))
             r.silence.reset(self._now, self._ros)
             r.probes.clear()
             self._emit(act.GetResult(robot=r.name, task=ts.spec.id, goal_id=r.request_id))
@@ -611,7 +667,7 @@ class Dispatcher:
                 )
             )  # fmt: skip
         else:
-            self._configure(r)
+            self._gate(r)
 
     def _configure(self, r: _Robot) -> None:
         """Set the task's tolerances when they differ from the server's, else send."""
@@ -700,6 +756,9 @@ class Dispatcher:
         """
         ts = self._tasks[r.current]
         r.current, r.state, r.request_id, r.accepted = None, RobotState.IDLE, "", False
+        r.waits_for, r.want = (), None
+        if self.reservations is not None:
+            self.reservations.park(r.name, r.pose)
         r.pending, r.pending_msg, r.ros_deadline = None, "", None
         r.probes.clear()
         r.distance_remaining = math.nan
@@ -729,6 +788,7 @@ class Dispatcher:
             self._close_queue(r)
         else:
             self._pump(r)
+        self._retry_blocked()
 
     def _end(
         self,
@@ -758,6 +818,7 @@ class Dispatcher:
                 finished_ros=self._ros,
                 tries=tuple(ts.tries),
                 was_current=was_current,
+                inserted=bool(ts.inserted),
             )
         )
 
@@ -778,6 +839,162 @@ class Dispatcher:
         r.stop = r.stop or (outcome, reason)
         self._close_queue(r)
         self._request_cancel(r, outcome, reason)
+
+    # ------------------------------------------------------------------ traffic
+    def _gate(self, r: _Robot) -> None:
+        """Traffic gate before a goal: reserve its path and go on, or stand still BLOCKED."""
+        res = self.reservations
+        if res is None:
+            self._configure(r)
+            return
+        ts = self._tasks[r.current]
+        if r.want is None:
+            r.want = res.wanted(self._path(r.pose, ts.spec))
+        blockers = res.blockers(r.name, r.want)
+        if blockers:
+            r.state, r.waits_for = RobotState.BLOCKED, blockers
+            self._retry_blocked()
+            return
+        res.reserve(r.name, r.want)
+        r.waits_for, r.want = (), None
+        if not ts.inserted:
+            for other in self._robots.values():
+                other.sidesteps = 0
+        self._configure(r)
+
+    def _retry_blocked(self) -> None:
+        """Re-check every BLOCKED robot (fleet order), then resolve what stays blocked."""
+        if self.reservations is None:
+            return
+        if self._retrying:
+            self._retry_again = True
+            return
+        self._retrying = True
+        try:
+            self._retry_again = True
+            while self._retry_again:
+                self._retry_again = False
+                for r in self._robots.values():
+                    if r.state != RobotState.BLOCKED:
+                        continue
+                    blockers = self.reservations.blockers(r.name, r.want)
+                    if blockers:
+                        r.waits_for = blockers
+                        continue
+                    self.reservations.reserve(r.name, r.want)
+                    r.waits_for, r.want = (), None
+                    if not self._tasks[r.current].inserted:
+                        for other in self._robots.values():
+                            other.sidesteps = 0
+                    self._configure(r)
+                if not self._retry_again:
+                    self._resolve()
+        finally:
+            self._retrying = False
+
+    def _resolve(self) -> None:
+        """Resolve one conflict among the BLOCKED robots (a side-step or failures), if any.
+
+        Order: a wait for a robot that cannot move (out of service or lost, parked) fails the
+        waiting robot; a wait for a parked robot with no more goals side-steps it; a cycle of
+        waits side-steps one robot of the cycle. Without a side-step the waiting robots fail.
+        Any change sets ``_retry_again`` (the caller re-checks).
+        """
+        blocked = {n: r for n, r in self._robots.items() if r.state == RobotState.BLOCKED}
+        if not blocked:
+            return
+        waits = {n: r.waits_for for n, r in blocked.items()}
+        for w, r in blocked.items():
+            for b in r.waits_for:
+                rb = self._robots[b]
+                if rb.current is None and (not rb.in_service or rb.lost):
+                    why = rb.stop[1] if rb.stop else "its server is lost"
+                    self._traffic_fail(
+                        [w], f"its path is blocked by {b}, which cannot move ({why}), "
+                        f"parked at ({rb.pose[0]:.2f}, {rb.pose[1]:.2f})",
+                    )  # fmt: skip
+                    return
+        for r in blocked.values():
+            for b in r.waits_for:
+                rb = self._robots[b]
+                if rb.current is None and not rb.queue and rb.state == RobotState.IDLE:
+                    waiting = [n for n, x in waits.items() if b in x]
+                    if self._sidestep(rb, waiting, blocked):
+                        return
+                    self._traffic_fail(
+                        waiting, f"blocked by {b}, parked with no more goals at "
+                        f"({rb.pose[0]:.2f}, {rb.pose[1]:.2f}), and no side-step of {b} frees "
+                        "the path",
+                    )  # fmt: skip
+                    return
+        cycle = find_cycle({w: [b for b in x if b in blocked] for w, x in waits.items()})
+        if cycle is None:
+            return
+        for s in cycle:
+            waiting = [n for n, x in waits.items() if s in x]
+            if self._sidestep(self._robots[s], waiting, blocked):
+                return
+        self._traffic_fail(
+            cycle, f"traffic deadlock: {describe(waits, cycle)}; no side-step resolves it"
+        )
+
+    def _sidestep(self, s: _Robot, waiting: list[str], blocked: Mapping[str, _Robot]) -> bool:
+        """Insert a side-step goal for robot ``s`` that frees the robots ``waiting`` for it.
+
+        Args:
+            s: The robot to move (parked: idle, or BLOCKED).
+            waiting: The robots whose wanted paths it must leave.
+            blocked: Every BLOCKED robot (their wanted paths are avoided when possible).
+
+        Returns:
+            Whether a side-step was inserted.
+        """
+        res = self.reservations
+        if s.sidesteps >= self.config.traffic_sidesteps or not s.in_service or s.lost:
+            return False
+        spot = find_sidestep(
+            (s.pose[0], s.pose[1]),
+            res.radius,
+            held=[res.held(n) for n in self._robots if n != s.name],
+            free=[blocked[n].want for n in waiting],
+            prefer_free=[b.want for n, b in blocked.items() if n != s.name],
+            bounds=self.config.traffic_bounds,
+            step=res.step,
+        )
+        if spot is None:
+            return False
+        self._inserted += 1
+        heading = math.atan2(spot[1] - s.pose[1], spot[0] - s.pose[0])
+        spec = ev.Task(
+            id=f"sidestep-{self._inserted}-{s.name}", x=spot[0], y=spot[1],
+            final_heading=heading, robot=s.name, on_failure=Policy.CONTINUE,
+        )  # fmt: skip
+        why = f"traffic side-step to free {', '.join(waiting)}"
+        ts = _Task(spec, robot=s.name, inserted=why)
+        self._tasks[spec.id] = ts
+        s.sidesteps += 1
+        if s.current is not None:  # BLOCKED: its own task waits behind the side-step
+            s.queue.appendleft((s.current, 0.0))
+        s.current, s.state, s.waits_for, s.want = spec.id, RobotState.WAITING, (), None
+        s.deadline, s.tries = self._now + self.config.server_timeout, 0
+        self._rechain(s)
+        self._emit(
+            act.TaskAssigned(
+                task=spec.id, robot=s.name, previous=None, reason=why,
+                predicted_finish=self._queue_eta(s), inserted=True, x=spot[0], y=spot[1],
+            )
+        )  # fmt: skip
+        self._tick_robot(s)
+        self._retry_again = True
+        return True
+
+    def _traffic_fail(self, robots: list[str], why: str) -> None:
+        """Fail the BLOCKED robots' current goals (never driving into the conflict)."""
+        for name in robots:
+            r = self._robots[name]
+            if r.state == RobotState.BLOCKED:
+                self._finish(r, Outcome.FAILED, f"traffic: {name}: {why}")
+        self._retry_again = True
 
     # ------------------------------------------------------------------ event handlers
     def _on_submit(self, e: ev.TaskSubmitted) -> None:
@@ -892,6 +1109,8 @@ class Dispatcher:
             return
         r.silence.feedback(e.ros_now)
         r.pose, r.distance_remaining = tuple(e.pose), e.distance_remaining
+        if self.reservations is not None and self.reservations.advance(r.name, r.pose):
+            self._retry_blocked()
 
     def _on_result(self, e: ev.Result) -> None:
         """A result: a probe's answer, an unknown adopted goal (resend), or the goal's end."""
@@ -953,6 +1172,7 @@ class Dispatcher:
         """Every bounded wait, for every robot."""
         for r in self._robots.values():
             self._tick_robot(r)
+        self._retry_blocked()
 
     def _tick_robot(self, r: _Robot) -> None:
         """Bounded waits of one robot."""

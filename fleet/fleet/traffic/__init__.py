@@ -1,0 +1,31 @@
+"""Traffic management of the fleet (ROS-free): footprints, reservations, deadlocks.
+
+- :mod:`fleet.traffic.footprint`: the circular ROSbot footprint and the space a path sweeps.
+- :mod:`fleet.traffic.reservations`: who holds which space; release behind a moving robot.
+- :mod:`fleet.traffic.deadlock`: cycles of waits and side-steps that resolve them.
+- :mod:`fleet.traffic.paths`: predicted paths of goals (the controller rollout).
+
+The dispatch core (:class:`fleet.dispatch.Dispatcher`) applies them; fleet/README.md
+("Traffic") describes the rules.
+"""
+
+from fleet.traffic.deadlock import describe, find_cycle, sidestep
+from fleet.traffic.footprint import BODY_SIZE, DEFAULT_MARGIN, Space, body_radius, disc, swept
+from fleet.traffic.paths import predicted_path, straight_path
+from fleet.traffic.reservations import Held, Reservations
+
+__all__ = [
+    "BODY_SIZE",
+    "DEFAULT_MARGIN",
+    "Held",
+    "Reservations",
+    "Space",
+    "body_radius",
+    "describe",
+    "disc",
+    "find_cycle",
+    "predicted_path",
+    "sidestep",
+    "straight_path",
+    "swept",
+]

@@ -1,0 +1,177 @@
+"""Zone reservations of a fleet (ROS-free): who holds which space, who blocks whom.
+
+A parked robot holds its footprint. Before it starts a goal a robot must reserve the space its
+predicted path sweeps (:func:`fleet.traffic.footprint.swept`); the reservation is granted only
+when it overlaps no space another robot holds. As feedback poses show progress, the space behind
+the robot is released (:meth:`Reservations.advance`); when the goal ends the robot holds its
+footprint where it stands. So two robots never hold overlapping space, as long as they stay on
+their predicted paths.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from fleet.traffic.footprint import Space, disc, swept
+
+__all__ = ["Held", "Reservations"]
+
+
+@dataclass
+class Held:
+    """What one robot holds.
+
+    Attributes:
+        space: The space held now (footprint when parked; the rest of the path when driving).
+        path: The whole reserved path space of the running goal, None when parked.
+        progress: Index of the first disc of ``path`` still held.
+    """
+
+    space: Space
+    path: Space | None = None
+    progress: int = 0
+
+
+class Reservations:
+    """The space each robot holds (one entry per robot, always)."""
+
+    def __init__(
+        self,
+        poses: Mapping[str, tuple[float, float, float]],
+        radius: float,
+        step: float | None = None,
+    ) -> None:
+        """Every robot parked at its pose.
+
+        Args:
+            poses: ``(x, y, yaw)`` per robot.
+            radius: Footprint radius (m), margin included.
+            step: Disc spacing of swept paths (default ``radius / 2``).
+        """
+        self.radius = radius
+        self.step = radius / 2.0 if step is None else step
+        self._held = {name: Held(disc(p[0], p[1], radius)) for name, p in poses.items()}
+
+    # ------------------------------------------------------------------ reading
+    def held(self, robot: str) -> Space:
+        """The space ``robot`` holds now.
+
+        Args:
+            robot: Robot name.
+
+        Returns:
+            Its space.
+        """
+        return self._held[robot].space
+
+    def holding(self) -> dict[str, Space]:
+        """Every robot's held space.
+
+        Returns:
+            Space per robot name.
+        """
+        return {name: h.space for name, h in self._held.items()}
+
+    def driving(self, robot: str) -> bool:
+        """Whether ``robot`` holds a path (a goal of it runs).
+
+        Args:
+            robot: Robot name.
+
+        Returns:
+            True while it holds a path.
+        """
+        return self._held[robot].path is not None
+
+    def wanted(self, path: Iterable[tuple[float, float]] | np.ndarray) -> Space:
+        """The space a path would need (footprint swept along it).
+
+        Args:
+            path: ``(x, y)`` points, the robot's position first.
+
+        Returns:
+            The swept space.
+        """
+        return swept(path, self.radius, self.step)
+
+    def blockers(
+        self, robot: str, space: Space, among: Iterable[str] | None = None
+    ) -> tuple[str, ...]:
+        """The other robots whose held space overlaps ``space``.
+
+        Args:
+            robot: The robot that wants ``space`` (its own holding does not count).
+            space: The wanted space.
+            among: Only these robots (default all).
+
+        Returns:
+            Their names, in the fleet's order.
+        """
+        names = self._held if among is None else among
+        return tuple(
+            n for n in names if n != robot and self._held[n].space.overlaps(space)
+        )
+
+    def overlapping_pairs(self) -> list[tuple[str, str]]:
+        """Pairs of robots whose held spaces overlap (should always be empty).
+
+        Returns:
+            ``(a, b)`` pairs, a before b in the fleet's order.
+        """
+        names = list(self._held)
+        return [
+            (a, b)
+            for i, a in enumerate(names)
+            for b in names[i + 1 :]
+            if self._held[a].space.overlaps(self._held[b].space)
+        ]
+
+    # ------------------------------------------------------------------ changing
+    def park(self, robot: str, pose: tuple[float, ...]) -> None:
+        """``robot`` holds only its footprint at ``pose``.
+
+        Args:
+            robot: Robot name.
+            pose: ``(x, y, ...)``.
+        """
+        self._held[robot] = Held(disc(pose[0], pose[1], self.radius))
+
+    def reserve(self, robot: str, space: Space) -> None:
+        """``robot`` holds ``space`` (a path it drives); the caller checked :meth:`blockers`.
+
+        Args:
+            robot: Robot name.
+            space: The swept space of its path, its position first.
+        """
+        self._held[robot] = Held(space, space, 0)
+
+    def advance(self, robot: str, pose: tuple[float, ...]) -> bool:
+        """Release the space behind ``robot`` at ``pose`` (a feedback pose).
+
+        The robot's progress is the path disc nearest ``pose`` at or after the last progress;
+        the discs before the one behind it are released. Held space only ever shrinks while a
+        path is held (so reservations granted disjoint stay disjoint); a pose farther than a
+        footprint radius from the rest of the path releases nothing (the margin absorbs the
+        controller's deviation from its predicted path).
+
+        Args:
+            robot: Robot name.
+            pose: ``(x, y, ...)``.
+
+        Returns:
+            True when some space was released.
+        """
+        h = self._held[robot]
+        if h.path is None:
+            return False
+        pts = h.path.points[h.progress :]
+        d2 = ((pts - np.asarray(pose[:2], dtype=float)) ** 2).sum(axis=1)
+        j = int(np.argmin(d2))
+        if d2[j] > self.radius**2 or j < 2:
+            return False
+        h.progress += j - 1
+        h.space = Space.of(h.path.points[h.progress :], h.path.radius)
+        return True
