@@ -7,11 +7,14 @@ server answers any more. Promises checked:
 - no robot ever has two goals in flight (checked by the harness on every request);
 - every open task is held by exactly one robot, once, at every step;
 - every task ends exactly once, and once the servers fall silent everything ends in bounded
-  time with every robot idle or out of service.
+  time with every robot idle or out of service;
+- with traffic management on (feedback poses along the robots' reserved paths, no adopted
+  goals): no two robots ever hold overlapping space, and every inserted side-step ends once too.
 """
 
 from __future__ import annotations
 
+import math
 import random
 
 import pytest
@@ -19,6 +22,7 @@ import pytest
 from devkit.testing.fleet_dispatch_harness import Harness
 from fleet.dispatch import (
     CancelGoal,
+    DispatchConfig,
     Feedback,
     GoalAccepted,
     GoalStatus,
@@ -28,8 +32,10 @@ from fleet.dispatch import (
     SendGoal,
     SetTolerances,
     Task,
+    TaskAssigned,
     TaskSubmitted,
 )
+from fleet.traffic import body_radius
 
 SEEDS = range(150)
 #: Steady seconds the drain may take at most (a task needs at most about a minute per robot).
@@ -49,7 +55,8 @@ def _random_task(rng: random.Random, h: Harness, n: int) -> Task:
     """A random task; some pinned, some with resume fields or tolerances."""
     robot = rng.choice([None, None, *h.robots])
     kwargs: dict = {}
-    if robot is not None and rng.random() < 0.1:
+    # An adopted goal already drives: its path is held whatever it overlaps (not with traffic).
+    if robot is not None and rng.random() < 0.1 and h.core.reservations is None:
         kwargs = {"goal_id": f"{rng.getrandbits(128):032x}", "attempts": 1}
     elif rng.random() < 0.1:
         kwargs = {"resumed": True, "attempts": 1}
@@ -97,6 +104,9 @@ def _random_step(rng: random.Random, h: Harness, submitted: list[str]) -> None:
         h.step(("result", robot, status, rng.random() < 0.8))
     elif kind == "feedback" and sent:
         pose = (rng.uniform(-10, 10), rng.uniform(-10, 10), 0.0)
+        if h.core.reservations is not None:  # along the path it holds, as a robot drives
+            ahead = h.core.reservations.held(robot).points
+            pose = (*ahead[rng.randrange(len(ahead))], 0.0)
         h.ev(Feedback, robot=robot, goal_id=h.goal(robot), pose=pose, distance_remaining=1.0)
     elif kind == "stale":
         stale = f"{rng.getrandbits(128):032x}"
@@ -115,20 +125,36 @@ def _random_step(rng: random.Random, h: Harness, submitted: list[str]) -> None:
         h.step(("cancel_all",))
 
 
+def _apart(rng: random.Random, n: int, gap: float) -> dict[str, tuple[float, float, float]]:
+    """``n`` random start poses at least ``gap`` apart."""
+    robots: dict[str, tuple[float, float, float]] = {}
+    while len(robots) < n:
+        p = (rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-3, 3))
+        if all(math.hypot(p[0] - q[0], p[1] - q[1]) > gap for q in robots.values()):
+            robots[f"r{len(robots)}"] = p
+    return robots
+
+
+@pytest.mark.parametrize("traffic", [False, True], ids=["traffic_off", "traffic_on"])
 @pytest.mark.parametrize("seed", SEEDS)
-def test_random_event_orders(seed: int) -> None:
+def test_random_event_orders(seed: int, traffic: bool) -> None:
     """One goal in flight per robot, every task held once and ended exactly once."""
     rng = random.Random(seed)
-    robots = {
-        f"r{i}": (rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-3, 3))
-        for i in range(rng.randint(1, 4))
-    }
-    h = Harness(robots=robots)
+    if traffic:
+        robots = _apart(rng, rng.randint(1, 4), 2 * body_radius() + 0.01)
+    else:
+        robots = {
+            f"r{i}": (rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-3, 3))
+            for i in range(rng.randint(1, 4))
+        }
+    h = Harness(robots=robots, config=DispatchConfig(traffic=traffic))
     h.run([("ready", r) for r in robots if rng.random() < 0.8])
     submitted: list[str] = []
     for _ in range(rng.randint(20, 200)):
         _random_step(rng, h, submitted)
         _held(h)
+        if traffic:
+            assert h.core.reservations.overlapping_pairs() == []
     # Drain: the servers fall silent, the clock runs; every task must end within the bound.
     h.alive.clear()
     h.rtf = 1.0
@@ -136,7 +162,10 @@ def test_random_event_orders(seed: int) -> None:
     while h.core.open_tasks and h.now - start < DRAIN_BOUND:
         h.wait(10.0, step=0.5)
     assert not h.core.open_tasks, f"still open after {DRAIN_BOUND:g} s: {h.core.open_tasks}"
-    assert sorted(h.ended) == sorted(submitted)
+    assert sorted(t for t, e in h.ended.items() if not e.inserted) == sorted(submitted)
+    inserted = [a.task for a in h.of(TaskAssigned, inserted=True)]
+    assert sorted(t for t, e in h.ended.items() if e.inserted) == sorted(inserted)
+    assert traffic or not inserted
     for s in h.core.status():
         assert s.state in (RobotState.IDLE, RobotState.OUT_OF_SERVICE), s
         assert s.current is None and s.queue == ()

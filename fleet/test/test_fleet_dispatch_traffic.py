@@ -1,0 +1,170 @@
+"""Traffic rules of the dispatch core alone: robots drive their predicted paths (no ROS).
+
+Each scenario runs the core with :class:`devkit.testing.fleet_traffic_driver.TrafficDrive`:
+goals are accepted at once and driven along the controller rollout with feedback poses every
+0.2 s. Checked every event: no two robots hold overlapping space, bodies never overlap.
+"""
+
+from __future__ import annotations
+
+import math
+
+from devkit.testing.fleet_dispatch_harness import Harness
+from devkit.testing.fleet_traffic_driver import BODY, TrafficDrive
+from fleet.dispatch import DispatchConfig, RobotState, SendGoal, Task, TaskAssigned
+from fleet.report import Outcome
+
+ON = DispatchConfig()
+OFF = DispatchConfig(traffic=False)
+
+
+def drive(robots: dict, tasks: list[Task], config: DispatchConfig = ON) -> TrafficDrive:
+    """Submit the tasks and drive until every task ended."""
+    d = TrafficDrive(Harness(robots=robots, config=config))
+    for t in tasks:
+        d.submit(t)
+    d.run()
+    return d
+
+
+def own(d: TrafficDrive) -> dict[str, Outcome]:
+    """Outcomes of the submitted (not inserted) tasks."""
+    return {t: e.outcome for t, e in d.h.ended.items() if not e.inserted}
+
+
+def inserted(d: TrafficDrive) -> list[tuple[str, str]]:
+    """``(robot, reason)`` of the inserted side-steps."""
+    return [(a.robot, a.reason) for a in d.h.of(TaskAssigned, inserted=True)]
+
+
+def safe(d: TrafficDrive) -> None:
+    """No reservation overlap, no body contact, every task ended once."""
+    assert d.overlaps == []
+    assert d.min_gap > 2 * BODY
+    assert not d.h.core.open_tasks
+
+
+def swap() -> tuple[dict, list[Task]]:
+    """Head-on swap of two robots 4 m apart."""
+    robots = {"a": (0.0, 0.0, 0.0), "b": (4.0, 0.0, math.pi)}
+    tasks = [Task(id="ta", x=4.0, y=0.0, robot="a"),
+             Task(id="tb", x=0.0, y=0.0, final_heading=math.pi, robot="b")]  # fmt: skip
+    return robots, tasks
+
+
+def ring(n: int = 8, radius: float = 2.0) -> tuple[dict, list[Task]]:
+    """``n`` robots on a circle, each heading for the next one's place."""
+    at = [(radius * math.cos(2 * math.pi * i / n), radius * math.sin(2 * math.pi * i / n))
+          for i in range(n)]  # fmt: skip
+    robots = {f"r{i}": (*at[i], 0.0) for i in range(n)}
+    tasks = [Task(id=f"t{i}", x=at[(i + 1) % n][0], y=at[(i + 1) % n][1], robot=f"r{i}")
+             for i in range(n)]  # fmt: skip
+    return robots, tasks
+
+
+def test_crossing_one_waits_then_goes() -> None:
+    """Paths crossing at the origin: b waits for a (visible), then goes; both reach."""
+    robots = {"a": (0.0, -2.0, math.pi / 2), "b": (-2.0, 0.0, 0.0)}
+    tasks = [Task(id="ta", x=0.0, y=2.0, final_heading=math.pi / 2, robot="a"),
+             Task(id="tb", x=2.0, y=0.0, robot="b")]  # fmt: skip
+    d = drive(robots, tasks)
+    safe(d)
+    assert own(d) == {"ta": Outcome.SUCCEEDED, "tb": Outcome.SUCCEEDED}
+    assert d.blocked_seen("b") == [("a",)] and d.blocked_seen("a") == []
+    assert inserted(d) == []
+    sends = d.h.of(SendGoal)
+    assert [s.robot for s in sends] == ["a", "b"]
+
+
+def test_crossing_traffic_off_both_go_at_once_and_collide() -> None:
+    """The old behaviour: both are sent at once and their bodies meet in the middle."""
+    robots = {"a": (0.0, -2.0, math.pi / 2), "b": (-2.0, 0.0, 0.0)}
+    tasks = [Task(id="ta", x=0.0, y=2.0, final_heading=math.pi / 2, robot="a"),
+             Task(id="tb", x=2.0, y=0.0, robot="b")]  # fmt: skip
+    d = drive(robots, tasks, OFF)
+    assert own(d) == {"ta": Outcome.SUCCEEDED, "tb": Outcome.SUCCEEDED}
+    assert d.h.core.reservations is None and d.states and d.blocked_seen("b") == []
+    assert d.min_gap < 2 * BODY  # they would have collided
+
+
+def test_head_on_swap_sidesteps_and_both_reach() -> None:
+    """Each waits for the other (a cycle): one side-steps (an inserted goal), both reach."""
+    d = drive(*swap())
+    safe(d)
+    assert own(d) == {"ta": Outcome.SUCCEEDED, "tb": Outcome.SUCCEEDED}
+    steps = inserted(d)
+    assert len(steps) == 1 and steps[0][1].startswith("traffic side-step to free ")
+    stepper = steps[0][0]
+    ends = [e for e in d.h.ended.values() if e.inserted]
+    assert len(ends) == 1 and ends[0].outcome == Outcome.SUCCEEDED and ends[0].robot == stepper
+    # the stepper's own goal comes after its side-step
+    order = [s.task for s in d.h.of(SendGoal, robot=stepper)]
+    assert order[0].startswith("sidestep-") and order[1] == f"t{stepper}"
+
+
+def test_ring_of_eight_rotating_one_place() -> None:
+    """A ring of waits: one robot side-steps, then they all move up; every goal reached."""
+    d = drive(*ring())
+    safe(d)
+    assert set(own(d).values()) == {Outcome.SUCCEEDED} and len(own(d)) == 8
+    assert len(inserted(d)) == 1
+
+
+def test_parked_idle_robot_on_the_path_sidesteps() -> None:
+    """Robot b has no goals and stands on a's path: b side-steps, a reaches its goal."""
+    robots = {"a": (0.0, 0.0, 0.0), "b": (2.0, 0.0, 0.0)}
+    d = drive(robots, [Task(id="ta", x=4.0, y=0.0, robot="a")])
+    safe(d)
+    assert own(d) == {"ta": Outcome.SUCCEEDED}
+    assert [r for r, _ in inserted(d)] == ["b"]
+    assert d.blocked_seen("a") == [("b",)]
+    b = next(s for s in d.h.core.status() if s.name == "b")
+    assert abs(b.pose[1]) > 2 * BODY  # it stepped off the line
+
+
+def test_unresolvable_swap_in_a_corridor_fails_both_naming_the_conflict() -> None:
+    """A corridor one robot wide: no side-step; both fail naming each other, nobody drives."""
+    cfg = DispatchConfig(traffic_bounds=(-0.5, 4.5, -0.3, 0.3))
+    d = drive(*swap(), cfg)
+    assert own(d) == {"ta": Outcome.FAILED, "tb": Outcome.FAILED}
+    for task in ("ta", "tb"):
+        msg = d.h.ended[task].message
+        assert "traffic deadlock" in msg and "a waits for b" in msg and "b waits for a" in msg
+    assert d.h.of(SendGoal) == []  # never drove into it
+    assert all(s.state == RobotState.OUT_OF_SERVICE for s in d.h.core.status())
+
+
+def test_blocked_by_a_robot_out_of_service_fails_the_waiting_robot() -> None:
+    """A parked robot that cannot move (out of service) on the path: the waiter fails."""
+    robots = {"a": (0.0, 0.0, 0.0), "b": (2.0, 0.0, 0.0)}
+    d = TrafficDrive(Harness(robots=robots, config=ON))
+    d.h.step(("cancel_robot", "b"))
+    d.submit(Task(id="ta", x=4.0, y=0.0, robot="a"))
+    d.run()
+    assert own(d) == {"ta": Outcome.FAILED}
+    assert "blocked by b, which cannot move" in d.h.ended["ta"].message
+
+
+def test_blocked_robot_status_says_whom_it_waits_for() -> None:
+    """While b waits, its status is BLOCKED with waits_for, held and wanted spaces."""
+    robots = {"a": (0.0, -2.0, math.pi / 2), "b": (-2.0, 0.0, 0.0)}
+    d = TrafficDrive(Harness(robots=robots, config=ON))
+    d.submit(Task(id="ta", x=0.0, y=2.0, final_heading=math.pi / 2, robot="a"))
+    d.submit(Task(id="tb", x=2.0, y=0.0, robot="b"))
+    d.tick()
+    status = {s.name: s for s in d.h.core.status()}
+    assert status["b"].state == RobotState.BLOCKED and status["b"].waits_for == ("a",)
+    assert status["b"].wanted is not None and status["a"].held is not None
+    assert status["a"].held.points.shape[0] > 10  # a holds its path
+    d.h.step(("cancel_task", "tb"))  # a blocked task cancels at once, nothing sent
+    assert d.h.outcome("tb") == Outcome.OPERATOR_CANCELED
+    assert d.h.of(SendGoal, robot="b") == []
+
+
+def test_traffic_off_is_the_old_behaviour() -> None:
+    """Traffic off: the swap is sent to both at once, no side-step, no BLOCKED state."""
+    d = drive(*swap(), OFF)
+    assert own(d) == {"ta": Outcome.SUCCEEDED, "tb": Outcome.SUCCEEDED}
+    assert inserted(d) == [] and all(s != RobotState.BLOCKED for _, s, _ in d.states)
+    assert [s.robot for s in d.h.of(SendGoal)] == ["a", "b"]
+    assert d.min_gap < 2 * BODY

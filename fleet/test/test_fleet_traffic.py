@@ -1,0 +1,122 @@
+"""The ROS-free traffic rules: footprint, swept space, reservations, wait cycles, side-steps."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fleet.dispatch import Task
+from fleet.traffic import (
+    Reservations,
+    body_radius,
+    disc,
+    find_cycle,
+    predicted_path,
+    sidestep,
+    straight_path,
+    swept,
+)
+
+R = body_radius()
+
+
+def test_footprint_is_the_half_diagonal_of_the_rosbot_box_plus_the_margin() -> None:
+    """0.197 x 0.150 m box: half diagonal 0.1238 m; default margin 0.10 m."""
+    assert body_radius(0.0) == pytest.approx(0.5 * math.hypot(0.197, 0.150))
+    assert R == pytest.approx(0.1238 + 0.10, abs=1e-4)
+    with pytest.raises(ValueError, match="margin"):
+        body_radius(-0.1)
+
+
+def test_footprint_box_is_the_sims_body() -> None:
+    """The box is sim_drake's RosbotGeometry.body_size (when the sim package is there)."""
+    rosbot = pytest.importorskip("sim_drake.rosbot")
+    from fleet.traffic import BODY_SIZE
+
+    assert rosbot.RosbotGeometry().body_size[:2] == BODY_SIZE
+
+
+@pytest.mark.parametrize(
+    ("offset", "overlap"),
+    [(0.0, True), (2 * R - 0.01, True), (2 * R + 0.05, False), (5.0, False)],
+)
+def test_swept_segment_covers_the_whole_tube(offset: float, overlap: bool) -> None:
+    """A disc beside a swept segment overlaps it exactly when within two radii (mid-segment)."""
+    path = swept([(0.0, 0.0), (4.0, 0.0)], R)
+    # between two disc centres: the worst place for sampled discs
+    x = float(path.points[3:5, 0].mean())
+    assert path.overlaps(disc(x, offset, R)) is overlap
+
+
+def test_swept_space_needs_a_path() -> None:
+    """An empty or non-finite path is refused with a clear error."""
+    with pytest.raises(ValueError, match="at least one"):
+        swept([], R)
+    with pytest.raises(ValueError, match="finite"):
+        swept([(0.0, math.nan)], R)
+
+
+def test_crossing_paths_overlap_parallel_lanes_do_not() -> None:
+    """Two crossing segments overlap; two lanes 3 radii apart do not."""
+    a = swept([(-2.0, 0.0), (2.0, 0.0)], R)
+    assert a.overlaps(swept([(0.0, -2.0), (0.0, 2.0)], R))
+    assert not a.overlaps(swept([(-2.0, 3 * R), (2.0, 3 * R)], R))
+
+
+def test_predicted_path_follows_the_rollout_and_ends_on_the_goal() -> None:
+    """The controller rollout's positions, from the pose to the goal."""
+    task = Task(id="t", x=3.0, y=1.0)
+    pts = predicted_path((0.0, 0.0, 0.0), task)
+    assert pts.shape[1] == 2 and len(pts) > 20
+    assert tuple(pts[0]) == (0.0, 0.0) and tuple(pts[-1]) == (3.0, 1.0)
+    # within a footprint of the straight line (the controller bends it a little)
+    line = straight_path((0.0, 0.0, 0.0), task)
+    u = (line[1] - line[0]) / np.linalg.norm(line[1] - line[0])
+    d = np.abs(u[0] * (pts[:, 1] - line[0, 1]) - u[1] * (pts[:, 0] - line[0, 0]))
+    assert d.max() < R
+
+
+def test_reservations_release_behind_and_park() -> None:
+    """A driving robot's held space shrinks behind it; parked it holds its footprint."""
+    res = Reservations({"a": (0.0, 0.0, 0.0), "b": (0.0, 1.0, 0.0)}, R)
+    want = res.wanted([(0.0, 0.0), (4.0, 0.0)])
+    assert res.blockers("a", want) == ()
+    res.reserve("a", want)
+    behind = res.wanted([(0.0, 0.5), (0.0, -0.5)])  # crosses a's path at x = 0
+    assert res.blockers("b", behind) == ("a",)
+    assert res.advance("a", (1.0, 0.0, 0.0))
+    assert res.blockers("b", behind) == ()
+    assert res.blockers("b", res.wanted([(2.0, 0.5), (2.0, -0.5)])) == ("a",)
+    assert not res.advance("a", (1.0, 3.0, 0.0))  # far off its path: nothing released
+    res.park("a", (4.0, 0.0, 0.0))
+    assert not res.driving("a") and res.blockers("b", res.wanted([(2.0, 0.5), (2.0, -0.5)])) == ()
+    assert res.overlapping_pairs() == []
+
+
+def test_find_cycle() -> None:
+    """Head-on pair, ring, chain without a cycle."""
+    assert find_cycle({"a": ["b"], "b": ["a"]}) == ["a", "b"]
+    ring = {f"r{i}": [f"r{(i + 1) % 8}"] for i in range(8)}
+    assert sorted(find_cycle(ring)) == sorted(ring)
+    assert find_cycle({"a": ["b"], "b": ["c"], "c": []}) is None
+    assert find_cycle({"x": ["a"], "a": ["b"], "b": ["a"]}) == ["a", "b"]
+
+
+def test_sidestep_frees_the_waiting_path_and_avoids_held_space() -> None:
+    """The step leaves the waiting robot's path and crosses nothing another robot holds."""
+    want = swept([(-3.0, 0.0), (3.0, 0.0)], R)  # a robot waits to drive through the origin
+    held = [disc(0.0, -0.6, R)]  # someone parked just below
+    spot = sidestep((0.0, 0.0), R, held=held, free=[want])
+    assert spot is not None
+    assert not disc(*spot, R).overlaps(want)
+    assert not swept([(0.0, 0.0), spot], R).overlaps(held[0])
+    assert spot[1] > 0.0
+
+
+def test_sidestep_none_in_a_corridor() -> None:
+    """In a corridor one robot wide there is no place beside the path."""
+    want = swept([(-3.0, 0.0), (3.0, 0.0)], R)
+    spot = sidestep((0.0, 0.0), R, held=[], free=[want], bounds=(-3.5, 3.5, -0.3, 0.3))
+    assert spot is None
