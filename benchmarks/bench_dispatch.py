@@ -17,7 +17,11 @@ the load average (the machine is shared: the numbers depend on it).
 Usage (from the repository root, after ``source scripts/env.sh``)::
 
     python benchmarks/bench_dispatch.py [--robots 1000] [--tasks 10000] [--rate 100] [--seed 0]
-        [--trace-memory]
+        [--trace-memory] [--traffic off|on]
+
+With ``--traffic on`` the core runs its traffic rules (zone reservations of the predicted paths,
+deadlock side-steps; :mod:`fleet.traffic`): goals wait for free space, so the per-event costs of
+``Tick``, ``Feedback`` and ``Result`` include the re-checks of the blocked robots.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ import tracemalloc
 from collections import defaultdict
 
 from fleet.dispatch import (
+    DispatchConfig,
     Dispatcher,
     Feedback,
     GoalAccepted,
@@ -49,6 +54,7 @@ from fleet.dispatch import (
     travel_time,
 )
 from fleet.dispatch.states import GoalStatus
+from fleet.traffic import predicted_path
 
 TICK = 0.1  # s between Ticks (the adapter's 10 Hz steady tick)
 ACCEPT_DELAY = 0.05  # s from a goal request to its acceptance
@@ -82,14 +88,29 @@ class Fleet:
         ended: Tasks that ended, by outcome.
     """
 
-    def __init__(self, robots: dict[str, tuple[float, float, float]]) -> None:
+    def __init__(
+        self, robots: dict[str, tuple[float, float, float]], traffic: bool = False
+    ) -> None:
         """Create the dispatcher (sequential request ids) and the empty agenda.
 
         Args:
             robots: Start poses.
+            traffic: Traffic management on.
         """
         ids = itertools.count(1)
-        self.core = Dispatcher(robots, new_id=lambda: f"{next(ids):032x}")
+        self.path_s: list[float] = []  # wall s of each path prediction (traffic)
+
+        def path(pose: tuple[float, float, float], task: Task) -> object:
+            """The core's default path prediction, timed."""
+            t0 = time.perf_counter()
+            out = predicted_path(pose, task)
+            self.path_s.append(time.perf_counter() - t0)
+            return out
+
+        self.core = Dispatcher(
+            robots, new_id=lambda: f"{next(ids):032x}", config=DispatchConfig(traffic=traffic),
+            path=path,
+        )  # fmt: skip
         self.now = 1.0
         self.agenda: list[tuple[float, int, str, tuple]] = []
         self._seq = itertools.count()
@@ -136,7 +157,10 @@ class Fleet:
                 self.at(self.now + ACCEPT_DELAY, "accept", action.robot, action.request_id,
                         action.task)  # fmt: skip
             elif isinstance(action, TaskEnded):
-                self.ended[action.outcome.value] += 1
+                if action.inserted:  # a traffic side-step, not one of the tasks
+                    self.ended[f"inserted {action.outcome.value}"] += 1
+                else:
+                    self.ended[action.outcome.value] += 1
 
     def _accept(self, robot: str, goal_id: str, task_id: str) -> None:
         """Accept a goal; schedule its feedback and its success after the predicted travel."""
@@ -184,7 +208,7 @@ class Fleet:
             self.at(start + k / rate, "submit", task)
         next_tick = self.now + TICK
         total = len(tasks)
-        while sum(self.ended.values()) < total:
+        while sum(n for k, n in self.ended.items() if not k.startswith("inserted")) < total:
             if not self.agenda or self.agenda[0][0] >= next_tick:
                 self.now = next_tick
                 next_tick += TICK
@@ -215,6 +239,7 @@ def main() -> int:
     parser.add_argument(
         "--trace-memory", action="store_true", help="tracemalloc peak (slows the run)"
     )
+    parser.add_argument("--traffic", choices=["off", "on"], default="off")
     args = parser.parse_args()
     robots = grid(args.robots)
     side = math.ceil(math.sqrt(args.robots)) * SPACING
@@ -229,7 +254,7 @@ def main() -> int:
     if args.trace_memory:
         tracemalloc.start()
     t0 = time.perf_counter()
-    fleet = Fleet(robots)
+    fleet = Fleet(robots, traffic=args.traffic == "on")
     fleet.run(tasks, args.rate)
     wall = time.perf_counter() - t0
     peak = tracemalloc.get_traced_memory()[1] if args.trace_memory else math.nan
@@ -240,7 +265,7 @@ def main() -> int:
     ms = sorted(d * 1e3 for d in fleet.decisions)
     p99 = ms[min(len(ms) - 1, math.ceil(0.99 * len(ms)) - 1)]
     print(f"dispatch core: {args.robots} robots, {args.tasks} any-robot tasks at {args.rate:g}/s "
-          f"(seed {args.seed}), simulated {fleet.now:.0f} s")  # fmt: skip
+          f"(seed {args.seed}, traffic {args.traffic}), simulated {fleet.now:.0f} s")  # fmt: skip
     print()
     print(
         "| robots | tasks | events | events/s | decision ms (median / p99 / max) | wall s "
@@ -259,6 +284,13 @@ def main() -> int:
     for name in sorted(fleet.counts, key=lambda n: -fleet.seconds[n]):
         n, s = fleet.counts[name], fleet.seconds[name]
         print(f"| {name} | {n} | {s:.2f} | {s / n * 1e6:.1f} |")
+    if fleet.path_s:
+        total = sum(fleet.path_s)
+        print()
+        rest = (sum(fleet.seconds.values()) - total) / events * 1e6
+        print(f"path predictions (controller rollouts, in the events above): {len(fleet.path_s)}, "
+              f"{total:.2f} s, {total / len(fleet.path_s) * 1e3:.2f} ms each; events without "
+              f"them: {rest:.1f} us on average")  # fmt: skip
     print()
     print("outcomes:", dict(fleet.ended))
     return 0 if fleet.ended.get("succeeded", 0) == args.tasks else 1

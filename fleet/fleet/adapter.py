@@ -251,6 +251,23 @@ class FleetNode(Node):
         """
         return self.core.status()
 
+    def inserted(self, action: act.TaskAssigned | act.TaskEnded) -> None:
+        """A goal the core inserted (a traffic side-step) was assigned or ended: log it.
+
+        Args:
+            action: Its TaskAssigned or TaskEnded notice (``inserted`` set).
+        """
+        if isinstance(action, act.TaskAssigned):
+            self.get_logger().warn(
+                f"[{action.robot}] inserted goal {action.task} to "
+                f"({action.x:.2f}, {action.y:.2f}): {action.reason}"
+            )
+        else:
+            self.get_logger().info(
+                f"[{action.robot}] inserted goal {action.task} {action.outcome.value}: "
+                f"{action.message}"
+            )
+
     # ------------------------------------------------------------------ clocks, events
     def steady_now(self) -> float:
         """Steady (monotonic) seconds.
@@ -293,9 +310,13 @@ class FleetNode(Node):
         """Carry out one action of the core."""
         if isinstance(action, act.TaskEnded):
             self._observers.pop(action.task, TaskObserver()).ended(action)
+            if action.inserted:
+                self.inserted(action)
             return
         if isinstance(action, act.TaskAssigned | act.TaskAccepted):
             self._observer(action.task).notice(action)
+            if isinstance(action, act.TaskAssigned) and action.inserted:
+                self.inserted(action)
             return
         link = self._links[action.robot]
         if isinstance(action, act.SendGoal):

@@ -763,7 +763,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 specs,
                 log,
                 config=DispatchConfig(
-                    server_timeout=args.server_timeout, feedback_timeout=args.feedback_timeout
+                    server_timeout=args.server_timeout,
+                    feedback_timeout=args.feedback_timeout,
+                    traffic=mission.traffic,
                 ),
                 eta=eta,
                 on_failure=args.on_failure,

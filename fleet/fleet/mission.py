@@ -292,6 +292,9 @@ class Mission(_Strict):
         goals: Ordered goals per robot name (robots without an entry stay idle), or None.
         tasks: A pool of unassigned tasks allocated by the dispatcher, or None.
         allocation: What the pool's allocation minimises (``distance`` or ``time``).
+        traffic: Traffic management (``on``, the default: zone reservations and deadlock
+            side-steps by the dispatcher, :mod:`fleet.traffic`; ``off``: every robot drives as if
+            alone, the behaviour before it, to measure its overhead).
     """
 
     name: Identifier = "mission"
@@ -304,6 +307,13 @@ class Mission(_Strict):
     ) = None
     tasks: Annotated[list[TaskSpec], Field(min_length=1, max_length=MAX_TASKS)] | None = None
     allocation: AllocationCost = AllocationCost.DISTANCE
+    traffic: Annotated[
+        bool,
+        Field(
+            description="Traffic management by the dispatcher: on (default) or off (robots drive "
+            "as if alone)."
+        ),
+    ] = True
     _notes: list[tuple[str, str]] = PrivateAttr(default_factory=list)
 
     @property

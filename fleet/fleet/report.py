@@ -77,6 +77,32 @@ class GoalTry(BaseModel):
     message: str = ""
 
 
+class InsertedGoal(BaseModel):
+    """A goal the dispatcher inserted (a traffic side-step), not one of the mission's.
+
+    Attributes:
+        task: Its task id.
+        robot: The robot it moved.
+        x: Goal x (m).
+        y: Goal y (m).
+        reason: Why (the robots it freed).
+        outcome: How it ended (``pending`` while open).
+        message: Detail of the end.
+        started_ros: ROS time it was sent, None before.
+        finished_ros: ROS time it ended, None before.
+    """
+
+    task: str
+    robot: str
+    x: float
+    y: float
+    reason: str
+    outcome: Outcome = Outcome.PENDING
+    message: str = ""
+    started_ros: float | None = None
+    finished_ros: float | None = None
+
+
 class GoalReport(BaseModel):
     """One goal of the plan and what happened to it.
 
@@ -165,6 +191,9 @@ class Report(BaseModel):
         goals: Every goal of every robot, grouped by robot and in order.
         totals: Per robot name and for ``mission``: goals, finished, succeeded, total_distance,
             elapsed_time (refreshed on every write).
+        traffic: Traffic management was on (the mission's ``traffic``); None in reports
+            written before it existed.
+        inserted: Goals the dispatcher inserted (traffic side-steps), in order.
     """
 
     version: int = REPORT_VERSION
@@ -178,6 +207,8 @@ class Report(BaseModel):
     robots: list[RobotRecord]
     goals: list[GoalReport]
     totals: dict[str, dict[str, float]] = {}
+    traffic: bool | None = None
+    inserted: list[InsertedGoal] = []
 
     def robot_goals(self, robot: str) -> list[GoalReport]:
         """Return one robot's goals, in order.
@@ -297,6 +328,7 @@ def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Al
             "cost": allocation.cost,
             "total_time": allocation.total_time,
         },
+        traffic=mission.traffic,
         created=now,
         updated=now,
         robots=[

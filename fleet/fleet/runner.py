@@ -32,7 +32,7 @@ from fleet.adapter import FleetNode, RobotSpec, TaskObserver
 from fleet.dispatch import FAILURES, DispatchConfig, RobotStatus, Task
 from fleet.dispatch import actions as act
 from fleet.mission import FailurePolicy
-from fleet.report import OPEN, GoalReport, GoalTry, Outcome, Report, write_report
+from fleet.report import OPEN, GoalReport, GoalTry, InsertedGoal, Outcome, Report, write_report
 from fleet.states import MissionState, RobotEnd, RobotState
 from fleet.view import RobotView
 from group_gp2.controller import format_goal, format_totals
@@ -122,6 +122,7 @@ class MissionRunner(FleetNode):
         stalled_bound: float = 30.0,
         server_node: str = "navigate_to_goal_server",
         node_name: str = "fleet_runner",
+        traffic: bool | None = None,
         **node_kwargs: Any,
     ) -> None:
         """Create the adapter, services, status publisher and timers (dispatch starts in start()).
@@ -140,6 +141,8 @@ class MissionRunner(FleetNode):
                 though ROS time stood still (a paused or dead sim).
             server_node: Node name of the servers (for their parameter services).
             node_name: This node's name.
+            traffic: Traffic management on or off; None: as the report's ``traffic`` (the
+                mission's), on when the report does not say.
             **node_kwargs: Forwarded to ``Node`` (context, namespace, parameter_overrides...).
         """
         config = DispatchConfig(
@@ -147,6 +150,7 @@ class MissionRunner(FleetNode):
             feedback_timeout=feedback_timeout,
             lost_grace=lost_grace,
             stalled_bound=stalled_bound,
+            traffic=traffic if traffic is not None else report.traffic is not False,
         )
         specs = [
             RobotSpec(r.name, r.namespace, (r.start.x, r.start.y, r.start.yaw))
@@ -398,6 +402,29 @@ class MissionRunner(FleetNode):
         res.message = self.cancel_all()
         return res
 
+    def inserted(self, action: act.TaskAssigned | act.TaskEnded) -> None:
+        """Record a goal the core inserted (a traffic side-step) in the report; log it.
+
+        Args:
+            action: Its TaskAssigned or TaskEnded notice.
+        """
+        super().inserted(action)
+        if isinstance(action, act.TaskAssigned):
+            self.report.inserted.append(
+                InsertedGoal(
+                    task=action.task, robot=action.robot, x=action.x, y=action.y,
+                    reason=action.reason,
+                )
+            )  # fmt: skip
+        else:
+            for rec in self.report.inserted:
+                if rec.task == action.task:
+                    rec.outcome, rec.message = action.outcome, action.message
+                    rec.started_ros, rec.finished_ros = action.started_ros, action.finished_ros
+        self.save()
+        if isinstance(action, act.TaskEnded):
+            self._check_done()
+
     def _check_done(self) -> None:
         """Finish the mission when no robot has work left."""
         if self.done or self.core.open_tasks:
@@ -432,6 +459,8 @@ class MissionRunner(FleetNode):
             goal = self._goals.get(status.current) if status.current else None
             index = goal.index + 1 if goal else sum(g.outcome not in OPEN for g in goals)
             state: str = self.final[rec.name] or status.state
+            if state == RobotState.BLOCKED and status.waits_for:
+                state = f"{RobotState.BLOCKED} by {', '.join(status.waits_for)}"
             if not self._started:
                 state = "waiting for /clock" if self._start_requested else RobotState.IDLE
             views.append(

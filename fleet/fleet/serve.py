@@ -336,7 +336,7 @@ class ServeNode(FleetNode):
                 RobotView(
                     name=spec.name,
                     namespace=spec.namespace,
-                    state=s.state,
+                    state=f"{s.state} by {', '.join(s.waits_for)}" if s.waits_for else s.state,
                     goal=ok + failed + (s.current is not None),
                     goals=ok + failed + open_count,
                     distance_remaining=s.distance_remaining if s.current else math.nan,

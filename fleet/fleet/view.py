@@ -108,7 +108,7 @@ def live_table(views: Sequence[RobotView], title: str) -> Table:
     for v in views:
         remaining = "-" if math.isnan(v.distance_remaining) else f"{v.distance_remaining:6.2f}"
         finish = "-" if math.isnan(v.predicted_finish) else f"{v.predicted_finish:.1f}"
-        style = _STYLE.get(v.state, "")
+        style = _STYLE.get(v.state, _STYLE.get(str(v.state).split(" ", 1)[0], ""))
         table.add_row(
             v.name,
             v.namespace or "/",

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from fleet.dispatch import Task
+from fleet.mission import MissionError, load_mission, load_yaml, parse_mission
+from fleet.report import load_report, plan_mission
 from fleet.traffic import (
     Reservations,
     body_radius,
@@ -120,3 +124,42 @@ def test_sidestep_none_in_a_corridor() -> None:
     want = swept([(-3.0, 0.0), (3.0, 0.0)], R)
     spot = sidestep((0.0, 0.0), R, held=[], free=[want], bounds=(-3.5, 3.5, -0.3, 0.3))
     assert spot is None
+
+
+MISSION = """
+name: crossing
+robots:
+  - {name: a, namespace: /a, start: {x: 0.0, y: -2.0, yaw: 1.5708}}
+  - {name: b, namespace: /b, start: {x: -2.0, y: 0.0, yaw: 0.0}}
+goals:
+  a: [{x: 0.0, y: 2.0}]
+  b: [{x: 2.0, y: 0.0}]
+"""
+
+
+@pytest.mark.parametrize(
+    ("line", "traffic"), [("", True), ("traffic: on\n", True), ("traffic: off\n", False)]
+)
+def test_mission_traffic_switch(line: str, traffic: bool) -> None:
+    """``traffic: on|off`` (YAML booleans), default on; the plan's report records it."""
+    mission = parse_mission(load_yaml(MISSION + line))
+    assert mission.traffic is traffic
+
+
+def test_mission_traffic_must_be_on_or_off() -> None:
+    """Another value is refused naming the field."""
+    with pytest.raises(MissionError, match="traffic"):
+        parse_mission(load_yaml(MISSION + "traffic: sometimes\n"))
+
+
+def test_report_records_traffic_and_old_reports_still_load(tmp_path: Path) -> None:
+    """The plan records the switch; a report without the new fields loads (traffic None)."""
+    path = tmp_path / "m.yaml"
+    path.write_text(MISSION + "traffic: off\n", encoding="utf-8")
+    report, _ = plan_mission(load_mission(path), path)
+    assert report.traffic is False and report.inserted == []
+    data = json.loads(report.model_dump_json())
+    del data["traffic"], data["inserted"]
+    (tmp_path / "old.json").write_text(json.dumps(data), encoding="utf-8")
+    old = load_report(tmp_path / "old.json")
+    assert old.traffic is None and old.inserted == []

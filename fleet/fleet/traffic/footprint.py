@@ -62,14 +62,13 @@ class Space:
     Attributes:
         points: Disc centres, shape ``(n, 2)`` (n >= 1), in path order.
         radius: Radius of every disc (m).
-        lo: Lower corner of the bounding box of the discs.
-        hi: Upper corner of the bounding box of the discs.
+        box: Bounding box of the discs ``(x_min, y_min, x_max, y_max)`` (plain floats: the
+            first, cheapest test of :meth:`overlaps`).
     """
 
     points: np.ndarray
     radius: float
-    lo: np.ndarray
-    hi: np.ndarray
+    box: tuple[float, float, float, float]
 
     @classmethod
     def of(cls, points: np.ndarray, radius: float) -> Space:
@@ -83,7 +82,8 @@ class Space:
             The space.
         """
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
-        return cls(pts, radius, pts.min(axis=0) - radius, pts.max(axis=0) + radius)
+        (x0, y0), (x1, y1) = pts.min(axis=0).tolist(), pts.max(axis=0).tolist()
+        return cls(pts, radius, (x0 - radius, y0 - radius, x1 + radius, y1 + radius))
 
     def overlaps(self, other: Space) -> bool:
         """Whether any disc of this space overlaps any disc of ``other`` (touching is free).
@@ -94,14 +94,27 @@ class Space:
         Returns:
             True on overlap.
         """
-        if np.any(self.lo >= other.hi) or np.any(other.lo >= self.hi):
+        s, o = self.box, other.box
+        if s[0] >= o[2] or s[1] >= o[3] or o[0] >= s[2] or o[1] >= s[3]:
             return False
         a, b = self.points, other.points
-        # Only the discs inside the other's bounding box can overlap it.
-        a = a[np.all((a > other.lo - self.radius) & (a < other.hi + self.radius), axis=1)]
+        # Only the discs that reach into the other's bounding box can overlap it.
+        r = self.radius
+        a = a[
+            (a[:, 0] > o[0] - r)
+            & (a[:, 0] < o[2] + r)
+            & (a[:, 1] > o[1] - r)
+            & (a[:, 1] < o[3] + r)
+        ]
         if not len(a):
             return False
-        b = b[np.all((b > self.lo - other.radius) & (b < self.hi + other.radius), axis=1)]
+        r = other.radius
+        b = b[
+            (b[:, 0] > s[0] - r)
+            & (b[:, 0] < s[2] + r)
+            & (b[:, 1] > s[1] - r)
+            & (b[:, 1] < s[3] + r)
+        ]
         if not len(b):
             return False
         d2 = ((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=2)

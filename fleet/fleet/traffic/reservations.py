@@ -111,9 +111,7 @@ class Reservations:
             Their names, in the fleet's order.
         """
         names = self._held if among is None else among
-        return tuple(
-            n for n in names if n != robot and self._held[n].space.overlaps(space)
-        )
+        return tuple(n for n in names if n != robot and self._held[n].space.overlaps(space))
 
     def overlapping_pairs(self) -> list[tuple[str, str]]:
         """Pairs of robots whose held spaces overlap (should always be empty).
