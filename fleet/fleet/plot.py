@@ -22,6 +22,7 @@ def plot_report(report: Report, path: str | Path) -> Path:
     """Draw each robot's sampled path, start and numbered goals, and save a PNG.
 
     Succeeded goals are filled circles, failed ones crosses, never-reached ones hollow squares;
+    goals the dispatcher inserted (traffic side-steps, ``Report.inserted``) small hollow diamonds;
     a short arrow shows each goal's final heading. Goals are drawn as one scatter and one quiver
     per robot and kind, so the time does not grow with artists per goal; numbers are drawn up to
     ``LABEL_LIMIT`` goals.
@@ -80,6 +81,14 @@ def plot_report(report: Report, path: str | Path) -> Path:
                     color=color,
                     fontsize=9,
                 )
+    names = [r.name for r in report.robots]
+    for step in report.inserted:  # traffic side-steps: small diamonds, "s" for side-step
+        i = names.index(step.robot) if step.robot in names else 0
+        ax.scatter([step.x], [step.y], s=40, marker="D", facecolors="none",
+                   edgecolors=[colors(i % colors.N)], linewidths=1.5)  # fmt: skip
+        if label:
+            ax.annotate("s", (step.x, step.y), xytext=(5, -10), textcoords="offset points",
+                        color=colors(i % colors.N), fontsize=8)  # fmt: skip
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.set_xlabel("x [m] (odom)")

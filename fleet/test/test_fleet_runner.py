@@ -45,6 +45,9 @@ def _mission(
         for i, n in enumerate(goals)
     ]
     doc = {"name": "t", "defaults": {"on_failure": policy, **defaults}, "robots": robots}
+    # The scripted servers teleport and the robots share goals: the runner's rules without
+    # traffic management (tests/test_fleet_traffic_system.py runs it on the sim).
+    doc["traffic"] = False
     doc["goals"] = goals
     path = tmp_path / "mission.yaml"
     path.write_text(yaml.safe_dump(doc), encoding="utf-8")

@@ -1,0 +1,137 @@
+"""Traffic management end to end: `fleet run` on the Drake sim with the real GP2 servers.
+
+A crossing at a point and a head-on swap, traffic management on: every goal is reached, and the
+robots' ground-truth footprints (the ROSbot box's half-diagonal circle, no margin) never overlap,
+measured from ``/<robot>/ground_truth/odom`` at equal sim stamps.
+"""
+
+import math
+from pathlib import Path
+
+from rclpy.context import Context
+
+from devkit.testing.fleet_system_probe import Watch, fleet, log_tail, write_mission
+from fleet.report import Report, load_report
+from fleet.traffic import body_radius
+
+#: Centre distance below which two ROSbot bodies (circles of the half diagonal) overlap.
+CONTACT = 2 * body_radius(0.0)
+GOAL_TOL = 0.10  # the GP2 server default
+TRUTH_SLACK_M = 0.02  # the last control period, sample timing, the estimate's few-mm error
+
+
+def _robot(name: str, x: float, y: float, yaw: float) -> dict:
+    """A robot entry in namespace /<name>.
+
+    Args:
+        name: Name.
+        x: Start x.
+        y: Start y.
+        yaw: Start yaw.
+
+    Returns:
+        The robot entry.
+    """
+    return {"name": name, "namespace": f"/{name}", "start": {"x": x, "y": y, "yaw": yaw}}
+
+
+def _min_gap(watch: Watch, a: str, b: str) -> float:
+    """Smallest ground-truth centre distance of two robots at equal sim stamps.
+
+    Args:
+        watch: The recording node.
+        a: Namespace of one robot.
+        b: Namespace of the other.
+
+    Returns:
+        Metres.
+    """
+    samples = watch.truth[a]
+    assert len(samples) > 100 and len(watch.truth[b]) > 100
+    gap = math.inf
+    for s in samples:
+        o = watch.truth_at(b, s.t)
+        gap = min(gap, math.hypot(s.x - o.x, s.y - o.y))
+    return gap
+
+
+def _run(tmp_path: Path, ros_env: dict, ros_context: Context, robots: list, goals: dict) -> tuple:
+    """Run the mission with `fleet run` at 4x, recording ground truth.
+
+    Args:
+        tmp_path: Per-test folder.
+        ros_env: Subprocess environment on the test's domain.
+        ros_context: rclpy context on the same domain.
+        robots: Robot entries.
+        goals: Goals by robot name.
+
+    Returns:
+        The report, the watch (closed) and the log path.
+    """
+    mission = write_mission(tmp_path / "m.yaml", robots, goals, timeout=90.0)
+    watch = Watch(ros_context, [r["namespace"] for r in robots])
+    log = tmp_path / "fleet.log"
+    args = ["run", str(mission), "--out", str(tmp_path / "out"), "--rtf", "4", "--timeout",
+            "150", "--no-view", "--server-timeout", "40"]  # fmt: skip
+    try:
+        proc = fleet(args, ros_env, log)
+        assert proc.wait(200) == 0, log_tail(log)
+    finally:
+        watch.close()
+    return load_report(tmp_path / "out" / "report.json"), watch, log
+
+
+def _reached(report: Report, watch: Watch) -> None:
+    """Every mission goal succeeded and the robot rests within tolerance (ground truth)."""
+    assert report.state == "succeeded" and report.traffic is True
+    for g in report.goals:
+        assert g.success, g
+        last = watch.truth[f"/{g.robot}"][-1]
+        assert math.hypot(last.x - g.x, last.y - g.y) <= GOAL_TOL + TRUTH_SLACK_M, (g, last)
+
+
+def test_crossing_one_waits_and_bodies_never_touch(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """Paths crossing at the origin: both reach, the bodies never overlap.
+
+    Args:
+        ros_env: Subprocess environment on the test's domain.
+        ros_context: rclpy context on the same domain.
+        tmp_path: Per-test folder.
+    """
+    robots = [_robot("robot1", 0.0, -1.5, math.pi / 2), _robot("robot2", -1.5, 0.0, 0.0)]
+    goals = {"robot1": [{"x": 0.0, "y": 1.5, "final_heading": math.pi / 2}],
+             "robot2": [{"x": 1.5, "y": 0.0, "final_heading": 0.0}]}  # fmt: skip
+    report, watch, _ = _run(tmp_path, ros_env, ros_context, robots, goals)
+    _reached(report, watch)
+    gap = _min_gap(watch, "/robot1", "/robot2")
+    print(f"crossing: min ground-truth centre distance {gap:.3f} m (contact below {CONTACT:.3f})")
+    assert gap > CONTACT
+    first, second = sorted(report.goals, key=lambda g: g.started_ros)
+    assert second.started_ros > first.started_ros + 1.0  # the second one waited
+    assert report.inserted == []
+
+
+def test_head_on_swap_sidesteps_and_bodies_never_touch(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """Head-on swap: one robot side-steps (an inserted goal), both reach, no overlap.
+
+    Args:
+        ros_env: Subprocess environment on the test's domain.
+        ros_context: rclpy context on the same domain.
+        tmp_path: Per-test folder.
+    """
+    robots = [_robot("robot1", 0.0, 0.0, 0.0), _robot("robot2", 2.5, 0.0, math.pi)]
+    goals = {"robot1": [{"x": 2.5, "y": 0.0, "final_heading": 0.0}],
+             "robot2": [{"x": 0.0, "y": 0.0, "final_heading": math.pi}]}  # fmt: skip
+    report, watch, log = _run(tmp_path, ros_env, ros_context, robots, goals)
+    _reached(report, watch)
+    gap = _min_gap(watch, "/robot1", "/robot2")
+    print(f"swap: min ground-truth centre distance {gap:.3f} m (contact below {CONTACT:.3f})")
+    assert gap > CONTACT
+    assert len(report.inserted) == 1, report.inserted
+    step = report.inserted[0]
+    assert step.outcome == "succeeded" and step.reason.startswith("traffic side-step")
+    assert "inserted goal" in log.read_text()
