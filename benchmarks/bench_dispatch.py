@@ -39,6 +39,8 @@ import time
 import tracemalloc
 from collections import defaultdict
 
+import numpy as np
+
 from fleet.dispatch import (
     DispatchConfig,
     Dispatcher,
@@ -99,17 +101,9 @@ class Fleet:
         """
         ids = itertools.count(1)
         self.path_s: list[float] = []  # wall s of each path prediction (traffic)
-
-        def path(pose: tuple[float, float, float], task: Task) -> object:
-            """The core's default path prediction, timed."""
-            t0 = time.perf_counter()
-            out = predicted_path(pose, task)
-            self.path_s.append(time.perf_counter() - t0)
-            return out
-
         self.core = Dispatcher(
             robots, new_id=lambda: f"{next(ids):032x}", config=DispatchConfig(traffic=traffic),
-            path=path,
+            path=self._path,
         )  # fmt: skip
         self.now = 1.0
         self.agenda: list[tuple[float, int, str, tuple]] = []
@@ -121,6 +115,21 @@ class Fleet:
         self.decisions: list[float] = []
         self.ended: dict[str, int] = defaultdict(int)
         self._pose = dict(robots)
+
+    def _path(self, pose: tuple[float, float, float], task: Task) -> np.ndarray:
+        """The core's default path prediction, timed.
+
+        Args:
+            pose: Start pose.
+            task: The task.
+
+        Returns:
+            The predicted positions.
+        """
+        t0 = time.perf_counter()
+        out = predicted_path(pose, task)
+        self.path_s.append(time.perf_counter() - t0)
+        return out
 
     def at(self, t: float, kind: str, *args: object) -> None:
         """Schedule one scripted event.

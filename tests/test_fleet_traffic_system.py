@@ -20,21 +20,6 @@ GOAL_TOL = 0.10  # the GP2 server default
 TRUTH_SLACK_M = 0.02  # the last control period, sample timing, the estimate's few-mm error
 
 
-def _robot(name: str, x: float, y: float, yaw: float) -> dict:
-    """A robot entry in namespace /<name>.
-
-    Args:
-        name: Name.
-        x: Start x.
-        y: Start y.
-        yaw: Start yaw.
-
-    Returns:
-        The robot entry.
-    """
-    return {"name": name, "namespace": f"/{name}", "start": {"x": x, "y": y, "yaw": yaw}}
-
-
 def _min_gap(watch: Watch, a: str, b: str) -> float:
     """Smallest ground-truth centre distance of two robots at equal sim stamps.
 
@@ -55,19 +40,23 @@ def _min_gap(watch: Watch, a: str, b: str) -> float:
     return gap
 
 
-def _run(tmp_path: Path, ros_env: dict, ros_context: Context, robots: list, goals: dict) -> tuple:
+def _run(tmp_path: Path, ros_env: dict, ros_context: Context, starts: dict, goals: dict) -> tuple:
     """Run the mission with `fleet run` at 4x, recording ground truth.
 
     Args:
         tmp_path: Per-test folder.
         ros_env: Subprocess environment on the test's domain.
         ros_context: rclpy context on the same domain.
-        robots: Robot entries.
+        starts: Start ``(x, y, yaw)`` by robot name (namespace ``/<name>``).
         goals: Goals by robot name.
 
     Returns:
         The report, the watch (closed) and the log path.
     """
+    robots = [
+        {"name": n, "namespace": f"/{n}", "start": {"x": p[0], "y": p[1], "yaw": p[2]}}
+        for n, p in starts.items()
+    ]
     mission = write_mission(tmp_path / "m.yaml", robots, goals, timeout=90.0)
     watch = Watch(ros_context, [r["namespace"] for r in robots])
     log = tmp_path / "fleet.log"
@@ -93,14 +82,8 @@ def _reached(report: Report, watch: Watch) -> None:
 def test_crossing_one_waits_and_bodies_never_touch(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """Paths crossing at the origin: both reach, the bodies never overlap.
-
-    Args:
-        ros_env: Subprocess environment on the test's domain.
-        ros_context: rclpy context on the same domain.
-        tmp_path: Per-test folder.
-    """
-    robots = [_robot("robot1", 0.0, -1.5, math.pi / 2), _robot("robot2", -1.5, 0.0, 0.0)]
+    """Paths crossing at the origin: the second waits, both reach, the bodies never overlap."""
+    robots = {"robot1": (0.0, -1.5, math.pi / 2), "robot2": (-1.5, 0.0, 0.0)}
     goals = {"robot1": [{"x": 0.0, "y": 1.5, "final_heading": math.pi / 2}],
              "robot2": [{"x": 1.5, "y": 0.0, "final_heading": 0.0}]}  # fmt: skip
     report, watch, _ = _run(tmp_path, ros_env, ros_context, robots, goals)
@@ -116,14 +99,8 @@ def test_crossing_one_waits_and_bodies_never_touch(
 def test_head_on_swap_sidesteps_and_bodies_never_touch(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """Head-on swap: one robot side-steps (an inserted goal), both reach, no overlap.
-
-    Args:
-        ros_env: Subprocess environment on the test's domain.
-        ros_context: rclpy context on the same domain.
-        tmp_path: Per-test folder.
-    """
-    robots = [_robot("robot1", 0.0, 0.0, 0.0), _robot("robot2", 2.5, 0.0, math.pi)]
+    """Head-on swap: one robot side-steps (an inserted goal), both reach, no overlap."""
+    robots = {"robot1": (0.0, 0.0, 0.0), "robot2": (2.5, 0.0, math.pi)}
     goals = {"robot1": [{"x": 2.5, "y": 0.0, "final_heading": 0.0}],
              "robot2": [{"x": 0.0, "y": 0.0, "final_heading": math.pi}]}  # fmt: skip
     report, watch, log = _run(tmp_path, ros_env, ros_context, robots, goals)

@@ -257,16 +257,12 @@ class FleetNode(Node):
         Args:
             action: Its TaskAssigned or TaskEnded notice (``inserted`` set).
         """
-        if isinstance(action, act.TaskAssigned):
-            self.get_logger().warn(
-                f"[{action.robot}] inserted goal {action.task} to "
-                f"({action.x:.2f}, {action.y:.2f}): {action.reason}"
-            )
-        else:
-            self.get_logger().info(
-                f"[{action.robot}] inserted goal {action.task} {action.outcome.value}: "
-                f"{action.message}"
-            )
+        what = (
+            f"to ({action.x:.2f}, {action.y:.2f}): {action.reason}"
+            if isinstance(action, act.TaskAssigned)
+            else f"{action.outcome.value}: {action.message}"
+        )
+        self.get_logger().info(f"[{action.robot}] inserted goal {action.task} {what}")
 
     # ------------------------------------------------------------------ clocks, events
     def steady_now(self) -> float:

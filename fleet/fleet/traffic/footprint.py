@@ -97,28 +97,21 @@ class Space:
         s, o = self.box, other.box
         if s[0] >= o[2] or s[1] >= o[3] or o[0] >= s[2] or o[1] >= s[3]:
             return False
-        a, b = self.points, other.points
         # Only the discs that reach into the other's bounding box can overlap it.
-        r = self.radius
-        a = a[
-            (a[:, 0] > o[0] - r)
-            & (a[:, 0] < o[2] + r)
-            & (a[:, 1] > o[1] - r)
-            & (a[:, 1] < o[3] + r)
-        ]
+        a = _reaching(self.points, o, self.radius)
         if not len(a):
             return False
-        r = other.radius
-        b = b[
-            (b[:, 0] > s[0] - r)
-            & (b[:, 0] < s[2] + r)
-            & (b[:, 1] > s[1] - r)
-            & (b[:, 1] < s[3] + r)
-        ]
+        b = _reaching(other.points, s, other.radius)
         if not len(b):
             return False
         d2 = ((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=2)
         return bool(d2.min() < (self.radius + other.radius) ** 2)
+
+
+def _reaching(points: np.ndarray, box: tuple[float, float, float, float], r: float) -> np.ndarray:
+    """The disc centres of ``points`` (radius ``r``) whose disc reaches into ``box``."""
+    x, y = points[:, 0], points[:, 1]
+    return points[(x > box[0] - r) & (x < box[2] + r) & (y > box[1] - r) & (y < box[3] + r)]
 
 
 def _resample(points: np.ndarray, step: float) -> np.ndarray:
