@@ -766,6 +766,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
                     server_timeout=args.server_timeout,
                     feedback_timeout=args.feedback_timeout,
                     traffic=mission.traffic,
+                    traffic_bounds=mission.workspace_bounds,
                 ),
                 eta=eta,
                 on_failure=args.on_failure,

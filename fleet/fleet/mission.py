@@ -317,6 +317,16 @@ class Mission(_Strict):
     _notes: list[tuple[str, str]] = PrivateAttr(default_factory=list)
 
     @property
+    def workspace_bounds(self) -> tuple[float, float, float, float] | None:
+        """The workspace as ``(x_min, x_max, y_min, y_max)`` (traffic side-steps stay in it).
+
+        Returns:
+            The bounds, or None without a workspace.
+        """
+        w = self.workspace
+        return None if w is None else (w.x_min, w.x_max, w.y_min, w.y_max)
+
+    @property
     def notes(self) -> list[tuple[str, str]]:
         """Values the loader changed (headings normalised), as ``(field path, message)`` pairs.
 

@@ -194,6 +194,8 @@ class Report(BaseModel):
         traffic: Traffic management was on (the mission's ``traffic``); None in reports
             written before it existed.
         inserted: Goals the dispatcher inserted (traffic side-steps), in order.
+        traffic_bounds: ``(x_min, x_max, y_min, y_max)`` of the mission's workspace: where
+            traffic side-steps must stay; None for anywhere.
     """
 
     version: int = REPORT_VERSION
@@ -209,6 +211,7 @@ class Report(BaseModel):
     totals: dict[str, dict[str, float]] = {}
     traffic: bool | None = None
     inserted: list[InsertedGoal] = []
+    traffic_bounds: tuple[float, float, float, float] | None = None
 
     def robot_goals(self, robot: str) -> list[GoalReport]:
         """Return one robot's goals, in order.
@@ -329,6 +332,7 @@ def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Al
             "total_time": allocation.total_time,
         },
         traffic=mission.traffic,
+        traffic_bounds=mission.workspace_bounds,
         created=now,
         updated=now,
         robots=[

@@ -151,6 +151,7 @@ class MissionRunner(FleetNode):
             lost_grace=lost_grace,
             stalled_bound=stalled_bound,
             traffic=traffic if traffic is not None else report.traffic is not False,
+            traffic_bounds=report.traffic_bounds,
         )
         specs = [
             RobotSpec(r.name, r.namespace, (r.start.x, r.start.y, r.start.yaw))

@@ -157,9 +157,11 @@ def test_report_records_traffic_and_old_reports_still_load(tmp_path: Path) -> No
     path = tmp_path / "m.yaml"
     path.write_text(MISSION + "traffic: off\n", encoding="utf-8")
     report, _ = plan_mission(load_mission(path), path)
-    assert report.traffic is False and report.inserted == []
+    assert report.traffic is False and report.inserted == [] and report.traffic_bounds is None
+    path.write_text(MISSION + "workspace: {x_min: -3, x_max: 3, y_min: -2.5, y_max: 2.5}\n")
+    assert plan_mission(load_mission(path), path)[0].traffic_bounds == (-3, 3, -2.5, 2.5)
     data = json.loads(report.model_dump_json())
-    del data["traffic"], data["inserted"]
+    del data["traffic"], data["inserted"], data["traffic_bounds"]
     (tmp_path / "old.json").write_text(json.dumps(data), encoding="utf-8")
     old = load_report(tmp_path / "old.json")
-    assert old.traffic is None and old.inserted == []
+    assert old.traffic is None and old.inserted == [] and old.traffic_bounds is None

@@ -190,7 +190,9 @@ class Watch(Node):
 
         A goal's rest pose is the truth at the server's acceptance of the robot's next goal (its
         result came first, and the next goal's commands come later), or the last sample for the
-        robot's last goal. Unlike a report's ``finished_ros``, read from the runner's clock, the
+        robot's last goal. The next goal is the next one the server accepted, whichever it is: a
+        goal the dispatcher inserted between two of the mission's (a traffic side-step) ends the
+        rest too. Unlike a report's ``finished_ros``, read from the runner's clock, the
         acceptance stamp cannot lag behind the result when the runner is starved.
 
         Args:
@@ -200,7 +202,11 @@ class Watch(Node):
         Returns:
             One truth sample per goal.
         """
-        stamps = [self.accepted[ns][g] for g in goal_ids[1:]] + [self.truth[ns][-1].t]
+        accepted = sorted(self.accepted[ns].values())
+        last = self.truth[ns][-1].t
+        stamps = [
+            next((t for t in accepted if t > self.accepted[ns][g]), last) for g in goal_ids
+        ]
         return [self.truth_at(ns, t) for t in stamps]
 
     def driving(self, ns: str, speed: float = 0.3) -> bool:
