@@ -964,6 +964,8 @@ class Dispatcher:
         if spot is None:
             return False
         self._inserted += 1
+        while f"sidestep-{self._inserted}-{s.name}" in self._tasks:  # a submitted id
+            self._inserted += 1
         heading = math.atan2(spot[1] - s.pose[1], spot[0] - s.pose[0])
         spec = ev.Task(
             id=f"sidestep-{self._inserted}-{s.name}", x=spot[0], y=spot[1],
