@@ -114,8 +114,8 @@ class DispatchConfig:
         traffic_margin: Clearance (m) added around the ROSbot body's circle.
         traffic_bounds: ``(x_min, x_max, y_min, y_max)`` a side-step must stay inside (the
             mission's workspace), None for anywhere.
-        traffic_sidesteps: Side-steps a robot may make between two starts of submitted goals
-            (of any robot); beyond that the conflict counts as unresolvable.
+        traffic_sidesteps: Side-steps a robot may make until its own submitted goal, or one of a
+            robot it freed, starts; beyond that the conflict counts as unresolvable.
     """
 
     server_timeout: float = 30.0
@@ -241,7 +241,9 @@ class _Robot:
         changed: The dispatcher's set of robots whose choice-cache entry is stale (shared).
         waits_for: Traffic: robots it waits for (BLOCKED).
         want: Traffic: the space its blocked goal needs.
-        sidesteps: Traffic: side-steps since the last start of a submitted goal.
+        sidesteps: Traffic: side-steps since the budget was last restored (its own submitted
+            goal started, or one of a robot its side-steps freed).
+        freed: Traffic: robots its side-steps freed that have not started a goal since.
     """
 
     name: str
@@ -276,6 +278,7 @@ class _Robot:
     waits_for: tuple[str, ...] = ()
     want: Space | None = None
     sidesteps: int = 0
+    freed: set[str] = field(default_factory=set)
 
     def __setattr__(self, name: str, value: object) -> None:
         """Set a field; a field of :data:`_CHOICE_FIELDS` marks the robot's cache entry stale."""
@@ -289,6 +292,29 @@ class _Robot:
     def in_service(self) -> bool:
         """Whether the robot takes tasks."""
         return self.stop is None and self.state != RobotState.OUT_OF_SERVICE
+
+
+@dataclass(frozen=True)
+class _Spot:
+    """A side-step candidate as a goal for the path prediction (heading: towards it)."""
+
+    xy: tuple[float, float]
+    start: Pose
+
+    @property
+    def x(self) -> float:
+        """Goal x."""
+        return self.xy[0]
+
+    @property
+    def y(self) -> float:
+        """Goal y."""
+        return self.xy[1]
+
+    @property
+    def final_heading(self) -> float:
+        """The heading of the step."""
+        return math.atan2(self.xy[1] - self.start[1], self.xy[0] - self.start[0])
 
 
 class Dispatcher:
@@ -856,10 +882,21 @@ class Dispatcher:
             self._retry_blocked()
             return
         res.reserve(r.name, r.want)
+        self._go(r)
+
+    def _go(self, r: _Robot) -> None:
+        """Robot ``r``'s path is reserved: configure or send its goal.
+
+        A submitted goal that starts is progress: its robot's side-step budget is restored, and
+        so is that of every robot whose side-step freed it.
+        """
         r.waits_for, r.want = (), None
-        if not ts.inserted:
-            for other in self._robots.values():
-                other.sidesteps = 0
+        if not self._tasks[r.current].inserted:
+            r.sidesteps = 0
+            for other in self._by_index:
+                if r.name in other.freed:
+                    other.freed.discard(r.name)
+                    other.sidesteps = 0
         self._configure(r)
 
     def _retry_blocked(self) -> None:
@@ -882,11 +919,7 @@ class Dispatcher:
                         r.waits_for = blockers
                         continue
                     self.reservations.reserve(r.name, r.want)
-                    r.waits_for, r.want = (), None
-                    if not self._tasks[r.current].inserted:
-                        for other in self._robots.values():
-                            other.sidesteps = 0
-                    self._configure(r)
+                    self._go(r)
                 if not self._retry_again:
                     self._resolve()
         finally:
@@ -897,8 +930,9 @@ class Dispatcher:
 
         Order: a wait for a robot that cannot move (out of service or lost, parked) fails the
         waiting robot; a wait for a parked robot with no more goals side-steps it; a cycle of
-        waits side-steps one robot of the cycle. Without a side-step the waiting robots fail.
-        Any change sets ``_retry_again`` (the caller re-checks).
+        waits side-steps one robot of the cycle. Without a side-step the conflict waits while
+        any other robot is busy (its goal runs or is about to start: the space may change), and
+        fails the robots once none is. Any change sets ``_retry_again`` (the caller re-checks).
         """
         blocked = {n: r for n, r in self._robots.items() if r.state == RobotState.BLOCKED}
         if not blocked:
@@ -914,29 +948,31 @@ class Dispatcher:
                         f"parked at ({rb.pose[0]:.2f}, {rb.pose[1]:.2f})",
                     )  # fmt: skip
                     return
-        for r in blocked.values():
-            for b in r.waits_for:
-                rb = self._robots[b]
-                if rb.current is None and not rb.queue and rb.state == RobotState.IDLE:
-                    waiting = [n for n, x in waits.items() if b in x]
-                    if self._sidestep(rb, waiting, blocked):
-                        return
-                    self._traffic_fail(
-                        waiting, f"blocked by {b}, parked with no more goals at "
-                        f"({rb.pose[0]:.2f}, {rb.pose[1]:.2f}), and no side-step of {b} frees "
-                        "the path",
-                    )  # fmt: skip
-                    return
-        cycle = find_cycle({w: [b for b in x if b in blocked] for w, x in waits.items()})
-        if cycle is None:
-            return
-        for s in cycle:
-            waiting = [n for n, x in waits.items() if s in x]
-            if self._sidestep(self._robots[s], waiting, blocked):
+        unresolved: tuple[list[str], str] | None = None
+        for b, rb in self._robots.items():
+            if rb.current is not None or rb.queue or rb.state != RobotState.IDLE:
+                continue
+            waiting = [n for n, x in waits.items() if b in x]
+            if not waiting:
+                continue
+            if self._sidestep(rb, waiting, blocked):
                 return
-        self._traffic_fail(
-            cycle, f"traffic deadlock: {describe(waits, cycle)}; no side-step resolves it"
-        )
+            unresolved = unresolved or (
+                waiting, f"blocked by {b}, parked with no more goals at "
+                f"({rb.pose[0]:.2f}, {rb.pose[1]:.2f}), and no side-step of {b} frees the path",
+            )  # fmt: skip
+        cycle = find_cycle({w: [b for b in x if b in blocked] for w, x in waits.items()})
+        if cycle is not None:
+            for s in cycle:
+                waiting = [n for n, x in waits.items() if s in x]
+                if self._sidestep(self._robots[s], waiting, blocked):
+                    return
+            unresolved = unresolved or (
+                cycle, f"traffic deadlock: {describe(waits, cycle)}; no side-step resolves it"
+            )
+        busy = any(r.current is not None and r.state != RobotState.BLOCKED for r in self._by_index)
+        if unresolved is not None and not busy:
+            self._traffic_fail(*unresolved)
 
     def _sidestep(self, s: _Robot, waiting: list[str], blocked: Mapping[str, _Robot]) -> bool:
         """Insert a side-step goal for robot ``s`` that frees the robots ``waiting`` for it.
@@ -960,6 +996,7 @@ class Dispatcher:
             prefer_free=[b.want for n, b in blocked.items() if n != s.name],
             bounds=self.config.traffic_bounds,
             step=res.step,
+            path=lambda c: self._path(s.pose, _Spot(c, s.pose)),
         )
         if spot is None:
             return False
@@ -975,10 +1012,13 @@ class Dispatcher:
         ts = _Task(spec, robot=s.name, inserted=why)
         self._tasks[spec.id] = ts
         s.sidesteps += 1
+        s.freed |= set(waiting)
         if s.current is not None:  # BLOCKED: its own task waits behind the side-step
             s.queue.appendleft((s.current, 0.0))
         s.current, s.state, s.waits_for, s.want = spec.id, RobotState.WAITING, (), None
         s.deadline, s.tries = self._now + self.config.server_timeout, 0
+        # Held from now on (checked free above): its gate passes whenever its server is ready.
+        res.reserve(s.name, res.wanted(self._path(s.pose, spec)))
         self._rechain(s)
         self._emit(
             act.TaskAssigned(

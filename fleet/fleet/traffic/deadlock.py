@@ -10,7 +10,7 @@ frees the robots waiting for it, reachable without crossing space anyone else ho
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -82,6 +82,7 @@ def sidestep(
     bounds: tuple[float, float, float, float] | None = None,
     headings: int = DEFAULT_HEADINGS,
     step: float | None = None,
+    path: Callable[[tuple[float, float]], np.ndarray] | None = None,
 ) -> tuple[float, float] | None:
     """A side-step position for a robot at ``position``.
 
@@ -100,6 +101,8 @@ def sidestep(
         bounds: ``(x_min, x_max, y_min, y_max)`` the footprint must stay inside, or None.
         headings: Directions tried.
         step: Disc spacing of the swept path (default ``radius / 2``).
+        path: The positions the robot would drive through to a candidate (e.g. the controller
+            rollout), checked last; default the straight segment.
 
     Returns:
         ``(x, y)``, or None when no candidate qualifies.
@@ -120,8 +123,9 @@ def sidestep(
             foot = disc(c[0], c[1], radius)
             if any(foot.overlaps(s) for s in free):
                 continue
-            path = swept(np.array([position, c]), radius, step)
-            if any(path.overlaps(s) for s in held):
+            pts = np.array([position, c]) if path is None else path(c)
+            space = swept(pts, radius, step)
+            if any(space.overlaps(s) for s in held):
                 continue
             if not any(foot.overlaps(s) for s in prefer_free):
                 return c
