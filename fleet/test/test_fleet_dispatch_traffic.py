@@ -168,3 +168,14 @@ def test_traffic_off_is_the_old_behaviour() -> None:
     assert inserted(d) == [] and all(s != RobotState.BLOCKED for _, s, _ in d.states)
     assert [s.robot for s in d.h.of(SendGoal)] == ["a", "b"]
     assert d.min_gap < 2 * BODY
+
+
+def test_unresolvable_conflict_waits_while_another_robot_drives() -> None:
+    """No side-step now, but a third robot drives elsewhere: the pair fails only once it parks."""
+    robots, tasks = swap()
+    robots["c"] = (0.0, 3.0, 0.0)
+    cfg = DispatchConfig(traffic_bounds=(-0.5, 4.5, -0.3, 0.3))  # side-steps only
+    d = drive(robots, [*tasks, Task(id="tc", x=6.0, y=3.0, robot="c")], cfg)
+    assert own(d) == {"ta": Outcome.FAILED, "tb": Outcome.FAILED, "tc": Outcome.SUCCEEDED}
+    assert d.h.ended["ta"].finished_ros >= d.h.ended["tc"].finished_ros
+    assert "traffic deadlock" in d.h.ended["ta"].message
