@@ -24,8 +24,8 @@ class RobotState(StrEnum):
         BLOCKED: Traffic: the current goal's predicted path crosses space another robot holds;
             the robot stands still until it is free (re-checked on every feedback, result and
             tick). Bounded by the blockers: a moving one ends its goal, a cycle of waits or a
-            parked robot with no more goals is resolved by a side-step or fails the robots
-            (:mod:`fleet.traffic`).
+            parked robot with no more goals is resolved by a side-step, or fails the robots
+            once no other robot is busy (:mod:`fleet.traffic`).
         CONFIGURING: A SetTolerances request is out (``server_timeout``).
         SENDING: A goal request is out (``request_timeout`` per request, ``request_retries``
             resends, ``lost_grace`` undiscoverable).
