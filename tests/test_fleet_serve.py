@@ -45,10 +45,11 @@ _RUNNING = (GoalStatus.STATUS_ACCEPTED, GoalStatus.STATUS_EXECUTING, GoalStatus.
 NINE = [(x, y, 0.0) for x in (0.8, 1.2, 1.6) for y in (-1.0, 0.0, 1.0)]
 
 
-def _mission(path: Path, robots: list[tuple[str, float, float]]) -> Path:
+def _mission(path: Path, robots: list[tuple[str, float, float]], traffic: bool = True) -> Path:
     """Write a mission with robots only (valid for serve: the work comes from clients)."""
     doc = {
         "name": path.stem,
+        "traffic": traffic,
         "robots": [
             {"name": n, "namespace": f"/{n}", "start": {"x": x, "y": y, "yaw": 0.0}}
             for n, x, y in robots
@@ -400,7 +401,9 @@ def test_sigkilled_serve_resumes_from_its_task_log(
     acceptance the log had not recorded yet is sent again after a cancel on its server).
     """
     robots = [("r1", 0.0, 0.0), ("r2", 0.0, 1.0)]
-    mission = _mission(tmp_path / "resume.yaml", robots)
+    # Traffic off: the check counts the goals on the servers, and NINE's goals stand closer than
+    # two footprints, so traffic side-steps (extra goals) would come and go with the timing.
+    mission = _mission(tmp_path / "resume.yaml", robots, traffic=False)
     namespaces = ["/r1", "/r2"]
     watch = Watch(ros_context, namespaces)
     client = _Client(ros_context, [ANY_ROBOT_ACTION])
