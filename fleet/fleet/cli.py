@@ -805,7 +805,10 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 specs,
                 log,
                 config=DispatchConfig(
-                    server_timeout=args.server_timeout, feedback_timeout=args.feedback_timeout
+                    server_timeout=args.server_timeout,
+                    feedback_timeout=args.feedback_timeout,
+                    traffic=mission.traffic,
+                    traffic_bounds=mission.workspace_bounds,
                 ),
                 eta=eta,
                 on_failure=args.on_failure,

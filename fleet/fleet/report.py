@@ -78,6 +78,32 @@ class GoalTry(BaseModel):
     message: str = ""
 
 
+class InsertedGoal(BaseModel):
+    """A goal the dispatcher inserted (a traffic side-step), not one of the mission's.
+
+    Attributes:
+        task: Its task id.
+        robot: The robot it moved.
+        x: Goal x (m).
+        y: Goal y (m).
+        reason: Why (the robots it freed).
+        outcome: How it ended (``pending`` while open).
+        message: Detail of the end.
+        started_ros: ROS time it was sent, None before.
+        finished_ros: ROS time it ended, None before.
+    """
+
+    task: str
+    robot: str
+    x: float
+    y: float
+    reason: str
+    outcome: Outcome = Outcome.PENDING
+    message: str = ""
+    started_ros: float | None = None
+    finished_ros: float | None = None
+
+
 class GoalReport(BaseModel):
     """One goal of the plan and what happened to it.
 
@@ -169,6 +195,11 @@ class Report(BaseModel):
         collisions: Contact starts between robots the sim reported (``fleet.contacts``); empty
             in reports written before this field existed.
         separation: The closest approach of any two robots the sim reported, or None.
+        traffic: Traffic management was on (the mission's ``traffic``); None in reports
+            written before it existed.
+        inserted: Goals the dispatcher inserted (traffic side-steps), in order.
+        traffic_bounds: ``(x_min, x_max, y_min, y_max)`` of the mission's workspace: where
+            traffic side-steps must stay; None for anywhere.
     """
 
     version: int = REPORT_VERSION
@@ -184,6 +215,9 @@ class Report(BaseModel):
     totals: dict[str, dict[str, float]] = {}
     collisions: list[CollisionRecord] = []
     separation: SeparationRecord | None = None
+    traffic: bool | None = None
+    inserted: list[InsertedGoal] = []
+    traffic_bounds: tuple[float, float, float, float] | None = None
 
     def robot_goals(self, robot: str) -> list[GoalReport]:
         """Return one robot's goals, in order.
@@ -303,6 +337,8 @@ def plan_mission(mission: Mission, mission_file: str | Path) -> tuple[Report, Al
             "cost": allocation.cost,
             "total_time": allocation.total_time,
         },
+        traffic=mission.traffic,
+        traffic_bounds=mission.workspace_bounds,
         created=now,
         updated=now,
         robots=[
