@@ -32,7 +32,14 @@ CONFIG = Path(__file__).resolve().parents[1] / "config"
 def test_straight_command_travels_two_metres_with_odometry_at_20_hz(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """0.5 m/s for 4 s: 2.0 m ± 5 % of ground truth, odometry within 5 %, 20 ± 1 Hz, frames."""
+    """0.5 m/s for ~4 s: 0.5 m/s × the sim time it moved ± 5 %, odometry within 5 %, 20 ± 1 Hz.
+
+    The probe stops publishing 4 s of sim time after its first command by its own view of
+    /clock; a probe starved on a loaded machine sends the stop later on the sim's clock (at 5x
+    real time, 0.2 s of wall time is 1 s of sim time). So the time the robot drove is read from
+    the ground truth (sim time), and the distance is checked against that time, not against the
+    probe's 4 s.
+    """
     with (
         running_sim(ros_env, tmp_path / "sim.log", STEADY),
         ready_probe(ros_context, [""]) as probe,
@@ -43,8 +50,15 @@ def test_straight_command_travels_two_metres_with_odometry_at_20_hz(
         truth, odom = probe.truth[""][-1], probe.odom[""][-1]
         window = [s.t for s in probe.odom[""] if t0 <= s.t < t0 + 4.0]
         clock = [t for t in probe.clock_stamps if t0 <= t < t0 + 4.0]
+        # Above half the speed: from the middle of the speed-up to the middle of the braking.
+        fast = [s for s in probe.truth[""] if s.v > 0.25]
     travelled = math.hypot(truth.x - start.x, truth.y - start.y)
-    assert travelled == pytest.approx(2.0, rel=0.05)
+    drove = fast[-1].t - fast[0].t
+    assert drove > 3.0
+    assert all(s.v == pytest.approx(0.5, rel=0.02) for s in fast if 1.0 < s.t - fast[0].t < 3.0)
+    # Speed-up and braking are the same ramp, so the distance is the commanded speed times the
+    # time between their midpoints (to one 50 ms sample at each end, 2.5 % of 4 s).
+    assert travelled == pytest.approx(0.5 * drove, rel=0.05)
     assert math.hypot(odom.x - truth.x, odom.y - truth.y) < 0.05 * travelled
     assert 19 <= len(window) / 4.0 <= 21
     assert all(abs(b - a - 0.05) < 1e-6 for a, b in zip(window, window[1:], strict=False))
