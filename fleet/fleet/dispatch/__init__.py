@@ -3,7 +3,11 @@
 Events in (:mod:`fleet.dispatch.events`), actions out (:mod:`fleet.dispatch.actions`); no rclpy
 and no clock reads: every event carries the steady time and the ROS time it needs. The Node adapter
 (:class:`fleet.adapter.FleetNode`) turns rclpy callbacks into events and the actions into ROS
-calls. The states and rules are described in fleet/README.md ("Dispatch core").
+calls. The states and rules are described in fleet/README.md ("Dispatch core"); the modules:
+:mod:`~fleet.dispatch.core` (:class:`Dispatcher`, the fleet rules), :mod:`~fleet.dispatch.machine`
+(one robot's goal on its server), :mod:`~fleet.dispatch.choice` (the "any robot" choice),
+:mod:`~fleet.dispatch.traffic_gate` (the traffic gate), :mod:`~fleet.dispatch.model` (bounds,
+status, records).
 """
 
 from fleet.dispatch.actions import (
