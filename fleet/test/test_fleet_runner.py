@@ -359,7 +359,7 @@ def test_plan_output_folders_for_run_and_resume(tmp_path: Path) -> None:
 
     from rich.console import Console
 
-    from fleet.cli import _plan
+    from fleet.commands.run import _plan
 
     path = _mission(tmp_path, {"r1": _goals(2)})
     console = Console(file=open(os.devnull, "w"))  # noqa: SIM115
