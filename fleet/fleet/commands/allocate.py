@@ -4,15 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from fleet.commands.common import (
-    EXIT_INVALID,
-    EXIT_OK,
-    load_checked,
-    stdout_console,
-)
-from fleet.report import (
-    plan_mission,
-)
+from fleet.commands.common import EXIT_INVALID, EXIT_OK, load_checked, stdout_console
+from fleet.report import plan_mission
 from fleet.view import allocation_table
 
 

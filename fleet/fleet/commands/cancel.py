@@ -15,10 +15,7 @@ from fleet.commands.common import (
     one_line,
     ros_environment_problem,
 )
-from fleet.commands.options import (
-    positive_seconds,
-    robot_name,
-)
+from fleet.commands.options import positive_seconds, robot_name
 from sim_drake.robot_model import full_name_problem, shown
 
 

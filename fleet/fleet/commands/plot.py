@@ -5,11 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from fleet.commands.common import (
-    EXIT_INVALID,
-    EXIT_OK,
-    one_line,
-)
+from fleet.commands.common import EXIT_INVALID, EXIT_OK, one_line
 
 
 def cmd_plot(args: argparse.Namespace) -> int:

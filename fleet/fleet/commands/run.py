@@ -27,11 +27,7 @@ from fleet.commands.common import (
     ros_environment_problem,
     stdout_console,
 )
-from fleet.commands.options import (
-    fleet_options,
-    optional_seconds,
-    robot_count,
-)
+from fleet.commands.options import fleet_options, optional_seconds, robot_count
 from fleet.commands.session import check_domain, start_children, start_foxglove
 from fleet.mission import Mission
 from fleet.report import (

@@ -7,9 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from fleet.commands.common import (
-    EXIT_OK,
-)
+from fleet.commands.common import EXIT_OK
 from fleet.mission import json_schema
 
 

@@ -22,9 +22,7 @@ from fleet.commands.common import (
     ros_environment_problem,
     stdout_console,
 )
-from fleet.commands.options import (
-    fleet_options,
-)
+from fleet.commands.options import fleet_options
 from fleet.commands.session import check_domain, start_children, start_foxglove
 from fleet.tasklog import LoggedTask, TaskLogError, open_tasks, read_log
 from fleet.view import live_table

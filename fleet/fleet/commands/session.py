@@ -6,14 +6,8 @@ import argparse
 import sys
 from typing import Any
 
-from fleet.commands.common import (
-    EXIT_DOMAIN_BUSY,
-    SERVERS_PER_PROCESS,
-    one_line,
-)
-from fleet.report import (
-    Report,
-)
+from fleet.commands.common import EXIT_DOMAIN_BUSY, SERVERS_PER_PROCESS, one_line
+from fleet.report import Report
 
 
 def start_children(bringup: object, args: argparse.Namespace, mission: object) -> None:

@@ -20,10 +20,7 @@ from fleet.commands.common import (
     one_line,
     ros_environment_problem,
 )
-from fleet.commands.options import (
-    positive_seconds,
-    robot_name,
-)
+from fleet.commands.options import positive_seconds, robot_name
 
 
 def cmd_submit(args: argparse.Namespace) -> int:

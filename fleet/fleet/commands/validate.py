@@ -5,11 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from fleet.commands.common import (
-    EXIT_INVALID,
-    EXIT_OK,
-    load_checked,
-)
+from fleet.commands.common import EXIT_INVALID, EXIT_OK, load_checked
 from fleet.contacts import proximity_warnings
 
 
