@@ -214,7 +214,7 @@ class RobotRecord:
         applied: Tolerances set on the server, None for its own; None when unknown.
         wanted: Tolerances of the SetTolerances in flight.
         distance_remaining: Last feedback's distance remaining.
-        changed: The dispatcher's set of robots whose choice-cache entry is stale (shared).
+        changed: The robot choice's set of stale cache entries (``RobotChoice.changed``, shared).
         waits_for: Traffic: robots it waits for (BLOCKED).
         want: Traffic: the space its blocked goal needs.
         sidesteps: Traffic: side-steps since the budget was last restored (its own submitted
