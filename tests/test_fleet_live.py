@@ -33,12 +33,14 @@ def test_foxglove_view_of_fleet_run_streams_the_scene_and_cancels_a_robot(
 
     robot2 drives 8 m (about 20 s of sim time), the others 1.5 m and back; robot2 is canceled
     once the status shows it active, so its goals end operator_canceled and the others succeed.
+    The lanes are 2 m apart: robot1's way back is an arc (the controller turns while it drives)
+    that dips 1 m below its lane, and must stay clear of where robot2 stops.
     """
-    robots = [_robot(n, y) for n, y in zip(NAMES, (1.0, 0.0, -1.0), strict=True)]
+    robots = [_robot(n, y) for n, y in zip(NAMES, (2.0, 0.0, -2.0), strict=True)]
     goals = {
-        "robot1": [{"x": 1.5, "y": 1.0}, {"x": 0.0, "y": 1.0}],
+        "robot1": [{"x": 1.5, "y": 2.0}, {"x": 0.0, "y": 2.0}],
         "robot2": [{"x": 8.0, "y": 0.0}, {"x": 0.0, "y": 0.0}],
-        "robot3": [{"x": 1.5, "y": -1.0}],
+        "robot3": [{"x": 1.5, "y": -2.0}],
     }
     mission = write_mission(tmp_path / "live.yaml", robots, goals, timeout=90.0)
     out, log = tmp_path / "out", tmp_path / "fleet.log"

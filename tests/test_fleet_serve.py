@@ -46,11 +46,10 @@ _RUNNING = (GoalStatus.STATUS_ACCEPTED, GoalStatus.STATUS_EXECUTING, GoalStatus.
 NINE = [(x, y, 0.0) for x in (0.8, 1.2, 1.6) for y in (-1.0, 0.0, 1.0)]
 
 
-def _mission(path: Path, robots: list[tuple[str, float, float]], traffic: bool = True) -> Path:
+def _mission(path: Path, robots: list[tuple[str, float, float]]) -> Path:
     """Write a mission with robots only (valid for serve: the work comes from clients)."""
     doc = {
         "name": path.stem,
-        "traffic": traffic,
         "robots": [
             {"name": n, "namespace": f"/{n}", "start": {"x": x, "y": y, "yaw": 0.0}}
             for n, x, y in robots
@@ -413,13 +412,15 @@ def test_sigkilled_serve_resumes_from_its_task_log(
     the goal that was running is adopted by its goal id: it is not sent again (one whose
     acceptance the log had not recorded yet is sent again after a cancel on its server).
     """
-    robots = [("r1", 0.0, 0.0), ("r2", 0.0, 1.0)]
-    # Traffic off: the check counts the goals on the servers, and NINE's goals stand closer than
-    # two footprints, so traffic side-steps (extra goals) would come and go with the timing.
-    mission = _mission(tmp_path / "resume.yaml", robots, traffic=False)
+    # Each robot gets three goals along its own lane, 2 m from the other's: the check counts the
+    # goals on the servers, so no traffic side-step (an extra goal) may come and go with the
+    # timing, and the robots never meet (traffic stays on, as by default).
+    robots = [("r1", 0.0, -1.0), ("r2", 0.0, 1.0)]
+    lanes = {name: [(x, y, 0.0) for x in (0.8, 1.2, 1.6)] for name, _, y in robots}
+    mission = _mission(tmp_path / "resume.yaml", robots)
     namespaces = ["/r1", "/r2"]
     watch = Watch(ros_context, namespaces)
-    client = _Client(ros_context, [ANY_ROBOT_ACTION])
+    client = _Client(ros_context, [robot_action(name) for name in lanes])
     out = tmp_path / "out"
     tasks = out / "tasks.jsonl"
     args = ["serve", str(mission), "--no-sim", "--use-sim-time", "--no-view"]
@@ -430,7 +431,8 @@ def test_sigkilled_serve_resumes_from_its_task_log(
         try:
             first = fleet([*args, "--out", str(out)], ros_env, tmp_path / "first.log")
             assert client.ready(60), log_tail(tmp_path / "first.log")
-            client.send(ANY_ROBOT_ACTION, NINE[:6])
+            for k, (name, goals) in enumerate(lanes.items()):
+                client.send(robot_action(name), goals, first=3 * k)
 
             def midway() -> bool:
                 """One goal ended and another one runs (accepted by its server)."""
