@@ -5,7 +5,8 @@ Foxglove WebSocket server with the protocol client of :mod:`devkit.testing.foxgl
 subscribes to ``/fleet/markers`` and ``/fleet/status`` and keeps the first MarkerArray received
 once every robot drives goal ``goal`` and has covered ``fraction`` of it; then the run is stopped
 (SIGINT). :func:`draw` renders that MarkerArray with matplotlib, marker by marker (CUBE footprints,
-ARROW goals, SPHERE_LIST queues, LINE_STRIP paths, TEXT labels), in the odom frame seen from
+ARROW goals, SPHERE_LIST queues and reserved discs, LINE_STRIP paths, TEXT labels, CYLINDER
+side-steps), in the odom frame seen from
 above: a stand-in for Foxglove's 3D panel, which draws the same message.
 ``scripts/live_snapshot.py`` is the command line.
 """
@@ -26,7 +27,8 @@ from sim_drake import processes
 LEGEND = (
     "box: footprint (0.197 x 0.150 m, colour = state: green active, blue done, orange canceled, "
     "red aborted)\narrow: current goal and its heading; dots: queued goals; solid: path travelled; "
-    "dotted: predicted (eta rollout); dashed: queue order"
+    "dotted: predicted (eta rollout); dashed: queue order; shaded discs: reserved space\n"
+    "(magenta: wanted by a blocked robot); yellow disc: an inserted side-step goal"
 )
 ASSETS_NOTE = "markers of a real fleet run over the Foxglove WebSocket, drawn with matplotlib"
 
@@ -167,6 +169,9 @@ def draw(markers: Any, path: Path, title: str, dpi: int = 80) -> Path:
             style = {"predicted": ":", "queue": "--"}.get(m.ns, "-")
             ax.plot([q.x for q in m.points], [q.y for q in m.points], color=color,
                     lw=2.2 if style == "-" else 1.4, ls=style)  # fmt: skip
+        elif m.type == Marker.SPHERE_LIST and m.ns in ("reservation", "wanted"):
+            for q in m.points:  # reserved discs (flat spheres of diameter scale.x)
+                ax.add_patch(plt.Circle((q.x, q.y), m.scale.x / 2, color=color, lw=0, zorder=0))
         elif m.type == Marker.SPHERE_LIST:
             ax.scatter([q.x for q in m.points], [q.y for q in m.points], s=60, color=color,
                        edgecolors="white", linewidths=0.5, zorder=3)  # fmt: skip

@@ -179,6 +179,8 @@ class FleetNode(Node):
         self._observers: dict[str, TaskObserver] = {}
         #: Open tasks by id, as submitted (the live scene shows their goals).
         self.task_specs: dict[str, ev.Task] = {}
+        #: Goal ``(x, y)`` of each open goal the core inserted (traffic side-steps), by task id.
+        self.inserted_goals: dict[str, tuple[float, float]] = {}
         self._events: deque[ev.Event] = deque()
         self._draining = False
         self._clock_seen = (0.0, 0.0)  # (ROS time, steady time when it last changed)
@@ -309,6 +311,7 @@ class FleetNode(Node):
         """Carry out one action of the core."""
         if isinstance(action, act.TaskEnded):
             self.task_specs.pop(action.task, None)
+            self.inserted_goals.pop(action.task, None)
             self._observers.pop(action.task, TaskObserver()).ended(action)
             if action.inserted:
                 self.inserted(action)
@@ -316,6 +319,7 @@ class FleetNode(Node):
         if isinstance(action, act.TaskAssigned | act.TaskAccepted):
             self._observer(action.task).notice(action)
             if isinstance(action, act.TaskAssigned) and action.inserted:
+                self.inserted_goals[action.task] = (action.x, action.y)
                 self.inserted(action)
             return
         link = self._links[action.robot]

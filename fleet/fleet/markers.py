@@ -9,6 +9,11 @@ starts with a ``DELETEALL`` marker, so markers of robots, goals or layers that a
 from RViz and Foxglove; each marker also has a lifetime, so a viewer left open after the fleet
 stopped clears itself.
 
+The traffic layers come from the dispatch core's status (:func:`fleet.scene.traffic_reservations`:
+the space each robot holds, and the space a blocked robot waits for); a blocked robot's label
+names whom it waits for, and an inserted side-step goal (the node's ``inserted_goals``,
+:class:`fleet.adapter.FleetNode`) is marked as such.
+
 The predicted path of a robot's current goal is the :func:`fleet.eta.predict` rollout (the GP2
 controller on the sim's robot model, about 4 ms), computed once per goal from the pose where the
 robot was when the scene first showed that goal.
@@ -28,7 +33,16 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from fleet.eta import predict
-from fleet.scene import Kind, Reservation, RobotScene, Shape, Trail, build_scene
+from fleet.scene import (
+    Kind,
+    Reservation,
+    RobotScene,
+    Shape,
+    Trail,
+    build_scene,
+    split_state,
+    traffic_reservations,
+)
 
 #: Topic of the scene (absolute: one per fleet, like ``/fleet/navigate_to_goal``).
 MARKERS_TOPIC = "/fleet/markers"
@@ -92,12 +106,14 @@ class MarkerPublisher:
     """Publishes a fleet node's scene on ``/fleet/markers`` at 2 Hz while anyone listens.
 
     The node must offer ``status()`` (:class:`fleet.dispatch.RobotStatus` per robot),
-    ``snapshot()`` (:class:`fleet.view.RobotView` per robot, same order) and ``task_specs``
-    (open tasks by id), as :class:`fleet.runner.MissionRunner` and :class:`fleet.serve.ServeNode`
-    do.
+    ``snapshot()`` (:class:`fleet.view.RobotView` per robot, same order), ``task_specs``
+    (open tasks by id) and ``inserted_goals`` (open side-steps by id), as
+    :class:`fleet.runner.MissionRunner` and :class:`fleet.serve.ServeNode` do.
 
     Attributes:
-        reservations: Returns the reserved space to draw (the traffic layer); None: none.
+        reservations: Turns the node's ``status()`` into the reserved space to draw (default
+            :func:`fleet.scene.traffic_reservations`: held and wanted space; nothing with
+            traffic off); None: none.
         sinks: Other receivers of the scene (the Foxglove view, :class:`fleet.live.LiveView`):
             ``wanted() -> bool`` says whether it listens now, ``send(msg, robots)`` receives the
             array and the robots it shows.
@@ -114,7 +130,9 @@ class MarkerPublisher:
         """
         self.node = node
         self.pub = node.create_publisher(MarkerArray, topic, 1)
-        self.reservations: Callable[[], Sequence[Reservation]] | None = None
+        self.reservations: Callable[[Sequence[Any]], Sequence[Reservation]] | None = (
+            traffic_reservations
+        )
         self.sinks: list[Any] = []
         self.published = 0
         self.trails: dict[str, Trail] = {}
@@ -140,7 +158,7 @@ class MarkerPublisher:
         if not dds and not sinks:
             return
         robots = self.robots(statuses)
-        reserved = self.reservations() if self.reservations is not None else ()
+        reserved = self.reservations(statuses) if self.reservations is not None else ()
         msg = marker_array(build_scene(robots, reserved), self.node.get_clock().now().to_msg())
         if dds:
             self.pub.publish(msg)
@@ -159,6 +177,7 @@ class MarkerPublisher:
         """
         statuses = self.node.status() if statuses is None else statuses
         specs = self.node.task_specs
+        steps = self.node.inserted_goals
         out = []
         for s, view in zip(statuses, self.node.snapshot(), strict=True):
             goal = None
@@ -171,9 +190,11 @@ class MarkerPublisher:
                 (specs[q].x, specs[q].y, specs[q].final_heading) for q in s.queue if q in specs
             )
             trail = self.trails.get(s.name, Trail()).points
-            out.append(RobotScene(name=s.name, state=str(view.state), pose=tuple(s.pose),
-                                  goal=goal, queued=queued, trail=tuple(trail),
-                                  predicted=predicted))  # fmt: skip
+            out.append(RobotScene(name=s.name, state=split_state(str(view.state), s.waits_for),
+                                  pose=tuple(s.pose), goal=goal, queued=queued,
+                                  trail=tuple(trail), predicted=predicted,
+                                  waits_for=tuple(s.waits_for),
+                                  sidestep=steps.get(s.current)))  # fmt: skip
         return out
 
     def _prediction(

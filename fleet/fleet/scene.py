@@ -1,18 +1,21 @@
 """The fleet's live scene as plain shapes (ROS-free): one builder, several renderers.
 
 :func:`build_scene` turns what the fleet knows about each robot (:class:`RobotScene`: state, pose,
-current and queued goals, the path travelled, the predicted path) and any reserved space
-(:class:`Reservation`, a layer the traffic rules can feed in) into a list of :class:`Shape`
-primitives in the ``odom`` frame. :mod:`fleet.markers` turns them into a
+current and queued goals, an inserted side-step, the path travelled, the predicted path, whom it
+waits for) and the space the traffic rules reserve (:class:`Reservation`: held, or wanted by a
+blocked robot; :func:`traffic_reservations` reads them off the dispatch core's status) into a
+list of :class:`Shape` primitives in the ``odom`` frame. :mod:`fleet.markers` turns them into a
 ``visualization_msgs/MarkerArray`` (``/fleet/markers``, the Foxglove live view,
 :mod:`fleet.live`); ``devkit.live_snapshot`` draws such an array with matplotlib (the README's
 picture).
 
-Colours: a robot's footprint is coloured by its state (:data:`STATE_COLORS`); its goals, paths
-and reservations by the robot's own colour (:func:`robot_color`), so robots stay apart.
-Every shape has a stable ``(ns, id)``: ``id`` is the robot's index in the fleet (times
-:data:`MAX_RESERVATIONS` for reservations), so a viewer that replaces markers by id sees the
-same marker move.
+Colours: a robot's footprint is coloured by its state (:data:`STATE_COLORS`, magenta while
+blocked); its goals, paths and held space by the robot's own colour (:func:`robot_color`), so
+robots stay apart; the space a blocked robot waits for in :data:`WANTED_COLOR`, side-step goals
+in :data:`SIDESTEP_COLOR`. Every shape has a stable ``(ns, id)``: ``id`` is the robot's index in
+the fleet (times :data:`MAX_RESERVATIONS` for reservations), so a viewer that replaces markers by
+id sees the same marker move. The number of shapes is bounded by the number of robots: a
+reserved space of any number of discs is one SPHERE_LIST.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Any
 
 from fleet.states import RobotEnd, RobotState
 from sim_drake.rosbot import RosbotGeometry
@@ -38,6 +42,7 @@ RGBA = tuple[float, float, float, float]
 STATE_COLORS: dict[str, RGBA] = {
     RobotState.IDLE: (0.6, 0.6, 0.6, 1.0),
     RobotState.WAITING: (0.0, 0.75, 0.85, 1.0),
+    RobotState.BLOCKED: (0.85, 0.15, 0.85, 1.0),
     RobotState.CONFIGURING: (0.0, 0.75, 0.85, 1.0),
     RobotState.SENDING: (0.0, 0.75, 0.85, 1.0),
     RobotState.ACTIVE: (0.1, 0.8, 0.2, 1.0),
@@ -67,6 +72,15 @@ PALETTE: tuple[RGBA, ...] = (
     (0.74, 0.74, 0.13, 1.0),
     (0.09, 0.75, 0.81, 1.0),
 )
+
+#: Colour of the space a blocked robot waits for (``wanted`` layer).
+WANTED_COLOR: RGBA = (0.85, 0.15, 0.85, 0.2)
+#: Colour of an inserted side-step goal (``sidestep`` layer).
+SIDESTEP_COLOR: RGBA = (1.0, 0.85, 0.0, 0.9)
+#: Diameter (m) of a side-step goal's disc.
+SIDESTEP_DIAMETER = 0.25
+#: Height (m) of a reserved disc (a SPHERE_LIST of flat spheres).
+DISC_HEIGHT = 0.01
 
 #: Most reservations drawn per robot (their ids are ``index * MAX_RESERVATIONS + k``).
 MAX_RESERVATIONS = 1000
@@ -101,8 +115,9 @@ class Shape:
     """One primitive of the scene (odom frame).
 
     Attributes:
-        ns: Layer: ``footprint``, ``name``, ``goal``, ``queue``, ``trail``, ``predicted`` or
-            ``reservation``.
+        ns: Layer: ``footprint``, ``name``, ``goal``, ``sidestep``, ``queue``, ``trail``,
+            ``predicted``, ``reservation`` (held space) or ``wanted`` (space a blocked robot
+            waits for).
         id: Stable id within the layer.
         kind: What to draw.
         robot: The robot it belongs to ("" for none).
@@ -138,6 +153,9 @@ class RobotScene:
         queued: Queued goals in execution order.
         trail: The path travelled, oldest first.
         predicted: The predicted path to the current goal (e.g. :mod:`fleet.eta` rollout samples).
+        waits_for: Traffic: the robots it waits for (state ``blocked``; the label names them).
+        sidestep: Traffic: the current goal is a side-step the dispatcher inserted, to this
+            point (``goal`` is then None: a side-step has no submitted heading).
     """
 
     name: str
@@ -147,21 +165,79 @@ class RobotScene:
     queued: tuple[Pose, ...] = ()
     trail: tuple[XY, ...] = ()
     predicted: tuple[XY, ...] = ()
+    waits_for: tuple[str, ...] = ()
+    sidestep: XY | None = None
 
 
 @dataclass(frozen=True)
 class Reservation:
-    """Space reserved for a robot: a polygon, or a disc around one point.
+    """Space reserved for (or wanted by) a robot: discs of one radius, or a polygon.
 
     Attributes:
         robot: The robot holding it ("" for none; drawn grey).
-        polygon: Vertices ``(x, y)`` (odom frame); one vertex with ``radius`` > 0 is a disc.
-        radius: Disc radius (m) for a one-point reservation, else ignored.
+        polygon: With ``radius`` > 0 the disc centres ``(x, y)`` (odom frame; e.g. the
+            ``points`` of a :class:`fleet.traffic.Space`), drawn as one SPHERE_LIST of flat
+            discs; with ``radius`` 0 the vertices of a polygon (3 or more), drawn as a closed
+            outline.
+        radius: Disc radius (m), 0 for a polygon.
+        wanted: The space a blocked robot waits for (layer ``wanted``, :data:`WANTED_COLOR`),
+            not space it holds (layer ``reservation``, the robot's colour).
     """
 
     robot: str
     polygon: tuple[XY, ...]
     radius: float = 0.0
+    wanted: bool = False
+
+
+def traffic_reservations(statuses: Sequence[Any]) -> list[Reservation]:
+    """The traffic state of the dispatch core as reservations: held space, and wanted space.
+
+    Args:
+        statuses: :class:`fleet.dispatch.RobotStatus` per robot (``name``, ``held`` and
+            ``wanted``: a :class:`fleet.traffic.Space` or None; both None with traffic off).
+
+    Returns:
+        Per robot its held space, then (while it is blocked) the space it waits for.
+    """
+    out = []
+    for s in statuses:
+        for space, wanted in ((s.held, False), (s.wanted, True)):
+            if space is not None:
+                pts = tuple((float(x), float(y)) for x, y in space.points.tolist())
+                out.append(Reservation(s.name, pts, float(space.radius), wanted))
+    return out
+
+
+def split_state(state: str, waits_for: Sequence[str]) -> str:
+    """A robot's state text without the `` by r2`` a view adds to ``blocked``.
+
+    Args:
+        state: The view's state text (``blocked by r2, r3``, ``active``, ...).
+        waits_for: The robots it waits for (the core's ``RobotStatus.waits_for``).
+
+    Returns:
+        ``blocked`` for a blocked robot that waits for someone, else ``state`` unchanged.
+    """
+    if waits_for and state.startswith(f"{RobotState.BLOCKED} by "):
+        return RobotState.BLOCKED
+    return state
+
+
+def state_label(name: str, state: str, waits_for: Sequence[str] = ()) -> str:
+    """The label above a robot: ``r1 (active)``, ``r1 (blocked by r2)``.
+
+    Args:
+        name: Robot name.
+        state: Its state text.
+        waits_for: The robots it waits for (named after ``blocked``).
+
+    Returns:
+        The label.
+    """
+    if state == RobotState.BLOCKED and waits_for:
+        state = f"{RobotState.BLOCKED} by {', '.join(waits_for)}"
+    return f"{name} ({state})"
 
 
 def robot_color(index: int) -> RGBA:
@@ -206,16 +282,18 @@ def build_scene(
     """Build the fleet's scene: per robot its footprint, name, goals and paths; then reservations.
 
     Per robot (index ``i`` in ``robots`` is the id of each of its shapes): ``footprint`` (a box
-    of the ROSbot body at its pose, coloured by state), ``name`` (name and state above it),
-    ``goal`` (an arrow at the current goal along its final heading), ``queue`` (spheres at the
-    queued goals and a line from the current goal through them), ``trail`` (the path travelled)
-    and ``predicted`` (the predicted path). A layer without data (no pose, no goal, an empty
-    path) has no shape, so a viewer that is told to delete everything first shows no stale one.
+    of the ROSbot body at its pose, coloured by state), ``name`` (name and state above it,
+    ``r1 (blocked by r2)`` while blocked), ``goal`` (an arrow at the current goal along its final
+    heading), ``sidestep`` (a disc and a ``side-step`` label at an inserted side-step goal),
+    ``queue`` (spheres at the queued goals and a line from the current goal through them),
+    ``trail`` (the path travelled) and ``predicted`` (the predicted path). A layer without data
+    (no pose, no goal, an empty path) has no shape, so a viewer that is told to delete
+    everything first shows no stale one.
 
     Args:
         robots: The robots in the fleet's order.
-        reservations: Reserved space (the traffic layer); a reservation of a robot not in
-            ``robots`` is drawn grey.
+        reservations: Reserved space (the traffic layer, :func:`traffic_reservations`); a
+            reservation of a robot not in ``robots`` is drawn grey.
         geometry: The robot's body (default :class:`sim_drake.rosbot.RosbotGeometry`).
 
     Returns:
@@ -242,16 +320,27 @@ def build_scene(
                                 (length, width, height), state_color(r.state)))  # fmt: skip
             shapes.append(Shape("name", i, Kind.TEXT, r.name, (r.pose[0], r.pose[1], 0.0),
                                 LABEL_HEIGHT, (0.0, 0.0, 0.18), (1.0, 1.0, 1.0, 1.0),
-                                text=f"{r.name} ({r.state})"))  # fmt: skip
+                                text=state_label(r.name, r.state, r.waits_for)))  # fmt: skip
         if r.goal is not None:
             shapes.append(Shape("goal", i, Kind.ARROW, r.name, r.goal, 0.02,
                                 (GOAL_ARROW_LENGTH, 0.05, 0.1), color))  # fmt: skip
+        current = r.goal[:2] if r.goal is not None else r.sidestep
+        if r.sidestep is not None:
+            if not all(math.isfinite(v) for v in r.sidestep):
+                raise ValueError(f"robot {r.name!r}: side-step {r.sidestep!r} is not finite")
+            step = (float(r.sidestep[0]), float(r.sidestep[1]), 0.0)
+            shapes.append(Shape("sidestep", i, Kind.CYLINDER, r.name, step, 0.01,
+                                (SIDESTEP_DIAMETER, SIDESTEP_DIAMETER, 0.02),
+                                SIDESTEP_COLOR))  # fmt: skip
+            shapes.append(Shape("sidestep", len(robots) + i, Kind.TEXT, r.name, step, 0.2,
+                                (0.0, 0.0, 0.14), SIDESTEP_COLOR,
+                                text=f"side-step of {r.name}"))  # fmt: skip
         if r.queued:
             spheres = _line([q[:2] for q in r.queued], 0.05)
             shapes.append(Shape("queue", i, Kind.SPHERE_LIST, r.name, points=spheres,
                                 scale=(0.15, 0.15, 0.15), color=_faded(color, 0.6)))  # fmt: skip
-            if r.goal is not None:
-                spheres = ((r.goal[0], r.goal[1], 0.05), *spheres)
+            if current is not None:
+                spheres = ((float(current[0]), float(current[1]), 0.05), *spheres)
             if len(spheres) > 1:
                 shapes.append(Shape("queue", len(robots) + i, Kind.LINE_STRIP, r.name,
                                     points=spheres, scale=(0.02, 0.0, 0.0),
@@ -270,7 +359,12 @@ def build_scene(
 def reservation_shapes(
     reservations: Sequence[Reservation], index: dict[str, int] | None = None
 ) -> list[Shape]:
-    """The ``reservation`` layer: a closed outline per polygon, a flat disc per point.
+    """The ``reservation`` and ``wanted`` layers: one SPHERE_LIST per disc set, outlines.
+
+    Discs (a reservation with a radius) become one SPHERE_LIST of flat discs (diameter
+    ``2 * radius``, height :data:`DISC_HEIGHT`) whatever their number; held space in the robot's
+    colour, wanted space (``wanted``, a blocked robot's path) in :data:`WANTED_COLOR` slightly
+    above it. A polygon becomes a closed LINE_STRIP.
 
     Args:
         reservations: Reserved space.
@@ -278,42 +372,44 @@ def reservation_shapes(
             the block after the last robot.
 
     Returns:
-        One shape per reservation (at most :data:`MAX_RESERVATIONS` per robot; more raise).
+        One shape per reservation (at most :data:`MAX_RESERVATIONS` per robot and layer; more
+        raise).
 
     Raises:
-        ValueError: A polygon with fewer than three vertices, a disc without a positive finite
-            radius, a non-finite vertex, or too many reservations for one robot.
+        ValueError: A polygon with fewer than three vertices, discs without a positive finite
+            radius, no disc, a non-finite vertex, or too many reservations for one robot.
     """
     index = index or {}
     spare = max(index.values(), default=-1) + 1
-    counts: dict[int, int] = {}
+    counts: dict[tuple[int, bool], int] = {}
     shapes = []
     for k, res in enumerate(reservations):
         owner = index.get(res.robot, spare)
         color = robot_color(owner) if res.robot in index else (0.5, 0.5, 0.5, 1.0)
-        n = counts[owner] = counts.get(owner, -1) + 1
+        n = counts[owner, res.wanted] = counts.get((owner, res.wanted), -1) + 1
         if n >= MAX_RESERVATIONS:
             raise ValueError(f"more than {MAX_RESERVATIONS} reservations of {res.robot!r}")
         sid = owner * MAX_RESERVATIONS + n
+        ns = "wanted" if res.wanted else "reservation"
+        where = f"reservation {k} of {res.robot!r}"
         if not all(math.isfinite(v) for p in res.polygon for v in p):
-            raise ValueError(f"reservation {k} of {res.robot!r}: vertex not finite")
-        if len(res.polygon) == 1:
+            raise ValueError(f"{where}: vertex not finite")
+        if res.radius != 0.0:
             if not (math.isfinite(res.radius) and res.radius > 0.0):
-                raise ValueError(
-                    f"reservation {k} of {res.robot!r}: a point needs a radius > 0, "
-                    f"got {res.radius!r}"
-                )
-            x, y = res.polygon[0]
+                raise ValueError(f"{where}: discs need a radius > 0, got {res.radius!r}")
+            if not res.polygon:
+                raise ValueError(f"{where}: no disc centre")
             d = 2.0 * res.radius
-            shapes.append(Shape("reservation", sid, Kind.CYLINDER, res.robot, (x, y, 0.0),
-                                0.005, (d, d, 0.01), _faded(color, 0.25)))  # fmt: skip
+            z, fill = (0.01, WANTED_COLOR) if res.wanted else (0.005, _faded(color, 0.25))
+            shapes.append(Shape(ns, sid, Kind.SPHERE_LIST, res.robot, scale=(d, d, DISC_HEIGHT),
+                                points=_line(res.polygon, z), color=fill))  # fmt: skip
         elif len(res.polygon) >= 3:
             ring = _line([*res.polygon, res.polygon[0]], 0.005)
-            shapes.append(Shape("reservation", sid, Kind.LINE_STRIP, res.robot, points=ring,
+            shapes.append(Shape(ns, sid, Kind.LINE_STRIP, res.robot, points=ring,
                                 scale=(0.03, 0.0, 0.0), color=_faded(color, 0.7)))  # fmt: skip
         else:
             raise ValueError(
-                f"reservation {k} of {res.robot!r}: a polygon needs 3 vertices or more, "
+                f"{where}: a polygon needs 3 vertices or more (or discs a radius > 0), "
                 f"got {len(res.polygon)}"
             )
     return shapes

@@ -1,19 +1,29 @@
-"""The live scene builder (ROS-free): shapes per robot, colours, reservations, trails."""
+"""The live scene builder (ROS-free): shapes per robot, colours, traffic layers, trails."""
 
 import math
 
 import pytest
 
+from devkit.testing.fleet_dispatch_harness import Harness
+from devkit.testing.fleet_traffic_driver import TrafficDrive
+from fleet.dispatch import DispatchConfig, Task
 from fleet.scene import (
+    DISC_HEIGHT,
     GOAL_ARROW_LENGTH,
     MAX_RESERVATIONS,
+    SIDESTEP_COLOR,
+    UNKNOWN_STATE_COLOR,
+    WANTED_COLOR,
     Kind,
     Reservation,
     RobotScene,
     Trail,
     build_scene,
     robot_color,
+    split_state,
     state_color,
+    state_label,
+    traffic_reservations,
 )
 from fleet.states import RobotEnd, RobotState
 from sim_drake.rosbot import RosbotGeometry
@@ -95,24 +105,96 @@ def test_bad_input_is_named() -> None:
 
 
 def test_reservations_layer() -> None:
-    """Polygons become closed outlines, points discs; owners' colours; bad shapes raise."""
+    """Polygons become closed outlines, disc sets one SPHERE_LIST each; owners' colours."""
     robots = [RobotScene(name="a", state="idle"), RobotScene(name="b", state="idle")]
     square = ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))
     res = [
         Reservation("b", square),
         Reservation("b", ((2.0, 2.0),), radius=0.3),
-        Reservation("", ((5.0, 5.0),), radius=0.5),
+        Reservation("", ((5.0, 5.0), (5.5, 5.0)), radius=0.5),
+        Reservation("b", ((2.0, 2.0), (2.1, 2.0), (2.2, 2.0)), radius=0.3, wanted=True),
     ]
-    outline, disc, other = build_scene(robots, res)
+    outline, disc, other, wanted = build_scene(robots, res)
     assert outline.kind == Kind.LINE_STRIP and outline.points[0] == outline.points[-1]
     assert len(outline.points) == 5 and outline.color[:3] == robot_color(1)[:3]
-    assert disc.kind == Kind.CYLINDER and disc.scale[:2] == (0.6, 0.6)
+    assert disc.kind == Kind.SPHERE_LIST and disc.scale == (0.6, 0.6, DISC_HEIGHT)
+    assert [p[:2] for p in disc.points] == [(2.0, 2.0)] and disc.ns == "reservation"
     assert outline.id == MAX_RESERVATIONS and disc.id == MAX_RESERVATIONS + 1
     assert other.id == 2 * MAX_RESERVATIONS and other.color[:3] == (0.5, 0.5, 0.5)
-    with pytest.raises(ValueError, match="3 vertices or more, got 2"):
+    assert len(other.points) == 2 and other.scale[0] == 1.0
+    # wanted space: its own layer (ids restart there), its own colour, above the held discs
+    assert wanted.ns == "wanted" and wanted.id == MAX_RESERVATIONS and len(wanted.points) == 3
+    assert wanted.color == WANTED_COLOR != disc.color
+    assert wanted.points[0][2] > disc.points[0][2]
+    with pytest.raises(ValueError, match="3 vertices or more .*, got 2"):
         build_scene(robots, [Reservation("a", ((0.0, 0.0), (1.0, 1.0)))])
-    with pytest.raises(ValueError, match="needs a radius > 0"):
-        build_scene(robots, [Reservation("a", ((0.0, 0.0),))])
+    with pytest.raises(ValueError, match="discs need a radius > 0"):
+        build_scene(robots, [Reservation("a", ((0.0, 0.0),), radius=-1.0)])
+    with pytest.raises(ValueError, match="reservation 0 of 'a': no disc centre"):
+        build_scene(robots, [Reservation("a", (), radius=0.3)])
+
+
+def test_blocked_robot_label_colour_and_sidestep() -> None:
+    """Blocked: magenta footprint, "blocked by" label; a side-step: disc and label, queue line."""
+    blocked = RobotScene(name="r1", state=RobotState.BLOCKED, pose=(0.0, 0.0, 0.0),
+                         goal=(2.0, 0.0, 0.0), waits_for=("r2", "r3"))  # fmt: skip
+    stepping = RobotScene(name="r2", state=RobotState.ACTIVE, pose=(1.0, 0.0, 0.0),
+                          queued=((0.0, 0.0, 0.0),), sidestep=(1.0, 0.6))  # fmt: skip
+    shapes = build_scene([blocked, stepping])
+    one, two = _layers(shapes, "r1"), _layers(shapes, "r2")
+    assert one["name"][0].text == "r1 (blocked by r2, r3)"
+    assert one["footprint"][0].color == state_color(RobotState.BLOCKED) != UNKNOWN_STATE_COLOR
+    assert "sidestep" not in one
+    disc, label = sorted(two["sidestep"], key=lambda s: s.kind != Kind.CYLINDER)
+    assert disc.kind == Kind.CYLINDER and disc.pose[:2] == (1.0, 0.6) and disc.id == 1
+    assert label.kind == Kind.TEXT and label.text == "side-step of r2" and label.id == 3
+    assert disc.color == SIDESTEP_COLOR and "goal" not in two
+    line = next(s for s in two["queue"] if s.kind == Kind.LINE_STRIP)
+    assert [p[:2] for p in line.points] == [(1.0, 0.6), (0.0, 0.0)]  # from the side-step
+    with pytest.raises(ValueError, match="robot 'q': side-step"):
+        build_scene([RobotScene(name="q", state="idle", sidestep=(math.inf, 0.0))])
+
+
+def test_state_text_of_a_blocked_robot() -> None:
+    """The view's "blocked by r2" is the state "blocked" plus whom it waits for, and back."""
+    assert split_state("blocked by r2, r3", ("r2", "r3")) == RobotState.BLOCKED
+    assert split_state("active", ()) == "active"
+    assert split_state("blocked", ()) == "blocked"
+    assert state_label("r1", RobotState.BLOCKED, ("r2",)) == "r1 (blocked by r2)"
+    assert state_label("r1", "done") == "r1 (done)"
+
+
+def test_traffic_layers_from_the_dispatch_core() -> None:
+    """The real core at a crossing: each robot's held space and b's wanted space, one list each.
+
+    a drives through the crossing, b waits for a (BLOCKED): the scene shows a's held path and
+    b's footprint as ``reservation`` SPHERE_LISTs with exactly the core's disc centres and
+    radius, and b's wanted path as a ``wanted`` SPHERE_LIST; b's label says whom it waits for.
+    """
+    robots = {"a": (0.0, -2.0, math.pi / 2), "b": (-2.0, 0.0, 0.0)}
+    drive = TrafficDrive(Harness(robots=robots, config=DispatchConfig()))
+    drive.submit(Task(id="ta", x=0.0, y=2.0, final_heading=math.pi / 2, robot="a"))
+    drive.submit(Task(id="tb", x=2.0, y=0.0, robot="b"))
+    for _ in range(10):
+        drive.tick()
+    a, b = drive.h.core.status()
+    assert b.state == RobotState.BLOCKED and b.waits_for == ("a",) and a.wanted is None
+    scene = [RobotScene(name=s.name, state=str(s.state), pose=s.pose, waits_for=s.waits_for)
+             for s in (a, b)]  # fmt: skip
+    shapes = build_scene(scene, traffic_reservations([a, b]))
+    held = {s.robot: s for s in shapes if s.ns == "reservation"}
+    (wanted,) = [s for s in shapes if s.ns == "wanted"]
+    assert set(held) == {"a", "b"} and all(s.kind == Kind.SPHERE_LIST for s in held.values())
+    for s, space in ((held["a"], a.held), (held["b"], b.held), (wanted, b.wanted)):
+        assert [list(p[:2]) for p in s.points] == space.points.tolist()
+        assert s.scale[0] == pytest.approx(2 * space.radius)
+    assert len(held["a"].points) > 10 and len(held["b"].points) == 1  # a's path, b's footprint
+    assert wanted.robot == "b" and len(wanted.points) > 10
+    assert next(s.text for s in shapes if s.ns == "name" and s.robot == "b") == "b (blocked by a)"
+    assert len(shapes) == 2 * 2 + 3  # footprint and name each, two held, one wanted
+    # traffic off: the core reports no space, the scene has no traffic layer
+    off = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic=False)))
+    assert traffic_reservations(off.h.core.status()) == []
 
 
 def test_trail_samples_by_distance_and_stays_bounded() -> None:
