@@ -9,14 +9,17 @@ Foxglove app. Channels:
   appended as ``MSG:`` sections, the format ``ros2 bag`` writes into MCAP), message encoding
   ``cdr`` (``rclpy.serialization``). Foxglove's 3D panel renders MarkerArray natively, and the
   live view, the DDS topic and a recorded bag then show one message type with one schema.
-- ``/fleet/status``: JSON (with a JSON schema), per robot its state, pose, goal i/n, queue,
-  predicted finish, distance remaining and counts (Raw Messages, Plot and Table panels).
+- ``/fleet/status``: JSON (with a JSON schema), per robot its state (``blocked`` while traffic
+  holds it, ``waits_for`` naming the robots it waits for), pose (the start pose before the first
+  feedback), goal i/n, queue, predicted finish, distance remaining and counts (Raw Messages,
+  Plot and Table panels).
 
 Services (JSON request ``{}``, JSON response ``{"success": bool, "message": str}``, as
 ``std_srvs/Trigger``; Foxglove's Service Call panel calls them):
 
 - ``/fleet/cancel/<robot>``, ``/fleet/cancel_all``. In ``fleet run`` they answer exactly as the
-  runner's ``~/cancel/<robot>`` and ``~/cancel_all`` (the same callbacks run). In ``fleet serve``
+  runner's ``~/cancel/<robot>`` and ``~/cancel_all`` (both call
+  :meth:`fleet.runner.MissionRunner.operator_cancel`). In ``fleet serve``
   (which has no such services) they cancel the robot's current and queued tasks (all open tasks)
   as a client's cancel of those goals would; the robots stay in service.
 
@@ -44,7 +47,8 @@ from visualization_msgs.msg import MarkerArray
 
 from fleet.markers import MARKERS_TOPIC
 from fleet.report import Outcome
-from fleet.scene import RobotScene
+from fleet.runner import MissionRunner
+from fleet.scene import RobotScene, split_state
 
 #: Default port of the Foxglove WebSocket protocol.
 DEFAULT_PORT = 8765
@@ -73,6 +77,7 @@ _STATUS_SCHEMA = {
                     "name": {"type": "string"},
                     "namespace": {"type": "string"},
                     "state": {"type": "string"},
+                    "waits_for": {"type": "array", "items": {"type": "string"}},
                     "goal": {"type": "integer"},
                     "goals": {"type": "integer"},
                     "queue": {"type": "integer"},
@@ -164,17 +169,19 @@ def status_message(node: Any, stamp: float) -> dict[str, Any]:
 
     Args:
         node: A :class:`fleet.runner.MissionRunner` or :class:`fleet.serve.ServeNode` (its
-            ``snapshot()``).
+            ``snapshot()`` and ``status()``).
         stamp: ROS time (s).
 
     Returns:
-        ``{"stamp": s, "robots": [...]}``, one entry per robot in the fleet's order.
+        ``{"stamp": s, "robots": [...]}``, one entry per robot in the fleet's order; ``state``
+        is ``blocked`` (not the view's ``blocked by r2``) while ``waits_for`` names robots.
     """
     robots = []
-    for v in node.snapshot():
+    for v, s in zip(node.snapshot(), node.status(), strict=True):
         pose = v.pose or (math.nan, math.nan, math.nan)
         robots.append({
-            "name": v.name, "namespace": v.namespace or "/", "state": str(v.state),
+            "name": v.name, "namespace": v.namespace or "/",
+            "state": split_state(str(v.state), s.waits_for), "waits_for": list(s.waits_for),
             "goal": v.goal, "goals": v.goals, "queue": v.queue,
             "x": _number(pose[0]), "y": _number(pose[1]), "yaw": _number(pose[2]),
             "distance_remaining": _number(v.distance_remaining),
@@ -198,14 +205,8 @@ def operator_cancel(node: Any, robot: str | None) -> tuple[bool, str]:
         ``~/cancel/<robot>`` / ``~/cancel_all`` service; for a serve node whether any task was
         canceled, and which.
     """
-    from std_srvs.srv import Trigger
-
-    if hasattr(node, "_on_cancel_srv"):  # fleet run: the Trigger services' own callbacks
-        if robot is None:
-            res = node._on_cancel_all_srv(Trigger.Request(), Trigger.Response())
-        else:
-            res = node._on_cancel_srv(robot, Trigger.Request(), Trigger.Response())
-        return bool(res.success), res.message
+    if isinstance(node, MissionRunner):  # fleet run: what its Trigger services answer
+        return node.operator_cancel(robot)
     canceled = []
     for s in node.status():
         if robot is not None and s.name != robot:

@@ -396,20 +396,38 @@ class MissionRunner(FleetNode):
         """
         return "; ".join(self.cancel_robot(n, outcome, reason) for n in self.goals_of)
 
+    def operator_cancel(self, name: str | None = None) -> tuple[bool, str]:
+        """An operator's cancel of one robot (None: every robot), answered as the services do.
+
+        ``~/cancel/<robot>``, ``~/cancel_all`` and the Foxglove view's cancel services
+        (:mod:`fleet.live`) all call it.
+
+        Args:
+            name: Robot name, None for all.
+
+        Returns:
+            ``(success, message)``: success when there was something to cancel (one robot: a
+            current goal, or pending goals before dispatch; all: the mission had not ended),
+            message the :meth:`cancel_robot` / :meth:`cancel_all` description.
+        """
+        if name is None:
+            success = not self.done
+            return success, self.cancel_all()
+        success = (self._started and self.robots[name].current is not None) or (
+            not self._started and any(g.outcome == Outcome.PENDING for g in self.goals_of[name])
+        )
+        return success, self.cancel_robot(name)
+
     def _on_cancel_srv(
         self, name: str, _req: Trigger.Request, res: Trigger.Response
     ) -> Trigger.Response:
         """Service ``~/cancel/<robot>``."""
-        res.success = (self._started and self.robots[name].current is not None) or (
-            not self._started and any(g.outcome == Outcome.PENDING for g in self.goals_of[name])
-        )
-        res.message = self.cancel_robot(name)
+        res.success, res.message = self.operator_cancel(name)
         return res
 
     def _on_cancel_all_srv(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         """Service ``~/cancel_all``."""
-        res.success = not self.done
-        res.message = self.cancel_all()
+        res.success, res.message = self.operator_cancel(None)
         return res
 
     def _contacts_changed(self, collision: bool) -> None:

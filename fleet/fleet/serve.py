@@ -176,7 +176,10 @@ class ServeNode(FleetNode):
         self.on_failure = on_failure
         self.specs = list(robots)
         self.closing = False
-        self.poses: dict[str, tuple[float, float, float] | None] = {r.name: None for r in robots}
+        #: Last feedback pose per robot (the start pose before the first feedback).
+        self.poses: dict[str, tuple[float, float, float] | None] = {
+            r.name: tuple(r.start) for r in robots
+        }
         self.counts = {r.name: [0, 0] for r in robots}  # succeeded, failed per robot
         self._watches: dict[str, _TaskWatch] = {}
         self._servers = [self._action_server(ANY_ROBOT_ACTION, None)]

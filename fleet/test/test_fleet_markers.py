@@ -21,7 +21,7 @@ from devkit.testing.foxglove_client import FoxgloveClient
 from devkit.testing.spin import spin_until
 from fleet.adapter import RobotSpec
 from fleet.dispatch import Task
-from fleet.live import CANCEL_ALL, CANCEL_PREFIX, STATUS_TOPIC, LiveView
+from fleet.live import CANCEL_ALL, CANCEL_PREFIX, STATUS_TOPIC, LiveView, status_message
 from fleet.markers import MARKERS_TOPIC
 from fleet.mission import load_mission
 from fleet.report import Outcome, plan_mission
@@ -93,6 +93,13 @@ def test_markers_only_with_a_subscriber_one_footprint_per_robot(
         assert len(queued) == 3 and all(len(m.points) == 1 for m in queued)
         labels = sorted(m.text for m in msg.markers if m.ns == "name")
         assert labels == [f"{n} (active)" for n in NAMES]
+        # traffic on (the default): each robot's held path (3 m), one SPHERE_LIST of its discs
+        held = {m.id: m for m in msg.markers if m.ns == "reservation"}
+        assert sorted(held) == [0, 1000, 2000]
+        for i, status in enumerate(runner.status()):
+            assert held[1000 * i].type == Marker.SPHERE_LIST and len(held[1000 * i].points) > 10
+            assert abs(held[1000 * i].scale.x - 2 * status.held.radius) < 1e-9
+        assert not any(m.ns == "wanted" for m in msg.markers)  # nobody blocked
         runner.cancel_all()
         assert spin_until(executor, lambda: runner.done, 20)
     finally:
@@ -132,6 +139,9 @@ def test_foxglove_view_of_serve_streams_and_cancels(ros_context: Context, tmp_pa
         for k in range(2):
             t = Task(id=f"{n}/{k + 1}", robot=n, x=2.0 + k, y=float(i), final_heading=0.0)
             watches[t.id] = node.submit_logged(t, "mission", None)
+    first = status_message(node, 0.0)["robots"]  # before any feedback: the start poses
+    assert [(r["x"], r["y"], r["waits_for"]) for r in first] == [(0.0, 0.0, []), (0.0, 1.0, []),
+                                                                 (0.0, 2.0, [])]  # fmt: skip
     live = LiveView(node, port=0)
     try:
         with _spinning(executor), FoxgloveClient.open(live.url) as client:
