@@ -2,15 +2,19 @@
 
 A crossing at a point and a head-on swap, traffic management on: every goal is reached, and the
 robots' ground-truth footprints (the ROSbot box's half-diagonal circle, no margin) never overlap,
-measured from ``/<robot>/ground_truth/odom`` at equal sim stamps.
+measured from ``/<robot>/ground_truth/odom`` at equal sim stamps. The run's bag (``run.mcap``)
+holds the scene (``/fleet/markers``) with the reservations: the waiting robot's wanted space and
+"blocked by" label at the crossing, the side-step goal in the swap.
 """
 
 import math
 from pathlib import Path
 
 from rclpy.context import Context
+from visualization_msgs.msg import Marker
 
 from devkit.testing.fleet_system_probe import Watch, fleet, log_tail, write_mission
+from fleet import bag
 from fleet.report import Report, load_report
 from fleet.traffic import body_radius
 
@@ -70,6 +74,26 @@ def _run(tmp_path: Path, ros_env: dict, ros_context: Context, starts: dict, goal
     return load_report(tmp_path / "out" / "report.json"), watch, log
 
 
+def _scenes(tmp_path: Path) -> list[list[Marker]]:
+    """The recorded ``/fleet/markers`` arrays of the run, each with one held space per robot.
+
+    Args:
+        tmp_path: Per-test folder (the run's output is ``out/``).
+
+    Returns:
+        The markers of each array (DELETEALL first).
+    """
+    arrays = [
+        m.msg.markers for m in bag.messages(tmp_path / "out" / "run.mcap", ["/fleet/markers"])
+    ]
+    assert arrays, "no /fleet/markers in the bag"
+    for markers in arrays:
+        held = sorted(m.id for m in markers if m.ns == "reservation")
+        assert held == [0, 1000], held  # robot index * MAX_RESERVATIONS: one list per robot
+        assert all(m.type == Marker.SPHERE_LIST for m in markers if m.ns == "reservation")
+    return arrays
+
+
 def _reached(report: Report, watch: Watch) -> None:
     """Every mission goal succeeded and the robot rests within tolerance (ground truth)."""
     assert report.state == "succeeded" and report.traffic is True
@@ -94,6 +118,13 @@ def test_crossing_one_waits_and_bodies_never_touch(
     first, second = sorted(report.goals, key=lambda g: g.started_ros)
     assert second.started_ros > first.started_ros + 1.0  # the second one waited
     assert report.inserted == []
+    waiting, other = second.robot, first.robot
+    scenes = _scenes(tmp_path)
+    blocked = [ms for ms in scenes if f"{waiting} (blocked by {other})" in {m.text for m in ms}]
+    assert blocked, "the waiting robot's label never said whom it waited for"
+    wanted = [m for m in blocked[0] if m.ns == "wanted"]
+    assert len(wanted) == 1 and len(wanted[0].points) > 10  # its path through the crossing
+    assert any(len(m.points) > 10 for ms in scenes for m in ms if m.ns == "reservation")
 
 
 def test_head_on_swap_sidesteps_and_bodies_never_touch(
@@ -112,3 +143,7 @@ def test_head_on_swap_sidesteps_and_bodies_never_touch(
     step = report.inserted[0]
     assert step.outcome == "succeeded" and step.reason.startswith("traffic side-step")
     assert "inserted goal" in log.read_text()
+    marks = [m for ms in _scenes(tmp_path) for m in ms if m.ns == "sidestep"]
+    assert any(m.text == f"side-step of {step.robot}" for m in marks), "side-step not drawn"
+    disc = next(m for m in marks if m.type == Marker.CYLINDER)
+    assert math.hypot(disc.pose.position.x - step.x, disc.pose.position.y - step.y) < 1e-9

@@ -55,8 +55,12 @@ GLOBAL_TOPICS = (
     "/clock",
     "/drake_sim/collisions",
     "/drake_sim/separation",
+    "/fleet/markers",
 )
-"""Topics recorded whenever they exist (the collision topics come with ``sim_drake_msgs``)."""
+"""Topics recorded whenever they exist (the collision topics come with ``sim_drake_msgs``;
+``/fleet/markers`` is the fleet's scene with the traffic reservations, :mod:`fleet.markers`:
+its publisher builds the scene only while subscribed, so recording it costs the fleet node the
+2 Hz build)."""
 
 DISCOVERY_PERIOD = 0.5
 """Seconds between two looks at the ROS graph for topics not yet recorded."""

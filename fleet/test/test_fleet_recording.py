@@ -259,10 +259,16 @@ def test_kill_9_leaves_a_readable_prefix(ros_env: dict[str, str], tmp_path: Path
 
 
 def test_fleet_run_records_by_default_and_not_with_no_record(
-    ros_env: dict[str, str], tmp_path: Path
+    ros_env: dict[str, str], ros_context: object, tmp_path: Path
 ) -> None:
-    """`fleet run` leaves a finished run.mcap next to the report; `--no-record` leaves none."""
+    """`fleet run` leaves a finished run.mcap next to the report; `--no-record` leaves none.
+
+    The recorder subscribes ``/fleet/markers`` (so the scene is built and recorded); without
+    it nothing does, and the marker publisher builds nothing (it builds only while subscribed).
+    """
     mission = Path(__file__).resolve().parents[2] / "missions" / "gp2.yaml"
+    probe = Node("markers_probe", context=ros_context)
+    markers = "/fleet/markers"
     for extra in ([], ["--no-record"]):
         out = tmp_path / ("norec" if extra else "rec")
         log = tmp_path / f"{out.name}.log"
@@ -270,6 +276,13 @@ def test_fleet_run_records_by_default_and_not_with_no_record(
         args += ["--no-view", "--timeout", "20", *extra]  # > domain check (5 s)
         proc = fleet(args, ros_env, log)
         try:
+            pause = lambda: time.sleep(0.2)  # noqa: E731
+            assert wait_until(lambda: probe.count_publishers(markers) > 0, 40, pause)
+            if extra:
+                time.sleep(3.0)  # several discovery rounds of a recorder, if one ran
+                assert probe.count_subscribers(markers) == 0, "something subscribes the scene"
+            else:
+                assert wait_until(lambda: probe.count_subscribers(markers) == 1, 15, pause)
             assert proc.wait(60) == 4, log.read_text()  # the --timeout exit: nothing to run on
         finally:
             processes.stop(proc, 5.0)
@@ -279,3 +292,5 @@ def test_fleet_run_records_by_default_and_not_with_no_record(
         else:
             assert bag.info(out / "run.mcap").finished, log.read_text()
             assert f"Bag:    {out / 'run.mcap'}" in log.read_text()
+            assert markers in bag.info(out / "run.mcap").counts  # the scene was recorded
+    probe.destroy_node()
