@@ -18,11 +18,14 @@ def test_head_on_swap_collision_is_recorded_and_the_run_does_not_succeed(
 ) -> None:
     """Two robots driven through each other's start: >= 1 collision in the report, state collided.
 
-    The mission is ``missions/head_on_swap.yaml`` with a short goal timeout (the robots bump and
-    stand nose to nose until their goals time out); what is checked is the recording of the
-    collision, not the dispatcher (with traffic management on, the swap would be collision-free).
+    The mission is ``missions/head_on_swap.yaml`` with ``traffic: off`` and a short goal timeout
+    (the robots bump and stand nose to nose until their goals time out); what is checked is the
+    recording of the collision, not the dispatcher (with traffic management on, the mission's
+    default, the swap is collision-free: ``tests/test_fleet_traffic_system.py``).
     """
     doc = yaml.safe_load(MISSION.read_text())
+    assert doc.get("traffic", True) is True  # the file demonstrates traffic management
+    doc["traffic"] = False  # the robots drive as if alone, so they meet
     doc["defaults"]["timeout"] = 10.0  # sim seconds; the meeting happens after about 2.5 s
     mission = tmp_path / "head_on_swap.yaml"
     mission.write_text(yaml.safe_dump(doc, sort_keys=False))
@@ -32,6 +35,7 @@ def test_head_on_swap_collision_is_recorded_and_the_run_does_not_succeed(
     proc = fleet(args, ros_env, log)
     assert proc.wait(150) == 1, log_tail(log)
     report = load_report(out / "report.json")
+    assert report.traffic is False and report.inserted == []
     assert report.state == "collided"
     assert len(report.collisions) >= 1
     first = report.collisions[0]

@@ -1,8 +1,9 @@
 """Traffic management end to end: `fleet run` on the Drake sim with the real GP2 servers.
 
-A crossing at a point and a head-on swap, traffic management on: every goal is reached, and the
-robots' ground-truth footprints (the ROSbot box's half-diagonal circle, no margin) never overlap,
-measured from ``/<robot>/ground_truth/odom`` at equal sim stamps.
+A crossing at a point and a head-on swap, traffic management on: every goal is reached, the
+report records no collision and a positive smallest clearance (both from the sim's contact
+monitor), and the robots' ground-truth footprints (the ROSbot box's half-diagonal circle, no
+margin) never overlap, measured from ``/<robot>/ground_truth/odom`` at equal sim stamps.
 """
 
 import math
@@ -71,8 +72,17 @@ def _run(tmp_path: Path, ros_env: dict, ros_context: Context, starts: dict, goal
 
 
 def _reached(report: Report, watch: Watch) -> None:
-    """Every mission goal succeeded and the robot rests within tolerance (ground truth)."""
+    """Every goal succeeded, rests within tolerance (ground truth); the sim saw no contact.
+
+    The report's ``collisions`` and ``separation`` come from the sim's contact monitor (body
+    boxes, every physics step): no collision, and a positive smallest clearance between the boxes.
+    """
     assert report.state == "succeeded" and report.traffic is True
+    assert report.collisions == [], report.collisions
+    assert report.separation is not None, "the sim reported no separation"
+    assert report.separation.min_clearance > 0.0, report.separation
+    assert {report.separation.robot_a, report.separation.robot_b} == {"robot1", "robot2"}
+    assert len(report.goals) == 2
     for g in report.goals:
         assert g.success, g
         last = watch.truth[f"/{g.robot}"][-1]
@@ -89,7 +99,10 @@ def test_crossing_one_waits_and_bodies_never_touch(
     report, watch, _ = _run(tmp_path, ros_env, ros_context, robots, goals)
     _reached(report, watch)
     gap = _min_gap(watch, "/robot1", "/robot2")
-    print(f"crossing: min ground-truth centre distance {gap:.3f} m (contact below {CONTACT:.3f})")
+    print(
+        f"crossing: min ground-truth centre distance {gap:.3f} m (contact below {CONTACT:.3f}),"
+        f" sim min clearance {report.separation.min_clearance:.3f} m"
+    )
     assert gap > CONTACT
     first, second = sorted(report.goals, key=lambda g: g.started_ros)
     assert second.started_ros > first.started_ros + 1.0  # the second one waited
@@ -106,7 +119,10 @@ def test_head_on_swap_sidesteps_and_bodies_never_touch(
     report, watch, log = _run(tmp_path, ros_env, ros_context, robots, goals)
     _reached(report, watch)
     gap = _min_gap(watch, "/robot1", "/robot2")
-    print(f"swap: min ground-truth centre distance {gap:.3f} m (contact below {CONTACT:.3f})")
+    print(
+        f"swap: min ground-truth centre distance {gap:.3f} m (contact below {CONTACT:.3f}),"
+        f" sim min clearance {report.separation.min_clearance:.3f} m"
+    )
     assert gap > CONTACT
     assert len(report.inserted) == 1, report.inserted
     step = report.inserted[0]
