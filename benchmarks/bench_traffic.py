@@ -11,8 +11,9 @@ Each mission file is run unchanged (``traffic`` on, the default) and as a tempor
   (``report.separation.min_clearance``, <= 0 means touched);
 - makespan: sim seconds from the first goal sent to the last goal (own or inserted) ended;
 - side-steps: goals the dispatcher inserted (``report.inserted``);
-- wall: seconds of the whole ``fleet run`` (bring-up included) and of the mission (first goal sent
-  to last ended, report timestamps); achieved RTF = makespan / mission wall;
+- wall: seconds of the whole ``fleet run`` (bring-up included) and of the mission (the first of
+  the mission's own goals sent to the last ended, report wall timestamps); achieved RTF: the sim
+  seconds over the wall seconds of that same span (inserted goals have no wall timestamps);
 - load: the 1-minute load average when the run started (``/proc/loadavg``; the machine has 2
   cores shared with other work).
 
@@ -96,8 +97,9 @@ def _run(src: Path, traffic: bool, rtf: float, work: Path, domain: int) -> dict:
     ends = [*report.goals, *report.inserted]
     ros0 = min(g.started_ros for g in ends if g.started_ros is not None)
     ros1 = max(g.finished_ros for g in ends if g.finished_ros is not None)
-    wall0 = min(g.started_at for g in report.goals if g.started_at is not None)
-    wall1 = max(g.finished_at for g in report.goals if g.finished_at is not None)
+    own = [g for g in report.goals if g.started_at is not None and g.finished_at is not None]
+    wall0, wall1 = min(g.started_at for g in own), max(g.finished_at for g in own)
+    own_ros = max(g.finished_ros for g in own) - min(g.started_ros for g in own)
     sep = report.separation
     return {
         "mission": src.stem, "robots": len(report.robots), "traffic": "on" if traffic else "off",
@@ -107,7 +109,7 @@ def _run(src: Path, traffic: bool, rtf: float, work: Path, domain: int) -> dict:
         "clearance": sep.min_clearance if sep is not None else float("nan"),
         "pair": f"{sep.robot_a}/{sep.robot_b}" if sep is not None else "-",
         "makespan": ros1 - ros0, "sidesteps": len(report.inserted), "wall": wall,
-        "mission_wall": wall1 - wall0, "load": load,
+        "mission_wall": wall1 - wall0, "achieved": own_ros / (wall1 - wall0), "load": load,
     }  # fmt: skip
 
 
@@ -129,7 +131,7 @@ def _table(rows: list[dict]) -> str:
             f"| {r['mission']} | {r['robots']} | {r['traffic']} | {r['rtf']:g} | {r['state']} | "
             f"{r['reached']} / {r['goals']} | {r['collisions']} | {r['clearance']:.3f} "
             f"({r['pair']}) | {r['makespan']:.1f} | {r['sidesteps']} | {r['wall']:.0f} / "
-            f"{r['mission_wall']:.0f} | {r['makespan'] / r['mission_wall']:.2f} | {r['load']:.2f} |"
+            f"{r['mission_wall']:.0f} | {r['achieved']:.2f} | {r['load']:.2f} |"
         )
     return "\n".join(lines)
 
