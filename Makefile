@@ -10,9 +10,9 @@ BASE_PATHS := $(wildcard $(PACKAGES))
 # unless a tf2_msgs from outside this repository is importable, e.g. from a ROS install.
 TF2_MSGS_VENDOR = $(shell $(PY) -c "import os, tf2_msgs; raise SystemExit(os.path.realpath(tf2_msgs.__file__).startswith(os.path.realpath('.') + os.sep))" >/dev/null 2>&1 || echo sim_drake/vendor/tf2_msgs)
 
-.PHONY: setup build lint test clean
+.PHONY: setup build bagcheck lint test clean
 
-setup: build
+setup: build bagcheck
 
 # The venv is rebuilt only when the lock file or the wheel fix changes.
 $(STAMP): requirements.txt scripts/fix_ros_wheels.py
@@ -26,6 +26,14 @@ build: $(STAMP)
 	  colcon --log-base log build --symlink-install --base-paths $(BASE_PATHS) $(TF2_MSGS_VENDOR) \
 	    --event-handlers console_cohesion- summary+ \
 	    --cmake-args -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF
+
+# Foxglove's own MCAP/ROS 2 readers (npm), for tests/test_bag_foxglove.py; skipped without npm.
+BAGCHECK := devkit/bagcheck
+bagcheck:
+	@if command -v npm >/dev/null 2>&1; then \
+	  test $(BAGCHECK)/node_modules/.package-lock.json -nt $(BAGCHECK)/package-lock.json || \
+	    npm ci --prefix $(BAGCHECK) --silent --no-audit --no-fund; \
+	else echo "npm not found: tests/test_bag_foxglove.py (Foxglove reads the bags) will skip"; fi
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
