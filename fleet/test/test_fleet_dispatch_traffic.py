@@ -11,7 +11,15 @@ import math
 
 from devkit.testing.fleet_dispatch_harness import Harness
 from devkit.testing.fleet_traffic_driver import BODY, TrafficDrive
-from fleet.dispatch import DispatchConfig, RobotState, SendGoal, Task, TaskAssigned
+from fleet.dispatch import (
+    DispatchConfig,
+    GoalStatus,
+    Result,
+    RobotState,
+    SendGoal,
+    Task,
+    TaskAssigned,
+)
 from fleet.report import Outcome
 
 ON = DispatchConfig()
@@ -179,3 +187,50 @@ def test_unresolvable_conflict_waits_while_another_robot_drives() -> None:
     assert own(d) == {"ta": Outcome.FAILED, "tb": Outcome.FAILED, "tc": Outcome.SUCCEEDED}
     assert d.h.ended["ta"].finished_ros >= d.h.ended["tc"].finished_ros
     assert "traffic deadlock" in d.h.ended["ta"].message
+
+
+def test_canceled_robot_holds_where_it_really_stops() -> None:
+    """Robot a, canceled while driving, brakes ~0.3 m past its last feedback; b may not go there.
+
+    The numbers of a run on the sim: last feedback at x = 0.584, at rest at x = 0.885. b's path
+    crosses the line 0.48 m past the last feedback, clear of a footprint there, through a's body
+    at rest.
+    """
+    robots = {"a": (0.0, 0.0, 0.0), "b": (3.0, 1.5, -math.pi / 2)}
+    d = TrafficDrive(Harness(robots=robots, config=ON))
+    d.submit(Task(id="ta", x=8.0, y=0.0, robot="a"))
+    core = d.h.core
+    while next(s for s in core.status() if s.name == "a").pose[0] < 0.55:
+        d.tick()
+    last = next(s for s in core.status() if s.name == "a").pose[0]
+    d.h.step(("cancel_robot", "a"))
+    run = d.runs.pop("a")
+    d.poses["a"] = (last + 0.30, 0.0, 0.0)  # where it comes to rest
+    d.h.ev(Result, robot="a", goal_id=run.goal_id, status=GoalStatus.CANCELED)
+    assert d.h.outcome("ta") == Outcome.OPERATOR_CANCELED
+    x = last + 0.48
+    d.submit(Task(id="tb0", x=x, y=1.5, final_heading=-math.pi / 2, robot="b"))
+    d.submit(Task(id="tb", x=x, y=-1.5, final_heading=-math.pi / 2, robot="b"))
+    d.run()
+    # b drives to the start of its crossing, then may not cross a, which cannot move
+    assert own(d)["tb"] == Outcome.FAILED and own(d)["tb0"] == Outcome.SUCCEEDED
+    assert "blocked by a, which cannot move" in d.h.ended["tb"].message
+    assert [s.task for s in d.h.of(SendGoal, robot="b")] == ["tb0"]
+    assert d.min_gap > 2 * BODY and d.overlaps == []
+
+
+def test_goal_behind_waits_for_a_parked_robot_on_either_arc() -> None:
+    """robot1 heads back to (0, 1) from (1.5, 1): its arc may swing down onto parked robot2.
+
+    The case of a fleet run: the dispatcher predicted the left turn from the goal pose, the robot
+    (stopped within tolerance, yaw -0.00025) turned right and hit robot2, stopped by the operator.
+    """
+    robots = {"r1": (0.0, 1.0, 0.0), "r2": (0.885, 0.0, 0.0)}
+    d = TrafficDrive(Harness(robots=robots, config=ON))
+    d.h.step(("cancel_robot", "r2"))
+    d.submit(Task(id="go", x=1.5, y=1.0, robot="r1"))
+    d.submit(Task(id="back", x=0.0, y=1.0, robot="r1"))
+    d.run()
+    assert own(d) == {"go": Outcome.SUCCEEDED, "back": Outcome.FAILED}
+    assert "blocked by r2, which cannot move" in d.h.ended["back"].message
+    assert [s.task for s in d.h.of(SendGoal)] == ["go"]

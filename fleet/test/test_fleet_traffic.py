@@ -19,6 +19,7 @@ from fleet.traffic import (
     find_cycle,
     predicted_path,
     sidestep,
+    stopping_distance,
     straight_path,
     swept,
 )
@@ -80,6 +81,49 @@ def test_predicted_path_follows_the_rollout_and_ends_on_the_goal() -> None:
     u = (line[1] - line[0]) / np.linalg.norm(line[1] - line[0])
     d = np.abs(u[0] * (pts[:, 1] - line[0, 1]) - u[1] * (pts[:, 0] - line[0, 0]))
     assert d.max() < R
+
+
+def test_goal_straight_behind_predicts_both_turns() -> None:
+    """A goal behind: the controller's arc may swing either way; both arcs are predicted."""
+    back = Task(id="t", x=0.0, y=1.0)
+    pts = predicted_path((1.5, 1.0, 0.0), back)  # the pose the dispatcher has after (1.5, 1)
+    cut = np.flatnonzero(np.isnan(pts).all(axis=1))
+    assert len(cut) == 1
+    assert np.nanmin(pts[:, 1]) < 0.05 and np.nanmax(pts[:, 1]) > 1.95  # down to y 0, up to 2
+    # the real robot stopped at (1.405, 1.00003), yaw -0.00025, and swung down: covered
+    real = predicted_path((1.405, 1.00003, -0.00025), back)
+    real = real[~np.isnan(real).any(axis=1)]  # both of its branches
+    space = swept(pts, R)
+    assert space.keep > 0 and all(space.overlaps(disc(x, y, 0.01)) for x, y in real[::5])
+    # a goal well off the knife edge keeps one rollout
+    assert not np.isnan(predicted_path((1.5, 1.0, 0.6), back)).any()
+
+
+def test_alternative_branch_is_held_until_the_goal_ends() -> None:
+    """Progress on the main branch never releases the other branch."""
+    res = Reservations({"a": (1.5, 1.0, 0.0)}, R)
+    res.reserve("a", res.wanted(predicted_path((1.5, 1.0, 0.0), Task(id="t", x=0.0, y=1.0))))
+    up = disc(1.5, 2.0, R)  # on the branch turning left
+    down = disc(1.5, 0.0, R)  # on the branch turning right
+    assert res.held("a").overlaps(up) and res.held("a").overlaps(down)
+    assert res.advance("a", (2.0, 1.5, 0.0))  # it turned left, on the main branch
+    assert res.held("a").overlaps(down)
+    res.park("a", (0.0, 1.0, 0.0))
+    assert not res.held("a").overlaps(down)
+
+
+def test_stop_holds_the_path_ahead_for_the_stopping_distance() -> None:
+    """A goal that ends without success: the path ahead of the last feedback stays held."""
+    assert stopping_distance() == pytest.approx(0.5 * (0.5 + 0.5) + 0.5**2 / 2.0)
+    res = Reservations({"a": (0.0, 0.0, 0.0)}, R)
+    res.reserve("a", res.wanted([(0.0, 0.0), (8.0, 0.0)]))
+    res.advance("a", (0.584, 0.0, 0.0))
+    res.stop("a", (0.584, 0.0, 0.0), stopping_distance())
+    assert not res.driving("a")
+    assert res.held("a").overlaps(disc(0.885 + R, 0.0, R))  # the real rest, 0.30 m on
+    assert not res.held("a").overlaps(disc(0.584 + 0.625 + 2.1 * R, 0.0, R))  # not farther
+    res.stop("a", (0.584, 0.0, 0.0), stopping_distance())  # parked now: only the footprint
+    assert not res.held("a").overlaps(disc(0.885 + R, 0.0, R))
 
 
 def test_reservations_release_behind_and_park() -> None:

@@ -11,21 +11,24 @@ The dispatch core (:class:`fleet.dispatch.Dispatcher`) applies them; fleet/READM
 
 from fleet.traffic.deadlock import describe, find_cycle, sidestep
 from fleet.traffic.footprint import BODY_SIZE, DEFAULT_MARGIN, Space, body_radius, disc, swept
-from fleet.traffic.paths import predicted_path, straight_path
-from fleet.traffic.reservations import Held, Reservations
+from fleet.traffic.paths import BRANCH, behind_margin, predicted_path, straight_path
+from fleet.traffic.reservations import Held, Reservations, stopping_distance
 
 __all__ = [
     "BODY_SIZE",
+    "BRANCH",
     "DEFAULT_MARGIN",
     "Held",
     "Reservations",
     "Space",
+    "behind_margin",
     "body_radius",
     "describe",
     "disc",
     "find_cycle",
     "predicted_path",
     "sidestep",
+    "stopping_distance",
     "straight_path",
     "swept",
 ]

@@ -8,6 +8,10 @@ that union as discs centred on the path, resampled so that neighbours are at mos
 apart; each disc's radius is ``sqrt(R**2 + (step / 2)**2)`` so that the discs cover the whole
 tube of radius ``R`` around the path (conservative by at most ``step**2 / (8 R)``).
 
+A predicted path may have an alternative branch after a row of NaN (the other way round a goal
+straight behind, :func:`fleet.traffic.paths.predicted_path`): its discs come last and
+:attr:`Space.keep` counts them (the reservations never release them behind the robot).
+
 Two spaces overlap when some pair of disc centres is closer than the sum of their radii: a
 bounding-box test first, then one vectorised distance matrix.
 """
@@ -64,26 +68,30 @@ class Space:
         radius: Radius of every disc (m).
         box: Bounding box of the discs ``(x_min, y_min, x_max, y_max)`` (plain floats: the
             first, cheapest test of :meth:`overlaps`).
+        keep: How many of the last discs are an alternative branch of the path (held until
+            the goal ends, never released behind the robot); 0 for a single path.
     """
 
     points: np.ndarray
     radius: float
     box: tuple[float, float, float, float]
+    keep: int = 0
 
     @classmethod
-    def of(cls, points: np.ndarray, radius: float) -> Space:
+    def of(cls, points: np.ndarray, radius: float, keep: int = 0) -> Space:
         """A space of discs (bounding box computed here).
 
         Args:
             points: Disc centres ``(n, 2)``, n >= 1.
             radius: Disc radius (m).
+            keep: Discs at the end that are an alternative branch (see the attribute).
 
         Returns:
             The space.
         """
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         (x0, y0), (x1, y1) = pts.min(axis=0).tolist(), pts.max(axis=0).tolist()
-        return cls(pts, radius, (x0 - radius, y0 - radius, x1 + radius, y1 + radius))
+        return cls(pts, radius, (x0 - radius, y0 - radius, x1 + radius, y1 + radius), keep)
 
     def overlaps(self, other: Space) -> bool:
         """Whether any disc of this space overlaps any disc of ``other`` (touching is free).
@@ -138,7 +146,8 @@ def swept(
 
     Args:
         path: ``(x, y)`` points in the order driven (at least one), e.g. the ``x, y`` of
-            :func:`fleet.eta.predict` samples.
+            :func:`fleet.eta.predict` samples; a row of NaN starts an alternative branch (its
+            discs are the space's last :attr:`Space.keep`).
         radius: Footprint radius (m).
         step: Most distance between neighbouring discs (default ``radius / 2``).
 
@@ -152,14 +161,22 @@ def swept(
     pts = pts.reshape(-1, pts.shape[-1] if pts.ndim > 1 else 2)[:, :2]
     if not len(pts):
         raise ValueError("a swept space needs at least one path point")
-    if not np.isfinite(pts).all():
-        raise ValueError("path points must be finite")
+    cut = np.isnan(pts).all(axis=1)
+    if not np.isfinite(pts[~cut]).all():
+        raise ValueError("path points must be finite (a row of NaN only between branches)")
     if not radius > 0.0:
         raise ValueError(f"footprint radius must be positive, got {radius!r}")
     step = radius / 2.0 if step is None else step
     if not step > 0.0:
         raise ValueError(f"step must be positive, got {step!r}")
-    return Space.of(_resample(pts, step), math.hypot(radius, step / 2.0))
+    branches = np.split(pts, np.flatnonzero(cut))
+    branches = [branches[0]] + [b[1:] for b in branches[1:]]
+    if any(not len(b) for b in branches):
+        raise ValueError("every branch of a path needs at least one point")
+    main = _resample(branches[0], step)
+    alt = [_resample(b, step) for b in branches[1:]]
+    keep = sum(len(a) for a in alt)
+    return Space.of(np.vstack([main, *alt]), math.hypot(radius, step / 2.0), keep)
 
 
 def disc(x: float, y: float, radius: float) -> Space:

@@ -4,8 +4,13 @@ A parked robot holds its footprint. Before it starts a goal a robot must reserve
 predicted path sweeps (:func:`fleet.traffic.footprint.swept`); the reservation is granted only
 when it overlaps no space another robot holds. As feedback poses show progress, the space behind
 the robot is released (:meth:`Reservations.advance`); when the goal ends the robot holds its
-footprint where it stands. So two robots never hold overlapping space, as long as they stay on
-their predicted paths.
+footprint where it stands (:meth:`Reservations.park`; the goal's pose on success). A goal that ends
+any other way (canceled, aborted, failed, lost) leaves a robot that may still be driving: the last
+feedback pose is up to a feedback period old, the server stops commanding only on the cancel (or
+its command times out) and the robot then brakes. :meth:`Reservations.stop` keeps the held path
+ahead of that pose for :func:`stopping_distance`. An alternative branch of a path
+(:attr:`Space.keep`) is held until the goal ends. So two robots never hold overlapping space, as
+long as they stay on their predicted paths.
 """
 
 from __future__ import annotations
@@ -16,8 +21,41 @@ from dataclasses import dataclass
 import numpy as np
 
 from fleet.traffic.footprint import Space, disc, swept
+from group_gp2.controller import MAX_LINEAR
+from sim_drake.rosbot import DiffDriveParams
 
-__all__ = ["Held", "Reservations"]
+__all__ = ["FEEDBACK_PERIOD", "Held", "Reservations", "stopping_distance"]
+
+#: Period (s) of the GP2 server's feedback at its default ``feedback_rate`` (2 Hz).
+FEEDBACK_PERIOD = 0.5
+
+
+def stopping_distance(
+    speed: float = MAX_LINEAR,
+    latency: float | None = None,
+    deceleration: float | None = None,
+) -> float:
+    """How far a robot may drive after its last feedback once its goal ends without success.
+
+    ``speed * latency + speed**2 / (2 * deceleration)``: it drives on at ``speed`` for
+    ``latency`` (the feedback's age, up to one feedback period, plus the time until the server
+    commands zero, bounded by the ``diff_drive_controller``'s command timeout), then brakes at the
+    controller's deceleration limit. Defaults: the GP2 controller's speed limit, one
+    :data:`FEEDBACK_PERIOD` plus ``DiffDriveParams.cmd_vel_timeout``, and
+    ``DiffDriveParams.max_linear_acceleration`` of the sim's robot model: 0.625 m.
+
+    Args:
+        speed: Speed at the last feedback (m/s), >= 0.
+        latency: Time (s) it keeps driving after the last feedback.
+        deceleration: Braking deceleration (m/s²), > 0.
+
+    Returns:
+        The distance (m).
+    """
+    limits = DiffDriveParams()
+    latency = FEEDBACK_PERIOD + limits.cmd_vel_timeout if latency is None else latency
+    a = limits.max_linear_acceleration if deceleration is None else deceleration
+    return speed * latency + speed * speed / (2.0 * a)
 
 
 @dataclass
@@ -165,11 +203,49 @@ class Reservations:
         h = self._held[robot]
         if h.path is None:
             return False
-        pts = h.path.points[h.progress :]
+        pts = h.path.points[h.progress : len(h.path.points) - h.path.keep]  # the main branch
+        if not len(pts):
+            return False
         d2 = ((pts - np.asarray(pose[:2], dtype=float)) ** 2).sum(axis=1)
         j = int(np.argmin(d2))
         if d2[j] > self.radius**2 or j < 2:
             return False
         h.progress += j - 1
-        h.space = Space.of(h.path.points[h.progress :], h.path.radius)
+        h.space = Space.of(h.path.points[h.progress :], h.path.radius, h.path.keep)
         return True
+
+    def stop(self, robot: str, pose: tuple[float, ...], distance: float) -> None:
+        """``robot``'s goal ended without success: it may still drive ``distance`` from ``pose``.
+
+        It holds its footprint at ``pose`` (its last feedback pose) and, of the path it held,
+        the part ahead of ``pose`` up to ``distance`` along the path (on the branch ``pose`` is
+        on, when the path has an alternative branch; every branch within a footprint radius of
+        ``pose``). Only space it held already, plus the footprint, so reservations stay
+        disjoint. Without a held path, or off it, it parks at ``pose``.
+
+        Args:
+            robot: Robot name.
+            pose: ``(x, y, ...)``, the last known pose.
+            distance: How far it may still drive (m), e.g. :func:`stopping_distance`.
+        """
+        h = self._held[robot]
+        if h.path is None or not distance > 0.0:
+            self.park(robot, pose)
+            return
+        at = np.asarray(pose[:2], dtype=float)
+        n = len(h.path.points) - h.path.keep
+        ahead = [at[None, :]]
+        for branch in (h.path.points[h.progress : n], h.path.points[n:]):
+            if not len(branch):
+                continue
+            d2 = ((branch - at) ** 2).sum(axis=1)
+            j = int(np.argmin(d2))
+            if d2[j] > self.radius**2:
+                continue
+            run = branch[j:]
+            s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(run, axis=0).T))])
+            ahead.append(run[: int(np.searchsorted(s, distance, side="right")) + 1])
+        if len(ahead) == 1:
+            self.park(robot, pose)
+            return
+        self._held[robot] = Held(Space.of(np.vstack(ahead), h.path.radius))
