@@ -122,8 +122,13 @@ def test_stop_holds_the_path_ahead_for_the_stopping_distance() -> None:
     assert not res.driving("a")
     assert res.held("a").overlaps(disc(0.885 + R, 0.0, R))  # the real rest, 0.30 m on
     assert not res.held("a").overlaps(disc(0.584 + 0.625 + 2.1 * R, 0.0, R))  # not farther
-    res.stop("a", (0.584, 0.0, 0.0), stopping_distance())  # parked now: only the footprint
-    assert not res.held("a").overlaps(disc(0.885 + R, 0.0, R))
+    rest = disc(0.885 + R, 0.0, R)
+    res.reserve("a", res.wanted([(0.584, 0.0), (0.584, 2.0)]))  # next goal, from the old pose
+    assert res.held("a").overlaps(rest)  # the stop zone stays held while it drives
+    assert res.advance("a", (0.584, 1.5, 0.0)) and res.held("a").overlaps(rest)
+    res.stop("a", (0.584, 1.5, 0.0), stopping_distance())
+    res.park("a", (0.584, 2.0, 0.0))  # reached: only the footprint
+    assert not res.held("a").overlaps(rest) and res.overlapping_pairs() == []
 
 
 def test_reservations_release_behind_and_park() -> None:

@@ -66,11 +66,14 @@ class Held:
         space: The space held now (footprint when parked; the rest of the path when driving).
         path: The whole reserved path space of the running goal, None when parked.
         progress: Index of the first disc of ``path`` still held.
+        stopped: The space is a stop zone (:meth:`Reservations.stop`): the robot is somewhere
+            in it, not necessarily at its last known pose.
     """
 
     space: Space
     path: Space | None = None
     progress: int = 0
+    stopped: bool = False
 
 
 class Reservations:
@@ -178,10 +181,17 @@ class Reservations:
     def reserve(self, robot: str, space: Space) -> None:
         """``robot`` holds ``space`` (a path it drives); the caller checked :meth:`blockers`.
 
+        A robot that holds a stop zone keeps it as well until this goal ends (the path was
+        predicted from its last known pose; it may stand anywhere in the zone).
+
         Args:
             robot: Robot name.
             space: The swept space of its path, its position first.
         """
+        h = self._held[robot]
+        if h.stopped:
+            zone = h.space.points
+            space = Space.of(np.vstack([space.points, zone]), space.radius, space.keep + len(zone))
         self._held[robot] = Held(space, space, 0)
 
     def advance(self, robot: str, pose: tuple[float, ...]) -> bool:
@@ -248,4 +258,4 @@ class Reservations:
         if len(ahead) == 1:
             self.park(robot, pose)
             return
-        self._held[robot] = Held(Space.of(np.vstack(ahead), h.path.radius))
+        self._held[robot] = Held(Space.of(np.vstack(ahead), h.path.radius), stopped=True)
