@@ -112,3 +112,25 @@ def test_head_on_swap_sidesteps_and_bodies_never_touch(
     step = report.inserted[0]
     assert step.outcome == "succeeded" and step.reason.startswith("traffic side-step")
     assert "inserted goal" in log.read_text()
+
+
+def test_goal_behind_reserves_both_arcs_and_sidesteps_the_parked_robot(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """robot1 heads back from (1.5, 1) to (0, 1): its arc may swing down onto parked robot2.
+
+    The GP2 controller drives and turns at once (radius 0.5 m arc) and which way it turns for a
+    goal straight behind is noise; both arcs are reserved, so robot2 (parked at (0.9, 0), no more
+    goals, on the downward arc) side-steps first. Bodies never overlap.
+    """
+    robots = {"robot1": (0.0, 1.0, 0.0), "robot2": (0.5, 0.0, 0.0)}
+    goals = {"robot1": [{"x": 1.5, "y": 1.0}, {"x": 0.0, "y": 1.0}],
+             "robot2": [{"x": 0.9, "y": 0.0}]}  # fmt: skip
+    report, watch, _ = _run(tmp_path, ros_env, ros_context, robots, goals)
+    assert report.state == "succeeded" and all(g.success for g in report.goals), report.goals
+    last = watch.truth["/robot1"][-1]
+    assert math.hypot(last.x - 0.0, last.y - 1.0) <= GOAL_TOL + TRUTH_SLACK_M, last
+    gap = _min_gap(watch, "/robot1", "/robot2")
+    print(f"back: min ground-truth centre distance {gap:.3f} m (contact below {CONTACT:.3f})")
+    assert gap > CONTACT and report.collisions == []
+    assert [s.robot for s in report.inserted] == ["robot2"], report.inserted
