@@ -192,9 +192,9 @@ def test_unresolvable_conflict_waits_while_another_robot_drives() -> None:
 def test_canceled_robot_holds_where_it_really_stops() -> None:
     """Robot a, canceled while driving, brakes ~0.3 m past its last feedback; b may not go there.
 
-    The numbers of a run on the sim: last feedback at x = 0.584, at rest at x = 0.885. b's path
-    crosses the line 0.48 m past the last feedback, clear of a footprint there, through a's body
-    at rest.
+    The numbers of a run on the sim: last feedback at x = 0.584, the result's total_distance
+    0.684, at rest at x = 0.885. b's path crosses the line 0.48 m past the last feedback, clear of
+    a footprint there, through a's body at rest.
     """
     robots = {"a": (0.0, 0.0, 0.0), "b": (3.0, 1.5, -math.pi / 2)}
     d = TrafficDrive(Harness(robots=robots, config=ON))
@@ -206,7 +206,8 @@ def test_canceled_robot_holds_where_it_really_stops() -> None:
     d.h.step(("cancel_robot", "a"))
     run = d.runs.pop("a")
     d.poses["a"] = (last + 0.30, 0.0, 0.0)  # where it comes to rest
-    d.h.ev(Result, robot="a", goal_id=run.goal_id, status=GoalStatus.CANCELED)
+    d.h.ev(Result, robot="a", goal_id=run.goal_id, status=GoalStatus.CANCELED,
+           total_distance=last + 0.10)  # fmt: skip
     assert d.h.outcome("ta") == Outcome.OPERATOR_CANCELED
     x = last + 0.48
     d.submit(Task(id="tb0", x=x, y=1.5, final_heading=-math.pi / 2, robot="b"))

@@ -15,6 +15,7 @@ from fleet.report import load_report, plan_mission
 from fleet.traffic import (
     Reservations,
     body_radius,
+    braking_distance,
     disc,
     find_cycle,
     predicted_path,
@@ -115,6 +116,7 @@ def test_alternative_branch_is_held_until_the_goal_ends() -> None:
 def test_stop_holds_the_path_ahead_for_the_stopping_distance() -> None:
     """A goal that ends without success: the path ahead of the last feedback stays held."""
     assert stopping_distance() == pytest.approx(0.5 * (0.5 + 0.5) + 0.5**2 / 2.0)
+    assert braking_distance() == pytest.approx(0.5**2 / 2.0 + 0.10)
     res = Reservations({"a": (0.0, 0.0, 0.0)}, R)
     res.reserve("a", res.wanted([(0.0, 0.0), (8.0, 0.0)]))
     res.advance("a", (0.584, 0.0, 0.0))
@@ -126,9 +128,15 @@ def test_stop_holds_the_path_ahead_for_the_stopping_distance() -> None:
     res.reserve("a", res.wanted([(0.584, 0.0), (0.584, 2.0)]))  # next goal, from the old pose
     assert res.held("a").overlaps(rest)  # the stop zone stays held while it drives
     assert res.advance("a", (0.584, 1.5, 0.0)) and res.held("a").overlaps(rest)
-    res.stop("a", (0.584, 1.5, 0.0), stopping_distance())
     res.park("a", (0.584, 2.0, 0.0))  # reached: only the footprint
     assert not res.held("a").overlaps(rest) and res.overlapping_pairs() == []
+    # with the result's total_distance (0.684 m from the start): the braking distance on
+    res.park("a", (0.0, 0.0, 0.0))
+    res.reserve("a", res.wanted([(0.0, 0.0), (8.0, 0.0)]))
+    res.advance("a", (0.584, 0.0, 0.0))
+    res.stop("a", (0.584, 0.0, 0.0), braking_distance(), travelled=0.684)
+    assert res.held("a").overlaps(rest)
+    assert not res.held("a").overlaps(disc(0.684 + 0.225 + 2.7 * R, 0.0, R))  # a disc on
 
 
 def test_reservations_release_behind_and_park() -> None:

@@ -60,7 +60,7 @@ from fleet.dispatch.traffic_gate import TrafficGate
 from fleet.mission import MAX_LINEAR
 from fleet.report import Outcome
 from fleet.rules import ServerSilence
-from fleet.traffic.reservations import stopping_distance
+from fleet.traffic.reservations import braking_distance, stopping_distance
 
 #: Also importable from here, as before the split (``fleet.eta_cache``, ``fleet.adapter``).
 __all__ = [
@@ -353,8 +353,11 @@ class Dispatcher(RobotMachine, TrafficGate):
         r.waits_for, r.want = (), None
         if self.reservations is not None and outcome == Outcome.SUCCEEDED:
             self.reservations.park(r.name, r.pose)
-        elif self.reservations is not None:  # it may still be driving: its stopping distance
-            self.reservations.stop(r.name, r.pose, stopping_distance())
+        elif self.reservations is not None:  # it may still be driving: hold where it may stop
+            if result is None:
+                self.reservations.stop(r.name, r.pose, stopping_distance())
+            else:
+                self.reservations.stop(r.name, r.pose, braking_distance(), result.total_distance)
         r.pending, r.pending_msg, r.ros_deadline = None, "", None
         r.probes.clear()
         r.distance_remaining = math.nan

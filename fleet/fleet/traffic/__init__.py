@@ -12,7 +12,12 @@ The dispatch core (:class:`fleet.dispatch.Dispatcher`) applies them; fleet/READM
 from fleet.traffic.deadlock import describe, find_cycle, sidestep
 from fleet.traffic.footprint import BODY_SIZE, DEFAULT_MARGIN, Space, body_radius, disc, swept
 from fleet.traffic.paths import BRANCH, behind_margin, predicted_path, straight_path
-from fleet.traffic.reservations import Held, Reservations, stopping_distance
+from fleet.traffic.reservations import (
+    Held,
+    Reservations,
+    braking_distance,
+    stopping_distance,
+)
 
 __all__ = [
     "BODY_SIZE",
@@ -23,6 +28,7 @@ __all__ = [
     "Space",
     "behind_margin",
     "body_radius",
+    "braking_distance",
     "describe",
     "disc",
     "find_cycle",

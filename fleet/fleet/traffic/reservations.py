@@ -24,7 +24,14 @@ from fleet.traffic.footprint import Space, disc, swept
 from group_gp2.controller import MAX_LINEAR
 from sim_drake.rosbot import DiffDriveParams
 
-__all__ = ["FEEDBACK_PERIOD", "Held", "Reservations", "stopping_distance"]
+__all__ = [
+    "BRAKING_SLACK",
+    "FEEDBACK_PERIOD",
+    "Held",
+    "Reservations",
+    "braking_distance",
+    "stopping_distance",
+]
 
 #: Period (s) of the GP2 server's feedback at its default ``feedback_rate`` (2 Hz).
 FEEDBACK_PERIOD = 0.5
@@ -56,6 +63,24 @@ def stopping_distance(
     latency = FEEDBACK_PERIOD + limits.cmd_vel_timeout if latency is None else latency
     a = limits.max_linear_acceleration if deceleration is None else deceleration
     return speed * latency + speed * speed / (2.0 * a)
+
+
+#: Braking on the sim beyond ``v**2 / (2 a)``, and the drive between the server's
+#: ``total_distance`` and its zero command (m): measured 0.149 m of braking from 0.5 m/s and
+#: 0.052 m, 0.201 m in all, against 0.125 m + this.
+BRAKING_SLACK = 0.10
+
+
+def braking_distance() -> float:
+    """How far a robot drives after the server ended its goal (the result's ``total_distance``).
+
+    ``stopping_distance(latency=0)`` (0.125 m at 0.5 m/s and 1 m/s²) plus
+    :data:`BRAKING_SLACK`: 0.225 m.
+
+    Returns:
+        The distance (m).
+    """
+    return stopping_distance(latency=0.0) + BRAKING_SLACK
 
 
 @dataclass
@@ -224,19 +249,29 @@ class Reservations:
         h.space = Space.of(h.path.points[h.progress :], h.path.radius, h.path.keep)
         return True
 
-    def stop(self, robot: str, pose: tuple[float, ...], distance: float) -> None:
-        """``robot``'s goal ended without success: it may still drive ``distance`` from ``pose``.
+    def stop(
+        self,
+        robot: str,
+        pose: tuple[float, ...],
+        distance: float,
+        travelled: float | None = None,
+    ) -> None:
+        """``robot``'s goal ended without success: it may still be driving along its path.
 
         It holds its footprint at ``pose`` (its last feedback pose) and, of the path it held,
-        the part ahead of ``pose`` up to ``distance`` along the path (on the branch ``pose`` is
-        on, when the path has an alternative branch; every branch within a footprint radius of
-        ``pose``). Only space it held already, plus the footprint, so reservations stay
-        disjoint. Without a held path, or off it, it parks at ``pose``.
+        the part ahead of ``pose`` up to ``distance`` along the path; with ``travelled`` (the
+        result's ``total_distance``: how far it had driven from the path's start when the server
+        ended the goal) up to ``max(travelled, where pose is) + distance`` from the path's start.
+        On each branch within a footprint radius of ``pose`` (a path with an alternative
+        branch). Only space it held already, plus the footprint, so reservations stay disjoint.
+        Without a held path, or off it, it parks at ``pose``.
 
         Args:
             robot: Robot name.
             pose: ``(x, y, ...)``, the last known pose.
-            distance: How far it may still drive (m), e.g. :func:`stopping_distance`.
+            distance: How far it may still drive (m): :func:`stopping_distance` from the last
+                feedback, or :func:`braking_distance` from ``travelled``.
+            travelled: Distance (m) driven from the path's start when the goal ended, if known.
         """
         h = self._held[robot]
         if h.path is None or not distance > 0.0:
@@ -245,16 +280,16 @@ class Reservations:
         at = np.asarray(pose[:2], dtype=float)
         n = len(h.path.points) - h.path.keep
         ahead = [at[None, :]]
-        for branch in (h.path.points[h.progress : n], h.path.points[n:]):
-            if not len(branch):
+        for branch, first in ((h.path.points[:n], h.progress), (h.path.points[n:], 0)):
+            if first >= len(branch):
                 continue
-            d2 = ((branch - at) ** 2).sum(axis=1)
-            j = int(np.argmin(d2))
-            if d2[j] > self.radius**2:
+            d2 = ((branch[first:] - at) ** 2).sum(axis=1)
+            j = first + int(np.argmin(d2))
+            if d2[j - first] > self.radius**2:
                 continue
-            run = branch[j:]
-            s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(run, axis=0).T))])
-            ahead.append(run[: int(np.searchsorted(s, distance, side="right")) + 1])
+            s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(branch, axis=0).T))])
+            reach = s[j] + distance if travelled is None else max(travelled, s[j]) + distance
+            ahead.append(branch[j : int(np.searchsorted(s, reach, side="right")) + 1])
         if len(ahead) == 1:
             self.park(robot, pose)
             return
