@@ -136,7 +136,7 @@ def test_stop_holds_the_path_ahead_for_the_stopping_distance() -> None:
     res.advance("a", (0.584, 0.0, 0.0))
     res.stop("a", (0.584, 0.0, 0.0), braking_distance(), travelled=0.684)
     assert res.held("a").overlaps(rest)
-    assert not res.held("a").overlaps(disc(0.684 + 0.225 + 2.7 * R, 0.0, R))  # a disc on
+    assert not res.held("a").overlaps(disc(0.684 + 0.225 + 2.1 * R, 0.0, R))
 
 
 def test_reservations_release_behind_and_park() -> None:

@@ -289,7 +289,11 @@ class Reservations:
                 continue
             s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(branch, axis=0).T))])
             reach = s[j] + distance if travelled is None else max(travelled, s[j]) + distance
-            ahead.append(branch[j : int(np.searchsorted(s, reach, side="right")) + 1])
+            k = int(np.searchsorted(s, reach, side="right"))  # discs within reach: [j, k)
+            ahead.append(branch[j:k])
+            if k < len(branch):  # the last disc exactly at ``reach``
+                f = (reach - s[k - 1]) / (s[k] - s[k - 1])
+                ahead.append(branch[k - 1 : k] + f * (branch[k : k + 1] - branch[k - 1 : k]))
         if len(ahead) == 1:
             self.park(robot, pose)
             return
