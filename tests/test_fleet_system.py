@@ -195,11 +195,14 @@ def test_cancel_one_robot_mid_goal_stops_it_and_the_others_finish(
     publishes) within one control period, 50 ms of sim time; the sim runs at real time here so
     DDS latency does not count five-fold.
     """
-    robots = [_robot("robot1", 0.0, 1.0), _robot("robot2", 0.0, 0.0), _robot("robot3", 0.0, -1.0)]
+    # Lanes 2 m apart: robot3's way back is straight behind it, for which traffic management
+    # reserves both arcs the controller may swing (0.5 m radius); with 1 m lanes the upper arc
+    # touched the zone where the canceled robot2 stops, and robot3's goal failed (by design).
+    robots = [_robot("robot1", 0.0, 2.0), _robot("robot2", 0.0, 0.0), _robot("robot3", 0.0, -2.0)]
     goals = {
-        "robot1": [_goal((1.5, 1.0, 0.0))],
+        "robot1": [_goal((1.5, 2.0, 0.0))],
         "robot2": [_goal((6.0, 0.0, 0.0)), _goal((0.0, 0.0, 0.0))],
-        "robot3": [_goal((1.2, -1.0, 0.0)), _goal((0.5, -1.0, 0.0))],
+        "robot3": [_goal((1.2, -2.0, 0.0)), _goal((0.5, -2.0, 0.0))],
     }
     mission = write_mission(tmp_path / "cancel1.yaml", robots, goals, timeout=60.0)
     watch = Watch(ros_context, [r["namespace"] for r in robots])
