@@ -347,7 +347,13 @@ def _server_pid(serve_pid: int, namespace: str) -> int | None:
 def test_killed_server_hands_its_queued_goals_to_the_others(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """SIGKILL one robot's server process mid-queue: its queued goals finish on the others."""
+    """SIGKILL one robot's server process mid-queue: its queued goals move to the others.
+
+    Each moved goal ends once, on r2 or r3: reached, or (traffic management, on by default)
+    failed at once because its path crosses the spot where the dead r1 stopped, with the
+    message naming r1 as a blocker that cannot move. Which goals r1's body blocks depends on
+    where the kill caught it, so both outcomes are allowed, but nothing else.
+    """
     robots = [("r1", 0.0, 0.0), ("r2", 0.0, 1.0), ("r3", 0.0, -1.0)]
     mission = _mission(tmp_path / "kill.yaml", robots)
     namespaces = [f"/{n}" for n, _, _ in robots]
@@ -388,16 +394,21 @@ def test_killed_server_hands_its_queued_goals_to_the_others(
     ends = _ends(events)
     moved = {e["task"] for e in events if e["event"] == "assigned" and e["previous"] == "r1"}
     assert moved, "nothing was moved off r1"
+    blocked_by_r1 = "is blocked by r1, which cannot move (its server is lost)"
     for t in moved:
-        assert [(e["outcome"], e["robot"]) for e in ends[t]] in (
-            [("succeeded", "r2")], [("succeeded", "r3")]
-        ), ends[t]  # fmt: skip
+        ((end,),) = (ends[t],)
+        assert end["robot"] in ("r2", "r3"), ends[t]
+        assert end["outcome"] == "succeeded" or (
+            end["outcome"] == "failed" and blocked_by_r1 in end["message"]
+        ), ends[t]
     by_id = {bytes(h.goal_id.uuid).hex(): r for h, r in zip(handles, responses, strict=True)}
-    lost = [t for t, e in ends.items() if e[0]["outcome"] != "succeeded"]
+    lost = [t for t, e in ends.items() if e[0]["outcome"] == "lost"]
     assert len(lost) == 1 and ends[lost[0]][0]["robot"] == "r1", ends  # the goal r1 was running
-    assert ends[lost[0]][0]["outcome"] == "lost"
+    failed = {t for t, e in ends.items() if e[0]["outcome"] not in ("succeeded", "lost")}
+    assert failed <= moved, ends  # only goals that had to pass the dead robot
     for t, r in by_id.items():
-        expected = GoalStatus.STATUS_ABORTED if t in lost else GoalStatus.STATUS_SUCCEEDED
+        ok = t not in lost and t not in failed
+        expected = GoalStatus.STATUS_SUCCEEDED if ok else GoalStatus.STATUS_ABORTED
         assert r.status == expected, (t, r.status)
     for ns in namespaces:
         _never_two_at_once(watch, ns)

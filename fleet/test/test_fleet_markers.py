@@ -93,12 +93,18 @@ def test_markers_only_with_a_subscriber_one_footprint_per_robot(
         assert len(queued) == 3 and all(len(m.points) == 1 for m in queued)
         labels = sorted(m.text for m in msg.markers if m.ns == "name")
         assert labels == [f"{n} (active)" for n in NAMES]
-        # traffic on (the default): each robot's held path (3 m), one SPHERE_LIST of its discs
+        # traffic on (the default): each robot's held path, one SPHERE_LIST of its discs, along
+        # its lane (y = i) up to its goal at x = 3; feedback releases it behind the robot, so
+        # how much is left depends on when the scene was built, and only ever shrinks.
         held = {m.id: m for m in msg.markers if m.ns == "reservation"}
         assert sorted(held) == [0, 1000, 2000]
         for i, status in enumerate(runner.status()):
-            assert held[1000 * i].type == Marker.SPHERE_LIST and len(held[1000 * i].points) > 10
-            assert abs(held[1000 * i].scale.x - 2 * status.held.radius) < 1e-9
+            discs = held[1000 * i]
+            assert discs.type == Marker.SPHERE_LIST and len(discs.points) >= 2
+            assert all(abs(p.y - i) < 1e-6 for p in discs.points)
+            assert abs(max(p.x for p in discs.points) - 3.0) <= status.held.radius
+            assert len(discs.points) >= len(status.held.points)
+            assert abs(discs.scale.x - 2 * status.held.radius) < 1e-9
         assert not any(m.ns == "wanted" for m in msg.markers)  # nobody blocked
         runner.cancel_all()
         assert spin_until(executor, lambda: runner.done, 20)
