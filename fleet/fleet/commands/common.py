@@ -67,6 +67,31 @@ def load_checked(path: str | Path, work_required: bool = True) -> Mission | None
     return mission
 
 
+def init_ros(context: object, command: str) -> bool:
+    """Initialise rclpy in ``context`` without rclpy's signal handlers, or say why it cannot.
+
+    Without rclpy's handlers Ctrl-C raises KeyboardInterrupt (or reaches the command's own
+    handlers), so the goals are canceled and the robots stopped while the context still works.
+
+    Args:
+        context: The command's ``rclpy.context.Context``.
+        command: The subcommand's name, for the one-line error (``fleet <command>: ...``).
+
+    Returns:
+        True when ROS started; False after printing the reason to stderr (exit ``EXIT_INVALID``).
+    """
+    import rclpy  # commands import rclpy only when they run
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    from rclpy.signals import SignalHandlerOptions
+
+    try:
+        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    except rclpy_implementation.RCLError as exc:
+        print(f"fleet {command}: cannot start ROS: {one_line(exc)}", file=sys.stderr)
+        return False
+    return True
+
+
 def one_line(exc: BaseException) -> str:
     """An exception's message on one line, without rcl's ``, at /path/file.c:123`` suffixes.
 

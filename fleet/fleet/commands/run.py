@@ -22,8 +22,8 @@ from fleet.commands.common import (
     Stop,
     StopSignals,
     default_discovery,
+    init_ros,
     load_checked,
-    one_line,
     ros_environment_problem,
     stdout_console,
 )
@@ -176,10 +176,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.impl.implementation_singleton import rclpy_implementation
     from rclpy.logging import LoggingSeverity
     from rclpy.parameter import Parameter
-    from rclpy.signals import SignalHandlerOptions
 
     from fleet.bringup import Bringup
     from fleet.domain import domain_id, free_domain, lock_domain, own_names_shared
@@ -228,12 +226,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     try:
         try:
-            # No rclpy signal handler: Ctrl-C must raise KeyboardInterrupt here so that the goals
-            # are canceled (robots stopped) while the context still works.
-            try:
-                rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-            except rclpy_implementation.RCLError as exc:
-                print(f"fleet {command}: cannot start ROS: {one_line(exc)}", file=sys.stderr)
+            if not init_ros(context, command):
                 return EXIT_INVALID
             refused = check_domain(args, report, context, deadline, lock)
             if refused is not None:

@@ -17,8 +17,8 @@ from fleet.commands.common import (
     Stop,
     StopSignals,
     default_discovery,
+    init_ros,
     load_checked,
-    one_line,
     ros_environment_problem,
     stdout_console,
 )
@@ -93,10 +93,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.impl.implementation_singleton import rclpy_implementation
     from rclpy.logging import LoggingSeverity
     from rclpy.parameter import Parameter
-    from rclpy.signals import SignalHandlerOptions
 
     from fleet.adapter import RobotSpec
     from fleet.bringup import Bringup
@@ -125,10 +123,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     console = stdout_console()
     try:
         try:
-            try:
-                rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-            except rclpy_implementation.RCLError as exc:
-                print(f"fleet serve: cannot start ROS: {one_line(exc)}", file=sys.stderr)
+            if not init_ros(context, "serve"):
                 return EXIT_INVALID
             args.no_servers = args.no_sim
             refused = check_domain(args, mission, context, None, lock)

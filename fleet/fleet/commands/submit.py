@@ -17,7 +17,7 @@ from fleet.commands.common import (
     STOP_GRACE_S,
     Stop,
     StopSignals,
-    one_line,
+    init_ros,
     ros_environment_problem,
 )
 from fleet.commands.options import positive_seconds, robot_name
@@ -50,8 +50,6 @@ def cmd_submit(args: argparse.Namespace) -> int:
     from rclpy.action import ActionClient
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.impl.implementation_singleton import rclpy_implementation
-    from rclpy.signals import SignalHandlerOptions
 
     from fleet.serve import ANY_ROBOT_ACTION, robot_action
     from group_gp2.controller import format_goal, format_totals
@@ -60,10 +58,7 @@ def cmd_submit(args: argparse.Namespace) -> int:
 
     action = robot_action(args.robot) if args.robot else ANY_ROBOT_ACTION
     context = Context()
-    try:
-        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    except rclpy_implementation.RCLError as exc:
-        print(f"fleet submit: cannot start ROS: {one_line(exc)}", file=sys.stderr)
+    if not init_ros(context, "submit"):
         return EXIT_INVALID
     stop_signals = StopSignals()
     stop_signals.polling = True
