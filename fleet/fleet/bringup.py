@@ -106,14 +106,20 @@ class Bringup:
         return proc
 
     def start_sim(
-        self, mission: Mission, real_time_factor: float = 1.0, extra: list[str] | None = None
+        self,
+        mission: Mission,
+        real_time_factor: float = 1.0,
+        extra: list[str] | None = None,
+        *,
+        lockstep: bool = False,
     ) -> subprocess.Popen[bytes]:
         """Start the Drake simulation with the mission's robots.
 
         Args:
             mission: The mission.
-            real_time_factor: Sim speed (1.0 = real time).
+            real_time_factor: Sim speed (1.0 = real time); in lockstep an upper bound (0: none).
             extra: More ``NAME:=VALUE`` sim parameters.
+            lockstep: Run the sim in lockstep with the servers (``sim_drake.lockstep``).
 
         Returns:
             The process.
@@ -123,6 +129,7 @@ class Bringup:
         # report_period 1 s: the sim's ~/separation windows (fleet.contact_topics) then leave at
         # most the last wall second of a run unreported.
         own = [f"robots_file:={robots_file}", f"real_time_factor:={real_time_factor}"]
+        own.append(f"lockstep:={'true' if lockstep else 'false'}")
         for param in [*own, "report_period:=1.0"] + (extra or []):
             cmd += ["-p", param]
         return self._spawn("sim", cmd)

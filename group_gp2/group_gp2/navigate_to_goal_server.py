@@ -106,6 +106,9 @@ Under sim time the node clock must have stalled that long too: a slow simulator 
 time) spaces the control ticks far apart in wall time, and that is not a stall.
 """
 
+ODOM_QUEUE_DEPTH = 10
+"""Depth of the ``odometry/filtered`` subscription (reliable, keep last)."""
+
 CLOCK_TOPIC = "/clock"
 """The topic the node clock follows under ``use_sim_time``."""
 
@@ -270,6 +273,7 @@ class NavigateToGoalServer(Node):
         self._pose: tuple[float, float, float] | None = None
         self._odom_pose_msg = Pose()
         self._odom_node_time_ns: int | None = None
+        self._odom_stamp_ns = -1  # header stamp of the latest odometry (ns)
         self._odom_wall: float | None = None
         self._odom_announced = False
 
@@ -283,9 +287,11 @@ class NavigateToGoalServer(Node):
         self._goal_pending = False
         self._pending_since = 0.0
         self._last_tick_wall = time.monotonic()
+        # Node-clock time of the last control tick that found no goal (see _execute_callback).
+        self._idle_tick_ns: int | None = None
 
         self._cmd_pub = self.create_publisher(TwistStamped, "cmd_vel", 10)
-        odom_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        odom_qos = QoSProfile(depth=ODOM_QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self._odom_sub = self.create_subscription(
             Odometry, "odometry/filtered", self._on_odometry, odom_qos
         )
@@ -379,6 +385,8 @@ class NavigateToGoalServer(Node):
             )
             return
         self._pose = (position.x, position.y, yaw)
+        stamp = msg.header.stamp
+        self._odom_stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         self._odom_pose_msg = msg.pose.pose
         self._odom_node_time_ns = self.get_clock().now().nanoseconds
         self._odom_wall = time.monotonic()
@@ -389,6 +397,26 @@ class NavigateToGoalServer(Node):
                     position.x - run.last_xy[0], position.y - run.last_xy[1]
                 )
             run.last_xy = (position.x, position.y)
+
+    def _take_pending_odometry(self) -> None:
+        """Handle odometry that has arrived but not been taken, when it may be this tick's sample.
+
+        The executor serves ready timers before ready subscriptions: when the ``/clock`` of a
+        boundary and the odometry sample of that boundary are both waiting, the tick would run on
+        the previous sample (measured on the Drake sim in lockstep: about 2 % of ticks). So a
+        tick whose latest odometry is older than the node clock takes the waiting messages first,
+        in order, exactly as the executor would have. ``take_message`` on the subscription handle
+        is what rclpy's executor itself calls to take a message.
+        """
+        if self._odom_stamp_ns >= self.get_clock().now().nanoseconds:
+            return
+        sub = self._odom_sub
+        for _ in range(ODOM_QUEUE_DEPTH):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            self._on_odometry(taken[0])
 
     # ------------------------------------------------------------------ action callbacks
 
@@ -478,6 +506,12 @@ class NavigateToGoalServer(Node):
             run.last_xy = (self._pose[0], self._pose[1])
         self._run = run
         self._goal_pending = False
+        if self._idle_tick_ns == self.get_clock().now().nanoseconds:
+            # The control tick of this clock instant already ran, without a goal: run it now.
+            # So a goal starts on the first tick at or after its acceptance, whichever way its
+            # arrival and the tick's /clock were ordered; a lockstep sim (sim_drake.lockstep)
+            # holding this instant for the robot then gets its answer.
+            self._control_tick()
         try:
             return await run.done
         finally:
@@ -498,8 +532,11 @@ class NavigateToGoalServer(Node):
         self._note_clock()
         run = self._run
         if run is None or run.done.done():
+            self._idle_tick_ns = self.get_clock().now().nanoseconds
             return
+        self._idle_tick_ns = None
         try:
+            self._take_pending_odometry()
             self._step(run)
         except Exception as exc:  # any failure must stop the robot
             self._finish(run, GoalEnd.ABORT, f"control loop error: {exc!r}")

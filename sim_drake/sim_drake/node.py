@@ -55,6 +55,7 @@ from std_msgs.msg import Float64
 from sim_drake.contact_monitor import Closest, ContactMonitor, ContactStart
 from sim_drake.controller import resolve_stamp
 from sim_drake.diagram import SimConfig, build_fleet_diagram
+from sim_drake.lockstep import Hold, Lockstep, LockstepConfig
 from sim_drake.robots import RobotsFileError, default_robots, load_robots
 from sim_drake.rosbot import DiffDriveParams, ImuParams
 from sim_drake_msgs.msg import Collision, Separation
@@ -67,6 +68,9 @@ except ImportError:  # pragma: no cover - depends on the machine
 NODE_NAME = "drake_sim"
 # Wall seconds the paced loop may fall behind before it drops the backlog (no sim-time bursts).
 MAX_CATCH_UP = 0.02
+# Wall seconds between two re-publications of /clock (and, at the first boundary, odometry) while
+# lockstep holds a boundary: a best-effort /clock can be lost, and a late subscriber gets nothing.
+REPUBLISH_PERIOD = 0.1
 _POSE_COVARIANCE = np.diag([1e-3, 1e-3, 1e-6, 1e-6, 1e-6, 1e-3]).ravel().tolist()
 _TWIST_COVARIANCE = np.diag([1e-4, 1e-6, 1e-6, 1e-6, 1e-6, 1e-4]).ravel().tolist()
 
@@ -102,7 +106,16 @@ def _sim_config(p: dict[str, object]) -> SimConfig:
     """
     if p["model"] not in ("reduced", "multibody"):
         raise ValueError(f"model must be 'reduced' or 'multibody', not {p['model']!r}")
-    for name in ("clock_rate", "odom_rate", "time_step", "cmd_vel_timeout", "report_period"):
+    for name in (
+        "clock_rate",
+        "odom_rate",
+        "time_step",
+        "cmd_vel_timeout",
+        "report_period",
+        "lockstep_timeout",
+        "lockstep_idle_grace",
+        "lockstep_start_timeout",
+    ):
         if not p[name] > 0.0:
             raise ValueError(f"{name} must be positive, not {p[name]!r}")
     ratio = p["clock_rate"] / p["odom_rate"]
@@ -172,6 +185,18 @@ class DrakeSimNode(Node):
         self._cmd_vel_timeout = p["cmd_vel_timeout"]
         self._stale_on_arrival = 0  # commands already older than cmd_vel_timeout when received
         self._tick = 0
+        self._lockstep: Lockstep | None = None
+        if p["lockstep"]:
+            self._lockstep = Lockstep(
+                n,
+                LockstepConfig(
+                    period_ns=self._period_ns * self._odom_every,
+                    command_timeout_ns=round(p["cmd_vel_timeout"] * 1e9),
+                    timeout=p["lockstep_timeout"],
+                    idle_grace=p["lockstep_idle_grace"],
+                    start_timeout=p["lockstep_start_timeout"],
+                ),
+            )
         self._publish_tf = p["publish_tf"] and TFMessage is not None
         if p["publish_tf"] and TFMessage is None:
             self.get_logger().warn(
@@ -186,6 +211,7 @@ class DrakeSimNode(Node):
             f"Drake sim ready ({p['model']} model): {n} robot(s) [{names}], "
             f"dt={config.time_step * 1e3:.1f} ms, /clock {p['clock_rate']:g} Hz, "
             f"odometry {p['odom_rate']:g} Hz, real_time_factor={self._rtf_target:g}, "
+            f"pacing={'lockstep' if self._lockstep else 'free-running'}, "
             f"imu_noise={p['imu_noise']} seed={p['seed']}, tf={'on' if self._publish_tf else 'off'}"
         )
 
@@ -208,6 +234,10 @@ class DrakeSimNode(Node):
             "odom_in_world_frame": True,
             "publish_tf": True,
             "report_period": 5.0,
+            "lockstep": False,
+            "lockstep_timeout": LockstepConfig.timeout,
+            "lockstep_idle_grace": LockstepConfig.idle_grace,
+            "lockstep_start_timeout": LockstepConfig.start_timeout,
         }
         values = {}
         for name, default in defaults.items():
@@ -229,7 +259,11 @@ class DrakeSimNode(Node):
         # Only a robot's newest command matters (diff_drive_controller keeps just the latest).
         # A deeper queue made a backlogged sim, which takes one callback per step, apply commands
         # from its queue that were already older than cmd_vel_timeout: robots stood still.
-        latest = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+        # Lockstep takes commands only at boundaries, and the first one stamped at or after the
+        # boundary is the answer (sim_drake.lockstep): a later same-stamp zero must not hide it.
+        latest = QoSProfile(
+            depth=10 if self._lockstep else 1, reliability=ReliabilityPolicy.RELIABLE
+        )
         # Reliable keep-last-1 is compatible with both best-effort (rclpy/rclcpp TimeSource) and
         # reliable subscribers.
         self._clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=1))
@@ -285,9 +319,15 @@ class DrakeSimNode(Node):
             stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             now = self._sim_context.get_time()
             stamp = resolve_stamp(stamp, now)
+            v, w = msg.twist.linear.x, msg.twist.angular.z
+            if self._lockstep is not None:
+                header = msg.header.stamp
+                stamp_ns = header.sec * 1_000_000_000 + header.nanosec or self.sim_time_ns
+                if not self._lockstep.accept(index, stamp_ns, v, w):
+                    return
             if now - stamp > self._cmd_vel_timeout:
                 self._stale_on_arrival += 1
-            self._commands[index] = (msg.twist.linear.x, msg.twist.angular.z, stamp)
+            self._commands[index] = (v, w, stamp)
             self._commands_dirty = True
 
         return callback
@@ -314,9 +354,11 @@ class DrakeSimNode(Node):
         now_ns = self.sim_time_ns
         self._simulator.AdvanceTo(now_ns * 1e-9)
         stamp = _stamp(now_ns)
-        self._clock_pub.publish(Clock(clock=stamp))
+        # Odometry before /clock: a control tick that the clock of this boundary triggers must
+        # find the boundary's odometry already delivered.
         if self._tick % self._odom_every == 0:
             self._publish_robots(stamp)
+        self._clock_pub.publish(Clock(clock=stamp))
         for start in self._contacts.drain():
             self._publish_collision(start)
 
@@ -407,6 +449,7 @@ class DrakeSimNode(Node):
         self.get_logger().info(
             f"sim time {self.sim_time_ns * 1e-9:.2f} s, achieved real-time factor "
             f"{achieved:.2f} (target {target}), {self._contacts.count} collision(s){closest}"
+            + (f", lockstep misses {self.lockstep_misses}" if self._lockstep is not None else "")
         )
         if self._stale_on_arrival:
             self.get_logger().warn(
@@ -419,12 +462,17 @@ class DrakeSimNode(Node):
     def spin(
         self, executor: SingleThreadedExecutor, should_stop: Callable[[], bool] = lambda: False
     ) -> None:
-        """Run the paced simulation loop until the context shuts down or ``should_stop()``.
+        """Run the simulation loop until the context shuts down or ``should_stop()``.
 
-        Between steps the executor takes incoming commands. When the loop falls behind the wall
-        schedule by more than ``MAX_CATCH_UP`` it drops the backlog instead of bursting: like
-        Gazebo, it then runs slower than the target (the achieved factor shows it), because a
+        Free-running (the default): the loop is paced by the wall clock to ``real_time_factor``,
+        and between steps the executor takes incoming commands. When the loop falls behind the
+        wall schedule by more than ``MAX_CATCH_UP`` it drops the backlog instead of bursting:
+        like Gazebo, it then runs slower than the target (the achieved factor shows it), because a
         burst of sim time would make slower consumers see stale odometry.
+
+        Lockstep (``lockstep:=true``): the same pacing is an upper bound (``real_time_factor`` ≤ 0:
+        none), and at every control boundary the loop waits for the robots that hold it
+        (:meth:`_hold_boundary`).
 
         Args:
             executor: The single-threaded executor this node was added to.
@@ -439,6 +487,8 @@ class DrakeSimNode(Node):
             if now >= deadline:
                 try:
                     self.step()
+                    if self._lockstep is not None and self._tick % self._odom_every == 0:
+                        self._hold_boundary(executor, should_stop)
                 except Exception:
                     # A signal (SIGINT/SIGTERM) shuts the context down between the check above and
                     # the publish calls; that is a normal end, anything else is not.
@@ -448,13 +498,73 @@ class DrakeSimNode(Node):
                 deadline += wall_period
                 if now - deadline > MAX_CATCH_UP:
                     deadline = now
-                if time.monotonic() >= deadline:  # no idle time left before the next tick
-                    executor.spin_once(timeout_sec=0.0)
+                if self._lockstep is None and time.monotonic() >= deadline:
+                    executor.spin_once(timeout_sec=0.0)  # no idle time left before the next tick
             else:
                 executor.spin_once(timeout_sec=deadline - now)
             if now >= next_report:
                 self._report(now)
                 next_report = now + self._report_period
+
+    def _hold_boundary(
+        self, executor: SingleThreadedExecutor, should_stop: Callable[[], bool]
+    ) -> None:
+        """Lockstep: wait at the boundary just published until every robot holding it answered.
+
+        The rules (who holds, for how long, what counts as a miss) are
+        :class:`sim_drake.lockstep.Lockstep`'s. While waiting, ``/clock`` is published again
+        every ``REPUBLISH_PERIOD``, and at the first boundary the odometry too (servers that come
+        up later must see both before they can answer).
+
+        Args:
+            executor: The executor that takes the commands.
+            should_stop: True ends the wait (a signal was received).
+        """
+        lockstep = self._lockstep
+        boundary = self.sim_time_ns
+        executor.spin_once(timeout_sec=0.0)
+        held = lockstep.holders(boundary)
+        arrived = last_publish = time.monotonic()
+        first_answer: float | None = None
+        pending = lockstep.pending(boundary, held)
+        if not lockstep.started:
+            self.get_logger().info(
+                f"lockstep: holding sim time {boundary * 1e-9:.2f} s until the robots' servers "
+                "answer (the first cmd_vel; the others then get "
+                f"lockstep_start_timeout={lockstep.config.start_timeout:g} s)"
+            )
+        while pending and self.context.ok() and not should_stop():
+            now = time.monotonic()
+            if first_answer is None and len(pending) < len(held):
+                first_answer = now
+            deadlines = [lockstep.deadline(held[i], arrived, first_answer) for i in pending]
+            if now >= max(deadlines):
+                missed = lockstep.give_up(pending, held)
+                if missed:
+                    names = ", ".join(self._name(i) for i in pending if held[i] is Hold.COMMANDING)
+                    self.get_logger().warn(
+                        f"lockstep: no cmd_vel for sim time {boundary * 1e-9:.2f} s from {names} "
+                        f"within lockstep_timeout={lockstep.config.timeout:g} s; going on "
+                        f"({int(lockstep.misses.sum())} miss(es) so far)",
+                        throttle_duration_sec=5.0,
+                    )
+                break
+            if now - last_publish >= REPUBLISH_PERIOD:
+                stamp = _stamp(boundary)
+                if not lockstep.started:
+                    self._publish_robots(stamp)
+                self._clock_pub.publish(Clock(clock=stamp))
+                last_publish = now
+            # Robots past their deadline are not waited for, but may still answer.
+            wait = min([REPUBLISH_PERIOD] + [d - now for d in deadlines if d > now])
+            executor.spin_once(timeout_sec=wait)
+            pending = lockstep.pending(boundary, held)
+        lockstep.started = True
+
+    @property
+    def lockstep_misses(self) -> int:
+        """Boundaries a commanding robot did not answer in time (lockstep; 0 when free-running)."""
+        return int(self._lockstep.misses.sum()) if self._lockstep is not None else 0
 
 
 class _StopRequest:

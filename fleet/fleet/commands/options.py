@@ -40,11 +40,17 @@ def _number(
     return parse
 
 
+PACINGS = ("lockstep", "realtime")
+"""``--pacing`` values: the sim's ``lockstep`` parameter true / false."""
+
+
 positive_seconds = _number(float, 0.0, inclusive=False, what="a positive number of seconds")
 optional_seconds = _number(
     float, 0.0, inclusive=True, what="a number of seconds >= 0 (0 = no limit)"
 )
-positive_factor = _number(float, 0.0, inclusive=False, what="a positive finite factor")
+speed_factor = _number(
+    float, 0.0, inclusive=True, what="a finite factor >= 0 (0 = as fast as possible, lockstep)"
+)
 process_count = _number(int, 0, inclusive=True, what="a whole number >= 0 (0 = automatic)")
 robot_count = _number(int, 0, inclusive=True, what="a whole number >= 0 (0 = no limit)")
 _port_floor = _number(int, 0, inclusive=True, what="a TCP port 0-65535 (0 = any free port)")
@@ -87,6 +93,20 @@ def robot_name(text: str) -> str:
     return text
 
 
+def pacing_problem(args: argparse.Namespace) -> str | None:
+    """Check ``--pacing`` against ``--rtf``: a free-running sim needs a speed.
+
+    Args:
+        args: The parsed ``--pacing`` and ``--real-time-factor``.
+
+    Returns:
+        None when they fit, else the message.
+    """
+    if args.pacing == "realtime" and args.real_time_factor <= 0.0:
+        return "--pacing realtime needs --rtf > 0 (0 = as fast as possible is lockstep only)"
+    return None
+
+
 def fleet_options(p: argparse.ArgumentParser) -> None:
     """Options ``fleet run`` / ``fleet runner`` and ``fleet serve`` share (outputs, bring-up).
 
@@ -120,9 +140,17 @@ def fleet_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--real-time-factor",
         "--rtf",
-        type=positive_factor,
+        type=speed_factor,
         default=1.0,
-        help="sim speed, > 0 (1 = real time)",
+        help="sim speed (1 = real time); with --pacing lockstep an upper bound, 0 = none",
+    )
+    p.add_argument(
+        "--pacing",
+        choices=PACINGS,
+        help="lockstep: the sim waits at every 50 ms control boundary for each driving robot's "
+        "command (no lost control ticks, repeatable runs; slower than --rtf when the machine "
+        "is); realtime: the sim runs free at --rtf, like Gazebo (default: lockstep for "
+        "run, realtime for serve)",
     )
     p.add_argument("--sim-param", action="append", default=[], help="NAME:=VALUE for the sim")
     p.add_argument("--server-param", action="append", default=[], help="NAME=VALUE, servers")

@@ -159,12 +159,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     mission, report, report_path, out_dir = planned
     if args.resume and not pending_count(report):
         return EXIT_FAILED if not report.succeeded() else EXIT_OK
+    from fleet.commands.options import pacing_problem
     from fleet.rules import capacity_problem, capacity_warning, robot_limit
 
+    problem = pacing_problem(args)
+    if problem:
+        print(f"fleet: {problem}", file=sys.stderr)
+        return EXIT_INVALID
     brings_up = not args.no_sim or not args.no_servers
     limit = getattr(args, "max_robots", None)
     limit = robot_limit() if limit is None else limit
-    if brings_up:
+    # The robot limit is what the machine carries at real time; lockstep only runs slower.
+    if brings_up and args.pacing == "realtime":
         problem = capacity_problem(len(report.robots), limit, args.real_time_factor)
         if problem:
             print(f"fleet: {problem}", file=sys.stderr)
@@ -408,6 +414,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
             "--max-robots",
             type=robot_count,
             default=None,
-            help="most robots a bring-up starts (default 10 per CPU core; 0 = no limit)",
+            help="most robots a realtime bring-up starts (default 10 per CPU core; 0 = no "
+            "limit); lockstep has none",
         )
-        p.set_defaults(func=cmd_run, **({"no_record": True} if name == "runner" else {}))
+        p.set_defaults(
+            func=cmd_run, pacing="lockstep", **({"no_record": True} if name == "runner" else {})
+        )

@@ -78,9 +78,14 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return EXIT_INVALID
+    from fleet.commands.options import pacing_problem
     from fleet.rules import capacity_problem, robot_limit
 
-    if not args.no_sim:
+    problem = pacing_problem(args)
+    if problem:
+        print(f"fleet serve: {problem}", file=sys.stderr)
+        return EXIT_INVALID
+    if not args.no_sim and args.pacing == "realtime":
         problem = capacity_problem(len(mission.robots), robot_limit(), args.real_time_factor)
         if problem:
             print(f"fleet serve: {problem}", file=sys.stderr)
@@ -271,4 +276,4 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default="continue",
         help="policy of submitted goals that fail (default continue)",
     )
-    p.set_defaults(func=cmd_serve)
+    p.set_defaults(func=cmd_serve, pacing="realtime")

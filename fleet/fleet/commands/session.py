@@ -15,14 +15,16 @@ def start_children(bringup: object, args: argparse.Namespace, mission: object) -
 
     Args:
         bringup: The command's :class:`fleet.bringup.Bringup`.
-        args: ``--no-record``, ``--no-sim``, ``--no-servers``, ``--rtf``, ``--sim-param``,
-            ``--server-param``, ``--server-processes``.
+        args: ``--no-record``, ``--no-sim``, ``--no-servers``, ``--rtf``, ``--pacing``,
+            ``--sim-param``, ``--server-param``, ``--server-processes``.
         mission: The mission (its robots' namespaces and start poses).
     """
     if not args.no_record:
         bringup.start_recorder([r.namespace for r in mission.robots])
     if not args.no_sim:
-        bringup.start_sim(mission, args.real_time_factor, args.sim_param)
+        bringup.start_sim(
+            mission, args.real_time_factor, args.sim_param, lockstep=args.pacing == "lockstep"
+        )
     if not args.no_servers:
         namespaces = [r.namespace for r in mission.robots]
         procs = args.server_processes or -(-len(namespaces) // SERVERS_PER_PROCESS)
