@@ -11,7 +11,12 @@ printed at the end.
 
 Usage::
 
-    python scripts/gp2_demo.py [--real-time | --rtf 5.0] [--no-imu-noise] [--out out/gp2_demo]
+    python scripts/gp2_demo.py [--real-time | --rtf 5.0 | --pacing realtime] [--no-imu-noise]
+        [--out out/gp2_demo]
+
+By default the sim runs in lockstep with the server (``sim_drake.lockstep``) as fast as the
+machine allows: no control tick is lost and every run is the same. ``--real-time`` runs it free
+at real time, as an operator demo (or Gazebo) would.
 """
 
 from __future__ import annotations
@@ -47,7 +52,8 @@ def _print_summary(report: dict, record: MissionRecord) -> None:
     c = report["cmd_vel"]
     print(
         f"cmd_vel: {c['rate_hz']:.2f} Hz of sim time, p99 |period - 50 ms| = "
-        f"{c['p99_abs_period_error'] * 1000:.1f} ms; client exit status {record.client_rc}; "
+        f"{c['p99_abs_period_error'] * 1000:.1f} ms, {c['lost_ticks']} lost control tick(s); "
+        f"client exit status {record.client_rc}; "
         f"wall time {record.wall_duration:.1f} s"
     )
     print(
@@ -70,14 +76,29 @@ def main() -> int:
         0 when all three goals succeeded, 1 otherwise.
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--real-time", action="store_true", help="run the sim at real time")
-    parser.add_argument("--rtf", type=float, default=5.0, help="sim speed-up (default 5x)")
+    parser.add_argument(
+        "--real-time", action="store_true", help="free-running sim at real time (--rtf 1)"
+    )
+    parser.add_argument(
+        "--pacing",
+        choices=("lockstep", "realtime"),
+        help="lockstep (default; --real-time: realtime): see the module docstring",
+    )
+    parser.add_argument(
+        "--rtf",
+        type=float,
+        help="sim speed-up: lockstep's upper bound (default 0 = none), realtime's target "
+        "(default 5)",
+    )
     parser.add_argument(
         "--no-imu-noise", action="store_true", help="noise-free gyro (odometry = ground truth)"
     )
     parser.add_argument("--out", type=Path, default=REPO_DIR / "out" / "gp2_demo")
     args = parser.parse_args()
-    rtf = 1.0 if args.real_time else args.rtf
+    pacing = args.pacing or ("realtime" if args.real_time else "lockstep")
+    rtf = args.rtf if args.rtf is not None else (1.0 if args.real_time else 0.0)
+    if pacing == "realtime" and rtf <= 0.0:
+        rtf = 5.0
 
     from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
 
@@ -85,7 +106,11 @@ def main() -> int:
     env = isolated_env(domain_id)
     defaults = package_files.launch_defaults()
     print(
-        f"GP2 demo: Drake sim at {rtf:g}x real time (imu_noise={not args.no_imu_noise}), "
+        f"GP2 demo: Drake sim {pacing}, "
+        + (f"at most {rtf:g}x" if pacing == "lockstep" and rtf > 0 else "")
+        + ("as fast as it goes" if pacing == "lockstep" and rtf <= 0 else "")
+        + (f"at {rtf:g}x real time" if pacing == "realtime" else "")
+        + f" (imu_noise={not args.no_imu_noise}), "
         f"ROS_DOMAIN_ID={domain_id}\n"
         f"  server tolerances: launch defaults of {_shown(package_files.launch_file())} "
         f"(goal_tolerance={defaults['goal_tolerance']}, "
@@ -97,13 +122,20 @@ def main() -> int:
     sim_args = ("imu_noise:=false",) if args.no_imu_noise else ()
     try:
         record = run_mission(
-            env, args.out, rtf, timeout=max(150.0, 400.0 / rtf), echo=True, sim_args=sim_args
+            env,
+            args.out,
+            rtf,
+            timeout=max(150.0, 400.0 / rtf) if rtf > 0 else 150.0,
+            echo=True,
+            sim_args=sim_args,
+            lockstep=pacing == "lockstep",
         )
     finally:
         os.close(lock_fd)
     report = analyse(record, float(defaults["goal_tolerance"]))
     report["settings"] = {
         "real_time_factor": rtf,
+        "pacing": pacing,
         "imu_noise": not args.no_imu_noise,
         **{k: float(v) for k, v in defaults.items() if k != "use_sim_time"},
     }

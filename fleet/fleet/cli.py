@@ -25,6 +25,7 @@ from fleet.commands.common import (
     EXIT_OK,
     EXIT_TIMEOUT,
 )
+from fleet.commands.options import pacing_problem
 
 __all__ = [
     "EXIT_CHILD_DIED",
@@ -66,7 +67,11 @@ def main(argv: list[str] | None = None) -> int:
         from fleet import servers
 
         return servers.main(argv[1:])
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
+    problem = pacing_problem(args) if hasattr(args, "pacing") else None
+    if problem:
+        parser.error(f"{args.command}: {problem}")  # exit 2, like argparse's own checks
     return args.func(args)
 
 

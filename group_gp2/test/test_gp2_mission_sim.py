@@ -1,14 +1,19 @@
 """End to end on the headless Drake sim: sim, server and client as real processes.
 
-The sim runs at 5x real time with its default IMU (gyro bias and noise on, heading held by the
-IMU's absolute yaw as on the real robot's EKF), so the final ground-truth errors are held to the
-server's tolerances through the robot's own estimate. The mission harness is ``devkit.gp2_mission``
+The sim runs in lockstep with the server (``sim_drake.lockstep``: it waits at every 50 ms control
+boundary for the server's command) as fast as the machine allows, with its default IMU (gyro bias
+and noise on, heading held by the IMU's absolute yaw as on the real robot's EKF), so the final
+ground-truth errors are held to the server's tolerances through the robot's own estimate, the
+control loop runs at exactly 20 Hz of sim time, and a run is the same run on a quiet or a loaded
+machine. The mission harness is ``devkit.gp2_mission``
 (shared with ``make demo`` and the benchmark); the course workspace of the submission zip has
 neither devkit nor the sim, and skips this module.
 """
 
 import math
 import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -27,7 +32,7 @@ processes = pytest.importorskip("sim_drake.processes", reason="sim_drake is not 
 
 def test_three_goal_mission_on_the_sim(ros_env: dict[str, str], tmp_path: Path) -> None:
     """All goals succeed within tolerance of ground truth; totals, feedback and cmd_vel rates."""
-    record = harness.run_mission(ros_env, tmp_path, real_time_factor=5.0, timeout=150.0)
+    record = harness.run_mission(ros_env, tmp_path, timeout=150.0)
     assert record.client_rc == 0, record.client_log + record.server_log
     report = analysis.analyse(record)
     assert [g["status"] for g in report["goals"]] == ["SUCCEEDED"] * 3
@@ -47,17 +52,63 @@ def test_three_goal_mission_on_the_sim(ros_env: dict[str, str], tmp_path: Path) 
         assert g["result_elapsed_time_s"] == pytest.approx(g["wall_duration_s"], abs=0.5, rel=0.1)
     # Goals 2 and 3 turn ~0.65 rad in place, long enough to measure phase-2 feedback.
     assert all(1.0 <= g["feedback_rate_phase2_hz"] <= 5.0 for g in report["goals"][1:])
-    # 20 Hz of sim time: the typical (median) period is 50 ms. At 5x on a shared 2-core machine
-    # the process is sometimes starved for tens of ms of wall time and the rcl timer skips the
-    # missed ticks (measured 18.5-19.9 Hz mean at load 3-5, 19.97 Hz at real time), so the
-    # mean is only held to >= 16 Hz here; the wall-clock DDS test holds 20 Hz +- 5 %.
-    periods = sorted(
-        b - a for a, b in zip(record.cmd_stamps, record.cmd_stamps[1:], strict=False) if b > a
-    )
-    assert periods[len(periods) // 2] == pytest.approx(0.05, abs=0.002), report["cmd_vel"]
-    assert 16.0 <= report["cmd_vel"]["rate_hz"] <= 20.5, report["cmd_vel"]
+    # Lockstep: every control tick of every goal, exactly 50 ms of sim time apart.
+    assert report["cmd_vel"]["lost_ticks"] == 0, report["cmd_vel"]
+    assert report["cmd_vel"]["p99_abs_period_error"] < 1e-6, report["cmd_vel"]
+    assert report["cmd_vel"]["max_period"] == pytest.approx(0.05, abs=1e-6), report["cmd_vel"]
     for line in ("First odometry received", "[position]", "[orientation]", "Goal reached"):
         assert line in record.server_log
+
+
+def _until_mission_end(record: object) -> dict[str, list[tuple[float, ...]]]:
+    """The run's commands, odometry and ground truth up to the last goal's stop command.
+
+    Samples are de-duplicated (the sim publishes the first boundary's odometry again while it
+    waits for the server) and cut after the stop that ended the last goal: the server's
+    shutdown command, later, comes at a wall-clock-dependent sim time.
+    """
+    moving = [t for t, v, w in record.cmds if v != 0.0 or w != 0.0]
+    end = max(moving) + 0.05 + 1e-9
+    return {
+        name: sorted({s for s in getattr(record, name) if s[0] <= end})
+        for name in ("cmds", "odometry", "ground_truth")
+    }
+
+
+def _first_difference(a: list[tuple[float, ...]], b: list[tuple[float, ...]]) -> str:
+    """Where two sample lists part (for the assertion message)."""
+    for i, (x, y) in enumerate(zip(a, b, strict=False)):
+        if x != y:
+            return f"sample {i}: {x} != {y}"
+    return f"lengths {len(a)} != {len(b)}"
+
+
+def test_the_mission_is_the_same_run_on_a_quiet_and_a_loaded_machine(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """Lockstep: the same mission twice, the second time with both cores busy, bit for bit.
+
+    Every command (stamp, v, w), odometry and ground-truth sample (stamp, x, y, yaw) up to the
+    end of the last goal is equal, and so is each goal's travelled distance (its result).
+    """
+    quiet = harness.run_mission(ros_env, tmp_path / "quiet", timeout=150.0)
+    load = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        loaded = harness.run_mission(ros_env, tmp_path / "loaded", timeout=300.0)
+    finally:
+        for proc in load:
+            proc.kill()
+            proc.wait()
+    for record in (quiet, loaded):
+        assert record.client_rc == 0, record.client_log + record.server_log
+    a, b = _until_mission_end(quiet), _until_mission_end(loaded)
+    for name in a:
+        assert len(a[name]) > 1000, name
+        assert a[name] == b[name], f"{name}: {_first_difference(a[name], b[name])}"
+    distances = [
+        [t["total_distance"] for t in analysis.result_totals(r.client_log)] for r in (quiet, loaded)
+    ]
+    assert len(distances[0]) == 3 and distances[0] == distances[1]
 
 
 def test_ctrl_c_on_the_server_stops_the_robot(

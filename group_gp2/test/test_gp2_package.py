@@ -195,8 +195,10 @@ def test_period_stats_has_every_key_also_without_data() -> None:
     """period_stats has every key also with fewer than two stamps (bench_gp2 reads them all)."""
     mission = _devkit("gp2_mission.analysis")
     full = mission.period_stats([0.0, 0.05, 0.10, 0.20])
-    assert set(full) == {"rate_hz", "mean_period", "p99_abs_period_error", "max_period", "count"}
+    keys = {"rate_hz", "mean_period", "p99_abs_period_error", "max_period", "count", "lost_ticks"}
+    assert set(full) == keys
     assert full["count"] == 3 and abs(full["max_period"] - 0.10) < 1e-12
+    assert full["lost_ticks"] == 1  # 0.10 -> 0.20 skipped the tick at 0.15
     assert abs(full["mean_period"] - 0.2 / 3) < 1e-12
     for stamps in ([], [1.0], [2.0, 2.0]):
         empty = mission.period_stats(stamps)

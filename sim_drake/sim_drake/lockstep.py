@@ -12,7 +12,9 @@ Who holds boundary ``B`` (:meth:`Lockstep.holders`), from the robot's applied co
   robots whose goals are sent together start on the same boundary, however long the servers
   took to come up.
 - **Commanding**: the last command moved the robot and ``B - s <= command_timeout``. Bound
-  ``timeout``; when it expires the sim goes on and counts a *miss* for the robot.
+  ``timeout``; when it expires the sim goes on and counts a *miss* for the robot, which then
+  holds no boundary until it answers one again (a server that died costs one ``timeout``,
+  not one per boundary of the command timeout).
 - **Stopped**: the last command was zero and answered the previous boundary (``s = B - period``),
   the stop at the end of a goal. Bound ``idle_grace``, with no miss: the GP2 client's next goal
   arrives within it and starts on ``B``, so the start of every goal in a sequence is on a
@@ -88,6 +90,7 @@ class Lockstep:
         stamps: Per robot, the stamp (ns) of the applied command, :data:`NEVER` before the first.
         zero: Per robot, True when the applied command is a stop (v = w = 0).
         misses: Boundaries at which a commanding robot did not answer in time, per robot.
+        lapsed: Per robot, True from a miss until its next command.
         started: The first boundary is behind.
     """
 
@@ -102,6 +105,7 @@ class Lockstep:
         self.stamps = np.full(n, NEVER, dtype=np.int64)
         self.zero = np.ones(n, dtype=bool)
         self.misses = np.zeros(n, dtype=np.int64)
+        self.lapsed = np.zeros(n, dtype=bool)
         self.started = False
 
     def accept(self, index: int, stamp_ns: int, v: float, w: float) -> bool:
@@ -120,6 +124,7 @@ class Lockstep:
             return False
         self.stamps[index] = stamp_ns
         self.zero[index] = v == 0.0 and w == 0.0
+        self.lapsed[index] = False
         return True
 
     def holders(self, boundary_ns: int) -> dict[int, Hold]:
@@ -137,7 +142,7 @@ class Lockstep:
         held: dict[int, Hold] = {}
         for i in np.flatnonzero(self.stamps < boundary_ns):
             age = boundary_ns - int(self.stamps[i])
-            if not self.zero[i] and age <= c.command_timeout_ns:
+            if not self.zero[i] and not self.lapsed[i] and age <= c.command_timeout_ns:
                 held[int(i)] = Hold.COMMANDING
             elif self.zero[i] and age == c.period_ns:
                 held[int(i)] = Hold.STOPPED
@@ -185,4 +190,5 @@ class Lockstep:
         """
         missed = [i for i in late if held[i] is Hold.COMMANDING]
         self.misses[missed] += 1
+        self.lapsed[missed] = True
         return len(missed)

@@ -79,6 +79,18 @@ def test_give_up_counts_misses_of_commanding_robots_only() -> None:
     assert ls.misses.tolist() == [1, 0, 0]
 
 
+def test_a_robot_that_missed_holds_nothing_until_it_answers_again() -> None:
+    """A dead server costs one wait: after its miss the robot is idle until it commands again."""
+    ls = _lockstep(1)
+    ls.started = True
+    ls.accept(0, 10 * PERIOD, 0.5, 0.0)
+    held = ls.holders(11 * PERIOD)
+    assert ls.give_up([0], held) == 1
+    assert ls.holders(12 * PERIOD) == {}
+    ls.accept(0, 12 * PERIOD, 0.5, 0.0)
+    assert ls.holders(13 * PERIOD) == {0: Hold.COMMANDING}
+
+
 @pytest.mark.parametrize("name", ["timeout", "idle_grace", "start_timeout"])
 def test_bounds_must_be_positive_and_finite(name: str) -> None:
     """Each wall bound is checked, and the message names the sim parameter."""

@@ -47,8 +47,9 @@ def period_stats(stamps: list[float], nominal: float = 0.05) -> dict[str, float]
         nominal: Nominal period (s).
 
     Returns:
-        ``rate_hz``, ``mean_period``, ``p99_abs_period_error``, ``max_period``, ``count``; always
-        all five keys, zeros (and ``count`` 0) when fewer than two increasing stamps were recorded.
+        ``rate_hz``, ``mean_period``, ``p99_abs_period_error``, ``max_period``, ``count``,
+        ``lost_ticks``; always all six keys, zeros (and ``count`` 0) when fewer than two
+        increasing stamps were recorded.
     """
     return segment_period_stats([stamps], nominal)
 
@@ -64,7 +65,8 @@ def segment_period_stats(segments: list[list[float]], nominal: float = 0.05) -> 
         nominal: Nominal period (s).
 
     Returns:
-        The keys of :func:`period_stats`.
+        The keys of :func:`period_stats`; ``lost_ticks`` counts the control ticks missing
+        between consecutive stamps: ``round(period / nominal) - 1`` summed over the periods.
     """
     periods = sorted(
         b - a for stamps in segments for a, b in zip(stamps, stamps[1:], strict=False) if b > a
@@ -76,6 +78,7 @@ def segment_period_stats(segments: list[list[float]], nominal: float = 0.05) -> 
             "p99_abs_period_error": 0.0,
             "max_period": 0.0,
             "count": 0,
+            "lost_ticks": 0,
         }
     errors = sorted(abs(p - nominal) for p in periods)
     mean = sum(periods) / len(periods)
@@ -85,6 +88,7 @@ def segment_period_stats(segments: list[list[float]], nominal: float = 0.05) -> 
         "p99_abs_period_error": errors[min(len(errors) - 1, int(0.99 * len(errors)))],
         "max_period": periods[-1],
         "count": len(periods),
+        "lost_ticks": sum(max(0, round(p / nominal) - 1) for p in periods),
     }
 
 

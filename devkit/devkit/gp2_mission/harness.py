@@ -44,12 +44,13 @@ STOP_TIMEOUT = 10.0
 def run_mission(
     env: dict[str, str],
     out_dir: Path,
-    real_time_factor: float = 5.0,
+    real_time_factor: float = 0.0,
     timeout: float = 150.0,
     echo: bool = False,
     server_args: tuple[str, ...] = (),
     goals_file: Path | None = None,
     sim_args: tuple[str, ...] = (),
+    lockstep: bool = True,
 ) -> MissionRecord:
     """Run sim + server + client until the client exits, recording everything.
 
@@ -58,12 +59,14 @@ def run_mission(
             :func:`isolated_env`).
         out_dir: Where the bag ``run.mcap`` and the process logs (``sim.log``, ``server.log``,
             ``client.log``, ``recorder.log``) go.
-        real_time_factor: Sim speed (1.0 = real time).
+        real_time_factor: Sim speed (1.0 = real time); in lockstep an upper bound, 0 = none.
         timeout: Wall-clock bound (s) on the client's run; the client is stopped after it.
         echo: Copy the client's output to stdout while it runs.
         server_args: Extra ``name:=value`` ROS parameters for the server.
         goals_file: The client's parameters file; defaults to the installed ``goals.yaml``.
         sim_args: Extra ``name:=value`` ROS parameters for the simulator.
+        lockstep: Run the sim in lockstep with the server (``sim_drake.lockstep``): no lost
+            control tick, and the same run every time. False: free-running at the factor.
 
     Returns:
         The record read from the bag (``client_rc`` None when the timeout hit).
@@ -91,6 +94,7 @@ def run_mission(
     try:
         sim_cmd = [py, "-m", SIM_MODULE, "--ros-args"]
         sim_cmd += ["-p", f"real_time_factor:={real_time_factor}"]
+        sim_cmd += ["-p", f"lockstep:={'true' if lockstep else 'false'}"]
         for arg in sim_args:
             sim_cmd += ["-p", arg]
         procs.append(processes.start(sim_cmd, out_dir / "sim.log", env))

@@ -159,13 +159,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     mission, report, report_path, out_dir = planned
     if args.resume and not pending_count(report):
         return EXIT_FAILED if not report.succeeded() else EXIT_OK
-    from fleet.commands.options import pacing_problem
     from fleet.rules import capacity_problem, capacity_warning, robot_limit
 
-    problem = pacing_problem(args)
-    if problem:
-        print(f"fleet: {problem}", file=sys.stderr)
-        return EXIT_INVALID
     brings_up = not args.no_sim or not args.no_servers
     limit = getattr(args, "max_robots", None)
     limit = robot_limit() if limit is None else limit

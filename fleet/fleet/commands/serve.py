@@ -78,13 +78,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return EXIT_INVALID
-    from fleet.commands.options import pacing_problem
     from fleet.rules import capacity_problem, robot_limit
 
-    problem = pacing_problem(args)
-    if problem:
-        print(f"fleet serve: {problem}", file=sys.stderr)
-        return EXIT_INVALID
     if not args.no_sim and args.pacing == "realtime":
         problem = capacity_problem(len(mission.robots), robot_limit(), args.real_time_factor)
         if problem:
