@@ -1,27 +1,51 @@
-"""Fleet benchmark: 1, 5, 10, 20 robots running one mission together with `fleet run`.
+"""Fleet benchmark: 1 to 100 robots running one mission together with `fleet run`, per pacing.
 
-For each fleet size it writes a mission (robots on a 1 m grid, each with two short goals), runs
-``fleet run`` (Drake sim + one process hosting every GP2 server + the runner) on a private ROS
-domain and observes ``/clock`` and every robot's ``cmd_vel`` from this process. It prints:
+For each fleet size and sim pacing it writes a mission (robots on a 1 m grid column, each with two
+short goals: ``fleet.benchmetrics.bench_mission``, lanes far enough apart that traffic management
+lets every robot drive at once), runs ``fleet run`` (Drake sim + GP2 server host processes +
+recorder + the runner) on a private ROS domain, observes ``/clock`` and every robot's ``cmd_vel``
+from this process and samples the CPU time of the ``fleet run`` process tree from ``/proc``.
 
-- achieved real-time factor: sim seconds per wall second while robots were driving;
+Pacing (``--pacing``, a row per size and pacing): ``realtime`` is the free-running sim paced to
+``--rtf``; ``lockstep`` is the sim waiting at each 50 ms control boundary for every commanding
+robot's ``cmd_vel``, paced at most to ``--lockstep-rtf`` (0 = as fast as possible). Lockstep rows
+are skipped, with a message, while ``fleet run --help`` has no ``--pacing``; without it a
+realtime row runs ``fleet run`` as it is (free-running).
+
+The goal window of a row is from the first goal sent to the last goal's result (report
+timestamps, wall clock). Columns:
+
+- goals ok, and the row's status (``ok``, ``timeout`` when the row did not finish within its wall
+  budget ``--budget``: ``fleet run --timeout`` cancels, and a run still alive after that plus a
+  grace is stopped);
+- achieved RTF: sim seconds per wall second over the goal window (``/clock`` samples);
+- wall/sim: mission wall s per mission sim s (report times): what lockstep at rtf 0 costs;
 - control rate per robot: ``cmd_vel`` messages per sim second while its goals ran (target 20 Hz);
+- lost control ticks per robot: ``sum(round(gap / 50 ms) - 1)`` over consecutive command stamps
+  within each goal (sim time; 0 is the lockstep promise), total and min / median / max;
 - p99 period error per robot: 99th percentile of ``|stamp_k - stamp_{k-1} - 50 ms|`` (sim time)
   over consecutive commands within each goal (the zero command a terminal transition publishes in
   the same tick as the last control command is not counted as a period);
-- mission wall time: from the first goal sent to the mission's end (report timestamps).
+- mission wall time: from the first goal sent to the mission's end;
+- CPU share per process kind, as the fraction of one core over the goal window (``utime +
+  stime`` of ``/proc/PID/stat``, sampled every 0.2 s and interpolated at the window's ends): the
+  sim, all server host processes together and per host (min / median / max), the runner (the
+  ``fleet run`` process itself), the recorder, and this benchmark process (the observer, whose
+  subscriptions to every ``cmd_vel`` are load a normal run does not have).
 
 Per-robot numbers are summarised as min / median / max over the robots (``--per-robot`` lists
-them all). The machine is shared (2 cores, other test runs in parallel): numbers vary run to run.
+them all, and every server host). Every number depends on the machine's load: ``os.getloadavg()``
+is printed before and after each row and stands in the table; compare rows of one quiet run.
 
-Usage: ``source scripts/env.sh && python benchmarks/bench_fleet.py [--sizes 1 5 10 20] [--rtf 1]``
+Usage: ``source scripts/env.sh && python benchmarks/bench_fleet.py [--sizes 1 5 10 20 50 100]
+[--pacing realtime lockstep] [--rtf 1] [--lockstep-rtf 0] [--budget S]``
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -29,29 +53,26 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import yaml
 
+from fleet.benchmetrics import (
+    bench_mission,
+    cpu_share,
+    goal_periods,
+    lost_ticks,
+    period_error_p99,
+    process_kind,
+    spread,
+    stat_cpu_ticks,
+)
+from sim_drake import processes
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _mission(path: Path, n: int) -> Path:
-    """Write an n-robot mission: robot i at (0, i), goals (2, i, 0) then (2, i + 0.5, pi/2)."""
-    robots = [
-        {"name": f"robot{i + 1}", "namespace": f"/robot{i + 1}", "start": {"x": 0.0, "y": float(i)}}
-        for i in range(n)
-    ]
-    goals = {
-        f"robot{i + 1}": [
-            {"x": 2.0, "y": float(i), "final_heading": 0.0},
-            {"x": 2.0, "y": i + 0.5, "final_heading": 1.5707963},
-        ]
-        for i in range(n)
-    }
-    doc = {"name": f"bench{n}", "defaults": {"timeout": 120.0, "on_failure": "continue"}}
-    doc.update(robots=robots, goals=goals)
-    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
-    return path
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+SAMPLE_PERIOD = 0.2
+"""Wall seconds between two CPU samples of the process tree."""
+STOP_GRACE = 60.0
+"""Wall seconds ``fleet run`` gets after its ``--timeout`` (cancel, stop children, report)."""
 
 
 def _observe(n: int, domain: int, stop: threading.Event, out: dict) -> None:
@@ -98,77 +119,296 @@ def _observe(n: int, domain: int, stop: threading.Event, out: dict) -> None:
     rclpy.try_shutdown(context=context)
 
 
-def _run(n: int, rtf: float, work: Path, domain: int, server_procs: int) -> dict:
-    """Run the n-robot mission and compute the metrics.
+def _children(pid: int) -> list[int]:
+    """Child pids of ``pid`` (every thread's ``/proc/PID/task/TID/children``; [] once gone)."""
+    kids: list[int] = []
+    try:
+        for tid in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{tid}/children", encoding="ascii") as f:
+                kids += [int(k) for k in f.read().split()]
+    except OSError:
+        pass
+    return kids
+
+
+def _label(pid: int) -> str | None:
+    """A child's label: its kind, a server host named by its first namespace and robot count."""
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            argv = [a.decode(errors="replace") for a in f.read().split(b"\0") if a]
+    except OSError:
+        return None
+    kind = process_kind(argv)
+    if kind == "servers":
+        names = [a for a in argv[argv.index("fleet.servers") + 1 :] if a.startswith("/")]
+        return f"servers {names[0] if names else '?'} ({len(names)})"
+    return kind
+
+
+class CpuSampler(threading.Thread):
+    """Samples the CPU time of a process tree from ``/proc`` every :data:`SAMPLE_PERIOD`.
+
+    Attributes:
+        root: The ``fleet run`` process's pid (label ``runner``).
+        series: Per pid, its label and ``[(wall time s, CPU time s)]``; a grandchild is counted
+            under its top-level child's label; this process is ``bench``.
+    """
+
+    def __init__(self, root: int) -> None:
+        """Prepare sampling (call ``start()``, then ``stop()``).
+
+        Args:
+            root: Pid of the process whose tree is sampled.
+        """
+        super().__init__(daemon=True)
+        self.root = root
+        self.series: dict[int, tuple[str, list[tuple[float, float]]]] = {}
+        self._labels: dict[int, str] = {root: "runner", os.getpid(): "bench"}
+        self._done = threading.Event()
+
+    def _sample(self) -> None:
+        """One sample of every process of the tree (labels found once per pid)."""
+        todo = [(self.root, "runner"), (os.getpid(), "bench")]
+        now = time.time()
+        while todo:
+            pid, parent = todo.pop()
+            if pid not in self._labels:
+                label = _label(pid) if parent == "runner" else parent
+                if label is None:
+                    continue
+                self._labels[pid] = label
+            label = self._labels[pid]
+            try:
+                with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as f:
+                    cpu = stat_cpu_ticks(f.read()) / CLK_TCK
+            except (OSError, ValueError):
+                continue
+            self.series.setdefault(pid, (label, []))[1].append((now, cpu))
+            if pid != os.getpid():
+                todo += [(k, label) for k in _children(pid)]
+
+    def run(self) -> None:
+        """Sample until :meth:`stop`."""
+        while not self._done.is_set():
+            self._sample()
+            self._done.wait(SAMPLE_PERIOD)
+        self._sample()
+
+    def stop(self) -> None:
+        """Take a last sample and end the thread."""
+        self._done.set()
+        self.join(5.0)
+
+    def shares(self, t0: float, t1: float) -> dict[str, float]:
+        """CPU share (fraction of a core) per label over ``[t0, t1]``, its pids summed.
+
+        Args:
+            t0: Window start (Unix time).
+            t1: Window end.
+
+        Returns:
+            Share per label (``runner``, ``sim``, ``recorder``, ``bench``, ``servers ...``).
+        """
+        out: dict[str, float] = {}
+        for label, samples in self.series.values():
+            share = cpu_share(samples, t0, t1)
+            if not math.isnan(share):
+                out[label] = out.get(label, 0.0) + share
+        return out
+
+
+def _fleet_has_pacing() -> bool:
+    """Whether ``fleet run --help`` lists ``--pacing`` (the coordinator's flag is on this tree)."""
+    cmd = [sys.executable, "-m", "fleet.cli", "run", "--help"]
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
+    except subprocess.TimeoutExpired:
+        return False
+    return "--pacing" in done.stdout
+
+
+def _load() -> str:
+    """The 1, 5 and 15 minute load averages."""
+    return " ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def _run(
+    n: int, pacing: str | None, rtf: float, work: Path, domain: int, args: argparse.Namespace
+) -> dict:
+    """Run the n-robot mission once and compute the metrics.
 
     Args:
         n: Number of robots.
-        rtf: Target real-time factor.
+        pacing: ``realtime`` or ``lockstep`` (passed as ``--pacing``), None: fleet run as it is.
+        rtf: ``--rtf`` of fleet run.
         work: Scratch folder.
         domain: ROS domain id.
-        server_procs: Server host processes (0 = fleet run's default).
+        args: The benchmark's options (``server_processes``, ``budget``).
 
     Returns:
-        Metrics: exit, rtf, rates, p99 errors, wall time.
+        Metrics of the row (keys as the table's columns).
     """
+    from fleet.commands.common import EXIT_TIMEOUT
     from fleet.report import load_report
 
-    mission = _mission(work / f"bench{n}.yaml", n)
-    out_dir = work / f"out{n}"
+    tag = f"{n}_{pacing or 'default'}"
+    mission = work / f"bench{tag}.yaml"
+    mission.write_text(yaml.safe_dump(bench_mission(n), sort_keys=False), encoding="utf-8")
+    out_dir = work / f"out{tag}"
+    budget = args.budget or 120.0 + 3.0 * n
+    row: dict = {"n": n, "pacing": pacing or "default", "rtf_target": rtf, "load0": _load()}
+    print(f"  load before: {row['load0']}", flush=True)
     stop, data = threading.Event(), {}
     observer = threading.Thread(target=_observe, args=(n, domain, stop, data), daemon=True)
     observer.start()
     time.sleep(1.0)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     cmd = [sys.executable, "-m", "fleet.cli", "run", str(mission), "--out", str(out_dir)]
-    cmd += ["--rtf", str(rtf), "--no-view", "--timeout", "600", "--server-timeout", "120"]
-    cmd += ["--server-processes", str(server_procs)]
-    with open(work / f"fleet{n}.log", "wb") as log:
-        code = subprocess.call(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
+    cmd += ["--rtf", format(rtf, "g"), "--no-view", "--timeout", format(budget, "g")]
+    cmd += ["--server-timeout", "120", "--max-robots", str(n)]
+    cmd += ["--server-processes", str(args.server_processes)]
+    if pacing is not None:
+        cmd += ["--pacing", pacing]
+    log = work / f"fleet{tag}.log"
+    proc = processes.start(cmd, log, env)
+    sampler = CpuSampler(proc.pid)
+    sampler.start()
+    try:
+        code: int | None = proc.wait(timeout=budget + STOP_GRACE)
+    except subprocess.TimeoutExpired:
+        print(f"  fleet run still alive {STOP_GRACE:g} s after its budget: stopping it", flush=True)
+        processes.stop(proc)
+        code = None
+    sampler.stop()
     stop.set()
     observer.join(10)
-    report = load_report(out_dir / "report.json")
-    t0 = min(g.started_at for g in report.goals)
-    t1 = max(g.finished_at for g in report.goals)
-    clock = [(w, s) for w, s in data["clock"] if t0 <= w <= t1]
-    achieved = (clock[-1][1] - clock[0][1]) / (clock[-1][0] - clock[0][0]) if len(clock) > 1 else 0
-    rates, p99s = {}, {}
-    for rec in report.robots:
-        stamps_all = sorted(s for s, _, _ in data["cmds"][rec.namespace])
-        periods, active = [], 0.0
-        for g in report.robot_goals(rec.name):  # per goal: the server is idle between goals
-            st = np.array([s for s in stamps_all if g.started_ros <= s <= g.finished_ros])
-            if len(st) < 3:
-                continue
-            diffs = np.diff(st)
-            # A terminal transition publishes its zero command in the same tick as the last
-            # control command (same stamp): not a control period.
-            periods.extend(diffs[diffs > 1e-3])
-            active += st[-1] - st[0]
-        rates[rec.name] = len(periods) / active if active else 0.0
-        errors = np.abs(np.array(periods) - 0.05)
-        p99s[rec.name] = float(np.percentile(errors, 99)) * 1e3 if len(errors) else float("nan")
+    row.update(exit=code, load1=_load())
+    print(f"  load after:  {row['load1']}", flush=True)
+    row["status"] = (
+        "ok" if code == 0 else "timeout" if code in (None, EXIT_TIMEOUT) else f"exit {code}"
+    )
+    if code != 0:
+        tail = log.read_text(encoding="utf-8", errors="replace").splitlines()[-8:]
+        print(f"  fleet run {row['status']} (budget {budget:g} s), log {log}:", flush=True)
+        for line in tail:
+            print(f"    {line}")
+    try:
+        report = load_report(out_dir / "report.json")
+    except (OSError, ValueError) as exc:
+        print(f"  no report: {exc}", flush=True)
+        return row
+    ran = [g for g in report.goals if g.started_at is not None and g.finished_at is not None]
     ok = sum(g.outcome.value == "succeeded" for g in report.goals)
-    return {
-        "n": n, "exit": code, "ok": f"{ok}/{len(report.goals)}", "rtf": achieved,
-        "rates": rates, "p99": p99s, "wall": t1 - t0,
-    }  # fmt: skip
+    row["ok"] = f"{ok}/{len(report.goals)}"
+    if not ran:
+        return row
+    t0, t1 = min(g.started_at for g in ran), max(g.finished_at for g in ran)
+    s0 = min(g.started_ros for g in ran if g.started_ros is not None)
+    s1 = max(g.finished_ros for g in ran if g.finished_ros is not None)
+    clock = [(w, s) for w, s in data.get("clock", []) if t0 <= w <= t1]
+    row["rtf"] = (
+        (clock[-1][1] - clock[0][1]) / (clock[-1][0] - clock[0][0]) if len(clock) > 1 else 0.0
+    )
+    row["wall"], row["wall_per_sim"] = t1 - t0, (t1 - t0) / (s1 - s0) if s1 > s0 else math.nan
+    row["rates"], row["p99"], row["lost"] = {}, {}, {}
+    for rec in report.robots:
+        stamps = [s for s, _, _ in data.get("cmds", {}).get(rec.namespace, [])]
+        periods, active, lost = [], 0.0, 0
+        for g in report.robot_goals(rec.name):  # per goal: the server is idle between goals
+            if g.started_ros is None or g.finished_ros is None:
+                continue
+            gaps = goal_periods(stamps, g.started_ros, g.finished_ros)
+            periods.extend(gaps)
+            active += float(gaps.sum())
+            lost += lost_ticks(gaps)
+        row["rates"][rec.name] = len(periods) / active if active else 0.0
+        row["p99"][rec.name] = period_error_p99(periods) * 1e3
+        row["lost"][rec.name] = lost
+    row["cpu"] = sampler.shares(t0, t1)
+    return row
 
 
-def _spread(values: list[float], fmt: str) -> str:
-    """``min / median / max`` of ``values``, each formatted with ``fmt``."""
-    return " / ".join(format(v, fmt) for v in (min(values), statistics.median(values), max(values)))
+def _mmm(values: list[float], fmt: str) -> str:
+    """``min / median / max`` of ``values`` (NaN skipped), each formatted with ``fmt``."""
+    return " / ".join(format(v, fmt) for v in spread(values)) if values else "-"
+
+
+def _print_tables(results: list[dict], args: argparse.Namespace) -> None:
+    """Print the control table and the CPU table of every row."""
+    hosts = args.server_processes or "1 per 5 robots"
+    print(
+        f"\nfleet benchmark: realtime target RTF {args.rtf:g}, lockstep RTF bound "
+        f"{args.lockstep_rtf:g} (0 = as fast as possible), server processes: {hosts}; "
+        f"{os.cpu_count()} cores; load = 1/5/15 min averages before -> after the row"
+    )
+    head = (
+        f"{'robots':>6} {'pacing':>8} {'status':>8} {'goals ok':>9} {'RTF':>5} {'wall/sim':>8}"
+        f" {'control Hz min/med/max':>23} {'lost ticks sum (min/med/max)':>28}"
+        f" {'p99 err ms min/med/max':>23} {'wall s':>7}  load"
+    )
+    print(head + "\n" + "-" * len(head))
+    for r in results:
+        if r["status"] == "skipped":
+            print(f"{r['n']:>6} {r['pacing']:>8} {'skipped':>8}  (fleet run has no --pacing)")
+            continue
+        if "rates" not in r:
+            print(
+                f"{r['n']:>6} {r['pacing']:>8} {r['status']:>8} {r.get('ok', '-'):>9}"
+                f"  (no goal ran)  {r['load0']} -> {r['load1']}"
+            )
+            continue
+        rates, p99, lost = list(r["rates"].values()), list(r["p99"].values()), r["lost"].values()
+        lost_txt = f"{sum(lost)} ({_mmm(list(lost), '.0f')})"
+        print(
+            f"{r['n']:>6} {r['pacing']:>8} {r['status']:>8} {r['ok']:>9} {r['rtf']:>5.2f}"
+            f" {r['wall_per_sim']:>8.2f} {_mmm(rates, '.2f'):>23} {lost_txt:>28}"
+            f" {_mmm(p99, '.1f'):>23} {r['wall']:>7.1f}  {r['load0']} -> {r['load1']}"
+        )
+        if args.per_robot:
+            for name in r["rates"]:
+                print(
+                    f"{'':>6} {name:>17} rate {r['rates'][name]:.2f} Hz, lost ticks "
+                    f"{r['lost'][name]}, p99 {r['p99'][name]:.1f} ms"
+                )
+    head = (
+        f"\nCPU share over the goal window (fraction of one core)\n{'robots':>6} {'pacing':>8}"
+        f" {'sim':>6} {'servers':>8} {'hosts':>5} {'per host min/med/max':>21} {'runner':>7}"
+        f" {'recorder':>8} {'bench':>6} {'total':>6}"
+    )
+    print(head + "\n" + "-" * len(head.splitlines()[-1]))
+    for r in [r for r in results if "cpu" in r]:
+        cpu = r["cpu"]
+        per_host = {k: v for k, v in cpu.items() if k.startswith("servers")}
+        kinds = {k: cpu.get(k, math.nan) for k in ("sim", "runner", "recorder", "bench")}
+        print(
+            f"{r['n']:>6} {r['pacing']:>8} {kinds['sim']:>6.2f} {sum(per_host.values()):>8.2f}"
+            f" {len(per_host):>5} {_mmm(list(per_host.values()), '.2f'):>21}"
+            f" {kinds['runner']:>7.2f} {kinds['recorder']:>8.2f} {kinds['bench']:>6.2f}"
+            f" {sum(cpu.values()):>6.2f}"
+        )
+        if args.per_robot:
+            for label, share in sorted(per_host.items()):
+                print(f"{'':>15} {label}: {share:.3f}")
 
 
 def main() -> int:
-    """Run the benchmark and print the table.
+    """Run the benchmark and print the tables.
 
     Returns:
-        0 when every mission succeeded.
+        0 when every row that ran succeeded (skipped lockstep rows do not count), else 1.
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 5, 10, 20])
-    parser.add_argument("--rtf", type=float, default=1.0, help="target real-time factor")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 5, 10, 20, 50, 100])
+    parser.add_argument(
+        "--pacing", nargs="+", choices=("realtime", "lockstep"), default=["realtime", "lockstep"]
+    )
+    parser.add_argument("--rtf", type=float, default=1.0, help="realtime rows' target RTF (> 0)")
+    parser.add_argument(
+        "--lockstep-rtf", type=float, default=0.0, help="lockstep rows' RTF bound (0 = none)"
+    )
+    parser.add_argument(
+        "--budget", type=float, default=0.0, help="wall s per row (0: 120 + 3 per robot)"
+    )
     parser.add_argument(
         "--domain", type=int, help="ROS domain id (default: one reserved like the tests' own)"
     )
@@ -178,39 +418,40 @@ def main() -> int:
         "--server-processes", type=int, default=0, help="server hosts (0: one per 5 robots)"
     )
     args = parser.parse_args()
-    results = []
+    if not args.rtf > 0 or args.lockstep_rtf < 0 or min(args.sizes) < 1 or args.budget < 0:
+        parser.error("--rtf must be > 0, --lockstep-rtf and --budget >= 0, --sizes >= 1")
+    has_pacing = _fleet_has_pacing()
+    if not has_pacing:
+        print(
+            "fleet run has no --pacing on this tree (the coordinator's lockstep flag has not "
+            "landed): realtime rows run fleet run as it is (free-running sim), lockstep rows are "
+            "skipped",
+            flush=True,
+        )
     from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
 
     domain, lock_fd = (args.domain, None) if args.domain is not None else reserve_domain_id()
     print(f"ROS_DOMAIN_ID={domain}", flush=True)
+    results = []
     with tempfile.TemporaryDirectory(prefix="bench_fleet_") as tmp:
         work = Path(args.keep or tmp)
         work.mkdir(parents=True, exist_ok=True)
         for n in args.sizes:
-            print(f"running {n} robot(s) at target real-time factor {args.rtf} ...", flush=True)
-            results.append(_run(n, args.rtf, work, domain, args.server_processes))
+            for pacing in args.pacing:
+                rtf = args.rtf if pacing == "realtime" else args.lockstep_rtf
+                if pacing == "lockstep" and not has_pacing:
+                    print(f"{n} robot(s), lockstep: skipped (fleet run has no --pacing)")
+                    results.append({"n": n, "pacing": pacing, "status": "skipped"})
+                    continue
+                print(f"running {n} robot(s), {pacing} pacing, --rtf {rtf:g} ...", flush=True)
+                results.append(
+                    _run(n, pacing if has_pacing else None, rtf, work, domain, args)
+                    | {"pacing": pacing}
+                )
     if lock_fd is not None:
         os.close(lock_fd)
-    hosts = args.server_processes or "1 per 5 robots"
-    print(f"\nfleet benchmark, target RTF {args.rtf}, server processes: {hosts} (shared 2 cores)")
-    header = (
-        f"{'robots':>6} {'goals ok':>9} {'achieved RTF':>12} {'control rate Hz min/med/max':>28}"
-        f" {'p99 period err ms min/med/max':>30} {'mission wall s':>14}"
-    )
-    print(header)
-    print("-" * len(header))
-    for r in results:
-        rates, p99 = list(r["rates"].values()), list(r["p99"].values())
-        print(
-            f"{r['n']:>6} {r['ok']:>9} {r['rtf']:>12.2f} {_spread(rates, '.2f'):>28}"
-            f" {_spread(p99, '.1f'):>30} {r['wall']:>14.1f}"
-        )
-        if args.per_robot:
-            for name in r["rates"]:
-                print(
-                    f"{'':>6} {name:>9} rate {r['rates'][name]:.2f} Hz, p99 {r['p99'][name]:.1f} ms"
-                )
-    return 0 if all(r["exit"] == 0 for r in results) else 1
+    _print_tables(results, args)
+    return 0 if all(r.get("exit") == 0 for r in results if r["status"] != "skipped") else 1
 
 
 if __name__ == "__main__":
