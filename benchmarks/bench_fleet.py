@@ -150,8 +150,9 @@ class CpuSampler(threading.Thread):
 
     Attributes:
         root: The ``fleet run`` process's pid (label ``runner``).
-        series: Per pid, its label and ``[(wall time s, CPU time s)]``; a grandchild is counted
-            under its top-level child's label; this process is ``bench``.
+        series: Per pid, ``[label, [(wall time s, CPU time s)]]``; a grandchild is counted
+            under its top-level child's label; this process is ``bench``; a child of another
+            kind than sim, servers and recorder is ``other``.
     """
 
     def __init__(self, root: int) -> None:
@@ -162,7 +163,7 @@ class CpuSampler(threading.Thread):
         """
         super().__init__(daemon=True)
         self.root = root
-        self.series: dict[int, tuple[str, list[tuple[float, float]]]] = {}
+        self.series: dict[int, list] = {}
         self._labels: dict[int, str] = {root: "runner", os.getpid(): "bench"}
         self._done = threading.Event()
 
@@ -173,17 +174,23 @@ class CpuSampler(threading.Thread):
         while todo:
             pid, parent = todo.pop()
             if pid not in self._labels:
+                # Between fork and exec a child still shows fleet run's command line: keep
+                # asking until it shows a known kind.
                 label = _label(pid) if parent == "runner" else parent
                 if label is None:
                     continue
-                self._labels[pid] = label
-            label = self._labels[pid]
+                if label != "other":
+                    self._labels[pid] = label
+            else:
+                label = self._labels[pid]
             try:
                 with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as f:
                     cpu = stat_cpu_ticks(f.read()) / CLK_TCK
             except (OSError, ValueError):
                 continue
-            self.series.setdefault(pid, (label, []))[1].append((now, cpu))
+            entry = self.series.setdefault(pid, [label, []])
+            entry[0] = label
+            entry[1].append((now, cpu))
             if pid != os.getpid():
                 todo += [(k, label) for k in _children(pid)]
 
@@ -373,7 +380,7 @@ def _print_tables(results: list[dict], args: argparse.Namespace) -> None:
     head = (
         f"\nCPU share over the goal window (fraction of one core)\n{'robots':>6} {'pacing':>8}"
         f" {'sim':>6} {'servers':>8} {'hosts':>5} {'per host min/med/max':>21} {'runner':>7}"
-        f" {'recorder':>8} {'bench':>6} {'total':>6}"
+        f" {'recorder':>8} {'bench':>6} {'other':>6} {'total':>6}"
     )
     print(head + "\n" + "-" * len(head.splitlines()[-1]))
     for r in [r for r in results if "cpu" in r]:
@@ -384,7 +391,7 @@ def _print_tables(results: list[dict], args: argparse.Namespace) -> None:
             f"{r['n']:>6} {r['pacing']:>8} {kinds['sim']:>6.2f} {sum(per_host.values()):>8.2f}"
             f" {len(per_host):>5} {_mmm(list(per_host.values()), '.2f'):>21}"
             f" {kinds['runner']:>7.2f} {kinds['recorder']:>8.2f} {kinds['bench']:>6.2f}"
-            f" {sum(cpu.values()):>6.2f}"
+            f" {cpu.get('other', 0.0):>6.2f} {sum(cpu.values()):>6.2f}"
         )
         if args.per_robot:
             for label, share in sorted(per_host.items()):
