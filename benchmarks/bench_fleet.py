@@ -75,6 +75,12 @@ STOP_GRACE = 60.0
 """Wall seconds ``fleet run`` gets after its ``--timeout`` (cancel, stop children, report)."""
 
 
+def _mission(path: Path, n: int) -> Path:
+    """Write the n-robot mission (``fleet.benchmetrics.bench_mission``; bench_record.py uses it)."""
+    path.write_text(yaml.safe_dump(bench_mission(n), sort_keys=False), encoding="utf-8")
+    return path
+
+
 def _observe(n: int, domain: int, stop: threading.Event, out: dict) -> None:
     """Record /clock (with wall time) and every robot's cmd_vel stamps until ``stop`` is set.
 
@@ -259,8 +265,7 @@ def _run(
     from fleet.report import load_report
 
     tag = f"{n}_{pacing or 'default'}"
-    mission = work / f"bench{tag}.yaml"
-    mission.write_text(yaml.safe_dump(bench_mission(n), sort_keys=False), encoding="utf-8")
+    mission = _mission(work / f"bench{tag}.yaml", n)
     out_dir = work / f"out{tag}"
     budget = args.budget or 120.0 + 3.0 * n
     row: dict = {"n": n, "pacing": pacing or "default", "rtf_target": rtf, "load0": _load()}
