@@ -22,7 +22,10 @@ timestamps, wall clock). Columns:
 - wall/sim: mission wall s per mission sim s (report times): what lockstep at rtf 0 costs;
 - control rate per robot: ``cmd_vel`` messages per sim second while its goals ran (target 20 Hz);
 - lost control ticks per robot: ``sum(round(gap / 50 ms) - 1)`` over consecutive command stamps
-  within each goal (sim time; 0 is the lockstep promise), total and min / median / max;
+  within each goal (sim time; 0 is the lockstep promise), total and min / median / max. The
+  stamps are those this observer received merged with those in the run's bag (``run.mcap``), so
+  a message one of them dropped under load is not a lost tick; ``missed obs/bag`` counts the
+  distinct stamps within goals each did not see (non-zero: that source is no witness alone);
 - p99 period error per robot: 99th percentile of ``|stamp_k - stamp_{k-1} - 50 ms|`` (sim time)
   over consecutive commands within each goal (the zero command a terminal transition publishes in
   the same tick as the last control command is not counted as a period);
@@ -60,6 +63,7 @@ from fleet.benchmetrics import (
     cpu_share,
     goal_periods,
     lost_ticks,
+    merged_stamps,
     period_error_p99,
     process_kind,
     spread,
@@ -107,7 +111,7 @@ def _observe(n: int, domain: int, stop: threading.Event, out: dict) -> None:
         out["clock"].append((time.time(), msg.clock.sec + 1e-9 * msg.clock.nanosec))
 
     node.create_subscription(Clock, "/clock", on_clock, 10)
-    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # 50 s at 20 Hz
     for ns, samples in out["cmds"].items():
 
         def on_cmd(msg: TwistStamped, samples: list = samples) -> None:
@@ -230,6 +234,24 @@ class CpuSampler(threading.Thread):
         return out
 
 
+def _bag_stamps(path: Path, namespaces: list[str]) -> dict[str, list[float]] | None:
+    """Every robot's recorded ``cmd_vel`` stamps (s) from the run's bag; None without a bag."""
+    from fleet import bag
+
+    if not path.is_file():
+        return None
+    topics = {bag.topic(ns, "cmd_vel"): ns for ns in namespaces}
+    try:
+        msgs = bag.messages(path, topics)
+    except Exception as exc:  # noqa: BLE001 - any unreadable bag: go on with the observer alone
+        print(f"  bag {path} not readable ({exc}): lost ticks from the observer alone")
+        return None
+    out: dict[str, list[float]] = {ns: [] for ns in namespaces}
+    for m in msgs:
+        out[topics[m.topic]].append(bag.stamp(m.msg))
+    return out
+
+
 def _fleet_has_pacing() -> bool:
     """Whether ``fleet run --help`` lists ``--pacing`` (the coordinator's flag is on this tree)."""
     cmd = [sys.executable, "-m", "fleet.cli", "run", "--help"]
@@ -323,13 +345,28 @@ def _run(
     )
     row["wall"], row["wall_per_sim"] = t1 - t0, (t1 - t0) / (s1 - s0) if s1 > s0 else math.nan
     row["rates"], row["p99"], row["lost"] = {}, {}, {}
+    recorded = _bag_stamps(out_dir / "run.mcap", [r.namespace for r in report.robots])
+    row["missed"] = [0, 0 if recorded is not None else None]
     for rec in report.robots:
-        stamps = [s for s, _, _ in data.get("cmds", {}).get(rec.namespace, [])]
+        windows = [
+            (g.started_ros, g.finished_ros)
+            for g in report.robot_goals(rec.name)  # per goal: the server is idle between goals
+            if g.started_ros is not None and g.finished_ros is not None
+        ]
+
+        def in_goals(stamps: list[float], windows: list = windows) -> list[float]:
+            """The stamps within one of the robot's goals."""
+            return [s for s in stamps if any(a <= s <= b for a, b in windows)]
+
+        live = in_goals([s for s, _, _ in data.get("cmds", {}).get(rec.namespace, [])])
+        bag = in_goals(recorded[rec.namespace]) if recorded is not None else []
+        stamps, missed = merged_stamps(live, bag)
+        row["missed"][0] += missed[0]
+        if recorded is not None:
+            row["missed"][1] += missed[1]
         periods, active, lost = [], 0.0, 0
-        for g in report.robot_goals(rec.name):  # per goal: the server is idle between goals
-            if g.started_ros is None or g.finished_ros is None:
-                continue
-            gaps = goal_periods(stamps, g.started_ros, g.finished_ros)
+        for start, end in windows:
+            gaps = goal_periods(stamps, start, end)
             periods.extend(gaps)
             active += float(gaps.sum())
             lost += lost_ticks(gaps)
@@ -356,7 +393,7 @@ def _print_tables(results: list[dict], args: argparse.Namespace) -> None:
     head = (
         f"{'robots':>6} {'pacing':>8} {'status':>8} {'goals ok':>9} {'RTF':>5} {'wall/sim':>8}"
         f" {'control Hz min/med/max':>23} {'lost ticks sum (min/med/max)':>28}"
-        f" {'p99 err ms min/med/max':>23} {'wall s':>7}  load"
+        f" {'p99 err ms min/med/max':>23} {'wall s':>7} {'missed obs/bag':>14}  load"
     )
     print(head + "\n" + "-" * len(head))
     for r in results:
@@ -371,10 +408,11 @@ def _print_tables(results: list[dict], args: argparse.Namespace) -> None:
             continue
         rates, p99, lost = list(r["rates"].values()), list(r["p99"].values()), r["lost"].values()
         lost_txt = f"{sum(lost)} ({_mmm(list(lost), '.0f')})"
+        missed = "/".join("-" if m is None else str(m) for m in r["missed"])
         print(
             f"{r['n']:>6} {r['pacing']:>8} {r['status']:>8} {r['ok']:>9} {r['rtf']:>5.2f}"
             f" {r['wall_per_sim']:>8.2f} {_mmm(rates, '.2f'):>23} {lost_txt:>28}"
-            f" {_mmm(p99, '.1f'):>23} {r['wall']:>7.1f}  {r['load0']} -> {r['load1']}"
+            f" {_mmm(p99, '.1f'):>23} {r['wall']:>7.1f} {missed:>14}  {r['load0']} -> {r['load1']}"
         )
         if args.per_robot:
             for name in r["rates"]:

@@ -6,8 +6,8 @@ turn them into the table's numbers:
 
 - :func:`bench_mission`: the mission of one fleet size (robots on a 1 m grid column, two short
   goals each);
-- :func:`goal_periods`, :func:`lost_ticks`, :func:`period_error_p99`: the control loop of one
-  robot during one goal, on sim time;
+- :func:`merged_stamps`, :func:`goal_periods`, :func:`lost_ticks`, :func:`period_error_p99`: the
+  control loop of one robot during one goal, on sim time;
 - :func:`stat_cpu_ticks`, :func:`process_kind`, :func:`cpu_share`: CPU share of a process over a
   wall-time window, from ``/proc/PID/stat`` samples;
 - :func:`spread`: min / median / max over robots or hosts.
@@ -86,6 +86,26 @@ def goal_periods(stamps: Sequence[float], start: float, end: float) -> np.ndarra
         return np.zeros(0)
     gaps = np.diff(st)
     return gaps[gaps > SAME_TICK]
+
+
+def merged_stamps(*sources: Sequence[float]) -> tuple[np.ndarray, list[int]]:
+    """One robot's command stamps seen by any source, and how many each source missed.
+
+    The benchmark sees every ``cmd_vel`` twice, by its own subscription and in the run's bag; a
+    loaded observer may drop messages, so a control tick counts as lost only when no source saw
+    a command stamped in it. Stamps are compared to the nanosecond (a terminal zero command and
+    the control command of its tick share a stamp and count once).
+
+    Args:
+        *sources: Stamps (s) per source, any order.
+
+    Returns:
+        The distinct stamps, ascending, and per source how many of them it did not see.
+    """
+    sets = [set(np.rint(np.asarray(src, dtype=float) * 1e9).astype(np.int64)) for src in sources]
+    union = set().union(*sets)
+    merged = np.array(sorted(union), dtype=np.int64) * 1e-9
+    return merged, [len(union - s) for s in sets]
 
 
 def lost_ticks(periods: Sequence[float] | np.ndarray, period: float = CONTROL_PERIOD) -> int:

@@ -12,6 +12,7 @@ from fleet.benchmetrics import (
     cpu_share,
     goal_periods,
     lost_ticks,
+    merged_stamps,
     period_error_p99,
     process_kind,
     spread,
@@ -33,6 +34,18 @@ def test_goal_periods_keep_the_goal_window_and_drop_same_tick_zero_commands() ->
 def test_goal_periods_need_three_stamps() -> None:
     """Fewer than three stamps inside the goal give no periods."""
     assert len(goal_periods([1.0, 1.05], 0.0, 2.0)) == 0
+
+
+def test_merged_stamps_count_what_each_source_missed() -> None:
+    """A tick missed by one source but seen by the other is not lost; duplicates count once."""
+    live = [1.0, 1.05, 1.15, 1.15]  # 1.10 dropped by the observer; 1.15 twice (zero command)
+    bag = [1.10, 1.0, 1.05, 1.15 + 1e-12]  # the same stamps, decoded from the bag
+    merged, missed = merged_stamps(live, bag)
+    assert merged == pytest.approx([1.0, 1.05, 1.10, 1.15])
+    assert missed == [1, 0]
+    assert lost_ticks(goal_periods(merged, 1.0, 1.15)) == 0
+    assert lost_ticks(goal_periods(live, 1.0, 1.15)) == 1
+    assert merged_stamps([], [])[1] == [0, 0]
 
 
 def test_lost_ticks_count_missing_boundaries() -> None:
