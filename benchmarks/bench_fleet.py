@@ -58,17 +58,7 @@ from pathlib import Path
 
 import yaml
 
-from fleet.benchmetrics import (
-    bench_mission,
-    cpu_share,
-    goal_periods,
-    lost_ticks,
-    merged_stamps,
-    period_error_p99,
-    process_kind,
-    spread,
-    stat_cpu_ticks,
-)
+from fleet import benchmetrics as bm
 from sim_drake import processes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -81,7 +71,7 @@ STOP_GRACE = 60.0
 
 def _mission(path: Path, n: int) -> Path:
     """Write the n-robot mission (``fleet.benchmetrics.bench_mission``; bench_record.py uses it)."""
-    path.write_text(yaml.safe_dump(bench_mission(n), sort_keys=False), encoding="utf-8")
+    path.write_text(yaml.safe_dump(bm.bench_mission(n), sort_keys=False), encoding="utf-8")
     return path
 
 
@@ -148,7 +138,7 @@ def _label(pid: int) -> str | None:
             argv = [a.decode(errors="replace") for a in f.read().split(b"\0") if a]
     except OSError:
         return None
-    kind = process_kind(argv)
+    kind = bm.process_kind(argv)
     if kind == "servers":
         names = [a for a in argv[argv.index("fleet.servers") + 1 :] if a.startswith("/")]
         return f"servers {names[0] if names else '?'} ({len(names)})"
@@ -195,7 +185,7 @@ class CpuSampler(threading.Thread):
                 label = self._labels[pid]
             try:
                 with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as f:
-                    cpu = stat_cpu_ticks(f.read()) / CLK_TCK
+                    cpu = bm.stat_cpu_ticks(f.read()) / CLK_TCK
             except (OSError, ValueError):
                 continue
             entry = self.series.setdefault(pid, [label, []])
@@ -228,7 +218,7 @@ class CpuSampler(threading.Thread):
         """
         out: dict[str, float] = {}
         for label, samples in self.series.values():
-            share = cpu_share(samples, t0, t1)
+            share = bm.cpu_share(samples, t0, t1)
             if not math.isnan(share):
                 out[label] = out.get(label, 0.0) + share
         return out
@@ -360,18 +350,18 @@ def _run(
 
         live = in_goals([s for s, _, _ in data.get("cmds", {}).get(rec.namespace, [])])
         bag = in_goals(recorded[rec.namespace]) if recorded is not None else []
-        stamps, missed = merged_stamps(live, bag)
+        stamps, missed = bm.merged_stamps(live, bag)
         row["missed"][0] += missed[0]
         if recorded is not None:
             row["missed"][1] += missed[1]
         periods, active, lost = [], 0.0, 0
         for start, end in windows:
-            gaps = goal_periods(stamps, start, end)
+            gaps = bm.goal_periods(stamps, start, end)
             periods.extend(gaps)
             active += float(gaps.sum())
-            lost += lost_ticks(gaps)
+            lost += bm.lost_ticks(gaps)
         row["rates"][rec.name] = len(periods) / active if active else 0.0
-        row["p99"][rec.name] = period_error_p99(periods) * 1e3
+        row["p99"][rec.name] = bm.period_error_p99(periods) * 1e3
         row["lost"][rec.name] = lost
     row["cpu"] = sampler.shares(t0, t1)
     return row
@@ -379,7 +369,7 @@ def _run(
 
 def _mmm(values: list[float], fmt: str) -> str:
     """``min / median / max`` of ``values`` (NaN skipped), each formatted with ``fmt``."""
-    return " / ".join(format(v, fmt) for v in spread(values)) if values else "-"
+    return " / ".join(format(v, fmt) for v in bm.spread(values)) if values else "-"
 
 
 def _print_tables(results: list[dict], args: argparse.Namespace) -> None:
