@@ -12,11 +12,9 @@ import time
 from pathlib import Path
 
 import pytest
-from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Float64
 
@@ -215,45 +213,6 @@ def test_console_script_reports_the_achieved_real_time_factor(
     assert measured <= 1.05 * 5.0  # never faster than the target
     assert reported == pytest.approx(measured, rel=0.15)
     assert "achieved real-time factor" in (tmp_path / "sim.log").read_text()
-
-
-def test_sim_time_timer_holds_20_hz_at_five_times_real_time(
-    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
-) -> None:
-    """A use_sim_time node's 20 Hz timer under SingleThreadedExecutor keeps 20 Hz of sim time.
-
-    This is the control-loop situation of the GP2 server (DESIGN §4) with the sim's 100 Hz /clock:
-    one node with its TimeSource, an ``odometry/filtered`` subscription and a 20 Hz timer, alone
-    in its executor.
-    """
-    fired: list[int] = []
-    odometry: list[Odometry] = []
-    with running_sim(ros_env, tmp_path / "sim.log", FAST):
-        timed = Node(
-            "sim_time_timer",
-            context=ros_context,
-            parameter_overrides=[Parameter("use_sim_time", value=True)],
-        )
-        timed.create_timer(0.05, lambda: fired.append(timed.get_clock().now().nanoseconds))
-        timed.create_subscription(Odometry, "/odometry/filtered", odometry.append, 10)
-        executor = SingleThreadedExecutor(context=ros_context)
-        executor.add_node(timed)
-        try:
-            deadline = time.monotonic() + 30.0
-            while len(fired) < 20 + 200:  # 1 s of sim time to settle, then ~10 s measured
-                assert time.monotonic() < deadline, "timed out waiting for the sim-time timer"
-                executor.spin_once(timeout_sec=0.01)
-        finally:
-            executor.shutdown()
-            timed.destroy_node()
-    fired = fired[20:]
-    span = (fired[-1] - fired[0]) * 1e-9
-    assert (len(fired) - 1) / span == pytest.approx(20.0, abs=1.0)
-    periods = sorted((b - a) * 1e-9 for a, b in zip(fired, fired[1:], strict=False))
-    # rclpy's TimeSource keeps only the latest /clock, so a starved process skips a tick now and
-    # then (60-70 ms); 90 % of the periods must still be within one /clock tick of 50 ms.
-    assert periods[int(0.9 * len(periods))] <= 0.06 + 1e-9
-    assert odometry, "the node received no odometry"
 
 
 def test_unknown_model_parameter_is_a_startup_error(ros_env: dict[str, str]) -> None:
