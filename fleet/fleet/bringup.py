@@ -159,7 +159,9 @@ class Bringup:
             self.namespaces[label] = chunk
         return procs
 
-    def start_recorder(self, namespaces: list[str], topics: list[str] = ()) -> Path:
+    def start_recorder(
+        self, namespaces: list[str], topics: list[str] = (), *, nice: int = 10
+    ) -> Path:
         """Start the run's recorder (:mod:`fleet.recorder`, niced) writing ``<out_dir>/run.mcap``.
 
         A resumed run (``append``) keeps the earlier bag and writes ``run-1.mcap``, ``run-2...``.
@@ -168,6 +170,9 @@ class Bringup:
             namespaces: Robot namespaces whose topics are recorded.
             topics: More topics; by default both fleet status topics (only existing ones are
                 recorded).
+            nice: The recorder's priority increment: 10 beside a free-running sim (the run
+                comes first), 0 beside a lockstep one, which nothing else slows down and which
+                would otherwise starve it at full speed.
 
         Returns:
             The bag's path.
@@ -177,7 +182,7 @@ class Bringup:
         while self.append and bag.exists():
             n += 1
             bag = self.out_dir / f"run-{n}.mcap"
-        cmd = [sys.executable, "-m", "fleet.recorder", str(bag)]
+        cmd = [sys.executable, "-m", "fleet.recorder", str(bag), "--nice", str(nice)]
         for ns in namespaces:
             cmd += ["--namespace", ns or "/"]
         for name in topics or RECORDED_STATUS_TOPICS:

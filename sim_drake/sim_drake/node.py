@@ -255,7 +255,9 @@ class DrakeSimNode(Node):
 
     def _make_interfaces(self) -> None:
         """Create the /clock, per-robot and report publishers and the cmd_vel subscriptions."""
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        # Depth 100: a recorder that falls behind a lockstep sim running at 10x still gets every
+        # sample (a reliable keep-last writer drops what its depth cannot hold).
+        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         # Only a robot's newest command matters (diff_drive_controller keeps just the latest).
         # A deeper queue made a backlogged sim, which takes one callback per step, apply commands
         # from its queue that were already older than cmd_vel_timeout: robots stood still.

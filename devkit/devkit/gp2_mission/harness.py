@@ -89,6 +89,7 @@ def run_mission(
     procs = []
     client_log = out_dir / "client.log"
     recorder_cmd = [py, "-m", RECORDER_MODULE, str(out_dir / BAG), "--namespace", "/"]
+    recorder_cmd += ["--nice", "0" if lockstep else "10"]  # see fleet.bringup.start_recorder
     recorder = processes.start(recorder_cmd, out_dir / "recorder.log", env)
     wall_duration, client_rc = 0.0, None
     try:

@@ -19,12 +19,11 @@ def start_children(bringup: object, args: argparse.Namespace, mission: object) -
             ``--sim-param``, ``--server-param``, ``--server-processes``.
         mission: The mission (its robots' namespaces and start poses).
     """
+    lockstep = args.pacing == "lockstep"
     if not args.no_record:
-        bringup.start_recorder([r.namespace for r in mission.robots])
+        bringup.start_recorder([r.namespace for r in mission.robots], nice=0 if lockstep else 10)
     if not args.no_sim:
-        bringup.start_sim(
-            mission, args.real_time_factor, args.sim_param, lockstep=args.pacing == "lockstep"
-        )
+        bringup.start_sim(mission, args.real_time_factor, args.sim_param, lockstep=lockstep)
     if not args.no_servers:
         namespaces = [r.namespace for r in mission.robots]
         procs = args.server_processes or -(-len(namespaces) // SERVERS_PER_PROCESS)
