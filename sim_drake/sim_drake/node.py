@@ -10,9 +10,12 @@ odom→base_link on ``ns/tf`` (when tf2_msgs is importable; see the package READ
 not use use_sim_time.
 
 Time: the main loop advances the Drake simulator one clock period per tick, paced by the wall clock
-to ``real_time_factor`` (≤ 0: as fast as possible), and in between spins a
-``SingleThreadedExecutor`` (DESIGN §4: the MultiThreadedExecutor of rclpy 7.1.6 starves timers under
-fast sim time) so that ``cmd_vel`` messages are taken in between steps. The achieved real-time
+to ``real_time_factor`` (≤ 0: as fast as possible). Before each tick it takes the waiting
+``cmd_vel`` messages straight from their subscriptions, and every ``SERVICE_PERIOD`` it runs a
+``SingleThreadedExecutor`` round for the rest (parameter services; DESIGN §4: the
+MultiThreadedExecutor of rclpy 7.1.6 starves timers under fast sim time). With
+``lockstep:=true`` the sim waits at every control boundary for the robots' answers
+(:mod:`sim_drake.lockstep`). The achieved real-time
 factor is logged every ``report_period`` wall seconds and published on ``~/real_time_factor``.
 
 Contact (issue 10): every physics step the robots' body boxes are checked for contact
@@ -45,6 +48,7 @@ from geometry_msgs.msg import TransformStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from pydrake.systems.analysis import Simulator
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -71,6 +75,13 @@ MAX_CATCH_UP = 0.02
 # Wall seconds between two re-publications of /clock (and, at the first boundary, odometry) while
 # lockstep holds a boundary: a best-effort /clock can be lost, and a late subscriber gets nothing.
 REPUBLISH_PERIOD = 0.1
+# Wall seconds between two executor rounds of the free-running loop (parameter services etc.).
+# Commands are taken straight from their subscriptions at every tick (see _take_commands).
+SERVICE_PERIOD = 0.05
+# The sim's publishers carry no QoS event handlers (rclpy's default adds an incompatible-QoS
+# warning handler to each): with 50 robots those 150 waitables were most of every wait-set
+# rebuild. The cmd_vel subscriptions keep theirs: a mismatched teleop must still be reported.
+_NO_EVENTS = PublisherEventCallbacks(use_default_callbacks=False)
 _POSE_COVARIANCE = np.diag([1e-3, 1e-3, 1e-6, 1e-6, 1e-6, 1e-3]).ravel().tolist()
 _TWIST_COVARIANCE = np.diag([1e-4, 1e-6, 1e-6, 1e-6, 1e-6, 1e-4]).ravel().tolist()
 
@@ -268,10 +279,17 @@ class DrakeSimNode(Node):
         )
         # Reliable keep-last-1 is compatible with both best-effort (rclpy/rclcpp TimeSource) and
         # reliable subscribers.
-        self._clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=1))
-        self._rtf_pub = self.create_publisher(Float64, "~/real_time_factor", 10)
+        self._clock_pub = self.create_publisher(
+            Clock, "/clock", QoSProfile(depth=1), event_callbacks=_NO_EVENTS
+        )
+        self._rtf_pub = self.create_publisher(
+            Float64, "~/real_time_factor", 10, event_callbacks=_NO_EVENTS
+        )
         self._collision_pub = self.create_publisher(
-            Collision, "~/collisions", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+            Collision,
+            "~/collisions",
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+            event_callbacks=_NO_EVENTS,
         )
         self._separation_pub = self.create_publisher(
             Separation,
@@ -281,8 +299,10 @@ class DrakeSimNode(Node):
                 reliability=ReliabilityPolicy.RELIABLE,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL,
             ),
+            event_callbacks=_NO_EVENTS,
         )
         self._odom_pubs = []
+        self._cmd_subs: list[tuple[object, Callable[[TwistStamped], None]]] = []
         self._truth_pubs = []
         self._tf_pubs = []
         self._odom_msgs: list[Odometry] = []
@@ -290,14 +310,18 @@ class DrakeSimNode(Node):
         self._tf_msgs: list[TransformStamped] = []
         for index, robot in enumerate(self._robots.robots):
             ns = robot.namespace
-            self.create_subscription(
-                TwistStamped, f"{ns}/cmd_vel", self._cmd_vel_callback(index), latest
-            )
+            callback = self._cmd_vel_callback(index)
+            sub = self.create_subscription(TwistStamped, f"{ns}/cmd_vel", callback, latest)
+            self._cmd_subs.append((sub, callback))
             self._odom_pubs.append(
-                self.create_publisher(Odometry, f"{ns}/odometry/filtered", reliable)
+                self.create_publisher(
+                    Odometry, f"{ns}/odometry/filtered", reliable, event_callbacks=_NO_EVENTS
+                )
             )
             self._truth_pubs.append(
-                self.create_publisher(Odometry, f"{ns}/ground_truth/odom", reliable)
+                self.create_publisher(
+                    Odometry, f"{ns}/ground_truth/odom", reliable, event_callbacks=_NO_EVENTS
+                )
             )
             odom = Odometry()
             odom.header.frame_id, odom.child_frame_id = "odom", "base_link"
@@ -311,7 +335,11 @@ class DrakeSimNode(Node):
             self._truth_msgs.append(truth)
             self._tf_msgs.append(transform)
             if self._publish_tf:
-                self._tf_pubs.append(self.create_publisher(TFMessage, f"{ns}/tf", reliable))
+                self._tf_pubs.append(
+                    self.create_publisher(
+                        TFMessage, f"{ns}/tf", reliable, event_callbacks=_NO_EVENTS
+                    )
+                )
 
     def _cmd_vel_callback(self, index: int) -> Callable[[TwistStamped], None]:
         """The cmd_vel callback of the robot at ``index`` in the robots file."""
@@ -466,8 +494,8 @@ class DrakeSimNode(Node):
     ) -> None:
         """Run the simulation loop until the context shuts down or ``should_stop()``.
 
-        Free-running (the default): the loop is paced by the wall clock to ``real_time_factor``,
-        and between steps the executor takes incoming commands. When the loop falls behind the
+        Free-running (the default): the loop is paced by the wall clock to ``real_time_factor``;
+        commands are taken at every tick. When the loop falls behind the
         wall schedule by more than ``MAX_CATCH_UP`` it drops the backlog instead of bursting:
         like Gazebo, it then runs slower than the target (the achieved factor shows it), because a
         burst of sim time would make slower consumers see stale odometry.
@@ -484,10 +512,12 @@ class DrakeSimNode(Node):
         wall_period = 1e-9 * self._period_ns / self._rtf_target if self._rtf_target > 0 else 0.0
         deadline = time.monotonic()
         next_report = deadline + self._report_period
+        next_service = deadline
         while self.context.ok() and not should_stop():
             now = time.monotonic()
             if now >= deadline:
                 try:
+                    self._take_commands()
                     self.step()
                     if self._lockstep is not None and self._tick % self._odom_every == 0:
                         self._hold_boundary(executor, should_stop)
@@ -500,13 +530,27 @@ class DrakeSimNode(Node):
                 deadline += wall_period
                 if now - deadline > MAX_CATCH_UP:
                     deadline = now
-                if self._lockstep is None and time.monotonic() >= deadline:
-                    executor.spin_once(timeout_sec=0.0)  # no idle time left before the next tick
+            elif now >= next_service:
+                executor.spin_once(timeout_sec=0.0)
+                next_service = now + SERVICE_PERIOD
             else:
-                executor.spin_once(timeout_sec=deadline - now)
+                time.sleep(min(deadline, next_service) - now)
             if now >= next_report:
                 self._report(now)
                 next_report = now + self._report_period
+
+    def _take_commands(self) -> None:
+        """Take every waiting ``cmd_vel`` straight from its subscription, without the executor.
+
+        An executor round rebuilds the wait set of all the node's entities (50 robots: 50
+        subscriptions and their event handlers, the services): once per arriving command, that
+        was most of the sim's time. Taking from the subscription handle is what rclpy's executor
+        itself does to take a message; the callback then runs as the executor would run it.
+        """
+        for sub, callback in self._cmd_subs:
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                    callback(taken[0])
 
     def _hold_boundary(
         self, executor: SingleThreadedExecutor, should_stop: Callable[[], bool]
@@ -524,7 +568,7 @@ class DrakeSimNode(Node):
         """
         lockstep = self._lockstep
         boundary = self.sim_time_ns
-        executor.spin_once(timeout_sec=0.0)
+        self._take_commands()
         held = lockstep.holders(boundary)
         arrived = last_publish = time.monotonic()
         first_answer: float | None = None
@@ -559,7 +603,8 @@ class DrakeSimNode(Node):
                 last_publish = now
             # Robots past their deadline are not waited for, but may still answer.
             wait = min([REPUBLISH_PERIOD] + [d - now for d in deadlines if d > now])
-            executor.spin_once(timeout_sec=wait)
+            executor.spin_once(timeout_sec=wait)  # wakes when a command (or a request) arrives
+            self._take_commands()
             pending = lockstep.pending(boundary, held)
         lockstep.started = True
 
