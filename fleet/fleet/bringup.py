@@ -27,6 +27,11 @@ import yaml
 from fleet.mission import Mission
 from sim_drake import processes
 
+LOCKSTEP_CLOCK_RATE = 20.0
+"""The sim's ``/clock`` rate (Hz) in lockstep: only at the control boundaries. Commands change only
+there, so the run is the same as at 100 Hz (sim_drake/README.md, "Lockstep"), and every sim-time
+node is spared four wake-ups per control period."""
+
 RECORDED_STATUS_TOPICS = ("/fleet_runner/status", "/fleet_serve/status")
 """The fleet status topics (``~/status`` of the runner and the serve node) the recorder records."""
 
@@ -130,6 +135,8 @@ class Bringup:
         # most the last wall second of a run unreported.
         own = [f"robots_file:={robots_file}", f"real_time_factor:={real_time_factor}"]
         own.append(f"lockstep:={'true' if lockstep else 'false'}")
+        if lockstep:
+            own.append(f"clock_rate:={LOCKSTEP_CLOCK_RATE}")
         for param in [*own, "report_period:=1.0"] + (extra or []):
             cmd += ["-p", param]
         return self._spawn("sim", cmd)
