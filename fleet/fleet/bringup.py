@@ -27,10 +27,11 @@ import yaml
 from fleet.mission import Mission
 from sim_drake import processes
 
-LOCKSTEP_CLOCK_RATE = 20.0
-"""The sim's ``/clock`` rate (Hz) in lockstep: only at the control boundaries. Commands change only
-there, so the run is the same as at 100 Hz (sim_drake/README.md, "Lockstep"), and every sim-time
-node is spared four wake-ups per control period."""
+CLOCK_PUBLISH_RATE = 20.0
+"""The sim's ``/clock`` publication rate (Hz) in a fleet run: only at the control boundaries (the
+sim still ticks at 100 Hz). Every sim-time node is spared four wake-ups per control period, and
+the GP2 servers' 20 Hz timers fire on the same instants. In lockstep the run is the same as with
+``/clock`` at 100 Hz (sim_drake/README.md, "Lockstep")."""
 
 RECORDED_STATUS_TOPICS = ("/fleet_runner/status", "/fleet_serve/status")
 """The fleet status topics (``~/status`` of the runner and the serve node) the recorder records."""
@@ -135,8 +136,7 @@ class Bringup:
         # most the last wall second of a run unreported.
         own = [f"robots_file:={robots_file}", f"real_time_factor:={real_time_factor}"]
         own.append(f"lockstep:={'true' if lockstep else 'false'}")
-        if lockstep:
-            own.append(f"clock_rate:={LOCKSTEP_CLOCK_RATE}")
+        own.append(f"clock_publish_rate:={CLOCK_PUBLISH_RATE}")
         for param in [*own, "report_period:=1.0"] + (extra or []):
             cmd += ["-p", param]
         return self._spawn("sim", cmd)

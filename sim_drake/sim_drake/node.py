@@ -6,8 +6,9 @@ subscribes ``ns/cmd_vel`` (geometry_msgs/TwistStamped, reliable depth 10, like
 ``ns/odometry/filtered`` (nav_msgs/Odometry, frame ``odom``, child ``base_link``, reliable
 depth 10), and, while someone subscribes, ``ns/ground_truth/odom`` (frame ``world``) and TF
 odom→base_link on ``ns/tf`` (when tf2_msgs is importable; see the package README). It publishes
-``/clock`` at ``clock_rate`` (100 Hz) of simulation time and is itself the time source: it does
-not use use_sim_time.
+``/clock`` at ``clock_rate`` (100 Hz; ``clock_publish_rate`` publishes only every n-th tick, e.g.
+20 Hz at the control boundaries) of simulation time and is itself the time source: it does not use
+use_sim_time.
 
 Time: the main loop advances the Drake simulator one clock period per tick, paced by the wall clock
 to ``real_time_factor`` (≤ 0: as fast as possible). Before each tick it takes the waiting
@@ -132,6 +133,16 @@ def _sim_config(p: dict[str, object]) -> SimConfig:
     ratio = p["clock_rate"] / p["odom_rate"]
     if abs(ratio - round(ratio)) > 1e-9:
         raise ValueError("clock_rate must be an integer multiple of odom_rate")
+    if p["clock_publish_rate"] < 0.0:
+        raise ValueError(f"clock_publish_rate must be >= 0, not {p['clock_publish_rate']!r}")
+    if p["clock_publish_rate"] > 0.0:
+        every = p["clock_rate"] / p["clock_publish_rate"]
+        if abs(every - round(every)) > 1e-9 or round(ratio) % round(every):
+            raise ValueError(
+                "clock_publish_rate must divide clock_rate and be a multiple of odom_rate "
+                "(the odometry ticks must be published ticks), not "
+                f"{p['clock_publish_rate']!r}"
+            )
     if not p["imu_yaw_time_constant"] >= 0.0:
         value = p["imu_yaw_time_constant"]
         raise ValueError(f"imu_yaw_time_constant must be >= 0 (0 = no IMU yaw), not {value!r}")
@@ -175,6 +186,8 @@ class DrakeSimNode(Node):
         n = len(self._robots.robots)
         config = _sim_config(p)
         self._odom_every = round(p["clock_rate"] / p["odom_rate"])
+        publish_rate = p["clock_publish_rate"] or p["clock_rate"]
+        self._clock_every = round(p["clock_rate"] / publish_rate)
         self._period_ns = round(1e9 / p["clock_rate"])
         self._rtf_target = p["real_time_factor"]
         self._report_period = p["report_period"]
@@ -220,7 +233,8 @@ class DrakeSimNode(Node):
         names = ", ".join(f"{r.name}@{r.namespace or '/'}" for r in self._robots.robots)
         self.get_logger().info(
             f"Drake sim ready ({p['model']} model): {n} robot(s) [{names}], "
-            f"dt={config.time_step * 1e3:.1f} ms, /clock {p['clock_rate']:g} Hz, "
+            f"dt={config.time_step * 1e3:.1f} ms, ticks {p['clock_rate']:g} Hz, "
+            f"/clock {p['clock_rate'] / self._clock_every:g} Hz, "
             f"odometry {p['odom_rate']:g} Hz, real_time_factor={self._rtf_target:g}, "
             f"pacing={'lockstep' if self._lockstep else 'free-running'}, "
             f"imu_noise={p['imu_noise']} seed={p['seed']}, tf={'on' if self._publish_tf else 'off'}"
@@ -241,6 +255,7 @@ class DrakeSimNode(Node):
             "cmd_vel_timeout": DiffDriveParams.cmd_vel_timeout,
             "time_step": SimConfig.time_step,
             "clock_rate": 100.0,
+            "clock_publish_rate": 0.0,
             "odom_rate": 20.0,
             "odom_in_world_frame": True,
             "publish_tf": True,
@@ -388,7 +403,8 @@ class DrakeSimNode(Node):
         # find the boundary's odometry already delivered.
         if self._tick % self._odom_every == 0:
             self._publish_robots(stamp)
-        self._clock_pub.publish(Clock(clock=stamp))
+        if self._tick % self._clock_every == 0:
+            self._clock_pub.publish(Clock(clock=stamp))
         for start in self._contacts.drain():
             self._publish_collision(start)
 

@@ -20,7 +20,7 @@ from pathlib import Path
 from devkit.gp2_mission.package_files import goals_file as installed_goals_file
 from devkit.gp2_mission.package_files import launch_defaults
 from devkit.gp2_mission.records import MissionRecord, record_from_bag
-from fleet.bringup import LOCKSTEP_CLOCK_RATE
+from fleet.bringup import CLOCK_PUBLISH_RATE
 from sim_drake import processes
 
 SERVER_MODULE = "group_gp2.scripts.main_navigate_to_goal_server"
@@ -98,7 +98,7 @@ def run_mission(
         sim_cmd += ["-p", f"real_time_factor:={real_time_factor}"]
         sim_cmd += ["-p", f"lockstep:={'true' if lockstep else 'false'}"]
         if lockstep:
-            sim_cmd += ["-p", f"clock_rate:={LOCKSTEP_CLOCK_RATE}"]
+            sim_cmd += ["-p", f"clock_publish_rate:={CLOCK_PUBLISH_RATE}"]
         for arg in sim_args:
             sim_cmd += ["-p", arg]
         procs.append(processes.start(sim_cmd, out_dir / "sim.log", env))
