@@ -240,9 +240,14 @@ class DrakeSimNode(Node):
             f"imu_noise={p['imu_noise']} seed={p['seed']}, tf={'on' if self._publish_tf else 'off'}"
         )
 
-    def _declare_parameters(self) -> dict[str, object]:
-        """Declare every parameter with its default; their values by name."""
-        defaults: dict[str, object] = {
+    @staticmethod
+    def _parameter_defaults() -> dict[str, object]:
+        """Every parameter's default, by name.
+
+        Returns:
+            The defaults (floats where the parameter is a number, so ``5`` is accepted too).
+        """
+        return {
             "robots_file": "",
             "model": "reduced",
             "real_time_factor": 1.0,
@@ -265,6 +270,10 @@ class DrakeSimNode(Node):
             "lockstep_idle_grace": LockstepConfig.idle_grace,
             "lockstep_start_timeout": LockstepConfig.start_timeout,
         }
+
+    def _declare_parameters(self) -> dict[str, object]:
+        """Declare every parameter with its default; their values by name."""
+        defaults = self._parameter_defaults()
         values = {}
         for name, default in defaults.items():
             if isinstance(default, float):

@@ -98,3 +98,26 @@ def test_bounds_must_be_positive_and_finite(name: str) -> None:
         LockstepConfig(period_ns=PERIOD, command_timeout_ns=PERIOD, **{name: 0.0})
     with pytest.raises(ValueError, match=f"lockstep_{name}"):
         LockstepConfig(period_ns=PERIOD, command_timeout_ns=PERIOD, **{name: math.inf})
+
+
+def _parameters(**changes: object) -> dict[str, object]:
+    """The sim node's default parameters with ``changes`` (for ``node._sim_config``)."""
+    from sim_drake.node import DrakeSimNode
+
+    defaults = DrakeSimNode._parameter_defaults()
+    return {**defaults, **changes}
+
+
+def test_node_parameters_of_lockstep_and_clock_publication_are_checked() -> None:
+    """Out-of-range lockstep bounds and a /clock rate that skips odometry ticks are refused."""
+    from sim_drake.node import _sim_config
+
+    _sim_config(_parameters(clock_publish_rate=20.0))  # the control boundaries: valid
+    with pytest.raises(ValueError, match="lockstep_timeout must be positive"):
+        _sim_config(_parameters(lockstep_timeout=0.0))
+    with pytest.raises(ValueError, match="clock_publish_rate must divide clock_rate"):
+        _sim_config(_parameters(clock_publish_rate=10.0))  # would skip every other odometry tick
+    with pytest.raises(ValueError, match="clock_publish_rate must divide clock_rate"):
+        _sim_config(_parameters(clock_publish_rate=30.0))
+    with pytest.raises(ValueError, match="clock_publish_rate must be >= 0"):
+        _sim_config(_parameters(clock_publish_rate=-1.0))
