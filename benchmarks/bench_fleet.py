@@ -23,9 +23,10 @@ timestamps, wall clock). Columns:
 - control rate per robot: ``cmd_vel`` messages per sim second while its goals ran (target 20 Hz);
 - lost control ticks per robot: ``sum(round(gap / 50 ms) - 1)`` over consecutive command stamps
   within each goal (sim time; 0 is the lockstep promise), total and min / median / max. The
-  stamps are those this observer received merged with those in the run's bag (``run.mcap``), so
-  a message one of them dropped under load is not a lost tick; ``missed obs/bag`` counts the
-  distinct stamps within goals each did not see (non-zero: that source is no witness alone);
+  stamps are those in the run's bag (``run.mcap``), merged with those this observer received
+  when ``--observe-commands`` is given, so a message one of them dropped under load is not a
+  lost tick; ``missed obs/bag`` counts the distinct stamps within goals each did not see
+  (non-zero: that source is no witness alone; ``-``: not observed);
 - p99 period error per robot: 99th percentile of ``|stamp_k - stamp_{k-1} - 50 ms|`` (sim time)
   over consecutive commands within each goal (the zero command a terminal transition publishes in
   the same tick as the last control command is not counted as a period);
@@ -33,8 +34,8 @@ timestamps, wall clock). Columns:
 - CPU share per process kind, as the fraction of one core over the goal window (``utime +
   stime`` of ``/proc/PID/stat``, sampled every 0.2 s and interpolated at the window's ends): the
   sim, all server host processes together and per host (min / median / max), the runner (the
-  ``fleet run`` process itself), the recorder, and this benchmark process (the observer, whose
-  subscriptions to every ``cmd_vel`` are load a normal run does not have).
+  ``fleet run`` process itself), the recorder, and this benchmark process (the observer: /clock,
+  and with ``--observe-commands`` every ``cmd_vel``, load a normal run does not have).
 
 Per-robot numbers are summarised as min / median / max over the robots (``--per-robot`` lists
 them all, and every server host). Every number depends on the machine's load: ``os.getloadavg()``
@@ -76,10 +77,10 @@ def _mission(path: Path, n: int) -> Path:
 
 
 def _observe(n: int, domain: int, stop: threading.Event, out: dict) -> None:
-    """Record /clock (with wall time) and every robot's cmd_vel stamps until ``stop`` is set.
+    """Record /clock (with wall time) and, for ``n`` > 0, every robot's cmd_vel until ``stop``.
 
     Args:
-        n: Number of robots.
+        n: Number of robots whose commands to observe (0: /clock only; the bag has them).
         domain: ROS domain id.
         stop: Set to end observing.
         out: Filled with ``clock`` [(wall, sim)] and ``cmds`` {ns: [(stamp, v, w)]}.
@@ -283,7 +284,8 @@ def _run(
     row: dict = {"n": n, "pacing": pacing or "default", "rtf_target": rtf, "load0": _load()}
     print(f"  load before: {row['load0']}", flush=True)
     stop, data = threading.Event(), {}
-    observer = threading.Thread(target=_observe, args=(n, domain, stop, data), daemon=True)
+    watched = n if args.observe_commands else 0
+    observer = threading.Thread(target=_observe, args=(watched, domain, stop, data), daemon=True)
     observer.start()
     time.sleep(1.0)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -336,7 +338,7 @@ def _run(
     row["wall"], row["wall_per_sim"] = t1 - t0, (t1 - t0) / (s1 - s0) if s1 > s0 else math.nan
     row["rates"], row["p99"], row["lost"] = {}, {}, {}
     recorded = _bag_stamps(out_dir / "run.mcap", [r.namespace for r in report.robots])
-    row["missed"] = [0, 0 if recorded is not None else None]
+    row["missed"] = [0 if args.observe_commands else None, 0 if recorded is not None else None]
     for rec in report.robots:
         windows = [
             (g.started_ros, g.finished_ros)
@@ -350,8 +352,10 @@ def _run(
 
         live = in_goals([s for s, _, _ in data.get("cmds", {}).get(rec.namespace, [])])
         bag = in_goals(recorded[rec.namespace]) if recorded is not None else []
-        stamps, missed = bm.merged_stamps(live, bag)
-        row["missed"][0] += missed[0]
+        stamps, missed = bm.merged_stamps(live, bag) if watched else bm.merged_stamps(bag)
+        if watched:
+            row["missed"][0] += missed[0]
+        missed = missed if watched else [0, *missed]
         if recorded is not None:
             row["missed"][1] += missed[1]
         periods, active, lost = [], 0.0, 0
@@ -456,6 +460,12 @@ def main() -> int:
     parser.add_argument("--keep", help="keep missions, logs and reports in this folder")
     parser.add_argument(
         "--server-processes", type=int, default=0, help="server hosts (0: one per 5 robots)"
+    )
+    parser.add_argument(
+        "--observe-commands",
+        action="store_true",
+        help="also subscribe every robot's cmd_vel here (a second source for lost ticks; "
+        "costs this process ~0.3 core at 20 robots, so by default the bag is the only source)",
     )
     args = parser.parse_args()
     if not args.rtf > 0 or args.lockstep_rtf < 0 or min(args.sizes) < 1 or args.budget < 0:
