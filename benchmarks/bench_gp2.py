@@ -9,7 +9,10 @@ speed limits, with the ratio measured / ideal.
 
 Usage::
 
-    python benchmarks/bench_gp2.py [--rtf 5.0] [--no-imu-noise]
+    python benchmarks/bench_gp2.py [--pacing lockstep|realtime] [--rtf R] [--no-imu-noise]
+
+Lockstep (the default) runs as fast as it goes unless ``--rtf`` bounds it; realtime runs the
+sim free at ``--rtf`` (default 5).
 
 Numbers depend on machine load (the benchmark shares the CPU with whatever else runs).
 """
@@ -104,10 +107,16 @@ def main() -> int:
         0 when the mission succeeded.
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rtf", type=float, default=5.0, help="sim speed-up (default 5x)")
+    parser.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument(
+        "--rtf", type=float, help="sim speed-up (lockstep: bound, default none; realtime: 5)"
+    )
     parser.add_argument("--no-imu-noise", action="store_true", help="noise-free gyro")
     parser.add_argument("--out", type=Path, default=REPO_DIR / "out" / "bench_gp2")
     args = parser.parse_args()
+    lockstep = args.pacing == "lockstep"
+    if args.rtf is None:
+        args.rtf = 0.0 if lockstep else 5.0
     from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
 
     domain_id, lock_fd = reserve_domain_id()
@@ -117,6 +126,7 @@ def main() -> int:
             args.out,
             args.rtf,
             sim_args=("imu_noise:=false",) if args.no_imu_noise else (),
+            lockstep=lockstep,
         )
     finally:
         os.close(lock_fd)
@@ -127,7 +137,8 @@ def main() -> int:
     ideal = ideal_mission(load_goals(), gains)
     load = os.getloadavg()
     print(
-        f"GP2 benchmark: Drake sim at {args.rtf:g}x, imu_noise={not args.no_imu_noise}, "
+        f"GP2 benchmark: Drake sim {args.pacing} at {args.rtf:g}x (0 = as fast as it goes), "
+        f"imu_noise={not args.no_imu_noise}, "
         f"client exit {record.client_rc}, wall {record.wall_duration:.1f} s, "
         f"load average {load[0]:.2f} on {os.cpu_count()} CPUs (shared machine)"
     )
@@ -156,7 +167,7 @@ def main() -> int:
     print(
         f"control rate: {c['rate_hz']:.2f} Hz of sim time over {c['count']} periods, "
         f"p99 |period - 50 ms| = {c['p99_abs_period_error'] * 1000:.1f} ms, "
-        f"max period {c['max_period'] * 1000:.0f} ms"
+        f"max period {c['max_period'] * 1000:.0f} ms, {c['lost_ticks']} lost control tick(s)"
     )
     fb = [
         f"goal {g['goal']}: {g['feedback_rate_phase1_hz']:.2f} / {g['feedback_rate_phase2_hz']:.2f}"
