@@ -37,6 +37,7 @@ def _mission_nodes(context: LaunchContext) -> list[Node]:
     mission_file = Path(LaunchConfiguration("mission").perform(context)).resolve()
     mission = load_mission(mission_file)  # raises with file, field path and message if invalid
     rtf = float(LaunchConfiguration("real_time_factor").perform(context))
+    lockstep = LaunchConfiguration("lockstep").perform(context).lower() == "true"
     robots_file = write_robots_file(
         mission, Path(tempfile.mkdtemp(prefix="fleet_launch_")) / "robots.yaml"
     )
@@ -47,7 +48,9 @@ def _mission_nodes(context: LaunchContext) -> list[Node]:
             executable="drake_sim",
             output="screen",
             emulate_tty=True,
-            parameters=[{"robots_file": str(robots_file), "real_time_factor": rtf}],
+            parameters=[
+                {"robots_file": str(robots_file), "real_time_factor": rtf, "lockstep": lockstep}
+            ],
             condition=IfCondition(use_sim),
         )
     ]
@@ -87,6 +90,12 @@ def generate_launch_description() -> LaunchDescription:
             DeclareLaunchArgument("mission", description="Mission YAML file (absolute path)."),
             DeclareLaunchArgument(
                 "real_time_factor", default_value="1.0", description="Simulation speed."
+            ),
+            DeclareLaunchArgument(
+                "lockstep",
+                default_value="false",
+                description="Sim in lockstep with the servers (no lost control tick; "
+                "real_time_factor is then an upper bound, 0 = none).",
             ),
             DeclareLaunchArgument(
                 "use_sim",

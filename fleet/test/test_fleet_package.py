@@ -43,7 +43,7 @@ def test_launch_file_parses_and_declares_arguments() -> None:
     tree = ast.parse(source)
     functions = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
     assert "generate_launch_description" in functions
-    for arg in ("mission", "real_time_factor", "use_sim"):
+    for arg in ("mission", "real_time_factor", "lockstep", "use_sim"):
         assert f'"{arg}"' in source
     for executable in ("drake_sim", "navigate_to_goal_server", "mission_runner"):
         assert f'"{executable}"' in source
@@ -62,7 +62,7 @@ def test_launch_description_builds(tmp_path: Path) -> None:
     context = LaunchContext()
     mission = PACKAGE.parent / "missions" / "triangle_3robots.yaml"
     context.launch_configurations.update(
-        {"mission": str(mission), "real_time_factor": "1.0", "use_sim": "true"}
+        {"mission": str(mission), "real_time_factor": "1.0", "lockstep": "true", "use_sim": "true"}
     )
     nodes = module._mission_nodes(context)
     assert len(nodes) == 1 + 3 + 1

@@ -4,6 +4,7 @@ Usage::
 
     ros2 launch sim_drake drake_sim.launch.py
     ros2 launch sim_drake drake_sim.launch.py robots_file:=/path/robots.yaml real_time_factor:=5.0
+    ros2 launch sim_drake drake_sim.launch.py lockstep:=true real_time_factor:=0.0
 """
 
 import os
@@ -35,6 +36,12 @@ def generate_launch_description() -> LaunchDescription:
             description="Simulation pace relative to the wall clock (<= 0: as fast as possible)",
         ),
         DeclareLaunchArgument(
+            "lockstep",
+            default_value="false",
+            description="Wait at every control boundary for the commanding robots' cmd_vel (no "
+            "lost control tick, the same run every time; real_time_factor is then an upper bound)",
+        ),
+        DeclareLaunchArgument(
             "seed", default_value="0", description="Seed of the IMU noise (reproducible runs)"
         ),
         DeclareLaunchArgument(
@@ -53,6 +60,7 @@ def generate_launch_description() -> LaunchDescription:
                 "real_time_factor": ParameterValue(
                     LaunchConfiguration("real_time_factor"), value_type=float
                 ),
+                "lockstep": ParameterValue(LaunchConfiguration("lockstep"), value_type=bool),
                 "seed": ParameterValue(LaunchConfiguration("seed"), value_type=int),
                 "imu_noise": ParameterValue(LaunchConfiguration("imu_noise"), value_type=bool),
             }

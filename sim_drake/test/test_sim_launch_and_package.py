@@ -15,7 +15,7 @@ LAUNCH_FILE = PACKAGE_DIR / "launch" / "drake_sim.launch.py"
 
 
 def test_launch_file_starts_drake_sim_with_its_arguments() -> None:
-    """Parsed without launch_ros: one drake_sim node, four arguments, default robots file."""
+    """Parsed without launch_ros: one drake_sim node, five arguments, default robots file."""
     tree = ast.parse(LAUNCH_FILE.read_text(encoding="utf-8"))
     assert [f.name for f in tree.body if isinstance(f, ast.FunctionDef)] == [
         "generate_launch_description"
@@ -26,7 +26,7 @@ def test_launch_file_starts_drake_sim_with_its_arguments() -> None:
     assert ast.literal_eval(keywords["executable"]) == "drake_sim"
     assert ast.literal_eval(keywords["output"]) == "screen"
     arguments = [ast.literal_eval(c.args[0]) for c in calls(tree, "DeclareLaunchArgument")]
-    assert arguments == ["robots_file", "real_time_factor", "seed", "imu_noise"]
+    assert arguments == ["robots_file", "real_time_factor", "lockstep", "seed", "imu_noise"]
     for call in calls(tree, "DeclareLaunchArgument"):
         assert {k.arg for k in call.keywords} >= {"default_value", "description"}
     share = calls(tree, "get_package_share_directory")
@@ -47,7 +47,7 @@ def test_launch_and_config_are_installed() -> None:
     reason="launch_ros is not installed (no PyPI wheel); the static launch test covers the file",
 )
 def test_launch_description_builds_with_launch_ros() -> None:
-    """On a standard ROS install: the description holds the four arguments and the node."""
+    """On a standard ROS install: the description holds the five arguments and the node."""
     from launch.actions import DeclareLaunchArgument
     from launch_ros.actions import Node
 
@@ -55,7 +55,7 @@ def test_launch_description_builds_with_launch_ros() -> None:
         load_launch_file(LAUNCH_FILE, "drake_sim_launch").generate_launch_description().entities
     )
     names = [e.name for e in entities if isinstance(e, DeclareLaunchArgument)]
-    assert names == ["robots_file", "real_time_factor", "seed", "imu_noise"]
+    assert names == ["robots_file", "real_time_factor", "lockstep", "seed", "imu_noise"]
     assert len([e for e in entities if isinstance(e, Node)]) == 1
 
 
