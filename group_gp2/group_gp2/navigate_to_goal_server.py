@@ -8,8 +8,11 @@ namespace (GP2: ``/odometry/filtered``, ``/cmd_vel``) and under ``/robotN`` (fle
 Execution model (docs/DESIGN.md §4): the node is meant for a ``SingleThreadedExecutor``. The execute
 callback is a coroutine that only awaits a future; every control decision (control law, feedback,
 cancel, success, odometry checks) happens in the control timer on the node's clock, which follows
-``/clock`` under ``use_sim_time``. A second, low-rate timer on the steady (wall) clock keeps cancel,
-feedback, the odometry wait timeout and the time rules working when the node's clock stops.
+``/clock`` under ``use_sim_time``. A second, low-rate timer on the steady (wall) clock, running only
+while a goal is accepted or executing, keeps cancel, feedback, the odometry wait timeout and the
+time rules working when the node's clock stops. An idle server does little per wake-up: the
+odometry callback stores the pose (its yaw is computed when a tick needs it), and throttled log
+lines are checked before rclpy's logger is called.
 
 Time (see :mod:`group_gp2.timing`, which holds the rules): under ``use_sim_time`` a ``/clock``
 that stops while it still has a publisher means the simulator is paused or starved, so the robot's
@@ -40,6 +43,7 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -114,6 +118,43 @@ LOG_THROTTLE = 1.0
 
 PAUSE_LOG_THROTTLE = 5.0
 """Seconds between two warnings while a goal holds on a paused ``/clock`` (it may last a minute)."""
+
+
+class Throttle:
+    """Rate limit of one log line: the first call is due, then one call per ``period`` seconds.
+
+    The rule of rclpy's ``throttle_duration_sec`` filter (per call site, on the steady clock),
+    checked before the logger is called: rclpy looks up the caller's frame on every call, even
+    one its throttle then drops, which cost 12 % of a driving server's time.
+
+    Attributes:
+        period: Seconds between two due calls.
+        last: Time (s) of the last due call, None before the first one.
+    """
+
+    def __init__(self, period: float) -> None:
+        """Start with the first call due.
+
+        Args:
+            period: Seconds between two due calls (``LOG_THROTTLE``, ``PAUSE_LOG_THROTTLE``).
+        """
+        self.period = period
+        self.last: float | None = None
+
+    def due(self, now: float) -> bool:
+        """Tell whether the line is logged now, and if so, restart the period.
+
+        Args:
+            now: The current time (s) on a monotonic clock (``time.monotonic()``).
+
+        Returns:
+            True on the first call and when ``period`` seconds have passed since the last due
+            call; False otherwise.
+        """
+        if self.last is not None and now < self.last + self.period:
+            return False
+        self.last = now
+        return True
 
 
 def validate_parameter(name: str, value: Any) -> str | None:
@@ -266,9 +307,15 @@ class NavigateToGoalServer(Node):
         # Validated again on every change; an invalid value is refused with the reason.
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        # Latest odometry state, kept independent of any goal.
+        # Latest odometry state, kept independent of any goal. The yaw is computed from
+        # _odom_quat only when a tick needs it (see _latest_pose): odometry arrives at 20 Hz per
+        # robot whether or not a goal runs.
+        self._odom_xy: tuple[float, float] | None = None
+        self._odom_quat: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
         self._pose: tuple[float, float, float] | None = None
         self._odom_pose_msg = Pose()
+        # One rate limit per throttled log line, keyed by the line (see _log_due).
+        self._throttles: dict[str, Throttle] = {}
         self._odom_node_time_ns: int | None = None
         self._odom_wall: float | None = None
         self._odom_announced = False
@@ -284,10 +331,21 @@ class NavigateToGoalServer(Node):
         self._pending_since = 0.0
         self._last_tick_wall = time.monotonic()
 
-        self._cmd_pub = self.create_publisher(TwistStamped, "cmd_vel", 10)
+        # No QoS event handlers (incompatible QoS / type) on the node's own topics: each one is a
+        # waitable that every executor round adds to its wait set and polls.
+        self._cmd_pub = self.create_publisher(
+            TwistStamped,
+            "cmd_vel",
+            10,
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False),
+        )
         odom_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._odom_sub = self.create_subscription(
-            Odometry, "odometry/filtered", self._on_odometry, odom_qos
+            Odometry,
+            "odometry/filtered",
+            self._on_odometry,
+            odom_qos,
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
         )
         self._action_server = ActionServer(
             self,
@@ -300,10 +358,14 @@ class NavigateToGoalServer(Node):
         )
         # The control loop runs on the node clock: under use_sim_time it follows /clock.
         self._control_timer = self.create_timer(1.0 / CONTROL_RATE_HZ, self._control_tick)
-        # The watchdog runs on the steady clock so it still fires when /clock stops.
+        # The watchdog runs on the steady clock so it still fires when /clock stops. It only runs
+        # while a goal is accepted or executing: started on acceptance, it cancels itself once
+        # the server is idle again. (The control timer is never reset: its 50 ms grid starts at
+        # node creation.)
         self._watchdog_timer = self.create_timer(
             WATCHDOG_PERIOD, self._watchdog_tick, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
+        self._watchdog_timer.cancel()
         g = self._gains
         self.get_logger().info(
             f"NavigateToGoal server ready. Gains: k_rho={g.k_rho}, k_alpha={g.k_alpha}, "
@@ -362,24 +424,29 @@ class NavigateToGoalServer(Node):
     # ------------------------------------------------------------------ odometry
 
     def _on_odometry(self, msg: Odometry) -> None:
-        """Keep the latest (x, y, yaw) and integrate the path length of the active goal.
+        """Keep the latest pose and integrate the path length of the active goal.
+
+        The yaw of the pose is computed when a control tick needs it (:meth:`_latest_pose`).
 
         Args:
             msg: An ``odometry/filtered`` message (pose in the odom frame); one with a
-                non-finite pose is ignored with a throttled warning.
+                non-finite position or an orientation that is not a finite, non-zero quaternion
+                is ignored with a throttled warning.
         """
-        position = msg.pose.pose.position
-        q = msg.pose.pose.orientation
-        # geometry_msgs/Quaternion is (x, y, z, w), the scalar-last order scipy expects; the
-        # z component of the extrinsic "xyz" Euler angles is the heading in the odom plane.
-        yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
-        if not all(math.isfinite(v) for v in (position.x, position.y, yaw)):
-            self.get_logger().warn(
-                "Ignoring odometry with non-finite pose.", throttle_duration_sec=LOG_THROTTLE
-            )
+        pose = msg.pose.pose
+        position = pose.position
+        q = pose.orientation
+        px, py, quat = position.x, position.y, (q.x, q.y, q.z, q.w)
+        norm2 = quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3]
+        # A finite quaternion of finite, non-zero norm has a finite yaw (scipy normalises it).
+        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(norm2) and norm2 > 0):
+            if self._log_due("odometry"):
+                self.get_logger().warn("Ignoring odometry with non-finite pose.")
             return
-        self._pose = (position.x, position.y, yaw)
-        self._odom_pose_msg = msg.pose.pose
+        self._odom_xy = (px, py)
+        self._odom_quat = quat
+        self._pose = None
+        self._odom_pose_msg = pose
         self._odom_node_time_ns = self.get_clock().now().nanoseconds
         self._odom_wall = time.monotonic()
         run = self._run
@@ -389,6 +456,34 @@ class NavigateToGoalServer(Node):
                     position.x - run.last_xy[0], position.y - run.last_xy[1]
                 )
             run.last_xy = (position.x, position.y)
+
+    def _latest_pose(self) -> tuple[float, float, float] | None:
+        """The latest odometry pose as (x, y, yaw), the yaw computed once per message.
+
+        Returns:
+            ``(x, y, yaw)`` in the odom frame (m, m, rad in ``[-pi, pi]``), or None before the
+            first valid odometry message.
+        """
+        if self._pose is None and self._odom_xy is not None:
+            # geometry_msgs/Quaternion is (x, y, z, w), the scalar-last order scipy expects; the
+            # z component of the extrinsic "xyz" Euler angles is the heading in the odom plane.
+            self._pose = (*self._odom_xy, yaw_from_quaternion(*self._odom_quat))
+        return self._pose
+
+    def _log_due(self, line: str, period: float = LOG_THROTTLE) -> bool:
+        """Throttle one log line, checked before the message is formatted and logged.
+
+        Args:
+            line: Which line (one rate limit per line, like rclpy's per call site).
+            period: Seconds between two lines (used when the line's limit is created).
+
+        Returns:
+            True when the line is to be logged now.
+        """
+        throttle = self._throttles.get(line)
+        if throttle is None:
+            throttle = self._throttles[line] = Throttle(period)
+        return throttle.due(time.monotonic())
 
     # ------------------------------------------------------------------ action callbacks
 
@@ -418,6 +513,7 @@ class NavigateToGoalServer(Node):
         # Reserve the single slot now: execution starts only after the response is sent.
         self._goal_pending = True
         self._pending_since = time.monotonic()
+        self._watchdog_timer.reset()
         normalized = normalize_heading(heading)
         if normalized != heading:
             # The goal is executed with the normalised heading (see _execute_callback).
@@ -474,8 +570,8 @@ class NavigateToGoalServer(Node):
             goal_yaw=normalize_heading(goal.final_heading),
             done=Future(),
         )
-        if self._pose is not None:
-            run.last_xy = (self._pose[0], self._pose[1])
+        if self._odom_xy is not None:
+            run.last_xy = self._odom_xy
         self._run = run
         self._goal_pending = False
         try:
@@ -514,7 +610,7 @@ class NavigateToGoalServer(Node):
         if run.handle.is_cancel_requested:
             self._finish(run, GoalEnd.CANCEL)
             return
-        if self._pose is not None and not self._odom_announced:
+        if self._odom_xy is not None and not self._odom_announced:
             self._odom_announced = True
             self.get_logger().info("First odometry received. Control loop active.")
         # The node clock just advanced (this timer runs on it), so /clock is not counted here.
@@ -528,7 +624,7 @@ class NavigateToGoalServer(Node):
         # previous one, with hysteresis so it does not chatter at the boundary, and falls back to
         # phase 1 if the robot drifts out (controller.next_phase). Success needs both
         # tolerances on this same odometry sample.
-        x, y, yaw = self._pose
+        x, y, yaw = self._latest_pose()
         cmd = compute_command(
             x, y, yaw, run.goal_x, run.goal_y, run.goal_yaw, self._gains, run.phase
         )
@@ -540,17 +636,15 @@ class NavigateToGoalServer(Node):
             self._finish(run, GoalEnd.SUCCEED)
             return
         self._publish_cmd(cmd.v, cmd.w)
+        if not self._log_due(cmd.phase.name):
+            return
         pose_text = format_pose(x, y, yaw)
         cmd_text = f"cmd=(v={cmd.v:.2f}, w={cmd.w:.2f})"
         if cmd.phase is Phase.POSITION:
-            self.get_logger().info(
-                f"[position] {pose_text} rho={cmd.rho:.2f} {cmd_text}",
-                throttle_duration_sec=LOG_THROTTLE,
-            )
+            self.get_logger().info(f"[position] {pose_text} rho={cmd.rho:.2f} {cmd_text}")
         else:
             self.get_logger().info(
-                f"[orientation] {pose_text} yaw_error={cmd.yaw_error:.3f} {cmd_text}",
-                throttle_duration_sec=LOG_THROTTLE,
+                f"[orientation] {pose_text} yaw_error={cmd.yaw_error:.3f} {cmd_text}"
             )
 
     def _apply_decision(self, run: _GoalRun, decision: Decision, wall_feedback: bool) -> None:
@@ -566,7 +660,8 @@ class NavigateToGoalServer(Node):
             self._finish(run, GoalEnd.ABORT, decision.message)
         elif decision.verdict is Verdict.WAIT:
             # No usable odometry yet: nothing is commanded, the wait is bounded by decide().
-            self.get_logger().warn(decision.message, throttle_duration_sec=LOG_THROTTLE)
+            if self._log_due("wait"):
+                self.get_logger().warn(decision.message)
         elif decision.verdict is Verdict.HOLD:
             # Hold still rather than drive on an old pose; feedback goes on (the last pose is
             # still the best known), so clients see progress and `ros2 action send_goal` can
@@ -574,9 +669,10 @@ class NavigateToGoalServer(Node):
             self._publish_cmd(0.0, 0.0)
             self._feedback_from_last_pose(run, wall_feedback)
             if decision.cause is Cause.CLOCK_PAUSED:
-                self.get_logger().warn(decision.message, throttle_duration_sec=PAUSE_LOG_THROTTLE)
-            else:
-                self.get_logger().warn(decision.message, throttle_duration_sec=LOG_THROTTLE)
+                if self._log_due("pause", PAUSE_LOG_THROTTLE):
+                    self.get_logger().warn(decision.message)
+            elif self._log_due("hold"):
+                self.get_logger().warn(decision.message)
         elif wall_feedback:  # RUN seen by the watchdog: the control tick is only late
             self._feedback_from_last_pose(run, wall_feedback)
 
@@ -587,9 +683,9 @@ class NavigateToGoalServer(Node):
             run: The active goal.
             wall_clock: Pace on the wall clock (True) or on the node clock (False).
         """
-        if self._pose is None:
+        if self._odom_xy is None:
             return
-        x, y, _ = self._pose
+        x, y = self._odom_xy
         rho = math.hypot(run.goal_x - x, run.goal_y - y)
         if not wall_clock:
             self._maybe_publish_feedback(run, rho)
@@ -678,6 +774,9 @@ class NavigateToGoalServer(Node):
             # must not block the single goal slot forever.
             self.get_logger().warn("Accepted goal never started executing; freeing the goal slot.")
             self._goal_pending = False
+        if run is None and not self._goal_pending:
+            self._watchdog_timer.cancel()  # idle: restarted by the next accepted goal
+            return
         if run is None or run.done.done():
             return
         now = time.monotonic()

@@ -614,3 +614,43 @@ def test_integer_parameters_stay_doubles(ros_context: Context) -> None:
         assert node.get_parameter("odom_timeout").type_ is Parameter.Type.DOUBLE
     finally:
         node.destroy_node()
+
+
+def test_watchdog_runs_only_while_a_goal_is_active(harness: ServerHarness) -> None:
+    """The steady-clock watchdog is off while idle, on from acceptance to the goal's end."""
+    watchdog = harness.server._watchdog_timer
+    assert watchdog.is_canceled(), "an idle server runs no watchdog"
+    record = harness.send_goal(1.0, 0.0, 0.0)
+    assert harness.spin_until(lambda: record.answered, 5.0) and record.accepted
+    assert not watchdog.is_canceled(), "an accepted goal starts the watchdog"
+    assert harness.spin_until(lambda: len(record.feedback) >= 1, 5.0)
+    assert not watchdog.is_canceled()
+    harness.pose = (1.0, 0.0, 0.0)
+    harness.wait_result(record)
+    assert _status(record) == GoalStatus.STATUS_SUCCEEDED
+    # The next watchdog tick (0.1 s steady) sees the idle server and stops the watchdog.
+    assert harness.spin_until(watchdog.is_canceled, 2.0), "the watchdog stops once idle"
+    second = harness.send_goal(1.0, 0.0, 0.0)  # where the robot is: it succeeds at once
+    assert harness.spin_until(lambda: second.answered, 5.0) and second.accepted
+    assert not watchdog.is_canceled(), "the next goal starts it again"
+    harness.wait_result(second)
+
+
+def test_odometry_with_an_invalid_orientation_is_ignored(harness: ServerHarness) -> None:
+    """A zero or non-finite quaternion keeps the last valid pose; the goal still succeeds on it."""
+    record = harness.send_goal(0.5, 0.0, 0.0)
+    assert harness.spin_until(lambda: record.answered, 5.0) and record.accepted
+    assert harness.spin_until(lambda: len(record.feedback) >= 1, 5.0)
+    harness.pose = None  # only the messages below reach the server (well within odom_timeout)
+    harness.spin_for(0.1)
+    for quaternion in [(0.0, 0.0, 0.0, 0.0), (0.0, 0.0, math.nan, 1.0), (0.0, math.inf, 0.0, 1.0)]:
+        msg = make_odometry(0.5, 0.0, 0.0)
+        o = msg.pose.pose.orientation
+        o.x, o.y, o.z, o.w = quaternion
+        harness.odom_pub.publish(msg)
+        harness.spin_for(0.05)
+    assert not record.result, "no invalid odometry sample counts as reaching the goal"
+    assert harness.server._latest_pose() == (0.0, 0.0, 0.0)
+    harness.pose = (0.5, 0.0, 0.0)
+    harness.wait_result(record)
+    assert _status(record) == GoalStatus.STATUS_SUCCEEDED
