@@ -48,6 +48,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
+from rclpy.timer import Timer
 
 from group_gp2.controller import (
     CONTROL_RATE_HZ,
@@ -358,14 +359,17 @@ class NavigateToGoalServer(Node):
         )
         # The control loop runs on the node clock: under use_sim_time it follows /clock.
         self._control_timer = self.create_timer(1.0 / CONTROL_RATE_HZ, self._control_tick)
-        # The watchdog runs on the steady clock so it still fires when /clock stops. It only runs
-        # while a goal is accepted or executing: started on acceptance, it cancels itself once
-        # the server is idle again. (The control timer is never reset: its 50 ms grid starts at
-        # node creation.)
-        self._watchdog_timer = self.create_timer(
-            WATCHDOG_PERIOD, self._watchdog_tick, clock=Clock(clock_type=ClockType.STEADY_TIME)
-        )
-        self._watchdog_timer.cancel()
+        # The watchdog (see _watchdog_tick) exists only while a goal is accepted or executing:
+        # every timer of the node is in every wait set the executor builds. (The control timer
+        # stays for the node's life: its 50 ms grid starts at node creation.)
+        self._watchdog_timer: Timer | None = None
+        # The /parameter_events publisher rclpy made for the node: no QoS event handlers either.
+        for publisher in list(self.publishers):
+            if publisher.topic_name == "/parameter_events":
+                for handler in publisher.event_handlers:
+                    self.remove_waitable(handler)
+                    handler.destroy()
+                publisher.event_handlers = []
         g = self._gains
         self.get_logger().info(
             f"NavigateToGoal server ready. Gains: k_rho={g.k_rho}, k_alpha={g.k_alpha}, "
@@ -513,7 +517,11 @@ class NavigateToGoalServer(Node):
         # Reserve the single slot now: execution starts only after the response is sent.
         self._goal_pending = True
         self._pending_since = time.monotonic()
-        self._watchdog_timer.reset()
+        if self._watchdog_timer is None:
+            # On the steady clock, so it still fires when /clock stops.
+            self._watchdog_timer = self.create_timer(
+                WATCHDOG_PERIOD, self._watchdog_tick, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
         normalized = normalize_heading(heading)
         if normalized != heading:
             # The goal is executed with the normalised heading (see _execute_callback).
@@ -775,7 +783,10 @@ class NavigateToGoalServer(Node):
             self.get_logger().warn("Accepted goal never started executing; freeing the goal slot.")
             self._goal_pending = False
         if run is None and not self._goal_pending:
-            self._watchdog_timer.cancel()  # idle: restarted by the next accepted goal
+            # Idle: the next accepted goal creates it again.
+            if self._watchdog_timer is not None:
+                self.destroy_timer(self._watchdog_timer)
+                self._watchdog_timer = None
             return
         if run is None or run.done.done():
             return
