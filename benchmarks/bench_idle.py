@@ -114,17 +114,17 @@ def main() -> int:
     os.close(lock_fd)
     window = f"{args.window:.0f} s window"
     print(f"\nidle GP2 servers next to the sim at RTF 1, {window} (2 cores shared)")
-    header = (
-        f"{'servers':>7} {'host':>6} {'host CPU core':>13} {'per server core':>15}"
-        f" {'sim CPU core':>12} {'load 1 min':>10}"
-    )
-    print(header)
-    print("-" * len(header))
-    for r in results:
-        print(
-            f"{r['n']:>7} {r['variant']:>6} {r['host']:>13.3f} {r['host'] / r['n']:>15.4f}"
-            f" {r['sim']:>12.3f} {r['load']:>10.2f}"
-        )
+    columns = ("servers", "host", "host CPU core", "per server core", "sim CPU core", "load 1 min")
+    rows = [
+        (r["n"], r["variant"], f"{r['host']:.3f}", f"{r['host'] / r['n']:.4f}", f"{r['sim']:.3f}",
+         f"{r['load']:.2f}")
+        for r in results
+    ]  # fmt: skip
+    widths = [max(len(str(c)) for c in col) for col in zip(columns, *rows, strict=True)]
+    for k, row in enumerate([columns, *rows]):
+        print("  ".join(str(cell).rjust(w) for cell, w in zip(row, widths, strict=True)))
+        if k == 0:
+            print("-" * (sum(widths) + 2 * (len(widths) - 1)))
     return 0
 
 
