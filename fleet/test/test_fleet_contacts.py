@@ -65,9 +65,8 @@ def test_report_with_a_collision_is_not_succeeded_and_round_trips(tmp_path: Path
         goal.outcome = Outcome.SUCCEEDED
     assert report.succeeded()
     report.collisions.append(
-        CollisionRecord(
-            robot_a="robot1", robot_b="robot2", x=0.0, y=0.1, sim_time=3.2, penetration=0.002
-        )  # fmt: skip
+        CollisionRecord(robot_a="robot1", robot_b="robot2", x=0.0, y=0.1, sim_time=3.2,
+                        penetration=0.002)  # fmt: skip
     )
     report.separation = lower_separation(None, -0.002, "robot1", "robot2", 3.2)
     assert not report.succeeded()
@@ -112,7 +111,8 @@ def test_proximity_warnings_name_the_goal_and_the_other_robot(tmp_path: Path) ->
     """Goals near the other robot's start or goal are named; own start and far goals are not."""
     path = _mission(
         tmp_path,
-        ROBOTS + "goals:\n"
+        ROBOTS
+        + "goals:\n"
         "  a: [{x: 3.1, y: 0.0}, {x: 1.0, y: 1.0}, {x: 0.05, y: 0.0}]\n"
         "  b: [{x: 1.0, y: 1.2}, {x: 5.0, y: 5.0}]\n",
     )

@@ -104,22 +104,10 @@ def run(steps: list[tuple], expect: dict[str, Any], **kw: Any) -> Harness:
 # ---------------------------------------------------------------------------------- order
 ORDER = {
     "fifo_one_at_a_time": (
-        [
-            sub("t1", "a"),
-            sub("t2", "a"),
-            sub("t3", "a"),
-            READY,
-            SETTLE,
-            ("run", "a"),
-            ("wait", 0.1),
-            ("run", "a"),
-            ("wait", 0.1),
-            ("run", "a"),
-        ],
-        {
-            "sends": [("a", "t1"), ("a", "t2"), ("a", "t3")],
-            "outcomes": {"t1": OC.SUCCEEDED, "t2": OC.SUCCEEDED, "t3": OC.SUCCEEDED},
-        },
+        [sub("t1", "a"), sub("t2", "a"), sub("t3", "a"), READY, SETTLE,
+         ("run", "a"), ("wait", 0.1), ("run", "a"), ("wait", 0.1), ("run", "a")],
+        {"sends": [("a", "t1"), ("a", "t2"), ("a", "t3")],
+         "outcomes": {"t1": OC.SUCCEEDED, "t2": OC.SUCCEEDED, "t3": OC.SUCCEEDED}},
     ),
     "next_waits_for_result": (
         [sub("t1", "a"), sub("t2", "a"), READY, SETTLE, ("accept", "a"), ("wait", 20.0)],
@@ -127,20 +115,12 @@ ORDER = {
     ),
     "robots_in_parallel": (
         [sub("t1", "a"), sub("t2", "b"), READY, SETTLE],
-        {
-            "sends": [("a", "t1"), ("b", "t2")],
-            "states": {"a": RobotState.SENDING, "b": RobotState.SENDING},
-        },
+        {"sends": [("a", "t1"), ("b", "t2")],
+         "states": {"a": RobotState.SENDING, "b": RobotState.SENDING}},
     ),
     "robot_failure_leaves_others": (
-        [
-            sub("t1", "a", on_failure="continue"),
-            sub("t2", "b"),
-            READY,
-            SETTLE,
-            ("reject", "a"),
-            ("run", "b"),
-        ],
+        [sub("t1", "a", on_failure="continue"), sub("t2", "b"), READY, SETTLE,
+         ("reject", "a"), ("run", "b")],
         {"outcomes": {"t1": OC.REJECTED, "t2": OC.SUCCEEDED}},
     ),
     "settle_before_first_request": (
@@ -197,11 +177,8 @@ CHOICE = {
     ),
     "no_robot_in_service": (
         [("cancel_all",), sub("t1")],
-        {
-            "outcomes": {"t1": OC.SKIPPED},
-            "messages": {"t1": "no robot in service"},
-            "untouched": ["t1"],
-        },
+        {"outcomes": {"t1": OC.SKIPPED}, "messages": {"t1": "no robot in service"},
+         "untouched": ["t1"]},
         {},
     ),
     "pinned_to_out_of_service": (
@@ -214,7 +191,7 @@ CHOICE = {
 
 @pytest.mark.parametrize(("steps", "expect", "kw"), CHOICE.values(), ids=CHOICE.keys())
 def test_robot_choice(steps: list[tuple], expect: dict[str, Any], kw: dict[str, Any]) -> None:
-    """ "Any robot" tasks go to the earliest predicted completion among robots in service."""
+    """"Any robot" tasks go to the earliest predicted completion among robots in service."""
     run(steps, expect, **kw)
 
 
@@ -238,157 +215,69 @@ def test_eta_gets_queue_end_pose() -> None:
 # ---------------------------------------------------------------------------------- policies
 POLICIES = {
     "continue": (
-        [
-            sub("t1", "a", on_failure="continue"),
-            sub("t2", "a"),
-            READY,
-            SETTLE,
-            ("reject", "a"),
-            ("wait", 0.1),
-            ("run", "a"),
-        ],
-        {"outcomes": {"t1": OC.REJECTED, "t2": OC.SUCCEEDED}, "sends": [("a", "t1"), ("a", "t2")]},
+        [sub("t1", "a", on_failure="continue"), sub("t2", "a"), READY, SETTLE,
+         ("reject", "a"), ("wait", 0.1), ("run", "a")],
+        {"outcomes": {"t1": OC.REJECTED, "t2": OC.SUCCEEDED},
+         "sends": [("a", "t1"), ("a", "t2")]},
     ),
     "abort_robot": (
-        [
-            sub("t1", "a", on_failure="abort_robot"),
-            sub("t2", "a"),
-            sub("t3", "b"),
-            READY,
-            SETTLE,
-            ("reject", "a"),
-            ("run", "b"),
-        ],
-        {
-            "outcomes": {"t1": OC.REJECTED, "t2": OC.SKIPPED, "t3": OC.SUCCEEDED},
-            "messages": {"t2": "robot aborted after task t1"},
-            "untouched": ["t2"],
-            "states": {"a": RobotState.OUT_OF_SERVICE, "b": RobotState.IDLE},
-        },
+        [sub("t1", "a", on_failure="abort_robot"), sub("t2", "a"), sub("t3", "b"), READY,
+         SETTLE, ("reject", "a"), ("run", "b")],
+        {"outcomes": {"t1": OC.REJECTED, "t2": OC.SKIPPED, "t3": OC.SUCCEEDED},
+         "messages": {"t2": "robot aborted after task t1"}, "untouched": ["t2"],
+         "states": {"a": RobotState.OUT_OF_SERVICE, "b": RobotState.IDLE}},
     ),
     "abort_mission": (
-        [
-            sub("t1", "a", on_failure=FailurePolicy.ABORT_MISSION),
-            sub("t2", "a"),
-            sub("t3", "b"),
-            sub("t4", "b"),
-            READY,
-            SETTLE,
-            ("accept", "b"),
-            ("reject", "a"),
-            ("result", "b", S.CANCELED, False),
-            sub("t5"),
-        ],
-        {
-            "outcomes": {
-                "t1": OC.REJECTED,
-                "t2": OC.SKIPPED,
-                "t3": OC.ABORTED,
-                "t4": OC.SKIPPED,
-                "t5": OC.SKIPPED,
-            },
-            "cancels": [("b", "t3", f"{2:032x}")],
-            "messages": {"t4": "mission aborted by a", "t5": "mission aborted by a"},
-            "states": {"a": RobotState.OUT_OF_SERVICE, "b": RobotState.OUT_OF_SERVICE},
-        },
+        [sub("t1", "a", on_failure=FailurePolicy.ABORT_MISSION), sub("t2", "a"),
+         sub("t3", "b"), sub("t4", "b"), READY, SETTLE, ("accept", "b"), ("reject", "a"),
+         ("result", "b", S.CANCELED, False), sub("t5")],
+        {"outcomes": {"t1": OC.REJECTED, "t2": OC.SKIPPED, "t3": OC.ABORTED, "t4": OC.SKIPPED,
+                      "t5": OC.SKIPPED},
+         "cancels": [("b", "t3", f"{2:032x}")],
+         "messages": {"t4": "mission aborted by a", "t5": "mission aborted by a"},
+         "states": {"a": RobotState.OUT_OF_SERVICE, "b": RobotState.OUT_OF_SERVICE}},
     ),
     "abort_mission_waiting_robot": (
-        [
-            sub("t1", "a", on_failure="abort_mission"),
-            sub("t2", "b"),
-            ("ready", "a"),
-            SETTLE,
-            ("reject", "a"),
-        ],
-        {
-            "outcomes": {"t1": OC.REJECTED, "t2": OC.ABORTED},
-            "untouched": ["t2"],
-            "messages": {"t2": "(before it was sent)"},
-        },
+        [sub("t1", "a", on_failure="abort_mission"), sub("t2", "b"), ("ready", "a"), SETTLE,
+         ("reject", "a")],
+        {"outcomes": {"t1": OC.REJECTED, "t2": OC.ABORTED}, "untouched": ["t2"],
+         "messages": {"t2": "(before it was sent)"}},
     ),
     "reassign": (
-        [
-            sub("t1", "a", on_failure="reassign"),
-            READY,
-            SETTLE,
-            ("reject", "a"),
-            ("wait", 0.1),
-            ("run", "b"),
-        ],
-        {
-            "outcomes": {"t1": OC.SUCCEEDED},
-            "sends": [("a", "t1"), ("b", "t1")],
-            "moved": [("t1", "a", "b")],
-            "tries": {"t1": [("a", OC.REJECTED)]},
-            "attempts": {"t1": 2},
-        },
+        [sub("t1", "a", on_failure="reassign"), READY, SETTLE, ("reject", "a"), ("wait", 0.1),
+         ("run", "b")],
+        {"outcomes": {"t1": OC.SUCCEEDED}, "sends": [("a", "t1"), ("b", "t1")],
+         "moved": [("t1", "a", "b")], "tries": {"t1": [("a", OC.REJECTED)]},
+         "attempts": {"t1": 2}},
     ),
     "reassign_once_per_robot": (
-        [
-            sub("t1", "a", on_failure="reassign"),
-            READY,
-            SETTLE,
-            ("reject", "a"),
-            ("wait", 0.1),
-            ("reject", "b"),
-            ("wait", 0.1),
-        ],
-        {
-            "outcomes": {"t1": OC.REJECTED},
-            "sends": [("a", "t1"), ("b", "t1")],
-            "messages": {"t1": "tried a, b"},
-            "tries": {"t1": [("a", OC.REJECTED), ("b", OC.REJECTED)]},
-        },
+        [sub("t1", "a", on_failure="reassign"), READY, SETTLE, ("reject", "a"), ("wait", 0.1),
+         ("reject", "b"), ("wait", 0.1)],
+        {"outcomes": {"t1": OC.REJECTED}, "sends": [("a", "t1"), ("b", "t1")],
+         "messages": {"t1": "tried a, b"},
+         "tries": {"t1": [("a", OC.REJECTED), ("b", OC.REJECTED)]}},
     ),
     "reassign_robot_goes_on": (
-        [
-            sub("t1", "a", on_failure="reassign"),
-            sub("t2", "a"),
-            READY,
-            SETTLE,
-            ("result", "a", S.ABORTED, False),
-            ("wait", 0.1),
-        ],
+        [sub("t1", "a", on_failure="reassign"), sub("t2", "a"), READY, SETTLE,
+         ("result", "a", S.ABORTED, False), ("wait", 0.1)],
         {"sends": [("a", "t1"), ("a", "t2"), ("b", "t1")], "open": ["t1", "t2"]},
     ),
     "reassign_after_lost": (
-        [
-            sub("t1", "a", on_failure="reassign"),
-            READY,
-            SETTLE,
-            ("accept", "a"),
-            ("exit", "a"),
-            ("wait", 0.1),
-            ("run", "b"),
-        ],
+        [sub("t1", "a", on_failure="reassign"), READY, SETTLE, ("accept", "a"), ("exit", "a"),
+         ("wait", 0.1), ("run", "b")],
         {"outcomes": {"t1": OC.SUCCEEDED}, "tries": {"t1": [("a", OC.LOST)]}},
     ),
     "operator_cancel_is_no_failure": (
-        [
-            sub("t1", "a", on_failure="abort_robot"),
-            sub("t2", "a"),
-            READY,
-            SETTLE,
-            ("accept", "a"),
-            ("cancel_task", "t1"),
-            ("result", "a", S.CANCELED, False),
-            ("wait", 0.1),
-        ],
+        [sub("t1", "a", on_failure="abort_robot"), sub("t2", "a"), READY, SETTLE,
+         ("accept", "a"), ("cancel_task", "t1"), ("result", "a", S.CANCELED, False),
+         ("wait", 0.1)],
         {"outcomes": {"t1": OC.OPERATOR_CANCELED}, "sends": [("a", "t1"), ("a", "t2")]},
     ),
     "canceled_elsewhere_is_failure": (
-        [
-            sub("t1", "a", on_failure="abort_robot"),
-            sub("t2", "a"),
-            READY,
-            SETTLE,
-            ("accept", "a"),
-            ("result", "a", S.CANCELED, False),
-        ],
-        {
-            "outcomes": {"t1": OC.CANCELED, "t2": OC.SKIPPED},
-            "messages": {"t1": "canceled by another client"},
-        },
+        [sub("t1", "a", on_failure="abort_robot"), sub("t2", "a"), READY, SETTLE,
+         ("accept", "a"), ("result", "a", S.CANCELED, False)],
+        {"outcomes": {"t1": OC.CANCELED, "t2": OC.SKIPPED},
+         "messages": {"t1": "canceled by another client"}},
     ),
     "aborted_by_server_is_failed": (
         [sub("t1", "a"), READY, SETTLE, ("accept", "a"), ("result", "a", S.ABORTED, False)],
@@ -414,96 +303,40 @@ def test_failure_policy(steps: list[tuple], expect: dict[str, Any]) -> None:
 # ---------------------------------------------------------------------------------- failover
 FAILOVER = {
     "exited_server_moves_queue_at_once": (
-        [
-            sub("t1", "a", on_failure="continue"),
-            sub("q1", x=1.5),
-            sub("q2", x=2.0),
-            READY,
-            SETTLE,
-            ("accept", "a"),
-            ("exit", "a"),
-            ("wait", 0.1),
-            ("run", "b"),
-            ("wait", 0.1),
-            ("run", "b"),
-        ],
-        {
-            "outcomes": {"t1": OC.LOST, "q1": OC.SUCCEEDED, "q2": OC.SUCCEEDED},
-            "moved": [("q1", "a", "b"), ("q2", "a", "b")],
-            "assigned": {"q1": "b", "q2": "b"},
-        },
+        [sub("t1", "a", on_failure="continue"), sub("q1", x=1.5), sub("q2", x=2.0), READY,
+         SETTLE, ("accept", "a"), ("exit", "a"), ("wait", 0.1), ("run", "b"), ("wait", 0.1),
+         ("run", "b")],
+        {"outcomes": {"t1": OC.LOST, "q1": OC.SUCCEEDED, "q2": OC.SUCCEEDED},
+         "moved": [("q1", "a", "b"), ("q2", "a", "b")], "assigned": {"q1": "b", "q2": "b"}},
     ),
     "pinned_tasks_stay": (
-        [
-            sub("t1", "a", on_failure="continue"),
-            sub("t2", "a"),
-            sub("q1", x=1.5),
-            READY,
-            SETTLE,
-            ("accept", "a"),
-            ("exit", "a"),
-            ("gone", "a"),
-            ("wait", 30.5),
-        ],
-        {
-            "outcomes": {"t1": OC.LOST, "t2": OC.NO_SERVER},
-            "moved": [("q1", "a", "b")],
-            "untouched": ["t2"],
-        },
+        [sub("t1", "a", on_failure="continue"), sub("t2", "a"), sub("q1", x=1.5), READY,
+         SETTLE, ("accept", "a"), ("exit", "a"), ("gone", "a"), ("wait", 30.5)],
+        {"outcomes": {"t1": OC.LOST, "t2": OC.NO_SERVER}, "moved": [("q1", "a", "b")],
+         "untouched": ["t2"]},
     ),
     "silent_server_moves_queue": (
-        [
-            sub("t1", "a", on_failure="continue"),
-            sub("q1", x=1.5),
-            READY,
-            SETTLE,
-            ("accept", "a"),
-            ("mute", "a"),
-            ("wait", 6.0),
-        ],
-        {
-            "outcomes": {"t1": OC.LOST},
-            "moved": [("q1", "a", "b")],
-            "messages": {"t1": "silent: no feedback"},
-        },
+        [sub("t1", "a", on_failure="continue"), sub("q1", x=1.5), READY, SETTLE,
+         ("accept", "a"), ("mute", "a"), ("wait", 6.0)],
+        {"outcomes": {"t1": OC.LOST}, "moved": [("q1", "a", "b")],
+         "messages": {"t1": "silent: no feedback"}},
     ),
     "undiscoverable_while_waiting_moves_current": (
         [READY, ("gone", "a"), sub("q1", x=1.0), ("wait", 2.5), SETTLE, ("run", "b")],
-        {
-            "outcomes": {"q1": OC.SUCCEEDED},
-            "moved": [("q1", "a", "b")],
-            "states": {"a": RobotState.IDLE},
-        },
+        {"outcomes": {"q1": OC.SUCCEEDED}, "moved": [("q1", "a", "b")],
+         "states": {"a": RobotState.IDLE}},
     ),
     "out_of_service_moves_queue": (
-        [
-            sub("t1", "a", on_failure="abort_robot"),
-            sub("t2", "a"),
-            sub("q1", x=1.5),
-            READY,
-            SETTLE,
-            ("reject", "a"),
-            ("wait", 0.1),
-            ("run", "b"),
-        ],
-        {
-            "outcomes": {"t1": OC.REJECTED, "t2": OC.SKIPPED, "q1": OC.SUCCEEDED},
-            "moved": [("q1", "a", "b")],
-        },
+        [sub("t1", "a", on_failure="abort_robot"), sub("t2", "a"), sub("q1", x=1.5), READY,
+         SETTLE, ("reject", "a"), ("wait", 0.1), ("run", "b")],
+        {"outcomes": {"t1": OC.REJECTED, "t2": OC.SKIPPED, "q1": OC.SUCCEEDED},
+         "moved": [("q1", "a", "b")]},
     ),
     "no_healthy_robot_keeps_queue": (
-        [
-            sub("t1", "a", on_failure="continue"),
-            sub("q1", x=1.5),
-            READY,
-            ("gone", "b"),
-            ("wait", 2.5),
-            ("accept", "a"),
-            ("exit", "a"),
-            ("gone", "a"),
-            ("wait", 31.0),
-        ],
-        {"outcomes": {"t1": OC.LOST, "q1": OC.NO_SERVER}, "moved": [], "assigned": {"q1": "a"}},
+        [sub("t1", "a", on_failure="continue"), sub("q1", x=1.5), READY, ("gone", "b"),
+         ("wait", 2.5), ("accept", "a"), ("exit", "a"), ("gone", "a"), ("wait", 31.0)],
+        {"outcomes": {"t1": OC.LOST, "q1": OC.NO_SERVER}, "moved": [],
+         "assigned": {"q1": "a"}},
     ),
 }
 
@@ -517,20 +350,10 @@ def test_failover(steps: list[tuple], expect: dict[str, Any]) -> None:
 # ---------------------------------------------------------------------------------- cancels
 CANCELS = {
     "queued_task_no_server_call": (
-        [
-            sub("t1", "a"),
-            sub("t2", "a"),
-            READY,
-            SETTLE,
-            ("cancel_task", "t2"),
-            ("run", "a"),
-            ("wait", 0.5),
-        ],
-        {
-            "outcomes": {"t1": OC.SUCCEEDED, "t2": OC.OPERATOR_CANCELED},
-            "untouched": ["t2"],
-            "messages": {"t2": "(before it was sent)"},
-        },
+        [sub("t1", "a"), sub("t2", "a"), READY, SETTLE, ("cancel_task", "t2"), ("run", "a"),
+         ("wait", 0.5)],
+        {"outcomes": {"t1": OC.SUCCEEDED, "t2": OC.OPERATOR_CANCELED}, "untouched": ["t2"],
+         "messages": {"t2": "(before it was sent)"}},
     ),
     "queued_task_before_any_server": (
         [sub("t1", "a"), sub("t2", "a"), ("cancel_task", "t2")],
@@ -538,116 +361,60 @@ CANCELS = {
     ),
     "waiting_task_ends_at_once": (
         [sub("t1", "a"), ("cancel_task", "t1")],
-        {
-            "outcomes": {"t1": OC.OPERATOR_CANCELED},
-            "untouched": ["t1"],
-            "states": {"a": RobotState.IDLE},
-        },
+        {"outcomes": {"t1": OC.OPERATOR_CANCELED}, "untouched": ["t1"],
+         "states": {"a": RobotState.IDLE}},
     ),
     "running_task_canceled_on_server": (
-        [
-            sub("t1", "a"),
-            sub("t2", "a"),
-            READY,
-            SETTLE,
-            ("accept", "a"),
-            ("cancel_task", "t1"),
-            ("result", "a", S.CANCELED, False),
-            ("wait", 0.1),
-            ("run", "a"),
-        ],
-        {
-            "outcomes": {"t1": OC.OPERATOR_CANCELED, "t2": OC.SUCCEEDED},
-            "cancels": [("a", "t1", f"{1:032x}")],
-        },
+        [sub("t1", "a"), sub("t2", "a"), READY, SETTLE, ("accept", "a"),
+         ("cancel_task", "t1"), ("result", "a", S.CANCELED, False), ("wait", 0.1),
+         ("run", "a")],
+        {"outcomes": {"t1": OC.OPERATOR_CANCELED, "t2": OC.SUCCEEDED},
+         "cancels": [("a", "t1", f"{1:032x}")]},
     ),
     "running_task_reaches_goal_first": (
-        [sub("t1", "a"), READY, SETTLE, ("accept", "a"), ("cancel_task", "t1"), ("succeed", "a")],
+        [sub("t1", "a"), READY, SETTLE, ("accept", "a"), ("cancel_task", "t1"),
+         ("succeed", "a")],
         {"outcomes": {"t1": OC.SUCCEEDED}},
     ),
     "cancel_during_request_sent_on_accept": (
-        [
-            sub("t1", "a"),
-            READY,
-            SETTLE,
-            ("cancel_task", "t1"),
-            ("accept", "a"),
-            ("result", "a", S.CANCELED, False),
-        ],
+        [sub("t1", "a"), READY, SETTLE, ("cancel_task", "t1"), ("accept", "a"),
+         ("result", "a", S.CANCELED, False)],
         {"outcomes": {"t1": OC.OPERATOR_CANCELED}, "cancels": [("a", "t1", f"{1:032x}")]},
     ),
     "cancel_during_request_then_rejected": (
         [sub("t1", "a"), READY, SETTLE, ("cancel_task", "t1"), ("reject", "a")],
-        {
-            "outcomes": {"t1": OC.OPERATOR_CANCELED},
-            "cancels": [],
-            "messages": {"t1": "the server rejected the goal"},
-        },
+        {"outcomes": {"t1": OC.OPERATOR_CANCELED}, "cancels": [],
+         "messages": {"t1": "the server rejected the goal"}},
     ),
     "cancel_never_answered_is_bounded": (
         [sub("t1", "a"), READY, SETTLE, ("accept", "a"), ("cancel_task", "t1"), ("wait", 5.2)],
-        {"outcomes": {"t1": OC.OPERATOR_CANCELED}, "messages": {"t1": "no result after cancel"}},
+        {"outcomes": {"t1": OC.OPERATOR_CANCELED},
+         "messages": {"t1": "no result after cancel"}},
     ),
     "cancel_robot": (
-        [
-            sub("t1", "a"),
-            sub("t2", "a"),
-            sub("q1", x=1.5),
-            sub("t3", "b"),
-            READY,
-            SETTLE,
-            ("accept", "a"),
-            ("cancel_robot", "a"),
-            ("result", "a", S.CANCELED, False),
-            sub("t4", "a"),
-            ("wait", 0.1),
-            ("run", "b"),
-        ],
-        {
-            "outcomes": {
-                "t1": OC.OPERATOR_CANCELED,
-                "t2": OC.OPERATOR_CANCELED,
-                "t3": OC.SUCCEEDED,
-                "t4": OC.SKIPPED,
-            },
-            "moved": [("q1", "a", "b")],
-            "untouched": ["t2", "t4"],
-            "states": {"a": RobotState.OUT_OF_SERVICE},
-            "open": ["q1"],
-        },
+        [sub("t1", "a"), sub("t2", "a"), sub("q1", x=1.5), sub("t3", "b"), READY, SETTLE,
+         ("accept", "a"), ("cancel_robot", "a"), ("result", "a", S.CANCELED, False),
+         sub("t4", "a"), ("wait", 0.1), ("run", "b")],
+        {"outcomes": {"t1": OC.OPERATOR_CANCELED, "t2": OC.OPERATOR_CANCELED, "t3": OC.SUCCEEDED,
+                      "t4": OC.SKIPPED},
+         "moved": [("q1", "a", "b")], "untouched": ["t2", "t4"],
+         "states": {"a": RobotState.OUT_OF_SERVICE}, "open": ["q1"]},
     ),
     "cancel_all_interrupted": (
-        [
-            sub("t1", "a"),
-            sub("t2", "a"),
-            sub("q1", x=9.0),
-            READY,
-            SETTLE,
-            ("accept", "a"),
-            ("cancel_all", OC.INTERRUPTED),
-            ("result", "a", S.CANCELED, False),
-            ("wait", 5.2),
-        ],
-        {
-            "outcomes": {"t1": OC.INTERRUPTED, "t2": OC.INTERRUPTED, "q1": OC.INTERRUPTED},
-            # b's request was never answered: canceled by its id once the cancel bound passed
-            "moved": [],
-            "cancels": [("a", "t1", f"{1:032x}"), ("b", "q1", f"{2:032x}")],
-            "states": {"a": RobotState.OUT_OF_SERVICE, "b": RobotState.OUT_OF_SERVICE},
-        },
+        [sub("t1", "a"), sub("t2", "a"), sub("q1", x=9.0), READY, SETTLE, ("accept", "a"),
+         ("cancel_all", OC.INTERRUPTED), ("result", "a", S.CANCELED, False), ("wait", 5.2)],
+        {"outcomes": {"t1": OC.INTERRUPTED, "t2": OC.INTERRUPTED, "q1": OC.INTERRUPTED},
+         # b's request was never answered: canceled by its id once the cancel bound passed
+         "moved": [], "cancels": [("a", "t1", f"{1:032x}"), ("b", "q1", f"{2:032x}")],
+         "states": {"a": RobotState.OUT_OF_SERVICE, "b": RobotState.OUT_OF_SERVICE}},
     ),
     "cancel_of_ended_task_is_noop": (
         [sub("t1", "a"), READY, SETTLE, ("run", "a"), ("cancel_task", "t1")],
         {"outcomes": {"t1": OC.SUCCEEDED}, "cancels": []},
     ),
     "cancel_of_adopted_goal_by_id": (
-        [
-            sub("t1", "a", goal_id=G, attempts=1),
-            READY,
-            SETTLE,
-            ("cancel_task", "t1"),
-            ("result", "a", S.CANCELED, False),
-        ],
+        [sub("t1", "a", goal_id=G, attempts=1), READY, SETTLE, ("cancel_task", "t1"),
+         ("result", "a", S.CANCELED, False)],
         {"outcomes": {"t1": OC.OPERATOR_CANCELED}, "cancels": [("a", "t1", G)], "sends": []},
     ),
 }
@@ -663,75 +430,44 @@ def test_cancel(steps: list[tuple], expect: dict[str, Any]) -> None:
 BOUNDS = {
     # state reached, then: (earliest, latest) seconds to the end, outcome, message part
     "waiting_no_server": (
-        [sub("t1", "a")],
-        RobotState.WAITING,
-        (29.9, 30.2),
-        OC.NO_SERVER,
-        "within 30 s",
+        [sub("t1", "a")], RobotState.WAITING, (29.9, 30.2), OC.NO_SERVER, "within 30 s",
     ),
     "configuring_no_answer": (
-        [sub("t1", "a", goal_tolerance=0.1), READY, SETTLE],
-        RobotState.CONFIGURING,
-        (29.9, 30.2),
-        OC.REJECTED,
-        "could not set the goal's tolerances",
+        [sub("t1", "a", goal_tolerance=0.1), READY, SETTLE], RobotState.CONFIGURING,
+        (29.9, 30.2), OC.REJECTED, "could not set the goal's tolerances",
     ),
     "sending_no_answer": (
         # 3 requests 5 s apart, 1 s hold (+ one tick) before each resend
-        [sub("t1", "a"), READY, SETTLE],
-        RobotState.SENDING,
-        (17.0, 17.6),
-        OC.NO_SERVER,
+        [sub("t1", "a"), READY, SETTLE], RobotState.SENDING, (17.0, 17.6), OC.NO_SERVER,
         "no answer to 3 goal requests",
     ),
     "active_silent": (
-        [sub("t1", "a"), READY, SETTLE, ("accept", "a"), ("mute", "a")],
-        RobotState.ACTIVE,
-        (4.9, 5.5),
-        OC.LOST,
-        "silent",
+        [sub("t1", "a"), READY, SETTLE, ("accept", "a"), ("mute", "a")], RobotState.ACTIVE,
+        (4.9, 5.5), OC.LOST, "silent",
     ),
     "active_undiscoverable": (
-        [sub("t1", "a"), READY, SETTLE, ("accept", "a"), ("gone", "a")],
-        RobotState.ACTIVE,
-        (1.9, 2.2),
-        OC.LOST,
-        "undiscoverable for 2 s",
+        [sub("t1", "a"), READY, SETTLE, ("accept", "a"), ("gone", "a")], RobotState.ACTIVE,
+        (1.9, 2.2), OC.LOST, "undiscoverable for 2 s",
     ),
     "active_dead_under_paused_clock": (
         [sub("t1", "a"), READY, SETTLE, ("accept", "a"), ("pause",), ("mute", "a")],
-        RobotState.ACTIVE,
-        (29.9, 30.2),
-        OC.LOST,
-        "stood still",
+        RobotState.ACTIVE, (29.9, 30.2), OC.LOST, "stood still",
     ),
     "active_timeout_cancel_unanswered": (
-        [sub("t1", "a", timeout=10.0), READY, SETTLE, ("accept", "a")],
-        RobotState.ACTIVE,
-        (14.9, 15.3),
-        OC.TIMEOUT,
-        "timed out after 10 s: no result after cancel",
+        [sub("t1", "a", timeout=10.0), READY, SETTLE, ("accept", "a")], RobotState.ACTIVE,
+        (14.9, 15.3), OC.TIMEOUT, "timed out after 10 s: no result after cancel",
     ),
     "adopting_silent": (
         [sub("t1", "a", goal_id=G, attempts=1), READY, SETTLE, ("mute", "a")],
-        RobotState.ADOPTING,
-        (4.9, 5.5),
-        OC.LOST,
-        "silent",
+        RobotState.ADOPTING, (4.9, 5.5), OC.LOST, "silent",
     ),
     "canceling_no_result": (
         [sub("t1", "a"), READY, SETTLE, ("accept", "a"), ("cancel_task", "t1")],
-        RobotState.CANCELING,
-        (4.9, 5.2),
-        OC.OPERATOR_CANCELED,
-        "no result after cancel",
+        RobotState.CANCELING, (4.9, 5.2), OC.OPERATOR_CANCELED, "no result after cancel",
     ),
     "resyncing_no_answer": (
-        [sub("t1", "a", resumed=True, attempts=1), READY, SETTLE],
-        RobotState.RESYNCING,
-        (4.9, 5.2),
-        OC.NO_SERVER,
-        "no answer within 5 s to the cancel",
+        [sub("t1", "a", resumed=True, attempts=1), READY, SETTLE], RobotState.RESYNCING,
+        (4.9, 5.2), OC.NO_SERVER, "no answer within 5 s to the cancel",
     ),
 }
 
@@ -821,53 +557,23 @@ def test_hold_after_lost_goal() -> None:
 # ---------------------------------------------------------------------------------- tolerances
 TOLERANCES = {
     "set_then_restore": (
-        [
-            sub("t1", "a", goal_tolerance=0.1),
-            sub("t2", "a"),
-            sub("t3", "a"),
-            READY,
-            SETTLE,
-            ("tolerances", "a", True),
-            ("run", "a"),
-            ("wait", 0.1),
-            ("tolerances", "a", True),
-            ("run", "a"),
-            ("wait", 0.1),
-            ("run", "a"),
-        ],
-        {
-            "tolerances": [("t1", 0.1, None), ("t2", None, None)],
-            "outcomes": {"t1": OC.SUCCEEDED, "t2": OC.SUCCEEDED, "t3": OC.SUCCEEDED},
-        },
+        [sub("t1", "a", goal_tolerance=0.1), sub("t2", "a"), sub("t3", "a"), READY, SETTLE,
+         ("tolerances", "a", True), ("run", "a"), ("wait", 0.1), ("tolerances", "a", True),
+         ("run", "a"), ("wait", 0.1), ("run", "a")],
+        {"tolerances": [("t1", 0.1, None), ("t2", None, None)],
+         "outcomes": {"t1": OC.SUCCEEDED, "t2": OC.SUCCEEDED, "t3": OC.SUCCEEDED}},
     ),
     "same_tolerances_set_once": (
-        [
-            sub("t1", "a", yaw_tolerance=0.2),
-            sub("t2", "a", yaw_tolerance=0.2),
-            READY,
-            SETTLE,
-            ("tolerances", "a", True),
-            ("run", "a"),
-            ("wait", 0.1),
-            ("run", "a"),
-        ],
+        [sub("t1", "a", yaw_tolerance=0.2), sub("t2", "a", yaw_tolerance=0.2), READY, SETTLE,
+         ("tolerances", "a", True), ("run", "a"), ("wait", 0.1), ("run", "a")],
         {"tolerances": [("t1", None, 0.2)], "sends": [("a", "t1"), ("a", "t2")]},
     ),
     "refused": (
-        [
-            sub("t1", "a", goal_tolerance=0.1, on_failure="continue"),
-            sub("t2", "a", goal_tolerance=0.1),
-            READY,
-            SETTLE,
-            ("tolerances", "a", False),
-            ("wait", 0.1),
-        ],
-        {
-            "outcomes": {"t1": OC.REJECTED},
-            "sends": [],
-            "messages": {"t1": "server refused tolerances"},
-            "tolerances": [("t1", 0.1, None), ("t2", 0.1, None)],
-        },
+        [sub("t1", "a", goal_tolerance=0.1, on_failure="continue"), sub("t2", "a",
+         goal_tolerance=0.1), READY, SETTLE, ("tolerances", "a", False), ("wait", 0.1)],
+        {"outcomes": {"t1": OC.REJECTED}, "sends": [],
+         "messages": {"t1": "server refused tolerances"},
+         "tolerances": [("t1", 0.1, None), ("t2", 0.1, None)]},
     ),
 }
 
@@ -881,56 +587,29 @@ def test_tolerances(steps: list[tuple], expect: dict[str, Any]) -> None:
 # ---------------------------------------------------------------------------------- resume
 RESUME = {
     "adopted_goal_finishes": (
-        [
-            sub("t1", "a", goal_id=G, attempts=1, started_ros=40.0),
-            READY,
-            SETTLE,
-            ("wait", 3.0),
-            ("succeed", "a"),
-        ],
+        [sub("t1", "a", goal_id=G, attempts=1, started_ros=40.0), READY, SETTLE,
+         ("wait", 3.0), ("succeed", "a")],
         {"outcomes": {"t1": OC.SUCCEEDED}, "sends": [], "attempts": {"t1": 1}},
     ),
     "adopted_goal_unknown_is_resent": (
-        [
-            sub("t1", "a", goal_id=G, attempts=1),
-            READY,
-            SETTLE,
-            ("result", "a", S.UNKNOWN, False),
-            ("wait", 0.1),
-            ("run", "a"),
-        ],
+        [sub("t1", "a", goal_id=G, attempts=1), READY, SETTLE, ("result", "a", S.UNKNOWN, False),
+         ("wait", 0.1), ("run", "a")],
         {"outcomes": {"t1": OC.SUCCEEDED}, "sends": [("a", "t1")], "attempts": {"t1": 2}},
     ),
     "adopted_timeout_counts_from_first_send": (
         # sent at ROS 42 with a 10 s timeout: canceled at 52, not 10 s after the adoption (51)
-        [
-            sub("t1", "a", goal_id=G, timeout=10.0, started_ros=42.0),
-            READY,
-            SETTLE,
-            ("wait", 4.0),
-            ("result", "a", S.CANCELED, False),
-        ],
+        [sub("t1", "a", goal_id=G, timeout=10.0, started_ros=42.0), READY, SETTLE,
+         ("wait", 4.0), ("result", "a", S.CANCELED, False)],
         {"outcomes": {"t1": OC.TIMEOUT}, "cancels": [("a", "t1", G)]},
     ),
     "resync_then_send_after_hold": (
-        [
-            sub("t1", "a", resumed=True, attempts=1),
-            READY,
-            SETTLE,
-            ("cancel_answer", "a", 1),
-            ("wait", 0.9),
-        ],
+        [sub("t1", "a", resumed=True, attempts=1), READY, SETTLE, ("cancel_answer", "a", 1),
+         ("wait", 0.9)],
         {"sends": [], "cancels": [("a", "t1", None)], "states": {"a": RobotState.WAITING}},
     ),
     "resync_nothing_canceled_sends_at_once": (
-        [
-            sub("t1", "a", resumed=True, attempts=1),
-            READY,
-            SETTLE,
-            ("cancel_answer", "a", 0),
-            ("wait", 0.1),
-            ("run", "a"),
-        ],
+        [sub("t1", "a", resumed=True, attempts=1), READY, SETTLE, ("cancel_answer", "a", 0),
+         ("wait", 0.1), ("run", "a")],
         {"sends": [("a", "t1")], "outcomes": {"t1": OC.SUCCEEDED}, "attempts": {"t1": 2}},
     ),
 }
@@ -953,43 +632,23 @@ def test_resync_send_after_hold() -> None:
 
 # ---------------------------------------------------------------------------------- inputs
 BAD = {
-    "unknown_robot": (
-        lambda d: d.handle(
-            TaskSubmitted(now=0, ros_now=0, task=Task(id="t", x=0, y=0, robot="zz"))
-        ),
-        "unknown robot 'zz'",
-    ),  # fmt: skip
-    "duplicate_task": (
-        lambda d: [
-            d.handle(TaskSubmitted(now=0, ros_now=0, task=Task(id="t", x=0, y=0))) for _ in range(2)
-        ],
-        "task 't' was already submitted",
-    ),  # fmt: skip
-    "unknown_task_cancel": (
-        lambda d: d.handle(OperatorCancel(now=0, ros_now=0, task="nope")),
-        "unknown task 'nope'",
-    ),  # fmt: skip
-    "bad_policy": (
-        lambda d: Task(id="t", x=0, y=0, on_failure="retry"),
-        "task 't': on_failure must be one of continue, abort_robot",
-    ),  # fmt: skip
+    "unknown_robot": (lambda d: d.handle(TaskSubmitted(now=0, ros_now=0, task=Task(
+        id="t", x=0, y=0, robot="zz"))), "unknown robot 'zz'"),  # fmt: skip
+    "duplicate_task": (lambda d: [d.handle(TaskSubmitted(now=0, ros_now=0, task=Task(
+        id="t", x=0, y=0))) for _ in range(2)], "task 't' was already submitted"),  # fmt: skip
+    "unknown_task_cancel": (lambda d: d.handle(OperatorCancel(now=0, ros_now=0, task="nope")),
+                            "unknown task 'nope'"),  # fmt: skip
+    "bad_policy": (lambda d: Task(id="t", x=0, y=0, on_failure="retry"),
+                   "task 't': on_failure must be one of continue, abort_robot"),  # fmt: skip
     "nan_goal": (lambda d: Task(id="t", x=math.nan, y=0), "task 't': x must be finite"),
-    "bad_timeout": (
-        lambda d: Task(id="t", x=0, y=0, timeout=0.0),
-        "task 't': timeout must be positive",
-    ),  # fmt: skip
-    "bad_goal_id": (
-        lambda d: Task(id="t", x=0, y=0, robot="a", goal_id="xyz"),
-        "goal_id must be 32 hex digits",
-    ),  # fmt: skip
-    "adoption_without_robot": (
-        lambda d: Task(id="t", x=0, y=0, goal_id=G),
-        "needs the robot that ran it",
-    ),  # fmt: skip
-    "cancel_both": (
-        lambda d: OperatorCancel(now=0, ros_now=0, task="t", robot="a"),
-        "a task or a robot, not both",
-    ),  # fmt: skip
+    "bad_timeout": (lambda d: Task(id="t", x=0, y=0, timeout=0.0),
+                    "task 't': timeout must be positive"),  # fmt: skip
+    "bad_goal_id": (lambda d: Task(id="t", x=0, y=0, robot="a", goal_id="xyz"),
+                    "goal_id must be 32 hex digits"),  # fmt: skip
+    "adoption_without_robot": (lambda d: Task(id="t", x=0, y=0, goal_id=G),
+                               "needs the robot that ran it"),  # fmt: skip
+    "cancel_both": (lambda d: OperatorCancel(now=0, ros_now=0, task="t", robot="a"),
+                    "a task or a robot, not both"),  # fmt: skip
     "no_robots": (lambda d: Dispatcher({}), "at least one robot"),
 }
 
@@ -1016,12 +675,8 @@ def test_policies_extend_failure_policy() -> None:
 
 @pytest.mark.parametrize(
     ("pose", "goal"),
-    [
-        ((0, 0, 0), (5, 0, 0)),
-        ((0, 0, 0), (0, 0, 3)),
-        ((1, 2, 3), (-4, 5, -1)),
-        ((0, 0, 0), (-5, 0, 0)),
-    ],  # fmt: skip
+    [((0, 0, 0), (5, 0, 0)), ((0, 0, 0), (0, 0, 3)), ((1, 2, 3), (-4, 5, -1)), ((0, 0, 0),
+     (-5, 0, 0))],  # fmt: skip
 )
 def test_eta_matches_mission(pose: tuple, goal: tuple) -> None:
     """The default ETA and timeout equal fleet.mission's prediction and default timeout."""

@@ -170,8 +170,7 @@ class Harness:
             The actions, oldest first.
         """
         return [
-            a
-            for _, a in self.actions
+            a for _, a in self.actions
             if isinstance(a, kind) and all(getattr(a, k) == v for k, v in match.items())
         ]
 

@@ -204,7 +204,9 @@ class Watch(Node):
         """
         accepted = sorted(self.accepted[ns].values())
         last = self.truth[ns][-1].t
-        stamps = [next((t for t in accepted if t > self.accepted[ns][g]), last) for g in goal_ids]
+        stamps = [
+            next((t for t in accepted if t > self.accepted[ns][g]), last) for g in goal_ids
+        ]
         return [self.truth_at(ns, t) for t in stamps]
 
     def driving(self, ns: str, speed: float = 0.3) -> bool:
