@@ -7,12 +7,14 @@ process hosting N GP2 server nodes with ``use_sim_time``, no goal sent. After a 
 wall window and prints, per N: CPU of the server host (fraction of one core), the share per idle
 server (host CPU / N), the sim's CPU, and the 1-minute load average at the end of the window.
 
-``--variant plain`` hosts the servers as before issue 13 (``fleet servers --plain``: one ``/clock``
-subscription per node, the type-description service on); the default ``lean`` is how
+``--clock-hz`` is the sim's ``/clock`` publication rate: 20 (default) as ``fleet run`` starts it
+(only at the control boundaries, ``fleet.bringup.CLOCK_PUBLISH_RATE``), 100 as the sim's own
+default. ``--variant plain`` hosts the servers as before issue 13 (``fleet servers --plain``: one
+``/clock`` subscription per node, the type-description service on); the default ``lean`` is how
 ``fleet run`` hosts them now. Both variants run the same server node code.
 
 Usage: ``source scripts/env.sh && python benchmarks/bench_idle.py [--sizes 1 5 20]
-[--variant lean plain] [--window 15] [--warmup 5]``
+[--variant lean plain] [--clock-hz 20 100] [--window 15] [--warmup 5]``
 """
 
 from __future__ import annotations
@@ -55,11 +57,13 @@ def _ready(log: Path, n: int) -> bool:
     return log.exists() and log.read_text(errors="replace").count("server ready") >= n
 
 
-def _measure(n: int, variant: str, work: Path, env: dict, warmup: float, window: float) -> dict:
+def _measure(
+    n: int, variant: str, clock_hz: float, work: Path, env: dict, warmup: float, window: float
+) -> dict:
     """Run the sim and one host of ``n`` idle servers; measure both over ``window`` wall s."""
     sim_cmd = [sys.executable, "-m", "sim_drake.node", "--ros-args"]
     sim_cmd += ["-p", f"robots_file:={_robots_file(work / f'robots{n}.yaml', n)}"]
-    sim_cmd += ["-p", "real_time_factor:=1.0"]
+    sim_cmd += ["-p", "real_time_factor:=1.0", "-p", f"clock_publish_rate:={clock_hz}"]
     host_cmd = [sys.executable, "-m", "fleet.servers", *[f"/robot{i + 1}" for i in range(n)]]
     if variant == "plain":
         host_cmd.append("--plain")
@@ -81,7 +85,7 @@ def _measure(n: int, variant: str, work: Path, env: dict, warmup: float, window:
         processes.stop([host, sim])
     span = wall1 - wall0
     return {
-        "n": n, "variant": variant, "host": (host1 - host0) / span,
+        "n": n, "variant": variant, "clock": clock_hz, "host": (host1 - host0) / span,
         "sim": (sim1 - sim0) / span, "load": load,
     }  # fmt: skip
 
@@ -95,6 +99,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 5, 20])
     parser.add_argument("--variant", nargs="+", choices=["lean", "plain"], default=["lean"])
+    parser.add_argument(
+        "--clock-hz", type=float, nargs="+", default=[20.0], help="/clock rates (Hz): 20, 100"
+    )
     parser.add_argument("--warmup", type=float, default=5.0, help="wall s after bring-up")
     parser.add_argument("--window", type=float, default=15.0, help="measured wall s")
     parser.add_argument("--keep", help="keep robots files and logs in this folder")
@@ -109,15 +116,21 @@ def main() -> int:
         work.mkdir(parents=True, exist_ok=True)
         for n in args.sizes:
             for variant in args.variant:
-                print(f"{n} idle server(s), {variant} host ...", flush=True)
-                results.append(_measure(n, variant, work, env, args.warmup, args.window))
+                for hz in args.clock_hz:
+                    print(f"{n} idle server(s), {variant} host, /clock {hz:g} Hz ...", flush=True)
+                    results.append(
+                        _measure(n, variant, hz, work, env, args.warmup, args.window)
+                    )
     os.close(lock_fd)
     window = f"{args.window:.0f} s window"
     print(f"\nidle GP2 servers next to the sim at RTF 1, {window} (2 cores shared)")
-    columns = ("servers", "host", "host CPU core", "per server core", "sim CPU core", "load 1 min")
+    columns = (
+        "servers", "host", "/clock Hz", "host CPU core", "per server core", "sim CPU core",
+        "load 1 min",
+    )  # fmt: skip
     rows = [
-        (r["n"], r["variant"], f"{r['host']:.3f}", f"{r['host'] / r['n']:.4f}", f"{r['sim']:.3f}",
-         f"{r['load']:.2f}")
+        (r["n"], r["variant"], f"{r['clock']:g}", f"{r['host']:.3f}", f"{r['host'] / r['n']:.4f}",
+         f"{r['sim']:.3f}", f"{r['load']:.2f}")
         for r in results
     ]  # fmt: skip
     widths = [max(len(str(c)) for c in col) for col in zip(columns, *rows, strict=True)]
