@@ -41,6 +41,9 @@ from group_gp2_interfaces.action import NavigateToGoal
 #: Tolerance parameters of the GP2 server node.
 _TOLERANCES = ("goal_tolerance", "yaw_tolerance")
 
+READY_CHECK_EVERY = 10
+"""Ticks (10 Hz) between two checks that a server already up is still there."""
+
 
 @dataclass(frozen=True)
 class RobotSpec:
@@ -165,6 +168,7 @@ class FleetNode(Node):
             servers={r.name: f"on '{r.namespace}/navigate_to_goal'" for r in robots},
         )
         self._links: dict[str, _Link] = {}
+        self._ticks = 0
         for spec in robots:
             action = f"{spec.namespace}/navigate_to_goal"
             self._links[spec.name] = _Link(
@@ -346,13 +350,20 @@ class FleetNode(Node):
     def _tick(self) -> None:
         """10 Hz: server discovery transitions, waiting requests, then the core's bounded waits."""
         current = {s.name: s for s in self.core.status()}
-        for name, link in self._links.items():
+        self._ticks += 1
+        for index, (name, link) in enumerate(self._links.items()):
             # Requests the core has given up on (its task moved on) are dropped, not sent late.
             task, state = current[name].current, current[name].state
             link.waiting = [a for a in link.waiting if a.task == task]
             if link.params is not None and state != RobotState.CONFIGURING:
                 link.params = None
-            ready = link.client.server_is_ready()
+            # A graph query each: every tick while a server is not up yet, 1 Hz per robot once it
+            # is (staggered; a lost server is also caught by the core's silence rule). At 50
+            # robots the 10 Hz check of every server was 14 % of the runner.
+            if not link.ready or (self._ticks + index) % READY_CHECK_EVERY == 0:
+                ready = link.client.server_is_ready()
+            else:
+                ready = True
             if ready != link.ready:
                 link.ready = ready
                 kind = ev.ServerReady if ready else ev.ServerGone

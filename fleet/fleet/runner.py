@@ -57,6 +57,9 @@ def _task_id(goal: GoalReport) -> str:
     """The dispatch task id of a report goal (``<robot>/<1-based index>``)."""
     return f"{goal.robot}/{goal.index + 1}"
 
+PATH_SAVE_PERIOD = 5.0
+"""Wall seconds between two saves of the report that only refresh the sampled paths."""
+
 
 class _GoalWatch(TaskObserver):
     """Writes one goal's record from its task's requests, notices, feedback and end."""
@@ -187,6 +190,7 @@ class MissionRunner(FleetNode):
         self.create_service(Trigger, "~/cancel_all", self._on_cancel_all_srv)
         self.contacts = ContactRecorder(self, report, self._contacts_changed)
         self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 10)
+        self._next_path_save = 0.0
         self.create_timer(1.0, self._publish_status)
         self.markers = MarkerPublisher(self)  # /fleet/markers, while subscribed
         self._started = False
@@ -547,8 +551,12 @@ class MissionRunner(FleetNode):
         ]
         msg.status.append(mission)
         self.status_pub.publish(msg)
-        if not self.done and self._started:
-            self.save()  # keeps the sampled paths in the report fresh
+        if not self.done and self._started and time.monotonic() >= self._next_path_save:
+            # Keeps the sampled paths in the report fresh (every outcome is saved when it
+            # happens). Each save writes the whole report: every 5 s, not every second, since at
+            # 50 robots a 1 Hz save was 14 % of the runner.
+            self._next_path_save = time.monotonic() + PATH_SAVE_PERIOD
+            self.save()
 
 
 def robot_diagnostic(view: RobotView, level: bytes) -> DiagnosticStatus:

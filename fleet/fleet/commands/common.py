@@ -14,8 +14,12 @@ from rich.console import Console
 from fleet.mission import Mission, MissionError, load_mission
 from sim_drake.robot_model import shown
 
-#: Default number of GP2 server nodes per host process (see the benchmark in fleet/README.md).
-SERVERS_PER_PROCESS = 5
+#: Default number of GP2 server nodes per host process. Measured with benchmarks/bench_fleet.py,
+#: 50 robots at real time on 2 cores: 10 hosts of 5 reached RTF 0.67 (19.1 Hz median control),
+#: 5 of 10 RTF 0.82, 2 of 25 RTF 0.90-0.96 (17.4-19.6 Hz), 1 of 50 saturated its one thread
+#: (14.6 Hz): each host wakes for every /clock and odometry burst, so fewer hosts cost less until
+#: one thread is full.
+SERVERS_PER_PROCESS = 25
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_CHILD_DIED, EXIT_TIMEOUT, EXIT_INTERRUPTED = (
     0,
     1,
