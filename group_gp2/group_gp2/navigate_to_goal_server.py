@@ -42,6 +42,7 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
+from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
@@ -201,6 +202,44 @@ def as_double_parameters(parameters: list[Parameter]) -> list[Parameter]:
     ]
 
 
+class SampledByTheNode(CallbackGroup):
+    """Callback group of a subscription that the node samples itself: never run by an executor.
+
+    The executor leaves entities whose group cannot execute out of its wait set, so it neither
+    wakes up for their messages nor takes them; the messages wait in the subscription's queue
+    until the node takes them (``NavigateToGoalServer._take_pending_odometry``).
+    """
+
+    def can_execute(self, entity: object) -> bool:
+        """Never: the node takes the messages itself.
+
+        Args:
+            entity: The subscription.
+
+        Returns:
+            False.
+        """
+        return False
+
+    def beginning_execution(self, entity: object) -> bool:
+        """Never: the node takes the messages itself.
+
+        Args:
+            entity: The subscription.
+
+        Returns:
+            False.
+        """
+        return False
+
+    def ending_execution(self, entity: object) -> None:
+        """Nothing to release (nothing ever began).
+
+        Args:
+            entity: The subscription.
+        """
+
+
 class GoalEnd(Enum):
     """The three terminal paths of a goal (the server's ``_finish``).
 
@@ -355,6 +394,7 @@ class NavigateToGoalServer(Node):
             "odometry/filtered",
             self._on_odometry,
             odom_qos,
+            callback_group=SampledByTheNode(),
         )
         self._action_server = ActionServer(
             self,
@@ -472,17 +512,18 @@ class NavigateToGoalServer(Node):
             run.last_xy = (position.x, position.y)
 
     def _take_pending_odometry(self) -> None:
-        """Handle odometry that has arrived but not been taken, when it may be this tick's sample.
+        """Handle every odometry message that has arrived since the last call, in order.
 
-        The executor serves ready timers before ready subscriptions: when the ``/clock`` of a
-        boundary and the odometry sample of that boundary are both waiting, the tick would run on
-        the previous sample (measured on the Drake sim in lockstep: about 2 % of ticks). So a
-        tick whose latest odometry is older than the node clock takes the waiting messages first,
-        in order, exactly as the executor would have. ``take_message`` on the subscription handle
-        is what rclpy's executor itself calls to take a message.
+        The odometry subscription is sampled by the control loop, not by the executor (its
+        callback group, :class:`SampledByTheNode`, keeps it out of every wait set): each control
+        tick, and the watchdog, take what has arrived first. So a tick always runs on the newest
+        sample, also when the ``/clock`` of a boundary and the odometry of that boundary arrive
+        together (the executor serves ready timers before ready subscriptions: measured on the
+        Drake sim in lockstep, about 2 % of ticks ran on the previous sample), and the executor
+        does not wake up once per odometry message (at 25 servers per process those rounds were
+        most of the host's time). ``take_message`` on the subscription handle is what rclpy's
+        executor itself calls; the queue (``ODOM_QUEUE_DEPTH``) holds 0.5 s at 20 Hz.
         """
-        if self._odom_stamp_ns >= self.get_clock().now().nanoseconds:
-            return
         sub = self._odom_sub
         for _ in range(ODOM_QUEUE_DEPTH):
             with sub.handle:
@@ -608,6 +649,7 @@ class NavigateToGoalServer(Node):
             goal_yaw=normalize_heading(goal.final_heading),
             done=Future(),
         )
+        self._take_pending_odometry()  # the goal's path starts at the newest pose
         if self._odom_xy is not None:
             run.last_xy = self._odom_xy
         self._run = run
@@ -638,6 +680,7 @@ class NavigateToGoalServer(Node):
         self._note_clock()
         run = self._run
         if run is None or run.done.done():
+            self._take_pending_odometry()  # the pose stays fresh for the next goal
             self._idle_tick_ns = self.get_clock().now().nanoseconds
             return
         self._idle_tick_ns = None
@@ -838,6 +881,7 @@ class NavigateToGoalServer(Node):
         elif now - self._last_tick_wall <= self._params["odom_timeout"]:
             return  # wall clock: only a starved process delays the loop (as before)
         try:
+            self._take_pending_odometry()
             if run.handle.is_cancel_requested:
                 self._finish(run, GoalEnd.CANCEL)
                 return
