@@ -50,6 +50,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -368,7 +369,18 @@ def _run(
         row["p99"][rec.name] = bm.period_error_p99(periods) * 1e3
         row["lost"][rec.name] = lost
     row["cpu"] = sampler.shares(t0, t1)
+    row["sim_misses"] = _sim_misses(out_dir / "sim.log")
     return row
+
+
+def _sim_misses(log: Path) -> str:
+    """The sim's last reported count of lockstep misses ("-" when free-running or unknown)."""
+    found = (
+        re.findall(r"lockstep misses (\d+)", log.read_text(errors="replace"))
+        if log.exists()
+        else []
+    )
+    return found[-1] if found else "-"
 
 
 def _mmm(values: list[float], fmt: str) -> str:
@@ -378,7 +390,9 @@ def _mmm(values: list[float], fmt: str) -> str:
 
 def _print_tables(results: list[dict], args: argparse.Namespace) -> None:
     """Print the control table and the CPU table of every row."""
-    hosts = args.server_processes or "1 per 5 robots"
+    from fleet.commands.common import SERVERS_PER_PROCESS
+
+    hosts = args.server_processes or f"1 per {SERVERS_PER_PROCESS} robots"
     print(
         f"\nfleet benchmark: realtime target RTF {args.rtf:g}, lockstep RTF bound "
         f"{args.lockstep_rtf:g} (0 = as fast as possible), server processes: {hosts}; "
@@ -387,7 +401,8 @@ def _print_tables(results: list[dict], args: argparse.Namespace) -> None:
     head = (
         f"{'robots':>6} {'pacing':>8} {'status':>8} {'goals ok':>9} {'RTF':>5} {'wall/sim':>8}"
         f" {'control Hz min/med/max':>23} {'lost ticks sum (min/med/max)':>28}"
-        f" {'p99 err ms min/med/max':>23} {'wall s':>7} {'missed obs/bag':>14}  load"
+        f" {'p99 err ms min/med/max':>23} {'wall s':>7} {'missed obs/bag':>14}"
+        f" {'sim misses':>10}  load"
     )
     print(head + "\n" + "-" * len(head))
     for r in results:
@@ -406,7 +421,8 @@ def _print_tables(results: list[dict], args: argparse.Namespace) -> None:
         print(
             f"{r['n']:>6} {r['pacing']:>8} {r['status']:>8} {r['ok']:>9} {r['rtf']:>5.2f}"
             f" {r['wall_per_sim']:>8.2f} {_mmm(rates, '.2f'):>23} {lost_txt:>28}"
-            f" {_mmm(p99, '.1f'):>23} {r['wall']:>7.1f} {missed:>14}  {r['load0']} -> {r['load1']}"
+            f" {_mmm(p99, '.1f'):>23} {r['wall']:>7.1f} {missed:>14} {r['sim_misses']:>10}"
+            f"  {r['load0']} -> {r['load1']}"
         )
         if args.per_robot:
             for name in r["rates"]:
@@ -459,7 +475,7 @@ def main() -> int:
     parser.add_argument("--per-robot", action="store_true", help="print every robot's numbers")
     parser.add_argument("--keep", help="keep missions, logs and reports in this folder")
     parser.add_argument(
-        "--server-processes", type=int, default=0, help="server hosts (0: one per 5 robots)"
+        "--server-processes", type=int, default=0, help="server hosts (0: fleet run's default)"
     )
     parser.add_argument(
         "--observe-commands",

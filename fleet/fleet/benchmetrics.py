@@ -77,11 +77,14 @@ def goal_periods(stamps: Sequence[float], start: float, end: float) -> np.ndarra
         end: Its end on sim time (``finished_ros``).
 
     Returns:
-        The gaps (s) between consecutive stamps within ``[start, end]``, without the
-        same-tick gaps (<= :data:`SAME_TICK`); empty when fewer than 3 stamps fall inside.
+        The gaps (s) between consecutive stamps within ``(start, end]``, without the
+        same-tick gaps (<= :data:`SAME_TICK`); empty when fewer than 3 stamps fall inside. A
+        command stamped at ``start`` itself is the previous goal's stop when the next goal is
+        sent on the same sim instant (lockstep holds the clock there): the time until this
+        goal's first tick is not a control period.
     """
     st = np.sort(np.asarray(stamps, dtype=float))
-    st = st[(st >= start) & (st <= end)]
+    st = st[(st > start) & (st <= end)]
     if len(st) < 3:
         return np.zeros(0)
     gaps = np.diff(st)

@@ -27,8 +27,14 @@ from fleet.traffic.reservations import Reservations
 def test_goal_periods_keep_the_goal_window_and_drop_same_tick_zero_commands() -> None:
     """Stamps outside the goal are ignored, the terminal zero command's 0 s gap is no period."""
     stamps = [0.95, 1.0, 1.05, 1.10, 1.20, 1.20, 3.0]  # 1.20 twice: last command + zero command
-    periods = goal_periods(list(reversed(stamps)), start=1.0, end=1.2)
+    periods = goal_periods(list(reversed(stamps)), start=0.99, end=1.2)
     assert periods == pytest.approx([0.05, 0.05, 0.10])
+
+
+def test_the_previous_goals_stop_at_the_send_instant_is_not_a_period() -> None:
+    """Goal 2 sent at 8.10, where goal 1's stop is stamped; its first tick at 8.25: no period."""
+    stamps = [8.0, 8.05, 8.10, 8.25, 8.30, 8.35]
+    assert goal_periods(stamps, start=8.10, end=9.0) == pytest.approx([0.05, 0.05])
 
 
 def test_goal_periods_need_three_stamps() -> None:
