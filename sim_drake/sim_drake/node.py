@@ -555,10 +555,10 @@ class DrakeSimNode(Node):
                 deadline += wall_period
                 if now - deadline > MAX_CATCH_UP:
                     deadline = now
-            elif now >= next_service:
+            if now >= next_service:  # also when there is no idle time (real_time_factor <= 0)
                 executor.spin_once(timeout_sec=0.0)
                 next_service = now + SERVICE_PERIOD
-            else:
+            elif now < deadline:
                 time.sleep(min(deadline, next_service) - now)
             if now >= next_report:
                 self._report(now)

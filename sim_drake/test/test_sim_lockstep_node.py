@@ -10,6 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from geometry_msgs.msg import TwistStamped
+from rcl_interfaces.srv import GetParameters
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -164,6 +165,12 @@ def test_a_silent_node_costs_one_bounded_wait_and_an_idle_one_none(
             assert a.spin_until(lambda: stopped, 30.0)
             assert a.spin_until(lambda: a.clock[-1] > stopped[0] + 2_000_000_000, 30.0)
             a.spin_until(lambda: False, 1.0)  # one more report of the miss count
+            # Running free as fast as it goes (nobody holds), the sim still serves requests.
+            client = a.node.create_client(GetParameters, "/drake_sim/get_parameters")
+            assert client.wait_for_service(timeout_sec=10.0)
+            future = client.call_async(GetParameters.Request(names=["lockstep"]))
+            assert a.spin_until(future.done, 10.0), "the sim's parameter service did not answer"
+            assert future.result().values[0].bool_value is True
         finally:
             a.close()
     text = log.read_text()
