@@ -360,7 +360,6 @@ class NavigateToGoalServer(Node):
         # One rate limit per throttled log line, keyed by the line (see _log_due).
         self._throttles: dict[str, Throttle] = {}
         self._odom_node_time_ns: int | None = None
-        self._odom_stamp_ns = -1  # header stamp of the latest odometry (ns)
         self._odom_wall: float | None = None
         self._odom_announced = False
 
@@ -499,8 +498,6 @@ class NavigateToGoalServer(Node):
         self._odom_quat = quat
         self._pose = None
         self._odom_pose_msg = pose
-        stamp = msg.header.stamp
-        self._odom_stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         self._odom_node_time_ns = self.get_clock().now().nanoseconds
         self._odom_wall = time.monotonic()
         run = self._run
