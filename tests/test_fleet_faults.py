@@ -191,11 +191,15 @@ def test_second_fleet_on_a_domain_is_refused_and_the_first_is_unaffected(
 def test_sigterm_stops_the_robot_and_resume_resends_the_interrupted_goals(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """SIGTERM mid-goal: exit 130, zero command, final report; resume resends and keeps logs."""
+    """SIGTERM mid-goal: exit 130, zero command, final report; resume resends and keeps logs.
+
+    Goal 1 lasts about 7 s of wall time (3 m at real time): this process's view of the robot
+    can take seconds to be discovered on a loaded machine, and the signal must come mid-goal.
+    """
     goals = [{"x": 3.0, "y": 0.0, "final_heading": 0.0}, {"x": 1.0, "y": 0.0, "final_heading": 0.0}]
     mission = write_mission(tmp_path / "term.yaml", [ROBOT], {"robot1": goals}, timeout=60.0)
     out = tmp_path / "out"
-    args = ["run", str(mission), "--out", str(out), "--rtf", "3", "--no-view", "--timeout", "90"]
+    args = ["run", str(mission), "--out", str(out), "--rtf", "1", "--no-view", "--timeout", "90"]
     watch = Watch(ros_context, ["/robot1"])
     try:
         first = fleet(args, ros_env, tmp_path / "first.log")

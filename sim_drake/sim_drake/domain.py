@@ -15,12 +15,20 @@ from __future__ import annotations
 import fcntl
 import os
 import random
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
 MAX_DOMAIN_ID = 232
 """Largest usable id: Fast DDS derives its UDP ports from the domain id; above 232 they overflow."""
+
+RECENT = 600.0
+"""Seconds after a reservation during which another process prefers other ids. A process killed
+by a test (SIGKILL) leaves its participants in the domain's DDS graph until their lease ends,
+and one the machine starves can linger longer: a test that got the id next (seen once in a CI
+run, minutes later) found a "foreign" fleet there and refused to start. Each reservation touches
+its lock file; ids touched within this time are taken only when no other id is free."""
 
 _used: set[int] = set()
 """Ids this process reserved before. A participant that a test leaked (a node it never destroyed)
@@ -50,13 +58,25 @@ def reserve_domain_id() -> tuple[int, int]:
     folder.mkdir(parents=True, exist_ok=True)
     start = random.randrange(1, MAX_DOMAIN_ID)
     ids = [1 + (start + offset) % MAX_DOMAIN_ID for offset in range(MAX_DOMAIN_ID)]
-    for domain_id in sorted(ids, key=lambda i: i in _used):  # stable: fresh ids first
-        fd = os.open(folder / f"{domain_id}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+    since = time.time() - RECENT
+
+    def recently_reserved(domain_id: int) -> bool:
+        """Whether any process reserved ``domain_id`` within the last ``RECENT`` seconds."""
+        try:
+            return (folder / f"{domain_id}.lock").stat().st_mtime > since
+        except FileNotFoundError:
+            return False
+
+    # Stable sort: ids this process never held first, then ids nobody held recently.
+    for domain_id in sorted(ids, key=lambda i: (i in _used, recently_reserved(i))):
+        path = folder / f"{domain_id}.lock"
+        fd = os.open(path, os.O_CREAT | os.O_RDWR, 0o666)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
             continue
+        os.utime(path)
         _used.add(domain_id)
         return domain_id, fd
     raise RuntimeError(f"no free ROS_DOMAIN_ID between 1 and {MAX_DOMAIN_ID} (locks in {folder})")

@@ -79,3 +79,28 @@ def test_scripts_and_benchmarks_use_the_same_lock() -> None:
             assert "reserve_domain_id()" in text, path.name
     conftest = (REPO_DIR / "conftest.py").read_text(encoding="utf-8")
     assert "from sim_drake.domain import reserve_domain_id" in conftest
+
+
+def test_ids_another_process_reserved_recently_come_last(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An id whose lock file was touched within RECENT is handed out only when nothing else is.
+
+    Another process (this one's ``_used`` is empty) reserved ids 1-231 a moment ago and released
+    them; id 232 was reserved long ago: it comes first, the recent ones after it.
+    """
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(domain, "_used", set())
+    folder = tmp_path / "gp2_ros_domain_locks"
+    folder.mkdir()
+    for i in range(1, domain.MAX_DOMAIN_ID + 1):
+        (folder / f"{i}.lock").touch()
+    old = 1_000_000.0  # 1970: long before RECENT
+    os.utime(folder / "232.lock", (old, old))
+    first, fd = domain.reserve_domain_id()
+    os.close(fd)
+    assert first == 232
+    assert (folder / "232.lock").stat().st_mtime > old  # the reservation touched it
+    second, fd = domain.reserve_domain_id()
+    os.close(fd)
+    assert second != 232  # this process's own id comes last of all
