@@ -8,9 +8,7 @@ from this process and samples the CPU time of the ``fleet run`` process tree fro
 
 Pacing (``--pacing``, a row per size and pacing): ``realtime`` is the free-running sim paced to
 ``--rtf``; ``lockstep`` is the sim waiting at each 50 ms control boundary for every commanding
-robot's ``cmd_vel``, paced at most to ``--lockstep-rtf`` (0 = as fast as possible). Lockstep rows
-are skipped, with a message, while ``fleet run --help`` has no ``--pacing``; without it a
-realtime row runs ``fleet run`` as it is (free-running).
+robot's ``cmd_vel``, paced at most to ``--lockstep-rtf`` (0 = as fast as possible).
 
 The goal window of a row is from the first goal sent to the last goal's result (report
 timestamps, wall clock). Columns:
@@ -244,29 +242,19 @@ def _bag_stamps(path: Path, namespaces: list[str]) -> dict[str, list[float]] | N
     return out
 
 
-def _fleet_has_pacing() -> bool:
-    """Whether ``fleet run --help`` lists ``--pacing`` (the coordinator's flag is on this tree)."""
-    cmd = [sys.executable, "-m", "fleet.cli", "run", "--help"]
-    try:
-        done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
-    except subprocess.TimeoutExpired:
-        return False
-    return "--pacing" in done.stdout
-
-
 def _load() -> str:
     """The 1, 5 and 15 minute load averages."""
     return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
 def _run(
-    n: int, pacing: str | None, rtf: float, work: Path, domain: int, args: argparse.Namespace
+    n: int, pacing: str, rtf: float, work: Path, domain: int, args: argparse.Namespace
 ) -> dict:
     """Run the n-robot mission once and compute the metrics.
 
     Args:
         n: Number of robots.
-        pacing: ``realtime`` or ``lockstep`` (passed as ``--pacing``), None: fleet run as it is.
+        pacing: ``realtime`` or ``lockstep`` (passed as ``--pacing``).
         rtf: ``--rtf`` of fleet run.
         work: Scratch folder.
         domain: ROS domain id.
@@ -278,11 +266,11 @@ def _run(
     from fleet.commands.common import EXIT_TIMEOUT
     from fleet.report import load_report
 
-    tag = f"{n}_{pacing or 'default'}"
+    tag = f"{n}_{pacing}"
     mission = _mission(work / f"bench{tag}.yaml", n)
     out_dir = work / f"out{tag}"
     budget = args.budget or 120.0 + 3.0 * n
-    row: dict = {"n": n, "pacing": pacing or "default", "rtf_target": rtf, "load0": _load()}
+    row: dict = {"n": n, "pacing": pacing, "rtf_target": rtf, "load0": _load()}
     print(f"  load before: {row['load0']}", flush=True)
     stop, data = threading.Event(), {}
     watched = n if args.observe_commands else 0
@@ -293,9 +281,7 @@ def _run(
     cmd = [sys.executable, "-m", "fleet.cli", "run", str(mission), "--out", str(out_dir)]
     cmd += ["--rtf", format(rtf, "g"), "--no-view", "--timeout", format(budget, "g")]
     cmd += ["--server-timeout", "120", "--max-robots", str(n)]
-    cmd += ["--server-processes", str(args.server_processes)]
-    if pacing is not None:
-        cmd += ["--pacing", pacing]
+    cmd += ["--server-processes", str(args.server_processes), "--pacing", pacing]
     log = work / f"fleet{tag}.log"
     proc = processes.start(cmd, log, env)
     sampler = CpuSampler(proc.pid)
@@ -406,9 +392,6 @@ def _print_tables(results: list[dict], args: argparse.Namespace) -> None:
     )
     print(head + "\n" + "-" * len(head))
     for r in results:
-        if r["status"] == "skipped":
-            print(f"{r['n']:>6} {r['pacing']:>8} {'skipped':>8}  (fleet run has no --pacing)")
-            continue
         if "rates" not in r:
             print(
                 f"{r['n']:>6} {r['pacing']:>8} {r['status']:>8} {r.get('ok', '-'):>9}"
@@ -455,7 +438,7 @@ def main() -> int:
     """Run the benchmark and print the tables.
 
     Returns:
-        0 when every row that ran succeeded (skipped lockstep rows do not count), else 1.
+        0 when every row succeeded, else 1.
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 5, 10, 20, 50, 100])
@@ -486,14 +469,6 @@ def main() -> int:
     args = parser.parse_args()
     if not args.rtf > 0 or args.lockstep_rtf < 0 or min(args.sizes) < 1 or args.budget < 0:
         parser.error("--rtf must be > 0, --lockstep-rtf and --budget >= 0, --sizes >= 1")
-    has_pacing = _fleet_has_pacing()
-    if not has_pacing:
-        print(
-            "fleet run has no --pacing on this tree (the coordinator's lockstep flag has not "
-            "landed): realtime rows run fleet run as it is (free-running sim), lockstep rows are "
-            "skipped",
-            flush=True,
-        )
     from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
 
     domain, lock_fd = (args.domain, None) if args.domain is not None else reserve_domain_id()
@@ -505,19 +480,12 @@ def main() -> int:
         for n in args.sizes:
             for pacing in args.pacing:
                 rtf = args.rtf if pacing == "realtime" else args.lockstep_rtf
-                if pacing == "lockstep" and not has_pacing:
-                    print(f"{n} robot(s), lockstep: skipped (fleet run has no --pacing)")
-                    results.append({"n": n, "pacing": pacing, "status": "skipped"})
-                    continue
                 print(f"running {n} robot(s), {pacing} pacing, --rtf {rtf:g} ...", flush=True)
-                results.append(
-                    _run(n, pacing if has_pacing else None, rtf, work, domain, args)
-                    | {"pacing": pacing}
-                )
+                results.append(_run(n, pacing, rtf, work, domain, args))
     if lock_fd is not None:
         os.close(lock_fd)
     _print_tables(results, args)
-    return 0 if all(r.get("exit") == 0 for r in results if r["status"] != "skipped") else 1
+    return 0 if all(r.get("exit") == 0 for r in results) else 1
 
 
 if __name__ == "__main__":
