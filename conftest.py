@@ -22,9 +22,14 @@ import fleet  # noqa: F401
 import group_gp2  # noqa: F401
 import group_gp2_interfaces  # noqa: F401
 import sim_drake  # noqa: F401
+from sim_drake.discovery import use_fast_discovery
 
 # The one domain-lock mechanism of the repository (scripts and benchmarks use it too).
 from sim_drake.domain import reserve_domain_id as _reserve_domain_id
+
+# Every process of the suite (this one and the children, which inherit the environment) uses the
+# repository's fast-discovery profile unless the user chose their own (sim_drake.discovery).
+_DISCOVERY_NOTE = use_fast_discovery(os.environ)
 
 
 @pytest.fixture(autouse=True, scope="session")
@@ -98,3 +103,13 @@ def ros_context(ros_domain_id: int) -> Iterator[object]:
         # Nodes a test did not destroy keep the DDS participant of the test's domain in the graph
         # until they are collected; the domain must be empty before its lock is released.
         gc.collect()
+
+
+def pytest_report_header() -> str:
+    """Say which DDS discovery settings the suite runs with.
+
+    Returns:
+        One header line.
+    """
+    profile = os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE", "")
+    return f"discovery: {_DISCOVERY_NOTE or 'fast-discovery profile ' + profile}"

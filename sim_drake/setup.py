@@ -17,6 +17,7 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
     ],
     install_requires=["setuptools"],
+    package_data={PACKAGE: ["fastdds_discovery.xml"]},
     zip_safe=True,
     maintainer="GP2 Team",
     maintainer_email="gp2.team@example.com",

@@ -13,6 +13,7 @@ added there. ``fleet servers`` is passed to :mod:`fleet.servers` unparsed.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from fleet.commands import allocate, cancel, plot, run, schema, serve, submit, validate
@@ -26,6 +27,10 @@ from fleet.commands.common import (
     EXIT_TIMEOUT,
 )
 from fleet.commands.options import pacing_problem
+from sim_drake.discovery import use_fast_discovery
+
+ROS_COMMANDS = ("run", "runner", "serve", "submit", "cancel", "servers")
+"""Subcommands that create DDS participants."""
 
 __all__ = [
     "EXIT_CHILD_DIED",
@@ -63,6 +68,11 @@ def main(argv: list[str] | None = None) -> int:
         The subcommand's exit status (``EXIT_*``).
     """
     argv = sys.argv[1:] if argv is None else argv
+    # Before any participant exists: this process and every child it starts use the fast-discovery
+    # profile, unless the user chose their own (said once, for the commands that use ROS).
+    note = use_fast_discovery(os.environ)
+    if note and argv[:1] and argv[0] in ROS_COMMANDS:
+        print(f"fleet: {note}", file=sys.stderr)
     if argv[:1] == ["servers"]:
         from fleet import servers
 

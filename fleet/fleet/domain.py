@@ -9,6 +9,13 @@ the other's servers). Before starting anything ``fleet run`` / ``fleet runner``
    a ``fleet_runner`` node and ``navigate_to_goal`` servers, probing each (a parameter or
    ``get_result`` request, answered at once by a live process). The decision is
    :func:`fleet.rules.domain_conflicts`.
+
+With localhost-only discovery the look ends as soon as the graph has shown every process that
+holds a participant on the domain (:func:`sim_drake.discovery.domain_participants`, read from
+``/proc``): ``MIN_LOOK_S`` on an empty domain or one whose processes use the repository's
+fast-discovery profile, up to one Fast DDS default announcement period (3 s) for a process that
+does not, which is never missed because it is known to be there. Beyond localhost the processes
+of other hosts cannot be known, and the check looks for ``DISCOVERY_S``.
 """
 
 from __future__ import annotations
@@ -24,13 +31,22 @@ from pathlib import Path
 from typing import Any
 
 from fleet.rules import DomainView, GraphNode, domain_conflicts, shared_own_names
+from sim_drake.discovery import domain_participants, pid_of_gid, undiscovered
 
-#: Seconds every domain check looks at the graph. A new Fast DDS participant on localhost sees an
-#: existing one either at once or only at that one's next periodic announcement (every 3 s):
-#: measured 0.12 s or 2.0-3.0 s, alternating, over 12 fresh participants at load 6. The look covers
-#: one announcement period plus margin for a loaded machine (2 s missed a live server or sim in
-#: about one check in three).
+#: Seconds a domain check looks at the graph when it cannot tell which processes are on the
+#: domain (discovery beyond localhost), and at most while one it knows of is still undiscovered.
+#: A new Fast DDS participant sees an existing one either at once or only at that one's next
+#: periodic announcement (sim_drake.discovery: Fast DDS's default period is 3 s, the repository's
+#: profile 0.25 s): one default period plus margin for a loaded machine.
 DISCOVERY_S = 5.0
+#: Seconds every check looks at least, on localhost too: a process that started just before this
+#: one may not have bound its participant yet when the check begins.
+MIN_LOOK_S = 1.0
+#: Seconds the graph must have shown every process on the domain before the check decides: the
+#: rest of a process's endpoints arrive just after the first.
+SETTLE_S = 0.3
+#: Seconds an entity just seen may take to answer its probe before it counts as silent.
+ANSWER_S = 1.0
 #: Seconds a check waits for silent entities to leave the graph (or answer): Fast DDS drops a
 #: participant 20 s after the last announcement of a process that died.
 STALE_WAIT_S = 25.0
@@ -162,6 +178,21 @@ class _Prober:
         self.clients: dict[str, Any] = {}
         self.answered: set[str] = set()
         self.sent: dict[str, float] = {}
+        self.first_seen: dict[str, float] = {}
+
+    def all_had_time(self, now: float) -> bool:
+        """Tell whether every entity seen so far has had ``ANSWER_S`` to answer its probe.
+
+        Args:
+            now: ``time.monotonic()``.
+
+        Returns:
+            True when none was first seen less than ``ANSWER_S`` ago.
+        """
+        return all(
+            key in self.answered or now - seen >= ANSWER_S
+            for key, seen in self.first_seen.items()
+        )
 
     def probe(self, key: str, srv_type: Any, service: str, request: Any) -> bool:
         """Send (again every 0.5 s) a request to an entity's service.
@@ -177,10 +208,11 @@ class _Prober:
         """
         if key in self.answered:
             return True
+        now = time.monotonic()
         client = self.clients.get(key)
         if client is None:
             client = self.clients[key] = self.node.create_client(srv_type, service)
-        now = time.monotonic()
+            self.first_seen[key] = now
         if client.service_is_ready() and now - self.sent.get(key, -1e9) > 0.5:
             self.sent[key] = now
             future = client.call_async(request)
@@ -202,9 +234,11 @@ def look_at_domain(
 ) -> tuple[list[str], list[str]]:
     """Look at the domain's graph until the decision is clear (bounded).
 
-    Returns at once on a live conflict; otherwise after ``discovery`` seconds when nothing
-    conflicting is seen, or when silent entities have left the graph, at the latest after
-    ``discovery + stale_wait`` seconds (or at ``deadline``).
+    Returns at once on a live conflict. Otherwise, when nothing conflicting is seen: with
+    localhost-only discovery once the graph has shown every process holding a participant on
+    the domain for ``SETTLE_S`` (after ``MIN_LOOK_S`` at least, ``discovery`` at most), beyond
+    localhost after ``discovery`` seconds; when silent entities have left the graph; at the
+    latest after ``discovery + stale_wait`` seconds (or at ``deadline``).
 
     Args:
         context: An initialised rclpy context on the domain.
@@ -228,6 +262,12 @@ def look_at_domain(
 
     started = time.monotonic()
     end = started + discovery + stale_wait
+    # Which processes are on the domain can be known on localhost only (sim_drake.discovery).
+    localhost = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").upper() == "LOCALHOST"
+    domain = context.get_domain_id()
+    present: set[int] = set()
+    next_scan = started
+    complete_since: float | None = None
     if deadline is not None:
         end = min(end, deadline)
     node = rclpy.create_node(
@@ -242,7 +282,7 @@ def look_at_domain(
     told = False
     try:
         while True:
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.05)
             view = DomainView()
             for info in node.get_publishers_info_by_topic("/clock"):
                 name = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
@@ -279,7 +319,27 @@ def look_at_domain(
             now = time.monotonic()
             if conflicts or now >= end:
                 return conflicts, silent
-            if now - started >= discovery:
+            looked = now - started >= discovery
+            if localhost and not looked:
+                if now >= next_scan:
+                    present = domain_participants(domain, exclude=(os.getpid(),))
+                    next_scan = now + 0.25
+                seen = {
+                    pid_of_gid(bytes(info.endpoint_gid))
+                    for info in node.get_publishers_info_by_topic("/rosout")
+                    if not info.node_name.startswith("_NODE_NAME_UNKNOWN")
+                }
+                if undiscovered(present, seen):
+                    complete_since = None
+                elif complete_since is None:
+                    complete_since = now
+                looked = (
+                    now - started >= MIN_LOOK_S
+                    and complete_since is not None
+                    and now - complete_since >= SETTLE_S
+                    and prober.all_had_time(now)
+                )
+            if looked:
                 if not silent:
                     return [], []
                 if not told and on_wait is not None:

@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from fleet import msgdef
+from sim_drake.discovery import use_fast_discovery
 
 ROBOT_TOPICS = (
     "odometry/filtered",
@@ -341,6 +342,7 @@ def record(out: Path, topics: list[str], flush_period: float = 1.0) -> dict[str,
     stream = open(out, "wb")  # noqa: SIM115 - closed after writer.finish() below
     writer = Writer(stream, chunk_size=512 * 1024, compression=CompressionType.ZSTD)
     writer.start(profile="ros2", library=f"fleet.recorder (mcap {mcap.__version__})")
+    use_fast_discovery(os.environ)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(NODE_NAME)
     recorder = BagRecorder(node, writer, topics)

@@ -18,6 +18,7 @@ Usage: ``python -m fleet.servers /robot1 /robot2 [--param goal_tolerance=0.1] [-
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 import rclpy
@@ -30,6 +31,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
+from sim_drake.discovery import use_fast_discovery
 from sim_drake.robot_model import normalize_namespace
 
 
@@ -109,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         help="one /clock subscription per node and the type-description service on (comparisons)",
     )
     args = parser.parse_args(argv)
+    use_fast_discovery(os.environ)  # started by hand too (fleet servers ...), not only by fleet
     from group_gp2.navigate_to_goal_server import NavigateToGoalServer
     from group_gp2.scripts.stop_signal import shut_down
 

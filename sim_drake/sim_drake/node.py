@@ -37,6 +37,7 @@ where Python has restored the default handlers, would kill the process (exit sta
 """
 
 import math
+import os
 import signal
 import sys
 import time
@@ -60,6 +61,7 @@ from std_msgs.msg import Float64
 from sim_drake.contact_monitor import Closest, ContactMonitor, ContactStart
 from sim_drake.controller import resolve_stamp
 from sim_drake.diagram import SimConfig, build_fleet_diagram
+from sim_drake.discovery import use_fast_discovery
 from sim_drake.lockstep import Hold, Lockstep, LockstepConfig
 from sim_drake.robots import RobotsFileError, default_robots, load_robots
 from sim_drake.rosbot import DiffDriveParams, ImuParams
@@ -671,6 +673,7 @@ def main(args: list[str] | None = None) -> int:
         The process exit status: 0 after a signal or shutdown, 1 on an invalid robots file or
         parameter.
     """
+    use_fast_discovery(os.environ)  # `ros2 run sim_drake drake_sim` from a plain shell too
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = _StopRequest()
     try:

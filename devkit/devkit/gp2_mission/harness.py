@@ -22,6 +22,7 @@ from devkit.gp2_mission.package_files import launch_defaults
 from devkit.gp2_mission.records import MissionRecord, record_from_bag
 from fleet.bringup import CLOCK_PUBLISH_RATE
 from sim_drake import processes
+from sim_drake.discovery import use_fast_discovery
 
 SERVER_MODULE = "group_gp2.scripts.main_navigate_to_goal_server"
 CLIENT_MODULE = "group_gp2.scripts.main_navigate_to_goal_client"
@@ -82,6 +83,7 @@ def run_mission(
     env = {**env, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
     defaults = launch_defaults()
     context = Context()
+    use_fast_discovery(os.environ)  # this process's participant too (read at its creation)
     rclpy.init(context=context, domain_id=int(env.get("ROS_DOMAIN_ID", "0")))
     node = rclpy.create_node("gp2_mission_harness", context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -165,10 +167,12 @@ def isolated_env(domain_id: int) -> dict[str, str]:
             ``sim_drake.domain.reserve_domain_id`` (held until the mission ends).
 
     Returns:
-        A copy of ``os.environ`` with ROS_DOMAIN_ID and the discovery range set.
+        A copy of ``os.environ`` with ROS_DOMAIN_ID, the discovery range and the fast-discovery
+        profile (:func:`sim_drake.discovery.use_fast_discovery`) set.
     """
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_LOCALHOST_ONLY", None)
+    use_fast_discovery(env)
     return env
