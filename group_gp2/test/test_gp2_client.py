@@ -187,7 +187,13 @@ def test_sequential_mission_waits_for_the_server(
     log = tmp_path / "client.log"
     proc = _run_client(ros_env, log, GOALS_FILE)
     try:
-        time.sleep(3.0)  # no server yet: the client keeps waiting
+        # No server yet: the client keeps waiting, one log line per attempt (awaited, not slept:
+        # a loaded machine may take seconds to start the client).
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            if log.exists() and log.read_text().count("Waiting for action server...") >= 2:
+                break
+            time.sleep(0.05)
         server = ScriptedServer(ros_context, "succeed")
         server.spin_while(lambda: proc.poll() is None, 30.0)
         server.close()

@@ -145,15 +145,24 @@ def domain_participants(domain: int, exclude: Iterable[int] = ()) -> set[int]:
         Their process ids; empty where ``/proc`` cannot be read.
     """
     ports = metatraffic_ports(domain)
-    inodes: set[int] = set()
+    sockets: dict[int, int] = {}
     for name in ("/proc/net/udp", "/proc/net/udp6"):
         try:
-            text = Path(name).read_text()
+            sockets.update(parse_proc_net_udp(Path(name).read_text()))
         except OSError:
             continue
-        inodes.update(i for i, port in parse_proc_net_udp(text).items() if port in ports)
+    # A participant binds its metatraffic port P and its user-data port P + 1 (RTPS d1, d3);
+    # a lone port in the range is one of the ephemeral ports the kernel hands to senders.
+    wanted = {i: p for i, p in sockets.items() if p in ports or p - 1 in ports}
+    held: dict[int, set[int]] = {}
+    for inode, pid in _socket_owners(wanted).items():
+        held.setdefault(pid, set()).add(wanted[inode])
     skip = set(exclude)
-    return {pid for pid in _socket_owners(inodes).values() if pid not in skip}
+    return {
+        pid
+        for pid, bound in held.items()
+        if pid not in skip and any(p in ports and p + 1 in bound for p in bound)
+    }
 
 
 def pid_of_gid(gid: bytes) -> int:

@@ -1,0 +1,289 @@
+"""Start-up benchmark: DDS discovery, ``fleet run``'s start, ``make demo``'s phases, the suite.
+
+Prints one table per part (each part can be chosen with ``--parts``):
+
+- ``discovery``: K = 1..16 idle one-node rclpy processes on a reserved domain, then a new
+  process that creates a node and polls the graph until it sees all K; the time from its
+  context's creation to that moment, median and max over ``--repeats`` rounds, with every
+  process on the repository's fast-discovery profile (``sim_drake.discovery``) and with none.
+- ``foreign``: a plain rclpy ``/clock`` publisher (no profile: it announces every 3 s) started
+  0-3 s (random) before ``fleet run missions/gp2.yaml``; the run must be refused (exit 5)
+  every time. Tries, misses and the time to the refusal.
+- ``fleet``: ``fleet run missions/gp2.yaml --rtf 0``: seconds from the command's start to the
+  first goal sent (the runner's log line) and to its exit.
+- ``demo``: ``make demo`` (``scripts/gp2_demo.py``): its printed phases (bring-up, goals, plot),
+  the printed wall time, lost control ticks, and whether every run's summary rows are equal.
+- ``suite``: ``pytest`` per top-level test folder, serially, with its wall and CPU time
+  (children included); slow (minutes), so not in the default parts.
+
+Usage: ``source scripts/env.sh && python benchmarks/bench_startup.py [--parts discovery foreign
+fleet demo] [--sizes 1 2 4 8 16] [--repeats 3] [--tries 20] [--runs 5]``. Run it on a quiet
+machine; the load average is printed with each table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import re
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from sim_drake.discovery import PROFILE_VARIABLES, use_fast_discovery
+from sim_drake.domain import reserve_domain_id
+
+REPO = Path(__file__).resolve().parents[1]
+IDLE = """
+import sys, rclpy
+rclpy.init()
+node = rclpy.create_node(sys.argv[1])
+print("up", flush=True)
+sys.stdin.readline()
+"""
+PROBE = """
+import sys, time, rclpy
+want = set(sys.argv[1].split(","))
+rclpy.init()
+start = time.monotonic()
+node = rclpy.create_node("startup_probe")
+while time.monotonic() - start < 15:
+    if want <= {n for n, _ in node.get_node_names_and_namespaces()}:
+        print(f"{time.monotonic() - start:.3f}")
+        break
+    time.sleep(0.005)
+else:
+    print("nan")
+"""
+FOREIGN = """
+import rclpy
+from rosgraph_msgs.msg import Clock
+rclpy.init()
+node = rclpy.create_node("foreign_sim")
+pub = node.create_publisher(Clock, "/clock", 10)
+node.create_timer(0.05, lambda: pub.publish(Clock()))
+print("up", flush=True)
+try:
+    rclpy.spin(node)
+except BaseException:
+    pass
+"""
+
+
+def _load() -> str:
+    """The 1-minute load average, for the tables."""
+    return f"{os.getloadavg()[0]:.1f}"
+
+
+def _env(domain: int, profile: bool) -> dict[str, str]:
+    """Environment on ``domain`` with localhost discovery, with or without the profile."""
+    env = {k: v for k, v in os.environ.items() if k not in PROFILE_VARIABLES}
+    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    if profile:
+        use_fast_discovery(env)
+    return env
+
+
+def discovery(sizes: list[int], repeats: int) -> None:
+    """Print the discovery table."""
+    print(f"\n## discovery (load {_load()})")
+    print("| K | profile: median / max s | no profile: median / max s |")
+    print("| ---: | --- | --- |")
+    for k in sizes:
+        cells = []
+        for profile in (True, False):
+            times = []
+            for _ in range(repeats):
+                domain, fd = reserve_domain_id()
+                env = _env(domain, profile)
+                names = [f"idle_{i}" for i in range(k)]
+                idle = [
+                    subprocess.Popen(
+                        [sys.executable, "-c", IDLE, name],
+                        env=env,
+                        stdin=subprocess.PIPE,
+                        stdout=subprocess.PIPE,
+                        text=True,
+                    )
+                    for name in names
+                ]
+                try:
+                    for proc in idle:
+                        proc.stdout.readline()
+                    time.sleep(3.5)  # past the idle processes' own initial announcements
+                    out = subprocess.run(
+                        [sys.executable, "-c", PROBE, ",".join(names)],
+                        env=env,
+                        capture_output=True,
+                        text=True,
+                        timeout=60,
+                    ).stdout.strip()
+                    times.append(float(out or "nan"))
+                finally:
+                    for proc in idle:
+                        proc.stdin.close()
+                    for proc in idle:
+                        proc.wait(timeout=20)
+                    os.close(fd)
+            cells.append(f"{statistics.median(times):.2f} / {max(times):.2f}")
+        print(f"| {k} | {cells[0]} | {cells[1]} |", flush=True)
+
+
+def foreign(tries: int) -> None:
+    """Print the foreign-process refusal table."""
+    rng = random.Random(1919)
+    misses, waits = 0, []
+    for _ in range(tries):
+        domain, fd = reserve_domain_id()
+        os.close(fd)  # fleet run takes the domain's own lock
+        plain = _env(domain, profile=False)
+        proc = subprocess.Popen(
+            [sys.executable, "-c", FOREIGN], env=plain, stdout=subprocess.PIPE, text=True
+        )
+        try:
+            proc.stdout.readline()
+            time.sleep(rng.uniform(0.0, 3.0))
+            start = time.monotonic()
+            with tempfile.TemporaryDirectory() as out:
+                rc = subprocess.run(
+                    ["fleet", "run", str(REPO / "missions" / "gp2.yaml"), "--out", out],
+                    env=_env(domain, profile=True),
+                    capture_output=True,
+                    timeout=120,
+                ).returncode
+            waits.append(time.monotonic() - start)
+            misses += rc != 5
+        finally:
+            proc.terminate()
+            proc.wait(timeout=20)
+    print(f"\n## foreign plain /clock publisher vs fleet run (load {_load()})")
+    print("| tries | misses | refusal after: median / max s |")
+    print("| ---: | ---: | --- |")
+    print(f"| {tries} | {misses} | {statistics.median(waits):.2f} / {max(waits):.2f} |")
+
+
+def fleet_run(runs: int) -> None:
+    """Print the fleet run start table."""
+    rows = []
+    for _ in range(runs):
+        domain, fd = reserve_domain_id()
+        os.close(fd)
+        with tempfile.TemporaryDirectory() as out:
+            start = time.monotonic()
+            proc = subprocess.Popen(
+                ["fleet", "run", str(REPO / "missions" / "gp2.yaml"), "--rtf", "0", "--out", out],
+                env=_env(domain, profile=True),
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+            )
+            first = None
+            for line in proc.stdout:
+                if first is None and "sending goal 1/" in line:
+                    first = time.monotonic() - start
+            rc = proc.wait(timeout=300)
+            rows.append((first, time.monotonic() - start, rc))
+    print(f"\n## fleet run missions/gp2.yaml --rtf 0 (load {_load()})")
+    print("| run | first goal sent after s | exit after s | exit status |")
+    print("| ---: | ---: | ---: | ---: |")
+    for i, (first, end, rc) in enumerate(rows, 1):
+        print(f"| {i} | {first if first is None else round(first, 2)} | {end:.2f} | {rc} |")
+
+
+def demo(runs: int) -> None:
+    """Print the make demo table."""
+    rows, summaries = [], []
+    for _ in range(runs):
+        start = time.monotonic()
+        text = subprocess.run(
+            ["make", "-s", "demo"], cwd=REPO, capture_output=True, text=True, timeout=300
+        ).stdout
+        whole = time.monotonic() - start
+        phases = re.search(r"phases: bring-up ([\d.]+) s, goals ([\d.]+) s, plot ([\d.]+) s", text)
+        lost = re.search(r"(\d+) lost control tick", text)
+        wall = re.search(r"wall time ([\d.]+) s", text)
+        table = text.split("--- summary ---", 1)[-1].splitlines()[2:5]
+        # Every column but the wall-time one must repeat exactly.
+        summaries.append([re.sub(r"^(\s*\S+\s+\S+\s+\S+)\s+\S+", r"\1", row) for row in table])
+        rows.append((whole, wall, phases, lost))
+    print(f"\n## make demo, {runs} runs in a row (load {_load()})")
+    print("| run | whole command s | printed wall s | bring-up s | goals s | plot s | lost ticks |")
+    print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for i, (whole, wall, phases, lost) in enumerate(rows, 1):
+        p = phases.groups() if phases else ("?", "?", "?")
+        w = wall.group(1) if wall else "?"
+        n = lost.group(1) if lost else "?"
+        print(f"| {i} | {whole:.1f} | {w} | {p[0]} | {p[1]} | {p[2]} | {n} |")
+    same = all(s == summaries[0] for s in summaries)
+    print(f"summary rows equal in every run (wall-time column aside): {same}")
+
+
+def suite() -> None:
+    """Print the suite table (pytest per folder, serially)."""
+    print(f"\n## pytest per folder, serial (load {_load()})")
+    print("| folder | wall s | CPU s (user + sys, children included) | result |")
+    print("| --- | ---: | ---: | --- |")
+    for folder in (
+        "group_gp2_interfaces/test",
+        "group_gp2/test",
+        "sim_drake/test",
+        "fleet/test",
+        "tests",
+    ):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        start = time.monotonic()
+        out = (
+            subprocess.run(
+                [sys.executable, "-m", "pytest", "-q", "-p", "no:randomly", folder],
+                cwd=REPO,
+                capture_output=True,
+                text=True,
+            )
+            .stdout.strip()
+            .splitlines()
+        )
+        wall = time.monotonic() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        print(f"| {folder} | {wall:.0f} | {cpu:.0f} | {out[-1] if out else '?'} |", flush=True)
+
+
+def main() -> int:
+    """Run the chosen parts.
+
+    Returns:
+        0.
+    """
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--parts",
+        nargs="+",
+        default=["discovery", "foreign", "fleet", "demo"],
+        choices=["discovery", "foreign", "fleet", "demo", "suite"],
+    )
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 2, 4, 8, 16])
+    parser.add_argument("--repeats", type=int, default=3, help="discovery rounds per size")
+    parser.add_argument("--tries", type=int, default=20, help="foreign-process tries")
+    parser.add_argument("--runs", type=int, default=5, help="fleet run / make demo runs")
+    args = parser.parse_args()
+    if "discovery" in args.parts:
+        discovery(args.sizes, args.repeats)
+    if "foreign" in args.parts:
+        foreign(args.tries)
+    if "fleet" in args.parts:
+        fleet_run(args.runs)
+    if "demo" in args.parts:
+        demo(args.runs)
+    if "suite" in args.parts:
+        suite()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
