@@ -1,9 +1,9 @@
 """Benchmark of the dispatch core alone: many simulated robots, many "any robot" tasks, no ROS.
 
-A lean scripted environment drives one :class:`fleet.dispatch.Dispatcher`: every server is ready
-from the start, accepts each goal 50 ms after the request, sends feedback once a second (pose
+A lean scripted environment drives one :class:`fleet.core.dispatch.Dispatcher`: every server is
+ready from the start, accepts each goal 50 ms after the request, sends feedback once a second (pose
 interpolated along the straight line) and succeeds after the goal's predicted travel time
-(:func:`fleet.dispatch.travel_time`); the core gets a ``Tick`` every 100 ms of simulated time.
+(:func:`fleet.core.dispatch.travel_time`); the core gets a ``Tick`` every 100 ms of simulated time.
 Tasks (uniform random goals in the square the robots stand in, for any robot) arrive at a fixed
 rate. Simulated time advances as fast as the core answers: the figures are the core's cost.
 
@@ -20,8 +20,8 @@ Usage (from the repository root, after ``source scripts/env.sh``)::
         [--trace-memory] [--traffic off|on]
 
 With ``--traffic on`` the core runs its traffic rules (zone reservations of the predicted paths,
-deadlock side-steps; :mod:`fleet.traffic`): goals wait for free space, so the per-event costs of
-``Tick``, ``Feedback`` and ``Result`` include the re-checks of the blocked robots.
+deadlock side-steps; :mod:`fleet.core.traffic`): goals wait for free space, so the per-event costs
+of ``Tick``, ``Feedback`` and ``Result`` include the re-checks of the blocked robots.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from fleet.dispatch import (
+from fleet.core.dispatch import (
     DispatchConfig,
     Dispatcher,
     Feedback,
@@ -55,8 +55,8 @@ from fleet.dispatch import (
     Tick,
     travel_time,
 )
-from fleet.dispatch.states import GoalStatus
-from fleet.traffic import predicted_path
+from fleet.core.dispatch.states import GoalStatus
+from fleet.core.traffic import predicted_path
 
 TICK = 0.1  # s between Ticks (the adapter's 10 Hz steady tick)
 ACCEPT_DELAY = 0.05  # s from a goal request to its acceptance

@@ -1,4 +1,4 @@
-"""Benchmark of the controller-rollout ETA (``fleet.eta``) against the Drake sim.
+"""Benchmark of the controller-rollout ETA (``fleet.core.eta``) against the Drake sim.
 
 For the GP2 triangle and for N seeded random goals (each set chained from the origin, the way a
 robot's queue runs) it prints one row per goal: the predicted duration (``queue_eta``, chained from
@@ -23,7 +23,7 @@ import sys
 import time
 
 from devkit.drake_gp2 import SimulatedGoal, gp2_goals, random_goals, simulate_goals
-from fleet.eta import Prediction, predict, queue_eta
+from fleet.core.eta import Prediction, predict, queue_eta
 from sim_drake.diagram import SimConfig
 from sim_drake.rosbot import ImuParams
 

@@ -1,10 +1,11 @@
 """Fleet benchmark: 1 to 100 robots running one mission together with `fleet run`, per pacing.
 
 For each fleet size and sim pacing it writes a mission (robots on a 1 m grid column, each with two
-short goals: ``fleet.benchmetrics.bench_mission``, lanes far enough apart that traffic management
-lets every robot drive at once), runs ``fleet run`` (Drake sim + GP2 server host processes +
-recorder + the runner) on a private ROS domain, observes ``/clock`` and every robot's ``cmd_vel``
-from this process and samples the CPU time of the ``fleet run`` process tree from ``/proc``.
+short goals: ``fleet.outputs.benchmetrics.bench_mission``, lanes far enough apart that traffic
+management lets every robot drive at once), runs ``fleet run`` (Drake sim + GP2 server host
+processes + recorder + the runner) on a private ROS domain, observes ``/clock`` and every robot's
+``cmd_vel`` from this process and samples the CPU time of the ``fleet run`` process tree from
+``/proc``.
 
 Pacing (``--pacing``, a row per size and pacing): ``realtime`` is the free-running sim paced to
 ``--rtf``; ``lockstep`` is the sim waiting at each 50 ms control boundary for every commanding
@@ -58,7 +59,7 @@ from pathlib import Path
 
 import yaml
 
-from fleet import benchmetrics as bm
+from fleet.outputs import benchmetrics as bm
 from sim_drake import processes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -70,7 +71,7 @@ STOP_GRACE = 60.0
 
 
 def _mission(path: Path, n: int) -> Path:
-    """Write the n-robot mission (``fleet.benchmetrics.bench_mission``; bench_record.py uses it)."""
+    """Write the n-robot mission (``benchmetrics.bench_mission``; bench_record.py uses it)."""
     path.write_text(yaml.safe_dump(bm.bench_mission(n), sort_keys=False), encoding="utf-8")
     return path
 
@@ -140,7 +141,7 @@ def _label(pid: int) -> str | None:
         return None
     kind = bm.process_kind(argv)
     if kind == "servers":
-        names = [a for a in argv[argv.index("fleet.servers") + 1 :] if a.startswith("/")]
+        names = [a for a in argv[argv.index("fleet.ros.servers") + 1 :] if a.startswith("/")]
         return f"servers {names[0] if names else '?'} ({len(names)})"
     return kind
 
@@ -226,7 +227,7 @@ class CpuSampler(threading.Thread):
 
 def _bag_stamps(path: Path, namespaces: list[str]) -> dict[str, list[float]] | None:
     """Every robot's recorded ``cmd_vel`` stamps (s) from the run's bag; None without a bag."""
-    from fleet import bag
+    from fleet.outputs import bag
 
     if not path.is_file():
         return None
@@ -264,7 +265,7 @@ def _run(
         Metrics of the row (keys as the table's columns).
     """
     from fleet.commands.common import EXIT_TIMEOUT
-    from fleet.report import load_report
+    from fleet.core.report import load_report
 
     tag = f"{n}_{pacing}"
     mission = _mission(work / f"bench{tag}.yaml", n)

@@ -1,14 +1,14 @@
-"""Idle-server benchmark: CPU share of idle GP2 servers hosted in one ``fleet.servers`` process.
+"""Idle-server benchmark: CPU share of idle GP2 servers hosted in one ``fleet.ros.servers`` process.
 
 For each size N it starts the Drake sim with N robots at real-time factor 1 (it publishes
-``/clock`` and every robot's odometry, as in a fleet run) and one ``python -m fleet.servers``
+``/clock`` and every robot's odometry, as in a fleet run) and one ``python -m fleet.ros.servers``
 process hosting N GP2 server nodes with ``use_sim_time``, no goal sent. After a warm-up it reads
 ``utime + stime`` of both processes from ``/proc/PID/stat`` at the start and the end of a fixed
 wall window and prints, per N: CPU of the server host (fraction of one core), the share per idle
 server (host CPU / N), the sim's CPU, and the 1-minute load average at the end of the window.
 
 ``--clock-hz`` is the sim's ``/clock`` publication rate: 20 (default) as ``fleet run`` starts it
-(only at the control boundaries, ``fleet.bringup.CLOCK_PUBLISH_RATE``), 100 as the sim's own
+(only at the control boundaries, ``fleet.ros.bringup.CLOCK_PUBLISH_RATE``), 100 as the sim's own
 default. ``--variant plain`` hosts the servers as before issue 13 (``fleet servers --plain``: one
 ``/clock`` subscription per node, the type-description service on); the default ``lean`` is how
 ``fleet run`` hosts them now. Both variants run the same server node code.
@@ -64,7 +64,7 @@ def _measure(
     sim_cmd = [sys.executable, "-m", "sim_drake.node", "--ros-args"]
     sim_cmd += ["-p", f"robots_file:={_robots_file(work / f'robots{n}.yaml', n)}"]
     sim_cmd += ["-p", "real_time_factor:=1.0", "-p", f"clock_publish_rate:={clock_hz}"]
-    host_cmd = [sys.executable, "-m", "fleet.servers", *[f"/robot{i + 1}" for i in range(n)]]
+    host_cmd = [sys.executable, "-m", "fleet.ros.servers", *[f"/robot{i + 1}" for i in range(n)]]
     if variant == "plain":
         host_cmd.append("--plain")
     host_log = work / f"servers{n}_{variant}.log"

@@ -1,14 +1,14 @@
 """Marker benchmark: what building ``/fleet/markers`` costs the fleet node at 20 robots, traffic on.
 
-The real :class:`fleet.markers.MarkerPublisher` hangs off a small rclpy node whose ``status()`` is
-the real dispatch core's, driven by :class:`devkit.testing.fleet_traffic_driver.TrafficDrive`
+The real :class:`fleet.ros.markers.MarkerPublisher` hangs off a small rclpy node whose ``status()``
+is the real dispatch core's, driven by :class:`devkit.testing.fleet_traffic_driver.TrafficDrive`
 (robots drive their controller rollouts, feedback every 0.2 s): 20 robots on a 2 m grid in
 10 m x 10 m, one seeded random goal each, so robots hold paths, wait (blocked, wanted space) and
 side-step. Every 0.5 s of drive time (the publisher's 2 Hz) its ``tick()`` runs twice and is
 timed: once with nobody listening (it only samples the trails: what a ``--no-record`` run without
 a viewer pays) and once with a listener (a sink that serializes the array as the DDS publish does:
 what a recorded run pays). The difference is the cost of the scene; times 2 Hz it is the share
-of one core. The first tick of a goal also computes its predicted path (``fleet.eta.predict``,
+of one core. The first tick of a goal also computes its predicted path (``fleet.core.eta.predict``,
 once per goal), included.
 
 Usage: ``source scripts/env.sh && python benchmarks/bench_markers.py [--robots 20] [--seed 0]``
@@ -31,9 +31,9 @@ from rclpy.serialization import serialize_message
 
 from devkit.testing.fleet_dispatch_harness import Harness
 from devkit.testing.fleet_traffic_driver import TrafficDrive
-from fleet.dispatch import DispatchConfig, RobotState, Task, TaskAssigned
-from fleet.markers import MarkerPublisher
-from fleet.view import RobotView
+from fleet.core.dispatch import DispatchConfig, RobotState, Task, TaskAssigned
+from fleet.outputs.view import RobotView
+from fleet.ros.markers import MarkerPublisher
 
 
 class _CoreNode(Node):

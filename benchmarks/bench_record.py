@@ -30,7 +30,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 TICK = os.sysconf("SC_CLK_TCK")
-ROLES = (("recorder", "fleet.recorder"), ("sim", "sim_drake.node"), ("servers", "fleet.servers"))
+ROLES = (
+    ("recorder", "fleet.ros.recorder"),
+    ("sim", "sim_drake.node"),
+    ("servers", "fleet.ros.servers"),
+)
 
 
 def _bench_fleet() -> object:
@@ -78,8 +82,8 @@ def _run(n: int, rtf: float, work: Path, domain: int, record: bool) -> dict:
     Returns:
         CPU seconds per role, wall seconds, achieved RTF, exit status, bag size and messages.
     """
-    from fleet import bag
-    from fleet.report import load_report
+    from fleet.core.report import load_report
+    from fleet.outputs import bag
 
     mission = _bench_fleet()._mission(work / f"bench{n}.yaml", n)
     out = work / f"out{n}_{'rec' if record else 'norec'}"

@@ -126,7 +126,7 @@ def analyse(
     """The benchmark's figures from serve's task log and the recorded ``/clock``.
 
     Args:
-        events: The task log's events (:func:`fleet.tasklog.read_log`), each with its ``wall``
+        events: The task log's events (:func:`fleet.core.tasklog.read_log`), each with its ``wall``
             stamp (Unix time of serve's write).
         clock: ``(wall, sim)`` pairs (Unix time when this process got a ``/clock`` message, its
             sim time in s), in order; wall stamps are mapped to sim time by linear interpolation.
@@ -141,14 +141,14 @@ def analyse(
         end and the robot's next request), ``eta`` (per group ``all`` / ``idle`` / ``queued``:
         the errors in s and relative to the predicted horizon, actual minus predicted finish, so
         positive is late; group ``goal``: each succeeded goal's sent-to-end time against
-        :func:`fleet.eta.predict` from its start pose, relative to the predicted duration) and
+        :func:`fleet.core.eta.predict` from its start pose, relative to the predicted duration) and
         ``reassigned`` (tasks assigned more than once) and ``accept_s`` (wall s from the first
         to the last ``accepted`` event).
 
     Raises:
         ValueError: No ``/clock`` was recorded, or the log has no accepted and ended task.
     """
-    from fleet.eta import predict
+    from fleet.core.eta import predict
 
     robots = list(starts)
     if len(clock) < 2:
@@ -268,7 +268,7 @@ def cpu_seconds(root: int) -> dict[str, float]:
             continue
         fields = stat[stat.rindex(")") + 2 :].split()
         args = [a.decode(errors="replace") for a in cmd if a]
-        # python -m fleet.cli serve / sim_drake.node / fleet.servers: the module names it.
+        # python -m fleet.cli serve / sim_drake.node / fleet.ros.servers: the module names it.
         name = next((a for a in args[1:] if not a.startswith("-")), args[0] if args else "?")
         out[f"{pid} {Path(name).name}"] = (int(fields[11]) + int(fields[12])) / tick
     return out
@@ -301,8 +301,8 @@ def _run(args: argparse.Namespace, work: Path, domain: int) -> dict[str, Any]:
 
     from devkit.testing.fleet_system_probe import fleet, log_tail
     from devkit.testing.spin import spin_until
-    from fleet.serve import ANY_ROBOT_ACTION, REQUEST_QUEUE_DEPTH
-    from fleet.tasklog import read_log
+    from fleet.core.tasklog import read_log
+    from fleet.ros.serve import ANY_ROBOT_ACTION, REQUEST_QUEUE_DEPTH
     from group_gp2_interfaces.action import NavigateToGoal
     from sim_drake import processes
 

@@ -79,7 +79,7 @@ def _run(src: Path, traffic: bool, rtf: float, work: Path, domain: int) -> dict:
     Returns:
         The row's numbers.
     """
-    from fleet.report import load_report
+    from fleet.core.report import load_report
 
     mission = _mission_copy(src, traffic, work)
     tag = f"{src.stem}_{'on' if traffic else 'off'}"

@@ -38,9 +38,9 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-rich</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- foxglove-sdk (the live view, fleet/live.py) has no rosdep key: pip, pinned in requirements.txt -->
+  <!-- foxglove-sdk (the live view, fleet/ros/live.py) has no rosdep key: pip, pinned in requirements.txt -->
   <exec_depend>ament_index_python</exec_depend>
-  <!-- fleet.recorder / fleet.bag also need the pip packages mcap and mcap-ros2-support
+  <!-- fleet.ros.recorder / fleet.outputs.bag also need the pip packages mcap and mcap-ros2-support
        (pinned in requirements.txt; no rosdep key on Jazzy). -->
 
   <test_depend>python3-pytest</test_depend>

@@ -29,7 +29,7 @@ setup(
         "console_scripts": [
             "fleet = fleet.cli:main",
             "mission_runner = fleet.cli:runner_main",
-            "fleet_servers = fleet.servers:main",
+            "fleet_servers = fleet.ros.servers:main",
         ],
     },
 )

@@ -1,5 +1,5 @@
 # A pool of unassigned tasks: the dispatcher gives each robot at most ceil(6/3) = 2 tasks and
-# minimises the total travel exactly (dynamic programming; see fleet/fleet/allocation.py).
+# minimises the total travel exactly (dynamic programming; see fleet/fleet/core/allocation.py).
 # `fleet allocate missions/task_pool.yaml` prints the allocation without moving anything.
 name: task_pool
 description: Six inspection points shared by three robots.

@@ -1,6 +1,6 @@
 """Foxglove opens the fleet's bags: every recorded type read with Foxglove's own libraries.
 
-The recorder (``python -m fleet.recorder``, a real process over Fast DDS) records real rclpy
+The recorder (``python -m fleet.ros.recorder``, a real process over Fast DDS) records real rclpy
 publishers of every message type a run records: ``/clock``, a robot's odometry, ground truth,
 ``cmd_vel``, ``tf``, the NavigateToGoal feedback and status topics, the sim's collisions and
 separation, the fleet's markers and status. After SIGINT, ``devkit/bagcheck/check_bag.mjs`` reads
@@ -30,7 +30,7 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
 from devkit.testing.spin import spin_until
-from fleet import bag
+from fleet.outputs import bag
 from group_gp2_interfaces.action import NavigateToGoal
 from sim_drake import processes
 from sim_drake_msgs.msg import Collision, Separation
@@ -90,8 +90,8 @@ def _record(context: Context, out: Path, env: dict[str, str], kill: bool) -> lis
 
     Each recording has its own node and publishers, so no latched message of an earlier one
     reaches it. Before a SIGKILL the test waits until every message is in the file (the
-    recorder flushes a chunk every second; ``fleet.bag`` reads the unfinished file), so what is
-    checked is exactly what a kill leaves behind. Returns the recorded topics.
+    recorder flushes a chunk every second; ``fleet.outputs.bag`` reads the unfinished file), so what
+    is checked is exactly what a kill leaves behind. Returns the recorded topics.
     """
     node = Node("bag_types", context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -99,7 +99,7 @@ def _record(context: Context, out: Path, env: dict[str, str], kill: bool) -> lis
     pubs = _publishers(node)
     topics = [p.topic_name for p, _ in pubs]
     log = out.with_suffix(".log")
-    cmd = [sys.executable, "-m", "fleet.recorder", str(out), "--namespace", NS]
+    cmd = [sys.executable, "-m", "fleet.ros.recorder", str(out), "--namespace", NS]
     cmd += ["--topic", "/fleet_runner/status"]  # as fleet run's bring-up asks
     proc = processes.start(cmd, log, env=env)
     try:

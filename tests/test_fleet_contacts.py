@@ -8,7 +8,7 @@ from pathlib import Path
 import yaml
 
 from devkit.testing.fleet_system_probe import fleet, log_tail
-from fleet.report import load_report
+from fleet.core.report import load_report
 
 MISSION = Path(__file__).resolve().parents[1] / "missions" / "head_on_swap.yaml"
 

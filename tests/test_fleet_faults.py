@@ -20,9 +20,9 @@ from devkit.testing.fleet_system_probe import (
     wait_for,
     write_mission,
 )
-from fleet.bringup import Bringup
-from fleet.mission import load_mission
-from fleet.report import load_report
+from fleet.core.mission import load_mission
+from fleet.core.report import load_report
+from fleet.ros.bringup import Bringup
 
 ROBOT = {"name": "robot1", "namespace": "/robot1", "start": {"x": 0.0, "y": 0.0, "yaw": 0.0}}
 #: The runner's documented lost-server threshold for servers it did not start (s of silence on
@@ -98,7 +98,7 @@ def test_dead_server_is_lost_within_the_documented_time(
                  "--timeout", "90"], ros_env, tmp_path / "run.log")  # fmt: skip
     assert wait_for(lambda: _active(out / "report.json"), 60, run), log_tail(tmp_path / "run.log")
     time.sleep(1.0)
-    (pid,) = [p for p, cmd in _children(run.pid) if "fleet.servers" in cmd]
+    (pid,) = [p for p, cmd in _children(run.pid) if "fleet.ros.servers" in cmd]
     killed = time.time()
     os.kill(pid, signal.SIGKILL)
     assert run.wait(60) == 3, log_tail(tmp_path / "run.log")  # a child died

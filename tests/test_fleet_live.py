@@ -15,7 +15,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from devkit.testing.fleet_system_probe import fleet, log_tail, wait_for, write_mission
 from devkit.testing.foxglove_client import FoxgloveClient
-from fleet.report import load_report
+from fleet.core.report import load_report
 from sim_drake import processes
 
 NAMES = ("robot1", "robot2", "robot3")

@@ -20,9 +20,9 @@ from pathlib import Path
 import pytest
 
 from devkit.testing.fleet_system_probe import log_tail, write_mission
-from fleet.bringup import Bringup
-from fleet.mission import load_mission
-from fleet.report import load_report
+from fleet.core.mission import load_mission
+from fleet.core.report import load_report
+from fleet.ros.bringup import Bringup
 from sim_drake import processes
 
 SUBNET = "10.213.7"  # /24 of the link; each namespace has its own routes, so no clash

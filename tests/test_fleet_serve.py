@@ -32,11 +32,11 @@ from devkit.testing.fleet_system_probe import (
     wait_for,
 )
 from devkit.testing.spin import spin_until
-from fleet import bag
-from fleet.bringup import Bringup
-from fleet.mission import load_mission
-from fleet.serve import ANY_ROBOT_ACTION, REQUEST_QUEUE_DEPTH, robot_action
-from fleet.tasklog import read_log
+from fleet.core.mission import load_mission
+from fleet.core.tasklog import read_log
+from fleet.outputs import bag
+from fleet.ros.bringup import Bringup
+from fleet.ros.serve import ANY_ROBOT_ACTION, REQUEST_QUEUE_DEPTH, robot_action
 from group_gp2_interfaces.action import NavigateToGoal
 
 RTF = 5.0
@@ -339,7 +339,7 @@ def _server_pid(serve_pid: int, namespace: str) -> int | None:
             cmd = Path(f"/proc/{child}/cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if b"fleet.servers" in cmd and namespace.encode() in cmd:
+        if b"fleet.ros.servers" in cmd and namespace.encode() in cmd:
             return child
     return None
 

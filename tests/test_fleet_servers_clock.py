@@ -1,4 +1,4 @@
-"""The fleet host's shared ``/clock`` (``fleet.servers.SharedClock``) over real DDS.
+"""The fleet host's shared ``/clock`` (``fleet.ros.servers.SharedClock``) over real DDS.
 
 Two GP2 server nodes hosted as ``fleet servers`` hosts them: one ``/clock`` subscription in all,
 each node's ``use_sim_time`` still true and its clock following ``/clock``; switching
@@ -14,7 +14,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from fleet.servers import SharedClock
+from fleet.ros.servers import SharedClock
 from group_gp2.navigate_to_goal_server import NavigateToGoalServer
 
 

@@ -27,10 +27,10 @@ from devkit.testing.fleet_system_probe import (
     wait_for,
     write_mission,
 )
-from fleet import bag
-from fleet.bringup import Bringup
-from fleet.mission import load_mission
-from fleet.report import load_report
+from fleet.core.mission import load_mission
+from fleet.core.report import load_report
+from fleet.outputs import bag
+from fleet.ros.bringup import Bringup
 
 R = 1.5  # triangle radius (m): short legs keep the test quick
 A = (R, 0.0, 0.0)

@@ -15,9 +15,9 @@ from rclpy.context import Context
 from visualization_msgs.msg import Marker
 
 from devkit.testing.fleet_system_probe import Watch, fleet, log_tail, write_mission
-from fleet import bag
-from fleet.report import Report, load_report
-from fleet.traffic import body_radius
+from fleet.core.report import Report, load_report
+from fleet.core.traffic import body_radius
+from fleet.outputs import bag
 
 #: Centre distance below which two ROSbot bodies (circles of the half diagonal) overlap.
 CONTACT = 2 * body_radius(0.0)

@@ -10,7 +10,8 @@ before the next tick, so every update of the tick's instant sees the tick's comm
 succeeds on the first tick whose command says ``reached``; that tick commands zero, and the next
 goal's first tick comes one control period later (the earliest the server's timer can start it).
 
-Used by the ETA tests and ``benchmarks/bench_eta.py`` to measure :mod:`fleet.eta` against the sim.
+Used by the ETA tests and ``benchmarks/bench_eta.py`` to measure :mod:`fleet.core.eta` against the
+sim.
 """
 
 from __future__ import annotations

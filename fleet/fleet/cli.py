@@ -7,7 +7,7 @@ domain (nothing started), 130 interrupted with Ctrl-C or SIGTERM.
 
 This module only builds the argparse tree and dispatches: each subcommand is one module of
 :mod:`fleet.commands` with its arguments (``add_parser``) and its ``cmd_*`` function; a flag is
-added there. ``fleet servers`` is passed to :mod:`fleet.servers` unparsed.
+added there. ``fleet servers`` is passed to :mod:`fleet.ros.servers` unparsed.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
         command.add_parser(sub)
-    sub.add_parser("servers", help="host GP2 servers: fleet servers NS... (see fleet.servers)")
+    sub.add_parser("servers", help="host GP2 servers: fleet servers NS... (see fleet.ros.servers)")
     return parser
 
 
@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["servers"]:
-        from fleet import servers
+        from fleet.ros import servers
 
         return servers.main(argv[1:])
     parser = _parser()

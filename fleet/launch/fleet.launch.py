@@ -21,8 +21,8 @@ from launch.launch_context import LaunchContext
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from fleet.bringup import write_robots_file
-from fleet.mission import load_mission
+from fleet.core.mission import load_mission
+from fleet.ros.bringup import write_robots_file
 
 
 def _mission_nodes(context: LaunchContext) -> list[Node]:

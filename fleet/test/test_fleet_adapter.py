@@ -1,4 +1,4 @@
-"""The fleet adapter (fleet.adapter.FleetNode) on its own, over real rclpy/Fast DDS.
+"""The fleet adapter (fleet.ros.adapter.FleetNode) on its own, over real rclpy/Fast DDS.
 
 What a client other than the mission runner needs: tasks submitted while the fleet runs ("any
 robot" ones too), per-task feedback and end callbacks, a cancel of a queued task that never
@@ -10,9 +10,9 @@ from rclpy.executors import SingleThreadedExecutor
 
 from devkit.testing.fleet_fake_server import FakeNavServer
 from devkit.testing.spin import spin_until
-from fleet.adapter import FleetNode, RobotSpec, TaskObserver
-from fleet.dispatch import Task, TaskEnded
-from fleet.report import Outcome
+from fleet.core.dispatch import Task, TaskEnded
+from fleet.core.report import Outcome
+from fleet.ros.adapter import FleetNode, RobotSpec, TaskObserver
 
 
 class _Log(TaskObserver):

@@ -6,7 +6,7 @@ import random
 
 import pytest
 
-from fleet.allocation import EXACT_LIMIT, allocate, capacity, path_length
+from fleet.core.allocation import EXACT_LIMIT, allocate, capacity, path_length
 
 
 def _brute_force(starts: list[tuple[float, float]], tasks: list[tuple[float, float]]) -> float:

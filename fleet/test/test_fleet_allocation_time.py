@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from fleet.allocation import allocate, allocate_time, capacity, path_cost, rollout_duration
-from fleet.eta import predict
-from fleet.mission import MAX_TIME_ROLLOUTS, MissionError, load_mission, predicted_travel_time
-from fleet.report import plan_mission
+from fleet.core.allocation import allocate, allocate_time, capacity, path_cost, rollout_duration
+from fleet.core.eta import predict
+from fleet.core.mission import MAX_TIME_ROLLOUTS, MissionError, load_mission, predicted_travel_time
+from fleet.core.report import plan_mission
 
 
 class _Pose:

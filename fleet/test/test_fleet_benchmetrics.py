@@ -1,4 +1,4 @@
-"""Unit tests of the fleet benchmark's metrics (fleet.benchmetrics): synthetic stamps, /proc."""
+"""Unit tests of the fleet benchmark's metrics (``fleet.outputs.benchmetrics``): stamps, /proc."""
 
 import math
 from types import SimpleNamespace
@@ -6,7 +6,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from fleet.benchmetrics import (
+from fleet.core.mission import Mission
+from fleet.core.traffic import body_radius
+from fleet.core.traffic.paths import predicted_path
+from fleet.core.traffic.reservations import Reservations
+from fleet.outputs.benchmetrics import (
     CONTROL_PERIOD,
     bench_mission,
     cpu_share,
@@ -18,10 +22,6 @@ from fleet.benchmetrics import (
     spread,
     stat_cpu_ticks,
 )
-from fleet.mission import Mission
-from fleet.traffic import body_radius
-from fleet.traffic.paths import predicted_path
-from fleet.traffic.reservations import Reservations
 
 
 def test_goal_periods_keep_the_goal_window_and_drop_same_tick_zero_commands() -> None:
@@ -109,8 +109,8 @@ def test_process_kind_from_the_command_line() -> None:
     """The three children of fleet run by their -m module; anything else is other."""
     py = "/venv/bin/python"
     assert process_kind([py, "-m", "sim_drake.node", "--ros-args", "-p", "x:=1"]) == "sim"
-    assert process_kind([py, "-m", "fleet.servers", "/robot1", "/robot2"]) == "servers"
-    assert process_kind([py, "-m", "fleet.recorder", "run.mcap"]) == "recorder"
+    assert process_kind([py, "-m", "fleet.ros.servers", "/robot1", "/robot2"]) == "servers"
+    assert process_kind([py, "-m", "fleet.ros.recorder", "run.mcap"]) == "recorder"
     assert process_kind([py, "-m", "fleet.cli", "run", "m.yaml"]) == "other"
     assert process_kind([]) == "other"
 

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 from fleet import cli
-from fleet.mission import MAX_FILE_BYTES, load_mission
-from fleet.report import plan_mission, write_report
+from fleet.core.mission import MAX_FILE_BYTES, load_mission
+from fleet.core.report import plan_mission, write_report
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 #: The installed console script; ``python -m fleet.cli`` when the overlay is not on PATH.

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from fleet import cli
-from fleet.contacts import (
+from fleet.core.contacts import (
     MAX_PROXIMITY_WARNINGS,
     CollisionRecord,
     final_state,
@@ -15,9 +15,9 @@ from fleet.contacts import (
     proximity_warnings,
     summary,
 )
-from fleet.mission import load_mission
-from fleet.report import Outcome, load_report, plan_mission, write_report
-from fleet.states import MissionState
+from fleet.core.mission import load_mission
+from fleet.core.report import Outcome, load_report, plan_mission, write_report
+from fleet.core.states import MissionState
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 

@@ -1,4 +1,4 @@
-"""Table tests of the ROS-free dispatch core (fleet.dispatch): one row per scripted sequence.
+"""Table tests of the ROS-free dispatch core (fleet.core.dispatch): one row per scripted sequence.
 
 Each row is a list of steps for :class:`devkit.testing.fleet_dispatch_harness.Harness` (events
 with the times and ids filled in) and what the core must have done. The harness also checks on
@@ -16,7 +16,7 @@ from typing import Any
 import pytest
 
 from devkit.testing.fleet_dispatch_harness import Harness
-from fleet.dispatch import (
+from fleet.core.dispatch import (
     CancelGoal,
     DispatchConfig,
     Dispatcher,
@@ -35,7 +35,7 @@ from fleet.dispatch import (
     default_timeout,
     travel_time,
 )
-from fleet.mission import (
+from fleet.core.mission import (
     MAX_ANGULAR,
     MAX_LINEAR,
     TIMEOUT_FACTOR,
@@ -43,7 +43,7 @@ from fleet.mission import (
     FailurePolicy,
     predicted_travel_time,
 )
-from fleet.report import Outcome
+from fleet.core.report import Outcome
 
 OC = Outcome
 S = GoalStatus
@@ -679,7 +679,7 @@ def test_policies_extend_failure_policy() -> None:
      (-5, 0, 0))],  # fmt: skip
 )
 def test_eta_matches_mission(pose: tuple, goal: tuple) -> None:
-    """The default ETA and timeout equal fleet.mission's prediction and default timeout."""
+    """The default ETA and timeout equal fleet.core.mission's prediction and default timeout."""
     task = Task(id="t", x=goal[0], y=goal[1], final_heading=goal[2])
     assert (MAX_LINEAR, MAX_ANGULAR) == (0.5, 1.0)
     assert travel_time(pose, task) == pytest.approx(predicted_travel_time(pose, task))

@@ -6,7 +6,7 @@ import random
 import pytest
 
 from devkit.testing.fleet_dispatch_harness import Harness
-from fleet.dispatch import Dispatcher, TaskAssigned, travel_time
+from fleet.core.dispatch import Dispatcher, TaskAssigned, travel_time
 
 
 def _script(seed: int, robots: int, tasks: int) -> list[tuple]:

@@ -20,7 +20,7 @@ import random
 import pytest
 
 from devkit.testing.fleet_dispatch_harness import Harness
-from fleet.dispatch import (
+from fleet.core.dispatch import (
     CancelGoal,
     DispatchConfig,
     Feedback,
@@ -35,7 +35,7 @@ from fleet.dispatch import (
     TaskAssigned,
     TaskSubmitted,
 )
-from fleet.traffic import body_radius
+from fleet.core.traffic import body_radius
 
 SEEDS = range(150)
 #: Steady seconds the drain may take at most (a task needs at most about a minute per robot).

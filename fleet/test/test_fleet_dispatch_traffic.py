@@ -11,7 +11,7 @@ import math
 
 from devkit.testing.fleet_dispatch_harness import Harness
 from devkit.testing.fleet_traffic_driver import BODY, TrafficDrive
-from fleet.dispatch import (
+from fleet.core.dispatch import (
     DispatchConfig,
     GoalStatus,
     Result,
@@ -20,7 +20,7 @@ from fleet.dispatch import (
     Task,
     TaskAssigned,
 )
-from fleet.report import Outcome
+from fleet.core.report import Outcome
 
 ON = DispatchConfig()
 OFF = DispatchConfig(traffic=False)

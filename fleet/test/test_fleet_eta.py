@@ -1,4 +1,4 @@
-"""fleet.eta: the controller rollout against closed forms, its bounds, and the Drake sim.
+"""fleet.core.eta: the controller rollout against closed forms, its bounds, and the Drake sim.
 
 The closed forms follow from the control law sampled at ``CONTROL_RATE_HZ``: a saturated command
 gives a ramp at the acceleration limit and a cruise at the velocity limit; below saturation the
@@ -13,7 +13,7 @@ import math
 import pytest
 
 from devkit.drake_gp2 import gp2_goals, random_goals, simulate_goals
-from fleet.eta import (
+from fleet.core.eta import (
     Prediction,
     RobotModel,
     default_time_limit,

@@ -19,15 +19,15 @@ from visualization_msgs.msg import Marker, MarkerArray
 from devkit.testing.fleet_fake_server import FakeNavServer
 from devkit.testing.foxglove_client import FoxgloveClient
 from devkit.testing.spin import spin_until
-from fleet.adapter import RobotSpec
-from fleet.dispatch import Task
-from fleet.live import CANCEL_ALL, CANCEL_PREFIX, STATUS_TOPIC, LiveView, status_message
-from fleet.markers import MARKERS_TOPIC
-from fleet.mission import load_mission
-from fleet.report import Outcome, plan_mission
-from fleet.runner import MissionRunner
-from fleet.serve import ServeNode
-from fleet.tasklog import TaskLog
+from fleet.core.dispatch import Task
+from fleet.core.mission import load_mission
+from fleet.core.report import Outcome, plan_mission
+from fleet.core.tasklog import TaskLog
+from fleet.ros.adapter import RobotSpec
+from fleet.ros.live import CANCEL_ALL, CANCEL_PREFIX, STATUS_TOPIC, LiveView, status_message
+from fleet.ros.markers import MARKERS_TOPIC
+from fleet.ros.runner import MissionRunner
+from fleet.ros.serve import ServeNode
 
 NAMES = ("r1", "r2", "r3")
 

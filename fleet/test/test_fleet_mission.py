@@ -11,9 +11,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from fleet import mission as mission_module
-from fleet.bringup import write_robots_file
-from fleet.mission import (
+from fleet.core import mission as mission_module
+from fleet.core.mission import (
     MAX_FILE_BYTES,
     MAX_GOALS,
     MAX_ROBOTS,
@@ -30,7 +29,8 @@ from fleet.mission import (
     normalize_angle,
     predicted_travel_time,
 )
-from fleet.report import plan_mission
+from fleet.core.report import plan_mission
+from fleet.ros.bringup import write_robots_file
 from sim_drake.robot_model import (
     RobotEntry,
     full_name_problem,

@@ -23,7 +23,7 @@ _NOT_ROS = {
 
 
 def _imported_ros_packages() -> set[str]:
-    """Top-level names imported by fleet/fleet/*.py that are ROS packages.
+    """Top-level names imported by fleet/fleet/**/*.py that are ROS packages.
 
     Returns:
         Package names such as ``rclpy`` or ``unique_identifier_msgs``.
@@ -31,7 +31,7 @@ def _imported_ros_packages() -> set[str]:
     import sys
 
     names: set[str] = set()
-    for path in (PACKAGE / "fleet").glob("*.py"):
+    for path in (PACKAGE / "fleet").rglob("*.py"):
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.Import):
                 names.update(alias.name.split(".")[0] for alias in node.names)

@@ -23,8 +23,9 @@ from rclpy.node import Node
 from devkit.gp2_mission import outputs, records
 from devkit.testing.fleet_system_probe import fleet
 from devkit.testing.spin import spin_until, wait_until
-from fleet import bag, msgdef, plot, recorder
-from fleet.bringup import Bringup
+from fleet.outputs import bag, msgdef, plot
+from fleet.ros import recorder
+from fleet.ros.bringup import Bringup
 from group_gp2_interfaces.action import NavigateToGoal
 from sim_drake import processes
 

@@ -6,10 +6,9 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
-from fleet.allocation import allocate
-from fleet.mission import FailurePolicy, load_mission
-from fleet.plot import plot_report
-from fleet.report import (
+from fleet.core.allocation import allocate
+from fleet.core.mission import FailurePolicy, load_mission
+from fleet.core.report import (
     Outcome,
     load_report,
     pending_count,
@@ -18,8 +17,9 @@ from fleet.report import (
     resent_on_resume,
     write_report,
 )
-from fleet.states import MissionState
-from fleet.view import allocation_table, summary_table
+from fleet.core.states import MissionState
+from fleet.outputs.plot import plot_report
+from fleet.outputs.view import allocation_table, summary_table
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 

@@ -12,8 +12,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from fleet.domain import free_domain, lock_domain, own_names_shared
-from fleet.rules import (
+from fleet.core.rules import (
     DomainView,
     GraphNode,
     Liveness,
@@ -24,7 +23,8 @@ from fleet.rules import (
     robot_limit,
     shared_own_names,
 )
-from fleet.states import MissionState, RobotEnd, RobotState
+from fleet.core.states import MissionState, RobotEnd, RobotState
+from fleet.ros.domain import free_domain, lock_domain, own_names_shared
 
 
 def _run(watch: ServerSilence, wall: float, ros: float, until: float, rtf: float) -> tuple:
@@ -169,7 +169,7 @@ def test_domain_lock_is_exclusive_and_released_when_the_holder_dies(
     assert second.holder["mission"] == "a"
     assert free_domain(7, start=7) != 7
     first.release()
-    code = "from fleet.domain import lock_domain; import os, time; l = lock_domain(7, {}); "
+    code = "from fleet.ros.domain import lock_domain; import os, time; l = lock_domain(7, {}); "
     code += "print(l.held, flush=True); time.sleep(60)"
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
                              env={**os.environ, "TMPDIR": str(tmp_path)})  # fmt: skip
@@ -189,8 +189,8 @@ def test_domain_lock_is_exclusive_and_released_when_the_holder_dies(
 def test_state_and_model_modules_import_no_ros() -> None:
     """The state enums, the view, the mission schema and the shared robot model stay ROS-free."""
     code = (
-        "import sys, fleet.states, fleet.rules, fleet.view, fleet.mission, fleet.report, "
-        "sim_drake.robot_model, sim_drake.robots; "
+        "import sys, fleet.core.states, fleet.core.rules, fleet.outputs.view, fleet.core.mission, "
+        "fleet.core.report, sim_drake.robot_model, sim_drake.robots; "
         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)

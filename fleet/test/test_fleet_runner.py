@@ -1,6 +1,6 @@
 """Runner tests over real rclpy/Fast DDS against scripted action servers (no simulation).
 
-Each test builds a mission, plans it, and runs :class:`fleet.runner.MissionRunner` on one
+Each test builds a mission, plans it, and runs :class:`fleet.ros.runner.MissionRunner` on one
 SingleThreadedExecutor together with the scripted servers of ``fleet_fake_server``.
 """
 
@@ -21,9 +21,9 @@ from std_srvs.srv import Trigger
 
 from devkit.testing.fleet_fake_server import FakeNavServer
 from devkit.testing.spin import spin_until
-from fleet.mission import load_mission
-from fleet.report import Outcome, Report, load_report, plan_mission, write_report
-from fleet.runner import MissionRunner
+from fleet.core.mission import load_mission
+from fleet.core.report import Outcome, Report, load_report, plan_mission, write_report
+from fleet.ros.runner import MissionRunner
 
 
 def _mission(

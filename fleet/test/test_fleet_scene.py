@@ -6,8 +6,9 @@ import pytest
 
 from devkit.testing.fleet_dispatch_harness import Harness
 from devkit.testing.fleet_traffic_driver import TrafficDrive
-from fleet.dispatch import DispatchConfig, Task
-from fleet.scene import (
+from fleet.core.dispatch import DispatchConfig, Task
+from fleet.core.states import RobotEnd, RobotState
+from fleet.outputs.scene import (
     DISC_HEIGHT,
     GOAL_ARROW_LENGTH,
     MAX_RESERVATIONS,
@@ -25,7 +26,6 @@ from fleet.scene import (
     state_label,
     traffic_reservations,
 )
-from fleet.states import RobotEnd, RobotState
 from sim_drake.rosbot import RosbotGeometry
 
 

@@ -9,8 +9,8 @@ import pytest
 import yaml
 
 from fleet import cli
-from fleet.mission import MissionError, load_mission
-from fleet.serve import mission_tasks
+from fleet.core.mission import MissionError, load_mission
+from fleet.ros.serve import mission_tasks
 
 ROBOTS = [
     {"name": "r1", "namespace": "/r1", "start": {"x": 0.0, "y": 0.0, "yaw": 0.0}},

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from fleet.dispatch.events import Task
-from fleet.eta import predict
-from fleet.eta_cache import CachedEta
-from fleet.tasklog import TaskLog, TaskLogError, open_tasks, read_log
+from fleet.core.dispatch.events import Task
+from fleet.core.eta import predict
+from fleet.core.eta_cache import CachedEta
+from fleet.core.tasklog import TaskLog, TaskLogError, open_tasks, read_log
 
 GOAL_ID = "ab" * 16
 

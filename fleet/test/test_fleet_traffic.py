@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fleet.dispatch import Task
-from fleet.mission import MissionError, load_mission, load_yaml, parse_mission
-from fleet.report import load_report, plan_mission
-from fleet.traffic import (
+from fleet.core.dispatch import Task
+from fleet.core.mission import MissionError, load_mission, load_yaml, parse_mission
+from fleet.core.report import load_report, plan_mission
+from fleet.core.traffic import (
     Reservations,
     body_radius,
     braking_distance,
@@ -39,7 +39,7 @@ def test_footprint_is_the_half_diagonal_of_the_rosbot_box_plus_the_margin() -> N
 def test_footprint_box_is_the_sims_body() -> None:
     """The box is sim_drake's RosbotGeometry.body_size (when the sim package is there)."""
     rosbot = pytest.importorskip("sim_drake.rosbot")
-    from fleet.traffic import BODY_SIZE
+    from fleet.core.traffic import BODY_SIZE
 
     assert rosbot.RosbotGeometry().body_size[:2] == BODY_SIZE
 

@@ -1,7 +1,7 @@
 """The one model of a robot's name, namespace and start pose (ROS-free, pydantic).
 
 Used by the sim's robots file (:mod:`sim_drake.robots`) and by fleet's mission schema
-(``fleet.mission.RobotSpec`` extends :class:`RobotEntry`), so that both accept the same robots:
+(``fleet.core.mission.RobotSpec`` extends :class:`RobotEntry`), so that both accept the same robots:
 
 * a name is an identifier (:data:`NAME_PATTERN`, at most :data:`MAX_NAME_LENGTH` characters): it
   becomes a folder, a service and a node name;

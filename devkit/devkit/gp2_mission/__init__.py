@@ -7,7 +7,7 @@ One concept per module:
 - :mod:`~devkit.gp2_mission.records`: what one run recorded (:class:`MissionRecord`), read from
   the run's bag ``run.mcap``;
 - :mod:`~devkit.gp2_mission.harness`: :func:`run_mission` (sim, server, client and the recorder
-  ``fleet.recorder`` as processes) and :func:`isolated_env`;
+  ``fleet.ros.recorder`` as processes) and :func:`isolated_env`;
 - :mod:`~devkit.gp2_mission.analysis`: per-goal numbers of a record (ROS-free);
 - :mod:`~devkit.gp2_mission.outputs`: ``report.json`` and the PNG plot.
 """

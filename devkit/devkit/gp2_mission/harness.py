@@ -4,7 +4,7 @@ Processes are started exactly as a user would start them (``launch`` is not inst
 each in its own process group with its log file (``sim_drake.processes``): the simulator, the
 server with the tolerances of the launch file's argument defaults, and the client with the
 installed ``goals.yaml`` (the file the launch file loads). The run's recorder
-(:mod:`fleet.recorder`, a niced process like the others) writes ``run.mcap`` to the output
+(:mod:`fleet.ros.recorder`, a niced process like the others) writes ``run.mcap`` to the output
 folder: ``/clock``, ground truth, odometry, ``cmd_vel``, TF, the action feedback and status; the
 returned :class:`MissionRecord` is read back from that bag
 (:func:`~devkit.gp2_mission.records.record_from_bag`).
@@ -20,13 +20,13 @@ from pathlib import Path
 from devkit.gp2_mission.package_files import goals_file as installed_goals_file
 from devkit.gp2_mission.package_files import launch_defaults
 from devkit.gp2_mission.records import MissionRecord, record_from_bag
-from fleet.bringup import CLOCK_PUBLISH_RATE
+from fleet.ros.bringup import CLOCK_PUBLISH_RATE
 from sim_drake import processes
 
 SERVER_MODULE = "group_gp2.scripts.main_navigate_to_goal_server"
 CLIENT_MODULE = "group_gp2.scripts.main_navigate_to_goal_client"
 SIM_MODULE = "sim_drake.node"
-RECORDER_MODULE = "fleet.recorder"
+RECORDER_MODULE = "fleet.ros.recorder"
 BAG = "run.mcap"
 """The bag's name in the output folder."""
 READY_TOPICS = (
@@ -76,7 +76,7 @@ def run_mission(
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    from fleet.recorder import recorder_missing
+    from fleet.ros.recorder import recorder_missing
 
     out_dir.mkdir(parents=True, exist_ok=True)
     env = {**env, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
@@ -90,7 +90,7 @@ def run_mission(
     procs = []
     client_log = out_dir / "client.log"
     recorder_cmd = [py, "-m", RECORDER_MODULE, str(out_dir / BAG), "--namespace", "/"]
-    recorder_cmd += ["--nice", "0" if lockstep else "10"]  # see fleet.bringup.start_recorder
+    recorder_cmd += ["--nice", "0" if lockstep else "10"]  # see fleet.ros.bringup.start_recorder
     recorder = processes.start(recorder_cmd, out_dir / "recorder.log", env)
     wall_duration, client_rc = 0.0, None
     try:

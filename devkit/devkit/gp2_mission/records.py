@@ -1,7 +1,7 @@
 """What one GP2 mission run recorded, read from its bag (``run.mcap``; ROS-free dataclasses).
 
-The bag (:mod:`fleet.recorder`, read with :mod:`fleet.bag`) is the run's one source of truth;
-:func:`record_from_bag` turns it into the samples the analysis and the plot use.
+The bag (:mod:`fleet.ros.recorder`, read with :mod:`fleet.outputs.bag`) is the run's one source of
+truth; :func:`record_from_bag` turns it into the samples the analysis and the plot use.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fleet import bag
+from fleet.outputs import bag
 
 TERMINAL_STATUS = {4: "SUCCEEDED", 5: "CANCELED", 6: "ABORTED"}
 """``action_msgs/GoalStatus`` codes that end a goal, by name."""

@@ -1,8 +1,8 @@
 """Scripted driver of the ROS-free dispatch core for the table tests (no ROS, no clock).
 
-A :class:`Harness` owns a :class:`~fleet.dispatch.Dispatcher`, a steady time and a ROS time, and
-turns short step tuples into events, filling in the ids the core chose (the last goal request of a
-robot, its last SetTolerances, ...). It records every action and checks two invariants on the
+A :class:`Harness` owns a :class:`~fleet.core.dispatch.Dispatcher`, a steady time and a ROS time,
+and turns short step tuples into events, filling in the ids the core chose (the last goal request of
+a robot, its last SetTolerances, ...). It records every action and checks two invariants on the
 fly: a robot never has two goals in flight, and a task ends at most once and gets no request
 after its end.
 """
@@ -13,7 +13,7 @@ import itertools
 from dataclasses import dataclass, field
 from typing import Any
 
-from fleet.dispatch import (
+from fleet.core.dispatch import (
     CancelAnswered,
     CancelGoal,
     DispatchConfig,
@@ -38,7 +38,7 @@ from fleet.dispatch import (
     Tick,
     TolerancesSet,
 )
-from fleet.report import Outcome
+from fleet.core.report import Outcome
 
 #: Default fleet: robot ``a`` at the origin, ``b`` 10 m away (any-robot tasks near the origin
 #: go to ``a``).

@@ -2,7 +2,7 @@
 
 :class:`TrafficDrive` wraps a :class:`~devkit.testing.fleet_dispatch_harness.Harness`: every
 goal the core sends is accepted at once and driven along the controller rollout
-(:func:`fleet.eta.predict`, one sample per 0.05 s control tick), with feedback poses along it
+(:func:`fleet.core.eta.predict`, one sample per 0.05 s control tick), with feedback poses along it
 every ``feedback_period`` and a succeeded result at its end. Time advances in ticks; after every
 event it checks that no two robots hold overlapping space in the core's reservations and that
 no two bodies (circles of the half diagonal, no margin) ever overlap.
@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field
 
 from devkit.testing.fleet_dispatch_harness import Harness
-from fleet.dispatch import (
+from fleet.core.dispatch import (
     Feedback,
     GoalAccepted,
     GoalStatus,
@@ -26,8 +26,8 @@ from fleet.dispatch import (
     TaskSubmitted,
     Tick,
 )
-from fleet.eta import predict
-from fleet.traffic import body_radius
+from fleet.core.eta import predict
+from fleet.core.traffic import body_radius
 
 #: Body circle (m): the ROSbot box's half diagonal, no margin.
 BODY = body_radius(0.0)

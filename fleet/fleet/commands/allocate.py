@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 
 from fleet.commands.common import EXIT_INVALID, EXIT_OK, load_checked, stdout_console
-from fleet.report import plan_mission
-from fleet.view import allocation_table
+from fleet.core.report import plan_mission
+from fleet.outputs.view import allocation_table
 
 
 def cmd_allocate(args: argparse.Namespace) -> int:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from fleet.mission import Mission, MissionError, load_mission
+from fleet.core.mission import Mission, MissionError, load_mission
 from sim_drake.robot_model import shown
 
 #: Default number of GP2 server nodes per host process. Measured with benchmarks/bench_fleet.py,
@@ -50,8 +50,8 @@ MAX_DOMAIN_ID = 232
 def load_checked(path: str | Path, work_required: bool = True) -> Mission | None:
     """Load a mission; print every problem (or note) as one ``file: field: message`` line.
 
-    The one place the CLI turns a :class:`~fleet.mission.MissionError` into output: problems go to
-    stderr, one line each, nothing else (no traceback, no header). ``work_required=False``
+    The one place the CLI turns a :class:`~fleet.core.mission.MissionError` into output: problems go
+    to stderr, one line each, nothing else (no traceback, no header). ``work_required=False``
     (``fleet serve``) accepts a mission with robots only.
 
     Args:

@@ -18,7 +18,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     Returns:
         The exit status: 2 when the input cannot be read or the plot not written.
     """
-    from fleet.plot import plot_target
+    from fleet.outputs.plot import plot_target
 
     try:
         print(plot_target(args.report, args.output))

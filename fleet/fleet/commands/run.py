@@ -29,8 +29,8 @@ from fleet.commands.common import (
 )
 from fleet.commands.options import fleet_options, optional_seconds, robot_count
 from fleet.commands.session import check_domain, start_children, start_foxglove
-from fleet.mission import Mission
-from fleet.report import (
+from fleet.core.mission import Mission
+from fleet.core.report import (
     OPEN,
     Report,
     load_report,
@@ -39,8 +39,8 @@ from fleet.report import (
     prepare_resume,
     write_report,
 )
-from fleet.states import MissionState
-from fleet.view import allocation_table, live_table, summary_table
+from fleet.core.states import MissionState
+from fleet.outputs.view import allocation_table, live_table, summary_table
 
 
 def _plan(args: argparse.Namespace, console: Console) -> tuple[Mission, Report, Path, Path] | int:
@@ -95,12 +95,12 @@ def _shared_names_message(args: argparse.Namespace, conflicts: list[str]) -> str
 
     Args:
         args: The command's arguments (``command``).
-        conflicts: What :func:`fleet.domain.own_names_shared` found.
+        conflicts: What :func:`fleet.ros.domain.own_names_shared` found.
 
     Returns:
         The message for stderr, with a free domain to use instead.
     """
-    from fleet.domain import domain_id, free_domain
+    from fleet.ros.domain import domain_id, free_domain
 
     domain = domain_id()
     return (
@@ -119,8 +119,8 @@ def _finish_output(
     bag: Path | None = None,
 ) -> None:
     """Print the summary and draw the plot (paths from the bag when recorded; bounded)."""
-    from fleet.bag import SUMMARY_LINE, robot_summary
-    from fleet.plot import plot_run
+    from fleet.outputs.bag import SUMMARY_LINE, robot_summary
+    from fleet.outputs.plot import plot_run
 
     console.print(summary_table(report))
     png = plot_run(plot_path, report, bag)
@@ -159,7 +159,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     mission, report, report_path, out_dir = planned
     if args.resume and not pending_count(report):
         return EXIT_FAILED if not report.succeeded() else EXIT_OK
-    from fleet.rules import capacity_problem, capacity_warning, robot_limit
+    from fleet.core.rules import capacity_problem, capacity_warning, robot_limit
 
     brings_up = not args.no_sim or not args.no_servers
     limit = getattr(args, "max_robots", None)
@@ -180,10 +180,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from rclpy.logging import LoggingSeverity
     from rclpy.parameter import Parameter
 
-    from fleet.bringup import Bringup
-    from fleet.domain import domain_id, free_domain, lock_domain, own_names_shared
-    from fleet.report import Outcome
-    from fleet.runner import MissionRunner
+    from fleet.core.report import Outcome
+    from fleet.ros.bringup import Bringup
+    from fleet.ros.domain import domain_id, free_domain, lock_domain, own_names_shared
+    from fleet.ros.runner import MissionRunner
 
     problem = ros_environment_problem()
     if problem is not None:

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from fleet.commands.common import EXIT_OK
-from fleet.mission import json_schema
+from fleet.core.mission import json_schema
 
 
 def cmd_schema(args: argparse.Namespace) -> int:

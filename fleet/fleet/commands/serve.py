@@ -1,4 +1,4 @@
-"""``fleet serve MISSION``: keep the fleet up and serve goals (the node is :mod:`fleet.serve`)."""
+"""``fleet serve MISSION``: keep the fleet up and serve goals (node: :mod:`fleet.ros.serve`)."""
 
 from __future__ import annotations
 
@@ -24,8 +24,8 @@ from fleet.commands.common import (
 )
 from fleet.commands.options import fleet_options
 from fleet.commands.session import check_domain, start_children, start_foxglove
-from fleet.tasklog import LoggedTask, TaskLogError, open_tasks, read_log
-from fleet.view import live_table
+from fleet.core.tasklog import LoggedTask, TaskLogError, open_tasks, read_log
+from fleet.outputs.view import live_table
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -78,7 +78,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return EXIT_INVALID
-    from fleet.rules import capacity_problem, robot_limit
+    from fleet.core.rules import capacity_problem, robot_limit
 
     if not args.no_sim and args.pacing == "realtime":
         problem = capacity_problem(len(mission.robots), robot_limit(), args.real_time_factor)
@@ -96,13 +96,13 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from rclpy.logging import LoggingSeverity
     from rclpy.parameter import Parameter
 
-    from fleet.adapter import RobotSpec
-    from fleet.bringup import Bringup
-    from fleet.dispatch import DispatchConfig
-    from fleet.domain import domain_id, free_domain, lock_domain
-    from fleet.eta_cache import CachedEta
-    from fleet.serve import ANY_ROBOT_ACTION, ServeNode, mission_tasks, robot_action
-    from fleet.tasklog import TaskLog
+    from fleet.core.dispatch import DispatchConfig
+    from fleet.core.eta_cache import CachedEta
+    from fleet.core.tasklog import TaskLog
+    from fleet.ros.adapter import RobotSpec
+    from fleet.ros.bringup import Bringup
+    from fleet.ros.domain import domain_id, free_domain, lock_domain
+    from fleet.ros.serve import ANY_ROBOT_ACTION, ServeNode, mission_tasks, robot_action
 
     domain = domain_id()
     lock = lock_domain(domain, {"mission": mission.name, "command": "serve"})
@@ -249,7 +249,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Add ``fleet serve`` (the serve node is :mod:`fleet.serve`).
+    """Add ``fleet serve`` (the serve node is :mod:`fleet.ros.serve`).
 
     Args:
         sub: The ``fleet`` subparsers (:func:`fleet.cli.main`'s tree).

@@ -7,14 +7,14 @@ import sys
 from typing import Any
 
 from fleet.commands.common import EXIT_DOMAIN_BUSY, SERVERS_PER_PROCESS, one_line
-from fleet.report import Report
+from fleet.core.report import Report
 
 
 def start_children(bringup: object, args: argparse.Namespace, mission: object) -> None:
     """Start the sim and the GP2 server processes the command asked for (``fleet run`` / serve).
 
     Args:
-        bringup: The command's :class:`fleet.bringup.Bringup`.
+        bringup: The command's :class:`fleet.ros.bringup.Bringup`.
         args: ``--no-record``, ``--no-sim``, ``--no-servers``, ``--rtf``, ``--pacing``,
             ``--sim-param``, ``--server-param``, ``--server-processes``.
         mission: The mission (its robots' namespaces and start poses).
@@ -33,19 +33,19 @@ def start_children(bringup: object, args: argparse.Namespace, mission: object) -
 def check_domain(
     args: argparse.Namespace, report: Report, context: object, deadline: float | None, lock: object
 ) -> int | None:
-    """Refuse to start where another fleet runs (see :mod:`fleet.domain`).
+    """Refuse to start where another fleet runs (see :mod:`fleet.ros.domain`).
 
     Args:
         args: ``fleet run``'s arguments (``--no-sim``, ``--no-servers``, ``command``).
         report: The plan (its namespaces).
         context: Initialised rclpy context.
         deadline: Monotonic bound of the run, None for none.
-        lock: The :class:`fleet.domain.DomainLock` this run holds.
+        lock: The :class:`fleet.ros.domain.DomainLock` this run holds.
 
     Returns:
         None to go on, else the exit status.
     """
-    from fleet.domain import domain_id, free_domain, look_at_domain
+    from fleet.ros.domain import domain_id, free_domain, look_at_domain
 
     domain = domain_id()
 
@@ -92,7 +92,7 @@ def start_foxglove(node: Any, port: int | None) -> Any:
     Returns:
         The live view (close it at the end), or None.
     """
-    from fleet.live import start_live_view
+    from fleet.ros.live import start_live_view
 
     try:
         live = start_live_view(node, port)

@@ -51,7 +51,7 @@ def cmd_submit(args: argparse.Namespace) -> int:
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    from fleet.serve import ANY_ROBOT_ACTION, robot_action
+    from fleet.ros.serve import ANY_ROBOT_ACTION, robot_action
     from group_gp2.controller import format_goal, format_totals
     from group_gp2.navigate_to_goal_client import status_name
     from group_gp2_interfaces.action import NavigateToGoal
@@ -146,7 +146,7 @@ def cmd_submit(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Add ``fleet submit`` (a client of :mod:`fleet.serve`'s actions).
+    """Add ``fleet submit`` (a client of :mod:`fleet.ros.serve`'s actions).
 
     Args:
         sub: The ``fleet`` subparsers (:func:`fleet.cli.main`'s tree).

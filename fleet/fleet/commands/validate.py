@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from fleet.commands.common import EXIT_INVALID, EXIT_OK, load_checked
-from fleet.contacts import proximity_warnings
+from fleet.core.contacts import proximity_warnings
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -14,8 +14,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
     Problems go to stderr (one ``file: field: message`` line each), and so do warnings
     (``file: field: warning: message``; goals within a footprint of another robot's start or goal,
-    :func:`fleet.contacts.proximity_warnings`), which do not change the exit status; the verdict
-    of every valid file goes to stdout.
+    :func:`fleet.core.contacts.proximity_warnings`), which do not change the exit status; the
+    verdict of every valid file goes to stdout.
 
     Args:
         args: ``missions``: the files to check.

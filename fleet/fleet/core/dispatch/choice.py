@@ -1,0 +1,142 @@
+"""The "any robot" choice of the dispatch core: earliest predicted completion, over a cache.
+
+A task for any robot goes to the robot with the earliest predicted completion: its queue's ETA plus
+the predicted travel from the end of its queue to the task (``eta(pose, task)``); ties go to the
+earlier robot. :class:`RobotChoice` keeps, per robot, its queue ETA, queue-end pose and
+eligibility in arrays, refreshed only for the robots whose fields changed (a
+:class:`~fleet.core.dispatch.model.RobotRecord` marks itself in :attr:`RobotChoice.changed` when a
+field of :data:`~fleet.core.dispatch.model.CHOICE_FIELDS` is set).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from fleet.core.dispatch.model import Eta, Pose, RobotRecord, TaskRecord
+
+
+class RobotChoice:
+    """The robot choice and its cache, over the dispatcher's robots and tasks (shared, not copied).
+
+    Attributes:
+        changed: Indices of the robots whose cache entry is stale (every robot's ``changed``).
+    """
+
+    def __init__(
+        self,
+        robots: Sequence[RobotRecord],
+        tasks: Mapping[str, TaskRecord],
+        eta: Eta,
+        max_speed: float | None,
+    ) -> None:
+        """Start with every entry stale; make every robot mark its own entry on a change.
+
+        Args:
+            robots: The robots in the fleet's order (``index`` = position).
+            tasks: The dispatcher's tasks by id (read for the queues' goals).
+            eta: Predicted seconds for a robot at a pose to complete a task.
+            max_speed: The bound of ``eta`` (m/s, see :class:`~fleet.core.dispatch.Dispatcher`),
+                None to evaluate ``eta`` for every eligible robot.
+        """
+        self._by_index = list(robots)
+        self._index = {r.name: r.index for r in self._by_index}
+        self._tasks = tasks
+        self._eta = eta
+        self._max_speed = max_speed
+        n = len(self._by_index)
+        self.changed: set[int] = set(range(n))
+        self._c_eta = np.zeros(n)
+        self._c_x = np.zeros(n)
+        self._c_y = np.zeros(n)
+        self._c_end: list[Pose] = [r.pose for r in self._by_index]
+        self._c_service = np.zeros(n, dtype=bool)
+        self._c_lost = np.zeros(n, dtype=bool)
+        for r in self._by_index:
+            r.changed = self.changed
+
+    def queue_eta(self, r: RobotRecord) -> float:
+        """Predicted seconds until robot ``r`` has done its current and queued tasks.
+
+        Args:
+            r: The robot.
+
+        Returns:
+            ``eta`` of its current task from its pose, plus its queue's predictions.
+        """
+        current = self._eta(r.pose, self._tasks[r.current].spec) if r.current else 0.0
+        return current + r.queued_eta
+
+    def end_pose(self, r: RobotRecord) -> Pose:
+        """The pose robot ``r`` is predicted to be in once its queue is done.
+
+        Args:
+            r: The robot.
+
+        Returns:
+            The last queued (else the current) task's goal pose, else the robot's pose.
+        """
+        last = r.queue[-1][0] if r.queue else r.current
+        if last is None:
+            return r.pose
+        spec = self._tasks[last].spec
+        return (spec.x, spec.y, spec.final_heading)
+
+    def _refresh(self) -> None:
+        """Recompute the cache entries of the robots whose fields changed."""
+        for i in self.changed:
+            r = self._by_index[i]
+            end = self.end_pose(r)
+            self._c_eta[i] = self.queue_eta(r)
+            self._c_end[i] = end
+            self._c_x[i], self._c_y[i] = end[0], end[1]
+            self._c_service[i], self._c_lost[i] = r.in_service, r.lost
+        self.changed.clear()
+
+    def choose(self, ts: TaskRecord, exclude: set[str], healthy_only: bool) -> RobotRecord | None:
+        """The robot with the earliest predicted completion of ``ts``.
+
+        The cost of robot ``r`` is its queue ETA plus ``eta(end of its queue, task)``; ties go to
+        the earlier robot. With a ``max_speed`` bound the robots are visited in the order of a
+        lower bound of that cost (queue ETA plus distance over ``max_speed``, vectorised) and the
+        visit stops at the first bound above the best cost: the same robot as a full scan, with
+        ``eta`` evaluated only for the robots that could have won.
+
+        Args:
+            ts: The task.
+            exclude: Robots not to consider.
+            healthy_only: Never a lost robot (else lost robots only when no healthy one exists).
+
+        Returns:
+            The robot, or None when no robot in service is left.
+        """
+        self._refresh()
+        eligible = self._c_service.copy()
+        for name in exclude:
+            eligible[self._index[name]] = False
+        healthy = eligible & ~self._c_lost
+        if healthy.any() or healthy_only:
+            eligible = healthy
+        if not eligible.any():
+            return None
+        spec = ts.spec
+        candidates = np.flatnonzero(eligible)
+        bounds = None
+        if self._max_speed is not None:
+            distance = np.hypot(self._c_x[candidates] - spec.x, self._c_y[candidates] - spec.y)
+            bound = self._c_eta[candidates] + distance / self._max_speed
+            bound -= 1e-9 * (1.0 + np.abs(bound))  # so that float rounding cannot prune the winner
+            order = np.argsort(bound, kind="stable")
+            candidates, bounds = candidates[order], bound[order].tolist()
+        best_cost, best = math.inf, -1
+        for k, i in enumerate(candidates.tolist()):
+            if bounds is not None and bounds[k] > best_cost:
+                break
+            cost = self._c_eta[i] + self._eta(self._c_end[i], spec)
+            if cost < best_cost or (cost == best_cost and i < best):
+                best_cost, best = cost, i
+        if best < 0:  # every cost is NaN or inf: the earliest robot, as min() would
+            best = int(candidates.min())
+        return self._by_index[best]

@@ -1,0 +1,299 @@
+"""Events into the dispatch core: frozen records, each with the times it needs.
+
+Every event carries ``now`` (steady, monotonic seconds: bounded waits) and ``ros_now`` (ROS time,
+sim time under ``use_sim_time``, 0 when not known yet: goal timeouts and server silence). Answers
+from a server name the request or goal id they answer; answers to an id that is no longer current
+are stale and ignored.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from fleet.core.dispatch.states import Policy
+from fleet.core.report import Outcome
+
+
+@dataclass(frozen=True, kw_only=True)
+class Task:
+    """A navigation task: one GP2 goal, for a named robot or for any robot.
+
+    Attributes:
+        id: Unique task id.
+        x: Goal x (m).
+        y: Goal y (m).
+        final_heading: Goal heading (rad).
+        robot: The robot that must run it (pinned), or None for any robot (the dispatcher picks
+            the earliest predicted completion and may move it when the robot is lost).
+        goal_tolerance: Position tolerance to set on the server first, None for the server's own.
+        yaw_tolerance: Heading tolerance to set on the server first, None for the server's own.
+        timeout: Goal timeout (s of ROS time); None derives one from the predicted travel
+            (:func:`fleet.core.dispatch.core.default_timeout`).
+        on_failure: Failure policy (a :class:`Policy` or ``FailurePolicy`` or its string).
+        goal_id: Resume: the goal id (32 hex digits) the task ran under in a previous run; the
+            task is adopted (``get_result``) before anything is sent. Needs ``robot``.
+        resumed: Resume: the task was sent in a previous run but not accepted (no id): every goal
+            on the server is canceled before it is sent again.
+        started_ros: Resume: ROS time the previous run sent it (its timeout counts from there).
+        attempts: Resume: how many times previous runs sent it.
+    """
+
+    id: str
+    x: float
+    y: float
+    final_heading: float = 0.0
+    robot: str | None = None
+    goal_tolerance: float | None = None
+    yaw_tolerance: float | None = None
+    timeout: float | None = None
+    on_failure: Policy = Policy.ABORT_ROBOT
+    goal_id: str | None = None
+    resumed: bool = False
+    started_ros: float | None = None
+    attempts: int = 0
+
+    def __post_init__(self) -> None:
+        """Validate the fields and normalise the policy.
+
+        Raises:
+            ValueError: A field is out of range, naming the task and the field.
+        """
+        where = f"task {self.id!r}"
+        if not self.id:
+            raise ValueError("task id must not be empty")
+        for name in ("x", "y", "final_heading"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{where}: {name} must be finite, got {getattr(self, name)!r}")
+        for name in ("goal_tolerance", "yaw_tolerance", "timeout"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{where}: {name} must be positive and finite, got {value!r}")
+        try:
+            object.__setattr__(self, "on_failure", Policy(self.on_failure))
+        except ValueError:
+            allowed = ", ".join(p.value for p in Policy)
+            raise ValueError(
+                f"{where}: on_failure must be one of {allowed}, got {self.on_failure!r}"
+            ) from None
+        if self.goal_id is not None:
+            try:
+                ok = len(bytes.fromhex(self.goal_id)) == 16
+            except ValueError:
+                ok = False
+            if not ok:
+                raise ValueError(f"{where}: goal_id must be 32 hex digits, got {self.goal_id!r}")
+            if self.robot is None:
+                raise ValueError(
+                    f"{where}: a goal id from a previous run needs the robot that ran it"
+                )
+        if self.attempts < 0:
+            raise ValueError(f"{where}: attempts must be >= 0, got {self.attempts}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Event:
+    """Base of every event.
+
+    Attributes:
+        now: Steady (monotonic) seconds.
+        ros_now: ROS time (s), 0 when not known yet.
+    """
+
+    now: float
+    ros_now: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class TaskSubmitted(Event):
+    """A task enters the dispatcher (queued on its robot, or on the best robot for "any").
+
+    Attributes:
+        task: The task.
+    """
+
+    task: Task
+
+
+@dataclass(frozen=True, kw_only=True)
+class ServerReady(Event):
+    """A robot's action server became discoverable (a transition, not a poll).
+
+    Attributes:
+        robot: Robot name.
+    """
+
+    robot: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class ServerGone(Event):
+    """A robot's action server is no longer discoverable; lost after ``lost_grace`` seconds.
+
+    Attributes:
+        robot: Robot name.
+    """
+
+    robot: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class ServerExited(Event):
+    """The process of a robot's server exited: its running goal is lost at once.
+
+    Attributes:
+        robot: Robot name.
+        why: What happened (label and exit code).
+    """
+
+    robot: str
+    why: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class TolerancesSet(Event):
+    """Answer to :class:`~fleet.core.dispatch.actions.SetTolerances`.
+
+    Attributes:
+        robot: Robot name.
+        request_id: The request answered.
+        ok: The server applied every value.
+        message: Why not, when not.
+    """
+
+    robot: str
+    request_id: str
+    ok: bool
+    message: str = ""
+
+
+@dataclass(frozen=True, kw_only=True)
+class GoalAccepted(Event):
+    """The server accepted the goal request ``request_id`` (which is also the goal id).
+
+    Attributes:
+        robot: Robot name.
+        request_id: The goal request answered.
+    """
+
+    robot: str
+    request_id: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class GoalRejected(Event):
+    """The server rejected the goal request ``request_id``.
+
+    Attributes:
+        robot: Robot name.
+        request_id: The goal request answered.
+        message: Detail.
+    """
+
+    robot: str
+    request_id: str
+    message: str = "goal rejected by the server"
+
+
+@dataclass(frozen=True, kw_only=True)
+class RequestFailed(Event):
+    """A goal or result request failed in the middleware (its future raised): the goal is lost.
+
+    Attributes:
+        robot: Robot name.
+        request_id: The goal id the request was about.
+        message: The error.
+    """
+
+    robot: str
+    request_id: str
+    message: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class Feedback(Event):
+    """Feedback of a goal.
+
+    Attributes:
+        robot: Robot name.
+        goal_id: The goal.
+        pose: ``(x, y, yaw)`` of ``current_pose``.
+        distance_remaining: Metres left.
+    """
+
+    robot: str
+    goal_id: str
+    pose: tuple[float, float, float]
+    distance_remaining: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Result(Event):
+    """A ``get_result`` answer: a goal's terminal status, or a probe's (status UNKNOWN).
+
+    Attributes:
+        robot: Robot name.
+        goal_id: The goal (or probe) id asked about.
+        status: ``action_msgs/GoalStatus`` code (:class:`~fleet.core.dispatch.states.GoalStatus`).
+        success: The result's ``success``.
+        total_distance: The result's ``total_distance`` (m).
+        elapsed_time: The result's ``elapsed_time`` (s).
+    """
+
+    robot: str
+    goal_id: str
+    status: int
+    success: bool = False
+    total_distance: float = 0.0
+    elapsed_time: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class CancelAnswered(Event):
+    """Answer to a :class:`~fleet.core.dispatch.actions.CancelGoal` (only the resync waits for it).
+
+    Attributes:
+        robot: Robot name.
+        request_id: The cancel request answered.
+        canceling: How many goals the server is canceling.
+    """
+
+    robot: str
+    request_id: str
+    canceling: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class Tick(Event):
+    """Supervision step (the adapter ticks at 10 Hz of steady time): every bounded wait."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class OperatorCancel(Event):
+    """Cancel a task, or stop a robot, or (neither given) stop every robot.
+
+    A queued task ends at once without any request to a server; a running one is canceled on
+    its robot. Stopping a robot cancels its running goal, ends its pinned queued tasks with
+    ``outcome``, moves its "any robot" queued tasks to the other robots and puts it out of
+    service; stopping every robot ends every task with ``outcome``.
+
+    Attributes:
+        task: Task id to cancel.
+        robot: Robot to stop.
+        outcome: ``operator_canceled``, ``mission_timeout`` or ``interrupted``.
+        reason: Message recorded with it.
+    """
+
+    task: str | None = None
+    robot: str | None = None
+    outcome: Outcome = Outcome.OPERATOR_CANCELED
+    reason: str = "canceled by the operator"
+
+    def __post_init__(self) -> None:
+        """Check that at most one target is named.
+
+        Raises:
+            ValueError: Both a task and a robot were given.
+        """
+        if self.task is not None and self.robot is not None:
+            raise ValueError("OperatorCancel: give a task or a robot, not both")

@@ -1,0 +1,103 @@
+"""The controller-rollout ETA as the dispatch core's ``eta(pose, task)`` callable (ROS-free).
+
+:func:`fleet.core.eta.predict` rolls out the GP2 controller tick by tick (a few ms per goal on this
+machine, fleet/README.md "ETA"). The core asks for ETAs on every "any robot" decision (one per
+robot in service), on every queue change and for every status (the current task from the
+robot's latest feedback pose), so :class:`CachedEta` keeps the answers in a bounded LRU keyed by
+the pose and goal rounded to ``quantum_m`` / ``quantum_rad`` and whether the pose is within the
+goal tolerance: a robot standing still, or a queue that did not change, costs a dictionary lookup;
+a moving robot costs one rollout per ``quantum_m`` of travel at most. The rollout starts from the
+pose itself, not from its rounded cell: a robot turning to its final heading rests just inside
+the tolerance, and a start rounded outside it was predicted to drive back in first (8.35 s
+instead of 1.3 s in ``benchmarks/bench_serve.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+
+from fleet.core.dispatch.core import Pose, default_timeout
+from fleet.core.dispatch.events import Task
+from fleet.core.eta import predict
+from group_gp2.controller import Gains
+
+
+class CachedEta:
+    """``eta(pose, task) -> seconds`` from :func:`fleet.core.eta.predict`, memoised and bounded.
+
+    A goal the rollout does not reach within its cap (gains that never converge) is given the
+    mission's default time bound instead of infinity, so queue sums stay finite and such a robot
+    still sorts last in practice.
+
+    Attributes:
+        maxsize: Most cached predictions (the least recently used is dropped first).
+        quantum_m: Rounding of positions in the cache key (m).
+        quantum_rad: Rounding of headings in the cache key (rad).
+        hits: Lookups answered from the cache.
+        misses: Rollouts run.
+    """
+
+    def __init__(
+        self, maxsize: int = 4096, quantum_m: float = 0.02, quantum_rad: float = 0.02
+    ) -> None:
+        """Create an empty cache.
+
+        Args:
+            maxsize: Most cached predictions (>= 1).
+            quantum_m: Position rounding (m, > 0): poses this close share one prediction.
+            quantum_rad: Heading rounding (rad, > 0).
+
+        Raises:
+            ValueError: A bound that is not positive.
+        """
+        if maxsize < 1 or not quantum_m > 0.0 or not quantum_rad > 0.0:
+            raise ValueError(
+                f"CachedEta needs maxsize >= 1 and positive quanta, got {maxsize}, "
+                f"{quantum_m}, {quantum_rad}"
+            )
+        self.maxsize, self.quantum_m, self.quantum_rad = maxsize, quantum_m, quantum_rad
+        self._cache: OrderedDict[tuple[int, ...], float] = OrderedDict()
+        self.hits = self.misses = 0
+        #: The rollout's position tolerance (its default gains): its start phase depends on it.
+        self._tolerance = Gains().goal_tolerance
+
+    def _key(self, pose: Pose, task: Task) -> tuple[int, ...]:
+        """The rounded ``(pose, goal)`` key, and whether the pose is within the goal tolerance."""
+        qm, qr = self.quantum_m, self.quantum_rad
+        yaw = math.remainder(pose[2], 2.0 * math.pi)
+        heading = math.remainder(task.final_heading, 2.0 * math.pi)
+        return (
+            round(pose[0] / qm),
+            round(pose[1] / qm),
+            round(yaw / qr),
+            round(task.x / qm),
+            round(task.y / qm),
+            round(heading / qr),
+            math.hypot(pose[0] - task.x, pose[1] - task.y) <= self._tolerance,
+        )
+
+    def __call__(self, pose: Pose, task: Task) -> float:
+        """Predicted seconds for a robot at rest at ``pose`` to reach ``task``'s goal.
+
+        Args:
+            pose: ``(x, y, yaw)`` in the odom frame (m, m, rad).
+            task: The task (its goal ``x``, ``y``, ``final_heading``).
+
+        Returns:
+            The rollout's duration (sim seconds), or :func:`fleet.core.dispatch.default_timeout`
+            when the rollout does not reach the goal.
+        """
+        key = self._key(pose, task)
+        value = self._cache.get(key)
+        if value is not None:
+            self.hits += 1
+            self._cache.move_to_end(key)
+            return value
+        self.misses += 1
+        prediction = predict(pose, (task.x, task.y, task.final_heading), keep_samples=False)
+        value = prediction.duration_s if prediction.reached else default_timeout(pose, task)
+        self._cache[key] = value
+        if len(self._cache) > self.maxsize:
+            self._cache.popitem(last=False)
+        return value

@@ -1,0 +1,134 @@
+"""Deadlocks of a wait-for graph and side-steps that resolve them (ROS-free).
+
+A waiting robot waits for the robots whose held space its wanted path crosses. A cycle of such
+waits among robots that all stand still (the head-on swap, a ring of robots each heading for the
+next one's place) never resolves by itself, nor does a wait for a parked robot that has no more
+goals. :func:`find_cycle` finds a cycle; :func:`sidestep` finds a position next to a robot that
+frees the robots waiting for it, reachable without crossing space anyone else holds.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from fleet.core.traffic.footprint import Space, disc, swept
+
+__all__ = ["DEFAULT_HEADINGS", "describe", "find_cycle", "sidestep"]
+
+#: Directions tried around a robot for a side-step.
+DEFAULT_HEADINGS = 16
+#: Side-step distances tried, in footprint radii (the first clears a path through the centre).
+DISTANCES = (2.2, 2.6, 3.2, 4.0, 5.0, 6.5)
+
+
+def find_cycle(waits: Mapping[str, Iterable[str]]) -> list[str] | None:
+    """A cycle of the wait-for graph ``waits`` (robot -> robots it waits for), if any.
+
+    Args:
+        waits: Edges; nodes missing as keys have no outgoing edge.
+
+    Returns:
+        The robots of one cycle in wait order (each waits for the next, the last for the
+        first), the cycle reached first from the earliest key; None without a cycle.
+    """
+    done: set[str] = set()
+    for start in waits:
+        if start in done:
+            continue
+        stack: list[tuple[str, list[str]]] = [(start, list(waits.get(start, ())))]
+        on_path = {start: 0}
+        path = [start]
+        while stack:
+            node, todo = stack[-1]
+            if not todo:
+                stack.pop()
+                path.pop()
+                del on_path[node]
+                done.add(node)
+                continue
+            nxt = todo.pop(0)
+            if nxt in on_path:
+                return path[on_path[nxt] :]
+            if nxt in done:
+                continue
+            on_path[nxt] = len(path)
+            path.append(nxt)
+            stack.append((nxt, list(waits.get(nxt, ()))))
+    return None
+
+
+def describe(waits: Mapping[str, Iterable[str]], robots: Sequence[str]) -> str:
+    """``a waits for b, b waits for a``: the waits of ``robots``.
+
+    Args:
+        waits: The wait-for graph.
+        robots: Robots to describe.
+
+    Returns:
+        The text.
+    """
+    return ", ".join(f"{r} waits for {' and '.join(waits.get(r, ()))}" for r in robots)
+
+
+def sidestep(
+    position: tuple[float, float],
+    radius: float,
+    held: Iterable[Space],
+    free: Sequence[Space],
+    prefer_free: Sequence[Space] = (),
+    bounds: tuple[float, float, float, float] | None = None,
+    headings: int = DEFAULT_HEADINGS,
+    step: float | None = None,
+    path: Callable[[tuple[float, float]], np.ndarray] | None = None,
+) -> tuple[float, float] | None:
+    """A side-step position for a robot at ``position``.
+
+    A candidate (``headings`` directions at each of :data:`DISTANCES` footprint radii, nearest
+    first) is accepted when the straight path to it crosses no space in ``held`` (the other
+    robots' holdings), the footprint there overlaps none of ``free`` (the wanted paths of the
+    robots waiting for this one: the step really frees them) and lies inside ``bounds``.
+    Candidates that also keep clear of ``prefer_free`` (other waiting robots' wanted paths) win.
+
+    Args:
+        position: ``(x, y)`` of the robot.
+        radius: Footprint radius (m).
+        held: Spaces held by every other robot.
+        free: Spaces the robot must leave.
+        prefer_free: Spaces it should preferably not enter.
+        bounds: ``(x_min, x_max, y_min, y_max)`` the footprint must stay inside, or None.
+        headings: Directions tried.
+        step: Disc spacing of the swept path (default ``radius / 2``).
+        path: The positions the robot would drive through to a candidate (e.g. the controller
+            rollout), checked last; default the straight segment.
+
+    Returns:
+        ``(x, y)``, or None when no candidate qualifies.
+    """
+    held = list(held)
+    x0, y0 = position
+    fallback = None
+    angles = np.arange(headings) * (2.0 * math.pi / headings)
+    for k in DISTANCES:
+        d = k * radius
+        for a in angles.tolist():
+            c = (x0 + d * math.cos(a), y0 + d * math.sin(a))
+            if bounds is not None and not (
+                bounds[0] + radius <= c[0] <= bounds[1] - radius
+                and bounds[2] + radius <= c[1] <= bounds[3] - radius
+            ):
+                continue
+            foot = disc(c[0], c[1], radius)
+            if any(foot.overlaps(s) for s in free):
+                continue
+            pts = np.array([position, c]) if path is None else path(c)
+            space = swept(pts, radius, step)
+            if any(space.overlaps(s) for s in held):
+                continue
+            if not any(foot.overlaps(s) for s in prefer_free):
+                return c
+            if fallback is None:
+                fallback = c
+    return fallback

@@ -1,0 +1,415 @@
+"""``fleet serve``: the fleet as action servers that take goals while the robots run.
+
+:class:`ServeNode` is a :class:`fleet.ros.adapter.FleetNode` (the dispatch core against the robots'
+GP2 servers) that serves the GP2 action ``group_gp2_interfaces/NavigateToGoal`` twice over:
+
+- ``/fleet/navigate_to_goal``: "any robot"; the core queues the goal on the robot with the
+  earliest predicted completion (its queue's ETA plus the rollout ETA of this goal,
+  :class:`fleet.core.eta_cache.CachedEta`);
+- ``/fleet/<robot>/navigate_to_goal``: the same, pinned to one robot.
+
+Each accepted goal becomes one dispatch task whose id is the goal id (32 hex digits). The robot's
+feedback (``current_pose``, ``distance_remaining``) is relayed as it comes, and its result
+(``success``, ``total_distance``, ``elapsed_time``) is returned with the matching terminal status:
+succeeded, canceled (the client's cancel), aborted (anything else). A cancel of a queued goal
+removes it without any request to a robot; a cancel of a running goal cancels it on the robot.
+The execute callback awaits a future that the task's end completes: nothing blocks the
+``SingleThreadedExecutor`` (DESIGN §4).
+
+Every task event goes to the append-only :class:`fleet.core.tasklog.TaskLog` before anything else
+happens; :func:`fleet.core.tasklog.open_tasks` turns a log back into the tasks a restarted session
+queues again (:meth:`ServeNode.resume`).
+Status: ``/fleet_serve/status`` (diagnostic_msgs/DiagnosticArray, 1 Hz of ROS time), one status
+per robot with its queue length and predicted finish (ROS time); the scene on ``/fleet/markers``
+(:mod:`fleet.ros.markers`, while subscribed).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+
+from fleet.core.dispatch import FAILURES, DispatchConfig, Task
+from fleet.core.dispatch import actions as act
+from fleet.core.mission import Mission
+from fleet.core.report import Outcome
+from fleet.core.states import RobotState
+from fleet.core.tasklog import LoggedTask, TaskLog
+from fleet.outputs.view import RobotView
+from fleet.ros.adapter import FleetNode, RobotSpec, TaskObserver
+from fleet.ros.markers import MarkerPublisher
+from fleet.ros.runner import robot_diagnostic
+from group_gp2_interfaces.action import NavigateToGoal
+
+#: The "any robot" action of a serve session.
+ANY_ROBOT_ACTION = "/fleet/navigate_to_goal"
+#: Depth of the action servers' goal, result and cancel service queues (rclpy's default is 10:
+#: a burst of more requests than that, e.g. 200 goals sent at once, lost all but about 10 of them
+#: without an answer while the executor was busy with the first).
+REQUEST_QUEUE_DEPTH = 1000
+
+
+def robot_action(robot: str) -> str:
+    """The pinned action of one robot.
+
+    Args:
+        robot: Robot name (an identifier, so the name is a valid ROS name).
+
+    Returns:
+        ``/fleet/<robot>/navigate_to_goal``.
+    """
+    return f"/fleet/{robot}/navigate_to_goal"
+
+
+class _TaskWatch(TaskObserver):
+    """Logs one task's events and relays its feedback and end to its client (if it has one)."""
+
+    def __init__(self, node: ServeNode, task: str, handle: ServerGoalHandle | None) -> None:
+        """Watch ``task`` for ``node``.
+
+        Args:
+            node: The serve node (its task log, its counters).
+            task: Task id.
+            handle: The action goal the task serves, None for mission and resumed tasks.
+        """
+        self.node, self.task, self.handle = node, task, handle
+        self.done: Future = Future()
+
+    def requested(self, action: act.SendGoal | act.GetResult | act.CancelGoal) -> None:
+        """Log a send (a restart resends it after a cancel) or a resume adoption."""
+        if isinstance(action, act.SendGoal):
+            self.node.log.write(
+                "sent",
+                task=self.task,
+                robot=action.robot,
+                started_ros=self.node.ros_now(),
+                attempt=action.attempt,
+            )
+            self.node.get_logger().info(
+                f"[{action.robot}] task {self.task[:8]}: goal ({action.x:.2f}, {action.y:.2f}, "
+                f"{action.final_heading:.2f})"
+            )
+
+    def notice(self, action: act.TaskAssigned | act.TaskAccepted) -> None:
+        """Log an assignment (with its predicted finish) or the server's acceptance."""
+        if isinstance(action, act.TaskAssigned):
+            self.node.log.write(
+                "assigned",
+                task=self.task,
+                robot=action.robot,
+                previous=action.previous,
+                reason=action.reason,
+                predicted_finish=action.predicted_finish,
+            )
+        else:
+            self.node.log.write(
+                "started",
+                task=self.task,
+                robot=action.robot,
+                goal_id=action.goal_id,
+                started_ros=action.started_ros,
+            )
+
+    def feedback(self, robot: str, feedback: Any, pose: tuple[float, float, float]) -> None:
+        """Relay the robot's feedback to the client."""
+        self.node.poses[robot] = pose
+        if self.handle is not None and self.handle.is_active:
+            self.handle.publish_feedback(feedback)
+
+    def ended(self, end: act.TaskEnded) -> None:
+        """Log the end, count it, and wake the execute callback."""
+        self.node.log.write(
+            "ended",
+            task=self.task,
+            robot=end.robot,
+            outcome=end.outcome.value,
+            message=end.message,
+            success=end.success,
+            total_distance=end.total_distance,
+            elapsed_time=end.elapsed_time,
+        )
+        self.node.count_end(end)
+        line = f"[{end.robot}] task {self.task[:8]} {end.outcome.value}: {end.message}"
+        # rclpy loggers fix the severity per call site, so each severity gets its own call.
+        if end.outcome == Outcome.SUCCEEDED:
+            self.node.get_logger().info(line)
+        else:
+            self.node.get_logger().warn(line)
+        if not self.done.done():
+            self.done.set_result(end)
+
+
+class ServeNode(FleetNode):
+    """The dispatcher as action servers: any-robot and per-robot ``NavigateToGoal``."""
+
+    def __init__(
+        self,
+        robots: list[RobotSpec],
+        log: TaskLog,
+        *,
+        config: DispatchConfig | None = None,
+        eta: Any = None,
+        on_failure: str = "continue",
+        node_name: str = "fleet_serve",
+        **node_kwargs: Any,
+    ) -> None:
+        """Create the adapter, the action servers and the 1 Hz status.
+
+        Args:
+            robots: The fleet's robots, in order (ties of the ETA go to the earlier one).
+            log: The task log every task event is appended to.
+            config: Bounds of the dispatch rules.
+            eta: ``eta(pose, task) -> s`` for robot choice and queue ETAs (default the core's).
+            on_failure: Failure policy of client goals (``continue``: a failed goal does not take
+                its robot out of service; ``reassign`` retries it on another robot).
+            node_name: This node's name (its status topic is ``~/status``).
+            **node_kwargs: Forwarded to ``Node`` (context, parameter_overrides...).
+        """
+        super().__init__(robots, config=config, eta=eta, node_name=node_name, **node_kwargs)
+        self.log = log
+        self.on_failure = on_failure
+        self.specs = list(robots)
+        self.closing = False
+        #: Last feedback pose per robot (the start pose before the first feedback).
+        self.poses: dict[str, tuple[float, float, float] | None] = {
+            r.name: tuple(r.start) for r in robots
+        }
+        self.counts = {r.name: [0, 0] for r in robots}  # succeeded, failed per robot
+        self._watches: dict[str, _TaskWatch] = {}
+        self._servers = [self._action_server(ANY_ROBOT_ACTION, None)]
+        self._servers += [self._action_server(robot_action(r.name), r.name) for r in robots]
+        self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 10)
+        self.create_timer(1.0, self.publish_status)
+        self.markers = MarkerPublisher(self)  # /fleet/markers, while subscribed
+
+    def _action_server(self, name: str, robot: str | None) -> ActionServer:
+        """One NavigateToGoal server whose goals become tasks (pinned to ``robot`` if given)."""
+
+        async def execute(handle: ServerGoalHandle) -> NavigateToGoal.Result:
+            """Submit the goal as a task and wait (without blocking) for its end."""
+            return await self._execute(robot, handle)
+
+        services = QoSProfile(depth=REQUEST_QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        return ActionServer(
+            self,
+            NavigateToGoal,
+            name,
+            execute_callback=execute,
+            goal_callback=self._on_goal,
+            cancel_callback=self._on_cancel,
+            goal_service_qos_profile=services,
+            result_service_qos_profile=services,
+            cancel_service_qos_profile=services,
+        )
+
+    # ------------------------------------------------------------------ tasks
+    def submit_logged(self, task: Task, source: str, handle: ServerGoalHandle | None) -> _TaskWatch:
+        """Log a task as accepted, then hand it to the dispatcher.
+
+        Args:
+            task: The task.
+            source: ``mission``, ``client`` or ``resume`` (recorded in the log).
+            handle: The action goal it serves, None when no client waits for it.
+
+        Returns:
+            Its watch (``done`` completes with the task's :class:`~fleet.core.dispatch.TaskEnded`).
+        """
+        watch = _TaskWatch(self, task.id, handle)
+        self._watches[task.id] = watch
+        if source != "resume":
+            self.log.write(
+                "accepted",
+                task=task.id,
+                robot=task.robot,
+                x=task.x,
+                y=task.y,
+                final_heading=task.final_heading,
+                source=source,
+                goal_tolerance=task.goal_tolerance,
+                yaw_tolerance=task.yaw_tolerance,
+                timeout=task.timeout,
+                on_failure=task.on_failure.value,
+            )
+        self.submit(task, watch)
+        return watch
+
+    def resume(self, tasks: list[LoggedTask]) -> None:
+        """Requeue the tasks of a previous session's log (:func:`fleet.core.tasklog.open_tasks`).
+
+        Args:
+            tasks: The log's open tasks, in acceptance order.
+        """
+        for t in tasks:
+            self.submit_logged(
+                Task(
+                    id=t.task,
+                    robot=t.robot,
+                    x=t.x,
+                    y=t.y,
+                    final_heading=t.final_heading,
+                    goal_tolerance=t.goal_tolerance,
+                    yaw_tolerance=t.yaw_tolerance,
+                    timeout=t.timeout,
+                    on_failure=t.on_failure or self.on_failure,
+                    goal_id=t.goal_id,
+                    resumed=t.resumed,
+                    started_ros=t.started_ros,
+                    attempts=t.attempts,
+                ),
+                "resume",
+                None,
+            )
+
+    def count_end(self, end: act.TaskEnded) -> None:
+        """Count a task's end for its robot (status and view).
+
+        Args:
+            end: The core's notice.
+        """
+        if end.robot in self.counts:
+            self.counts[end.robot][0] += end.outcome == Outcome.SUCCEEDED
+            self.counts[end.robot][1] += end.outcome in FAILURES
+
+    def _on_goal(self, goal: NavigateToGoal.Goal) -> GoalResponse:
+        """Accept a finite goal while the session is up."""
+        values = (goal.goal_position.x, goal.goal_position.y, goal.final_heading)
+        if self.closing or not all(math.isfinite(v) for v in values):
+            self.get_logger().warn(f"rejected goal {values} (closing={self.closing})")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _on_cancel(self, handle: ServerGoalHandle) -> CancelResponse:
+        """Cancel the goal's task: a queued one ends now, a running one is canceled on its robot."""
+        task = bytes(handle.goal_id.uuid).hex()
+        if task in self._watches and task in self.core.open_tasks:
+            self.cancel(task, Outcome.OPERATOR_CANCELED, "canceled by the client")
+        return CancelResponse.ACCEPT
+
+    async def _execute(self, robot: str | None, handle: ServerGoalHandle) -> NavigateToGoal.Result:
+        """Run one action goal as a task; end the goal with the task's outcome."""
+        result = NavigateToGoal.Result()
+        if handle.is_cancel_requested or self.closing:
+            handle.canceled() if handle.is_cancel_requested else handle.abort()
+            return result
+        g = handle.request
+        task = Task(
+            id=bytes(handle.goal_id.uuid).hex(),
+            robot=robot,
+            x=g.goal_position.x,
+            y=g.goal_position.y,
+            final_heading=g.final_heading,
+            on_failure=self.on_failure,
+        )
+        end: act.TaskEnded = await self.submit_logged(task, "client", handle).done
+        result.success = bool(end.success) and end.outcome == Outcome.SUCCEEDED
+        result.total_distance, result.elapsed_time = end.total_distance, end.elapsed_time
+        if end.outcome == Outcome.SUCCEEDED:
+            handle.succeed()
+        elif handle.is_cancel_requested:
+            handle.canceled()
+        else:
+            handle.abort()
+        return result
+
+    def close(self, reason: str = "fleet serve stopped") -> None:
+        """Stop taking goals and end every task (running goals are canceled on their robots).
+
+        Args:
+            reason: Message recorded with the ``interrupted`` ends (a restart resends them).
+        """
+        self.closing = True
+        self.stop_robot(None, Outcome.INTERRUPTED, reason)
+
+    # ------------------------------------------------------------------ status
+    def snapshot(self) -> list[RobotView]:
+        """What each robot does, with its queue and predicted finish (ROS time).
+
+        Returns:
+            One view per robot, in the fleet's order.
+        """
+        views = []
+        now = self.ros_now()
+        for spec, s in zip(self.specs, self.status(), strict=True):
+            open_count = len(s.queue) + (s.current is not None)
+            ok, failed = self.counts[spec.name]
+            views.append(
+                RobotView(
+                    name=spec.name,
+                    namespace=spec.namespace,
+                    state=f"{s.state} by {', '.join(s.waits_for)}" if s.waits_for else s.state,
+                    goal=ok + failed + (s.current is not None),
+                    goals=ok + failed + open_count,
+                    distance_remaining=s.distance_remaining if s.current else math.nan,
+                    pose=self.poses[spec.name],
+                    succeeded=ok,
+                    failed=failed,
+                    queue=len(s.queue),
+                    predicted_finish=now + s.predicted_finish if open_count else math.nan,
+                )
+            )
+        return views
+
+    def publish_status(self) -> None:
+        """Publish the DiagnosticArray: one status per robot (state, queue, predicted finish)."""
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        for view in self.snapshot():
+            level = (
+                DiagnosticStatus.ERROR
+                if view.state == RobotState.OUT_OF_SERVICE
+                else DiagnosticStatus.WARN
+                if view.state in (RobotState.WAITING, RobotState.CANCELING)
+                else DiagnosticStatus.OK
+            )
+            msg.status.append(robot_diagnostic(view, level))
+        self.status_pub.publish(msg)
+
+
+# ---------------------------------------------------------------------------------- commands
+def mission_tasks(mission: Mission) -> list[Task]:
+    """The mission's work as tasks: goal lists pinned to their robots, a pool for any robot.
+
+    Args:
+        mission: A validated mission (robots only gives no tasks).
+
+    Returns:
+        Tasks with ids ``<robot>/<1-based index>`` (goal lists) or the pool task's name, with
+        the mission's tolerances, timeouts and failure policies.
+    """
+    d = mission.defaults
+    tasks = []
+    for robot, goals in (mission.goals or {}).items():
+        for k, g in enumerate(goals):
+            tasks.append(
+                Task(
+                    id=f"{robot}/{k + 1}",
+                    robot=robot,
+                    x=g.x,
+                    y=g.y,
+                    final_heading=g.final_heading,
+                    goal_tolerance=g.goal_tolerance or d.goal_tolerance,
+                    yaw_tolerance=g.yaw_tolerance or d.yaw_tolerance,
+                    timeout=g.timeout or d.timeout,
+                    on_failure=mission.policy_for(robot, g),
+                )
+            )
+    for t in mission.tasks or []:
+        tasks.append(
+            Task(
+                id=t.name,
+                x=t.x,
+                y=t.y,
+                final_heading=t.final_heading,
+                goal_tolerance=t.goal_tolerance or d.goal_tolerance,
+                yaw_tolerance=t.yaw_tolerance or d.yaw_tolerance,
+                timeout=t.timeout or d.timeout,
+                on_failure=t.on_failure or d.on_failure,
+            )
+        )
+    return tasks
