@@ -91,7 +91,12 @@ def _env(domain: int, profile: bool) -> dict[str, str]:
 
 
 def discovery(sizes: list[int], repeats: int) -> None:
-    """Print the discovery table."""
+    """Print the discovery table.
+
+    Args:
+        sizes: Numbers K of idle processes to discover.
+        repeats: Rounds per size and setting.
+    """
     print(f"\n## discovery (load {_load()})")
     print("| K | profile: median / max s | no profile: median / max s |")
     print("| ---: | --- | --- |")
@@ -136,7 +141,11 @@ def discovery(sizes: list[int], repeats: int) -> None:
 
 
 def foreign(tries: int) -> None:
-    """Print the foreign-process refusal table."""
+    """Print the foreign-process refusal table.
+
+    Args:
+        tries: How many foreign processes (each on a domain of its own).
+    """
     rng = random.Random(1919)
     misses, waits = 0, []
     for _ in range(tries):
@@ -169,7 +178,11 @@ def foreign(tries: int) -> None:
 
 
 def fleet_run(runs: int) -> None:
-    """Print the fleet run start table."""
+    """Print the fleet run start table.
+
+    Args:
+        runs: How many runs.
+    """
     rows = []
     for _ in range(runs):
         domain, fd = reserve_domain_id()
@@ -197,7 +210,11 @@ def fleet_run(runs: int) -> None:
 
 
 def demo(runs: int) -> None:
-    """Print the make demo table."""
+    """Print the make demo table.
+
+    Args:
+        runs: How many runs in a row.
+    """
     rows, summaries = [], []
     for _ in range(runs):
         start = time.monotonic()

@@ -14,7 +14,7 @@ import time
 import rclpy
 from rclpy.context import Context
 
-from fleet.domain import look_at_domain
+from fleet.ros.domain import look_at_domain
 from sim_drake.discovery import domain_participants
 
 FOREIGN_SIM = """
