@@ -14,10 +14,13 @@ TF2_MSGS_VENDOR = $(shell $(PY) -c "import os, tf2_msgs; raise SystemExit(os.pat
 
 setup: build bagcheck
 
-# The venv is rebuilt only when the lock file or the wheel fix changes.
+# The venv is rebuilt only when the lock file or the wheel fix changes. uv (pinned in the lock)
+# installs the lock in about 10 s where pip took about 60 s; copies, not hard links into uv's
+# cache, because fix_ros_wheels.py edits installed files.
 $(STAMP): requirements.txt scripts/fix_ros_wheels.py
 	test -x $(PY) || python3 -m venv $(VENV)
-	$(VENV)/bin/pip install --disable-pip-version-check -q -r requirements.txt
+	$(VENV)/bin/pip install --disable-pip-version-check -q "$$(grep '^uv==' requirements.txt)"
+	$(VENV)/bin/uv pip install -q --link-mode=copy --python $(PY) -r requirements.txt
 	$(PY) scripts/fix_ros_wheels.py $(VENV)
 	touch $@
 
@@ -38,8 +41,12 @@ bagcheck:
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
+# The suite in parallel (pytest-xdist): every test reserves its own ROS domain, and most of a
+# test's time is spent waiting on the sim or DDS, so more workers than cores keep both busy.
+# The 25 slowest tests are printed every run.
+PYTEST_WORKERS ?= 4
 test: setup lint
-	source scripts/env.sh && pytest
+	source scripts/env.sh && pytest -n $(PYTEST_WORKERS) --durations=25
 
 clean:
 	rm -rf build install log

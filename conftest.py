@@ -113,3 +113,32 @@ def pytest_report_header() -> str:
     """
     profile = os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE", "")
     return f"discovery: {_DISCOVERY_NOTE or 'fast-discovery profile ' + profile}"
+
+
+# Modules whose tests take 10 s to 2 min each (a sim, several processes, a colcon build): run
+# first, so that under pytest-xdist (`make test`) the long tests overlap each other and the many
+# short ones fill the gaps at the end, instead of one long test running alone at the end.
+SLOW_FIRST = (
+    "group_gp2/test/test_gp2_package.py",
+    "tests/",
+    "group_gp2/test/test_gp2_mission_sim.py",
+    "fleet/test/test_fleet_recording.py",
+    "fleet/test/test_fleet_runner.py",
+    "group_gp2/test/test_gp2_sim_pause.py",
+    "sim_drake/test/test_sim_signals.py",
+)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Put the slow modules first (stable: the order within each group is kept).
+
+    Args:
+        items: The collected tests, reordered in place.
+    """
+
+    def rank(item: pytest.Item) -> int:
+        """Index of the first slow prefix the test's path starts with; the rest come last."""
+        path = item.nodeid.split("::", 1)[0]
+        return next((i for i, p in enumerate(SLOW_FIRST) if path.startswith(p)), len(SLOW_FIRST))
+
+    items.sort(key=rank)

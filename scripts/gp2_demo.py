@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from pathlib import Path
 
 from devkit.gp2_mission import package_files
@@ -139,8 +140,14 @@ def main() -> int:
         "imu_noise": not args.no_imu_noise,
         **{k: float(v) for k, v in defaults.items() if k != "use_sim_time"},
     }
+    plotting = time.monotonic()
     png = write_outputs(record, report, args.out)
+    plot_duration = time.monotonic() - plotting
     _print_summary(report, record)
+    print(
+        f"phases: bring-up {record.bringup_duration:.1f} s, goals {record.wall_duration:.1f} s, "
+        f"plot {plot_duration:.1f} s"
+    )
     print(f"Output folder: {args.out.resolve()}")
     print(
         f"  plot: {png.name}   report: report.json   bag: run.mcap (the recorded run)   "

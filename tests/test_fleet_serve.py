@@ -484,5 +484,7 @@ def test_sigkilled_serve_resumes_from_its_task_log(
     for ns in namespaces:
         _never_two_at_once(watch, ns)
     assert resynced <= resent, (resent, resynced)
-    assert sum(len(watch.accepted[ns]) for ns in namespaces) == 6 + len(resynced)
+    # One acceptance per task, plus one for each resynced task whose first send reached its
+    # server: a send logged just before the SIGKILL may never have left the killed process.
+    assert 6 <= sum(len(watch.accepted[ns]) for ns in namespaces) <= 6 + len(resynced)
     assert json.loads(tasks.read_text().splitlines()[0])["event"] == "accepted"

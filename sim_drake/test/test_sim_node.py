@@ -87,8 +87,11 @@ def test_old_commands_ignored_acceleration_limited_and_stale_commands_brake(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
     """Commands 1 s old do nothing; 0 → 0.5 m/s takes ≈ 0.5 s; silence brakes to 0 in 0.5 s."""
+    # At real time: this test keeps the default 0.5 s command timeout, which at 5x would be
+    # 0.1 s of wall time, and a probe starved that long (a parallel suite on 2 cores) lets the
+    # robot brake before the checks below.
     with (
-        running_sim(ros_env, tmp_path / "sim.log", {**FAST, "report_period": 0.2}),
+        running_sim(ros_env, tmp_path / "sim.log", {"real_time_factor": 1.0, "report_period": 0.2}),
         ready_probe(ros_context, [""]) as probe,
     ):
         probe.spin_until(lambda: probe.now >= 1.5, 10.0)  # room for stamps 1 s in the past

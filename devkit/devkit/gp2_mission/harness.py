@@ -79,6 +79,7 @@ def run_mission(
 
     from fleet.ros.recorder import recorder_missing
 
+    began = time.monotonic()
     out_dir.mkdir(parents=True, exist_ok=True)
     env = {**env, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
     defaults = launch_defaults()
@@ -94,7 +95,7 @@ def run_mission(
     recorder_cmd = [py, "-m", RECORDER_MODULE, str(out_dir / BAG), "--namespace", "/"]
     recorder_cmd += ["--nice", "0" if lockstep else "10"]  # see fleet.ros.bringup.start_recorder
     recorder = processes.start(recorder_cmd, out_dir / "recorder.log", env)
-    wall_duration, client_rc = 0.0, None
+    wall_duration, bringup_duration, client_rc = 0.0, 0.0, None
     try:
         sim_cmd = [py, "-m", SIM_MODULE, "--ros-args"]
         sim_cmd += ["-p", f"real_time_factor:={real_time_factor}"]
@@ -119,6 +120,7 @@ def run_mission(
         client_cmd = [py, "-m", CLIENT_MODULE, "--ros-args", "--params-file", str(params)]
         # The client has only steady-clock timers: sim time would just cost /clock callbacks.
         start = time.monotonic()
+        bringup_duration = start - began
         client = processes.start(client_cmd, client_log, env)
         procs.append(client)
         shown = 0
@@ -145,6 +147,7 @@ def run_mission(
         rclpy.try_shutdown(context=context)
     record = record_from_bag(out_dir / BAG)
     record.wall_duration, record.client_rc = wall_duration, client_rc
+    record.bringup_duration = bringup_duration
     record.client_log = client_log.read_text(encoding="utf-8")
     record.server_log = (out_dir / "server.log").read_text(encoding="utf-8")
     return record

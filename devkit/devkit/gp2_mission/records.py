@@ -50,6 +50,8 @@ class MissionRecord:
         goals: Goal windows in order of acceptance.
         client_rc: Exit status of the client (None when the timeout stopped it).
         wall_duration: Wall seconds from client start to client exit.
+        bringup_duration: Wall seconds from the harness's start to the client's start (sim,
+            server and recorder up, the recorder subscribed).
         client_log: The client's output.
         server_log: The server's output.
     """
@@ -62,6 +64,7 @@ class MissionRecord:
     goals: list[GoalWindow] = field(default_factory=list)
     client_rc: int | None = None
     wall_duration: float = 0.0
+    bringup_duration: float = 0.0
     client_log: str = ""
     server_log: str = ""
 

@@ -27,7 +27,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 #: Largest pool solved exactly (2^n * n^2 per robot plus R * 3^n; about a second at 12).
 EXACT_LIMIT = 12
@@ -189,6 +188,8 @@ def _lsa_rounds(s: list[list[float]], d: list[list[float]]) -> list[list[int]]:
     Returns:
         Per robot, the visiting order of its tasks.
     """
+    from scipy.optimize import linear_sum_assignment  # 0.5-1 s to import: only when allocating
+
     result: list[list[int]] = [[] for _ in s]
     remaining = list(range(len(d)))
     while remaining:
@@ -209,6 +210,8 @@ def _solve(s: list[list[float]], d: list[list[float]]) -> tuple[list[list[int]],
     Returns:
         ``(order per robot, method, optimal)``.
     """
+    from scipy.optimize import linear_sum_assignment  # 0.5-1 s to import: only when allocating
+
     n_robots, n_tasks = len(s), len(d)
     if n_tasks <= n_robots:
         rows, cols = linear_sum_assignment(np.array(s))
