@@ -11,6 +11,9 @@ from pathlib import Path
 
 from fleet.outputs import bag
 
+CONTROL_PERIOD = 0.05
+"""The GP2 server's control period (s): one tick at 20 Hz."""
+
 TERMINAL_STATUS = {4: "SUCCEEDED", 5: "CANCELED", 6: "ABORTED"}
 """``action_msgs/GoalStatus`` codes that end a goal, by name."""
 
@@ -22,8 +25,9 @@ class GoalWindow:
     Attributes:
         goal_id: Hex goal UUID.
         start: Sim time (s) of the goal's acceptance stamp.
-        end: Sim time (s, the last ``/clock`` the recorder had) when its terminal status arrived;
-            None while running.
+        end: Sim time (s) of the goal's last command (the server's stop), found at or before
+            the last ``/clock`` the recorder had when its terminal status arrived and not after
+            the next goal's acceptance; None while running.
         wall_start: Wall time (Unix s) when the recorder first saw the goal.
         wall_end: Wall time (Unix s) when its terminal status arrived.
         status: ``SUCCEEDED``, ``CANCELED`` or ``ABORTED``; empty while running.
@@ -111,7 +115,36 @@ def record_from_bag(path: str | Path, namespace: str = "") -> MissionRecord:
             record.feedback.append((clock.at(m.log_time), goal_id, msg.feedback.distance_remaining))
         elif m.topic == names["navigate_to_goal/_action/status"]:
             _goal_windows(msg, windows, record, clock.at(m.log_time), m.log_time * 1e-9)
+    _snap_windows(record)
     return record
+
+
+def _snap_windows(record: MissionRecord) -> None:
+    """Put each goal's end on its last command, and a goal sent at once on the previous end.
+
+    In lockstep a run is the same bit for bit, but two readings of it were not:
+
+    - the ``/clock`` the recorder had when a terminal status arrived depends on how fast the
+      recorder ran (one goal read 26.45 s in one run and 26.50 s in the next), and past the
+      goal's stop it counted the pause before the next command as lost control ticks. The
+      server's stop is stamped with its clock: the goal's last command is its end.
+    - a goal sent the moment the previous one ended is accepted on that boundary or on the next
+      one, whichever of the client's goal and the sim's next ``/clock`` reaches the server
+      first; its first control tick is the same either way. Accepted within one control period
+      of the previous end, it started at that end.
+    """
+    for i, window in enumerate(record.goals):
+        if window.end is None:
+            continue
+        bound = window.end
+        if i + 1 < len(record.goals):
+            bound = min(bound, record.goals[i + 1].start)
+        stamps = [t for t in record.cmd_stamps if window.start <= t <= bound]
+        if stamps:
+            window.end = max(stamps)
+    for before, window in zip(record.goals, record.goals[1:], strict=False):
+        if before.end is not None and 0.0 <= window.start - before.end <= CONTROL_PERIOD + 1e-6:
+            window.start = before.end
 
 
 def _goal_windows(
