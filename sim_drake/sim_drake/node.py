@@ -58,6 +58,7 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
+from sim_drake import processes
 from sim_drake.contact_monitor import Closest, ContactMonitor, ContactStart
 from sim_drake.controller import resolve_stamp
 from sim_drake.diagram import SimConfig, build_fleet_diagram
@@ -674,6 +675,7 @@ def main(args: list[str] | None = None) -> int:
         parameter.
     """
     use_fast_discovery(os.environ)  # `ros2 run sim_drake drake_sim` from a plain shell too
+    processes.wait_for_gate()  # held while `fleet run` checks the domain (no-op by hand)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = _StopRequest()
     try:

@@ -7,6 +7,11 @@ bring-up, ``devkit``'s GP2 mission harness and cancel demo, and the sim and flee
   Ctrl-C does not reach: the parent decides when it stops), with stdout and stderr in a log file,
   and by default asks Linux to SIGTERM the child when the thread that started it dies (even by
   SIGKILL), so a killed parent leaves no simulator or server behind.
+- :func:`start` with ``gate=True`` holds the child at its :func:`wait_for_gate` call (made by the
+  sim, the server hosts and the recorder just before they create their DDS participant) until
+  :func:`open_gate`: the child imports its libraries (1-1.5 s of Python) while the parent still
+  checks the ROS domain, and joins the domain only once the parent lets it. A child whose gate
+  is closed without opening (the parent refused to start, or died) exits at once.
 - :func:`stop` sends SIGINT to each process group, then SIGTERM, then SIGKILL, waiting at most
   ``timeout`` seconds after each signal, and returns the exit statuses. All processes given in
   one call are signalled together, so the whole stop takes at most about ``3 * timeout`` seconds
@@ -29,6 +34,9 @@ from pathlib import Path
 _PR_SET_PDEATHSIG = 1
 """``prctl`` option: the signal the kernel sends a child when its parent thread dies."""
 
+GATE_VARIABLE = "GP2_START_GATE_FD"
+"""Environment variable naming the file descriptor a gated child waits on."""
+
 ESCALATION = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL)
 """The signals :func:`stop` sends, in order: Ctrl-C first (the clean stop), SIGKILL last."""
 
@@ -50,6 +58,7 @@ def start(
     append: bool = False,
     header: str = "",
     die_with_parent: bool = True,
+    gate: bool = False,
 ) -> subprocess.Popen[bytes]:
     """Start ``cmd`` in its own process group with stdout and stderr in ``log``.
 
@@ -64,24 +73,74 @@ def start(
         header: Text written to the log before the child's output (e.g. a separator line).
         die_with_parent: SIGTERM the child when the thread that called this function exits
             (``PR_SET_PDEATHSIG``; call from a thread that outlives the child, e.g. the main one).
+        gate: Hold the child at its :func:`wait_for_gate` until :func:`open_gate`.
 
     Returns:
-        The running process; its pid is also its process-group id.
+        The running process; its pid is also its process-group id. With ``gate``, its
+        ``gate_fd`` attribute is the parent's end of the gate.
     """
+    read_fd = write_fd = -1
+    if gate:
+        read_fd, write_fd = os.pipe()
+        env = {**(os.environ if env is None else env), GATE_VARIABLE: str(read_fd)}
     path = Path(log)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "ab" if append else "wb") as out:
         if header:
             out.write(header.encode())
             out.flush()
-        return subprocess.Popen(
+        proc = subprocess.Popen(
             cmd,
             stdout=out,
             stderr=subprocess.STDOUT,
             env=env,
             start_new_session=True,
+            pass_fds=(read_fd,) if gate else (),
             preexec_fn=_die_with_parent if die_with_parent else None,  # noqa: PLW1509 - prctl only
         )
+    if gate:
+        os.close(read_fd)
+        proc.gate_fd = write_fd  # type: ignore[attr-defined]
+    return proc
+
+
+def open_gate(proc: subprocess.Popen[bytes], go: bool = True) -> None:
+    """Let a gated child go on (or, with ``go=False``, tell it to exit); no-op without a gate.
+
+    Args:
+        proc: A process started by :func:`start` with ``gate=True``.
+        go: True to release the child, False to make it exit without joining ROS.
+    """
+    fd = getattr(proc, "gate_fd", -1)
+    if fd < 0:
+        return
+    proc.gate_fd = -1  # type: ignore[attr-defined]
+    try:
+        if go:
+            os.write(fd, b"1")
+    except OSError:
+        pass  # the child is gone already
+    finally:
+        os.close(fd)
+
+
+def wait_for_gate() -> None:
+    """In a child: wait until the parent opens the gate; exit at once if it closes it instead.
+
+    Does nothing in a process started without a gate (by hand, by a launch file, ...).
+    """
+    fd_text = os.environ.pop(GATE_VARIABLE, "")
+    if not fd_text:
+        return
+    fd = int(fd_text)
+    try:
+        opened = os.read(fd, 1) == b"1"
+    except OSError:
+        opened = False
+    finally:
+        os.close(fd)
+    if not opened:
+        raise SystemExit(0)
 
 
 def stop(

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from sim_drake.processes import start, stop
+from sim_drake.processes import open_gate, start, stop
 
 STEP = 1.0
 """Wait after each signal in these tests (s)."""
@@ -172,3 +172,58 @@ def test_child_is_terminated_when_its_parent_is_killed(tmp_path: Path) -> None:
             parent.kill()
             parent.wait()
         parent.stdout.close()
+
+
+GATED = (
+    "from sim_drake.processes import wait_for_gate\n"
+    "print('imported', flush=True)\n"
+    "wait_for_gate()\n"
+    "print('through the gate', flush=True)\n"
+)
+
+
+def _log_has(log: Path, text: str, timeout: float = 20.0) -> bool:
+    """Wait (bounded) until ``log`` contains ``text``."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if log.exists() and text in log.read_text():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def test_a_gated_child_waits_for_its_gate_and_goes_on_when_it_opens(tmp_path: Path) -> None:
+    """The child runs up to wait_for_gate and stays there until the parent opens the gate."""
+    log = tmp_path / "gated.log"
+    proc = start([sys.executable, "-c", GATED], log, gate=True)
+    try:
+        assert _log_has(log, "imported")
+        time.sleep(0.3)
+        assert proc.poll() is None and "through the gate" not in log.read_text()
+        open_gate(proc)
+        assert proc.wait(timeout=20) == 0
+        assert "through the gate" in log.read_text()
+    finally:
+        stop(proc, 2.0)
+
+
+def test_a_gate_closed_without_opening_ends_the_child_before_it_goes_on(tmp_path: Path) -> None:
+    """go=False (the domain check refused): the child exits 0 at its gate."""
+    log = tmp_path / "refused.log"
+    proc = start([sys.executable, "-c", GATED], log, gate=True)
+    try:
+        assert _log_has(log, "imported")
+        open_gate(proc, go=False)
+        assert proc.wait(timeout=20) == 0
+        assert "through the gate" not in log.read_text()
+    finally:
+        stop(proc, 2.0)
+
+
+def test_without_a_gate_wait_for_gate_returns_at_once(tmp_path: Path) -> None:
+    """A child started by hand (no gate) is not held; open_gate on it does nothing."""
+    log = tmp_path / "free.log"
+    proc = start([sys.executable, "-c", GATED], log)
+    open_gate(proc)
+    assert proc.wait(timeout=20) == 0
+    assert "through the gate" in log.read_text()

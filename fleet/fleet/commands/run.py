@@ -229,13 +229,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         try:
             if not init_ros(context, command):
                 return EXIT_INVALID
+            # The children start at once and import their libraries while the domain is
+            # checked; they join ROS only when it passed (sim_drake.processes, the start gate).
+            bringup.gated = True
+            start_children(bringup, args, mission)
             refused = check_domain(args, report, context, deadline, lock)
+            bringup.open_gates(go=refused is None)
             if refused is not None:
                 status = refused
                 return status
             write_report(report, report_path)
-            if deadline is None or time.monotonic() < deadline:
-                start_children(bringup, args, mission)
             use_sim_time = not args.no_sim or args.use_sim_time
             runner = MissionRunner(
                 report,

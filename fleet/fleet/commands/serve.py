@@ -126,10 +126,13 @@ def cmd_serve(args: argparse.Namespace) -> int:
             if not init_ros(context, "serve"):
                 return EXIT_INVALID
             args.no_servers = args.no_sim
+            # As in `fleet run`: the children import while the domain is checked (start gate).
+            bringup.gated = True
+            start_children(bringup, args, mission)  # --no-sim: nothing (no_servers follows)
             refused = check_domain(args, mission, context, None, lock)
+            bringup.open_gates(go=refused is None)
             if refused is not None:
                 return refused
-            start_children(bringup, args, mission)  # --no-sim: nothing (no_servers follows)
             log = TaskLog(log_path)
             specs = [
                 RobotSpec(r.name, r.namespace, (r.start.x, r.start.y, r.start.yaw))

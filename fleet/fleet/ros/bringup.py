@@ -92,6 +92,9 @@ class Bringup:
         self.namespaces: dict[str, list[str]] = {}
         #: The bag :meth:`start_recorder` writes, None when not recording.
         self.bag: Path | None = None
+        #: Start children held at their start gate (:func:`sim_drake.processes.wait_for_gate`)
+        #: until :meth:`open_gates`: they import their libraries while the domain is checked.
+        self.gated = False
 
     def _spawn(self, label: str, cmd: list[str]) -> subprocess.Popen[bytes]:
         """Start one child with its output in ``<out_dir>/<label>.log``.
@@ -108,9 +111,21 @@ class Bringup:
         if self.append and path.exists() and path.stat().st_size:
             stamp = time.strftime("%Y-%m-%d %H:%M:%S")
             header = f"\n===== {stamp}: resumed run, {' '.join(cmd)} =====\n"
-        proc = processes.start(cmd, path, self.env, append=self.append, header=header)
+        proc = processes.start(
+            cmd, path, self.env, append=self.append, header=header, gate=self.gated
+        )
         self.procs[label] = proc
         return proc
+
+    def open_gates(self, go: bool = True) -> None:
+        """Let the children started while ``gated`` join ROS (or, ``go=False``, exit at once).
+
+        Args:
+            go: True once the domain check passed; False when it refused the start.
+        """
+        for proc in self.procs.values():
+            processes.open_gate(proc, go)
+        self.gated = False
 
     def start_sim(
         self,

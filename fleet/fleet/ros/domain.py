@@ -41,7 +41,7 @@ from sim_drake.discovery import domain_participants, pid_of_gid, undiscovered
 DISCOVERY_S = 5.0
 #: Seconds every check looks at least, on localhost too: a process that started just before this
 #: one may not have bound its participant yet when the check begins.
-MIN_LOOK_S = 1.0
+MIN_LOOK_S = 0.5
 #: Seconds the graph must have shown every process on the domain before the check decides: the
 #: rest of a process's endpoints arrive just after the first.
 SETTLE_S = 0.3

@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from fleet.outputs import msgdef
+from sim_drake import processes
 from sim_drake.discovery import use_fast_discovery
 
 ROBOT_TOPICS = (
@@ -343,6 +344,7 @@ def record(out: Path, topics: list[str], flush_period: float = 1.0) -> dict[str,
     writer = Writer(stream, chunk_size=512 * 1024, compression=CompressionType.ZSTD)
     writer.start(profile="ros2", library=f"fleet.ros.recorder (mcap {mcap.__version__})")
     use_fast_discovery(os.environ)
+    processes.wait_for_gate()  # held while `fleet run` checks the domain (no-op by hand)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(NODE_NAME)
     recorder = BagRecorder(node, writer, topics)

@@ -31,6 +31,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
+from sim_drake import processes
 from sim_drake.discovery import use_fast_discovery
 from sim_drake.robot_model import normalize_namespace
 
@@ -112,6 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     use_fast_discovery(os.environ)  # started by hand too (fleet servers ...), not only by fleet
+    processes.wait_for_gate()  # held while `fleet run` checks the domain (no-op by hand)
     from group_gp2.navigate_to_goal_server import NavigateToGoalServer
     from group_gp2.scripts.stop_signal import shut_down
 
