@@ -35,7 +35,7 @@ from fleet.dispatch import actions as act
 from fleet.dispatch import events as ev
 from fleet.report import Outcome
 from fleet.states import RobotState
-from group_gp2.controller import yaw_from_quaternion
+from group_gp2.quaternion import yaw_from_quaternion
 from group_gp2_interfaces.action import NavigateToGoal
 
 #: Tolerance parameters of the GP2 server node.

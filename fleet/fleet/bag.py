@@ -183,7 +183,7 @@ def pose_sample(msg: Any) -> tuple[float, float, float, float]:
     Returns:
         Header stamp (s), position (m) and yaw (rad) in the message's frame.
     """
-    from group_gp2.controller import yaw_from_quaternion  # the repository's one yaw helper
+    from group_gp2.quaternion import yaw_from_quaternion  # the repository's one yaw helper
 
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
     return stamp(msg), p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)

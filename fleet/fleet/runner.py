@@ -42,7 +42,7 @@ from fleet.mission import FailurePolicy
 from fleet.report import OPEN, GoalReport, GoalTry, InsertedGoal, Outcome, Report, write_report
 from fleet.states import MissionState, RobotEnd, RobotState
 from fleet.view import RobotView
-from group_gp2.controller import format_goal, format_totals
+from group_gp2.log_format import format_goal, format_totals
 
 #: Robot end state for each outcome that stops a whole robot (operator or run end); any other
 #: stop (a failure policy, a mission abort) ends it ``aborted``.

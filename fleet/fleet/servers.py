@@ -5,11 +5,13 @@ spend most of their time in DDS discovery and interpreter overhead. Every server
 one ``SingleThreadedExecutor`` (DESIGN §4) and runs with ``use_sim_time``.
 
 Hosting is cheaper than running the nodes side by side (measured with
-``benchmarks/bench_idle.py``): the nodes share one ``/clock`` subscription (:class:`SharedClock`;
+``benchmarks/bench_idle.py``): the nodes are :class:`fleet.hosted_server.HostedServer` (odometry
+sampled at the control tick, no QoS event handlers, throttled lines checked before the logger),
+they share one ``/clock`` subscription (:class:`SharedClock`;
 each node's ``use_sim_time`` still reads true and its clock follows ``/clock`` as before), and
 they run without the type-description service (``start_type_description_service`` false).
-Parameter services stay: operators ``ros2 param set`` fleet servers. ``--plain`` hosts the nodes
-without these savings (for comparisons).
+Parameter services stay: operators ``ros2 param set`` fleet servers. ``--plain`` hosts plain
+``group_gp2`` servers without these savings (for comparisons).
 
 Usage: ``python -m fleet.servers /robot1 /robot2 [--param goal_tolerance=0.1] [--no-sim-time]
 [--plain]`` (``""`` or ``/`` is the root namespace).
@@ -106,11 +108,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--plain",
         action="store_true",
-        help="one /clock subscription per node and the type-description service on (comparisons)",
+        help="plain GP2 servers, one /clock subscription per node and the type-description "
+        "service on (comparisons)",
     )
     args = parser.parse_args(argv)
+    from fleet.hosted_server import HostedServer
     from group_gp2.navigate_to_goal_server import NavigateToGoalServer
     from group_gp2.scripts.stop_signal import shut_down
+
+    server_type = NavigateToGoalServer if args.plain else HostedServer
 
     overrides = [Parameter("use_sim_time", value=not args.no_sim_time)]
     if not args.plain:
@@ -123,9 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     nodes = []
     try:
         for ns in args.namespaces:
-            node = NavigateToGoalServer(
-                namespace=normalize_namespace(ns), parameter_overrides=overrides
-            )
+            node = server_type(namespace=normalize_namespace(ns), parameter_overrides=overrides)
             nodes.append(node)
             executor.add_node(node)
         if not args.plain and not args.no_sim_time:

@@ -12,7 +12,7 @@ from fleet.allocation import Allocation
 from fleet.contacts import summary as contact_summary
 from fleet.report import Outcome, Report
 from fleet.states import RobotEnd, RobotState
-from group_gp2.controller import format_goal
+from group_gp2.log_format import format_goal
 
 #: Rich style of a robot state or goal outcome (members of different enums with the same text,
 #: e.g. ``RobotState.ACTIVE`` and ``Outcome.ACTIVE``, share one entry).

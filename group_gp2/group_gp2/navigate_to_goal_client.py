@@ -25,12 +25,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from group_gp2.controller import (
-    format_goal,
-    format_pose,
-    format_totals,
-    yaw_from_quaternion,
-)
+from group_gp2.log_format import format_goal, format_pose, format_totals
+from group_gp2.quaternion import yaw_from_quaternion
 from group_gp2_interfaces.action import NavigateToGoal
 
 GOAL_NAMES = ("goal1", "goal2", "goal3")
@@ -108,7 +104,7 @@ class YamlGoal:
             named: Label the heading (``final_heading=h``); False for the "Loaded 3 goals" line.
 
         Returns:
-            The :func:`group_gp2.controller.format_goal` text, e.g.
+            The :func:`group_gp2.log_format.format_goal` text, e.g.
             ``"(5.00, 0.00, final_heading=0.00)"``.
         """
         return format_goal(self.x, self.y, self.final_heading, named=named)

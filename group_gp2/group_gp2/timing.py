@@ -29,7 +29,7 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
-from group_gp2.controller import parameter_field
+from group_gp2.controller import CONTROL_RATE_HZ
 
 
 class Verdict(Enum):
@@ -66,8 +66,8 @@ class Cause(Enum):
 class Limits:
     """The time limits (seconds) the rules apply: the one table of the server's timing parameters.
 
-    The field names are the server's ROS parameter names; their defaults and descriptions are
-    what the server declares (:func:`group_gp2.controller.parameter_table`).
+    The field names are the server's ROS parameter names (declared, with these defaults, in
+    :mod:`group_gp2.navigate_to_goal_server`).
 
     Attributes:
         odom_timeout: Odometry age (node clock and wall clock) that aborts a running goal; also
@@ -78,23 +78,9 @@ class Limits:
             publisher, before it is aborted.
     """
 
-    odom_timeout: float = parameter_field(
-        1.0,
-        "Seconds without odometry during a goal after which the goal is aborted (with a stop); "
-        "under sim time the odometry must be this old on both the node clock and the wall "
-        "clock (with /clock running), and the robot holds still while it is old on the node "
-        "clock only. Also the wall time without any /clock advance after which /clock counts "
-        "as stopped (a hold; an abort when /clock has no publisher left).",
-    )
-    odom_wait_timeout: float = parameter_field(
-        10.0,
-        "Seconds (wall clock) a goal waits for the first odometry message before it is aborted.",
-    )
-    clock_pause_timeout: float = parameter_field(
-        60.0,
-        "Seconds (wall clock) a goal holds still while /clock is stopped but still has a "
-        "publisher (simulator paused or starved) before it is aborted; only under sim time.",
-    )
+    odom_timeout: float = 1.0
+    odom_wait_timeout: float = 10.0
+    clock_pause_timeout: float = 60.0
 
 
 @dataclass(frozen=True)
@@ -243,3 +229,23 @@ def decide(state: TimeState, limits: Limits) -> Decision:
             "holding still until it catches up.",
         )
     return Decision(Verdict.RUN, Cause.OK)
+
+
+def next_feedback(now_ns: int, due_ns: int | None, rate_hz: float) -> int | None:
+    """Pace feedback on the node clock: every ``1 / rate_hz`` s, never in bursts to catch up.
+
+    Args:
+        now_ns: The node clock now (ns).
+        due_ns: When the next feedback is due (ns); None before the goal's first one.
+        rate_hz: The feedback rate (Hz).
+
+    Returns:
+        None when no feedback is due yet; otherwise the time (ns) the one after this is due.
+    """
+    # Half a control period of slack: ticks jitter around the grid the schedule started on.
+    if due_ns is not None and now_ns + round(0.5e9 / CONTROL_RATE_HZ) < due_ns:
+        return None
+    period = round(1e9 / rate_hz)
+    # A tick lands up to one period late: keep the grid instead of drifting by that much.
+    base = now_ns if due_ns is None else due_ns
+    return base + period if base + period > now_ns else now_ns + period

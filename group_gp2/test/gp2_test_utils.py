@@ -24,8 +24,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from group_gp2.controller import quaternion_from_yaw, wrap_angle
+from group_gp2.controller import wrap_angle
 from group_gp2.navigate_to_goal_server import NavigateToGoalServer
+from group_gp2.quaternion import quaternion_from_yaw
 from group_gp2_interfaces.action import NavigateToGoal
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]

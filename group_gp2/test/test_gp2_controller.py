@@ -13,16 +13,15 @@ from group_gp2.controller import (
     Phase,
     clip,
     compute_command,
-    goal_problem,
     next_phase,
     normalize_heading,
     orientation_command,
     position_command,
-    quaternion_from_yaw,
     wrap_angle,
-    yaw_from_quaternion,
 )
+from group_gp2.quaternion import quaternion_from_yaw, yaw_from_quaternion
 from group_gp2.timing import Cause, Limits, TimeState, Verdict, decide
+from group_gp2.validation import goal_problem
 
 GAINS = Gains()
 

@@ -29,7 +29,7 @@ from gp2_test_utils import PACKAGE_DIR, sim_available, start_process, stop_proce
 from group_gp2.controller import Gains
 
 LAUNCH_FILE = PACKAGE_DIR / "launch" / "gp2.launch.py"
-_TOLERANCES = "Name(id='TOLERANCE_ARGUMENTS', ctx=Store())"
+LAUNCH_EXIT = PACKAGE_DIR / "group_gp2" / "launch_exit.py"
 
 
 def _calls(tree: ast.AST, name: str) -> list[ast.Call]:
@@ -73,24 +73,14 @@ def test_launch_file_static_structure() -> None:
     client_params = ast.dump(_kw(nodes["navigate_to_goal_client"], "parameters"))
     assert f"id='{goals_var}'" in client_params, "the client must load goals.yaml"
 
-    # The tolerance arguments: declared and forwarded in loops over TOLERANCE_ARGUMENTS, with
-    # the defaults of the controller's table (their values: test_launch_description_with_stand_ins).
-    (names,) = (
-        n.value
-        for n in tree.body
-        if isinstance(n, ast.Assign) and [ast.dump(t) for t in n.targets] == [_TOLERANCES]
-    )
-    assert ast.literal_eval(names) == ("goal_tolerance", "yaw_tolerance")
-    loops = {
-        type(n).__name__: ast.dump(n)
-        for n in ast.walk(tree)
-        if isinstance(n, ast.ListComp | ast.DictComp)
-        and ast.dump(n.generators[0].iter) == _TOLERANCES.replace("Store", "Load")
+    # The tolerance arguments: declared with literal defaults and descriptions, forwarded to the
+    # server as doubles in one loop over their names.
+    declared = {
+        ast.literal_eval(c.args[0]): ast.literal_eval(_kw(c, "default_value"))
+        for c in _calls(tree, "DeclareLaunchArgument")
     }
-    assert (
-        "func=Name(id='DeclareLaunchArgument', ctx=Load()), args=[Name(id='name'"
-        in (loops["ListComp"])
-    )
+    assert declared["goal_tolerance"] == "0.10" and declared["yaw_tolerance"] == "0.05"
+    loops = {type(n).__name__: ast.dump(n) for n in ast.walk(tree) if isinstance(n, ast.DictComp)}
     assert (
         "func=Name(id='LaunchConfiguration', ctx=Load()), args=[Name(id='name'"
         in (loops["DictComp"])
@@ -102,7 +92,8 @@ def test_launch_file_static_structure() -> None:
     # The launch ends with the client: an OnProcessExit handler on the client's Node action.
     (on_exit,) = _calls(tree, "OnProcessExit")
     assert ast.dump(_kw(on_exit, "target_action")) == "Name(id='client', ctx=Load())"
-    assert _calls(tree, "RegisterEventHandler") and _calls(tree, "Shutdown")
+    assert _calls(tree, "RegisterEventHandler")
+    assert _calls(ast.parse(LAUNCH_EXIT.read_text(encoding="utf-8")), "Shutdown")
 
 
 class _Recorder:
@@ -142,6 +133,7 @@ def _load_with_stand_ins(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
         for attr, cls in attrs.items():
             setattr(module, attr, cls)
         monkeypatch.setitem(sys.modules, mod_name, module)
+    monkeypatch.delitem(sys.modules, "group_gp2.launch_exit", raising=False)  # on the stand-ins
     spec = importlib.util.spec_from_file_location("gp2_launch_under_test", LAUNCH_FILE)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -157,12 +149,12 @@ def test_launch_description_with_stand_ins(monkeypatch: pytest.MonkeyPatch) -> N
     assert kinds[:2] == ["DeclareLaunchArgument", "DeclareLaunchArgument"]
     args = {e.args[0]: e.kwargs for e in entities[:2]}
     assert set(args) == {"goal_tolerance", "yaw_tolerance"}
-    # The contract's defaults, as the controller's table writes them (str of the double).
+    # The contract's defaults, written as the assignment writes them, equal to the controller's.
     assert float(args["goal_tolerance"]["default_value"]) == 0.10
     assert float(args["yaw_tolerance"]["default_value"]) == 0.05
     gains = Gains()
     for name in ("goal_tolerance", "yaw_tolerance"):
-        assert args[name]["default_value"] == str(getattr(gains, name))
+        assert float(args[name]["default_value"]) == getattr(gains, name)
         assert len(args[name]["description"]) > 10
     assert kinds.count("Node") == 2
     server, client = (e for e in entities if type(e).__name__ == "Node")
@@ -207,7 +199,7 @@ class _Context:
 
 def test_client_exit_decides_the_launch_outcome(monkeypatch: pytest.MonkeyPatch) -> None:
     """Status 0: shut down. Non-zero alone: raise (launch exits 1). During shutdown: nothing."""
-    module = _load_with_stand_ins(monkeypatch)
+    module = sys.modules[_load_with_stand_ins(monkeypatch).end_launch_with_client.__module__]
     actions = module.end_launch_with_client(_Exit(0), _Context(is_shutdown=False))
     assert [type(a).__name__ for a in actions] == ["LogInfo", "Shutdown"]
     for code in (1, 2, 3, 130, -9):

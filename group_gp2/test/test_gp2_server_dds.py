@@ -619,23 +619,23 @@ def test_integer_parameters_stay_doubles(ros_context: Context) -> None:
 def test_watchdog_runs_only_while_a_goal_is_active(harness: ServerHarness) -> None:
     """The steady-clock watchdog exists while a goal is accepted or executing, not while idle."""
     server = harness.server
-    assert server._watchdog_timer is None, "an idle server runs no watchdog"
+    assert server._guard.watchdog_timer is None, "an idle server runs no watchdog"
     record = harness.send_goal(1.0, 0.0, 0.0)
     assert harness.spin_until(lambda: record.answered, 5.0) and record.accepted
-    watchdog = server._watchdog_timer
+    watchdog = server._guard.watchdog_timer
     assert watchdog is not None and not watchdog.is_canceled(), "acceptance starts the watchdog"
     assert watchdog in list(server.timers)
     assert harness.spin_until(lambda: len(record.feedback) >= 1, 5.0)
-    assert server._watchdog_timer is watchdog
+    assert server._guard.watchdog_timer is watchdog
     harness.pose = (1.0, 0.0, 0.0)
     harness.wait_result(record)
     assert _status(record) == GoalStatus.STATUS_SUCCEEDED
     # The next watchdog tick (0.1 s steady) sees the idle server and stops the watchdog.
-    assert harness.spin_until(lambda: server._watchdog_timer is None, 2.0), "gone once idle"
+    assert harness.spin_until(lambda: server._guard.watchdog_timer is None, 2.0), "gone once idle"
     assert watchdog not in list(server.timers)
     second = harness.send_goal(1.0, 0.0, 0.0)  # where the robot is: it succeeds at once
     assert harness.spin_until(lambda: second.answered, 5.0) and second.accepted
-    assert server._watchdog_timer is not None, "the next goal starts it again"
+    assert server._guard.watchdog_timer is not None, "the next goal starts it again"
     harness.wait_result(second)
 
 
@@ -653,7 +653,7 @@ def test_odometry_with_an_invalid_orientation_is_ignored(harness: ServerHarness)
         harness.odom_pub.publish(msg)
         harness.spin_for(0.05)
     assert not record.result, "no invalid odometry sample counts as reaching the goal"
-    assert harness.server._latest_pose() == (0.0, 0.0, 0.0)
+    assert harness.server.pose == (0.0, 0.0, 0.0)
     harness.pose = (0.5, 0.0, 0.0)
     harness.wait_result(record)
     assert _status(record) == GoalStatus.STATUS_SUCCEEDED

@@ -32,7 +32,7 @@ from gp2_test_utils import (
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 
-from group_gp2.controller import yaw_from_quaternion
+from group_gp2.quaternion import yaw_from_quaternion
 
 pytestmark = pytest.mark.skipif(not sim_available(), reason="sim_drake is not built")
 

@@ -2,7 +2,8 @@
 
 Processes are started exactly as a user would start them (``launch`` is not installable here),
 each in its own process group with its log file (``sim_drake.processes``): the simulator, the
-server with the tolerances of the launch file's argument defaults, and the client with the
+server with the tolerances of the launch file's argument defaults (in lockstep as
+:mod:`fleet.hosted_server` runs it: odometry sampled at the control tick), and the client with the
 installed ``goals.yaml`` (the file the launch file loads). The run's recorder
 (:mod:`fleet.recorder`, a niced process like the others) writes ``run.mcap`` to the output
 folder: ``/clock``, ground truth, odometry, ``cmd_vel``, TF, the action feedback and status; the
@@ -24,6 +25,9 @@ from fleet.bringup import CLOCK_PUBLISH_RATE
 from sim_drake import processes
 
 SERVER_MODULE = "group_gp2.scripts.main_navigate_to_goal_server"
+LOCKSTEP_SERVER_MODULE = "fleet.hosted_server"
+"""The server in lockstep: the GP2 server with odometry sampled at the control tick, so that a
+tick always runs on the boundary's odometry and every run of the mission is the same run."""
 CLIENT_MODULE = "group_gp2.scripts.main_navigate_to_goal_client"
 SIM_MODULE = "sim_drake.node"
 RECORDER_MODULE = "fleet.recorder"
@@ -102,7 +106,8 @@ def run_mission(
         for arg in sim_args:
             sim_cmd += ["-p", arg]
         procs.append(processes.start(sim_cmd, out_dir / "sim.log", env))
-        server_cmd = [py, "-m", SERVER_MODULE, "--ros-args", "-p", "use_sim_time:=true"]
+        server_module = LOCKSTEP_SERVER_MODULE if lockstep else SERVER_MODULE
+        server_cmd = [py, "-m", server_module, "--ros-args", "-p", "use_sim_time:=true"]
         for name in ("goal_tolerance", "yaw_tolerance"):
             server_cmd += ["-p", f"{name}:={float(defaults[name])}"]
         for arg in server_args:

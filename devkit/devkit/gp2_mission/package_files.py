@@ -50,26 +50,18 @@ def goals_file() -> Path:
 def launch_defaults(path: Path | None = None) -> dict[str, str]:
     """Read the defaults of the launch file's arguments (no copied values).
 
-    The tolerance arguments are declared in a loop over the launch file's
-    ``TOLERANCE_ARGUMENTS`` with the defaults of ``group_gp2.controller.Gains`` (as ``str``); the
-    other ``DeclareLaunchArgument`` calls are literal and read with ``ast``.
+    Every ``DeclareLaunchArgument`` call of the launch file has a literal name and default, read
+    with ``ast``.
 
     Args:
         path: A launch file; defaults to :func:`launch_file`.
 
     Returns:
-        Argument name -> default value text, e.g. ``{"goal_tolerance": "0.1", ...}``.
+        Argument name -> default value text, e.g. ``{"goal_tolerance": "0.10", ...}``.
     """
-    from group_gp2.controller import Gains, parameter_table
-
     tree = ast.parse((path or launch_file()).read_text(encoding="utf-8"))
     defaults: dict[str, str] = {}
     for node in ast.walk(tree):
-        if isinstance(node, ast.Assign) and any(
-            getattr(t, "id", "") == "TOLERANCE_ARGUMENTS" for t in node.targets
-        ):
-            table = parameter_table(Gains)
-            defaults.update({name: str(table[name][0]) for name in ast.literal_eval(node.value)})
         if (
             isinstance(node, ast.Call)
             and getattr(node.func, "id", "") == "DeclareLaunchArgument"

@@ -26,7 +26,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from devkit.testing.spin import wait_until
-from group_gp2.controller import yaw_from_quaternion
+from group_gp2.quaternion import yaw_from_quaternion
 from sim_drake import processes
 from sim_drake.rosbot import DiffDriveParams
 

@@ -20,7 +20,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from devkit.testing.spin import spin_until
-from group_gp2.controller import yaw_from_quaternion
+from group_gp2.quaternion import yaw_from_quaternion
 from sim_drake.processes import start, stop
 
 

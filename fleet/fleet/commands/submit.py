@@ -52,7 +52,7 @@ def cmd_submit(args: argparse.Namespace) -> int:
     from rclpy.executors import SingleThreadedExecutor
 
     from fleet.serve import ANY_ROBOT_ACTION, robot_action
-    from group_gp2.controller import format_goal, format_totals
+    from group_gp2.log_format import format_goal, format_totals
     from group_gp2.navigate_to_goal_client import status_name
     from group_gp2_interfaces.action import NavigateToGoal
 

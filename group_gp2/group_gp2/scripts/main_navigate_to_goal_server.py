@@ -20,11 +20,14 @@ SHUTDOWN_FLUSH_SEC = 0.5
 """How long the executor keeps spinning after Ctrl-C so the abort result reaches the client."""
 
 
-def main(args: list[str] | None = None) -> int:
+def main(
+    args: list[str] | None = None, server_type: type[NavigateToGoalServer] = NavigateToGoalServer
+) -> int:
     """Run the NavigateToGoal server until Ctrl-C / SIGTERM.
 
     Args:
         args: Command-line arguments (defaults to ``sys.argv``).
+        server_type: The server class (a subclass through the server's extension point).
 
     Returns:
         The process exit status: 0 after a clean stop, 1 when the parameters are invalid.
@@ -34,7 +37,7 @@ def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopSignal()
     try:
-        node = NavigateToGoalServer()
+        node = server_type()
     except ValueError:
         rclpy.try_shutdown()
         return 1  # the reason was already logged by the node

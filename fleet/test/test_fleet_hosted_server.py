@@ -1,8 +1,8 @@
-"""Unit tests of the server's pure helpers (no DDS): the log throttle checked before logging."""
+"""Unit tests of the hosted GP2 server's pure helpers (no DDS): the throttle before the logger."""
 
 import pytest
 
-from group_gp2.navigate_to_goal_server import Throttle
+from fleet.hosted_server import Throttle
 
 
 def test_throttle_first_call_is_due_then_one_per_period() -> None:
