@@ -127,78 +127,86 @@ class CheapThrottleLogger:
         self._logger = logger
         self._throttles: dict[tuple[object, int], Throttle] = {}
 
-    def _log(self, method: str, message: str, throttle_duration_sec: float | None = None,
-             **kwargs: Any) -> bool:  # fmt: skip
-        """Log unless the call site's throttle says not yet.
+    def _due(self, throttle_duration_sec: float | None) -> bool:
+        """Tell whether the calling line (two frames up) is due under its throttle.
 
         Args:
-            method: The logger method (``info``, ``warn``, ...).
+            throttle_duration_sec: Seconds between two lines of the call site, or None.
+
+        Returns:
+            True when the line is to be logged now.
+        """
+        if throttle_duration_sec is None:
+            return True
+        caller = sys._getframe(2)
+        key = (caller.f_code, caller.f_lasti)
+        throttle = self._throttles.get(key)
+        if throttle is None:
+            throttle = self._throttles[key] = Throttle(throttle_duration_sec)
+        return throttle.due(time.monotonic())
+
+    # One rclpy call site per severity: rclpy keys its filter contexts by the calling line.
+    def debug(
+        self, message: str, throttle_duration_sec: float | None = None, **kwargs: Any
+    ) -> bool:
+        """Log at debug level unless the call site's throttle says not yet.
+
+        Args:
             message: The message.
-            throttle_duration_sec: Seconds between two lines of this call site, or None.
+            throttle_duration_sec: Seconds between two lines of the call site, or None.
             **kwargs: rclpy's other logging options.
 
         Returns:
             True when the line was logged.
         """
-        if throttle_duration_sec is not None:
-            caller = sys._getframe(2)
-            key = (caller.f_code, caller.f_lasti)
-            throttle = self._throttles.get(key)
-            if throttle is None:
-                throttle = self._throttles[key] = Throttle(throttle_duration_sec)
-            if not throttle.due(time.monotonic()):
-                return False
-        return getattr(self._logger, method)(message, **kwargs)
+        return self._due(throttle_duration_sec) and self._logger.debug(message, **kwargs)
 
-    def debug(self, message: str, **kwargs: Any) -> bool:
-        """Log at debug level (see :meth:`_log`).
+    def info(
+        self, message: str, throttle_duration_sec: float | None = None, **kwargs: Any
+    ) -> bool:
+        """Log at info level unless the call site's throttle says not yet.
 
         Args:
             message: The message.
-            **kwargs: rclpy's logging options, ``throttle_duration_sec`` among them.
+            throttle_duration_sec: Seconds between two lines of the call site, or None.
+            **kwargs: rclpy's other logging options.
 
         Returns:
             True when the line was logged.
         """
-        return self._log("debug", message, **kwargs)
+        return self._due(throttle_duration_sec) and self._logger.info(message, **kwargs)
 
-    def info(self, message: str, **kwargs: Any) -> bool:
-        """Log at info level (see :meth:`_log`).
+    def warn(
+        self, message: str, throttle_duration_sec: float | None = None, **kwargs: Any
+    ) -> bool:
+        """Log at warning level unless the call site's throttle says not yet.
 
         Args:
             message: The message.
-            **kwargs: rclpy's logging options, ``throttle_duration_sec`` among them.
+            throttle_duration_sec: Seconds between two lines of the call site, or None.
+            **kwargs: rclpy's other logging options.
 
         Returns:
             True when the line was logged.
         """
-        return self._log("info", message, **kwargs)
-
-    def warn(self, message: str, **kwargs: Any) -> bool:
-        """Log at warning level (see :meth:`_log`).
-
-        Args:
-            message: The message.
-            **kwargs: rclpy's logging options, ``throttle_duration_sec`` among them.
-
-        Returns:
-            True when the line was logged.
-        """
-        return self._log("warning", message, **kwargs)
+        return self._due(throttle_duration_sec) and self._logger.warning(message, **kwargs)
 
     warning = warn
 
-    def error(self, message: str, **kwargs: Any) -> bool:
-        """Log at error level (see :meth:`_log`).
+    def error(
+        self, message: str, throttle_duration_sec: float | None = None, **kwargs: Any
+    ) -> bool:
+        """Log at error level unless the call site's throttle says not yet.
 
         Args:
             message: The message.
-            **kwargs: rclpy's logging options, ``throttle_duration_sec`` among them.
+            throttle_duration_sec: Seconds between two lines of the call site, or None.
+            **kwargs: rclpy's other logging options.
 
         Returns:
             True when the line was logged.
         """
-        return self._log("error", message, **kwargs)
+        return self._due(throttle_duration_sec) and self._logger.error(message, **kwargs)
 
     def __getattr__(self, name: str) -> Any:
         """Everything else is rclpy's logger's.
