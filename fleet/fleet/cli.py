@@ -7,12 +7,13 @@ domain (nothing started), 130 interrupted with Ctrl-C or SIGTERM.
 
 This module only builds the argparse tree and dispatches: each subcommand is one module of
 :mod:`fleet.commands` with its arguments (``add_parser``) and its ``cmd_*`` function; a flag is
-added there. ``fleet servers`` is passed to :mod:`fleet.servers` unparsed.
+added there. ``fleet servers`` is passed to :mod:`fleet.ros.servers` unparsed.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from fleet.commands import allocate, cancel, plot, run, schema, serve, submit, validate
@@ -26,6 +27,10 @@ from fleet.commands.common import (
     EXIT_TIMEOUT,
 )
 from fleet.commands.options import pacing_problem
+from sim_drake.discovery import use_fast_discovery
+
+ROS_COMMANDS = ("run", "runner", "serve", "submit", "cancel", "servers")
+"""Subcommands that create DDS participants."""
 
 __all__ = [
     "EXIT_CHILD_DIED",
@@ -49,7 +54,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
         command.add_parser(sub)
-    sub.add_parser("servers", help="host GP2 servers: fleet servers NS... (see fleet.servers)")
+    sub.add_parser("servers", help="host GP2 servers: fleet servers NS... (see fleet.ros.servers)")
     return parser
 
 
@@ -63,8 +68,13 @@ def main(argv: list[str] | None = None) -> int:
         The subcommand's exit status (``EXIT_*``).
     """
     argv = sys.argv[1:] if argv is None else argv
+    # Before any participant exists: this process and every child it starts use the fast-discovery
+    # profile, unless the user chose their own (said once, for the commands that use ROS).
+    note = use_fast_discovery(os.environ)
+    if note and argv[:1] and argv[0] in ROS_COMMANDS:
+        print(f"fleet: {note}", file=sys.stderr)
     if argv[:1] == ["servers"]:
-        from fleet import servers
+        from fleet.ros import servers
 
         return servers.main(argv[1:])
     parser = _parser()

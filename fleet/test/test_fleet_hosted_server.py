@@ -2,7 +2,7 @@
 
 import pytest
 
-from fleet.hosted_server import Throttle
+from fleet.ros.hosted_server import Throttle
 
 
 def test_throttle_first_call_is_due_then_one_per_period() -> None:

@@ -3,9 +3,9 @@
 Processes are started exactly as a user would start them (``launch`` is not installable here),
 each in its own process group with its log file (``sim_drake.processes``): the simulator, the
 server with the tolerances of the launch file's argument defaults (in lockstep as
-:mod:`fleet.hosted_server` runs it: odometry sampled at the control tick), and the client with the
-installed ``goals.yaml`` (the file the launch file loads). The run's recorder
-(:mod:`fleet.recorder`, a niced process like the others) writes ``run.mcap`` to the output
+:mod:`fleet.ros.hosted_server` runs it: odometry sampled at the control tick), and the client
+with the installed ``goals.yaml`` (the file the launch file loads). The run's recorder
+(:mod:`fleet.ros.recorder`, a niced process like the others) writes ``run.mcap`` to the output
 folder: ``/clock``, ground truth, odometry, ``cmd_vel``, TF, the action feedback and status; the
 returned :class:`MissionRecord` is read back from that bag
 (:func:`~devkit.gp2_mission.records.record_from_bag`).
@@ -21,16 +21,17 @@ from pathlib import Path
 from devkit.gp2_mission.package_files import goals_file as installed_goals_file
 from devkit.gp2_mission.package_files import launch_defaults
 from devkit.gp2_mission.records import MissionRecord, record_from_bag
-from fleet.bringup import CLOCK_PUBLISH_RATE
+from fleet.ros.bringup import CLOCK_PUBLISH_RATE
 from sim_drake import processes
+from sim_drake.discovery import use_fast_discovery
 
 SERVER_MODULE = "group_gp2.scripts.main_navigate_to_goal_server"
-LOCKSTEP_SERVER_MODULE = "fleet.hosted_server"
+LOCKSTEP_SERVER_MODULE = "fleet.ros.hosted_server"
 """The server in lockstep: the GP2 server with odometry sampled at the control tick, so that a
 tick always runs on the boundary's odometry and every run of the mission is the same run."""
 CLIENT_MODULE = "group_gp2.scripts.main_navigate_to_goal_client"
 SIM_MODULE = "sim_drake.node"
-RECORDER_MODULE = "fleet.recorder"
+RECORDER_MODULE = "fleet.ros.recorder"
 BAG = "run.mcap"
 """The bag's name in the output folder."""
 READY_TOPICS = (
@@ -80,12 +81,13 @@ def run_mission(
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    from fleet.recorder import recorder_missing
+    from fleet.ros.recorder import recorder_missing
 
     out_dir.mkdir(parents=True, exist_ok=True)
     env = {**env, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
     defaults = launch_defaults()
     context = Context()
+    use_fast_discovery(os.environ)  # this process's participant too (read at its creation)
     rclpy.init(context=context, domain_id=int(env.get("ROS_DOMAIN_ID", "0")))
     node = rclpy.create_node("gp2_mission_harness", context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -94,7 +96,7 @@ def run_mission(
     procs = []
     client_log = out_dir / "client.log"
     recorder_cmd = [py, "-m", RECORDER_MODULE, str(out_dir / BAG), "--namespace", "/"]
-    recorder_cmd += ["--nice", "0" if lockstep else "10"]  # see fleet.bringup.start_recorder
+    recorder_cmd += ["--nice", "0" if lockstep else "10"]  # see fleet.ros.bringup.start_recorder
     recorder = processes.start(recorder_cmd, out_dir / "recorder.log", env)
     wall_duration, client_rc = 0.0, None
     try:
@@ -170,10 +172,12 @@ def isolated_env(domain_id: int) -> dict[str, str]:
             ``sim_drake.domain.reserve_domain_id`` (held until the mission ends).
 
     Returns:
-        A copy of ``os.environ`` with ROS_DOMAIN_ID and the discovery range set.
+        A copy of ``os.environ`` with ROS_DOMAIN_ID, the discovery range and the fast-discovery
+        profile (:func:`sim_drake.discovery.use_fast_discovery`) set.
     """
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_LOCALHOST_ONLY", None)
+    use_fast_discovery(env)
     return env
