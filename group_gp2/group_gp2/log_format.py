@@ -6,6 +6,11 @@ shape is written once.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from group_gp2.controller import Gains
+
 
 def format_goal(x: float, y: float, final_heading: float, *, named: bool = True) -> str:
     """Format a goal with two decimals.
@@ -49,3 +54,59 @@ def format_totals(total_distance: float, elapsed_time: float) -> str:
         ``"total_distance=1.50, elapsed_time=0.30s"``.
     """
     return f"total_distance={total_distance:.2f}, elapsed_time={elapsed_time:.2f}s"
+
+
+def format_accepted(x: float, y: float, final_heading: float, normalized: float) -> str:
+    """Format an accepted goal, noting a final heading normalised to ``[-pi, pi]``.
+
+    Args:
+        x: Goal x (m, odom frame).
+        y: Goal y (m, odom frame).
+        final_heading: Final heading as requested (rad).
+        normalized: The same heading normalised (rad).
+
+    Returns:
+        ``"(5.00, 0.00, final_heading=0.00)"``, followed by ``" (final_heading 7.0 rad
+        normalised to 0.7168... rad)"`` when the two headings differ.
+    """
+    if normalized == final_heading:
+        return format_goal(x, y, final_heading)
+    note = f"(final_heading {final_heading!r} rad normalised to {normalized!r} rad)"
+    return f"{format_goal(x, y, normalized)} {note}"
+
+
+def format_progress(x: float, y: float, yaw: float, error: str, v: float, w: float) -> str:
+    """Format the server's throttled progress line of a control step (after its phase tag).
+
+    Args:
+        x: Robot x (m, odom frame).
+        y: Robot y (m, odom frame).
+        yaw: Robot heading (rad).
+        error: The phase's error term, formatted (``"rho=7.52"``, ``"yaw_error=0.120"``).
+        v: Commanded linear velocity (m/s).
+        w: Commanded angular velocity (rad/s).
+
+    Returns:
+        ``"pose=(0.48, 0.01, yaw=0.01) rho=7.52 cmd=(v=0.50, w=0.01)"``.
+    """
+    return f"{format_pose(x, y, yaw)} {error} cmd=(v={v:.2f}, w={w:.2f})"
+
+
+def format_setup(gains: Gains, odom_topic: str, cmd_topic: str, sim_time: bool) -> str:
+    """Format the server's second start-up line: tolerances, topics and clock.
+
+    Args:
+        gains: The gains and tolerances in force.
+        odom_topic: The resolved odometry topic.
+        cmd_topic: The resolved command topic.
+        sim_time: True when the node clock follows ``/clock``.
+
+    Returns:
+        ``"Tolerances: goal_tolerance=0.1 m, yaw_tolerance=0.05 rad; odometry '...', commands
+        '...'"``, with ``"; use_sim_time: following /clock"`` under sim time.
+    """
+    return (
+        f"Tolerances: goal_tolerance={gains.goal_tolerance} m, yaw_tolerance={gains.yaw_tolerance} "
+        f"rad; odometry '{odom_topic}', commands '{cmd_topic}'"
+        + ("; use_sim_time: following /clock" if sim_time else "")
+    )

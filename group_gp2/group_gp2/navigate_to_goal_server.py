@@ -1,13 +1,11 @@
 """NavigateToGoal action server: drives the robot to a goal pose with the two-phase P-controller.
 
 The node keeps the latest ``(x, y, yaw)`` from ``odometry/filtered`` and serves the
-``navigate_to_goal`` action. While a goal executes, a 20 Hz control step runs the controller
-ported from ``p_controller_demo.py`` (:mod:`group_gp2.controller`) and publishes ``cmd_vel``.
-Names are relative, so the node also runs under a namespace.
-
-Spin it on a ``SingleThreadedExecutor``: the execute callback awaits a future that the 20 Hz
-control timer (a timer that runs during execution) completes on success, cancel or abort; under
-``use_sim_time`` rclpy's MultiThreadedExecutor starved that timer to 1-3 Hz when measured.
+``navigate_to_goal`` action: a 20 Hz control step runs the controller ported from
+``p_controller_demo.py`` (:mod:`group_gp2.controller`) and publishes ``cmd_vel`` (relative names:
+the node also runs under a namespace). Spin it on a ``SingleThreadedExecutor``: the execute
+callback awaits a future that the control timer completes on success, cancel or abort (under
+``use_sim_time`` rclpy's MultiThreadedExecutor starved that timer to 1-3 Hz).
 :mod:`group_gp2.time_guard` applies the time rules (a paused ``/clock`` holds, stale odometry
 aborts).
 
@@ -17,57 +15,29 @@ executor delivering it, by overriding ``create_odometry_subscription`` and ``tak
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass, field
 from typing import Any
 
 from geometry_msgs.msg import Pose, TwistStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.node import Node
 from rclpy.subscription import Subscription
-from rclpy.task import Future
 from scipy.spatial.transform import Rotation
 
 from group_gp2.controller import CONTROL_RATE_HZ, Gains, Phase, compute_command, normalize_heading
-from group_gp2.log_format import format_goal, format_pose, format_totals
+from group_gp2.goal_run import GoalRun
+from group_gp2.log_format import (
+    format_accepted,
+    format_goal,
+    format_progress,
+    format_setup,
+    format_totals,
+)  # fmt: skip
 from group_gp2.time_guard import TimeGuard
-from group_gp2.timing import next_feedback
-from group_gp2.validation import goal_problem, keep_valid_doubles
+from group_gp2.validation import described, goal_problem, keep_valid_doubles, usable_pose
 from group_gp2_interfaces.action import NavigateToGoal
-
-
-def described(text: str) -> ParameterDescriptor:
-    """Describe a parameter; dynamic typing lets ``goal_tolerance:=1`` in (stored as 1.0).
-
-    Args:
-        text: What ``ros2 param describe`` shows.
-
-    Returns:
-        The descriptor.
-    """
-    return ParameterDescriptor(description=text, dynamic_typing=True)
-
-
-@dataclass
-class GoalRun:
-    """The goal being executed: target, phase, totals and feedback schedule."""
-
-    handle: ServerGoalHandle
-    goal_x: float
-    goal_y: float
-    goal_yaw: float  # normalised once to [-pi, pi]: the per-tick wrap cannot recover 1e300
-    done: Future = field(default_factory=Future)  # its result ends the execute callback
-    start_wall: float = field(default_factory=time.monotonic)
-    phase: Phase = Phase.POSITION
-    total_distance: float = 0.0
-    last_xy: tuple[float, float] | None = None
-    ticks: int = 0  # control steps that ran the control law
-    next_feedback_ns: int | None = None
-    last_feedback_wall: float = 0.0
 
 
 class NavigateToGoalServer(Node):
@@ -113,30 +83,23 @@ class NavigateToGoalServer(Node):
         self.odom_wall: float | None = None  # steady time of its arrival
         self._odom_announced = False
         self.active_goal: GoalRun | None = None
-        self.goal_pending = False  # accepted, not yet executing: the single slot is taken
-        self.pending_since = 0.0
+        self.goal_pending, self.pending_since = False, 0.0  # accepted, not yet executing
         self._idle_step_ns: int | None = None  # node time of the last step without a goal
         self._guard = TimeGuard(self)
 
         self._cmd_pub = self.create_publisher(TwistStamped, "cmd_vel", 100)  # a slow recorder
         self._odom_sub = self.create_odometry_subscription()
         self.odom_topic = self._odom_sub.topic_name
-        self._action_server = ActionServer(
-            self, NavigateToGoal, "navigate_to_goal",
+        self._action_server = ActionServer(self, NavigateToGoal, "navigate_to_goal",
             goal_callback=self.goal_callback, cancel_callback=self.cancel_callback,
-            handle_accepted_callback=self.handle_accepted_callback,
-            execute_callback=self.execute_callback,
-        )  # fmt: skip
+            execute_callback=self.execute_callback)  # fmt: skip
         # The 20 Hz control loop, on the node clock (it follows /clock under use_sim_time).
         self._control_timer = self.create_timer(1.0 / CONTROL_RATE_HZ, self.control_step)
         g = self.gains
         self.get_logger().info(f"NavigateToGoal server ready. Gains: k_rho={g.k_rho}, "
                                f"k_alpha={g.k_alpha}, k_yaw={g.k_yaw}")  # fmt: skip
-        self.get_logger().info(
-            f"Tolerances: goal_tolerance={g.goal_tolerance} m, yaw_tolerance={g.yaw_tolerance} "
-            f"rad; odometry '{self.odom_topic}', commands '{self._cmd_pub.topic_name}'"
-            + ("; use_sim_time: following /clock" if self._guard.sim_time else "")
-        )
+        self.get_logger().info(format_setup(g, self.odom_topic, self._cmd_pub.topic_name,
+                                            self._guard.sim_time))  # fmt: skip
 
     @property
     def gains(self) -> Gains:
@@ -145,6 +108,26 @@ class NavigateToGoalServer(Node):
         return Gains(p["k_rho"], p["k_alpha"], p["k_yaw"], p["goal_tolerance"], p["yaw_tolerance"])
 
     # ------------------------------------------------------------------ odometry
+
+    def odometry_callback(self, msg: Odometry) -> None:
+        """Keep the latest ``(x, y, yaw)`` and add the step to the active goal's path length.
+
+        Args:
+            msg: Odometry in the odom frame (a non-finite pose is ignored with a warning).
+        """
+        pose = msg.pose.pose
+        x, y, q = pose.position.x, pose.position.y, pose.orientation
+        if not usable_pose(x, y, q.x, q.y, q.z, q.w):  # NaN / inf, or a zero quaternion
+            self.get_logger().warn("Ignoring odometry with non-finite pose.",
+                                   throttle_duration_sec=1.0)  # fmt: skip
+            return
+        # geometry_msgs/Quaternion is (x, y, z, w), scipy's scalar-last order; element 2 of the
+        # extrinsic "xyz" Euler angles (roll, pitch, yaw) is the heading in the odom plane.
+        self.pose = (x, y, float(Rotation.from_quat([q.x, q.y, q.z, q.w]).as_euler("xyz")[2]))
+        self._pose_msg = pose
+        self.odom_node_ns, self.odom_wall = self.get_clock().now().nanoseconds, time.monotonic()
+        if self.active_goal is not None:
+            self.active_goal.add_path(x, y)
 
     def create_odometry_subscription(self) -> Subscription:
         """Subscribe ``odometry/filtered`` (reliable, depth 10) for :meth:`odometry_callback`.
@@ -156,31 +139,6 @@ class NavigateToGoalServer(Node):
 
     def take_odometry(self) -> None:
         """Called before a control step reads the pose: nothing to do, the executor delivered it."""
-
-    def odometry_callback(self, msg: Odometry) -> None:
-        """Keep the latest ``(x, y, yaw)`` and add the step to the active goal's path length.
-
-        Args:
-            msg: Odometry in the odom frame; a non-finite position or a non-finite or zero
-                quaternion is ignored with a warning.
-        """
-        pose = msg.pose.pose
-        x, y, q = pose.position.x, pose.position.y, pose.orientation
-        norm2 = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(norm2) and norm2 > 0):
-            self.get_logger().warn("Ignoring odometry with non-finite pose.",
-                                   throttle_duration_sec=1.0)  # fmt: skip
-            return
-        # geometry_msgs/Quaternion is (x, y, z, w), scipy's scalar-last order; element 2 of the
-        # extrinsic "xyz" Euler angles (roll, pitch, yaw) is the heading in the odom plane.
-        self.pose = (x, y, float(Rotation.from_quat([q.x, q.y, q.z, q.w]).as_euler("xyz")[2]))
-        self._pose_msg = pose
-        self.odom_node_ns, self.odom_wall = self.get_clock().now().nanoseconds, time.monotonic()
-        run = self.active_goal
-        if run is not None:
-            if run.last_xy is not None:
-                run.total_distance += math.hypot(x - run.last_xy[0], y - run.last_xy[1])
-            run.last_xy = (x, y)
 
     # ------------------------------------------------------------------ action callbacks
 
@@ -194,31 +152,19 @@ class NavigateToGoalServer(Node):
             ``GoalResponse.ACCEPT`` or ``GoalResponse.REJECT``.
         """
         x, y, heading = goal.goal_position.x, goal.goal_position.y, goal.final_heading
-        text = format_goal(x, y, heading)
         problem = goal_problem(x, y, heading, self.params["max_goal_coordinate"])
         if problem is None and self.busy:
             run = self.active_goal
-            active = format_goal(*self._target(run)) if run else "a goal being started"
+            active = format_goal(*run.target) if run else "a goal being started"
             problem = f"another goal is active ({active}); this server executes one goal at a time"
         if problem is not None:
-            self.get_logger().warn(f"Goal rejected: {text}: {problem}.")
+            self.get_logger().warn(f"Goal rejected: {format_goal(x, y, heading)}: {problem}.")
             return GoalResponse.REJECT
         self.goal_pending, self.pending_since = True, time.monotonic()
         self._guard.start_watchdog()
-        normalized = normalize_heading(heading)
-        if normalized != heading:
-            text = f"{format_goal(x, y, normalized)} (final_heading {heading!r} rad normalised to "
-            text += f"{normalized!r} rad)"
+        text = format_accepted(x, y, heading, normalize_heading(heading))
         self.get_logger().info(f"Goal accepted: {text}")
         return GoalResponse.ACCEPT
-
-    def handle_accepted_callback(self, goal_handle: ServerGoalHandle) -> None:
-        """Start executing an accepted goal at once.
-
-        Args:
-            goal_handle: The accepted goal.
-        """
-        goal_handle.execute()
 
     def cancel_callback(self, goal_handle: ServerGoalHandle) -> CancelResponse:
         """Accept every cancel (rclpy's default rejects); the next control step ends the goal.
@@ -233,7 +179,7 @@ class NavigateToGoalServer(Node):
         return CancelResponse.ACCEPT
 
     async def execute_callback(self, goal_handle: ServerGoalHandle) -> NavigateToGoal.Result:
-        """Run one goal: await, without blocking, the control step that ends it.
+        """Run one goal (rclpy starts it once accepted): await the control step that ends it.
 
         Args:
             goal_handle: The accepted goal (rclpy runs this coroutine as an executor task).
@@ -241,9 +187,7 @@ class NavigateToGoalServer(Node):
         Returns:
             The result: ``success`` and the goal's totals.
         """
-        request = goal_handle.request
-        run = GoalRun(goal_handle, request.goal_position.x, request.goal_position.y,
-                      normalize_heading(request.final_heading))  # fmt: skip
+        run = GoalRun.of(goal_handle)  # the goal, its final heading normalised to [-pi, pi]
         self.take_odometry()  # the goal's path starts at the newest pose
         run.last_xy = self.pose[:2] if self.pose else None
         self.active_goal, self.goal_pending = run, False
@@ -291,7 +235,7 @@ class NavigateToGoalServer(Node):
         # Phase 1 (position) until rho <= goal_tolerance, then phase 2 (turn to final_heading),
         # re-decided every tick from the previous phase; success needs both tolerances.
         x, y, yaw = self.pose
-        cmd = compute_command(x, y, yaw, *self._target(run), self.gains, run.phase)
+        cmd = compute_command(x, y, yaw, *run.target, self.gains, run.phase)
         if cmd.phase is Phase.ORIENTATION and run.phase is Phase.POSITION:
             self.get_logger().info(f"Position reached (rho={cmd.rho:.3f} m). Phase 2: orientation"
                                    f" (yaw_error={cmd.yaw_error:.3f} rad).")  # fmt: skip
@@ -299,19 +243,19 @@ class NavigateToGoalServer(Node):
             self.get_logger().warn(f"Robot is {cmd.rho:.3f} m from the goal position. Back to "
                                    "phase 1: position.")  # fmt: skip
         run.phase = cmd.phase
-        self.feedback_when_due(run, cmd.rho)
+        self.publish_feedback(run, cmd.rho)
         run.ticks += 1
         if cmd.reached:
             self.finish(run, "succeed")
             return
         self.publish_cmd(cmd.v, cmd.w)
-        pose, command = format_pose(x, y, yaw), f"cmd=(v={cmd.v:.2f}, w={cmd.w:.2f})"
+        log = self.get_logger()  # one call site per phase: rclpy throttles each on its own
         if cmd.phase is Phase.POSITION:
-            self.get_logger().info(f"[position] {pose} rho={cmd.rho:.2f} {command}",
-                                   throttle_duration_sec=1.0)  # fmt: skip
+            text = format_progress(x, y, yaw, f"rho={cmd.rho:.2f}", cmd.v, cmd.w)
+            log.info(f"[position] {text}", throttle_duration_sec=1.0)
         else:
-            self.get_logger().info(f"[orientation] {pose} yaw_error={cmd.yaw_error:.3f} {command}",
-                                   throttle_duration_sec=1.0)  # fmt: skip
+            text = format_progress(x, y, yaw, f"yaw_error={cmd.yaw_error:.3f}", cmd.v, cmd.w)
+            log.info(f"[orientation] {text}", throttle_duration_sec=1.0)
 
     def publish_cmd(self, v: float, w: float) -> None:
         """Publish a velocity command stamped with the node clock.
@@ -333,29 +277,19 @@ class NavigateToGoalServer(Node):
 
     # ------------------------------------------------------------------ feedback, result
 
-    def feedback_when_due(self, run: GoalRun, rho: float) -> None:
-        """Publish feedback every ``1 / feedback_rate`` s of the node clock (steady in sim time).
+    def publish_feedback(self, run: GoalRun, rho: float, wall_clock: bool = False) -> None:
+        """Publish the pose and the straight-line distance remaining, every 1 / feedback_rate s.
 
         Args:
             run: The active goal.
             rho: Distance to the goal position (m).
+            wall_clock: Pace on the wall clock (the watchdog's, while the node clock stands still).
         """
-        now = self.get_clock().now().nanoseconds
-        due = next_feedback(now, run.next_feedback_ns, self.params["feedback_rate"])
-        if due is not None:
-            run.next_feedback_ns = due
-            self.publish_feedback(run, rho)
-
-    def publish_feedback(self, run: GoalRun, rho: float) -> None:
-        """Publish the current pose and the straight-line distance remaining.
-
-        Args:
-            run: The active goal.
-            rho: Distance to the goal position (m).
-        """
-        fb = NavigateToGoal.Feedback(current_pose=self._pose_msg, distance_remaining=float(rho))
-        run.handle.publish_feedback(fb)
-        run.last_feedback_wall = time.monotonic()
+        now_ns = self.get_clock().now().nanoseconds
+        if run.feedback_due(now_ns, self.params["feedback_rate"], wall_clock):
+            fb = NavigateToGoal.Feedback(current_pose=self._pose_msg, distance_remaining=float(rho))
+            run.handle.publish_feedback(fb)
+            run.last_feedback_wall = time.monotonic()
 
     def finish(self, run: GoalRun, end: str, reason: str = "") -> None:
         """End the goal on a terminal path (the first one wins): stop, set the state, result.
@@ -369,7 +303,7 @@ class NavigateToGoalServer(Node):
             return
         self.publish_stop()  # zero command first, before anything that could fail
         elapsed = time.monotonic() - run.start_wall
-        totals, goal = format_totals(run.total_distance, elapsed), format_goal(*self._target(run))
+        totals, goal = format_totals(run.total_distance, elapsed), format_goal(*run.target)
         log = self.get_logger()
         if end == "succeed":
             transition = run.handle.succeed
@@ -384,22 +318,9 @@ class NavigateToGoalServer(Node):
             if run.handle.is_active:
                 transition()
         finally:
-            run.done.set_result(NavigateToGoal.Result(success=end == "succeed",
-                total_distance=float(run.total_distance), elapsed_time=float(elapsed)))  # fmt: skip
+            run.done.set_result(run.result(end == "succeed", elapsed))
             if self.active_goal is run:
                 self.active_goal = None
-
-    @staticmethod
-    def _target(run: GoalRun) -> tuple[float, float, float]:
-        """The goal pose of a run.
-
-        Args:
-            run: The goal.
-
-        Returns:
-            ``(x, y, normalised final heading)``.
-        """
-        return run.goal_x, run.goal_y, run.goal_yaw
 
     @property
     def busy(self) -> bool:

@@ -18,7 +18,8 @@ from rclpy.timer import Timer
 from group_gp2.timing import Cause, Decision, Limits, TimeState, Verdict, decide
 
 if TYPE_CHECKING:
-    from group_gp2.navigate_to_goal_server import GoalRun, NavigateToGoalServer
+    from group_gp2.goal_run import GoalRun
+    from group_gp2.navigate_to_goal_server import NavigateToGoalServer
 
 WATCHDOG_PERIOD = 0.1
 """Period (s, steady clock) of the watchdog."""
@@ -166,10 +167,7 @@ class TimeGuard:
         if server.pose is None:
             return
         rho = math.hypot(run.goal_x - server.pose[0], run.goal_y - server.pose[1])
-        if not wall_clock:
-            server.feedback_when_due(run, rho)
-        elif time.monotonic() - run.last_feedback_wall >= 1.0 / server.params["feedback_rate"]:
-            server.publish_feedback(run, rho)
+        server.publish_feedback(run, rho, wall_clock)
 
     def _watchdog(self) -> None:
         """Steady-clock backstop for when the control loop does not run.

@@ -1,8 +1,9 @@
-"""Checks of the server's inputs: goal requests and parameter values.
+"""Checks of the server's inputs: goal requests, odometry and parameter values.
 
-A goal is rejected with a reason when a field is NaN or infinite or lies beyond
-``max_goal_coordinate``. Every server parameter is a finite double > 0 (``feedback_rate`` within
-the assignment's 1-5 Hz), also when it was given as an integer.
+Odometry with a NaN / infinite pose or a zero quaternion is unusable. A goal is rejected with a
+reason when a field is NaN or infinite or lies beyond ``max_goal_coordinate``. Every server
+parameter is declared with a description (:func:`described`) and is a finite double > 0
+(``feedback_rate`` within the assignment's 1-5 Hz), also when it was given as an integer.
 """
 
 from __future__ import annotations
@@ -10,12 +11,24 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 FEEDBACK_RATE_RANGE = (1.0, 5.0)
 """Allowed feedback rates (Hz): "no faster than 5 Hz, no slower than 1 Hz"."""
+
+
+def described(text: str) -> ParameterDescriptor:
+    """Describe a parameter; dynamic typing lets ``goal_tolerance:=1`` in (stored as 1.0).
+
+    Args:
+        text: What ``ros2 param describe`` shows.
+
+    Returns:
+        The descriptor.
+    """
+    return ParameterDescriptor(description=text, dynamic_typing=True)
 
 
 def is_positive_finite(value: object) -> bool:
@@ -55,6 +68,24 @@ def goal_problem(x: float, y: float, heading: float, max_coordinate: float) -> s
             f"{max_coordinate:g} m (|x| and |y| must not exceed it)"
         )
     return None
+
+
+def usable_pose(x: float, y: float, qx: float, qy: float, qz: float, qw: float) -> bool:
+    """Tell whether an odometry pose can be used: a finite position, a finite non-zero quaternion.
+
+    Args:
+        x: Position x (m).
+        y: Position y (m).
+        qx: Orientation quaternion x.
+        qy: Orientation quaternion y.
+        qz: Orientation quaternion z.
+        qw: Orientation quaternion w.
+
+    Returns:
+        False for a NaN / infinite value or the zero quaternion (which scipy rejects).
+    """
+    norm2 = qx * qx + qy * qy + qz * qz + qw * qw
+    return math.isfinite(x) and math.isfinite(y) and math.isfinite(norm2) and norm2 > 0
 
 
 def parameter_problem(name: str, value: Any) -> str | None:

@@ -9,8 +9,7 @@ Once a main has cleaned up it calls :meth:`StopSignal.ignore_further`: under ``r
 Ctrl-C arrives twice (from the terminal and forwarded by launch), and one landing in the
 interpreter's teardown, where Python has restored the default handlers, would kill the process with
 exit status -2 instead of its own. :func:`shut_down` is the one teardown of the mains (the
-server's, the client's and, outside the submission, ``fleet.ros.servers`` and the send-goal
-stand-in).
+server's, the client's, and any other program that hosts these nodes).
 """
 
 from __future__ import annotations
