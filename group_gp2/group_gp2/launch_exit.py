@@ -9,13 +9,20 @@ from launch import LaunchContext
 from launch.actions import LogInfo, Shutdown
 from launch.events.process import ProcessExited
 
+from group_gp2.mission_outcome import (
+    EXIT_CONFIG_ERROR,
+    EXIT_GOAL_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_NO_SERVER,
+)
+
 CLIENT_STATUS = {
-    1: "a goal was rejected or failed, or the server was lost",
-    2: "goals.yaml is incomplete or mistyped",
-    3: "no action server appeared",
-    130: "interrupted",
+    EXIT_GOAL_FAILED: "a goal was rejected or failed, or the server was lost",
+    EXIT_CONFIG_ERROR: "goals.yaml is incomplete or mistyped",
+    EXIT_NO_SERVER: "no action server appeared",
+    EXIT_INTERRUPTED: "interrupted",
 }
-"""What the client's exit statuses mean (see ``scripts/main_navigate_to_goal_client.py``)."""
+"""What the client's exit statuses mean (:mod:`group_gp2.mission_outcome`)."""
 
 
 class MissionFailedError(RuntimeError):

@@ -53,7 +53,7 @@ def cmd_submit(args: argparse.Namespace) -> int:
 
     from fleet.ros.serve import ANY_ROBOT_ACTION, robot_action
     from group_gp2.log_format import format_goal, format_totals
-    from group_gp2.navigate_to_goal_client import status_name
+    from group_gp2.mission_outcome import status_name
     from group_gp2_interfaces.action import NavigateToGoal
 
     action = robot_action(args.robot) if args.robot else ANY_ROBOT_ACTION

@@ -15,14 +15,9 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from group_gp2.navigate_to_goal_client import (
-    EXIT_CONFIG_ERROR,
-    EXIT_INTERRUPTED,
-    EXIT_NO_SERVER,
-    GoalsConfigError,
-    NavigateToGoalClient,
-    params_file_from_args,
-)
+from group_gp2.goals import GoalsConfigError, params_file_from_args
+from group_gp2.mission_outcome import EXIT_CONFIG_ERROR, EXIT_INTERRUPTED, EXIT_NO_SERVER
+from group_gp2.navigate_to_goal_client import NavigateToGoalClient
 from group_gp2.scripts.stop_signal import POLL_SEC, StopSignal, shut_down
 
 STOP_WAIT_SEC = 4.0
