@@ -2,8 +2,9 @@
 
 Processes are started exactly as a user would start them (``launch`` is not installable here),
 each in its own process group with its log file (``sim_drake.processes``): the simulator, the
-server with the tolerances of the launch file's argument defaults, and the client with the
-installed ``goals.yaml`` (the file the launch file loads). The run's recorder
+server with the tolerances of the launch file's argument defaults (in lockstep as
+:mod:`fleet.ros.hosted_server` runs it: odometry sampled at the control tick), and the client
+with the installed ``goals.yaml`` (the file the launch file loads). The run's recorder
 (:mod:`fleet.ros.recorder`, a niced process like the others) writes ``run.mcap`` to the output
 folder: ``/clock``, ground truth, odometry, ``cmd_vel``, TF, the action feedback and status; the
 returned :class:`MissionRecord` is read back from that bag
@@ -25,6 +26,9 @@ from sim_drake import processes
 from sim_drake.discovery import use_fast_discovery
 
 SERVER_MODULE = "group_gp2.scripts.main_navigate_to_goal_server"
+LOCKSTEP_SERVER_MODULE = "fleet.ros.hosted_server"
+"""The server in lockstep: the GP2 server with odometry sampled at the control tick, so that a
+tick always runs on the boundary's odometry and every run of the mission is the same run."""
 CLIENT_MODULE = "group_gp2.scripts.main_navigate_to_goal_client"
 SIM_MODULE = "sim_drake.node"
 RECORDER_MODULE = "fleet.ros.recorder"
@@ -105,7 +109,8 @@ def run_mission(
         for arg in sim_args:
             sim_cmd += ["-p", arg]
         procs.append(processes.start(sim_cmd, out_dir / "sim.log", env))
-        server_cmd = [py, "-m", SERVER_MODULE, "--ros-args", "-p", "use_sim_time:=true"]
+        server_module = LOCKSTEP_SERVER_MODULE if lockstep else SERVER_MODULE
+        server_cmd = [py, "-m", server_module, "--ros-args", "-p", "use_sim_time:=true"]
         for name in ("goal_tolerance", "yaw_tolerance"):
             server_cmd += ["-p", f"{name}:={float(defaults[name])}"]
         for arg in server_args:

@@ -12,7 +12,7 @@ from fleet.core.allocation import Allocation
 from fleet.core.contacts import summary as contact_summary
 from fleet.core.report import Outcome, Report
 from fleet.core.states import RobotEnd, RobotState
-from group_gp2.controller import format_goal
+from group_gp2.log_format import format_goal
 
 #: Rich style of a robot state or goal outcome (members of different enums with the same text,
 #: e.g. ``RobotState.ACTIVE`` and ``Outcome.ACTIVE``, share one entry).

@@ -6,6 +6,7 @@ serve``'s node), :mod:`~fleet.ros.markers` (``/fleet/markers``), :mod:`~fleet.ro
 Foxglove live view), :mod:`~fleet.ros.contact_topics` (the sim's contact topics),
 :mod:`~fleet.ros.recorder` (``python -m fleet.ros.recorder``, the run's bag),
 :mod:`~fleet.ros.servers` (``python -m fleet.ros.servers``, a GP2 server host),
+:mod:`~fleet.ros.hosted_server` (``HostedServer``, the GP2 server as hosts run it),
 :mod:`~fleet.ros.bringup` (sim, servers and recorder as child processes) and
 :mod:`~fleet.ros.domain` (one fleet per ROS domain).
 

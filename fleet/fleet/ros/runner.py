@@ -43,7 +43,7 @@ from fleet.outputs.view import RobotView
 from fleet.ros.adapter import FleetNode, RobotSpec, TaskObserver
 from fleet.ros.contact_topics import ContactRecorder
 from fleet.ros.markers import MarkerPublisher
-from group_gp2.controller import format_goal, format_totals
+from group_gp2.log_format import format_goal, format_totals
 
 #: Robot end state for each outcome that stops a whole robot (operator or run end); any other
 #: stop (a failure policy, a mission abort) ends it ``aborted``.
