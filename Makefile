@@ -43,10 +43,12 @@ lint: $(STAMP)
 
 # The suite in parallel (pytest-xdist): every test reserves its own ROS domain, and most of a
 # test's time is spent waiting on the sim or DDS, so more workers than cores keep both busy.
-# The 25 slowest tests are printed every run.
+# One test at a time per worker (--maxschedchunk 1; xdist would otherwise hand each worker a
+# quarter of its share at once, all the slow tests to the first one) in conftest.py's order,
+# slow modules first. The 25 slowest tests are printed every run.
 PYTEST_WORKERS ?= 4
 test: setup lint
-	source scripts/env.sh && pytest -n $(PYTEST_WORKERS) --durations=25
+	source scripts/env.sh && pytest -n $(PYTEST_WORKERS) --maxschedchunk 1 --durations=25
 
 clean:
 	rm -rf build install log

@@ -6,6 +6,8 @@ Prints one table per part (each part can be chosen with ``--parts``):
   process that creates a node and polls the graph until it sees all K; the time from its
   context's creation to that moment, median and max over ``--repeats`` rounds, with every
   process on the repository's fast-discovery profile (``sim_drake.discovery``) and with none.
+- ``cost``: what the profile costs: K idle one-node processes on one domain, their CPU (all of
+  them, from ``/proc``) over a 20 s window, with the profile and without.
 - ``foreign``: a plain rclpy ``/clock`` publisher (no profile: it announces every 3 s) started
   0-3 s (random) before ``fleet run missions/gp2.yaml``; the run must be refused (exit 5)
   every time. Tries, misses and the time to the refusal.
@@ -16,9 +18,9 @@ Prints one table per part (each part can be chosen with ``--parts``):
 - ``suite``: ``pytest`` per top-level test folder, serially, with its wall and CPU time
   (children included); slow (minutes), so not in the default parts.
 
-Usage: ``source scripts/env.sh && python benchmarks/bench_startup.py [--parts discovery foreign
-fleet demo] [--sizes 1 2 4 8 16] [--repeats 3] [--tries 20] [--runs 5]``. Run it on a quiet
-machine; the load average is printed with each table.
+Usage: ``source scripts/env.sh && python benchmarks/bench_startup.py [--parts discovery cost
+foreign fleet demo suite] [--sizes 1 2 4 8 16] [--repeats 3] [--tries 20] [--runs 5]``. Run it
+on a quiet machine; the load average is printed with each table.
 """
 
 from __future__ import annotations
@@ -137,6 +139,55 @@ def discovery(sizes: list[int], repeats: int) -> None:
                         proc.wait(timeout=20)
                     os.close(fd)
             cells.append(f"{statistics.median(times):.2f} / {max(times):.2f}")
+        print(f"| {k} | {cells[0]} | {cells[1]} |", flush=True)
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of process ``pid`` so far."""
+    with open(f"/proc/{pid}/stat", encoding="ascii") as stat:
+        fields = stat.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def cost(sizes: list[int], window: float = 20.0) -> None:
+    """Print the idle CPU of K participants with and without the profile.
+
+    Args:
+        sizes: Numbers K of idle processes.
+        window: Wall seconds measured (after a 4 s warm-up).
+    """
+    print(f"\n## idle participants' CPU over {window:g} s (load {_load()})")
+    print("| K | profile: cores, all K | no profile: cores, all K |")
+    print("| ---: | ---: | ---: |")
+    for k in sizes:
+        cells = []
+        for profile in (True, False):
+            domain, fd = reserve_domain_id()
+            env = _env(domain, profile)
+            idle = [
+                subprocess.Popen(
+                    [sys.executable, "-c", IDLE, f"idle_{i}"],
+                    env=env,
+                    stdin=subprocess.PIPE,
+                    stdout=subprocess.PIPE,
+                    text=True,
+                )
+                for i in range(k)
+            ]
+            try:
+                for proc in idle:
+                    proc.stdout.readline()
+                time.sleep(4.0)
+                before = sum(_cpu_seconds(p.pid) for p in idle)
+                time.sleep(window)
+                used = sum(_cpu_seconds(p.pid) for p in idle) - before
+                cells.append(f"{used / window:.3f}")
+            finally:
+                for proc in idle:
+                    proc.stdin.close()
+                for proc in idle:
+                    proc.wait(timeout=20)
+                os.close(fd)
         print(f"| {k} | {cells[0]} | {cells[1]} |", flush=True)
 
 
@@ -281,8 +332,8 @@ def main() -> int:
     parser.add_argument(
         "--parts",
         nargs="+",
-        default=["discovery", "foreign", "fleet", "demo"],
-        choices=["discovery", "foreign", "fleet", "demo", "suite"],
+        default=["discovery", "cost", "foreign", "fleet", "demo"],
+        choices=["discovery", "cost", "foreign", "fleet", "demo", "suite"],
     )
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 2, 4, 8, 16])
     parser.add_argument("--repeats", type=int, default=3, help="discovery rounds per size")
@@ -291,6 +342,8 @@ def main() -> int:
     args = parser.parse_args()
     if "discovery" in args.parts:
         discovery(args.sizes, args.repeats)
+    if "cost" in args.parts:
+        cost([k for k in args.sizes if k > 1] or args.sizes)
     if "foreign" in args.parts:
         foreign(args.tries)
     if "fleet" in args.parts:

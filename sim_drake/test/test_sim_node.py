@@ -4,7 +4,8 @@ Every test starts the simulation as a subprocess on the test's own ROS domain (`
 observes it with a real node in ``ros_context``; the sim runs at 5× real time.
 """
 
-import importlib.util
+import importlib
+import itertools.util
 import math
 import subprocess
 import sys
@@ -167,12 +168,16 @@ def test_several_robots_are_independent_in_their_namespaces(
             probe.drive({"/robot1": (0.5, 0.0), "/robot2": (0.0, 1.0)}, 2.0)
             end = {ns: probe.truth[ns][-1] for ns in namespaces}
             odom = {ns: probe.odom[ns][-1] for ns in namespaces}
+            spin = [s.yaw for s in probe.truth["/robot2"] if s.t >= begin["/robot2"].t]
         finally:
             probe.close()
+    # The turn, unwrapped sample by sample: a starved probe publishes for longer than 2 s of sim
+    # time (the command is held for cmd_vel_timeout), and past pi the end yaw alone wraps.
+    turned = sum(math.remainder(b - a, 2.0 * math.pi) for a, b in itertools.pairwise(spin))
     assert (begin["/robot2"].x, begin["/robot2"].y) == (0.0, 2.0)
     assert end["/robot1"].x - begin["/robot1"].x > 0.7 and abs(end["/robot1"].y) < 1e-6
     assert math.hypot(end["/robot2"].x, end["/robot2"].y - 2.0) < 0.05
-    assert end["/robot2"].yaw > 1.0
+    assert turned > 1.0
     assert (end["/robot3"].x, end["/robot3"].y, end["/robot3"].v) == (0.0, -2.0, 0.0)
     for ns in namespaces:
         assert math.hypot(odom[ns].x - end[ns].x, odom[ns].y - end[ns].y) < 0.05
