@@ -4,8 +4,8 @@ Every test starts the simulation as a subprocess on the test's own ROS domain (`
 observes it with a real node in ``ros_context``; the sim runs at 5× real time.
 """
 
-import importlib
-import itertools.util
+import importlib.util
+import itertools
 import math
 import subprocess
 import sys
