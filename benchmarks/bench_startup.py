@@ -42,11 +42,14 @@ from sim_drake.domain import reserve_domain_id
 
 REPO = Path(__file__).resolve().parents[1]
 IDLE = """
-import sys, rclpy
+import os, sys, rclpy
 rclpy.init()
 node = rclpy.create_node(sys.argv[1])
 print("up", flush=True)
 sys.stdin.readline()
+node.destroy_node()
+rclpy.try_shutdown()
+os._exit(0)
 """
 PROBE = """
 import sys, time, rclpy
@@ -92,6 +95,19 @@ def _env(domain: int, profile: bool) -> dict[str, str]:
     return env
 
 
+def _end(procs: list[subprocess.Popen[str]]) -> None:
+    """Ask the idle processes to exit (stdin closed); kill any still there after 5 s."""
+    for proc in procs:
+        proc.stdin.close()
+    deadline = time.monotonic() + 5.0
+    for proc in procs:
+        try:
+            proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
+
+
 def discovery(sizes: list[int], repeats: int) -> None:
     """Print the discovery table.
 
@@ -133,10 +149,7 @@ def discovery(sizes: list[int], repeats: int) -> None:
                     ).stdout.strip()
                     times.append(float(out or "nan"))
                 finally:
-                    for proc in idle:
-                        proc.stdin.close()
-                    for proc in idle:
-                        proc.wait(timeout=20)
+                    _end(idle)
                     os.close(fd)
             cells.append(f"{statistics.median(times):.2f} / {max(times):.2f}")
         print(f"| {k} | {cells[0]} | {cells[1]} |", flush=True)
@@ -149,7 +162,7 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def cost(sizes: list[int], window: float = 20.0) -> None:
+def cost(sizes: list[int], window: float = 15.0) -> None:
     """Print the idle CPU of K participants with and without the profile.
 
     Args:
@@ -183,10 +196,7 @@ def cost(sizes: list[int], window: float = 20.0) -> None:
                 used = sum(_cpu_seconds(p.pid) for p in idle) - before
                 cells.append(f"{used / window:.3f}")
             finally:
-                for proc in idle:
-                    proc.stdin.close()
-                for proc in idle:
-                    proc.wait(timeout=20)
+                _end(idle)
                 os.close(fd)
         print(f"| {k} | {cells[0]} | {cells[1]} |", flush=True)
 
@@ -290,6 +300,9 @@ def demo(runs: int) -> None:
         print(f"| {i} | {whole:.1f} | {w} | {p[0]} | {p[1]} | {p[2]} | {n} |")
     same = all(s == summaries[0] for s in summaries)
     print(f"summary rows equal in every run (wall-time column aside): {same}")
+    if not same:
+        for i, rows in enumerate(summaries, 1):
+            print(f"run {i}:", *rows, sep="\n  ")
 
 
 def suite() -> None:
