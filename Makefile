@@ -16,11 +16,14 @@ setup: build bagcheck
 
 # The venv is rebuilt only when the lock file or the wheel fix changes. uv (pinned in the lock)
 # installs the lock in about 10 s where pip took about 60 s; copies, not hard links into uv's
-# cache, because fix_ros_wheels.py edits installed files.
+# cache, because fix_ros_wheels.py edits installed files; and compiled to bytecode at install as
+# pip does: where PYTHONDONTWRITEBYTECODE is set (this machine) Python never writes a .pyc, and
+# without them every process compiled what it imported again (measured: twice the suite's CPU).
 $(STAMP): requirements.txt scripts/fix_ros_wheels.py
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(VENV)/bin/pip install --disable-pip-version-check -q "$$(grep '^uv==' requirements.txt)"
-	$(VENV)/bin/uv pip install -q --link-mode=copy --python $(PY) -r requirements.txt
+	$(VENV)/bin/uv pip install -q --link-mode=copy --compile-bytecode --python $(PY) \
+	  -r requirements.txt
 	$(PY) scripts/fix_ros_wheels.py $(VENV)
 	touch $@
 
