@@ -44,12 +44,13 @@ bagcheck:
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
-# The suite in parallel (pytest-xdist): every test reserves its own ROS domain, and most of a
-# test's time is spent waiting on the sim or DDS, so more workers than cores keep both busy.
+# The suite in parallel (pytest-xdist): every test reserves its own ROS domain. It is CPU-bound
+# on 2 cores with 3 workers already; a 4th only raised the load peaks (10-12) that starve the
+# timing-sensitive tests.
 # One test at a time per worker (--maxschedchunk 1; xdist would otherwise hand each worker a
 # quarter of its share at once, all the slow tests to the first one) in conftest.py's order,
 # slow modules first. The 25 slowest tests are printed every run.
-PYTEST_WORKERS ?= 4
+PYTEST_WORKERS ?= 3
 test: setup lint
 	source scripts/env.sh && pytest -n $(PYTEST_WORKERS) --maxschedchunk 1 --durations=25
 

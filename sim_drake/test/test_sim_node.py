@@ -1,7 +1,8 @@
 """The ``drake_sim`` node over real rclpy / Fast DDS: topics, rates, controller semantics, robots.
 
 Every test starts the simulation as a subprocess on the test's own ROS domain (``ros_env``) and
-observes it with a real node in ``ros_context``; the sim runs at 5× real time.
+observes it with a real node in ``ros_context``; the sim runs at 5× real time (the kinematics
+checks at 1×, see ``STEADY``).
 """
 
 import importlib.util
@@ -22,9 +23,10 @@ from std_msgs.msg import Float64
 from devkit.testing.sim_drake_probe import Probe, at, ready_probe, running_sim
 
 FAST = {"real_time_factor": 5.0}
-# For checks of kinematics, not of the timeout: at 5x the default 0.5 s of sim time is 0.1 s of
-# wall time, and a probe starved that long on the shared machine would let the robot brake.
-STEADY = {**FAST, "cmd_vel_timeout": 2.0}
+# For checks of kinematics, not of the timeout: the probe's commands must never go stale. At 5x
+# even a 2 s timeout was 0.4 s of wall time, and under the parallel suite (load 10 on 2 cores) a
+# probe was starved that long and the robot braked mid-turn; at real time it has 2 s.
+STEADY = {"real_time_factor": 1.0, "cmd_vel_timeout": 2.0}
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 
 
