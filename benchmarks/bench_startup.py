@@ -37,20 +37,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from devkit.testing.dds_peers import FOREIGN_SIM, IDLE_NODE
+from fleet.outputs.benchmetrics import stat_cpu_ticks
 from sim_drake.discovery import PROFILE_VARIABLES, use_fast_discovery
 from sim_drake.domain import reserve_domain_id
 
 REPO = Path(__file__).resolve().parents[1]
-IDLE = """
-import os, sys, rclpy
-rclpy.init()
-node = rclpy.create_node(sys.argv[1])
-print("up", flush=True)
-sys.stdin.readline()
-node.destroy_node()
-rclpy.try_shutdown()
-os._exit(0)
-"""
 PROBE = """
 import sys, time, rclpy
 want = set(sys.argv[1].split(","))
@@ -64,19 +56,6 @@ while time.monotonic() - start < 15:
     time.sleep(0.005)
 else:
     print("nan")
-"""
-FOREIGN = """
-import rclpy
-from rosgraph_msgs.msg import Clock
-rclpy.init()
-node = rclpy.create_node("foreign_sim")
-pub = node.create_publisher(Clock, "/clock", 10)
-node.create_timer(0.05, lambda: pub.publish(Clock()))
-print("up", flush=True)
-try:
-    rclpy.spin(node)
-except BaseException:
-    pass
 """
 
 
@@ -93,6 +72,23 @@ def _env(domain: int, profile: bool) -> dict[str, str]:
     if profile:
         use_fast_discovery(env)
     return env
+
+
+def _start_idle(names: list[str], env: dict[str, str]) -> list[subprocess.Popen[str]]:
+    """Start one idle node process per name and wait until each is up."""
+    idle = [
+        subprocess.Popen(
+            [sys.executable, "-c", IDLE_NODE, name],
+            env=env,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for name in names
+    ]
+    for proc in idle:
+        proc.stdout.readline()
+    return idle
 
 
 def _end(procs: list[subprocess.Popen[str]]) -> None:
@@ -126,19 +122,8 @@ def discovery(sizes: list[int], repeats: int) -> None:
                 domain, fd = reserve_domain_id()
                 env = _env(domain, profile)
                 names = [f"idle_{i}" for i in range(k)]
-                idle = [
-                    subprocess.Popen(
-                        [sys.executable, "-c", IDLE, name],
-                        env=env,
-                        stdin=subprocess.PIPE,
-                        stdout=subprocess.PIPE,
-                        text=True,
-                    )
-                    for name in names
-                ]
+                idle = _start_idle(names, env)
                 try:
-                    for proc in idle:
-                        proc.stdout.readline()
                     time.sleep(3.5)  # past the idle processes' own initial announcements
                     out = subprocess.run(
                         [sys.executable, "-c", PROBE, ",".join(names)],
@@ -158,8 +143,7 @@ def discovery(sizes: list[int], repeats: int) -> None:
 def _cpu_seconds(pid: int) -> float:
     """User + system CPU seconds of process ``pid`` so far."""
     with open(f"/proc/{pid}/stat", encoding="ascii") as stat:
-        fields = stat.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        return stat_cpu_ticks(stat.read()) / os.sysconf("SC_CLK_TCK")
 
 
 def cost(sizes: list[int], window: float = 15.0) -> None:
@@ -177,19 +161,8 @@ def cost(sizes: list[int], window: float = 15.0) -> None:
         for profile in (True, False):
             domain, fd = reserve_domain_id()
             env = _env(domain, profile)
-            idle = [
-                subprocess.Popen(
-                    [sys.executable, "-c", IDLE, f"idle_{i}"],
-                    env=env,
-                    stdin=subprocess.PIPE,
-                    stdout=subprocess.PIPE,
-                    text=True,
-                )
-                for i in range(k)
-            ]
+            idle = _start_idle([f"idle_{i}" for i in range(k)], env)
             try:
-                for proc in idle:
-                    proc.stdout.readline()
                 time.sleep(4.0)
                 before = sum(_cpu_seconds(p.pid) for p in idle)
                 time.sleep(window)
@@ -214,7 +187,7 @@ def foreign(tries: int) -> None:
         os.close(fd)  # fleet run takes the domain's own lock
         plain = _env(domain, profile=False)
         proc = subprocess.Popen(
-            [sys.executable, "-c", FOREIGN], env=plain, stdout=subprocess.PIPE, text=True
+            [sys.executable, "-c", FOREIGN_SIM], env=plain, stdout=subprocess.PIPE, text=True
         )
         try:
             proc.stdout.readline()

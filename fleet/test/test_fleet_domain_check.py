@@ -14,22 +14,9 @@ import time
 import rclpy
 from rclpy.context import Context
 
+from devkit.testing.dds_peers import FOREIGN_SIM
 from fleet.ros.domain import look_at_domain
 from sim_drake.discovery import domain_participants
-
-FOREIGN_SIM = """
-import sys, rclpy
-from rosgraph_msgs.msg import Clock
-rclpy.init()
-node = rclpy.create_node("foreign_sim")
-pub = node.create_publisher(Clock, "/clock", 10)
-node.create_timer(0.05, lambda: pub.publish(Clock()))
-print("up", flush=True)
-try:
-    rclpy.spin(node)
-except BaseException:
-    pass
-"""
 
 
 def _look(env_domain: int) -> tuple[list[str], list[str]]:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from devkit.testing.dds_peers import IDLE_NODE
 from sim_drake.discovery import (
     PROFILE,
     domain_participants,
@@ -90,15 +91,6 @@ def test_undiscovered_compares_the_low_16_bits_of_the_pid() -> None:
     assert pid_of_gid(gid) == 0x3039
 
 
-PLAIN_NODE = """
-import rclpy, sys, time
-rclpy.init()
-node = rclpy.create_node("plain_discovery_peer")
-print("up", flush=True)
-deadline = time.monotonic() + 30
-while time.monotonic() < deadline and sys.stdin.readline().strip() != "stop":
-    pass
-"""
 
 GRAPH_PIDS = """
 import os, rclpy, time
@@ -123,7 +115,7 @@ def test_a_plain_rclpy_process_is_found_by_its_ports_and_its_gids(
     env = dict(ros_env)
     env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)  # a process without the repository's settings
     peer = subprocess.Popen(
-        [sys.executable, "-c", PLAIN_NODE],
+        [sys.executable, "-c", IDLE_NODE],
         env=env,
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
@@ -148,7 +140,6 @@ def test_a_plain_rclpy_process_is_found_by_its_ports_and_its_gids(
         assert seen.stdout.strip() == "seen", seen.stderr[-2000:]
     finally:
         if peer.stdin is not None:
-            peer.stdin.write("stop\n")
             peer.stdin.close()
         peer.wait(timeout=20)
     assert peer.pid not in domain_participants(ros_domain_id)
