@@ -15,19 +15,10 @@ esac
 export AMENT_PREFIX_PATH="${VIRTUAL_ENV}${AMENT_PREFIX_PATH:+:${AMENT_PREFIX_PATH}}"
 export CMAKE_PREFIX_PATH="${VIRTUAL_ENV}${CMAKE_PREFIX_PATH:+:${CMAKE_PREFIX_PATH}}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
-# Fast DDS discovery in well under a second on this host (sim_drake/sim_drake/discovery.py says
-# why): the repository's profile, unless you chose a profile or another RMW of your own.
-_gp2_profile="${_gp2_root}/sim_drake/sim_drake/fastdds_discovery.xml"
-if [ -n "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ] && [ "${FASTRTPS_DEFAULT_PROFILES_FILE}" != "${_gp2_profile}" ]; then
-  echo "scripts/env.sh: FASTRTPS_DEFAULT_PROFILES_FILE=${FASTRTPS_DEFAULT_PROFILES_FILE} is yours: the repository's fast-discovery profile is not used" >&2
-elif [ -n "${FASTDDS_DEFAULT_PROFILES_FILE:-}" ] && [ "${FASTDDS_DEFAULT_PROFILES_FILE}" != "${_gp2_profile}" ]; then
-  echo "scripts/env.sh: FASTDDS_DEFAULT_PROFILES_FILE=${FASTDDS_DEFAULT_PROFILES_FILE} is yours: the repository's fast-discovery profile is not used" >&2
-elif [ "${RMW_IMPLEMENTATION#rmw_fastrtps}" = "${RMW_IMPLEMENTATION}" ]; then
-  echo "scripts/env.sh: RMW_IMPLEMENTATION=${RMW_IMPLEMENTATION}: the fast-discovery profile (Fast DDS) does not apply" >&2
-else
-  export FASTRTPS_DEFAULT_PROFILES_FILE="${_gp2_profile}"
-fi
-unset _gp2_profile
+# Fast DDS discovery in well under a second on this host: the repository's profile, unless you
+# chose a profile or another RMW of your own (the rule and why: sim_drake/sim_drake/discovery.py,
+# run as a plain script: it needs nothing but the standard library).
+eval "$("${VIRTUAL_ENV}/bin/python" "${_gp2_root}/sim_drake/sim_drake/discovery.py")"
 if [ -f "${_gp2_root}/install/local_setup.bash" ] && [ -z "${GP2_ENV_NO_OVERLAY:-}" ]; then
   # colcon's generated scripts read unset variables; tolerate that even under `set -u`.
   case $- in *u*) _gp2_nounset=1; set +u ;; *) _gp2_nounset= ;; esac

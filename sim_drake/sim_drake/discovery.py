@@ -23,6 +23,8 @@ only every 3 s.
 from __future__ import annotations
 
 import os
+import shlex
+import sys
 from collections.abc import Iterable, MutableMapping
 from pathlib import Path
 
@@ -189,3 +191,25 @@ def undiscovered(present: Iterable[int], seen_pids16: Iterable[int]) -> set[int]
     """
     seen = set(seen_pids16)
     return {pid for pid in present if pid & 0xFFFF not in seen}
+
+
+def _shell_lines() -> int:
+    """``scripts/env.sh``'s use of :func:`use_fast_discovery`: one rule for shells and processes.
+
+    Writes the ``export`` line for the shell to evaluate, or the note on stderr.
+
+    Returns:
+        0.
+    """
+    env = dict(os.environ)
+    note = use_fast_discovery(env)
+    if note:
+        sys.stderr.write(f"scripts/env.sh: {note}\n")
+    else:
+        profile = shlex.quote(env["FASTRTPS_DEFAULT_PROFILES_FILE"])
+        sys.stdout.write(f"export FASTRTPS_DEFAULT_PROFILES_FILE={profile}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_shell_lines())
