@@ -1,6 +1,8 @@
 """The layers of ``fleet/fleet/`` (see ``fleet/__init__.py``): the ROS-free ones load no ROS.
 
-``fleet.core`` (the rules) and ``fleet.outputs`` (bag reader, plot, tables, scene) are ROS-free:
+``fleet.core`` (the rules), ``fleet.outputs`` (bag reader, plot, tables, scene) and ``fleet.http``
+(the HTTP API, its models and the dashboard; it reaches the node only through
+``fleet.ros.http_bridge``) are ROS-free:
 importing any of their modules in a fresh interpreter loads neither rclpy nor rosidl nor a ROS
 message / service / action package, directly or through another module (``sim_drake``,
 ``group_gp2``, ...). One subprocess imports them all; on a failure every module is imported again
@@ -23,9 +25,13 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 PACKAGE = REPO / "fleet" / "fleet"
 #: The ROS-free layers and the ``fleet`` subpackages each of them may import.
-ROS_FREE = {"core": {"core"}, "outputs": {"core", "outputs"}}
+ROS_FREE = {
+    "core": {"core"},
+    "outputs": {"core", "outputs"},
+    "http": {"core", "outputs", "http"},
+}
 #: The layers and entry modules of ``fleet/fleet/``: nothing else sits at its top.
-TOP = {"__init__.py", "cli.py", "commands", "core", "outputs", "ros"}
+TOP = {"__init__.py", "cli.py", "commands", "core", "http", "outputs", "ros"}
 
 
 
@@ -131,10 +137,10 @@ def _imported_names(path: Path) -> list[tuple[int, str]]:
 
 
 def test_ros_free_layers_load_no_ros() -> None:
-    """No module of fleet.core or fleet.outputs loads rclpy or a ROS message package."""
+    """No module of fleet.core, fleet.outputs or fleet.http loads rclpy or a ROS message package."""
     modules = _modules(*ROS_FREE)
     assert "fleet.core.mission" in modules and "fleet.core.dispatch.core" in modules
-    assert "fleet.outputs.bag" in modules
+    assert "fleet.outputs.bag" in modules and "fleet.http.app" in modules
     problems = _offenders(modules)
     assert not problems, "ROS-free modules that load ROS:\n" + "\n".join(problems)
 

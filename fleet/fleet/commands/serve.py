@@ -24,6 +24,7 @@ from fleet.commands.common import (
 )
 from fleet.commands.options import fleet_options
 from fleet.commands.session import check_domain, start_children, start_foxglove
+from fleet.commands.web import WebSession, add_http_options
 from fleet.core.tasklog import LoggedTask, TaskLogError, open_tasks, read_log
 from fleet.outputs.view import live_table
 
@@ -35,7 +36,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
     already run), queues the mission's goals and tasks (or, with ``--resume LOG``, the open tasks
     of a previous session's task log), serves the action servers, and on Ctrl-C / SIGTERM cancels
     every running goal (the GP2 servers command zero), ends every task ``interrupted``, stops the
-    children.
+    children. ``--http``: the HTTP API and dashboard (:mod:`fleet.commands.web`) run beside the
+    node from the start of the serving to after the last task ended.
 
     Args:
         args: ``fleet serve``'s arguments.
@@ -49,6 +51,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     if mission is None:
         return EXIT_INVALID
     resumed: list[LoggedTask] = []
+    events: list[dict[str, Any]] = []
     if args.resume:
         try:
             events, note = read_log(args.resume)
@@ -118,11 +121,18 @@ def cmd_serve(args: argparse.Namespace) -> int:
     previous = {s: signal.signal(s, stop_signals.handle) for s in (signal.SIGTERM, signal.SIGINT)}
     bringup = Bringup(out_dir, append=bool(args.resume))
     context = Context()
-    node = live_web = None
+    node = live_web = web = None
     log = None
     console = stdout_console()
     try:
         try:
+            if args.http is not None:
+                try:
+                    web = WebSession(args.http, args.http_token)
+                except (ValueError, OSError) as exc:
+                    print(f"fleet serve: {exc}", file=sys.stderr)
+                    return EXIT_INVALID
+                web.board.seed(events)
             if not init_ros(context, "serve"):
                 return EXIT_INVALID
             args.no_servers = args.no_sim
@@ -133,7 +143,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
             bringup.open_gates(go=refused is None)
             if refused is not None:
                 return refused
-            log = TaskLog(log_path)
+            log = TaskLog(log_path, on_write=web.on_write if web else None)
             specs = [
                 RobotSpec(r.name, r.namespace, (r.start.x, r.start.y, r.start.yaw))
                 for r in mission.robots
@@ -171,6 +181,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
         live_web = start_foxglove(node, args.foxglove)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
+        if web is not None:
+            print(web.start(node, mission), flush=True)
         live_view = sys.stdout.isatty() and not args.no_view
         if live_view and not args.verbose:
             node.get_logger().set_level(LoggingSeverity.WARN)
@@ -229,6 +241,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 executor.spin_once(timeout_sec=0.1)
                 if settle is None and not node.core.open_tasks:
                     settle = time.monotonic() + 0.5
+            if web is not None:  # after the ends: the event streams show them
+                web.stop(lambda: executor.spin_once(timeout_sec=0.1))
         except (KeyboardInterrupt, Stop):
             pass  # a second Ctrl-C: stop waiting for the cancels
         executor.shutdown()
@@ -237,6 +251,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
         for sig in previous:
             signal.signal(sig, signal.SIG_IGN)
         try:
+            if web is not None:
+                web.close()
             if live_web is not None:
                 live_web.close()
             if node is not None:
@@ -265,6 +281,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("mission", help="mission YAML file (robots only is valid)")
     p.add_argument("--resume", metavar="LOG", help="queue again the open tasks of a task log")
     fleet_options(p)
+    add_http_options(p)
     p.add_argument(
         "--no-sim", action="store_true", help="start nothing: attach to servers that already run"
     )

@@ -29,6 +29,7 @@ import json
 import math
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -90,13 +91,18 @@ class TaskLog:
     event starts on a line of its own.
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(
+        self, path: str | Path, on_write: Callable[[dict[str, Any]], None] | None = None
+    ) -> None:
         """Open (create) the log for appending.
 
         Args:
             path: The JSON Lines file; its folder is created.
+            on_write: Called with each record (``event``, ``wall`` and the fields) once it is
+                on disk, in the writing thread (the HTTP API's task board).
         """
         self.path = Path(path)
+        self.on_write = on_write
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o644)
         size = os.fstat(self._fd).st_size
@@ -124,6 +130,8 @@ class TaskLog:
         line = json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n"
         os.write(self._fd, line.encode("utf-8"))
         os.fsync(self._fd)
+        if self.on_write is not None:
+            self.on_write(record)
 
     def close(self) -> None:
         """Close the file (further writes raise ``OSError``)."""

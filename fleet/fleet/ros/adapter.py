@@ -244,6 +244,14 @@ class FleetNode(Node):
         """
         self._post(ev.OperatorCancel(robot=robot, outcome=outcome, reason=reason, **self._times()))
 
+    def return_to_service(self, robot: str) -> None:
+        """Put a robot that :meth:`stop_robot` took out of service back into service.
+
+        Args:
+            robot: Robot name.
+        """
+        self._post(ev.RobotInService(robot=robot, **self._times()))
+
     def server_exited(self, robot: str, why: str) -> None:
         """The process of a robot's server exited: its running goal is lost now.
 

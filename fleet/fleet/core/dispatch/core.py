@@ -157,6 +157,7 @@ class Dispatcher(RobotMachine, TrafficGate):
             ev.CancelAnswered: self._on_cancel_answered,
             ev.Tick: self._on_tick,
             ev.OperatorCancel: self._on_operator_cancel,
+            ev.RobotInService: self._on_in_service,
         }
 
     # ------------------------------------------------------------------ public API
@@ -487,6 +488,15 @@ class Dispatcher(RobotMachine, TrafficGate):
         self._stopping_all = True
         for r in self._robots.values():
             self._stop_robot(r, e.outcome, e.reason)
+
+    def _on_in_service(self, e: ev.RobotInService) -> None:
+        """Put an out-of-service robot back into service (no-op once everything stops)."""
+        r = self._robot(e.robot)
+        if self._aborted or self._stopping_all or r.in_service:
+            return
+        r.stop = None
+        if r.current is None:
+            r.state = RobotState.IDLE
 
     def _on_tick(self, e: ev.Tick) -> None:
         """Every bounded wait, for every robot."""

@@ -297,3 +297,18 @@ class OperatorCancel(Event):
         """
         if self.task is not None and self.robot is not None:
             raise ValueError("OperatorCancel: give a task or a robot, not both")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotInService(Event):
+    """An operator puts a robot that was out of service back into service.
+
+    The robot takes tasks again: new "any robot" tasks may be queued on it and pinned ones are
+    accepted. A robot still stopping its last goal takes the next one once that goal has ended.
+    Nothing happens once the mission was aborted or every robot was stopped.
+
+    Attributes:
+        robot: Robot name.
+    """
+
+    robot: str
