@@ -14,7 +14,6 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-import yaml
 from action_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.action import ActionClient
@@ -31,6 +30,7 @@ from devkit.testing.fleet_system_probe import (
     rest_time,
     wait_for,
 )
+from devkit.testing.fleet_system_probe import robots_mission as _mission
 from devkit.testing.spin import spin_until
 from fleet.core.mission import load_mission
 from fleet.core.tasklog import read_log
@@ -44,19 +44,6 @@ RTF = 5.0
 _RUNNING = (GoalStatus.STATUS_ACCEPTED, GoalStatus.STATUS_EXECUTING, GoalStatus.STATUS_CANCELING)
 #: Nine goals 0.6-1.6 m from three robots standing at x = 0.
 NINE = [(x, y, 0.0) for x in (0.8, 1.2, 1.6) for y in (-1.0, 0.0, 1.0)]
-
-
-def _mission(path: Path, robots: list[tuple[str, float, float]]) -> Path:
-    """Write a mission with robots only (valid for serve: the work comes from clients)."""
-    doc = {
-        "name": path.stem,
-        "robots": [
-            {"name": n, "namespace": f"/{n}", "start": {"x": x, "y": y, "yaw": 0.0}}
-            for n, x, y in robots
-        ],
-    }
-    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
-    return path
 
 
 class _Client:

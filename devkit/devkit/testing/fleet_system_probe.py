@@ -312,6 +312,29 @@ def write_mission(path: Path, robots: list[dict], goals: dict, **defaults: objec
     return path
 
 
+def robots_mission(path: Path, robots: list[tuple[str, float, float]], **extra: object) -> Path:
+    """Write a mission with robots only (the work comes from clients).
+
+    Args:
+        path: Destination; its stem is the mission's name.
+        robots: ``(name, x, y)`` per robot, namespace ``/<name>``, yaw 0.
+        **extra: More top-level keys (``workspace``...).
+
+    Returns:
+        The path.
+    """
+    doc = {
+        "name": path.stem,
+        "robots": [
+            {"name": n, "namespace": f"/{n}", "start": {"x": x, "y": y, "yaw": 0.0}}
+            for n, x, y in robots
+        ],
+        **extra,
+    }
+    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    return path
+
+
 def fleet(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen[bytes]:
     """Start ``fleet`` (python -m fleet.cli) with output to a log file.
 

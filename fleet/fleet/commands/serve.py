@@ -107,9 +107,19 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from fleet.ros.domain import domain_id, free_domain, lock_domain
     from fleet.ros.serve import ANY_ROBOT_ACTION, ServeNode, mission_tasks, robot_action
 
+    web = None
+    if args.http is not None:
+        try:  # the address rules and the port, before anything starts
+            web = WebSession(args.http, args.http_token)
+        except (ValueError, OSError) as exc:
+            print(f"fleet serve: {exc}", file=sys.stderr)
+            return EXIT_INVALID
+        web.board.seed(events)
     domain = domain_id()
     lock = lock_domain(domain, {"mission": mission.name, "command": "serve"})
     if not lock.held:
+        if web is not None:
+            web.close()
         print(
             f"fleet serve: another fleet is running on ROS domain {domain} on this host (pid "
             f"{lock.holder.get('pid', '?')}). Nothing was started. Use a free domain, e.g. "
@@ -121,18 +131,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
     previous = {s: signal.signal(s, stop_signals.handle) for s in (signal.SIGTERM, signal.SIGINT)}
     bringup = Bringup(out_dir, append=bool(args.resume))
     context = Context()
-    node = live_web = web = None
+    node = live_web = None
     log = None
     console = stdout_console()
     try:
         try:
-            if args.http is not None:
-                try:
-                    web = WebSession(args.http, args.http_token)
-                except (ValueError, OSError) as exc:
-                    print(f"fleet serve: {exc}", file=sys.stderr)
-                    return EXIT_INVALID
-                web.board.seed(events)
             if not init_ros(context, "serve"):
                 return EXIT_INVALID
             args.no_servers = args.no_sim

@@ -29,7 +29,7 @@ from urllib.parse import parse_qs
 from fastapi import FastAPI, HTTPException, Query
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import HTMLResponse, Response, StreamingResponse
+from fastapi.responses import HTMLResponse, JSONResponse, Response, StreamingResponse
 
 from fleet.http.hub import EventHub, format_event
 from fleet.http.models import (
@@ -134,6 +134,12 @@ def create_app(ops: FleetOps, hub: EventHub, token: str | None = None) -> Asgi:
         version="1",
     )
     files = {path: (_package_file(name), kind) for path, (name, kind) in STATIC.items()}
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid(_request: Any, exc: RequestValidationError) -> JSONResponse:
+        """422 with each error's location, message and type (not the input: it may be NaN)."""
+        errors = [{"loc": list(e["loc"]), "msg": e["msg"], "type": e["type"]} for e in exc.errors()]
+        return JSONResponse({"detail": errors}, status_code=422)
 
     async def call(fn: Callable[..., T], *args: Any) -> T:
         """Run ``fn`` in the fleet's thread and await its answer."""
