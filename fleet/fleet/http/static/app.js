@@ -6,7 +6,8 @@
 const token = new URLSearchParams(location.search).get("token");
 const SVG = "http://www.w3.org/2000/svg";
 const TRAIL = 300;          // poses kept per robot
-const W = 800, H = 600, PAD = 30;
+const PAD = 30;             // px around the shown world box
+let W = 800, H = 600;       // the map's size in px (its viewBox follows the element)
 
 const state = { fleet: null, tasks: new Map(), robots: [], trails: new Map(), rosTime: 0,
                 pick: null, view: null, drawPending: false };
@@ -119,15 +120,23 @@ function el(tag, attrs, parent) {
 
 function drawMap() {
   const svg = document.getElementById("map");
+  W = svg.clientWidth || W;
+  H = svg.clientHeight || H;
+  svg.setAttribute("viewBox", `0 0 ${W} ${H}`);
   const m = extent();
   state.map = m;
   svg.replaceChildren();
   const grid = el("g", {}, svg);
-  const b = m.box;
-  for (let x = Math.ceil(b.x0 - 5); x <= b.x1 + 5; x++)
+  const step = m.k < 12 ? 5 : 1;  // metres between grid lines
+  const x0 = Math.floor(m.wx(0) / step) * step, y0 = Math.floor(m.wy(H) / step) * step;
+  for (let x = x0; m.sx(x) <= W; x += step) {
     el("line", { class: x === 0 ? "axis" : "grid", x1: m.sx(x), x2: m.sx(x), y1: 0, y2: H }, grid);
-  for (let y = Math.ceil(b.y0 - 5); y <= b.y1 + 5; y++)
+    el("text", { x: m.sx(x) + 3, y: H - 4 }, grid).textContent = `${x}`;
+  }
+  for (let y = y0; m.sy(y) >= 0; y += step) {
     el("line", { class: y === 0 ? "axis" : "grid", y1: m.sy(y), y2: m.sy(y), x1: 0, x2: W }, grid);
+    el("text", { x: 4, y: m.sy(y) - 3 }, grid).textContent = `${y}`;
+  }
   const ws = state.fleet && state.fleet.workspace;
   if (ws) el("rect", { class: "bounds", x: m.sx(ws[0]), y: m.sy(ws[3]),
                        width: (ws[1] - ws[0]) * m.k, height: (ws[3] - ws[2]) * m.k }, svg);
@@ -159,8 +168,8 @@ function drawMap() {
                         "data-y": y.toFixed(3), "data-state": r.state,
                         transform: `translate(${m.sx(x)},${m.sy(y)})` }, svg);
     const color = (state.fleet.state_colors || {})[r.state] || "#cccccc";
-    // The footprint at scale (at least 14 px long, so it stays visible on a large workspace).
-    const s = Math.max(m.k, 14 / len);
+    // The footprint at scale (at least 20 px long, so it stays visible on a large workspace).
+    const s = Math.max(m.k, 20 / len);
     const body = el("g", { transform: `rotate(${(-yaw * 180) / Math.PI})` }, g);
     el("rect", { x: (-len / 2) * s, y: (-wid / 2) * s, width: len * s, height: wid * s, rx: 2,
                  fill: color, stroke: r.in_service ? "#0b0f14" : "#ff6b6b",
@@ -186,79 +195,92 @@ function pickOnMap(event) {
 }
 
 // ------------------------------------------------------------------ tables
-function badge(stateName) {
-  const span = document.createElement("span");
-  span.className = "state";
-  span.textContent = stateName;
-  const colors = { queued: "#8b97a6", sending: "#00bfd9", running: "#1acc33",
-                   succeeded: "#6fdc8c", interrupted: "#e0c040" };
-  span.style.background = colors[stateName] || "#ff8a80";
-  return span;
-}
+// Rows are kept and updated in place (keyed by id), so a button or switch under the pointer is
+// never replaced between a press and its release.
+const BADGE = { queued: "#8b97a6", sending: "#00bfd9", running: "#1acc33", succeeded: "#6fdc8c",
+                interrupted: "#e0c040" };
 
-function cell(row, content) {
-  const td = row.insertCell();
-  if (content instanceof Node) td.appendChild(content); else td.textContent = content ?? "";
-  return td;
+function setBadge(span, text, color) {
+  if (span.textContent !== text) span.textContent = text;
+  span.style.background = color;
 }
 
 function fmtTime(rosTime) {
   return rosTime == null ? "" : `${Math.max(0, rosTime - state.rosTime).toFixed(0)} s`;
 }
 
-function drawRobots() {
-  const body = document.querySelector("#robots tbody");
-  body.replaceChildren();
-  for (const r of state.robots) {
-    const row = body.insertRow();
-    row.id = `robot-row-${r.name}`;
-    cell(row, r.name);
-    cell(row, badgeFor(r.state));
-    cell(row, r.pose ? `${r.pose[0].toFixed(2)}, ${r.pose[1].toFixed(2)}` : "");
-    cell(row, String(r.queue.length + (r.current ? 1 : 0)));
-    cell(row, fmtTime(r.predicted_finish));
-    const box = document.createElement("input");
-    box.type = "checkbox";
-    box.className = "service";
-    box.dataset.robot = r.name;
-    box.checked = r.in_service;
-    box.title = r.in_service ? "take out of service" : "put back into service";
-    box.addEventListener("change", () => setService(r.name, box.checked));
-    cell(row, box);
-  }
+function keyedRows(body, items, idOf, create, update) {
+  items.forEach((item, i) => {
+    let row = document.getElementById(idOf(item));
+    if (!row) {
+      row = body.insertRow();
+      row.id = idOf(item);
+      create(row, item);
+    }
+    update(row, item);
+    if (body.rows[i] !== row) body.insertBefore(row, body.rows[i] || null);
+  });
+  while (body.rows.length > items.length) body.deleteRow(-1);
 }
 
-function badgeFor(robotState) {
-  const span = badge(robotState);
-  span.style.background = (state.fleet.state_colors || {})[robotState] || "#cccccc";
-  return span;
+function newCells(row, n) {
+  for (let k = 0; k < n; k++) row.insertCell();
+  return row.cells;
+}
+
+function drawRobots() {
+  const colors = (state.fleet && state.fleet.state_colors) || {};
+  keyedRows(document.querySelector("#robots tbody"), state.robots, (r) => `robot-row-${r.name}`,
+    (row, r) => {
+      const c = newCells(row, 6);
+      c[0].textContent = r.name;
+      c[1].appendChild(document.createElement("span")).className = "state";
+      const box = c[5].appendChild(document.createElement("input"));
+      box.type = "checkbox";
+      box.className = "service";
+      box.dataset.robot = r.name;
+      box.addEventListener("change", () => setService(r.name, box.checked));
+    },
+    (row, r) => {
+      const c = row.cells;
+      setBadge(c[1].firstChild, r.state, colors[r.state] || "#cccccc");
+      c[2].textContent = r.pose ? `${r.pose[0].toFixed(2)}, ${r.pose[1].toFixed(2)}` : "";
+      c[3].textContent = String(r.queue.length + (r.current ? 1 : 0));
+      c[4].textContent = fmtTime(r.predicted_finish);
+      const box = c[5].firstChild;
+      box.checked = r.in_service;
+      box.title = r.in_service ? "take out of service" : "put back into service";
+    });
 }
 
 function drawTasks() {
-  const body = document.querySelector("#tasks tbody");
-  body.replaceChildren();
   const tasks = [...state.tasks.values()].reverse();  // newest first
-  for (const t of tasks) {
-    const row = body.insertRow();
-    row.id = `task-${t.id}`;
-    row.dataset.state = t.state;
-    if (t.ended) row.className = "ended";
-    cell(row, t.id.length > 12 ? t.id.slice(0, 8) : t.id).title = t.id;
-    cell(row, t.source);
-    cell(row, badge(t.state));
-    cell(row, t.robot || (t.pinned ? `${t.pinned} (pinned)` : "any"));
-    const s = t.stops[t.stop_index];
-    cell(row, s ? `(${s.x.toFixed(2)}, ${s.y.toFixed(2)}, ${s.final_heading.toFixed(2)})` : "");
-    cell(row, t.ended ? "" : fmtTime(t.eta));
-    cell(row, t.ended ? t.message : "");
-    const button = document.createElement("button");
-    button.className = "cancel";
-    button.dataset.task = t.id;
-    button.textContent = "cancel";
-    button.disabled = t.ended;
-    button.addEventListener("click", () => cancelTask(t.id, button));
-    cell(row, button);
-  }
+  keyedRows(document.querySelector("#tasks tbody"), tasks, (t) => `task-${t.id}`,
+    (row, t) => {
+      const c = newCells(row, 8);
+      c[0].textContent = t.id.length > 12 ? t.id.slice(0, 8) : t.id;
+      c[0].title = t.id;
+      c[1].textContent = t.source;
+      c[2].appendChild(document.createElement("span")).className = "state";
+      const button = c[7].appendChild(document.createElement("button"));
+      button.className = "cancel";
+      button.dataset.task = t.id;
+      button.textContent = "cancel";
+      button.addEventListener("click", () => cancelTask(t.id, button));
+    },
+    (row, t) => {
+      const c = row.cells;
+      row.dataset.state = t.state;
+      row.className = t.ended ? "ended" : "";
+      setBadge(c[2].firstChild, t.state, BADGE[t.state] || "#ff8a80");
+      c[3].textContent = t.robot || (t.pinned ? `${t.pinned} (pinned)` : "any");
+      const s = t.stops[t.stop_index];
+      c[4].textContent = s ? `(${s.x.toFixed(2)}, ${s.y.toFixed(2)}, ${s.final_heading.toFixed(2)})`
+                           : "";
+      c[5].textContent = t.ended ? "" : fmtTime(t.eta);
+      c[6].textContent = t.ended ? t.message : "";
+      if (t.ended) c[7].firstChild.disabled = true;
+    });
 }
 
 function fillRobotChoice() {
