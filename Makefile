@@ -10,9 +10,9 @@ BASE_PATHS := $(wildcard $(PACKAGES))
 # unless a tf2_msgs from outside this repository is importable, e.g. from a ROS install.
 TF2_MSGS_VENDOR = $(shell $(PY) -c "import os, tf2_msgs; raise SystemExit(os.path.realpath(tf2_msgs.__file__).startswith(os.path.realpath('.') + os.sep))" >/dev/null 2>&1 || echo sim_drake/vendor/tf2_msgs)
 
-.PHONY: setup build bagcheck lint test clean
+.PHONY: setup build bagcheck browser lint test clean
 
-setup: build bagcheck
+setup: build bagcheck browser
 
 # The venv is rebuilt only when the lock file or the wheel fix changes. uv (pinned in the lock)
 # installs the lock in about 10 s where pip took about 60 s; copies, not hard links into uv's
@@ -40,6 +40,19 @@ bagcheck:
 	  test $(BAGCHECK)/node_modules/.package-lock.json -nt $(BAGCHECK)/package-lock.json || \
 	    npm ci --prefix $(BAGCHECK) --silent --no-audit --no-fund; \
 	else echo "npm not found: tests/test_bag_foxglove.py (Foxglove reads the bags) will skip"; fi
+
+# Debian's chromium and chromedriver, for tests/test_fleet_http_browser.py (the dashboard in a real
+# browser, driven by selenium from requirements.txt); installed with apt where this is root or has
+# password-less sudo, otherwise the test skips. Nothing is downloaded besides the apt packages.
+browser:
+	@if command -v chromium >/dev/null 2>&1 && command -v chromedriver >/dev/null 2>&1; then :; \
+	elif command -v apt-get >/dev/null 2>&1 && { test "$$(id -u)" = 0 || sudo -n true 2>/dev/null; }; then \
+	  sudo=$$(test "$$(id -u)" = 0 || echo "sudo -n"); \
+	  echo "installing chromium and chromium-driver with apt (the browser test)"; \
+	  $$sudo apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -qq chromium chromium-driver >/dev/null; \
+	else echo "chromium/chromedriver not found and apt as root not available:" \
+	  "tests/test_fleet_http_browser.py will skip"; fi
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

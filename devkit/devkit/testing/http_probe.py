@@ -23,6 +23,8 @@ from devkit.testing.fleet_system_probe import fleet, log_tail, wait_for
 
 #: The line ``fleet serve`` prints once the API listens.
 _ADDRESS = re.compile(r"HTTP API and dashboard: (http://\S+/)")
+#: The line ``fleet serve`` prints once it serves (its task log's path).
+_SERVING = re.compile(r"fleet serve \S+: \d+ robot\(s\).*task log")
 
 
 @dataclass
@@ -73,7 +75,13 @@ class Serve:
 
 
 def start_serve(
-    mission: Path, out: Path, env: dict[str, str], log: Path, *extra: str, timeout: float = 90.0
+    mission: Path,
+    out: Path,
+    env: dict[str, str],
+    log: Path,
+    *extra: str,
+    timeout: float = 90.0,
+    http: bool = True,
 ) -> Serve:
     """Start ``fleet serve`` with ``--http 127.0.0.1:0`` (unless ``extra`` has ``--http``).
 
@@ -84,6 +92,7 @@ def start_serve(
         log: Output file.
         *extra: More arguments (``--rtf 5``, ``--no-sim``...).
         timeout: Wall seconds to wait for the address line.
+        http: False: no ``--http`` (wait for the serving line instead; ``url`` is "").
 
     Returns:
         The session (its ``url`` set).
@@ -92,22 +101,23 @@ def start_serve(
         AssertionError: It exited or printed no address in time (with its log's tail).
     """
     args = ["serve", str(mission), "--out", str(out), "--no-view", *extra]
-    if "--http" not in extra:
+    if http and "--http" not in extra:
         args += ["--http", "127.0.0.1:0"]
     proc = fleet(args, env, log)
     found: list[str] = []
 
     def address() -> bool:
-        """Whether the address line is in the log yet."""
-        m = _ADDRESS.search(log.read_text(errors="replace")) if log.exists() else None
+        """Whether the address (or, without HTTP, the serving) line is in the log yet."""
+        text = log.read_text(errors="replace") if log.exists() else ""
+        m = _ADDRESS.search(text) if http else _SERVING.search(text)
         if m:
-            found.append(m.group(1))
+            found.append(m.group(1) if http else "")
         return bool(m)
 
     if not wait_for(address, timeout, proc):
         if proc.poll() is None:
             proc.kill()
-        raise AssertionError(f"no HTTP address from fleet serve:\n{log_tail(log)}")
+        raise AssertionError(f"fleet serve did not come up:\n{log_tail(log)}")
     return Serve(proc, log, found[0], out)
 
 
