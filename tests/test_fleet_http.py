@@ -199,7 +199,11 @@ def test_cancel_over_http_stops_the_robot_and_ctrl_c_keeps_serve_guarantees(
 # ---------------------------------------------------------------- the API's rules (no sim)
 def _no_sim(tmp_path: Path, env: dict[str, str], *extra: str) -> Serve:
     """`fleet serve --no-sim` (no robot moves: the API's own rules are under test)."""
-    mission = robots_mission(tmp_path / "idle.yaml", [("r1", 0.0, 0.0), ("r2", 0.0, 2.0)])
+    mission = robots_mission(
+        tmp_path / "idle.yaml",
+        [("r1", 0.0, 0.0), ("r2", 0.0, 2.0)],
+        workspace={"x_min": -5, "x_max": 5, "y_min": -5, "y_max": 5},
+    )
     return start_serve(mission, tmp_path / "out", env, tmp_path / "serve.log", "--no-sim",
                        *extra)  # fmt: skip
 
@@ -209,11 +213,17 @@ BAD_BODIES = [
     ({"stops": [{"x": 1.0, "y": 0.0}], "robot": "zz"}, ["body", "robot"]),
     ({"stops": [{"x": 1.0}]}, ["body", "stops", 0, "y"]),
     ({"stops": [{"x": "one", "y": 0}]}, ["body", "stops", 0, "x"]),
+    ({"stops": [{"x": 1e7, "y": 0}]}, ["body", "stops", 0, "x"]),
+    ({"stops": [{"x": 7.0, "y": 0}]}, ["body", "stops", 0]),  # outside the workspace
+    ({"stops": [{"x": 1, "y": 0, "goal_tolerance": -0.1}]}, ["body", "stops", 0, "goal_tolerance"]),
+    ({"stops": [{"x": 1, "y": 0}] * 1001}, ["body", "stops"]),
+    ([1, 2], ["body"]),
     ({"stops": []}, ["body", "stops"]),
     ({}, ["body", "stops"]),
     ({"stops": [{"x": 1, "y": 0}, {"x": 2, "y": 0}]}, ["body", "stops"]),
     ({"stops": [{"x": 1, "y": 0}], "priority": 1}, ["body", "priority"]),
     ({"stops": [{"x": 1, "y": 0}], "deadline": 30}, ["body", "deadline"]),
+    ({"stops": [{"x": 1, "y": 0}], "deadline": 5, "earliest_start": 9}, ["body", "deadline"]),
     ({"stops": [{"x": 1, "y": 0}], "speed": 1}, ["body", "speed"]),
     (b'{"stops": [{"x": NaN, "y": 0}]}', ["body", "stops", 0, "x"]),
     (b'{"stops": [{"x": 1, "y": Infinity}]}', ["body", "stops", 0, "y"]),

@@ -20,7 +20,6 @@ from fleet.core.tasklog import TaskLog, read_log
 from fleet.http.app import limit_body, require_token
 from fleet.http.board import TaskBoard
 from fleet.http.hub import QUEUE_DEPTH, EventHub
-from fleet.http.models import TaskRequest
 from fleet.http.server import is_loopback, parse_address, read_token, token_problem
 
 pytestmark = pytest.mark.timeout(30)
@@ -71,29 +70,15 @@ def test_token_files(tmp_path: Path) -> None:
         read_token(str(tmp_path / "missing"))
 
 
-@pytest.mark.parametrize(
-    ("body", "field"),
-    [
-        ({}, "stops"),
-        ({"stops": []}, "stops"),
-        ({"stops": [{"x": 1}]}, "y"),
-        ({"stops": [{"x": "one", "y": 0}]}, "x"),
-        ({"stops": [{"x": float("nan"), "y": 0}]}, "x"),
-        ({"stops": [{"x": 1, "y": float("inf")}]}, "y"),
-        ({"stops": [{"x": 1, "y": 0, "goal_tolerance": -1}]}, "goal_tolerance"),
-        ({"stops": [{"x": 1, "y": 0}, {"x": 2, "y": 0}]}, "stops"),
-        ({"stops": [{"x": 1, "y": 0}], "priority": 3}, "priority"),
-        ({"stops": [{"x": 1, "y": 0}], "deadline": 10}, "deadline"),
-        ({"stops": [{"x": 1, "y": 0}], "earliest_start": 5}, "earliest_start"),
-        ({"stops": [{"x": 1, "y": 0}], "colour": "red"}, "colour"),
-    ],
-)
-def test_task_requests_name_the_bad_field(body: dict, field: str) -> None:
-    """Each bad body fails validation with the field in the error's location."""
-    with pytest.raises(ValueError) as caught:
-        TaskRequest.model_validate(body)
-    locations = [e["loc"] for e in caught.value.errors()]
-    assert any(field in loc for loc in locations), locations
+def test_request_error_paths_become_locations() -> None:
+    """The core's field paths (``stops[3].x``) as the 422's location lists, and back."""
+    from fleet.core.mission import _loc_to_path
+    from fleet.http.app import _path_loc
+
+    for path, loc in (("stops[3].x", ["stops", 3, "x"]), ("robot", ["robot"]), ("(root)", []),
+                      ("stops", ["stops"]), ("stops[0]", ["stops", 0])):  # fmt: skip
+        assert _path_loc(path) == loc
+        assert _loc_to_path(tuple(loc)) == path
 
 
 def test_board_folds_the_task_log(tmp_path: Path) -> None:

@@ -93,7 +93,7 @@ class WebSession:
         from fleet.http.server import HttpServer
         from fleet.ros.http_bridge import NodeOps
 
-        self.ops = NodeOps(node, self.board, self.hub, mission.name, mission.workspace_bounds)
+        self.ops = NodeOps(node, self.board, self.hub, mission)
         self.server = HttpServer(create_app(self.ops, self.hub, self.token), self.sock)
         self.server.start()
         auth = " (bearer token required)" if self.token else ""

@@ -21,25 +21,21 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures
 import hmac
+import re
 from collections.abc import Awaitable, Callable
 from importlib import resources
 from typing import Any, Protocol, TypeVar
 from urllib.parse import parse_qs
 
-from fastapi import FastAPI, HTTPException, Query
+from fastapi import Body, FastAPI, HTTPException, Query
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse, JSONResponse, Response, StreamingResponse
 
+from fleet.core.mission import _loc_to_path
+from fleet.core.requests import RequestError, RequestLimits, TaskRequest, validate_request
 from fleet.http.hub import EventHub, format_event
-from fleet.http.models import (
-    CancelAnswer,
-    Created,
-    FleetInfo,
-    RobotInfo,
-    TaskRequest,
-    TaskView,
-)
+from fleet.http.models import CancelAnswer, Created, FleetInfo, RobotInfo, TaskView
 
 T = TypeVar("T")
 #: Largest request body accepted (bytes).
@@ -88,7 +84,13 @@ class UnavailableError(RuntimeError):
 
 
 class FleetOps(Protocol):
-    """What the API asks of the fleet; every method but ``run`` runs in the fleet's thread."""
+    """What the API asks of the fleet; every method but ``run`` runs in the fleet's thread.
+
+    Attributes:
+        limits: The fleet's robots and workspace, which a task request is validated against.
+    """
+
+    limits: RequestLimits
 
     def run(self, fn: Callable[..., T], *args: Any) -> concurrent.futures.Future[T]:
         """Call ``fn(*args)`` in the fleet's thread (from any thread)."""
@@ -97,7 +99,7 @@ class FleetOps(Protocol):
         """Mission name, workspace, footprint, ROS time."""
 
     def submit(self, request: TaskRequest) -> str:
-        """Validate and submit a task; its id (raises FieldError, UnavailableError)."""
+        """Submit a validated task; its id (raises FieldError, UnavailableError)."""
 
     def tasks(self, state: str | None, robot: str | None) -> list[TaskView]:
         """Tasks in acceptance order, filtered."""
@@ -137,8 +139,16 @@ def create_app(ops: FleetOps, hub: EventHub, token: str | None = None) -> Asgi:
 
     @app.exception_handler(RequestValidationError)
     async def invalid(_request: Any, exc: RequestValidationError) -> JSONResponse:
-        """422 with each error's location, message and type (not the input: it may be NaN)."""
-        errors = [{"loc": list(e["loc"]), "msg": e["msg"], "type": e["type"]} for e in exc.errors()]
+        """422: each error's location, field path, message, type (not the input: it may be NaN)."""
+        errors = [
+            {
+                "loc": list(e["loc"]),
+                "field": _loc_to_path(tuple(e["loc"])[1:]),
+                "msg": e["msg"],
+                "type": e["type"],
+            }
+            for e in exc.errors()
+        ]
         return JSONResponse({"detail": errors}, status_code=422)
 
     async def call(fn: Callable[..., T], *args: Any) -> T:
@@ -153,15 +163,35 @@ def create_app(ops: FleetOps, hub: EventHub, token: str | None = None) -> Asgi:
                 503, f"the fleet did not answer within {CALL_TIMEOUT:.0f} s"
             ) from None
 
-    @app.post("/api/tasks", status_code=201, response_model=Created, tags=["tasks"])
-    async def submit(request: TaskRequest) -> Created:
-        """Submit a task; validated like the ROS actions' goals."""
+    @app.post(
+        "/api/tasks",
+        status_code=201,
+        response_model=Created,
+        tags=["tasks"],
+        openapi_extra={"requestBody": {"required": True, "content": {"application/json": {
+            "schema": {"$ref": "#/components/schemas/TaskRequest"}}}}},
+    )  # fmt: skip
+    async def submit(body: Any = Body(...)) -> Created:  # noqa: B008 (FastAPI's idiom)
+        """Submit a task (:class:`fleet.core.requests.TaskRequest`); 422 names the bad field.
+
+        The body goes through :func:`fleet.core.requests.validate_request`, the one check of
+        every way in (the ROS actions, ``fleet submit``), against the fleet's robots and
+        workspace.
+        """
         try:
+            request = validate_request(body, ops.limits)
             return Created(id=await call(ops.submit, request))
+        except RequestError as exc:
+            raise RequestValidationError(
+                [
+                    {"loc": ("body", *_path_loc(p)), "msg": m, "type": "value_error"}
+                    for p, m in exc.problems
+                ]
+            ) from None
         except FieldError as exc:
             raise RequestValidationError(
                 [{"loc": exc.loc, "msg": str(exc), "type": "value_error"}]
-            ) from None
+            ) from None  # fmt: skip
 
     @app.get("/api/tasks", response_model=list[TaskView], tags=["tasks"])
     async def tasks(
@@ -273,7 +303,38 @@ def create_app(ops: FleetOps, hub: EventHub, token: str | None = None) -> Asgi:
 
     for path in files:
         app.add_api_route(path, page(path), methods=["GET"], include_in_schema=False)
+    _document_request(app)
     return limit_body(require_token(app, token))
+
+
+def _document_request(app: FastAPI) -> None:
+    """Put :class:`TaskRequest` (and its stop) into the OpenAPI schema's components.
+
+    ``POST /api/tasks`` reads its body as plain JSON (the core's ``validate_request`` checks it,
+    not FastAPI), so the schema is added by hand.
+    """
+    build = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        """The generated schema plus the request's models (built once)."""
+        if app.openapi_schema is None:
+            schema = build()
+            models = TaskRequest.model_json_schema(ref_template="#/components/schemas/{model}")
+            components = schema.setdefault("components", {}).setdefault("schemas", {})
+            components.update(models.pop("$defs", {}))
+            components["TaskRequest"] = models
+            app.openapi_schema = schema
+        return app.openapi_schema
+
+    app.openapi = openapi
+
+
+def _path_loc(path: str) -> list[str | int]:
+    """A field path of :class:`RequestError` (``stops[3].x``) as a location list."""
+    if path == "(root)":
+        return []
+    parts = re.findall(r"\[\d+\]|[^.\[\]]+", path)
+    return [int(p[1:-1]) if p.startswith("[") else p for p in parts]
 
 
 def _package_file(name: str) -> bytes:

@@ -1,79 +1,16 @@
-"""Request and response bodies of the HTTP API (pydantic; the OpenAPI schema is built from them).
+"""Response bodies of the HTTP API (pydantic; the OpenAPI schema is built from them).
 
-A task request has the shape of the dispatcher's task requests: stops, an optional robot, a
-priority, an earliest start and a deadline. The dispatcher runs one stop per task, in arrival
-order, so a request with more than one stop, or a non-zero priority, earliest start or deadline,
-is refused with a 422 naming the field (not silently ignored).
+The request body of ``POST /api/tasks`` is the core's :class:`fleet.core.requests.TaskRequest`,
+checked by :func:`fleet.core.requests.validate_request` like every other way in.
 """
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel
 
 #: Task phases before the end; an ended task's state is its outcome (``succeeded``,
 #: ``operator_canceled``, ``interrupted``, ... :class:`fleet.core.report.Outcome`).
 OPEN_STATES = ("queued", "sending", "running")
-
-
-class _Body(BaseModel):
-    """A request body: unknown fields and NaN / infinite numbers are errors."""
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-class StopRequest(_Body):
-    """One stop of a task: a GP2 goal in the odom frame.
-
-    Attributes:
-        x: Goal x (m).
-        y: Goal y (m).
-        final_heading: Goal heading (rad).
-        goal_tolerance: Position tolerance (m), 0 for the server's own.
-        yaw_tolerance: Heading tolerance (rad), 0 for the server's own.
-    """
-
-    x: float
-    y: float
-    final_heading: float = 0.0
-    goal_tolerance: float = Field(0.0, ge=0.0)
-    yaw_tolerance: float = Field(0.0, ge=0.0)
-
-
-class TaskRequest(_Body):
-    """``POST /api/tasks``: a task for one robot or for any robot.
-
-    Attributes:
-        stops: The stops, in order (one, until the dispatcher runs multi-stop tasks).
-        robot: The robot that must run it, None for any robot.
-        priority: Queue priority (0 only, until the dispatcher orders by priority).
-        earliest_start: Sim seconds before which it must not start (0 = none; 0 only for now).
-        deadline: Sim seconds by which it should be done (0 = none; 0 only for now).
-    """
-
-    stops: list[StopRequest] = Field(min_length=1)
-    robot: str | None = None
-    priority: int = 0
-    earliest_start: float = 0.0
-    deadline: float = 0.0
-
-    @field_validator("stops")
-    @classmethod
-    def _one_stop(cls, stops: list[StopRequest]) -> list[StopRequest]:
-        """Refuse more than one stop (the dispatcher runs one goal per task today)."""
-        if len(stops) > 1:
-            raise ValueError(
-                f"{len(stops)} stops given: this dispatcher runs one stop per task; submit "
-                "one task per stop"
-            )
-        return stops
-
-    @field_validator("priority", "earliest_start", "deadline")
-    @classmethod
-    def _not_yet(cls, value: float) -> float:
-        """Refuse what the dispatcher does not do yet instead of ignoring it."""
-        if value != 0:
-            raise ValueError("must be 0: this dispatcher runs tasks in arrival order")
-        return value
 
 
 class Created(BaseModel):

@@ -23,12 +23,14 @@ from typing import Any, TypeVar
 from rclpy.clock import Clock, ClockType
 
 from fleet.core.dispatch import Task
+from fleet.core.mission import Mission
 from fleet.core.report import Outcome
+from fleet.core.requests import RequestLimits, TaskRequest
 from fleet.core.states import RobotState
 from fleet.http.app import FieldError, UnavailableError
 from fleet.http.board import TaskBoard
 from fleet.http.hub import EventHub
-from fleet.http.models import FleetInfo, RobotInfo, TaskRequest, TaskView
+from fleet.http.models import FleetInfo, RobotInfo, TaskView
 from fleet.outputs.scene import PALETTE, STATE_COLORS
 from fleet.ros.serve import ServeNode
 from sim_drake.rosbot import RosbotGeometry
@@ -51,8 +53,7 @@ class NodeOps:
         node: ServeNode,
         board: TaskBoard,
         hub: EventHub,
-        mission: str,
-        workspace: tuple[float, float, float, float] | None,
+        mission: Mission,
     ) -> None:
         """Hook into the node: a guard condition for the calls, a timer for the snapshots.
 
@@ -60,11 +61,12 @@ class NodeOps:
             node: The serve node (spun by the caller's executor).
             board: The board its task log feeds (this sets the board's clock and listener).
             hub: Where the events go.
-            mission: Mission name.
-            workspace: The mission's workspace bounds, None without one.
+            mission: The session's mission (name, robots, workspace).
         """
         self.node, self.board, self.hub = node, board, hub
-        self.mission, self.workspace = mission, workspace
+        self.mission, self.workspace = mission.name, mission.workspace_bounds
+        #: What requests are validated against (read from any thread: it never changes).
+        self.limits = RequestLimits.from_mission(mission)
         self._calls: queue.SimpleQueue[tuple[Callable[..., Any], tuple, concurrent.futures.Future]]
         self._calls = queue.SimpleQueue()
         self._closed = False
@@ -156,22 +158,29 @@ class NodeOps:
         """Submit a task as the ROS actions do (one id space, one task log).
 
         Args:
-            request: The validated body.
+            request: The body, as :func:`fleet.core.requests.validate_request` returned it.
 
         Returns:
             The task id (32 hex digits, like an action goal id).
 
         Raises:
-            FieldError: An unknown robot, or a value the dispatcher refuses (naming the field).
+            FieldError: A field this dispatcher does not run yet (naming it), or a value it
+                refuses.
             UnavailableError: The session is stopping.
         """
         if self.node.closing:
             raise UnavailableError("fleet serve is stopping: it takes no tasks")
-        names = [s.name for s in self.node.specs]
-        if request.robot is not None and request.robot not in names:
+        if len(request.stops) > 1:
             raise FieldError(
-                ("body", "robot"), f"unknown robot {request.robot!r} (robots: {', '.join(names)})"
+                ("body", "stops"),
+                f"{len(request.stops)} stops: this dispatcher runs one stop per task; submit "
+                "one task per stop",
             )
+        for name in ("priority", "earliest_start", "deadline"):
+            if getattr(request, name):
+                raise FieldError(
+                    ("body", name), "must be 0: this dispatcher runs tasks in arrival order"
+                )
         stop = request.stops[0]
         try:
             task = Task(
