@@ -44,7 +44,11 @@ SPACING = 1.5  # m between robots on the grid
 
 
 def load() -> float:
-    """The 1-minute load average."""
+    """The 1-minute load average.
+
+    Returns:
+        It, from ``/proc/loadavg``.
+    """
     return float(Path("/proc/loadavg").read_text().split()[0])
 
 
@@ -73,7 +77,21 @@ def _serve(folder: Path, name: str, robots: int, env: dict[str, str], *extra: st
 
 
 def submissions(folder: Path, env: dict[str, str], n: int, n_any: int, robots: int) -> list[str]:
-    """Rows: POST latency of pinned and any-robot submissions to a --no-sim session."""
+    """Rows: POST latency of pinned and any-robot submissions to a --no-sim session.
+
+    Args:
+        folder: Where the session's files go.
+        env: Its environment (the reserved domain).
+        n: Pinned submissions (and as many GETs).
+        n_any: Any-robot submissions.
+        robots: Robots of the mission.
+
+    Returns:
+        Table rows.
+
+    Raises:
+        RuntimeError: A submission was refused, or the list does not hold them all.
+    """
     rows = []
     serve = _serve(folder, "submit", robots, env, "--no-sim", "--server-timeout", "3600")
     names = [r for r, _, _ in _grid(robots)]
@@ -110,7 +128,22 @@ def submissions(folder: Path, env: dict[str, str], n: int, n_any: int, robots: i
 
 def event_delay(folder: Path, env: dict[str, str], clients: int, robots: int, tasks: int,
                 timeout: float) -> list[str]:  # fmt: skip
-    """Rows: delay of task events and robot snapshots to ``clients`` streams, sim robots."""
+    """Rows: delay of task events and robot snapshots to ``clients`` streams, sim robots.
+
+    Args:
+        folder: Where the session's files go.
+        env: Its environment (the reserved domain).
+        clients: Event streams read at once.
+        robots: Robots on the sim.
+        tasks: Short tasks submitted (any robot).
+        timeout: Wall seconds to wait for them to end.
+
+    Returns:
+        Table rows.
+
+    Raises:
+        RuntimeError: Not every stream got its ``hello``.
+    """
     before = load()
     serve = _serve(folder, "events", robots, env, "--rtf", "1")
     readers = [EventReader(serve.url) for _ in range(clients)]
@@ -158,7 +191,18 @@ def _cpu(serve: Serve, window: float) -> float:
 
 def idle_cpu(folder: Path, env: dict[str, str], window: float, rounds: int,
              robots: int) -> list[str]:  # fmt: skip
-    """Rows: serve's idle CPU without HTTP, with it, and with one open event stream."""
+    """Rows: serve's idle CPU without HTTP, with it, and with one open event stream.
+
+    Args:
+        folder: Where the sessions' files go.
+        env: Their environment (the reserved domain).
+        window: Wall seconds measured per session.
+        rounds: Sessions per configuration (alternating).
+        robots: Robots of the mission (``--no-sim``).
+
+    Returns:
+        Table rows.
+    """
     samples: dict[str, list[float]] = {"without --http": [], "with --http": [],
                                        "with --http, 1 open event stream": []}  # fmt: skip
     loads = [load()]

@@ -141,10 +141,11 @@ def test_http_and_ros_actions_share_tasks_events_and_robots(
     assert "running" in events.task_states(http_id)
     assert len(events.task_states(http_id)) == len(_log_lines(serve.out, http_id))
     assert len(events.task_states(ros_id)) == len(_log_lines(serve.out, ros_id))
+    # Robot snapshots from a 2 Hz timer of the steady clock: a late one is followed by an early
+    # one (the timer keeps its schedule), never more than 2 per second over the stream.
     snapshots = [e.data["wall"] for e in events.of("robots")]
     assert len(snapshots) >= 4
-    gaps = [b - a for a, b in zip(snapshots, snapshots[1:], strict=False)]
-    assert min(gaps) > 0.4, gaps  # a 2 Hz timer on the steady clock never fires faster
+    assert len(snapshots) <= 2 * (snapshots[-1] - snapshots[0]) + 2, snapshots
     accepted = [e for e in read_log(serve.out / "tasks.jsonl")[0] if e["event"] == "accepted"]
     assert {e["task"]: e["source"] for e in accepted}[http_id] == "http"
 

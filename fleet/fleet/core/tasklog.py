@@ -5,9 +5,9 @@ written with one ``write`` and then flushed and ``fsync``ed, so a session killed
 loses at most the line it was writing (a torn last line). Events, in the order they happen:
 
 - ``accepted``: the task and its goal (``task``, ``robot`` (None: any robot), ``x``, ``y``,
-  ``final_heading``, ``source`` (``mission`` or ``client``), and the task's ``goal_tolerance``,
-  ``yaw_tolerance``, ``timeout`` (None: the server's own / the default bound) and
-  ``on_failure``);
+  ``final_heading``, ``source`` (``mission``, ``client`` or ``http``), and the task's
+  ``goal_tolerance``, ``yaw_tolerance``, ``timeout`` (None: the server's own / the default
+  bound) and ``on_failure``);
 - ``assigned``: queued on ``robot`` (``previous``: the robot it moved from, ``predicted_finish``);
 - ``sent``: its goal request went to ``robot``'s server;
 - ``started``: that server accepted it under ``goal_id`` (``started_ros``);

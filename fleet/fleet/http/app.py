@@ -93,30 +93,88 @@ class FleetOps(Protocol):
     limits: RequestLimits
 
     def run(self, fn: Callable[..., T], *args: Any) -> concurrent.futures.Future[T]:
-        """Call ``fn(*args)`` in the fleet's thread (from any thread)."""
+        """Call ``fn(*args)`` in the fleet's thread (called from any thread).
+
+        Args:
+            fn: One of the methods below.
+            *args: Its arguments.
+
+        Returns:
+            A future of its result.
+        """
 
     def info(self) -> FleetInfo:
-        """Mission name, workspace, footprint, ROS time."""
+        """Mission name, workspace, footprint, ROS time.
+
+        Returns:
+            The map's facts.
+        """
 
     def submit(self, request: TaskRequest) -> str:
-        """Submit a validated task; its id (raises FieldError, UnavailableError)."""
+        """Submit a validated task.
+
+        Args:
+            request: What ``validate_request`` returned.
+
+        Returns:
+            Its id.
+
+        Raises:
+            FieldError: A field the dispatcher refuses.
+            UnavailableError: The session is stopping.
+        """
 
     def tasks(self, state: str | None, robot: str | None) -> list[TaskView]:
-        """Tasks in acceptance order, filtered."""
+        """Tasks in acceptance order, filtered.
+
+        Args:
+            state: Only this state (``open`` / ``ended`` for the groups), None for all.
+            robot: Only tasks held by or pinned to it, None for all.
+
+        Returns:
+            The tasks.
+        """
 
     def task(self, task_id: str) -> TaskView | None:
-        """One task, None when unknown."""
+        """One task.
+
+        Args:
+            task_id: Its id.
+
+        Returns:
+            It, None when unknown.
+        """
 
     def cancel(
         self, task_id: str
     ) -> tuple[TaskView, concurrent.futures.Future[TaskView] | None] | None:
-        """Cancel a task: it now, and a future of its end (None: it had ended; None: unknown)."""
+        """Cancel a task.
+
+        Args:
+            task_id: Its id.
+
+        Returns:
+            None when unknown; else the task now and a future of its end (None when it had
+            already ended).
+        """
 
     def robots(self) -> list[RobotInfo]:
-        """Every robot."""
+        """Every robot.
+
+        Returns:
+            Them, in the fleet's order.
+        """
 
     def set_in_service(self, name: str, in_service: bool) -> RobotInfo | None:
-        """Put a robot out of / back into service; it after, None when unknown."""
+        """Put a robot out of service or back into it.
+
+        Args:
+            name: Robot name.
+            in_service: True to put it back.
+
+        Returns:
+            The robot after the change, None when unknown.
+        """
 
 
 def create_app(ops: FleetOps, hub: EventHub, token: str | None = None) -> Asgi:

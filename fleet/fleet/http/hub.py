@@ -35,7 +35,11 @@ class Subscriber:
         self.dropped = False
 
     def offer(self, item: str | None) -> None:
-        """Enqueue (in the subscriber's loop); past the depth, end the stream instead."""
+        """Enqueue (in the subscriber's loop); past the depth, end the stream instead.
+
+        Args:
+            item: An event's text, or None for the end of the stream.
+        """
         if self.dropped:
             return
         if item is not _END and self.queue.qsize() >= QUEUE_DEPTH:
