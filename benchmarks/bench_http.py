@@ -170,10 +170,15 @@ def event_delay(folder: Path, env: dict[str, str], clients: int, robots: int, ta
         serve.kill()
     rows = []
     for kind in ("task", "robots"):
-        delays = [e.received - e.data["wall"] for r in readers for e in r.of(kind)]
-        per = len(delays) / clients
-        rows.append(f"| event delay, `{kind}`, {clients} clients, {robots} robots on the sim | "
-                    f"{per:.0f} per client | {_stats(delays)} | - | {before:.1f} → {load():.1f} |")
+        for when in ("all", "after hello"):
+            # "after hello": published after that stream's hello arrived (the events queued
+            # while the hello's snapshot was gathered wait for it; they are in "all").
+            delays = [e.received - e.data["wall"] for r in readers for e in r.of(kind)
+                      if when == "all" or e.data["wall"] > r.of("hello")[0].received]
+            per = len(delays) / clients
+            rows.append(f"| event delay, `{kind}` ({when}), {clients} clients, {robots} robots "
+                        f"on the sim | {per:.0f} per client | {_stats(delays)} | - | "
+                        f"{before:.1f} → {load():.1f} |")
     done = sum(o == "succeeded" for o in outcomes)
     rows.append(f"| (those tasks: {done}/{tasks} succeeded{'' if ok else ', timed out'}) "
                 "| | | | |")
@@ -207,10 +212,9 @@ def idle_cpu(folder: Path, env: dict[str, str], window: float, rounds: int,
                                        "with --http, 1 open event stream": []}  # fmt: skip
     loads = [load()]
     for k in range(rounds):
-        for label in samples:
-            http = label != "without --http"
-            serve = _serve(folder, f"idle{k}{len(samples[label])}{int(http)}{label[-6:-1]}",
-                           robots, env, "--no-sim", http=http)  # fmt: skip
+        for tag, label in zip(("plain", "http", "stream"), samples, strict=True):
+            http = tag != "plain"
+            serve = _serve(folder, f"idle{k}_{tag}", robots, env, "--no-sim", http=http)
             reader = EventReader(serve.url) if "stream" in label else None
             try:
                 time.sleep(3.0)  # start-up done
@@ -259,29 +263,31 @@ def main() -> int:
                PYTHONUNBUFFERED="1")  # fmt: skip
     env.pop("ROS_LOCALHOST_ONLY", None)
     parts = set(args.parts.split(","))
-    rows = []
     print(f"ROS_DOMAIN_ID={domain}; {time.strftime('%Y-%m-%d %H:%M')}; "
           f"{os.cpu_count()} cores", flush=True)  # fmt: skip
+    print("| what | count | latency / delay ms: p50 / p99 / max (or CPU) | rate | load |")
+    print("| --- | ---: | --- | ---: | --- |", flush=True)
     try:
         with tempfile.TemporaryDirectory(prefix="bench_http_") as tmp:
             folder = Path(tmp)
             if "submit" in parts:
-                rows += submissions(folder, env, args.submissions, args.any, args.submit_robots)
+                _show(submissions(folder, env, args.submissions, args.any, args.submit_robots))
             if "events" in parts:
-                rows += event_delay(folder, env, args.clients, args.robots, args.tasks,
-                                    args.timeout)  # fmt: skip
+                _show(event_delay(folder, env, args.clients, args.robots, args.tasks,
+                                  args.timeout))  # fmt: skip
             if "idle" in parts:
-                rows += idle_cpu(folder, env, args.window, args.rounds, args.idle_robots)
+                _show(idle_cpu(folder, env, args.window, args.rounds, args.idle_robots))
     except (RuntimeError, AssertionError, httpx.HTTPError) as exc:
         print(f"bench_http: {exc}", file=sys.stderr)
         return 1
     finally:
         os.close(lock_fd)
-    print("| what | count | latency / delay ms: p50 / p99 / max (or CPU) | rate | load |")
-    print("| --- | ---: | --- | ---: | --- |")
-    for row in rows:
-        print(row)
     return 0
+
+
+def _show(rows: list[str]) -> None:
+    """Print table rows as they come (a later part's failure keeps them)."""
+    print("\n".join(rows), flush=True)
 
 
 if __name__ == "__main__":

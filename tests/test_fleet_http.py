@@ -346,7 +346,11 @@ def test_a_non_loopback_address_needs_a_token_and_every_request_carries_it(
             assert client.get("/api/robots", headers=auth).status_code == 200
             r = client.post("/api/tasks", json={"stops": [{"x": 1, "y": 0}]}, headers=auth)
             assert r.status_code == 201
-            assert client.get("/", params={"token": token}).status_code == 200
+        with httpx.Client(base_url=local, timeout=30) as browser_like:
+            # The dashboard opened as /?token=...: its script and stream then ride on the cookie.
+            assert browser_like.get("/", params={"token": token}).status_code == 200
+            assert browser_like.get("/static/app.js").status_code == 200
+            assert browser_like.get("/api/tasks").status_code == 200
         events = EventReader(local, headers={"Authorization": f"Bearer {token}"})
         assert wait_for(lambda: events.of("hello"), 30)
         events.close()

@@ -194,15 +194,26 @@ def test_bodies_over_one_mebibyte_get_413() -> None:
 
 
 def test_the_token_guard() -> None:
-    """401 without the token or with a wrong one; the header or ?token= lets a request through."""
+    """401 without the token or with a wrong one; the header, ?token= or its cookie let one in."""
     token = "0123456789abcdef"
     app = require_token(_echo, token)
     assert _call(app, "GET").status_code == 401
     assert _call(app, "GET").headers["www-authenticate"] == "Bearer"
     assert _call(app, "GET", headers={"Authorization": "Bearer wrong"}).status_code == 401
     assert _call(app, "GET", headers={"Authorization": f"Bearer {token}"}).status_code == 200
-    assert _call(app, "GET", params={"token": token}).status_code == 200
+    via_query = _call(app, "GET", params={"token": token})
+    assert via_query.status_code == 200
     assert _call(app, "GET", params={"token": token[:-1]}).status_code == 401
+    # ?token= hands the page a strict same-site cookie that lets its own requests in.
+    cookie = via_query.headers["set-cookie"]
+    assert cookie.startswith(f"fleet_token={token};") and "SameSite=Strict" in cookie
+    assert "HttpOnly" in cookie
+    assert _call(app, "GET", headers={"Cookie": f"fleet_token={token}"}).status_code == 200
+    assert _call(app, "GET", headers={"Cookie": "fleet_token=wrong"}).status_code == 401
+    assert _call(app, "GET", headers={"Cookie": "other=1"}).status_code == 401
+    assert (
+        "set-cookie" not in _call(app, "GET", headers={"Authorization": f"Bearer {token}"}).headers
+    )
     assert require_token(_echo, None) is _echo
 
 

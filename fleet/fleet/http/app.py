@@ -11,9 +11,9 @@ Routes (the OpenAPI schema at ``/openapi.json``, its page at ``/docs``):
 - ``/`` and ``/static/{app.js,style.css}``: the dashboard, read from the package once at start.
 
 Two guards wrap every route, below the routing: a bearer token (when configured: the
-``Authorization: Bearer`` header, or ``?token=`` for the dashboard, whose ``EventSource`` cannot
-send headers; 401 otherwise) and a 1 MiB bound on request bodies (413). No CORS headers: a page
-of another origin cannot read the answers. No route reads or writes a file.
+``Authorization: Bearer`` header, or ``?token=`` once for the dashboard, which then carries it
+in a ``SameSite=Strict`` cookie; 401 otherwise) and a 1 MiB bound on request bodies (413). No
+CORS headers: a page of another origin cannot read the answers. No route reads or writes a file.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import concurrent.futures
 import hmac
 import re
 from collections.abc import Awaitable, Callable
+from http.cookies import SimpleCookie
 from importlib import resources
 from typing import Any, Protocol, TypeVar
 from urllib.parse import parse_qs
@@ -38,6 +39,8 @@ from fleet.http.hub import EventHub, format_event
 from fleet.http.models import CancelAnswer, Created, FleetInfo, RobotInfo, TaskView
 
 T = TypeVar("T")
+#: The cookie that carries the bearer token for the dashboard's own requests.
+COOKIE = "fleet_token"
 #: Largest request body accepted (bytes).
 MAX_BODY = 1 << 20
 #: Seconds a request waits for the fleet's thread to answer it before a 503.
@@ -403,6 +406,12 @@ def _package_file(name: str) -> bytes:
 def require_token(app: Asgi, token: str | None) -> Asgi:
     """Answer 401 to every HTTP request without the bearer token.
 
+    The token is taken from the ``Authorization: Bearer`` header, else from ``?token=`` (open
+    the dashboard as ``/?token=...``), else from the :data:`COOKIE` cookie. A request let in by
+    ``?token=`` gets that cookie (``HttpOnly``, ``SameSite=Strict``), so the page's own
+    requests (its script, its ``EventSource``, which cannot send headers) carry it, and a page
+    of another site cannot make the browser send it.
+
     Args:
         app: The application inside.
         token: The token, None to let everything through.
@@ -413,22 +422,38 @@ def require_token(app: Asgi, token: str | None) -> Asgi:
     if token is None:
         return app
     expected = token.encode()
+    cookie = f"{COOKIE}={token}; HttpOnly; SameSite=Strict; Path=/".encode()
 
     async def guarded(scope: Scope, receive: Receive, send: Send) -> None:
-        """Check the header (or ``?token=``) in constant time."""
+        """Check the header, the query or the cookie, in constant time."""
         if scope["type"] != "http":
             return await app(scope, receive, send)
-        given = b""
+        given, cookies = b"", b""
         for key, value in scope.get("headers", []):
             if key == b"authorization" and value[:7].lower() == b"bearer ":
                 given = value[7:].strip()
-        if not given:
-            query = parse_qs(scope.get("query_string", b"").decode("latin-1"))
-            given = (query.get("token") or [""])[0].encode()
-        if hmac.compare_digest(given, expected):
+            elif key == b"cookie":
+                cookies = value
+        query = parse_qs(scope.get("query_string", b"").decode("latin-1"))
+        from_query = not given and bool(query.get("token"))
+        if from_query:
+            given = query["token"][0].encode()
+        elif not given and cookies:
+            jar = SimpleCookie(cookies.decode("latin-1"))
+            given = jar[COOKIE].value.encode() if COOKIE in jar else b""
+        if not hmac.compare_digest(given, expected):
+            challenge = [(b"www-authenticate", b"Bearer")]
+            return await _plain(send, 401, b"missing or wrong bearer token", challenge)
+        if not from_query:
             return await app(scope, receive, send)
-        challenge = [(b"www-authenticate", b"Bearer")]
-        await _plain(send, 401, b"missing or wrong bearer token", challenge)
+
+        async def with_cookie(message: dict[str, Any]) -> None:
+            """Add the cookie to the answer's head."""
+            if message["type"] == "http.response.start":
+                message = {**message, "headers": [*message["headers"], (b"set-cookie", cookie)]}
+            await send(message)
+
+        await app(scope, receive, with_cookie)
 
     return guarded
 

@@ -3,7 +3,8 @@
 // (2 Hz). The map is SVG in world metres: x to the right, y up.
 "use strict";
 
-const token = new URLSearchParams(location.search).get("token");
+// With a bearer token the page is opened once as /?token=...: the answer sets a SameSite=Strict
+// cookie that every later request of the page (its fetches, its EventSource) carries.
 const SVG = "http://www.w3.org/2000/svg";
 const TRAIL = 300;          // poses kept per robot
 const PAD = 30;             // px around the shown world box
@@ -12,19 +13,14 @@ let W = 800, H = 600;       // the map's size in px (its viewBox follows the ele
 const state = { fleet: null, tasks: new Map(), robots: [], trails: new Map(), rosTime: 0,
                 pick: null, view: null, drawPending: false };
 
-function url(path) {
-  return token ? `${path}${path.includes("?") ? "&" : "?"}token=${encodeURIComponent(token)}` : path;
-}
-
 async function api(method, path, body) {
   const headers = { "Content-Type": "application/json" };
-  if (token) headers.Authorization = `Bearer ${token}`;
   const r = await fetch(path, { method, headers, body: body ? JSON.stringify(body) : undefined });
   const data = await r.json().catch(() => ({}));
   if (!r.ok) {
     const d = data.detail;
     const text = Array.isArray(d)
-      ? d.map((e) => `${e.loc.filter((p) => p !== "body").join(".")}: ${e.msg}`).join("; ")
+      ? d.map((e) => `${e.field || e.loc.join(".")}: ${e.msg}`).join("; ")
       : (d || r.statusText);
     throw new Error(`${r.status}: ${text}`);
   }
@@ -34,7 +30,7 @@ async function api(method, path, body) {
 // ------------------------------------------------------------------ events
 function connect() {
   const link = document.getElementById("link");
-  const source = new EventSource(url("/api/events"));
+  const source = new EventSource("/api/events");
   source.addEventListener("hello", (e) => {
     const d = JSON.parse(e.data);
     state.fleet = d.fleet;
