@@ -38,6 +38,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-rich</exec_depend>
+  <!-- the HTTP API of fleet serve (fleet/fleet/http/) -->
+  <exec_depend>python3-fastapi</exec_depend>
+  <exec_depend>python3-uvicorn</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- foxglove-sdk (the live view, fleet/ros/live.py) has no rosdep key: pip, pinned in requirements.txt -->
   <exec_depend>ament_index_python</exec_depend>

@@ -15,6 +15,8 @@ _NOT_ROS = {
     "scipy",
     "numpy",
     "matplotlib",
+    "fastapi",  # python3-fastapi, python3-uvicorn in package.xml (fleet serve --http)
+    "uvicorn",
     "launch_ros",
     "foxglove",  # foxglove-sdk: pip only (requirements.txt), no rosdep key
     "mcap",  # pip (requirements.txt), no rosdep key: named in a comment of package.xml
