@@ -75,7 +75,10 @@ def _until(predicate: Callable[[], Any], timeout: float, what: str) -> Any:
 def test_dashboard_submits_shows_and_cancels_a_task(
     browser: Any, ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """Through the page: submit to r1, watch its marker move, cancel it; the robot stops."""
+    """Through the page: submit to r1, watch its marker move, cancel it; the robot stops.
+
+    Then r3's in-service switch takes it out of service and back, as the API shows.
+    """
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import Select
 
@@ -132,6 +135,22 @@ def test_dashboard_submits_shows_and_cancels_a_task(
             assert watch.truth["/r1"][-1].x < 5.5
             robots = {r["name"]: r for r in client.get("/api/robots").json()}
             assert robots["r1"]["current"] != task
+            # r3's in-service switch: off, then on again, as the API reports it.
+            for wanted in (False, True):
+                switch = browser.find_element(By.CSS_SELECTOR, 'input.service[data-robot="r3"]')
+                assert switch.is_selected() != wanted
+                switch.click()
+
+                def r3_in_service() -> bool:
+                    """r3's in_service as the API has it."""
+                    return {r["name"]: r for r in client.get("/api/robots").json()}["r3"][
+                        "in_service"
+                    ]
+
+                _until(lambda w=wanted: r3_in_service() == w, 20, f"r3 in_service={wanted}")
+                _until(lambda w=wanted: browser.find_element(
+                    By.CSS_SELECTOR, 'input.service[data-robot="r3"]').is_selected() == w,
+                    10, "the switch to follow")  # fmt: skip
         assert serve.stop() == 130, log_tail(serve.log)
     finally:
         watch.close()

@@ -319,4 +319,8 @@ async function setService(name, on) {
 
 document.getElementById("submit").addEventListener("submit", submitTask);
 document.getElementById("map").addEventListener("click", pickOnMap);
+document.getElementById("map").addEventListener("dblclick", (event) => {  // pick and send
+  pickOnMap(event);
+  document.getElementById("submit").requestSubmit();
+});
 connect();
