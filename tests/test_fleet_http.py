@@ -114,7 +114,7 @@ def test_http_and_ros_actions_share_tasks_events_and_robots(
             assert client.get("/api/tasks?state=running").json() == []
             assert client.get("/api/tasks/" + "0" * 32).status_code == 404
             # Out of service: r1's queued any-robot tasks move to r2 (6 m away: none was its).
-            queued = [_submit(client, 0.5 + 0.3 * k, 0.0) for k in range(3)]
+            queued = [_submit(client, 1.4 + 0.3 * k, 0.0) for k in range(3)]  # ahead of r1
             assert all(_task(client, t)["robot"] == "r1" for t in queued), log_tail(serve.log)
             r1 = client.post("/api/robots/r1/out_of_service")
             assert r1.status_code == 200 and r1.json()["in_service"] is False
