@@ -1,7 +1,9 @@
 """The dashboard of `fleet serve --http` in a real headless Chromium (issue 23).
 
-``fleet serve`` runs on the Drake sim (5x) with the GP2 servers over Fast DDS; Debian's
-``chromium`` and ``chromedriver`` (``make setup`` installs them where apt and root allow), driven
+``fleet serve`` runs on the Drake sim at real time (the page may lag seconds behind on a loaded
+machine; r1's 6 m drive lasts 12 s, so the cancel lands mid-drive) with the GP2 servers over Fast
+DDS; Debian's ``chromium`` and ``chromedriver`` (``make setup`` installs them where apt and root
+allow), driven
 by selenium, open the dashboard, submit a task through the page's form, see the robot's marker
 move on the map, and press that task's cancel button. The API and the sim's ground truth then
 show the task canceled and the robot at rest. With ``GP2_SCREENSHOT=path.png`` the browser saves
@@ -84,7 +86,7 @@ def test_dashboard_submits_shows_and_cancels_a_task(
 
     mission = robots_mission(tmp_path / "dashboard.yaml", ROBOTS)
     watch = Watch(ros_context, [f"/{n}" for n, _, _ in ROBOTS])
-    serve = start_serve(mission, tmp_path / "out", ros_env, tmp_path / "serve.log", "--rtf", "5")
+    serve = start_serve(mission, tmp_path / "out", ros_env, tmp_path / "serve.log", "--rtf", "1")
     try:
         with serve.client() as client:
             browser.get(serve.url)
@@ -113,7 +115,7 @@ def test_dashboard_submits_shows_and_cancels_a_task(
             assert client.get(f"/api/tasks/{task}").json()["robot"] == "r1"
             _until(lambda: browser.find_elements(By.ID, f"task-{task}"), 20, "the task's row")
             _until(lambda: marker_x() > start_x + 0.5, 60, "r1's marker to move")
-            assert watch.driving("/r1"), watch.truth["/r1"][-3:]
+            _until(lambda: watch.driving("/r1"), 30, "r1 driving in the sim's ground truth")
             shot = os.environ.get("GP2_SCREENSHOT")
             if shot:
                 time.sleep(1.0)  # a few more snapshots: trails on the map

@@ -8,6 +8,9 @@
 const SVG = "http://www.w3.org/2000/svg";
 const TRAIL = 300;          // poses kept per robot
 const PAD = 30;             // px around the shown world box
+// In-service switches the operator changed, until a snapshot shows the change: a snapshot taken
+// before the change but delivered after it must not flip the switch back.
+const pendingService = new Map();
 let W = 800, H = 600;       // the map's size in px (its viewBox follows the element)
 
 const state = { fleet: null, tasks: new Map(), robots: [], trails: new Map(), rosTime: 0,
@@ -244,7 +247,8 @@ function drawRobots() {
       c[3].textContent = String(r.queue.length + (r.current ? 1 : 0));
       c[4].textContent = fmtTime(r.predicted_finish);
       const box = c[5].firstChild;
-      box.checked = r.in_service;
+      if (pendingService.get(r.name) === r.in_service) pendingService.delete(r.name);
+      box.checked = pendingService.has(r.name) ? pendingService.get(r.name) : r.in_service;
       box.title = r.in_service ? "take out of service" : "put back into service";
     });
 }
@@ -313,8 +317,12 @@ async function cancelTask(id, button) {
 }
 
 async function setService(name, on) {
+  pendingService.set(name, on);
   try { await api("POST", `/api/robots/${name}/${on ? "in_service" : "out_of_service"}`); }
-  catch (e) { document.getElementById("submit-error").textContent = e.message; }
+  catch (e) {
+    pendingService.delete(name);
+    document.getElementById("submit-error").textContent = e.message;
+  }
 }
 
 document.getElementById("submit").addEventListener("submit", submitTask);
