@@ -17,7 +17,14 @@ the load average (the machine is shared: the numbers depend on it).
 Usage (from the repository root, after ``source scripts/env.sh``)::
 
     python benchmarks/bench_dispatch.py [--robots 1000] [--tasks 10000] [--rate 100] [--seed 0]
-        [--trace-memory] [--traffic off|on]
+        [--trace-memory] [--traffic off|on] [--allocation distance|time] [--bound on|off]
+
+``--allocation time`` gives the core ``fleet serve``'s ETA, the cached controller rollout
+(:class:`fleet.core.eta_cache.CachedEta`), instead of the straight-line travel time; ``--bound off``
+makes it evaluate the ETA of every robot on every decision (as before issue 22) instead of only
+where the lower bound (:func:`fleet.core.eta.lower_bound`) cannot decide. The table then also shows
+the ETA evaluations (rollouts or cache hits) per decision. For "1000 queued tasks" use a rate high
+enough that the tasks arrive before the first ones end (``--tasks 1000 --rate 1000``).
 
 With ``--traffic on`` the core runs its traffic rules (zone reservations of the predicted paths,
 deadlock side-steps; :mod:`fleet.core.traffic`): goals wait for free space, so the per-event costs
@@ -56,6 +63,7 @@ from fleet.core.dispatch import (
     travel_time,
 )
 from fleet.core.dispatch.states import GoalStatus
+from fleet.core.eta_cache import CachedEta
 from fleet.core.traffic import predicted_path
 
 TICK = 0.1  # s between Ticks (the adapter's 10 Hz steady tick)
@@ -91,20 +99,28 @@ class Fleet:
     """
 
     def __init__(
-        self, robots: dict[str, tuple[float, float, float]], traffic: bool = False
+        self,
+        robots: dict[str, tuple[float, float, float]],
+        traffic: bool = False,
+        eta: CachedEta | None = None,
+        bound: bool = True,
     ) -> None:
         """Create the dispatcher (sequential request ids) and the empty agenda.
 
         Args:
             robots: Start poses.
             traffic: Traffic management on.
+            eta: The core's ETA (default the straight-line travel time).
+            bound: Let the core skip ETAs by the ETA's lower bound (off: evaluate every robot).
         """
         ids = itertools.count(1)
         self.path_s: list[float] = []  # wall s of each path prediction (traffic)
+        no_bound = (lambda d, *_: np.zeros_like(d)) if not bound else None  # never prunes
         self.core = Dispatcher(
             robots, new_id=lambda: f"{next(ids):032x}", config=DispatchConfig(traffic=traffic),
-            path=self._path,
+            path=self._path, eta=eta or travel_time, lower_bound=no_bound,
         )  # fmt: skip
+        self.evaluations: list[int] = []
         self.now = 1.0
         self.agenda: list[tuple[float, int, str, tuple]] = []
         self._seq = itertools.count()
@@ -148,6 +164,7 @@ class Fleet:
             event: The event.
         """
         name = type(event).__name__
+        before = self.core._choice.evaluations
         t0 = time.perf_counter()
         out = self.core.handle(event)
         dt = time.perf_counter() - t0
@@ -155,6 +172,7 @@ class Fleet:
         self.seconds[name] += dt
         if isinstance(event, TaskSubmitted) and event.task.robot is None:
             self.decisions.append(dt)
+            self.evaluations.append(self.core._choice.evaluations - before)
         for action in out:
             if isinstance(action, SendGoal):
                 self._tasks.setdefault(
@@ -249,6 +267,8 @@ def main() -> int:
         "--trace-memory", action="store_true", help="tracemalloc peak (slows the run)"
     )
     parser.add_argument("--traffic", choices=["off", "on"], default="off")
+    parser.add_argument("--allocation", choices=["distance", "time"], default="distance")
+    parser.add_argument("--bound", choices=["on", "off"], default="on")
     args = parser.parse_args()
     robots = grid(args.robots)
     side = math.ceil(math.sqrt(args.robots)) * SPACING
@@ -263,7 +283,8 @@ def main() -> int:
     if args.trace_memory:
         tracemalloc.start()
     t0 = time.perf_counter()
-    fleet = Fleet(robots, traffic=args.traffic == "on")
+    eta = CachedEta() if args.allocation == "time" else None
+    fleet = Fleet(robots, traffic=args.traffic == "on", eta=eta, bound=args.bound == "on")
     fleet.run(tasks, args.rate)
     wall = time.perf_counter() - t0
     peak = tracemalloc.get_traced_memory()[1] if args.trace_memory else math.nan
@@ -274,17 +295,20 @@ def main() -> int:
     ms = sorted(d * 1e3 for d in fleet.decisions)
     p99 = ms[min(len(ms) - 1, math.ceil(0.99 * len(ms)) - 1)]
     print(f"dispatch core: {args.robots} robots, {args.tasks} any-robot tasks at {args.rate:g}/s "
-          f"(seed {args.seed}, traffic {args.traffic}), simulated {fleet.now:.0f} s")  # fmt: skip
+          f"(seed {args.seed}, traffic {args.traffic}, allocation {args.allocation}, bound "
+          f"{args.bound}), simulated {fleet.now:.0f} s")  # fmt: skip
     print()
     print(
         "| robots | tasks | events | events/s | decision ms (median / p99 / max) | wall s "
-        "| peak traced MiB | peak RSS MiB (before) | load avg (before / after) |"
+        "| ETAs per decision (mean / max) | peak traced MiB | peak RSS MiB (before) "
+        "| load avg (before / after) |"
     )
-    print("| ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | --- |")
+    print("| ---: | ---: | ---: | ---: | --- | ---: | --- | ---: | ---: | --- |")
     trace = "-" if math.isnan(peak) else f"{peak / 2**20:.0f}"
     print(
         f"| {args.robots} | {args.tasks} | {events} | {events / wall:,.0f} | "
-        f"{statistics.median(ms):.3f} / {p99:.3f} / {ms[-1]:.3f} | {wall:.1f} | {trace} | "
+        f"{statistics.median(ms):.3f} / {p99:.3f} / {ms[-1]:.3f} | {wall:.1f} | "
+        f"{statistics.mean(fleet.evaluations):.1f} / {max(fleet.evaluations)} | {trace} | "
         f"{rss:.0f} ({rss_before:.0f}) | {load_before[0]:.2f} / {load_after[0]:.2f} |"
     )
     print()

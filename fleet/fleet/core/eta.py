@@ -29,17 +29,26 @@ torque saturation (never reached under the controller's limits: at most about 15
 and the multibody model's contact. ``benchmarks/bench_eta.py`` measures the error against the sim.
 
 The rollout is bounded: it stops after ``time_limit_s`` of simulated time (by default a margin over
-the time the distance and the turns need at the controller's speed limits) and then reports
-``reached=False`` with an infinite ``duration_s``, so a goal the controller never converges on
-(say, gains that make it orbit the goal) cannot hang a caller and always sorts last.
+the time the distance and the turns need at the controller's speed limits), after at most
+:data:`MAX_ROLLOUT_TICKS` control ticks whatever the limit, and, when the caller gives one, after
+``budget_s`` of wall time; it then reports ``reached=False`` with an infinite ``duration_s``, so a
+goal the controller never converges on (say, gains that make it orbit the goal), or one absurdly
+far away (a goal at x = 1e7 m once held ``fleet serve`` for minutes, issue 22), cannot hang a
+caller and always sorts last.
+
+:func:`lower_bound` is what the dispatcher uses to skip rollouts: a time the rollout can never
+beat (a test compares it with rollouts), computed from the distance alone.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
+
+import numpy as np
 
 from group_gp2.controller import (
     CONTROL_RATE_HZ,
@@ -68,6 +77,24 @@ DEFAULT_TIME_MARGIN_S = 60.0
 
 DEFAULT_TIME_FACTOR = 4.0
 """Multiple of the minimum travel and turning time in the default cap on simulated time."""
+
+MAX_ROLLOUT_TICKS = 200_000
+"""Most control ticks of one rollout whatever its time limit (10 000 s of sim time at 20 Hz: a
+straight drive across the mission files' whole coordinate range takes about 5 700 s)."""
+
+BUDGET_CHECK_TICKS = 256
+"""Ticks between two looks at the wall clock when a rollout has a wall-time budget."""
+
+LOWER_BOUND_LAG_S = 0.2
+"""Delay (s) :func:`lower_bound` allows between a position and the speed the robot has there
+(the control period, the servo and the odometry together are about 0.08 s)."""
+
+TURN_BOUND_MARGIN_M = 1.0
+""":func:`lower_bound` counts the start's losses only this far (m) beyond its knee: the turn
+covers at most ``MAX_LINEAR * pi / 2`` (0.79 m) on the way, so it ends before the approach does."""
+
+ARRIVAL_DEVIATION_M = 3.0
+"""Scale (rad m) of :func:`arrival_deviation`."""
 
 BRAKE_TICKS_LIMIT = 2_000
 """Most control periods spent braking to rest after success (a bound; the limits need about 20)."""
@@ -374,6 +401,7 @@ def _rollout(
     r: _Rates,
     time_limit_s: float,
     keep_samples: bool,
+    budget_s: float | None = None,
 ) -> Prediction:
     """Roll one goal out from state ``s`` (advanced in place to one control period after the end).
 
@@ -382,15 +410,18 @@ def _rollout(
         goal: ``(x, y, yaw)`` with the yaw already normalised.
         gains: Controller gains and tolerances.
         r: The rollout's fixed numbers.
-        time_limit_s: Cap on simulated time.
+        time_limit_s: Cap on simulated time (at most :data:`MAX_ROLLOUT_TICKS` ticks are run).
         keep_samples: Record one :class:`Sample` per control tick.
+        budget_s: Cap on wall time (s), None for none.
 
     Returns:
         The prediction. ``s`` is left where the next goal's first tick finds the robot: the end
         tick's zero command held for one control period.
     """
     gx, gy, gyaw = goal
-    max_ticks = math.ceil(time_limit_s * CONTROL_RATE_HZ - 1e-9)
+    max_ticks = min(math.ceil(time_limit_s * CONTROL_RATE_HZ - 1e-9), MAX_ROLLOUT_TICKS)
+    give_up = math.inf if budget_s is None else time.perf_counter() + budget_s
+    out_of_time = False
     phase = Phase.POSITION
     length = 0.0
     samples: list[Sample] = []
@@ -415,6 +446,9 @@ def _rollout(
             reached = True
             break
         if tick == max_ticks:
+            break
+        if tick % BUDGET_CHECK_TICKS == BUDGET_CHECK_TICKS - 1 and time.perf_counter() > give_up:
+            out_of_time = True
             break
         length += _tick(s, cmd.v, cmd.w, r.fresh, r)
     if reached:
@@ -443,7 +477,14 @@ def _rollout(
         samples=tuple(samples),
         reason=(
             f"the controller did not reach goal ({gx:g}, {gy:g}, {gyaw:g}) within "
-            f"time_limit_s={time_limit_s:g} s of simulated time (last pose ({end_x:.3f}, "
+            + (
+                f"the wall-time budget of {budget_s:g} s ({simulated:g} s simulated)"
+                if out_of_time
+                else f"time_limit_s={time_limit_s:g} s of simulated time"
+                if tick < MAX_ROLLOUT_TICKS
+                else f"MAX_ROLLOUT_TICKS={MAX_ROLLOUT_TICKS} control ticks"
+            )
+            + f" (last pose ({end_x:.3f}, "
             f"{end_y:.3f}, {math.remainder(end_yaw, math.tau):.3f}), distance {cmd.rho:.3f} m, "
             f"yaw error {cmd.yaw_error:.3f} rad, phase {phase.name})"
         ),
@@ -504,6 +545,7 @@ def predict(
     start_velocity: tuple[float, float] = (0.0, 0.0),
     time_limit_s: float | None = None,
     keep_samples: bool = True,
+    budget_s: float | None = None,
 ) -> Prediction:
     """Predict one goal by rolling out the GP2 controller on the simulated robot.
 
@@ -517,10 +559,13 @@ def predict(
         start_velocity: ``(v, w)`` the robot holds steadily at the start (at rest by default).
         time_limit_s: Cap on simulated time; ``None`` uses :func:`default_time_limit`.
         keep_samples: Record one :class:`Sample` per control tick.
+        budget_s: Cap on wall time (s; checked every :data:`BUDGET_CHECK_TICKS` ticks), None
+            for none. A rollout stopped by it depends on the machine's speed: only for callers
+            that must stay responsive (the dispatcher's ETAs).
 
     Returns:
         The prediction; ``reached`` is False (``duration_s`` infinite) when the controller did not
-        report success within the cap.
+        report success within the caps.
 
     Raises:
         ValueError: When the pose, goal, start velocity or time limit is not finite (or the limit
@@ -531,7 +576,7 @@ def predict(
     limits = DiffDriveParams() if limits is None else limits
     rates = _rates(limits, RobotModel() if model is None else model)
     pose, goal, velocity, cap = _check(start_pose, goal, start_velocity, time_limit_s, limits)
-    return _rollout(_start_state(pose, velocity), goal, gains, rates, cap, keep_samples)
+    return _rollout(_start_state(pose, velocity), goal, gains, rates, cap, keep_samples, budget_s)
 
 
 def queue_eta(
@@ -599,3 +644,94 @@ def finish_times(predictions: Iterable[Prediction], gap_s: float = 0.0) -> list[
         total += prediction.duration_s + (gap_s if index else 0.0)
         out.append(total)
     return out
+
+
+def lower_bound(
+    distance: np.ndarray | float,
+    bearing: np.ndarray | float | None = None,
+    final_turn: np.ndarray | float | None = None,
+    gains: Gains | None = None,
+) -> np.ndarray:
+    """A time no rollout from rest to a goal ``distance`` away can beat (s), without rolling out.
+
+    The controller commands ``v = min(MAX_LINEAR, k_rho * rho)`` and the position is reached at
+    ``rho <= goal_tolerance``. Allowing the robot the speed it was commanded
+    :data:`LOWER_BOUND_LAG_S` earlier (at most ``lag = MAX_LINEAR * LOWER_BOUND_LAG_S`` more
+    distance), ``d rho / dt >= -min(MAX_LINEAR, k_rho * (rho + lag))``, so reaching the tolerance
+    takes at least the straight run at ``MAX_LINEAR`` down to the knee
+    ``MAX_LINEAR / k_rho - lag`` plus ``ln((knee + lag) / (tol + lag)) / k_rho`` for the
+    exponential approach.
+
+    Far from the goal (more than :data:`TURN_BOUND_MARGIN_M` beyond the knee) the start adds a
+    loss that the straight run does not have, the larger of two: the acceleration from rest at
+    the diff_drive_controller's limit (``MAX_LINEAR / (2 a)``), and the turn towards the goal.
+    With the heading error ``alpha`` to the goal's bearing, progress is at most
+    ``MAX_LINEAR * cos(alpha)`` and ``|alpha|`` falls at most at ``omega = MAX_ANGULAR +
+    MAX_LINEAR / rho`` (the turn plus the bearing's own change), so the turn loses
+    ``(|alpha| - pi/2) / omega`` (no progress while facing away) plus ``(a - sin a) / omega``
+    with ``a = min(|alpha|, pi/2)``.
+
+    Then the turn to the final heading, in place at ``w = min(MAX_ANGULAR, k_yaw * e)`` (with the
+    same lag) from the heading the robot arrives with. That heading is the bearing of the goal
+    from the start within :func:`arrival_deviation` (measured, not derived: a seeded property
+    test over rollouts keeps it a bound), so the turn is at least from
+    ``|final_turn| - arrival_deviation(distance)`` down to the yaw tolerance.
+
+    Args:
+        distance: Straight-line distance(s) from the start to the goal (m).
+        bearing: Heading error(s) ``atan2(dy, dx) - yaw`` of the start towards the goal (rad,
+            any value; wrapped here), None to ignore the turn.
+        final_turn: ``final_heading - atan2(dy, dx)`` (rad, any value), None to ignore the
+            final turn.
+        gains: The controller's gains and tolerances (the server's defaults when omitted).
+
+    Returns:
+        The bound(s) in seconds, the shape of ``distance`` (0 within the tolerance).
+    """
+    g = Gains() if gains is None else gains
+    rho = np.asarray(distance, dtype=float)
+    lag = MAX_LINEAR * LOWER_BOUND_LAG_S
+    knee = max(MAX_LINEAR / g.k_rho - lag, g.goal_tolerance)
+    near = np.clip(rho, g.goal_tolerance, knee)
+    bound = (
+        np.maximum(rho - knee, 0.0) / MAX_LINEAR
+        + np.log((near + lag) / (g.goal_tolerance + lag)) / g.k_rho
+    )
+    far = rho > knee + TURN_BOUND_MARGIN_M
+    loss = np.full(rho.shape, MAX_LINEAR / (2.0 * DiffDriveParams().max_linear_acceleration))
+    if bearing is not None:
+        alpha = np.abs(np.remainder(np.asarray(bearing, dtype=float) + np.pi, 2.0 * np.pi) - np.pi)
+        omega = MAX_ANGULAR + MAX_LINEAR / np.maximum(rho - TURN_BOUND_MARGIN_M, g.goal_tolerance)
+        a = np.minimum(alpha, np.pi / 2.0)
+        turn = (np.maximum(alpha - np.pi / 2.0, 0.0) + a - np.sin(a)) / omega
+        loss = np.maximum(loss, turn)
+    bound = bound + np.where(far, loss, 0.0)
+    if final_turn is not None:
+        error = np.abs(np.remainder(np.asarray(final_turn, dtype=float) + np.pi, 2 * np.pi) - np.pi)
+        error = np.maximum(error - arrival_deviation(rho), 0.0)
+        w_lag = MAX_ANGULAR * LOWER_BOUND_LAG_S
+        w_knee = max(MAX_ANGULAR / g.k_yaw - w_lag, g.yaw_tolerance)
+        w_near = np.clip(error, g.yaw_tolerance, w_knee)
+        bound = bound + (
+            np.maximum(error - w_knee, 0.0) / MAX_ANGULAR
+            + np.log((w_near + w_lag) / (g.yaw_tolerance + w_lag)) / g.k_yaw
+        )
+    return bound
+
+
+def arrival_deviation(distance: np.ndarray | float) -> np.ndarray:
+    """How far (rad) the heading at the end of the position phase may be from the start's bearing.
+
+    ``ARRIVAL_DEVIATION_M / (distance - 1 m)``, at most pi: the controller turns towards the
+    goal on the way, so the longer the drive, the closer it arrives along the start's bearing.
+    Measured over seeded rollouts from every start heading (at 4 to 8 m at most 0.36 rad, at 8 to
+    15 m 0.16 rad), with a margin; ``fleet/test/test_fleet_eta_bound.py`` keeps it a bound.
+
+    Args:
+        distance: Distance(s) from the start to the goal (m).
+
+    Returns:
+        The deviation(s) (rad).
+    """
+    rho = np.asarray(distance, dtype=float)
+    return np.minimum(np.pi, ARRIVAL_DEVIATION_M / np.maximum(rho - 1.0, 1e-9))

@@ -10,6 +10,11 @@ a moving robot costs one rollout per ``quantum_m`` of travel at most. The rollou
 pose itself, not from its rounded cell: a robot turning to its final heading rests just inside
 the tolerance, and a start rounded outside it was predicted to drive back in first (8.35 s
 instead of 1.3 s in ``benchmarks/bench_serve.py``).
+
+Every rollout is bounded in wall time (``budget_s``, besides the rollout's own tick cap), so no
+single goal can hold the dispatcher; :meth:`CachedEta.lower_bound`
+(:func:`fleet.core.eta.lower_bound`) lets the dispatcher skip the rollouts of robots that cannot
+win.
 """
 
 from __future__ import annotations
@@ -17,18 +22,25 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 
+import numpy as np
+
 from fleet.core.dispatch.core import Pose, default_timeout
 from fleet.core.dispatch.events import Task
-from fleet.core.eta import predict
+from fleet.core.eta import lower_bound, predict
 from group_gp2.controller import Gains
+
+#: Default wall-time budget of one rollout (s): about 5 000 control ticks on this machine, 120 m
+#: of straight drive; a longer goal gets the default time bound as its ETA.
+ROLLOUT_BUDGET_S = 0.1
 
 
 class CachedEta:
     """``eta(pose, task) -> seconds`` from :func:`fleet.core.eta.predict`, memoised and bounded.
 
-    A goal the rollout does not reach within its cap (gains that never converge) is given the
-    mission's default time bound instead of infinity, so queue sums stay finite and such a robot
-    still sorts last in practice.
+    A goal the rollout does not reach within its caps (gains that never converge, a goal beyond
+    the wall-time budget) is given the mission's default time bound instead of infinity, so
+    queue sums stay finite and such a robot still sorts last in practice; that bound is above
+    :meth:`lower_bound` too.
 
     Attributes:
         maxsize: Most cached predictions (the least recently used is dropped first).
@@ -39,7 +51,11 @@ class CachedEta:
     """
 
     def __init__(
-        self, maxsize: int = 4096, quantum_m: float = 0.02, quantum_rad: float = 0.02
+        self,
+        maxsize: int = 4096,
+        quantum_m: float = 0.02,
+        quantum_rad: float = 0.02,
+        budget_s: float = ROLLOUT_BUDGET_S,
     ) -> None:
         """Create an empty cache.
 
@@ -47,15 +63,17 @@ class CachedEta:
             maxsize: Most cached predictions (>= 1).
             quantum_m: Position rounding (m, > 0): poses this close share one prediction.
             quantum_rad: Heading rounding (rad, > 0).
+            budget_s: Wall-time budget of one rollout (s, > 0).
 
         Raises:
             ValueError: A bound that is not positive.
         """
-        if maxsize < 1 or not quantum_m > 0.0 or not quantum_rad > 0.0:
+        if maxsize < 1 or not quantum_m > 0.0 or not quantum_rad > 0.0 or not budget_s > 0.0:
             raise ValueError(
-                f"CachedEta needs maxsize >= 1 and positive quanta, got {maxsize}, "
-                f"{quantum_m}, {quantum_rad}"
+                f"CachedEta needs maxsize >= 1 and positive quanta and budget, got {maxsize}, "
+                f"{quantum_m}, {quantum_rad}, {budget_s}"
             )
+        self.budget_s = budget_s
         self.maxsize, self.quantum_m, self.quantum_rad = maxsize, quantum_m, quantum_rad
         self._cache: OrderedDict[tuple[int, ...], float] = OrderedDict()
         self.hits = self.misses = 0
@@ -95,9 +113,26 @@ class CachedEta:
             self._cache.move_to_end(key)
             return value
         self.misses += 1
-        prediction = predict(pose, (task.x, task.y, task.final_heading), keep_samples=False)
+        prediction = predict(
+            pose, (task.x, task.y, task.final_heading), keep_samples=False, budget_s=self.budget_s
+        )
         value = prediction.duration_s if prediction.reached else default_timeout(pose, task)
         self._cache[key] = value
         if len(self._cache) > self.maxsize:
             self._cache.popitem(last=False)
         return value
+
+    def lower_bound(
+        self, distance: np.ndarray, bearing: np.ndarray, final_turn: np.ndarray
+    ) -> np.ndarray:
+        """What :meth:`__call__` never undercuts, from the geometry alone.
+
+        Args:
+            distance: Distances from the robot to goals (m).
+            bearing: Heading errors of the robot towards the goals (rad).
+            final_turn: Final headings minus the goals' bearings (rad).
+
+        Returns:
+            Seconds (:func:`fleet.core.eta.lower_bound` with the rollout's gains).
+        """
+        return lower_bound(distance, bearing, final_turn)

@@ -11,11 +11,17 @@ field of :data:`~fleet.core.dispatch.model.CHOICE_FIELDS` is set).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
 from fleet.core.dispatch.model import Eta, Pose, RobotRecord, TaskRecord
+
+#: A lower bound of ``eta`` from the geometry alone, vectorised over robots:
+#: ``bound(distance, bearing, final_turn) -> seconds`` with the distance to the goal (m), the
+#: heading error of the robot's pose towards the goal (rad) and the final heading minus the
+#: goal's bearing (rad); e.g. :func:`fleet.core.eta.lower_bound`.
+Bound = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
 class RobotChoice:
@@ -30,7 +36,7 @@ class RobotChoice:
         robots: Sequence[RobotRecord],
         tasks: Mapping[str, TaskRecord],
         eta: Eta,
-        max_speed: float | None,
+        bound: Bound | None,
     ) -> None:
         """Start with every entry stale; make every robot mark its own entry on a change.
 
@@ -38,19 +44,23 @@ class RobotChoice:
             robots: The robots in the fleet's order (``index`` = position).
             tasks: The dispatcher's tasks by id (read for the queues' goals).
             eta: Predicted seconds for a robot at a pose to complete a task.
-            max_speed: The bound of ``eta`` (m/s, see :class:`~fleet.core.dispatch.Dispatcher`),
-                None to evaluate ``eta`` for every eligible robot.
+            bound: A lower bound of ``eta`` from the distance (see
+                :class:`~fleet.core.dispatch.Dispatcher`), None to evaluate ``eta`` for every
+                eligible robot.
         """
         self._by_index = list(robots)
         self._index = {r.name: r.index for r in self._by_index}
         self._tasks = tasks
         self._eta = eta
-        self._max_speed = max_speed
+        self._bound = bound
+        #: ``eta`` evaluations by :meth:`choose` (the rollouts the bound did not save).
+        self.evaluations = 0
         n = len(self._by_index)
         self.changed: set[int] = set(range(n))
         self._c_eta = np.zeros(n)
         self._c_x = np.zeros(n)
         self._c_y = np.zeros(n)
+        self._c_yaw = np.zeros(n)
         self._c_end: list[Pose] = [r.pose for r in self._by_index]
         self._c_service = np.zeros(n, dtype=bool)
         self._c_lost = np.zeros(n, dtype=bool)
@@ -91,7 +101,7 @@ class RobotChoice:
             end = self.end_pose(r)
             self._c_eta[i] = self.queue_eta(r)
             self._c_end[i] = end
-            self._c_x[i], self._c_y[i] = end[0], end[1]
+            self._c_x[i], self._c_y[i], self._c_yaw[i] = end
             self._c_service[i], self._c_lost[i] = r.in_service, r.lost
         self.changed.clear()
 
@@ -99,8 +109,8 @@ class RobotChoice:
         """The robot with the earliest predicted completion of ``ts``.
 
         The cost of robot ``r`` is its queue ETA plus ``eta(end of its queue, task)``; ties go to
-        the earlier robot. With a ``max_speed`` bound the robots are visited in the order of a
-        lower bound of that cost (queue ETA plus distance over ``max_speed``, vectorised) and the
+        the earlier robot. With a ``bound`` the robots are visited in the order of a
+        lower bound of that cost (queue ETA plus the bound of the distance, vectorised) and the
         visit stops at the first bound above the best cost: the same robot as a full scan, with
         ``eta`` evaluated only for the robots that could have won.
 
@@ -124,9 +134,12 @@ class RobotChoice:
         spec = ts.spec
         candidates = np.flatnonzero(eligible)
         bounds = None
-        if self._max_speed is not None:
-            distance = np.hypot(self._c_x[candidates] - spec.x, self._c_y[candidates] - spec.y)
-            bound = self._c_eta[candidates] + distance / self._max_speed
+        if self._bound is not None:
+            dx, dy = spec.x - self._c_x[candidates], spec.y - self._c_y[candidates]
+            bearing = np.arctan2(dy, dx)
+            bound = self._c_eta[candidates] + self._bound(
+                np.hypot(dx, dy), bearing - self._c_yaw[candidates], spec.final_heading - bearing
+            )
             bound -= 1e-9 * (1.0 + np.abs(bound))  # so that float rounding cannot prune the winner
             order = np.argsort(bound, kind="stable")
             candidates, bounds = candidates[order], bound[order].tolist()
@@ -134,6 +147,7 @@ class RobotChoice:
         for k, i in enumerate(candidates.tolist()):
             if bounds is not None and bounds[k] > best_cost:
                 break
+            self.evaluations += 1
             cost = self._c_eta[i] + self._eta(self._c_end[i], spec)
             if cost < best_cost or (cost == best_cost and i < best):
                 best_cost, best = cost, i

@@ -42,7 +42,7 @@ from collections.abc import Callable, Mapping
 
 from fleet.core.dispatch import actions as act
 from fleet.core.dispatch import events as ev
-from fleet.core.dispatch.choice import RobotChoice
+from fleet.core.dispatch.choice import Bound, RobotChoice
 from fleet.core.dispatch.machine import RobotMachine
 from fleet.core.dispatch.model import (
     UNSTARTED,
@@ -89,6 +89,7 @@ class Dispatcher(RobotMachine, TrafficGate):
         servers: Mapping[str, str] | None = None,
         max_speed: float | None = None,
         path: PathFn | None = None,
+        lower_bound: Bound | None = None,
     ) -> None:
         """Create the robots, idle, with unknown servers.
 
@@ -105,9 +106,14 @@ class Dispatcher(RobotMachine, TrafficGate):
                 for every pose and task. The "any robot" choice then evaluates ``eta`` only for
                 robots that can still win (by the bound: queue ETA plus straight-line distance
                 over ``max_speed``), not for every robot. Default: ``MAX_LINEAR`` (0.5 m/s) with
-                the default ``eta``, None (evaluate every robot) with another one.
+                the default ``eta``, the ``eta``'s own ``lower_bound`` when it has one
+                (:class:`fleet.core.eta_cache.CachedEta`), else None (evaluate every robot).
             path: Traffic: predicted positions of a robot driving to a task (default
                 :func:`fleet.core.traffic.predicted_path`, the controller rollout).
+            lower_bound: A promise about ``eta`` more general than ``max_speed``:
+                ``eta(pose, task) >= lower_bound(distance, bearing, final_turn)`` (arrays, see
+                :data:`fleet.core.dispatch.choice.Bound`), e.g.
+                :func:`fleet.core.eta.lower_bound`. Takes precedence over ``max_speed``.
 
         Raises:
             ValueError: No robots, or a ``max_speed`` that is not positive.
@@ -118,6 +124,11 @@ class Dispatcher(RobotMachine, TrafficGate):
             max_speed = MAX_LINEAR
         if max_speed is not None and not max_speed > 0.0:
             raise ValueError(f"max_speed must be positive (m/s), got {max_speed!r}")
+        if lower_bound is None and max_speed is not None:
+            speed = max_speed
+            lower_bound = lambda distance, *_: distance / speed  # noqa: E731
+        elif lower_bound is None:
+            lower_bound = getattr(eta, "lower_bound", None)
         self.config = config or DispatchConfig()
         self._eta = eta
         self._new_id = new_id or (lambda: uuid.uuid4().hex)
@@ -136,7 +147,7 @@ class Dispatcher(RobotMachine, TrafficGate):
         self._servers = {n: f"for robot '{n}'" for n in self._robots} | dict(servers or {})
         self._by_index = list(self._robots.values())
         self._tasks: dict[str, TaskRecord] = {}
-        self._choice = RobotChoice(self._by_index, self._tasks, eta, max_speed)
+        self._choice = RobotChoice(self._by_index, self._tasks, eta, lower_bound)
         self._init_traffic(path)
         self._aborted = ""  # why the mission was aborted, "" while it runs
         self._stopping_all = False
