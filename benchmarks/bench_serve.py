@@ -25,10 +25,16 @@ wall time, which maps the log's wall stamps to sim time. Printed:
   count, the CPU seconds each process of the fleet used during the window (serve, sim, server
   hosts) and ``/proc/loadavg`` before and after (the machine is shared: the numbers depend on it).
 
+With ``--until placed`` the run stops (SIGINT) once every accepted goal is placed on a robot
+(its first ``assigned`` event in the log) instead of waiting for the results, and prints the
+burst's figures only: wall s from the first send to the last goal response (accepted or
+rejected), the median response latency, wall s from the first send until every accepted goal was
+placed, and the longest wait of one goal from its acceptance (logged) to its placement.
+
 Usage (from the repository root, after ``source scripts/env.sh``)::
 
     python benchmarks/bench_serve.py [--robots 20] [--goals 200] [--rtf 1] [--rate 0]
-        [--seed 0] [--timeout 1200] [--keep DIR]
+        [--seed 0] [--timeout 1200] [--keep DIR] [--until done|placed]
 """
 
 from __future__ import annotations
@@ -313,6 +319,7 @@ def _run(args: argparse.Namespace, work: Path, domain: int) -> dict[str, Any]:
     mission.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
     goals = random_goals(args.goals, area, args.seed)
     out, log = work / "out", work / "serve.log"
+    out_dir = out
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     env.pop("ROS_LOCALHOST_ONLY", None)
 
@@ -363,14 +370,24 @@ def _run(args: argparse.Namespace, work: Path, domain: int) -> dict[str, Any]:
         print(f"serve is up; sending {len(goals)} goal(s)", flush=True)
         cpu0 = cpu_seconds(proc.pid)
         sends = []
+        answers: list[float] = []  # wall time of each goal response
+        latencies: list[float] = []  # wall s from each send to its response
         period = 60.0 / args.rate if args.rate > 0 else 0.0
         first_sim = clock[-1][1]
+        first_send = time.time()
         for k, (x, y, h) in enumerate(goals):
             if period:  # the k-th goal goes at first_sim + k * period (sim time)
                 spin_until(executor, lambda k=k: clock[-1][1] >= first_sim + k * period, 600)
             goal = NavigateToGoal.Goal(final_heading=h)
             goal.goal_position.x, goal.goal_position.y = x, y
+            sent_at = time.time()
             sends.append(client.send_goal_async(goal))
+            sends[-1].add_done_callback(
+                lambda _f, t=sent_at: (
+                    answers.append(time.time()),
+                    latencies.append(time.time() - t),
+                )
+            )
             executor.spin_once(timeout_sec=0.0)
         result["submitted"] = len(sends)
         deadline = time.monotonic() + args.timeout
@@ -382,6 +399,36 @@ def _run(args: argparse.Namespace, work: Path, domain: int) -> dict[str, Any]:
         handles = [f.result() for f in sends if f.done()]
         accepted = [h for h in handles if h.accepted]
         result["rejected"] = len(handles) - len(accepted)
+        result["burst"] = {
+            "answered_s": max(answers) - first_send if answers else math.nan,
+            "latency_s": statistics.median(latencies) if latencies else math.nan,
+        }
+        if args.until == "placed":
+            ids = {bytes(h.goal_id.uuid).hex() for h in accepted}
+
+            def placements() -> dict[str, float]:
+                """First ``assigned`` wall stamp per accepted goal."""
+                out: dict[str, float] = {}
+                for e in (
+                    read_log(out_dir / "tasks.jsonl")[0]
+                    if (out_dir / "tasks.jsonl").exists()
+                    else []
+                ):
+                    if e["event"] == "assigned" and e["task"] in ids:
+                        out.setdefault(e["task"], e["wall"])
+                return out
+
+            spin_until(executor, lambda: len(placements()) == len(ids), min(args.timeout, 120))
+            placed = placements()
+            events = read_log(out_dir / "tasks.jsonl")[0]
+            logged = {e["task"]: e["wall"] for e in events if e["event"] == "accepted"}
+            result["burst"].update(
+                accepted=len(ids),
+                placed=len(placed),
+                placed_s=max(placed.values()) - first_send if placed else math.nan,
+                wait_s=max((placed[t] - logged[t] for t in placed), default=math.nan),
+            )
+            return result
         futures = [h.get_result_async() for h in accepted]
         done = 0
         while time.monotonic() < deadline and proc.poll() is None:
@@ -400,7 +447,10 @@ def _run(args: argparse.Namespace, work: Path, domain: int) -> dict[str, Any]:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-    result["exit"] = status
+        result["exit"] = status
+        result["load"] = (load_before, _load())
+    if args.until == "placed":
+        return result
     result["load"] = (load_before, _load())
     events, _note = read_log(out / "tasks.jsonl")
     starts = {r["name"]: (r["start"]["x"], r["start"]["y"], r["start"]["yaw"]) for r in robots}
@@ -467,6 +517,32 @@ def report(r: dict[str, Any], args: argparse.Namespace) -> str:
     return "\n".join(lines)
 
 
+def burst_report(r: dict[str, Any], args: argparse.Namespace) -> str:
+    """The printed table of a ``--until placed`` run.
+
+    Args:
+        r: :func:`_run`'s result (its ``burst`` figures).
+        args: Parsed command line.
+
+    Returns:
+        A Markdown table.
+    """
+    b = r["burst"]
+    return "\n".join(
+        [
+            f"fleet serve burst: {args.robots} robots, {args.goals} goals at once (seed "
+            f"{args.seed}), RTF {args.rtf:g}; serve exit {r['exit']}",
+            "",
+            "| goals | accepted | rejected | all answered s | median answer latency s "
+            "| all placed s | longest accept -> place s | load avg (before / after) |",
+            "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+            f"| {r['submitted']} | {b.get('accepted', 0)} | {r['rejected']} "
+            f"| {b['answered_s']:.2f} | {b['latency_s']:.2f} | {b.get('placed_s', math.nan):.2f} "
+            f"| {b.get('wait_s', math.nan):.2f} | {r['load'][0]} / {r['load'][1]} |",
+        ]
+    )
+
+
 def main() -> int:
     """Run the benchmark once and print its tables.
 
@@ -493,6 +569,12 @@ def main() -> int:
     )
     parser.add_argument("--domain", type=int, help="ROS domain id (default: a reserved one)")
     parser.add_argument("--keep", help="keep the mission, serve's output and log in this folder")
+    parser.add_argument(
+        "--until",
+        choices=("done", "placed"),
+        default="done",
+        help="wait for every result (default), or stop once every accepted goal is placed",
+    )
     args = parser.parse_args()
     from sim_drake.domain import reserve_domain_id  # the same domain locks as the test suite
 
@@ -507,6 +589,10 @@ def main() -> int:
         if lock_fd is not None:
             os.close(lock_fd)
     print()
+    if args.until == "placed":
+        print(burst_report(result, args))
+        b = result["burst"]
+        return 0 if b.get("placed") == b.get("accepted") == args.goals else 1
     print(report(result, args))
     ok = result["succeeded"] == args.goals and result["exit"] == 130
     return 0 if ok else 1

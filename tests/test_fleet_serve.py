@@ -212,10 +212,13 @@ def test_nine_goals_at_once_share_three_robots(
 def test_a_burst_of_goals_gets_an_answer_for_every_goal(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
-    """60 goals sent at once (one script, as benchmarks/bench_serve.py does) are all accepted.
+    """A burst of 120 goals with bad ones among them: every goal answered, the bad ones rejected.
 
     With rclpy's default service queue (10) serve answered 10 and lost the rest without a
-    response. ``--no-sim`` and no servers: the goals only have to be accepted and logged.
+    response; and a goal at x = 1e7 m on a mission without a workspace was accepted, rolled out
+    for minutes and made serve deaf to every later goal and to Ctrl-C (issue 22). Now every goal
+    is validated (:mod:`fleet.core.requests`) and logged before its answer, and placed after it.
+    ``--no-sim`` and no servers: the goals only have to be answered, logged and placed.
     """
     mission = _mission(tmp_path / "burst.yaml", [("r1", 0.0, 0.0), ("r2", 0.0, 1.0)])
     log, out = tmp_path / "serve.log", tmp_path / "out"
@@ -225,22 +228,34 @@ def test_a_burst_of_goals_gets_an_answer_for_every_goal(
     executor.add_node(node)
     deep = QoSProfile(depth=REQUEST_QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
     client = ActionClient(node, NavigateToGoal, ANY_ROBOT_ACTION, goal_service_qos_profile=deep)
+    bad = {30: (1e7, 0.0), 31: (0.0, -1e7), 60: (float("nan"), 0.0), 90: (1e7, 1e7)}
     try:
         assert spin_until(executor, client.server_is_ready, 60), log_tail(log)
         sends = []
-        for k in range(60):
+        for k in range(120):
             goal = NavigateToGoal.Goal(final_heading=0.0)
-            goal.goal_position.x, goal.goal_position.y = 1.0 + 0.01 * k, 0.5
+            goal.goal_position.x, goal.goal_position.y = bad.get(k, (1.0 + 0.01 * k, 0.5))
             sends.append(client.send_goal_async(goal))
         answered = spin_until(executor, lambda: all(f.done() for f in sends), 60)
-        assert answered, f"{sum(f.done() for f in sends)}/60 goals answered\n{log_tail(log)}"
-        assert all(f.result().accepted for f in sends)
+        assert answered, f"{sum(f.done() for f in sends)}/120 goals answered\n{log_tail(log)}"
+        accepted = [k for k, f in enumerate(sends) if f.result().accepted]
+        assert accepted == [k for k in range(120) if k not in bad]
+        # Logged (fsynced) before the answer: every accepted goal is in the log already.
+        events = _events(out / "tasks.jsonl")
+        ids = {bytes(sends[k].result().goal_id.uuid).hex() for k in accepted}
+        assert {e["task"] for e in events if e["event"] == "accepted"} == ids
 
-        def logged() -> int:
-            """Tasks in the log (serve logs a goal once its execute callback runs)."""
-            return sum(e["event"] == "accepted" for e in _events(out / "tasks.jsonl"))
+        def placed() -> int:
+            """Tasks the dispatcher queued on a robot."""
+            return len(
+                {e["task"] for e in _events(out / "tasks.jsonl") if e["event"] == "assigned"}
+            )
 
-        assert wait_for(lambda: logged() == 60, 30, proc), f"{logged()}/60 logged"
+        assert wait_for(lambda: placed() == len(ids), 30, proc), f"{placed()}/{len(ids)} placed"
+        text = log.read_text()
+        assert "stops[0].x: Input should be less than or equal to 1000" in text, log_tail(log)
+        assert "stops[0].y: Input should be less than or equal to 1000" in text, log_tail(log)
+        assert "stops[0].x: Input should be a finite number" in text, log_tail(log)
         _stop(proc, log)
     finally:
         executor.shutdown()

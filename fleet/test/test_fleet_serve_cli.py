@@ -75,14 +75,15 @@ def test_serve_refuses_a_used_log_and_a_bad_resume(
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["submit", "nan", "0", "0"], "the goal must be finite"),
-        (["submit", "1", "0", "inf"], "the goal must be finite"),
+        (["submit", "nan", "0", "0"], "stops[0].x: Input should be a finite number"),
+        (["submit", "1", "0", "inf"], "stops[0].final_heading: Input should be a finite number"),
+        (["submit", "2000", "0", "0"], "stops[0].x: Input should be less than or equal to 1000"),
     ],
 )
 def test_submit_refuses_a_non_finite_goal(
     args: list[str], message: str, capsys: pytest.CaptureFixture
 ) -> None:
-    """A goal the servers would reject never leaves the machine."""
+    """A goal the servers would reject never leaves the machine (the same validation)."""
     assert cli.main(args) == cli.EXIT_INVALID
     assert message in capsys.readouterr().err
 

@@ -98,6 +98,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     from fleet.core.dispatch import DispatchConfig
     from fleet.core.eta_cache import CachedEta
+    from fleet.core.requests import RequestLimits
     from fleet.core.tasklog import TaskLog
     from fleet.ros.adapter import RobotSpec
     from fleet.ros.bringup import Bringup
@@ -150,6 +151,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 ),
                 eta=eta,
                 on_failure=args.on_failure,
+                limits=RequestLimits.from_mission(mission),
                 context=context,
                 parameter_overrides=[
                     Parameter("use_sim_time", value=not args.no_sim or args.use_sim_time)

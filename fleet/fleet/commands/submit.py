@@ -37,9 +37,13 @@ def cmd_submit(args: argparse.Namespace) -> int:
         0 when the goal succeeded, 1 otherwise (rejected, aborted, canceled, no server),
         2 when ROS cannot start.
     """
+    from fleet.core.requests import RequestError, RequestLimits, one_stop, validate_request
+
     values = (args.x, args.y, args.heading)
-    if not all(math.isfinite(v) for v in values):
-        print(f"fleet submit: the goal must be finite, got {values}", file=sys.stderr)
+    try:  # the server's own checks, but for the fleet's robots and workspace
+        validate_request(one_stop(*values, args.robot), RequestLimits(robots=None))
+    except RequestError as exc:
+        print(f"fleet submit: invalid goal: {exc}", file=sys.stderr)
         return EXIT_INVALID
     problem = ros_environment_problem()
     if problem is not None:

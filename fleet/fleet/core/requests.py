@@ -99,11 +99,12 @@ class RequestLimits:
     """What a request is checked against beyond its own fields: the fleet and its workspace.
 
     Attributes:
-        robots: The fleet's robot names (a pinned task must name one).
+        robots: The fleet's robot names (a pinned task must name one); None accepts any name (a
+            client that does not know the fleet: the server checks again).
         workspace: The mission's workspace, None when it declares none.
     """
 
-    robots: frozenset[str]
+    robots: frozenset[str] | None
     workspace: Workspace | None = None
 
     @classmethod
@@ -178,8 +179,9 @@ def _count_problem(data: Mapping[str, Any]) -> list[tuple[str, str]]:
 def _context_problems(request: TaskRequest, limits: RequestLimits) -> list[tuple[str, str]]:
     """Checks that need the fleet: the robot, the workspace, the deadline after the start."""
     problems = []
-    if request.robot is not None and request.robot not in limits.robots:
-        known = ", ".join(sorted(limits.robots)) or "none"
+    known_robots = limits.robots
+    if request.robot is not None and known_robots is not None and request.robot not in known_robots:
+        known = ", ".join(sorted(known_robots)) or "none"
         problems.append(("robot", f"unknown robot {request.robot!r} (robots: {known})"))
     ws = limits.workspace
     if ws is not None:

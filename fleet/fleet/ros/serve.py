@@ -8,6 +8,14 @@ GP2 servers) that serves the GP2 action ``group_gp2_interfaces/NavigateToGoal`` 
   :class:`fleet.core.eta_cache.CachedEta`);
 - ``/fleet/<robot>/navigate_to_goal``: the same, pinned to one robot.
 
+Every goal is checked by :func:`fleet.core.requests.validate_request` (the one validation of every
+way in: a refused goal is rejected and the log names the field and the problem). An accepted goal
+is written to the task log (fsynced) before the server answers it, and placed on a robot only
+after the answer: placements wait while goal requests keep arriving (at most
+:data:`PLACE_DEFER_S`) and then run in slices of :data:`PLACE_BUDGET_S`, so a burst of goals is
+answered at the pace of validation and the log, not of the robot choice, and the executor stays
+free for everything else (and Ctrl-C) meanwhile.
+
 Each accepted goal becomes one dispatch task whose id is the goal id (32 hex digits). The robot's
 feedback (``current_pose``, ``distance_remaining``) is relayed as it comes, and its result
 (``success``, ``total_distance``, ``elapsed_time``) is returned with the matching terminal status:
@@ -27,6 +35,7 @@ per robot with its queue length and predicted finish (ROS time); the scene on ``
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -39,6 +48,7 @@ from fleet.core.dispatch import FAILURES, DispatchConfig, Task
 from fleet.core.dispatch import actions as act
 from fleet.core.mission import Mission
 from fleet.core.report import Outcome
+from fleet.core.requests import RequestError, RequestLimits, one_stop, validate_request
 from fleet.core.states import RobotState
 from fleet.core.tasklog import LoggedTask, TaskLog
 from fleet.outputs.view import RobotView
@@ -53,6 +63,36 @@ ANY_ROBOT_ACTION = "/fleet/navigate_to_goal"
 #: a burst of more requests than that, e.g. 200 goals sent at once, lost all but about 10 of them
 #: without an answer while the executor was busy with the first).
 REQUEST_QUEUE_DEPTH = 1000
+#: Placements wait while goal requests arrive closer together than this (steady s) ...
+PLACE_QUIET_S = 0.02
+#: ... but an accepted goal waits at most this long (steady s) for its placement to start.
+PLACE_DEFER_S = 1.0
+#: Steady seconds of placements per executor turn (then the executor serves other callbacks).
+PLACE_BUDGET_S = 0.02
+
+
+class GoalIdServer(ActionServer):
+    """An ``ActionServer`` whose goal callback can read the id of the goal it decides on.
+
+    rclpy hands the goal callback the goal message only; the serve node writes the task, under
+    its goal id, to the log before it accepts, so it needs the id there. The override records
+    the id and then runs rclpy's own request handling; the goal callback is synchronous, so it
+    runs before any other request can overwrite the id.
+
+    Attributes:
+        deciding: Goal id (32 hex digits) of the request whose goal callback runs now.
+    """
+
+    deciding: str = ""
+
+    async def _execute_goal_request(self, request_header_and_message: Any) -> None:
+        """Record the request's goal id, then let rclpy handle the request.
+
+        Args:
+            request_header_and_message: rclpy's ``(header, SendGoal request)``.
+        """
+        self.deciding = bytes(request_header_and_message[1].goal_id.uuid).hex()
+        await super()._execute_goal_request(request_header_and_message)
 
 
 def robot_action(robot: str) -> str:
@@ -156,6 +196,7 @@ class ServeNode(FleetNode):
         config: DispatchConfig | None = None,
         eta: Any = None,
         on_failure: str = "continue",
+        limits: RequestLimits | None = None,
         node_name: str = "fleet_serve",
         **node_kwargs: Any,
     ) -> None:
@@ -168,6 +209,7 @@ class ServeNode(FleetNode):
             eta: ``eta(pose, task) -> s`` for robot choice and queue ETAs (default the core's).
             on_failure: Failure policy of client goals (``continue``: a failed goal does not take
                 its robot out of service; ``reassign`` retries it on another robot).
+            limits: What goals are validated against (default: the robots, no workspace).
             node_name: This node's name (its status topic is ``~/status``).
             **node_kwargs: Forwarded to ``Node`` (context, parameter_overrides...).
         """
@@ -181,7 +223,12 @@ class ServeNode(FleetNode):
             r.name: tuple(r.start) for r in robots
         }
         self.counts = {r.name: [0, 0] for r in robots}  # succeeded, failed per robot
+        self.limits = limits or RequestLimits.of(r.name for r in robots)
         self._watches: dict[str, _TaskWatch] = {}
+        #: Accepted and logged, not placed yet: task and steady time of acceptance, in order.
+        self._unplaced: OrderedDict[str, tuple[Task, float]] = OrderedDict()
+        self._last_request = -math.inf
+        self._place_trigger = self.create_guard_condition(self._place_some)
         self._servers = [self._action_server(ANY_ROBOT_ACTION, None)]
         self._servers += [self._action_server(robot_action(r.name), r.name) for r in robots]
         self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 10)
@@ -195,18 +242,23 @@ class ServeNode(FleetNode):
             """Submit the goal as a task and wait (without blocking) for its end."""
             return await self._execute(robot, handle)
 
+        def decide(goal: NavigateToGoal.Goal) -> GoalResponse:
+            """Validate, log and accept (or reject) one goal."""
+            return self._on_goal(server.deciding, robot, goal)
+
         services = QoSProfile(depth=REQUEST_QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-        return ActionServer(
+        server = GoalIdServer(
             self,
             NavigateToGoal,
             name,
             execute_callback=execute,
-            goal_callback=self._on_goal,
+            goal_callback=decide,
             cancel_callback=self._on_cancel,
             goal_service_qos_profile=services,
             result_service_qos_profile=services,
             cancel_service_qos_profile=services,
         )
+        return server
 
     # ------------------------------------------------------------------ tasks
     def submit_logged(self, task: Task, source: str, handle: ServerGoalHandle | None) -> _TaskWatch:
@@ -220,6 +272,12 @@ class ServeNode(FleetNode):
         Returns:
             Its watch (``done`` completes with the task's :class:`~fleet.core.dispatch.TaskEnded`).
         """
+        watch = self._log_accepted(task, source, handle)
+        self.submit(task, watch)
+        return watch
+
+    def _log_accepted(self, task: Task, source: str, handle: ServerGoalHandle | None) -> _TaskWatch:
+        """Create the task's watch and log it as accepted (not for resumed tasks)."""
         watch = _TaskWatch(self, task.id, handle)
         self._watches[task.id] = watch
         if source != "resume":
@@ -236,7 +294,6 @@ class ServeNode(FleetNode):
                 timeout=task.timeout,
                 on_failure=task.on_failure.value,
             )
-        self.submit(task, watch)
         return watch
 
     def resume(self, tasks: list[LoggedTask]) -> None:
@@ -276,37 +333,92 @@ class ServeNode(FleetNode):
             self.counts[end.robot][0] += end.outcome == Outcome.SUCCEEDED
             self.counts[end.robot][1] += end.outcome in FAILURES
 
-    def _on_goal(self, goal: NavigateToGoal.Goal) -> GoalResponse:
-        """Accept a finite goal while the session is up."""
-        values = (goal.goal_position.x, goal.goal_position.y, goal.final_heading)
-        if self.closing or not all(math.isfinite(v) for v in values):
-            self.get_logger().warn(f"rejected goal {values} (closing={self.closing})")
+    def _on_goal(self, task_id: str, robot: str | None, goal: NavigateToGoal.Goal) -> GoalResponse:
+        """Validate a goal; accept it once it is in the log (placed later, :meth:`_place_some`).
+
+        Args:
+            task_id: The goal id (the task's id).
+            robot: The pinned robot of the action, None for any.
+            goal: The goal.
+
+        Returns:
+            ACCEPT, or REJECT (closing, a repeated id, or a goal that fails validation).
+        """
+        self._last_request = self.steady_now()
+        p = goal.goal_position
+        where = f"goal {task_id[:8]} for {robot or 'any robot'}"
+        if self.closing or task_id in self._watches:
+            why = "closing" if self.closing else "its id was used before"
+            self.get_logger().warn(f"rejected {where}: {why}")
             return GoalResponse.REJECT
+        try:
+            request = validate_request(one_stop(p.x, p.y, goal.final_heading, robot), self.limits)
+        except RequestError as exc:
+            self.get_logger().warn(f"rejected {where}: {exc}")
+            return GoalResponse.REJECT
+        stop = request.stops[0]
+        task = Task(
+            id=task_id,
+            robot=request.robot,
+            x=stop.x,
+            y=stop.y,
+            final_heading=stop.final_heading,
+            on_failure=self.on_failure,
+        )
+        self._log_accepted(task, "client", None)  # fsynced before the answer
+        self._unplaced[task_id] = (task, self._last_request)
+        self._place_trigger.trigger()
         return GoalResponse.ACCEPT
+
+    def _place_some(self) -> None:
+        """Place accepted tasks on robots, after the answers: in budgeted slices, oldest first."""
+        if not self._unplaced:
+            return
+        now = self.steady_now()
+        oldest = next(iter(self._unplaced.values()))[1]
+        if now - self._last_request < PLACE_QUIET_S and now - oldest < PLACE_DEFER_S:
+            self._place_trigger.trigger()  # requests keep coming: answer them first
+            return
+        stop = now + PLACE_BUDGET_S
+        while self._unplaced:
+            task_id, (task, _) = self._unplaced.popitem(last=False)
+            self.submit(task, self._watches[task_id])
+            if self.steady_now() >= stop:
+                break
+        if self._unplaced:
+            self._place_trigger.trigger()
+
+    def _end_unplaced(self, task_id: str, outcome: Outcome, message: str) -> None:
+        """End a task that was accepted but never reached the dispatcher."""
+        task, _ = self._unplaced.pop(task_id)
+        end = act.TaskEnded(
+            task=task_id,
+            robot=task.robot,
+            outcome=outcome,
+            message=message,
+            finished_ros=self.ros_now(),
+        )
+        self._watches[task_id].ended(end)
 
     def _on_cancel(self, handle: ServerGoalHandle) -> CancelResponse:
         """Cancel the goal's task: a queued one ends now, a running one is canceled on its robot."""
         task = bytes(handle.goal_id.uuid).hex()
-        if task in self._watches and task in self.core.open_tasks:
+        if task in self._unplaced:
+            why = "canceled by the client (before it was sent)"
+            self._end_unplaced(task, Outcome.OPERATOR_CANCELED, why)
+        elif task in self._watches and task in self.core.open_tasks:
             self.cancel(task, Outcome.OPERATOR_CANCELED, "canceled by the client")
         return CancelResponse.ACCEPT
 
     async def _execute(self, robot: str | None, handle: ServerGoalHandle) -> NavigateToGoal.Result:
-        """Run one action goal as a task; end the goal with the task's outcome."""
+        """Relay one accepted goal's task to its client; end the goal with the task's outcome."""
         result = NavigateToGoal.Result()
-        if handle.is_cancel_requested or self.closing:
-            handle.canceled() if handle.is_cancel_requested else handle.abort()
+        watch = self._watches.get(bytes(handle.goal_id.uuid).hex())
+        if watch is None:  # not accepted by this node's goal callback: cannot happen
+            handle.abort()
             return result
-        g = handle.request
-        task = Task(
-            id=bytes(handle.goal_id.uuid).hex(),
-            robot=robot,
-            x=g.goal_position.x,
-            y=g.goal_position.y,
-            final_heading=g.final_heading,
-            on_failure=self.on_failure,
-        )
-        end: act.TaskEnded = await self.submit_logged(task, "client", handle).done
+        watch.handle = handle
+        end: act.TaskEnded = await watch.done
         result.success = bool(end.success) and end.outcome == Outcome.SUCCEEDED
         result.total_distance, result.elapsed_time = end.total_distance, end.elapsed_time
         if end.outcome == Outcome.SUCCEEDED:
@@ -324,6 +436,8 @@ class ServeNode(FleetNode):
             reason: Message recorded with the ``interrupted`` ends (a restart resends them).
         """
         self.closing = True
+        for task_id in list(self._unplaced):
+            self._end_unplaced(task_id, Outcome.INTERRUPTED, reason)
         self.stop_robot(None, Outcome.INTERRUPTED, reason)
 
     # ------------------------------------------------------------------ status
