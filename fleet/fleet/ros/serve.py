@@ -108,7 +108,14 @@ def robot_action(robot: str) -> str:
 
 
 class _TaskWatch(TaskObserver):
-    """Logs one task's events and relays its feedback and end to its client (if it has one)."""
+    """Logs one task's events and relays its feedback and end to its client (if it has one).
+
+    The client's goal stays ``ACCEPTED`` while the task is queued and becomes ``EXECUTING`` when
+    a robot's server accepts the task (or ends at once when the task ends before that): only
+    running goals have an execute callback waiting. (rclpy's executor resumes every waiting
+    coroutine on every turn, so 500 queued goals each waiting in an execute callback made every
+    turn, and every answer to a new goal, 500 resumptions slower: 96 s for a burst of 500.)
+    """
 
     def __init__(self, node: ServeNode, task: str, handle: ServerGoalHandle | None) -> None:
         """Watch ``task`` for ``node``.
@@ -120,6 +127,14 @@ class _TaskWatch(TaskObserver):
         """
         self.node, self.task, self.handle = node, task, handle
         self.done: Future = Future()
+        self.executing = False
+        self.started = False  # a robot's server accepted the task
+
+    def execute(self) -> None:
+        """Start the client goal's execute callback (once; needs the goal handle)."""
+        if self.handle is not None and not self.executing:
+            self.executing = True
+            self.handle.execute()
 
     def requested(self, action: act.SendGoal | act.GetResult | act.CancelGoal) -> None:
         """Log a send (a restart resends it after a cancel) or a resume adoption."""
@@ -155,6 +170,8 @@ class _TaskWatch(TaskObserver):
                 goal_id=action.goal_id,
                 started_ros=action.started_ros,
             )
+            self.started = True
+            self.execute()
 
     def feedback(self, robot: str, feedback: Any, pose: tuple[float, float, float]) -> None:
         """Relay the robot's feedback to the client."""
@@ -183,6 +200,7 @@ class _TaskWatch(TaskObserver):
             self.node.get_logger().warn(line)
         if not self.done.done():
             self.done.set_result(end)
+        self.execute()
 
 
 class ServeNode(FleetNode):
@@ -253,6 +271,7 @@ class ServeNode(FleetNode):
             name,
             execute_callback=execute,
             goal_callback=decide,
+            handle_accepted_callback=self._on_accepted,
             cancel_callback=self._on_cancel,
             goal_service_qos_profile=services,
             result_service_qos_profile=services,
@@ -370,6 +389,16 @@ class ServeNode(FleetNode):
         self._place_trigger.trigger()
         return GoalResponse.ACCEPT
 
+    def _on_accepted(self, handle: ServerGoalHandle) -> None:
+        """Attach the goal handle to its task; execute it only once the task runs or ended."""
+        watch = self._watches.get(bytes(handle.goal_id.uuid).hex())
+        if watch is None:  # not accepted by this node's goal callback: cannot happen
+            handle.execute()
+            return
+        watch.handle = handle
+        if watch.started or watch.done.done():
+            watch.execute()
+
     def _place_some(self) -> None:
         """Place accepted tasks on robots, after the answers: in budgeted slices, oldest first."""
         if not self._unplaced:
@@ -417,7 +446,6 @@ class ServeNode(FleetNode):
         if watch is None:  # not accepted by this node's goal callback: cannot happen
             handle.abort()
             return result
-        watch.handle = handle
         end: act.TaskEnded = await watch.done
         result.success = bool(end.success) and end.outcome == Outcome.SUCCEEDED
         result.total_distance, result.elapsed_time = end.total_distance, end.elapsed_time

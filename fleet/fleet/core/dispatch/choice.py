@@ -37,6 +37,7 @@ class RobotChoice:
         tasks: Mapping[str, TaskRecord],
         eta: Eta,
         bound: Bound | None,
+        clock: Callable[[], float] = lambda: 0.0,
     ) -> None:
         """Start with every entry stale; make every robot mark its own entry on a change.
 
@@ -47,12 +48,14 @@ class RobotChoice:
             bound: A lower bound of ``eta`` from the distance (see
                 :class:`~fleet.core.dispatch.Dispatcher`), None to evaluate ``eta`` for every
                 eligible robot.
+            clock: The ROS time of the event being handled (the running tasks' countdown).
         """
         self._by_index = list(robots)
         self._index = {r.name: r.index for r in self._by_index}
         self._tasks = tasks
         self._eta = eta
         self._bound = bound
+        self._clock = clock
         #: ``eta`` evaluations by :meth:`choose` (the rollouts the bound did not save).
         self.evaluations = 0
         n = len(self._by_index)
@@ -74,10 +77,22 @@ class RobotChoice:
             r: The robot.
 
         Returns:
-            ``eta`` of its current task from its pose, plus its queue's predictions.
+            The current task's ETA plus the queue's predictions. A task sent in this session
+            counts down from its prediction at the send (ROS time): updated without a rollout
+            per feedback. Once past its prediction, or without one, ``eta`` from the robot's
+            pose.
         """
-        current = self._eta(r.pose, self._tasks[r.current].spec) if r.current else 0.0
-        return current + r.queued_eta
+        if r.current is None:
+            return r.queued_eta
+        ts = self._tasks[r.current]
+        now = self._clock()
+        if ts.sent is None or now <= 0.0:
+            return self._eta(r.pose, ts.spec) + r.queued_eta
+        sent_ros, predicted = ts.sent
+        left = predicted - (now - sent_ros)
+        if left <= 0.0:  # running late: predict again from where the robot is
+            left = self._eta(r.pose, ts.spec)
+        return left + r.queued_eta
 
     def end_pose(self, r: RobotRecord) -> Pose:
         """The pose robot ``r`` is predicted to be in once its queue is done.

@@ -147,7 +147,9 @@ class Dispatcher(RobotMachine, TrafficGate):
         self._servers = {n: f"for robot '{n}'" for n in self._robots} | dict(servers or {})
         self._by_index = list(self._robots.values())
         self._tasks: dict[str, TaskRecord] = {}
-        self._choice = RobotChoice(self._by_index, self._tasks, eta, lower_bound)
+        self._choice = RobotChoice(
+            self._by_index, self._tasks, eta, lower_bound, clock=lambda: self._ros
+        )
         self._init_traffic(path)
         self._aborted = ""  # why the mission was aborted, "" while it runs
         self._stopping_all = False

@@ -100,6 +100,7 @@ class RobotMachine:
         r.probes.clear()
         ts.attempts += 1
         ts.started_ros = self._ros
+        ts.sent = (self._ros, self._eta(r.pose, ts.spec)) if self._ros > 0.0 else None
         r.timeout = ts.spec.timeout or default_timeout(r.pose, ts.spec)
         r.ros_deadline = self._ros + r.timeout if self._ros > 0.0 else None
         s = ts.spec

@@ -162,6 +162,8 @@ class TaskRecord:
         started_ros: ROS time of the last send.
         tries: Failed tries of the reassign policy.
         inserted: Why the dispatcher inserted it (a traffic side-step), "" for submitted ones.
+        sent: ``(ROS time, predicted seconds)`` of its last send in this session: the running
+            task's ETA counts down from it instead of a rollout from every feedback pose.
     """
 
     spec: ev.Task
@@ -174,6 +176,7 @@ class TaskRecord:
     started_ros: float | None = None
     tries: list[act.Try] = field(default_factory=list)
     inserted: str = ""
+    sent: tuple[float, float] | None = None
 
     @property
     def movable(self) -> bool:
