@@ -104,6 +104,7 @@ class Fleet:
         traffic: bool = False,
         eta: CachedEta | None = None,
         bound: bool = True,
+        max_evaluations: int | None = None,
     ) -> None:
         """Create the dispatcher (sequential request ids) and the empty agenda.
 
@@ -112,6 +113,7 @@ class Fleet:
             traffic: Traffic management on.
             eta: The core's ETA (default the straight-line travel time).
             bound: Let the core skip ETAs by the ETA's lower bound (off: evaluate every robot).
+            max_evaluations: Cap on ETAs per decision (None: the exact choice).
         """
         ids = itertools.count(1)
         self.path_s: list[float] = []  # wall s of each path prediction (traffic)
@@ -119,6 +121,7 @@ class Fleet:
         self.core = Dispatcher(
             robots, new_id=lambda: f"{next(ids):032x}", config=DispatchConfig(traffic=traffic),
             path=self._path, eta=eta or travel_time, lower_bound=no_bound,
+            max_evaluations=max_evaluations,
         )  # fmt: skip
         self.evaluations: list[int] = []
         self.now = 1.0
@@ -269,6 +272,9 @@ def main() -> int:
     parser.add_argument("--traffic", choices=["off", "on"], default="off")
     parser.add_argument("--allocation", choices=["distance", "time"], default="distance")
     parser.add_argument("--bound", choices=["on", "off"], default="on")
+    parser.add_argument(
+        "--max-evaluations", type=int, help="cap on ETAs per decision (fleet serve: 3)"
+    )
     args = parser.parse_args()
     robots = grid(args.robots)
     side = math.ceil(math.sqrt(args.robots)) * SPACING
@@ -284,7 +290,13 @@ def main() -> int:
         tracemalloc.start()
     t0 = time.perf_counter()
     eta = CachedEta() if args.allocation == "time" else None
-    fleet = Fleet(robots, traffic=args.traffic == "on", eta=eta, bound=args.bound == "on")
+    fleet = Fleet(
+        robots,
+        traffic=args.traffic == "on",
+        eta=eta,
+        bound=args.bound == "on",
+        max_evaluations=args.max_evaluations,
+    )
     fleet.run(tasks, args.rate)
     wall = time.perf_counter() - t0
     peak = tracemalloc.get_traced_memory()[1] if args.trace_memory else math.nan
@@ -296,7 +308,8 @@ def main() -> int:
     p99 = ms[min(len(ms) - 1, math.ceil(0.99 * len(ms)) - 1)]
     print(f"dispatch core: {args.robots} robots, {args.tasks} any-robot tasks at {args.rate:g}/s "
           f"(seed {args.seed}, traffic {args.traffic}, allocation {args.allocation}, bound "
-          f"{args.bound}), simulated {fleet.now:.0f} s")  # fmt: skip
+          f"{args.bound}, max evaluations {args.max_evaluations}), "
+          f"simulated {fleet.now:.0f} s")  # fmt: skip
     print()
     print(
         "| robots | tasks | events | events/s | decision ms (median / p99 / max) | wall s "

@@ -99,6 +99,29 @@ def test_bounded_choice_over_rollouts_equals_full_scan(seed: int) -> None:
     assert bounded.core._choice.evaluations < full.core._choice.evaluations / 2
 
 
+def test_capped_choice_evaluates_at_most_the_cap() -> None:
+    """``max_evaluations``: a bounded number of rollouts per decision; 1 takes the lowest bound."""
+    rng = random.Random(3)
+    robots = {f"r{i}": (rng.uniform(-8, 8), rng.uniform(-8, 8), 0.0) for i in range(10)}
+    capped = Harness(robots=dict(robots), eta=CachedEta())
+    capped.core._choice._max_evaluations = 2
+    steps: list[tuple] = [("ready", *robots), ("wait", 1.2)]
+    steps += [("submit", f"t{k}", {"x": rng.uniform(-8, 8), "y": 0.0}) for k in range(12)]
+    before = 0
+    for step in steps:
+        capped.step(step)
+        assert capped.core._choice.evaluations - before <= 2
+        before = capped.core._choice.evaluations
+    assert len(capped.of(TaskAssigned)) == 12
+    # With a cap of 1 the robot is the one of the lowest bound: the nearest idle robot.
+    one = Harness(robots={"near": (0.0, 0.0, 0.0), "far": (6.0, 0.0, 0.0)}, eta=CachedEta())
+    one.core._choice._max_evaluations = 1
+    one.step(("ready", "near", "far"))
+    one.step(("wait", 1.2))
+    one.step(("submit", "t", {"x": 1.0, "y": 0.0}))
+    assert [a.robot for a in one.of(TaskAssigned)] == ["near"]
+
+
 def test_rollout_tick_cap(monkeypatch: pytest.MonkeyPatch) -> None:
     """Whatever the time limit, a rollout runs at most MAX_ROLLOUT_TICKS ticks, and says so."""
     monkeypatch.setattr(eta_module, "MAX_ROLLOUT_TICKS", 500)

@@ -145,6 +145,7 @@ class FleetNode(Node):
         eta: dispatch.core.Eta | None = None,
         server_node: str = "navigate_to_goal_server",
         node_name: str = "fleet",
+        max_evaluations: int | None = None,
         **node_kwargs: Any,
     ) -> None:
         """Create the core, the per-robot clients and the 10 Hz steady tick.
@@ -157,6 +158,8 @@ class FleetNode(Node):
                 ETAs); default the core's :func:`fleet.core.dispatch.travel_time`.
             server_node: Node name of the servers (for their parameter services).
             node_name: This node's name.
+            max_evaluations: Cap on ETA evaluations per "any robot" choice (None: exact; see
+                :class:`fleet.core.dispatch.choice.RobotChoice`).
             **node_kwargs: Forwarded to ``Node`` (context, namespace, parameter_overrides...).
         """
         super().__init__(node_name, **node_kwargs)
@@ -167,6 +170,7 @@ class FleetNode(Node):
             config=config,
             eta=eta or dispatch.travel_time,
             servers={r.name: f"on '{r.namespace}/navigate_to_goal'" for r in robots},
+            max_evaluations=max_evaluations,
         )
         self._links: dict[str, _Link] = {}
         self._ticks = 0

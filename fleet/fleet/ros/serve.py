@@ -63,27 +63,77 @@ ANY_ROBOT_ACTION = "/fleet/navigate_to_goal"
 #: a burst of more requests than that, e.g. 200 goals sent at once, lost all but about 10 of them
 #: without an answer while the executor was busy with the first).
 REQUEST_QUEUE_DEPTH = 1000
+#: ETA rollouts per "any robot" placement at most (the lowest lower bounds first): a decision's
+#: cost stays bounded whatever the fleet (:class:`fleet.core.dispatch.choice.RobotChoice`).
+MAX_EVALUATIONS = 3
+#: Most requests of each kind (goal, cancel, result) one action server takes per executor turn.
+REQUESTS_PER_TURN = 100
 #: Placements wait while goal requests arrive closer together than this (steady s) ...
 PLACE_QUIET_S = 0.02
 #: ... but an accepted goal waits at most this long (steady s) for its placement to start.
 PLACE_DEFER_S = 1.0
 #: Steady seconds of placements per executor turn (then the executor serves other callbacks).
-PLACE_BUDGET_S = 0.02
+PLACE_BUDGET_S = 0.1
 
 
 class GoalIdServer(ActionServer):
-    """An ``ActionServer`` whose goal callback can read the id of the goal it decides on.
+    """An ``ActionServer`` that answers requests in batches and tells its goal callback the goal id.
 
     rclpy hands the goal callback the goal message only; the serve node writes the task, under
     its goal id, to the log before it accepts, so it needs the id there. The override records
     the id and then runs rclpy's own request handling; the goal callback is synchronous, so it
     runs before any other request can overwrite the id.
 
+    rclpy takes one goal, one cancel and one result request per executor turn, and a turn of the
+    serve node (a wait set of every robot's clients) costs milliseconds: a burst of 500 goals
+    took 500 turns. :meth:`take_data` takes up to :data:`REQUESTS_PER_TURN` of each kind (the
+    same ``take_*_request`` calls rclpy's own ``take_data`` makes), goals first.
+
     Attributes:
         deciding: Goal id (32 hex digits) of the request whose goal callback runs now.
     """
 
     deciding: str = ""
+
+    def take_data(self) -> dict[str, Any]:
+        """Take every ready request, up to :data:`REQUESTS_PER_TURN` of each kind.
+
+        Returns:
+            rclpy's taken data, with lists of requests under ``goals``, ``cancels``, ``results``.
+        """
+        data = super().take_data()
+        impl = self._action_type.Impl
+        kinds = (
+            ("goal", "goals", self._handle.take_goal_request, impl.SendGoalService.Request),
+            ("cancel", "cancels", self._handle.take_cancel_request, impl.CancelGoalService.Request),
+            ("result", "results", self._handle.take_result_request, impl.GetResultService.Request),
+        )
+        for one, many, take, request_type in kinds:
+            if one not in data:
+                continue
+            batch = [data.pop(one)]
+            while len(batch) < REQUESTS_PER_TURN:
+                with self._lock:
+                    taken = take(request_type)
+                if not all(taken):
+                    break
+                batch.append(taken)
+            data[many] = batch
+        return data
+
+    async def execute(self, taken_data: dict[str, Any]) -> None:
+        """Handle the taken requests: goals, then cancels, results, expiries (rclpy's order).
+
+        Args:
+            taken_data: What :meth:`take_data` took.
+        """
+        for goal in taken_data.pop("goals", ()):
+            await self._execute_goal_request(goal)
+        for cancel in taken_data.pop("cancels", ()):
+            await self._execute_cancel_request(cancel)
+        for result in taken_data.pop("results", ()):
+            await self._execute_get_result_request(result)
+        await super().execute(taken_data)
 
     async def _execute_goal_request(self, request_header_and_message: Any) -> None:
         """Record the request's goal id, then let rclpy handle the request.
@@ -231,7 +281,14 @@ class ServeNode(FleetNode):
             node_name: This node's name (its status topic is ``~/status``).
             **node_kwargs: Forwarded to ``Node`` (context, parameter_overrides...).
         """
-        super().__init__(robots, config=config, eta=eta, node_name=node_name, **node_kwargs)
+        super().__init__(
+            robots,
+            config=config,
+            eta=eta,
+            node_name=node_name,
+            max_evaluations=MAX_EVALUATIONS,
+            **node_kwargs,
+        )
         self.log = log
         self.on_failure = on_failure
         self.specs = list(robots)

@@ -38,6 +38,7 @@ class RobotChoice:
         eta: Eta,
         bound: Bound | None,
         clock: Callable[[], float] = lambda: 0.0,
+        max_evaluations: int | None = None,
     ) -> None:
         """Start with every entry stale; make every robot mark its own entry on a change.
 
@@ -49,6 +50,11 @@ class RobotChoice:
                 :class:`~fleet.core.dispatch.Dispatcher`), None to evaluate ``eta`` for every
                 eligible robot.
             clock: The ROS time of the event being handled (the running tasks' countdown).
+            max_evaluations: With a ``bound``: evaluate ``eta`` for at most this many robots
+                per choice, the lowest bounds first (None: as many as the bound cannot rule
+                out, the exact choice). A cap makes each decision's cost bounded whatever the
+                fleet; it can only miss a robot whose bound was within the gap of the best
+                cost found, so the choice is at most that gap later than the best.
         """
         self._by_index = list(robots)
         self._index = {r.name: r.index for r in self._by_index}
@@ -56,6 +62,7 @@ class RobotChoice:
         self._eta = eta
         self._bound = bound
         self._clock = clock
+        self._max_evaluations = max_evaluations
         #: ``eta`` evaluations by :meth:`choose` (the rollouts the bound did not save).
         self.evaluations = 0
         n = len(self._by_index)
@@ -160,7 +167,7 @@ class RobotChoice:
             candidates, bounds = candidates[order], bound[order].tolist()
         best_cost, best = math.inf, -1
         for k, i in enumerate(candidates.tolist()):
-            if bounds is not None and bounds[k] > best_cost:
+            if bounds is not None and (bounds[k] > best_cost or k == self._max_evaluations):
                 break
             self.evaluations += 1
             cost = self._c_eta[i] + self._eta(self._c_end[i], spec)

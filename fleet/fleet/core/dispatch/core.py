@@ -90,6 +90,7 @@ class Dispatcher(RobotMachine, TrafficGate):
         max_speed: float | None = None,
         path: PathFn | None = None,
         lower_bound: Bound | None = None,
+        max_evaluations: int | None = None,
     ) -> None:
         """Create the robots, idle, with unknown servers.
 
@@ -114,12 +115,17 @@ class Dispatcher(RobotMachine, TrafficGate):
                 ``eta(pose, task) >= lower_bound(distance, bearing, final_turn)`` (arrays, see
                 :data:`fleet.core.dispatch.choice.Bound`), e.g.
                 :func:`fleet.core.eta.lower_bound`. Takes precedence over ``max_speed``.
+            max_evaluations: Cap on ``eta`` evaluations per "any robot" choice (see
+                :class:`~fleet.core.dispatch.choice.RobotChoice`; None: the exact choice).
 
         Raises:
-            ValueError: No robots, or a ``max_speed`` that is not positive.
+            ValueError: No robots, a ``max_speed`` that is not positive, or a
+                ``max_evaluations`` below 1.
         """
         if not robots:
             raise ValueError("Dispatcher needs at least one robot")
+        if max_evaluations is not None and max_evaluations < 1:
+            raise ValueError(f"max_evaluations must be >= 1, got {max_evaluations!r}")
         if max_speed is None and eta is travel_time:
             max_speed = MAX_LINEAR
         if max_speed is not None and not max_speed > 0.0:
@@ -148,7 +154,12 @@ class Dispatcher(RobotMachine, TrafficGate):
         self._by_index = list(self._robots.values())
         self._tasks: dict[str, TaskRecord] = {}
         self._choice = RobotChoice(
-            self._by_index, self._tasks, eta, lower_bound, clock=lambda: self._ros
+            self._by_index,
+            self._tasks,
+            eta,
+            lower_bound,
+            clock=lambda: self._ros,
+            max_evaluations=max_evaluations,
         )
         self._init_traffic(path)
         self._aborted = ""  # why the mission was aborted, "" while it runs
