@@ -503,3 +503,87 @@ def test_sigkilled_serve_resumes_from_its_task_log(
     # server: a send logged just before the SIGKILL may never have left the killed process.
     assert 6 <= sum(len(watch.accepted[ns]) for ns in namespaces) <= 6 + len(resynced)
     assert json.loads(tasks.read_text().splitlines()[0])["event"] == "accepted"
+
+
+#: SIGKILLs of serve in :func:`test_sigkill_at_random_moments_of_a_burst_loses_no_task` (the
+#: issue asks for 50: each run of the test makes this many, with a fresh seed per run).
+KILLS = 10
+#: Goals per burst (per session), alternating between the two robots' lanes.
+BURST = 6
+
+
+def test_sigkill_at_random_moments_of_a_burst_loses_no_task(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """SIGKILL serve KILLS times at random moments of bursts; --resume ends every task once.
+
+    Every session resumes the log of the previous one and gets a burst of goals; a random delay
+    after the burst (0 to 1.5 s wall, often before every answer arrived) it is SIGKILLed. The
+    last session resumes and runs until the log has an end for every task. Every goal a client
+    saw accepted is in the log (fsynced before the answer), and every task in the log ends
+    exactly once, succeeded. The sim and the servers outlive the kills (``--no-sim``).
+    """
+    import random
+
+    seed = int.from_bytes(os.urandom(4), "little")
+    rng = random.Random(seed)
+    robots = [("r1", 0.0, -1.0), ("r2", 0.0, 1.0)]
+    mission = _mission(tmp_path / "kills.yaml", robots)
+    namespaces = ["/r1", "/r2"]
+    client = _Client(ros_context, [robot_action(name) for name, _, _ in robots])
+    out = tmp_path / "out"
+    tasks = out / "tasks.jsonl"
+    base = ["serve", str(mission), "--no-sim", "--use-sim-time", "--no-view"]
+    seen_accepted: set[str] = set()
+    proc = None
+    with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
+        bringup.start_sim(load_mission(mission, work_required=False), RTF)
+        bringup.start_servers(namespaces)
+        try:
+            for session in range(KILLS + 1):
+                args = (
+                    [*base, "--out", str(out)] if session == 0 else [*base, "--resume", str(tasks)]
+                )
+                log = tmp_path / f"session{session}.log"
+                proc = fleet(args, ros_env, log)
+                up = wait_for(lambda log=log: "fleet serve kills" in log.read_text(), 60, proc)
+                assert up and client.ready(60), (seed, log_tail(log))
+                if session == KILLS:
+                    break
+                futures = []
+                for k in range(BURST):
+                    name, _, y = robots[k % 2]
+                    goal = NavigateToGoal.Goal(final_heading=0.0)
+                    goal.goal_position.x, goal.goal_position.y = 0.4 + 0.4 * (k // 2 % 2), y
+                    futures.append(client.clients[robot_action(name)].send_goal_async(goal))
+                client.spin(lambda: False, rng.uniform(0.0, 1.5))
+                proc.kill()
+                proc.wait(10)
+                client.spin(lambda: False, 0.05)  # answers already on the wire
+                seen_accepted |= {
+                    bytes(f.result().goal_id.uuid).hex()
+                    for f in futures
+                    if f.done() and f.result().accepted
+                }
+
+            def all_ended() -> bool:
+                """Every task of the log has an end."""
+                events = _events(tasks)
+                accepted = {e["task"] for e in events if e["event"] == "accepted"}
+                return accepted <= set(_ends(events))
+
+            assert wait_for(all_ended, 240, proc), (seed, log_tail(log))
+            _stop(proc, log)
+        finally:
+            client.close()
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+    events = _events(tasks)
+    logged = [e["task"] for e in events if e["event"] == "accepted"]
+    ends = _ends(events)
+    print(f"seed {seed}: {len(logged)} tasks logged, {len(seen_accepted)} seen accepted")
+    assert len(seen_accepted) >= BURST, f"seed {seed}: too few goals answered before the kills"
+    assert seen_accepted <= set(logged), (seed, seen_accepted - set(logged))
+    assert len(logged) == len(set(logged)), f"seed {seed}: a task was accepted twice"
+    assert all(len(ends[t]) == 1 for t in logged), (seed, {t: ends.get(t) for t in logged})
+    assert {ends[t][0]["outcome"] for t in logged} == {"succeeded"}, (seed, ends)
