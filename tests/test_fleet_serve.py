@@ -14,6 +14,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+import pytest
 import yaml
 from action_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray
@@ -512,6 +513,7 @@ KILLS = 10
 BURST = 6
 
 
+@pytest.mark.timeout(420)  # 11 serve start-ups: about 100-120 s at load 5, the default is 180 s
 def test_sigkill_at_random_moments_of_a_burst_loses_no_task(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
