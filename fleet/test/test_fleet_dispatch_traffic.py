@@ -22,7 +22,7 @@ from fleet.core.dispatch import (
 )
 from fleet.core.report import Outcome
 
-ON = DispatchConfig()
+ON = DispatchConfig(traffic="zones")
 OFF = DispatchConfig(traffic=False)
 
 
@@ -132,7 +132,7 @@ def test_parked_idle_robot_on_the_path_sidesteps() -> None:
 
 def test_unresolvable_swap_in_a_corridor_fails_both_naming_the_conflict() -> None:
     """A corridor one robot wide: no side-step; both fail naming each other, nobody drives."""
-    cfg = DispatchConfig(traffic_bounds=(-0.5, 4.5, -0.3, 0.3))
+    cfg = DispatchConfig(traffic="zones", traffic_bounds=(-0.5, 4.5, -0.3, 0.3))
     d = drive(*swap(), cfg)
     assert own(d) == {"ta": Outcome.FAILED, "tb": Outcome.FAILED}
     for task in ("ta", "tb"):
@@ -182,7 +182,7 @@ def test_unresolvable_conflict_waits_while_another_robot_drives() -> None:
     """No side-step now, but a third robot drives elsewhere: the pair fails only once it parks."""
     robots, tasks = swap()
     robots["c"] = (0.0, 3.0, 0.0)
-    cfg = DispatchConfig(traffic_bounds=(-0.5, 4.5, -0.3, 0.3))  # side-steps only
+    cfg = DispatchConfig(traffic="zones", traffic_bounds=(-0.5, 4.5, -0.3, 0.3))  # side-steps only
     d = drive(robots, [*tasks, Task(id="tc", x=6.0, y=3.0, robot="c")], cfg)
     assert own(d) == {"ta": Outcome.FAILED, "tb": Outcome.FAILED, "tc": Outcome.SUCCEEDED}
     assert d.h.ended["ta"].finished_ros >= d.h.ended["tc"].finished_ros

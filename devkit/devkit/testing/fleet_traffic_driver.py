@@ -2,15 +2,19 @@
 
 :class:`TrafficDrive` wraps a :class:`~devkit.testing.fleet_dispatch_harness.Harness`: every
 goal the core sends is accepted at once and driven along the controller rollout
-(:func:`fleet.core.eta.predict`, one sample per 0.05 s control tick), with feedback poses along it
-every ``feedback_period`` and a succeeded result at its end. Time advances in ticks; after every
-event it checks that no two robots hold overlapping space in the core's reservations and that
-no two bodies (circles of the half diagonal, no margin) ever overlap.
+(:func:`fleet.core.eta.predict`, one sample per 0.05 s control tick, with the tolerances the core
+set), with feedback poses along it every ``feedback_period`` and a succeeded result at its end.
+Delays: a robot may drive slower than predicted (``slow``: a factor on its clock) and stall at
+random (``stall``: chance per tick of standing still for that tick, from a seeded ``rng``). Time
+advances in ticks; after every event it checks that no two robots hold overlapping space in the
+core's reservations or claims and that no two bodies (circles of the half diagonal, no margin)
+ever overlap.
 """
 
 from __future__ import annotations
 
 import math
+import random
 from dataclasses import dataclass, field
 
 from devkit.testing.fleet_dispatch_harness import Harness
@@ -22,12 +26,15 @@ from fleet.core.dispatch import (
     RobotState,
     SendGoal,
     ServerReady,
+    SetTolerances,
     Task,
     TaskSubmitted,
     Tick,
+    TolerancesSet,
 )
 from fleet.core.eta import predict
 from fleet.core.traffic import body_radius
+from group_gp2.controller import Gains
 
 #: Body circle (m): the ROSbot box's half diagonal, no margin.
 BODY = body_radius(0.0)
@@ -40,13 +47,13 @@ class _Run:
     Attributes:
         goal_id: The goal.
         samples: ``(t, x, y, yaw)`` of the rollout.
-        t0: Drive time at the start.
+        t: Drive time so far (the robot's own clock: slower robots count slower).
         fed: Drive time of the last feedback.
     """
 
     goal_id: str
     samples: list[tuple[float, float, float, float]]
-    t0: float
+    t: float
     fed: float
 
 
@@ -63,6 +70,10 @@ class TrafficDrive:
         min_gap: Smallest distance seen between two robot centres (m).
         overlaps: Reservation overlaps seen (should stay empty).
         states: Every ``(robot, state, waits_for)`` seen, in order, without repeats.
+        slow: Per robot, the factor of its drive clock (1: as predicted; 0.5: half speed).
+        stall: Chance per tick that a driving robot stands still (with ``rng``).
+        rng: Source of the stalls.
+        tolerances: Per robot, the ``(goal, yaw)`` tolerances set on its server (None: default).
     """
 
     h: Harness
@@ -73,6 +84,10 @@ class TrafficDrive:
     min_gap: float = math.inf
     overlaps: list[tuple[float, list[tuple[str, str]]]] = field(default_factory=list)
     states: list[tuple[str, str, tuple[str, ...]]] = field(default_factory=list)
+    slow: dict[str, float] = field(default_factory=dict)
+    stall: float = 0.0
+    rng: random.Random = field(default_factory=lambda: random.Random(0))
+    tolerances: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         """Start every robot's server and let it settle."""
@@ -96,14 +111,24 @@ class TrafficDrive:
         for action in self.h.feed(event):
             if isinstance(action, SendGoal):
                 self._start(action)
+            elif isinstance(action, SetTolerances):
+                self.tolerances[action.robot] = (action.goal_tolerance, action.yaw_tolerance)
+                self._feed(
+                    TolerancesSet(robot=action.robot, request_id=action.request_id, ok=True,
+                                  now=self.h.now, ros_now=self.h.ros)
+                )  # fmt: skip
         self._check()
 
     def _start(self, goal: SendGoal) -> None:
         """Accept a goal and start driving it along its rollout."""
         pose = self.poses[goal.robot]
-        p = predict(pose, (goal.x, goal.y, goal.final_heading))
+        tol, yaw_tol = self.tolerances.get(goal.robot, (None, None))
+        g = Gains()
+        gains = Gains(goal_tolerance=tol or g.goal_tolerance,
+                      yaw_tolerance=yaw_tol or g.yaw_tolerance)  # fmt: skip
+        p = predict(pose, (goal.x, goal.y, goal.final_heading), gains)
         samples = [(0.0, *pose)] + [(s.t + 0.05, s.x, s.y, s.yaw) for s in p.samples]
-        self.runs[goal.robot] = _Run(goal.request_id, samples, self.h.ros, self.h.ros)
+        self.runs[goal.robot] = _Run(goal.request_id, samples, 0.0, 0.0)
         self._feed(
             GoalAccepted(
                 robot=goal.robot, request_id=goal.request_id, now=self.h.now, ros_now=self.h.ros
@@ -112,11 +137,11 @@ class TrafficDrive:
 
     def _check(self) -> None:
         """Record reservation overlaps, the smallest centre gap and state changes."""
-        res = self.h.core.reservations
-        if res is not None:
-            pairs = res.overlapping_pairs()
-            if pairs:
-                self.overlaps.append((self.h.ros, pairs))
+        res, co = self.h.core.reservations, self.h.core.coordinator
+        pairs = res.overlapping_pairs() if res is not None else []
+        pairs += co.conflicting_claims() if co is not None else []
+        if pairs:
+            self.overlaps.append((self.h.ros, pairs))
         names = list(self.poses)
         for i, a in enumerate(names):
             for b in names[i + 1 :]:
@@ -133,7 +158,9 @@ class TrafficDrive:
         self.h.now += self.dt
         self.h.ros += self.dt
         for robot, run in list(self.runs.items()):
-            t = self.h.ros - run.t0
+            if not (self.stall and self.rng.random() < self.stall):
+                run.t += self.dt * self.slow.get(robot, 1.0)
+            t = run.t
             k = 0
             while k + 1 < len(run.samples) and run.samples[k + 1][0] <= t:
                 k += 1
@@ -145,8 +172,8 @@ class TrafficDrive:
                     Result(robot=robot, goal_id=run.goal_id, status=GoalStatus.SUCCEEDED,
                            success=True, total_distance=1.0, elapsed_time=t, **times)
                 )  # fmt: skip
-            elif self.h.ros - run.fed >= self.feedback_period - 1e-9:
-                run.fed = self.h.ros
+            elif run.t - run.fed >= self.feedback_period - 1e-9:
+                run.fed = run.t
                 self._feed(
                     Feedback(robot=robot, goal_id=run.goal_id, pose=self.poses[robot],
                              distance_remaining=1.0, **times)

@@ -27,7 +27,7 @@ import os
 import re
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any, Protocol
+from typing import Annotated, Any, Literal, Protocol
 
 import yaml
 from pydantic import (
@@ -292,9 +292,11 @@ class Mission(_Strict):
         goals: Ordered goals per robot name (robots without an entry stay idle), or None.
         tasks: A pool of unassigned tasks allocated by the dispatcher, or None.
         allocation: What the pool's allocation minimises (``distance`` or ``time``).
-        traffic: Traffic management (``on``, the default: zone reservations and deadlock
-            side-steps by the dispatcher, :mod:`fleet.core.traffic`; ``off``: every robot drives as
-            if alone, the behaviour before it, to measure its overhead).
+        traffic: Traffic management by the dispatcher (:mod:`fleet.core.traffic`): ``on`` (the
+            default, YAML ``true``: robots wait only before the critical sections where their
+            predicted paths meet, and only until the other robot has passed), ``zones`` (zone
+            blocking: a goal starts only once its whole swept path is free) or ``off`` (YAML
+            ``false``: every robot drives as if alone, to measure the overhead).
     """
 
     name: Identifier = "mission"
@@ -308,10 +310,11 @@ class Mission(_Strict):
     tasks: Annotated[list[TaskSpec], Field(min_length=1, max_length=MAX_TASKS)] | None = None
     allocation: AllocationCost = AllocationCost.DISTANCE
     traffic: Annotated[
-        bool,
+        bool | Literal["on", "zones", "off"],
         Field(
-            description="Traffic management by the dispatcher: on (default) or off (robots drive "
-            "as if alone)."
+            description="Traffic management by the dispatcher: on (default; robots wait only "
+            "where and when their paths meet), zones (a goal starts once its whole path is free) "
+            "or off (robots drive as if alone)."
         ),
     ] = True
     _notes: list[tuple[str, str]] = PrivateAttr(default_factory=list)

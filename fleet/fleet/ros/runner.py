@@ -133,7 +133,7 @@ class MissionRunner(FleetNode):
         stalled_bound: float = 30.0,
         server_node: str = "navigate_to_goal_server",
         node_name: str = "fleet_runner",
-        traffic: bool | None = None,
+        traffic: bool | str | None = None,
         **node_kwargs: Any,
     ) -> None:
         """Create the adapter, services, status publisher and timers (dispatch starts in start()).
@@ -153,8 +153,8 @@ class MissionRunner(FleetNode):
                 though ROS time stood still (a paused or dead sim).
             server_node: Node name of the servers (for their parameter services).
             node_name: This node's name.
-            traffic: Traffic management on or off; None: as the report's ``traffic`` (the
-                mission's), on when the report does not say.
+            traffic: Traffic mode (``DispatchConfig.traffic``); None: as the report's ``traffic``
+                (the mission's), on when the report does not say.
             **node_kwargs: Forwarded to ``Node`` (context, namespace, parameter_overrides...).
         """
         config = DispatchConfig(
@@ -162,7 +162,7 @@ class MissionRunner(FleetNode):
             feedback_timeout=feedback_timeout,
             lost_grace=lost_grace,
             stalled_bound=stalled_bound,
-            traffic=traffic if traffic is not None else report.traffic is not False,
+            traffic=next(t for t in (traffic, report.traffic, True) if t is not None),
             traffic_bounds=report.traffic_bounds,
         )
         specs = [

@@ -61,7 +61,6 @@ from fleet.core.dispatch.traffic_gate import TrafficGate
 from fleet.core.mission import MAX_LINEAR
 from fleet.core.report import Outcome
 from fleet.core.rules import ServerSilence
-from fleet.core.traffic.reservations import braking_distance, stopping_distance
 
 #: Also importable from here, as before the split (``fleet.core.eta_cache``, ``fleet.ros.adapter``).
 __all__ = [
@@ -223,7 +222,7 @@ class Dispatcher(RobotMachine, TrafficGate):
                 stop_outcome=r.stop[0] if r.stop else None,
                 silence=r.silence,
                 waits_for=r.waits_for,
-                held=self.reservations.held(r.name) if self.reservations else None,
+                held=self._traffic_held(r.name),
                 wanted=r.want if r.state == RobotState.BLOCKED else None,
             )
             for r in self._robots.values()
@@ -352,13 +351,7 @@ class Dispatcher(RobotMachine, TrafficGate):
         ts = self._tasks[r.current]
         r.current, r.state, r.request_id, r.accepted = None, RobotState.IDLE, "", False
         r.waits_for, r.want = (), None
-        if self.reservations is not None and outcome == Outcome.SUCCEEDED:
-            self.reservations.park(r.name, r.pose)
-        elif self.reservations is not None:  # it may still be driving: hold where it may stop
-            if result is None:
-                self.reservations.stop(r.name, r.pose, stopping_distance())
-            else:
-                self.reservations.stop(r.name, r.pose, braking_distance(), result.total_distance)
+        self._traffic_end(r, ts, outcome, result)
         r.pending, r.pending_msg, r.ros_deadline = None, "", None
         r.probes.clear()
         r.distance_remaining = math.nan

@@ -55,9 +55,7 @@ class RobotMachine:
             r.state, r.accepted = RobotState.ADOPTING, True
             r.timeout = ts.spec.timeout or default_timeout(r.pose, ts.spec)
             r.ros_deadline = ts.started_ros + r.timeout if ts.started_ros else None
-            if self.reservations is not None:  # it drives already: hold its path, come what may
-                path = self._path(r.pose, ts.spec)
-                self.reservations.reserve(r.name, self.reservations.wanted(path))
+            self._traffic_adopt(r, ts)  # it drives already: hold its path, come what may
             r.silence.reset(self._now, self._ros)
             r.probes.clear()
             self._emit(act.GetResult(robot=r.name, task=ts.spec.id, goal_id=r.request_id))
@@ -233,7 +231,7 @@ class RobotMachine:
             return
         r.silence.feedback(e.ros_now)
         r.pose, r.distance_remaining = tuple(e.pose), e.distance_remaining
-        if self.reservations is not None and self.reservations.advance(r.name, r.pose):
+        if self._traffic_advance(r):
             self._retry_blocked()
 
     def _on_result(self, e: ev.Result) -> None:

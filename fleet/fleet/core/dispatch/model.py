@@ -85,8 +85,9 @@ class DispatchConfig:
             resume resync.
         feedback_timeout: :class:`fleet.core.rules.ServerSilence` threshold.
         stalled_bound: :class:`fleet.core.rules.ServerSilence` stalled bound.
-        traffic: Traffic management (zone reservations, deadlock side-steps); False: every
-            robot drives as if alone (the behaviour before traffic management).
+        traffic: Traffic management: ``"on"`` (or True, the default: claims, critical sections
+            and passing orders, :mod:`fleet.core.traffic.coordinator`), ``"zones"`` (zone
+            reservations of whole paths) or ``"off"`` (or False: every robot drives as if alone).
         traffic_margin: Clearance (m) added around the ROSbot body's circle.
         traffic_bounds: ``(x_min, x_max, y_min, y_max)`` a side-step must stay inside (the
             mission's workspace), None for anywhere.
@@ -103,7 +104,7 @@ class DispatchConfig:
     cancel_bound: float = 5.0
     feedback_timeout: float = 5.0
     stalled_bound: float = 30.0
-    traffic: bool = True
+    traffic: bool | str = True
     traffic_margin: float = 0.10
     traffic_bounds: tuple[float, float, float, float] | None = None
     traffic_sidesteps: int = 3

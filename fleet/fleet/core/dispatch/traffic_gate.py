@@ -1,12 +1,20 @@
-"""The dispatch core's traffic gate: a goal goes out only once its path is free.
+"""The dispatch core's traffic gate: a goal goes out only as far as its path is free.
 
-With ``DispatchConfig.traffic`` (:mod:`fleet.core.traffic`) a goal is sent only once the space its
-predicted path sweeps overlaps no space another robot holds (parked robots hold their footprint; a
-driving robot releases its path behind it as feedback shows progress); until then its robot is
-BLOCKED. Every change re-checks the BLOCKED robots in the fleet's order; what stays blocked is
-resolved: a cycle of waits, or a wait for a parked robot with no more goals, gets a side-step goal
-inserted for one robot (marked ``inserted``); without one the waiting robots wait while another
-robot is busy and fail, naming the conflict, once none is (fleet/README.md, "Traffic").
+``DispatchConfig.traffic`` picks the mode (fleet/README.md, "Traffic"):
+
+- ``"on"`` (the default, also ``True``): space and time (:mod:`fleet.core.traffic.coordinator`).
+  A robot claims its predicted path up to the first critical section another robot passes first
+  (or still occupies); short of its goal it gets an inserted *hold* goal to the end of its claim
+  (marked ``inserted``) and its own goal once the rest is claimed. It is BLOCKED only while it
+  stands still waiting. Feedback releases the stations behind a robot and re-checks the others.
+- ``"zones"``: zone blocking (:class:`fleet.core.traffic.Reservations`): a goal is sent only once
+  the space its whole predicted path sweeps overlaps no space another robot holds.
+- ``"off"`` (also ``False``): every robot drives as if alone.
+
+In both managed modes what stays blocked is resolved alike: a cycle of waits, or a wait for a
+parked robot with no more goals, gets a side-step goal inserted for one robot (marked
+``inserted``); without one the waiting robots wait while another robot is busy and fail, naming
+the conflict, once none is.
 """
 
 from __future__ import annotations
@@ -21,8 +29,48 @@ from fleet.core.dispatch.choice import RobotChoice
 from fleet.core.dispatch.model import DispatchConfig, PathFn, Pose, RobotRecord, TaskRecord
 from fleet.core.dispatch.states import Policy, RobotState
 from fleet.core.report import Outcome
-from fleet.core.traffic import Reservations, body_radius, describe, find_cycle, predicted_path
+from fleet.core.traffic import (
+    Reservations,
+    Space,
+    body_radius,
+    describe,
+    find_cycle,
+    predicted_path,
+)
 from fleet.core.traffic import sidestep as find_sidestep
+from fleet.core.traffic.coordinator import Coordinator, Grant
+from fleet.core.traffic.reservations import braking_distance, stopping_distance
+
+#: Position tolerance (m) of an inserted hold goal: the robot stops up to this short of the hold
+#: point (its claim ends there), without the controller's slow final approach to 0.10 m.
+HOLD_TOLERANCE = 0.25
+#: Heading tolerance (rad) of a hold goal: its heading is the travel direction; no turn on the spot.
+HOLD_YAW_TOLERANCE = 0.6
+#: Claims mode: steady seconds between two searches for side-steps that resolve a conflict.
+RESOLVE_PERIOD = 1.0
+#: Prefix of the ids of inserted hold goals.
+HOLD_PREFIX = "hold-"
+
+
+def traffic_mode(value: bool | str | None) -> str:
+    """``"on"``, ``"zones"`` or ``"off"`` from a mission's or config's ``traffic`` value.
+
+    Args:
+        value: ``True``/``"on"``/None (space and time), ``"zones"``, ``False``/``"off"``.
+
+    Returns:
+        The mode.
+
+    Raises:
+        ValueError: Anything else.
+    """
+    if value is None or value is True or value == "on":
+        return "on"
+    if value is False or value == "off":
+        return "off"
+    if value == "zones":
+        return "zones"
+    raise ValueError(f"traffic must be on, zones or off, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -67,18 +115,90 @@ class TrafficGate:
     _now: float
 
     def _init_traffic(self, path: PathFn | None) -> None:
-        """Reservations of the robots' start poses (None with traffic off), no side-steps yet."""
+        """Reservations or claims of the robots' start poses (none with traffic off)."""
         self._path = path or predicted_path
         self.reservations = None
-        if self.config.traffic:
-            radius = body_radius(self.config.traffic_margin)
-            self.reservations = Reservations({n: r.pose for n, r in self._robots.items()}, radius)
+        self.coordinator: Coordinator | None = None
+        self.traffic_mode = traffic_mode(self.config.traffic)
+        radius = body_radius(self.config.traffic_margin)
+        poses = {n: r.pose for n, r in self._robots.items()}
+        if self.traffic_mode == "zones":
+            self.reservations = Reservations(poses, radius)
+        elif self.traffic_mode == "on":
+            self.coordinator = Coordinator(poses, radius)
         self._inserted = 0
+        self._next_resolve = -math.inf
         self._retrying = False
         self._retry_again = False
 
+    @property
+    def _managed(self) -> bool:
+        """Traffic is managed (``on`` or ``zones``)."""
+        return self.reservations is not None or self.coordinator is not None
+
+    # ------------------------------------------------------------------ hooks of the core
+    def _traffic_held(self, robot: str) -> Space | None:
+        """The space ``robot`` holds (zones) or claims (on); None with traffic off."""
+        if self.coordinator is not None:
+            return self.coordinator.claimed(robot)
+        return self.reservations.held(robot) if self.reservations is not None else None
+
+    def _traffic_advance(self, r: RobotRecord) -> bool:
+        """A feedback pose of ``r``: release space behind it; True when some was released."""
+        if self.coordinator is not None:
+            return self.coordinator.advance(r.name, r.pose)
+        return self.reservations is not None and self.reservations.advance(r.name, r.pose)
+
+    def _traffic_adopt(self, r: RobotRecord, ts: TaskRecord) -> None:
+        """An adopted goal (resume) drives already: hold its whole path, come what may."""
+        path = self._path(r.pose, ts.spec)
+        if self.coordinator is not None:
+            self._claim_all(r.name, path, ts.spec.id)
+        elif self.reservations is not None:
+            self.reservations.reserve(r.name, self.reservations.wanted(path))
+
+    def _traffic_end(
+        self, r: RobotRecord, ts: TaskRecord, outcome: Outcome, result: ev.Result | None
+    ) -> None:
+        """Robot ``r``'s goal of task ``ts`` ended: hold where it stands, or may still brake to.
+
+        A hold goal that succeeded keeps the route of the task it holds for (its own goal goes
+        out next, from there); any other success parks the robot at its goal; any other end
+        holds the path ahead of its last pose that it may still drive (zones: the reservation).
+        """
+        if not self._managed:
+            return
+        if self.coordinator is not None:
+            co = self.coordinator
+            if outcome == Outcome.SUCCEEDED and ts.spec.id.startswith(HOLD_PREFIX):
+                co.arrive(r.name)
+            elif outcome == Outcome.SUCCEEDED:
+                co.park(r.name, r.pose)
+            elif result is None:
+                co.stop(r.name, r.pose, stopping_distance())
+            else:
+                co.stop(r.name, r.pose, braking_distance())
+            return
+        if outcome == Outcome.SUCCEEDED:
+            self.reservations.park(r.name, r.pose)
+        elif result is None:
+            self.reservations.stop(r.name, r.pose, stopping_distance())
+        else:
+            self.reservations.stop(r.name, r.pose, braking_distance(), result.total_distance)
+
+    def _claim_all(self, robot: str, path: object, task: str) -> None:
+        """Claims mode: ``robot`` drives ``path`` whole from now (an adopted goal, a side-step)."""
+        co = self.coordinator
+        co.plan(robot, co.route(path), task)
+        tr = co.tracks[robot]
+        tr.c, tr.moving = tr.route.n - 1, True
+
+    # ------------------------------------------------------------------ the gate
     def _gate(self, r: RobotRecord) -> None:
-        """Traffic gate before a goal: reserve its path and go on, or stand still BLOCKED."""
+        """Traffic gate before a goal: claim or reserve its path and go on, or wait BLOCKED."""
+        if self.coordinator is not None:
+            self._claim_gate(r)
+            return
         res = self.reservations
         if res is None:
             self._configure(r)
@@ -109,9 +229,55 @@ class TrafficGate:
                     other.sidesteps = 0
         self._configure(r)
 
+    def _claim_gate(self, r: RobotRecord) -> None:
+        """Claims mode: the current task's goal, a hold goal before it, or BLOCKED."""
+        co = self.coordinator
+        ts = self._tasks[r.current]
+        if ts.inserted:  # a hold or a side-step: claimed when it was inserted
+            self._go(r)
+            return
+        if not co.planned(r.name, ts.spec.id):
+            co.plan(r.name, co.route(self._path(r.pose, ts.spec)), ts.spec.id)
+        if not self._apply_grant(r, co.grant(r.name)):
+            r.state = RobotState.BLOCKED
+            self._retry_blocked()
+
+    def _apply_grant(self, r: RobotRecord, g: Grant) -> bool:
+        """Go on after a grant: the goal itself, an inserted hold goal; False when it must wait."""
+        co = self.coordinator
+        if g.kind == "goal":
+            self._go(r)
+            return True
+        r.waits_for = co.waits(r.name)
+        r.want = co.remaining(r.name)
+        if g.kind == "wait":
+            return False
+        self._inserted += 1
+        while f"{HOLD_PREFIX}{self._inserted}-{r.name}" in self._tasks:  # a submitted id
+            self._inserted += 1
+        spec = ev.Task(
+            id=f"{HOLD_PREFIX}{self._inserted}-{r.name}", x=g.x, y=g.y, final_heading=g.heading,
+            robot=r.name, on_failure=Policy.CONTINUE, goal_tolerance=HOLD_TOLERANCE,
+            yaw_tolerance=HOLD_YAW_TOLERANCE,
+        )  # fmt: skip
+        why = f"traffic hold before its goal: {co.why(r.name)}"
+        self._tasks[spec.id] = TaskRecord(spec, robot=r.name, inserted=why)
+        r.queue.appendleft((r.current, 0.0))
+        r.current, r.state, r.want = spec.id, RobotState.WAITING, None
+        r.deadline, r.tries = self._now + self.config.server_timeout, 0
+        self._rechain(r)
+        self._emit(
+            act.TaskAssigned(
+                task=spec.id, robot=r.name, previous=None, reason=why,
+                predicted_finish=self._choice.queue_eta(r), inserted=True, x=g.x, y=g.y,
+            )
+        )  # fmt: skip
+        self._go(r)
+        return True
+
     def _retry_blocked(self) -> None:
         """Re-check every BLOCKED robot (fleet order), then resolve what stays blocked."""
-        if self.reservations is None:
+        if not self._managed:
             return
         if self._retrying:
             self._retry_again = True
@@ -123,6 +289,10 @@ class TrafficGate:
                 self._retry_again = False
                 for r in self._robots.values():
                     if r.state != RobotState.BLOCKED:
+                        continue
+                    if self.coordinator is not None:
+                        if self._apply_grant(r, self.coordinator.grant(r.name)):
+                            self._retry_again = True
                         continue
                     blockers = self.reservations.blockers(r.name, r.want)
                     if blockers:
@@ -147,6 +317,11 @@ class TrafficGate:
         blocked = {n: r for n, r in self._robots.items() if r.state == RobotState.BLOCKED}
         if not blocked:
             return
+        if self.coordinator is not None:
+            # Claims change with every feedback: search side-steps at most once per second.
+            if self._now < self._next_resolve:
+                return
+            self._next_resolve = self._now + RESOLVE_PERIOD
         waits = {n: r.waits_for for n, r in blocked.items()}
         for w, r in blocked.items():
             for b in r.waits_for:
@@ -167,6 +342,10 @@ class TrafficGate:
                 continue
             if self._sidestep(rb, waiting, blocked):
                 return
+            # Claims mode: the waiting robots may crowd round it; free one of them at a time.
+            if self.coordinator is not None and len(waiting) > 1:
+                if any(self._sidestep(rb, [w], blocked) for w in waiting):
+                    return
             unresolved = unresolved or (
                 waiting, f"blocked by {b}, parked with no more goals at "
                 f"({rb.pose[0]:.2f}, {rb.pose[1]:.2f}), and no side-step of {b} frees the path",
@@ -198,17 +377,17 @@ class TrafficGate:
         Returns:
             Whether a side-step was inserted.
         """
-        res = self.reservations
         if s.sidesteps >= self.config.traffic_sidesteps or not s.in_service or s.lost:
             return False
+        radius = body_radius(self.config.traffic_margin)
         spot = find_sidestep(
             (s.pose[0], s.pose[1]),
-            res.radius,
-            held=[res.held(n) for n in self._robots if n != s.name],
+            radius,
+            held=[self._traffic_held(n) for n in self._robots if n != s.name],
             free=[blocked[n].want for n in waiting],
             prefer_free=[b.want for n, b in blocked.items() if n != s.name],
             bounds=self.config.traffic_bounds,
-            step=res.step,
+            step=radius / 2.0,
             path=lambda c: self._path(s.pose, _Spot(c, s.pose)),
         )
         if spot is None:
@@ -231,7 +410,10 @@ class TrafficGate:
         s.current, s.state, s.waits_for, s.want = spec.id, RobotState.WAITING, (), None
         s.deadline, s.tries = self._now + self.config.server_timeout, 0
         # Held from now on (checked free above): its gate passes whenever its server is ready.
-        res.reserve(s.name, res.wanted(self._path(s.pose, spec)))
+        if self.coordinator is not None:
+            self._claim_all(s.name, self._path(s.pose, spec), spec.id)
+        else:
+            self.reservations.reserve(s.name, self.reservations.wanted(self._path(s.pose, spec)))
         self._rechain(s)
         self._emit(
             act.TaskAssigned(

@@ -1,0 +1,129 @@
+"""Seeded traffic instances for the ROS-free property test and the traffic benchmark.
+
+:func:`random_instance` draws robots and one goal each in a square workspace (starts and goals at
+least 0.6 m from each other, as ``missions/random20.yaml`` was drawn), plus each robot's speed
+factor (a robot slower than predicted); :func:`antipodal` puts N robots evenly on a circle, each
+heading for the opposite point. :func:`drive` runs one through
+:class:`~devkit.testing.fleet_traffic_driver.TrafficDrive` in a traffic mode.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass
+
+from devkit.testing.fleet_dispatch_harness import Harness
+from devkit.testing.fleet_traffic_driver import TrafficDrive
+from fleet.core.dispatch import DispatchConfig, Task
+
+
+@dataclass(frozen=True)
+class Instance:
+    """Robots, tasks and delays of one traffic instance.
+
+    Attributes:
+        robots: Start pose per robot, in the fleet's order.
+        tasks: One pinned task per robot.
+        bounds: ``(x_min, x_max, y_min, y_max)`` of the workspace (side-steps stay inside).
+        slow: Speed factor per robot (1: as predicted).
+        seed: The seed it was drawn with (also of the stalls).
+    """
+
+    robots: dict[str, tuple[float, float, float]]
+    tasks: list[Task]
+    bounds: tuple[float, float, float, float] | None
+    slow: dict[str, float]
+    seed: int
+
+
+def random_instance(
+    seed: int, robots: tuple[int, int] = (4, 30), reach: float | None = None
+) -> Instance:
+    """A seeded random instance.
+
+    Args:
+        seed: Seed of :class:`random.Random`.
+        robots: Least and most robots (drawn uniformly).
+        reach: Most distance (m) from a robot's start to its goal (None: anywhere).
+
+    Returns:
+        The instance: a square workspace of about 3.2 m² per robot.
+    """
+    rng = random.Random(seed)
+    n = rng.randint(*robots)
+    half = 0.9 * math.sqrt(n) + 1.0
+
+    def draw(avoid: list[tuple[float, float]], near: tuple[float, float] | None) -> tuple:
+        while True:
+            p = (rng.uniform(-half, half), rng.uniform(-half, half))
+            if near is not None and math.dist(p, near) > reach:
+                continue
+            if all(math.dist(p, q) > 0.6 for q in avoid):
+                return p
+
+    starts: list[tuple[float, float]] = []
+    for _ in range(n):
+        starts.append(draw(starts, None))
+    goals: list[tuple[float, float]] = []
+    for i in range(n):
+        goals.append(draw(starts + goals, starts[i] if reach else None))
+    names = [f"r{i}" for i in range(n)]
+    poses = {r: (*starts[i], rng.uniform(-math.pi, math.pi)) for i, r in enumerate(names)}
+    tasks = [
+        Task(id=f"t{i}", x=goals[i][0], y=goals[i][1], robot=r, on_failure="continue",
+             final_heading=rng.uniform(-math.pi, math.pi))
+        for i, r in enumerate(names)
+    ]  # fmt: skip
+    bounds = (-half - 0.5, half + 0.5, -half - 0.5, half + 0.5)
+    return Instance(poses, tasks, bounds, {r: rng.uniform(0.5, 1.0) for r in names}, seed)
+
+
+def antipodal(n: int, radius: float | None = None) -> Instance:
+    """N robots evenly on a circle, each heading for the opposite point (facing it).
+
+    Args:
+        n: Robots.
+        radius: Circle radius (m); default 0.25 m of arc per robot, at least 2 m.
+
+    Returns:
+        The instance (no delays, no workspace).
+    """
+    radius = radius or max(2.0, 0.25 * n * 2.0 / math.pi * 2.0)
+    robots, tasks = {}, []
+    for i in range(n):
+        a = 2.0 * math.pi * i / n
+        x, y = radius * math.cos(a), radius * math.sin(a)
+        robots[f"r{i}"] = (round(x, 4), round(y, 4), round(a + math.pi, 4))
+        tasks.append(
+            Task(id=f"t{i}", x=round(-x, 4), y=round(-y, 4), final_heading=round(a + math.pi, 4),
+                 robot=f"r{i}", on_failure="continue")
+        )  # fmt: skip
+    return Instance(robots, tasks, None, {}, 0)
+
+
+def drive(
+    inst: Instance, mode: str, stall: float = 0.0, limit: float = 900.0, delays: bool = True
+) -> tuple[TrafficDrive, float]:
+    """Run an instance on the core driver until every task ended.
+
+    Args:
+        inst: The instance.
+        mode: ``DispatchConfig.traffic`` (``"on"``, ``"zones"``, ``"off"``).
+        stall: Chance per tick that a driving robot stands still.
+        limit: Most sim seconds.
+        delays: Apply the instance's speed factors.
+
+    Returns:
+        The driver and the makespan (s).
+    """
+    config = DispatchConfig(traffic=mode, traffic_bounds=inst.bounds)
+    d = TrafficDrive(
+        Harness(robots=dict(inst.robots), config=config),
+        slow=dict(inst.slow) if delays else {},
+        stall=stall,
+        rng=random.Random(inst.seed),
+    )
+    for t in inst.tasks:
+        d.submit(t)
+    return d, d.run(limit=limit)

@@ -1,0 +1,562 @@
+"""Traffic in space and time (ROS-free): robots wait only where and when their paths meet.
+
+Each robot with a goal has a :class:`~fleet.core.traffic.sections.Route` (its predicted path as
+stations), a *progress* ``p`` (the station it is at, from feedback poses; only ever forward) and a
+*claim* ``[p, c]``: the stations it may drive through before it stops. A robot without a goal
+(parked, or stopped after a goal that did not succeed) is *fixed*: it claims its footprint, or the
+stop zone it may still brake through, and never progresses.
+
+Safety is one invariant: **no two claims conflict** (no footprint at a claimed station of one robot
+overlaps a footprint at a claimed station of another). A robot drives only within its claim: its
+goal goes out whole when the rest of its route is claimed, otherwise as an inserted *hold* goal
+to the end of its claim (same path, heading the travel direction), where it stops by itself, with
+no cancel that could arrive late. Claims shrink only from behind (progress) and grow only when
+:meth:`Coordinator.grant` finds the stations free, so delays of any robot only make others wait
+longer.
+
+Efficiency is the passing order. The routes of every two robots are cut into critical sections
+(:func:`~fleet.core.traffic.sections.find_sections`); each gets a first robot when it appears: a
+fixed one; else the only one that can drive through it without touching the other's claim; else
+one whose claim reaches into it; else one that does not park in it; else the one predicted to
+reach it first (ties: fleet order). The second may not claim into the section until the first has
+left it (its progress past the section's last station), even where the claims would allow it, so
+a robot heading for a section another robot passes first stops only before that section and only
+until the other has passed. A claim never ends inside a section: a robot that cannot claim
+through one holds before it. An order whose first robot stands still (its last grant was a wait)
+while the second could pass through is handed over (:attr:`SectionState.flipped`), which breaks
+cycles of orders. What remains is a cycle of claims (robots in each other's way, as in a head-on
+swap) or a robot waiting for a fixed one: the caller resolves
+those (side-steps, :mod:`fleet.core.traffic.deadlock`) from :meth:`Coordinator.waits`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fleet.core.traffic.footprint import Space
+from fleet.core.traffic.sections import Route, Section, conflicts, find_sections
+
+__all__ = ["Coordinator", "Grant", "SectionState", "Track"]
+
+#: A hold closer than this (m) is not worth a goal (more than the hold goal's tolerance, 0.25 m,
+#: so that the robot moves at all): the robot waits where it is.
+MIN_HOLD = 0.4
+#: Extra distance (m) a robot waits short of a robot that stays in its way (parked, or parking at
+#: its goal there), so that a side-step of that robot has room.
+ROOM = 0.8
+#: How far (m) before the first station it may not claim a hold point lies.
+HOLD_BACK = 0.05
+
+
+@dataclass
+class Track:
+    """One robot's traffic state.
+
+    Attributes:
+        route: Its route (a goal's stations, or where it stands when fixed).
+        task: The task the route belongs to ("" when fixed).
+        p: Progress: the station it is at.
+        c: End of its claim (inclusive); ``[p, c]`` when moving, every station when fixed.
+        fixed: It has no goal (parked, or stopped): claims its whole route, never progresses.
+        moving: A granted segment is being driven (it will not ask for more until it ends).
+        waiting: Its last grant was a wait: it stands still until it gets more.
+        waits: ``(robot, section id)`` it waited for at its last :meth:`Coordinator.grant`.
+        index: Fleet order (ties of the passing order).
+    """
+
+    route: Route
+    task: str = ""
+    p: int = 0
+    c: int = 0
+    fixed: bool = True
+    moving: bool = False
+    waiting: bool = False
+    waits: tuple[tuple[str, int], ...] = ()
+    index: int = 0
+
+    @property
+    def claim(self) -> tuple[int, int]:
+        """First and last claimed station."""
+        return (0, self.route.n - 1) if self.fixed else (self.p, self.c)
+
+
+@dataclass
+class SectionState:
+    """A critical section of two robots' routes and its passing order.
+
+    Attributes:
+        id: Number shown to people ("section 3"), unique in a run.
+        robots: The two robots ``(a, b)``; :attr:`sec` is on a's route first.
+        sec: Station intervals on both routes.
+        first: The robot that passes first.
+        flipped: The order was handed over (the first stood still while the second could pass).
+    """
+
+    id: int
+    robots: tuple[str, str]
+    sec: Section
+    first: str
+    flipped: bool = False
+
+    def interval(self, robot: str) -> tuple[int, int]:
+        """The section's stations on ``robot``'s route.
+
+        Args:
+            robot: One of :attr:`robots`.
+
+        Returns:
+            ``(first, last)`` station.
+        """
+        s = self.sec
+        return (s.a0, s.a1) if robot == self.robots[0] else (s.b0, s.b1)
+
+    def other(self, robot: str) -> str:
+        """The other robot of the section.
+
+        Args:
+            robot: One of :attr:`robots`.
+
+        Returns:
+            Its name.
+        """
+        return self.robots[1] if robot == self.robots[0] else self.robots[0]
+
+
+@dataclass(frozen=True)
+class Grant:
+    """What :meth:`Coordinator.grant` allows a robot to drive now.
+
+    Attributes:
+        kind: ``"goal"`` (the rest of its route: send the goal itself), ``"hold"`` (up to a hold
+            point: insert a hold goal) or ``"wait"`` (nothing: stand still).
+        station: The last claimed station.
+        x: Hold point x (m), for ``"hold"``.
+        y: Hold point y (m).
+        heading: Travel direction at the hold point (rad).
+        waits: ``(robot, section id)`` that stop it short of its goal.
+    """
+
+    kind: str
+    station: int
+    x: float = math.nan
+    y: float = math.nan
+    heading: float = 0.0
+    waits: tuple[tuple[str, int], ...] = ()
+
+
+@dataclass
+class _Pair:
+    """Conflicts and sections of two robots' routes (a before b in the dict key)."""
+
+    hit: np.ndarray | None
+    sections: list[SectionState] = field(default_factory=list)
+
+
+class Coordinator:
+    """Claims, critical sections and passing orders of a fleet (one track per robot, always)."""
+
+    def __init__(
+        self,
+        poses: Mapping[str, tuple[float, ...]],
+        radius: float,
+        step: float | None = None,
+        min_hold: float = MIN_HOLD,
+        room: float = ROOM,
+    ) -> None:
+        """Every robot fixed at its pose.
+
+        Args:
+            poses: ``(x, y, ...)`` per robot, in the fleet's order.
+            radius: Footprint radius (m), margin included.
+            step: Station spacing of routes (default ``radius / 4``).
+            min_hold: Shortest hold worth a goal (m).
+            room: Extra distance (m) a robot keeps from a robot that stays in its way.
+        """
+        self.radius = radius
+        self.step = radius / 4.0 if step is None else step
+        self.min_hold = min_hold
+        self.room = room
+        self.tracks: dict[str, Track] = {}
+        self._pairs: dict[tuple[str, str], _Pair] = {}
+        self._ids = itertools.count(1)
+        self.flips = 0
+        for i, (name, pose) in enumerate(poses.items()):
+            self.tracks[name] = Track(Route.at(pose[0], pose[1]), index=i)
+        for name in self.tracks:
+            self._pair_up(name)
+
+    # ------------------------------------------------------------------ routes
+    def route(self, path: np.ndarray) -> Route:
+        """Stations of a predicted path at this coordinator's spacing.
+
+        Args:
+            path: A predicted path (:func:`fleet.core.traffic.paths.predicted_path`).
+
+        Returns:
+            The route.
+        """
+        return Route.of_path(path, self.step)
+
+    def plan(self, robot: str, route: Route, task: str) -> None:
+        """``robot`` is about to drive ``route`` (its current task's goal, from where it is).
+
+        It claims the route's first station (where it stands) and nothing more until
+        :meth:`grant`; its sections with every other robot get their orders now.
+
+        Args:
+            robot: Robot name.
+            route: Its route.
+            task: The task id.
+        """
+        tr = self.tracks[robot]
+        self.tracks[robot] = Track(route, task, 0, 0, False, index=tr.index)
+        self._pair_up(robot)
+
+    def planned(self, robot: str, task: str) -> bool:
+        """Whether ``robot`` has a route for ``task``.
+
+        Args:
+            robot: Robot name.
+            task: Task id.
+
+        Returns:
+            True when :meth:`plan` ran for it and the robot was not fixed since.
+        """
+        tr = self.tracks[robot]
+        return not tr.fixed and tr.task == task
+
+    def park(self, robot: str, pose: tuple[float, ...]) -> None:
+        """``robot`` has no goal: fixed at ``pose``.
+
+        Args:
+            robot: Robot name.
+            pose: ``(x, y, ...)``.
+        """
+        tr = self.tracks[robot]
+        self.tracks[robot] = Track(Route.at(pose[0], pose[1]), index=tr.index)
+        self._pair_up(robot)
+
+    def stop(self, robot: str, pose: tuple[float, ...], distance: float) -> None:
+        """``robot``'s goal ended without success: fixed where it may still brake to.
+
+        It claims its footprint at ``pose`` and its claimed stations ahead of its progress up to
+        ``distance`` along its route (only space it claimed already, so claims stay apart).
+
+        Args:
+            robot: Robot name.
+            pose: Its last known ``(x, y, ...)``.
+            distance: How far (m) it may still drive.
+        """
+        tr = self.tracks[robot]
+        if tr.fixed:
+            self.park(robot, pose)
+            return
+        r = tr.route
+        k = int(np.searchsorted(r.s, r.s[tr.p] + distance, side="right"))
+        ahead = r.points[tr.p : min(max(k, tr.p + 1), tr.c + 1), 0, :]
+        pts = np.vstack([np.asarray(pose[:2], dtype=float)[None, :], ahead])
+        self.tracks[robot] = Track(Route.of_points(pts), index=tr.index)
+        self._pair_up(robot)
+
+    # ------------------------------------------------------------------ progress
+    def advance(self, robot: str, pose: tuple[float, ...]) -> bool:
+        """Progress of ``robot`` from a feedback pose: release the stations behind it.
+
+        The nearest claimed station (either branch) within a footprint radius of ``pose``; the
+        progress moves to the station before it, never back.
+
+        Args:
+            robot: Robot name.
+            pose: ``(x, y, ...)``.
+
+        Returns:
+            True when the progress moved.
+        """
+        tr = self.tracks[robot]
+        if tr.fixed:
+            return False
+        pts = tr.route.points[tr.p : tr.c + 1]
+        d2 = ((pts - np.asarray(pose[:2], dtype=float)) ** 2).sum(axis=-1).min(axis=1)
+        j = int(np.argmin(d2))
+        if d2[j] > self.radius**2 or j < 2:
+            return False
+        tr.p += j - 1
+        return True
+
+    def arrive(self, robot: str) -> None:
+        """``robot``'s granted segment ended (its hold goal succeeded): it stands still.
+
+        Args:
+            robot: Robot name.
+        """
+        self.tracks[robot].moving = False
+
+    # ------------------------------------------------------------------ grants
+    def grant(self, robot: str) -> Grant:
+        """Claim as much of ``robot``'s route as the other claims and the orders allow.
+
+        Args:
+            robot: Robot name (with a route: :meth:`plan`).
+
+        Returns:
+            The grant; ``"hold"`` and ``"goal"`` extend its claim, ``"wait"`` leaves it.
+        """
+        tr = self.tracks[robot]
+        if tr.fixed:
+            raise RuntimeError(f"{robot} has no route to grant")
+        r = tr.route
+        limit, waits = r.n - 1, []
+        for other, ot in self.tracks.items():
+            if other == robot:
+                continue
+            pair = self._pairs[_key(robot, other, self.tracks)]
+            if pair.hit is None:
+                continue
+            hit = pair.hit if _key(robot, other, self.tracks)[0] == robot else pair.hit.T
+            lo, hi = ot.claim
+            rows = hit[:, lo : hi + 1].any(axis=1)
+            rows[: tr.p] = False
+            blocked = np.flatnonzero(rows)
+            if len(blocked) and blocked[0] - 1 < limit:
+                limit = int(blocked[0]) - 1
+                if ot.fixed:  # it stays: keep room for it to step aside
+                    limit = self._back(tr, limit, self.room)
+                sid = next((s.id for s in pair.sections
+                            if s.interval(robot)[0] <= blocked[0] <= s.interval(robot)[1]), 0)
+                waits.append((other, sid))  # fmt: skip
+            for s in pair.sections:
+                i0, i1 = s.interval(robot)
+                if s.first != other or i1 < tr.p or self._left(other, s):
+                    continue
+                parks_here = i1 == r.n - 1 and s.interval(other)[1] < ot.route.n - 1
+                if (not parks_here and ot.waiting and ot.claim[1] < s.interval(other)[0]
+                        and not hit[tr.p : i1 + 1, lo : hi + 1].any()):
+                    # The first stands still short of the section: the second may pass first.
+                    s.first, s.flipped = robot, True
+                    self.flips += 1
+                    continue
+                if tr.c >= i0:  # in it already: no further until the first has left
+                    if tr.c < limit:
+                        limit = tr.c
+                        waits.append((other, s.id))
+                    continue
+                if i0 - 1 < limit:
+                    limit = i0 - 1
+                    if s.interval(other)[1] == ot.route.n - 1:  # it parks there: keep room
+                        limit = self._back(tr, limit, self.room)
+                    waits.append((other, s.id))
+        limit = self._outside(robot, limit)
+        tr.waits = tuple(dict.fromkeys(waits))
+        tr.waiting = False
+        if limit >= r.n - 1:
+            tr.c, tr.moving = r.n - 1, True
+            return Grant("goal", tr.c)
+        c = limit
+        if limit >= tr.p:
+            c = int(np.searchsorted(r.s, r.s[limit + 1] - HOLD_BACK, side="right")) - 1
+        if c <= tr.c or r.s[c] - r.s[tr.p] < self.min_hold:
+            tr.waiting = True
+            return Grant("wait", tr.c, waits=tr.waits)
+        tr.c, tr.moving = c, True
+        x, y = r.xy(tr.c)
+        return Grant("hold", tr.c, x, y, r.heading(tr.c), tr.waits)
+
+    # ------------------------------------------------------------------ reading
+    def waits(self, robot: str) -> tuple[str, ...]:
+        """The robots ``robot`` waited for at its last grant, in the fleet's order.
+
+        Args:
+            robot: Robot name.
+
+        Returns:
+            Names.
+        """
+        names = {w for w, _ in self.tracks[robot].waits}
+        return tuple(n for n in self.tracks if n in names)
+
+    def why(self, robot: str) -> str:
+        """``waiting for r3 at section 2``: the waits of ``robot``'s last grant, for people.
+
+        Args:
+            robot: Robot name.
+
+        Returns:
+            The text ("" without waits).
+        """
+        parts = [f"{w} at section {s}" if s else w for w, s in self.tracks[robot].waits]
+        return f"waiting for {', '.join(parts)}" if parts else ""
+
+    def sections(self) -> list[SectionState]:
+        """Every critical section still ahead of both robots, by id.
+
+        Returns:
+            The sections.
+        """
+        out = []
+        for (a, b), pair in self._pairs.items():
+            for s in pair.sections:
+                if not (self._left(a, s) or self._left(b, s)):
+                    out.append(s)
+        return sorted(out, key=lambda s: s.id)
+
+    def claimed(self, robot: str) -> Space:
+        """The space ``robot`` claims (for drawing and side-steps).
+
+        Args:
+            robot: Robot name.
+
+        Returns:
+            Discs at its claimed stations (both branches).
+        """
+        tr = self.tracks[robot]
+        lo, hi = tr.claim
+        pts = tr.route.points[lo : hi + 1].reshape(-1, 2)
+        return Space.of(pts, math.hypot(self.radius, self.step / 2.0))
+
+    def remaining(self, robot: str) -> Space:
+        """The space of ``robot``'s route from its progress on (what it still wants).
+
+        Args:
+            robot: Robot name.
+
+        Returns:
+            Discs at those stations.
+        """
+        tr = self.tracks[robot]
+        pts = tr.route.points[tr.claim[0] :].reshape(-1, 2)
+        return Space.of(pts, math.hypot(self.radius, self.step / 2.0))
+
+    def hold_points(self) -> dict[str, tuple[float, float]]:
+        """Where each moving robot short of its goal will stop (the end of its claim).
+
+        Returns:
+            ``(x, y)`` per robot.
+        """
+        return {
+            n: t.route.xy(t.c)
+            for n, t in self.tracks.items()
+            if not t.fixed and t.c < t.route.n - 1
+        }
+
+    def conflicting_claims(self) -> list[tuple[str, str]]:
+        """Pairs of robots whose claims conflict (must always be empty).
+
+        Returns:
+            ``(a, b)`` pairs in the fleet's order.
+        """
+        out = []
+        for (a, b), pair in self._pairs.items():
+            if pair.hit is None:
+                continue
+            (a0, a1), (b0, b1) = self.tracks[a].claim, self.tracks[b].claim
+            if pair.hit[a0 : a1 + 1, b0 : b1 + 1].any():
+                out.append((a, b))
+        return out
+
+    # ------------------------------------------------------------------ internals
+    def _outside(self, robot: str, limit: int) -> int:
+        """``limit`` moved back before any section it would end inside (never stop in one).
+
+        A robot that stopped inside a critical section would stand in the other robot's way
+        (the other may need the whole section): it holds before a section it cannot claim
+        through. Sections it is in already, and those with robots that have left, do not count.
+        """
+        tr = self.tracks[robot]
+        if limit >= tr.route.n - 1:
+            return limit
+        spans = []
+        for other in self.tracks:
+            if other == robot:
+                continue
+            pair = self._pairs[_key(robot, other, self.tracks)]
+            for s in pair.sections:
+                i0, i1 = s.interval(robot)
+                if i0 > tr.c and not self._left(other, s):
+                    spans.append((i0, i1))
+        moved = True
+        while moved:
+            moved = False
+            for i0, i1 in spans:
+                if i0 <= limit < i1 and i0 - 1 < limit:
+                    limit, moved = i0 - 1, True
+        return limit
+
+    @staticmethod
+    def _back(tr: Track, limit: int, distance: float) -> int:
+        """The last station at least ``distance`` before station ``limit`` (at least ``p - 1``)."""
+        r = tr.route
+        k = int(np.searchsorted(r.s, r.s[limit] - distance, side="right")) - 1
+        return max(k, tr.p - 1, tr.c)
+
+    def _left(self, robot: str, s: SectionState) -> bool:
+        """Whether ``robot`` has left section ``s`` (progress past its last station)."""
+        tr = self.tracks[robot]
+        return not tr.fixed and tr.p > s.interval(robot)[1]
+
+    def _pair_up(self, robot: str) -> None:
+        """Conflicts, sections and orders of ``robot``'s route with every other robot's."""
+        for other in self.tracks:
+            if other == robot:
+                continue
+            key = _key(robot, other, self.tracks)
+            a, b = key
+            ta, tb = self.tracks[a], self.tracks[b]
+            hit = conflicts(ta.route, tb.route, self.radius, self.step)
+            pair = _Pair(hit)
+            if hit is not None and not (ta.fixed and tb.fixed):
+                for sec in find_sections(hit):
+                    pair.sections.append(
+                        SectionState(next(self._ids), key, sec, self._first(a, b, sec, hit))
+                    )
+            self._pairs[key] = pair
+
+    def _first(self, a: str, b: str, sec: Section, hit: np.ndarray) -> str:
+        """Who passes section ``sec`` (on a's route first; conflicts ``hit``) first.
+
+        A fixed robot; else the only one that can drive through the section without touching
+        the other's claim; else one whose claim reaches into it; else a robot that does not
+        park in it; else the one predicted to reach it first (ties: fleet order).
+        """
+        ta, tb = self.tracks[a], self.tracks[b]
+        if ta.fixed or tb.fixed:
+            return a if ta.fixed else b
+        (a_lo, a_hi), (b_lo, b_hi) = ta.claim, tb.claim
+        pass_a = not hit[ta.p : sec.a1 + 1, b_lo : b_hi + 1].any()
+        pass_b = not hit[a_lo : a_hi + 1, tb.p : sec.b1 + 1].any()
+        if pass_a != pass_b:
+            return a if pass_a else b
+        for t, name, i0 in ((ta, a, sec.a0), (tb, b, sec.b0)):
+            if t.claim[1] >= i0:
+                return name
+        # A robot whose goal lies in the section would stand in it for good: the other passes first.
+        ends_a, ends_b = sec.a1 == ta.route.n - 1, sec.b1 == tb.route.n - 1
+        if ends_a != ends_b:
+            return b if ends_a else a
+        eta_a = ta.route.t[sec.a0] - ta.route.t[ta.p]
+        eta_b = tb.route.t[sec.b0] - tb.route.t[tb.p]
+        if abs(eta_a - eta_b) < 1e-9:
+            return a if ta.index < tb.index else b
+        return a if eta_a < eta_b else b
+
+
+def _key(x: str, y: str, tracks: Mapping[str, Track]) -> tuple[str, str]:
+    """The pair key: the two robots in the fleet's order."""
+    return (x, y) if tracks[x].index < tracks[y].index else (y, x)
+
+
+def overlapping(spaces: Iterable[Space]) -> bool:
+    """Whether any two of ``spaces`` overlap (a test helper).
+
+    Args:
+        spaces: Spaces.
+
+    Returns:
+        True on any overlap.
+    """
+    sp = list(spaces)
+    return any(a.overlaps(b) for i, a in enumerate(sp) for b in sp[i + 1 :])
