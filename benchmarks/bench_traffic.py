@@ -1,8 +1,10 @@
-"""Traffic benchmark: missions through the real ``fleet run`` on the Drake sim, traffic on and off.
+"""Traffic benchmark: missions through the real ``fleet run`` on the Drake sim, per traffic mode.
 
-Each mission file is run unchanged (``traffic`` on, the default) and as a temporary copy with
-``traffic: off`` (the mission's own file is never edited), each run on a private ROS domain with
-``--no-view --no-record``. From each run's ``report.json`` it prints one row:
+Each mission file is run as a temporary copy with ``traffic: on`` (the default: space and time),
+``traffic: zones`` (zone blocking) or ``traffic: off`` (the mission's own file is never edited),
+each run on a private ROS domain with ``--no-view --no-record``. The ROS-free counterpart with
+lower bounds and waiting times is ``benchmarks/bench_traffic_core.py``. From each run's
+``report.json`` it prints one row:
 
 - goals reached / total: the mission's own goals that ended ``succeeded`` (inserted side-steps are
   not counted);
@@ -21,8 +23,8 @@ Missions with at least ``--large`` robots run at ``--rtf-large`` (the sim of 20 
 hold much more than real time on this machine), the others at ``--rtf``.
 
 Usage: ``source scripts/env.sh && python benchmarks/bench_traffic.py [MISSION ...] [--rtf 4]
-[--rtf-large 1] [--traffic on off] [--keep DIR]`` (default missions: crossing, head_on_swap, ring8,
-random20, pool_traffic).
+[--rtf-large 1] [--traffic on zones off] [--keep DIR]`` (default missions: crossing,
+head_on_swap, ring8, random20, pool_traffic).
 """
 
 from __future__ import annotations
@@ -46,32 +48,30 @@ def _load() -> float:
     return float(Path("/proc/loadavg").read_text().split()[0])
 
 
-def _mission_copy(src: Path, traffic: bool, work: Path) -> Path:
-    """The mission itself (traffic on, its default) or a copy of it with ``traffic: off``.
+def _mission_copy(src: Path, traffic: str, work: Path) -> Path:
+    """A copy of the mission with ``traffic: <mode>``.
 
     Args:
         src: Mission file.
-        traffic: Traffic management on.
+        traffic: ``on``, ``zones`` or ``off``.
         work: Scratch folder for the copy.
 
     Returns:
         The file to run.
     """
     doc = yaml.safe_load(src.read_text(encoding="utf-8"))
-    if doc.get("traffic", True) == traffic:
-        return src
     doc["traffic"] = traffic
-    path = work / f"{src.stem}_traffic_{'on' if traffic else 'off'}.yaml"
+    path = work / f"{src.stem}_traffic_{traffic}.yaml"
     path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
     return path
 
 
-def _run(src: Path, traffic: bool, rtf: float, work: Path, domain: int) -> dict:
+def _run(src: Path, traffic: str, rtf: float, work: Path, domain: int) -> dict:
     """Run one mission with ``fleet run`` and read its report.
 
     Args:
         src: Mission file.
-        traffic: Traffic management on.
+        traffic: Traffic mode.
         rtf: Target real-time factor.
         work: Scratch folder.
         domain: ROS domain id.
@@ -82,7 +82,7 @@ def _run(src: Path, traffic: bool, rtf: float, work: Path, domain: int) -> dict:
     from fleet.core.report import load_report
 
     mission = _mission_copy(src, traffic, work)
-    tag = f"{src.stem}_{'on' if traffic else 'off'}"
+    tag = f"{src.stem}_{traffic}"
     out = work / tag
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     cmd = [sys.executable, "-m", "fleet.cli", "run", str(mission), "--out", str(out),
@@ -102,7 +102,7 @@ def _run(src: Path, traffic: bool, rtf: float, work: Path, domain: int) -> dict:
     own_ros = max(g.finished_ros for g in own) - min(g.started_ros for g in own)
     sep = report.separation
     return {
-        "mission": src.stem, "robots": len(report.robots), "traffic": "on" if traffic else "off",
+        "mission": src.stem, "robots": len(report.robots), "traffic": traffic,
         "rtf": rtf, "exit": code, "state": report.state.value,
         "reached": sum(g.outcome.value == "succeeded" for g in report.goals),
         "goals": len(report.goals), "collisions": len(report.collisions),
@@ -140,14 +140,15 @@ def main() -> int:
     """Run the benchmark and print the table.
 
     Returns:
-        0 when every run with traffic on reached every goal without a collision.
+        0 when every run with traffic managed reached every goal without a collision.
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("missions", nargs="*", default=DEFAULT, help="names in missions/ or files")
     parser.add_argument("--rtf", type=float, default=4.0, help="target RTF (default 4)")
     parser.add_argument("--rtf-large", type=float, default=1.0, help="RTF of large missions")
     parser.add_argument("--large", type=int, default=10, help="robots of a large mission")
-    parser.add_argument("--traffic", nargs="+", choices=["on", "off"], default=["on", "off"])
+    parser.add_argument("--traffic", nargs="+", choices=["on", "zones", "off"],
+                        default=["on", "zones", "off"])
     parser.add_argument("--keep", help="keep mission copies, logs and reports in this folder")
     parser.add_argument("--domain", type=int, help="ROS domain id (default: a reserved one)")
     args = parser.parse_args()
@@ -164,12 +165,12 @@ def main() -> int:
             rtf = args.rtf_large if n >= args.large else args.rtf
             for mode in args.traffic:
                 print(f"{src.stem}: traffic {mode}, rtf {rtf:g}, load {_load():.2f}", flush=True)
-                rows.append(_run(src, mode == "on", rtf, work, domain))
+                rows.append(_run(src, mode, rtf, work, domain))
                 print(_table(rows[-1:]).splitlines()[-1], flush=True)
     if lock_fd is not None:
         os.close(lock_fd)
     print(f"\ntraffic benchmark (ROS_DOMAIN_ID={domain}, 2 shared cores)\n" + _table(rows))
-    on = [r for r in rows if r["traffic"] == "on"]
+    on = [r for r in rows if r["traffic"] != "off"]
     return 0 if all(r["reached"] == r["goals"] and r["collisions"] == 0 for r in on) else 1
 
 

@@ -1,6 +1,9 @@
 """Traffic management end to end: `fleet run` on the Drake sim with the real GP2 servers.
 
-A crossing at a point and a head-on swap, traffic management on: every goal is reached, the
+Traffic ``on`` (space and time): at a crossing the second robot drives to a hold point short of
+the crossing (an inserted goal, in the report and the bag), waits there until the first has
+passed, then drives its own goal; the bodies never touch. Zone blocking (``traffic: zones``):
+a crossing at a point and a head-on swap: every goal is reached, the
 report records no collision and a positive smallest clearance (both from the sim's contact
 monitor), and the robots' ground-truth footprints (the ROSbot box's half-diagonal circle, no
 margin) never overlap, measured from ``/<robot>/ground_truth/odom`` at equal sim stamps. The run's
@@ -11,6 +14,7 @@ wanted space and "blocked by" label at the crossing, the side-step goal in the s
 import math
 from pathlib import Path
 
+import yaml
 from rclpy.context import Context
 from visualization_msgs.msg import Marker
 
@@ -45,7 +49,14 @@ def _min_gap(watch: Watch, a: str, b: str) -> float:
     return gap
 
 
-def _run(tmp_path: Path, ros_env: dict, ros_context: Context, starts: dict, goals: dict) -> tuple:
+def _run(
+    tmp_path: Path,
+    ros_env: dict,
+    ros_context: Context,
+    starts: dict,
+    goals: dict,
+    traffic: str = "zones",
+) -> tuple:
     """Run the mission with `fleet run` at 4x, recording ground truth.
 
     Args:
@@ -54,6 +65,7 @@ def _run(tmp_path: Path, ros_env: dict, ros_context: Context, starts: dict, goal
         ros_context: rclpy context on the same domain.
         starts: Start ``(x, y, yaw)`` by robot name (namespace ``/<name>``).
         goals: Goals by robot name.
+        traffic: The mission's traffic mode.
 
     Returns:
         The report, the watch (closed) and the log path.
@@ -63,6 +75,8 @@ def _run(tmp_path: Path, ros_env: dict, ros_context: Context, starts: dict, goal
         for n, p in starts.items()
     ]
     mission = write_mission(tmp_path / "m.yaml", robots, goals, timeout=90.0)
+    doc = yaml.safe_load(mission.read_text(encoding="utf-8"))
+    mission.write_text(yaml.safe_dump({**doc, "traffic": traffic}, sort_keys=False))
     watch = Watch(ros_context, [r["namespace"] for r in robots])
     log = tmp_path / "fleet.log"
     args = ["run", str(mission), "--out", str(tmp_path / "out"), "--rtf", "4", "--timeout",
@@ -95,13 +109,13 @@ def _scenes(tmp_path: Path) -> list[list[Marker]]:
     return arrays
 
 
-def _reached(report: Report, watch: Watch) -> None:
+def _reached(report: Report, watch: Watch, traffic: str = "zones") -> None:
     """Every goal succeeded, rests within tolerance (ground truth); the sim saw no contact.
 
     The report's ``collisions`` and ``separation`` come from the sim's contact monitor (body
     boxes, every physics step): no collision, and a positive smallest clearance between the boxes.
     """
-    assert report.state == "succeeded" and report.traffic is True
+    assert report.state == "succeeded" and report.traffic == traffic
     assert report.collisions == [], report.collisions
     assert report.separation is not None, "the sim reported no separation"
     assert report.separation.min_clearance > 0.0, report.separation
@@ -111,6 +125,42 @@ def _reached(report: Report, watch: Watch) -> None:
         assert g.success, g
         last = watch.truth[f"/{g.robot}"][-1]
         assert math.hypot(last.x - g.x, last.y - g.y) <= GOAL_TOL + TRUTH_SLACK_M, (g, last)
+
+
+def test_crossing_on_second_holds_mid_path_and_bodies_never_touch(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """Traffic on, paths crossing at the origin 2 m out: the second holds short of it, mid-path.
+
+    Its hold is an inserted goal that ends short of the crossing (``inserted`` in the report,
+    drawn in the bag's scene); its own goal starts once the first robot has passed; both
+    reach, the sim sees no contact and the ground-truth bodies never overlap.
+    """
+    robots = {"robot1": (0.0, -2.0, math.pi / 2), "robot2": (-2.0, 0.0, 0.0)}
+    goals = {"robot1": [{"x": 0.0, "y": 2.0, "final_heading": math.pi / 2}],
+             "robot2": [{"x": 2.0, "y": 0.0, "final_heading": 0.0}]}  # fmt: skip
+    report, watch, log = _run(tmp_path, ros_env, ros_context, robots, goals, traffic="on")
+    _reached(report, watch, traffic="on")
+    gap = _min_gap(watch, "/robot1", "/robot2")
+    print(
+        f"crossing (on): min ground-truth centre distance {gap:.3f} m (contact below "
+        f"{CONTACT:.3f}), sim min clearance {report.separation.min_clearance:.3f} m, "
+        f"inserted {[(s.task, s.reason) for s in report.inserted]}"
+    )
+    assert gap > CONTACT
+    assert len(report.inserted) == 1, report.inserted
+    hold = report.inserted[0]
+    assert hold.outcome == "succeeded" and hold.reason.startswith("traffic hold"), hold
+    first = next(g for g in report.goals if g.robot != hold.robot)
+    second = next(g for g in report.goals if g.robot == hold.robot)
+    assert f"waiting for {first.robot} at section" in hold.reason
+    # The hold point lies on the second robot's own path, 1 to 1.8 m out, short of the crossing.
+    (sx, sy, _), (gx, gy) = robots[hold.robot], (second.x, second.y)
+    along = ((hold.x - sx) * (gx - sx) + (hold.y - sy) * (gy - sy)) / math.hypot(gx - sx, gy - sy)
+    assert 1.0 < along < 1.8, (hold.x, hold.y)
+    assert second.started_ros > first.started_ros + 2.0  # its own goal went out after the hold
+    assert "inserted goal" in log.read_text()
+    assert any(len(m.points) > 10 for ms in _scenes(tmp_path) for m in ms if m.ns == "reservation")
 
 
 def test_crossing_one_waits_and_bodies_never_touch(

@@ -74,6 +74,8 @@ class TrafficDrive:
         stall: Chance per tick that a driving robot stands still (with ``rng``).
         rng: Source of the stalls.
         tolerances: Per robot, the ``(goal, yaw)`` tolerances set on its server (None: default).
+        contacts: Ticks at which two bodies overlapped (pairs counted once per tick).
+        waiting: Robot seconds with a submitted task open while not driving.
     """
 
     h: Harness
@@ -88,6 +90,8 @@ class TrafficDrive:
     stall: float = 0.0
     rng: random.Random = field(default_factory=lambda: random.Random(0))
     tolerances: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
+    contacts: int = 0
+    waiting: float = 0.0
 
     def __post_init__(self) -> None:
         """Start every robot's server and let it settle."""
@@ -179,6 +183,13 @@ class TrafficDrive:
                              distance_remaining=1.0, **times)
                 )  # fmt: skip
         self._feed(Tick(now=self.h.now, ros_now=self.h.ros))
+        busy = {t.robot for t in self.h.core._tasks.values() if not t.ended and not t.inserted}
+        self.waiting += self.dt * len({r for r in busy if r not in self.runs})
+        names = list(self.poses)
+        for i, a in enumerate(names):
+            for b in names[i + 1 :]:
+                pa, pb = self.poses[a], self.poses[b]
+                self.contacts += math.hypot(pa[0] - pb[0], pa[1] - pb[1]) < 2 * BODY
 
     def run(self, limit: float = 600.0) -> float:
         """Tick until every task ended (or ``limit`` seconds passed).

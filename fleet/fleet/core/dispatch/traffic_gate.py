@@ -48,6 +48,8 @@ HOLD_TOLERANCE = 0.25
 HOLD_YAW_TOLERANCE = 0.6
 #: Claims mode: steady seconds between two searches for side-steps that resolve a conflict.
 RESOLVE_PERIOD = 1.0
+#: Claims mode: steady seconds an unresolvable conflict may last, nobody busy, before it fails.
+STUCK_GRACE = 10.0
 #: Prefix of the ids of inserted hold goals.
 HOLD_PREFIX = "hold-"
 
@@ -128,6 +130,7 @@ class TrafficGate:
             self.coordinator = Coordinator(poses, radius)
         self._inserted = 0
         self._next_resolve = -math.inf
+        self._stuck_since: float | None = None
         self._retrying = False
         self._retry_again = False
 
@@ -361,7 +364,14 @@ class TrafficGate:
                 f"traffic deadlock: {describe(waits, cycle)}; no side-step resolves it",
             )
         busy = any(r.current is not None and r.state != RobotState.BLOCKED for r in self._by_index)
-        if unresolved is not None and not busy:
+        if unresolved is None or busy:
+            self._stuck_since = None
+        elif self.coordinator is not None and (
+            self._stuck_since is None or self._now - self._stuck_since < STUCK_GRACE
+        ):
+            # Claims mode: robots stand round the conflict; a side-step elsewhere may free it.
+            self._stuck_since = self._now if self._stuck_since is None else self._stuck_since
+        else:
             self._traffic_fail(*unresolved)
 
     def _sidestep(

@@ -95,6 +95,8 @@ class SectionState:
         sec: Station intervals on both routes.
         first: The robot that passes first.
         flipped: The order was handed over (the first stood still while the second could pass).
+        stuck: Neither robot can drive through it while the other stays where it is (a head-on
+            swap): neither claims into it; one of them must step aside.
     """
 
     id: int
@@ -102,6 +104,7 @@ class SectionState:
     sec: Section
     first: str
     flipped: bool = False
+    stuck: bool = False
 
     def interval(self, robot: str) -> tuple[int, int]:
         """The section's stations on ``robot``'s route.
@@ -331,6 +334,12 @@ class Coordinator:
                 waits.append((other, sid))  # fmt: skip
             for s in pair.sections:
                 i0, i1 = s.interval(robot)
+                if s.stuck and not self._left(other, s) and i1 >= tr.p:
+                    stop = tr.c if tr.c >= i0 else self._back(tr, i0 - 1, self.room)
+                    if stop < limit:
+                        limit = stop
+                        waits.append((other, s.id))
+                    continue
                 if s.first != other or i1 < tr.p or self._left(other, s):
                     continue
                 parks_here = i1 == r.n - 1 and s.interval(other)[1] < ot.route.n - 1
@@ -510,38 +519,40 @@ class Coordinator:
             pair = _Pair(hit)
             if hit is not None and not (ta.fixed and tb.fixed):
                 for sec in find_sections(hit):
+                    first, stuck = self._first(a, b, sec, hit)
                     pair.sections.append(
-                        SectionState(next(self._ids), key, sec, self._first(a, b, sec, hit))
+                        SectionState(next(self._ids), key, sec, first, stuck=stuck)
                     )
             self._pairs[key] = pair
 
-    def _first(self, a: str, b: str, sec: Section, hit: np.ndarray) -> str:
-        """Who passes section ``sec`` (on a's route first; conflicts ``hit``) first.
+    def _first(self, a: str, b: str, sec: Section, hit: np.ndarray) -> tuple[str, bool]:
+        """Who passes section ``sec`` (on a's route first; conflicts ``hit``) first; stuck or not.
 
         A fixed robot; else the only one that can drive through the section without touching
-        the other's claim; else one whose claim reaches into it; else a robot that does not
-        park in it; else the one predicted to reach it first (ties: fleet order).
+        the other's claim (neither: stuck); else one whose claim reaches into it; else a robot
+        that does not park in it; else the one predicted to reach it first (ties: fleet order).
         """
         ta, tb = self.tracks[a], self.tracks[b]
         if ta.fixed or tb.fixed:
-            return a if ta.fixed else b
+            return (a if ta.fixed else b), False
         (a_lo, a_hi), (b_lo, b_hi) = ta.claim, tb.claim
         pass_a = not hit[ta.p : sec.a1 + 1, b_lo : b_hi + 1].any()
         pass_b = not hit[a_lo : a_hi + 1, tb.p : sec.b1 + 1].any()
         if pass_a != pass_b:
-            return a if pass_a else b
+            return (a if pass_a else b), False
+        stuck = not pass_a
         for t, name, i0 in ((ta, a, sec.a0), (tb, b, sec.b0)):
             if t.claim[1] >= i0:
-                return name
+                return name, stuck
         # A robot whose goal lies in the section would stand in it for good: the other passes first.
         ends_a, ends_b = sec.a1 == ta.route.n - 1, sec.b1 == tb.route.n - 1
         if ends_a != ends_b:
-            return b if ends_a else a
+            return (b if ends_a else a), stuck
         eta_a = ta.route.t[sec.a0] - ta.route.t[ta.p]
         eta_b = tb.route.t[sec.b0] - tb.route.t[tb.p]
         if abs(eta_a - eta_b) < 1e-9:
-            return a if ta.index < tb.index else b
-        return a if eta_a < eta_b else b
+            return (a if ta.index < tb.index else b), stuck
+        return (a if eta_a < eta_b else b), stuck
 
 
 def _key(x: str, y: str, tracks: Mapping[str, Track]) -> tuple[str, str]:
