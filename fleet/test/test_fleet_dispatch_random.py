@@ -56,7 +56,7 @@ def _random_task(rng: random.Random, h: Harness, n: int) -> Task:
     robot = rng.choice([None, None, *h.robots])
     kwargs: dict = {}
     # An adopted goal already drives: its path is held whatever it overlaps (not with traffic).
-    if robot is not None and rng.random() < 0.1 and h.core.reservations is None:
+    if robot is not None and rng.random() < 0.1 and h.core.traffic_mode == "off":
         kwargs = {"goal_id": f"{rng.getrandbits(128):032x}", "attempts": 1}
     elif rng.random() < 0.1:
         kwargs = {"resumed": True, "attempts": 1}
@@ -104,9 +104,9 @@ def _random_step(rng: random.Random, h: Harness, submitted: list[str]) -> None:
         h.step(("result", robot, status, rng.random() < 0.8))
     elif kind == "feedback" and sent:
         pose = (rng.uniform(-10, 10), rng.uniform(-10, 10), 0.0)
-        if h.core.reservations is not None:  # along the path it holds, as a robot drives
-            ahead = h.core.reservations.held(robot).points
-            pose = (*ahead[rng.randrange(len(ahead))], 0.0)
+        held = h.core.status()[h.core.robots.index(robot)].held
+        if held is not None:  # along the path it holds (zones) or claims (on), as it drives
+            pose = (*held.points[rng.randrange(len(held.points))], 0.0)
         h.ev(Feedback, robot=robot, goal_id=h.goal(robot), pose=pose, distance_remaining=1.0)
     elif kind == "stale":
         stale = f"{rng.getrandbits(128):032x}"
@@ -135,9 +135,11 @@ def _apart(rng: random.Random, n: int, gap: float) -> dict[str, tuple[float, flo
     return robots
 
 
-@pytest.mark.parametrize("traffic", [False, True], ids=["traffic_off", "traffic_on"])
+@pytest.mark.parametrize(
+    "traffic", [False, "zones", "on"], ids=["traffic_off", "traffic_zones", "traffic_on"]
+)
 @pytest.mark.parametrize("seed", SEEDS)
-def test_random_event_orders(seed: int, traffic: bool) -> None:
+def test_random_event_orders(seed: int, traffic: bool | str) -> None:
     """One goal in flight per robot, every task held once and ended exactly once."""
     rng = random.Random(seed)
     if traffic:
@@ -153,8 +155,10 @@ def test_random_event_orders(seed: int, traffic: bool) -> None:
     for _ in range(rng.randint(20, 200)):
         _random_step(rng, h, submitted)
         _held(h)
-        if traffic:
+        if traffic == "zones":
             assert h.core.reservations.overlapping_pairs() == []
+        elif traffic == "on":
+            assert h.core.coordinator.conflicting_claims() == []
     # Drain: the servers fall silent, the clock runs; every task must end within the bound.
     h.alive.clear()
     h.rtf = 1.0

@@ -172,7 +172,7 @@ def test_traffic_layers_from_the_dispatch_core() -> None:
     radius, and b's wanted path as a ``wanted`` SPHERE_LIST; b's label says whom it waits for.
     """
     robots = {"a": (0.0, -2.0, math.pi / 2), "b": (-2.0, 0.0, 0.0)}
-    drive = TrafficDrive(Harness(robots=robots, config=DispatchConfig()))
+    drive = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic="zones")))
     drive.submit(Task(id="ta", x=0.0, y=2.0, final_heading=math.pi / 2, robot="a"))
     drive.submit(Task(id="tb", x=2.0, y=0.0, robot="b"))
     for _ in range(10):

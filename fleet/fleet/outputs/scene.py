@@ -157,6 +157,8 @@ class RobotScene:
         waits_for: Traffic: the robots it waits for (state ``blocked``; the label names them).
         sidestep: Traffic: the current goal is a side-step the dispatcher inserted, to this
             point (``goal`` is then None: a side-step has no submitted heading).
+        inserted_label: Text at the inserted goal (default ``side-step of <robot>``; a traffic
+            hold: ``hold of r2: waiting for r1 at section 1``).
     """
 
     name: str
@@ -168,6 +170,7 @@ class RobotScene:
     predicted: tuple[XY, ...] = ()
     waits_for: tuple[str, ...] = ()
     sidestep: XY | None = None
+    inserted_label: str = ""
 
 
 @dataclass(frozen=True)
@@ -335,7 +338,7 @@ def build_scene(
                                 SIDESTEP_COLOR))  # fmt: skip
             shapes.append(Shape("sidestep", len(robots) + i, Kind.TEXT, r.name, step, 0.2,
                                 (0.0, 0.0, 0.14), SIDESTEP_COLOR,
-                                text=f"side-step of {r.name}"))  # fmt: skip
+                                text=r.inserted_label or f"side-step of {r.name}"))  # fmt: skip
         if r.queued:
             spheres = _line([q[:2] for q in r.queued], 0.05)
             shapes.append(Shape("queue", i, Kind.SPHERE_LIST, r.name, points=spheres,

@@ -32,6 +32,7 @@ from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from fleet.core.dispatch.traffic_gate import HOLD_PREFIX
 from fleet.core.eta import predict
 from fleet.outputs.scene import (
     Kind,
@@ -194,7 +195,8 @@ class MarkerPublisher:
                                   pose=tuple(s.pose), goal=goal, queued=queued,
                                   trail=tuple(trail), predicted=predicted,
                                   waits_for=tuple(s.waits_for),
-                                  sidestep=steps.get(s.current)))  # fmt: skip
+                                  sidestep=steps.get(s.current),
+                                  inserted_label=_hold_label(s)))  # fmt: skip
         return out
 
     def _prediction(
@@ -213,3 +215,17 @@ class MarkerPublisher:
             path += ((samples[-1].x, samples[-1].y),)
         self._predicted[robot] = (task, path)
         return path
+
+
+def _hold_label(status: Any) -> str:
+    """``hold of r2: waiting for r1 at section 1`` while a robot drives to a traffic hold point.
+
+    Args:
+        status: The robot's :class:`fleet.core.dispatch.RobotStatus`.
+
+    Returns:
+        The text ("" unless its current goal is a traffic hold).
+    """
+    if status.current and status.current.startswith(HOLD_PREFIX):
+        return f"hold of {status.name}: {status.traffic_note}".rstrip(": ")
+    return ""

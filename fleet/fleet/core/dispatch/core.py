@@ -224,6 +224,7 @@ class Dispatcher(RobotMachine, TrafficGate):
                 waits_for=r.waits_for,
                 held=self._traffic_held(r.name),
                 wanted=r.want if r.state == RobotState.BLOCKED else None,
+                traffic_note=self._traffic_note(r),
             )
             for r in self._robots.values()
         ]

@@ -130,6 +130,8 @@ class RobotStatus:
         waits_for: Traffic: the robots whose held space its next goal's path crosses (BLOCKED).
         held: Traffic: the space it holds (None with traffic off).
         wanted: Traffic: the space its blocked goal's path needs (None unless BLOCKED).
+        traffic_note: Traffic ``on``: ``waiting for r3 at section 2`` while it waits or drives
+            to a hold point ("" otherwise).
     """
 
     name: str
@@ -146,6 +148,7 @@ class RobotStatus:
     waits_for: tuple[str, ...] = ()
     held: Space | None = None
     wanted: Space | None = None
+    traffic_note: str = ""
 
 
 @dataclass

@@ -146,6 +146,15 @@ class TrafficGate:
             return self.coordinator.claimed(robot)
         return self.reservations.held(robot) if self.reservations is not None else None
 
+    def _traffic_note(self, r: RobotRecord) -> str:
+        """``waiting for r3 at section 2`` while ``r`` waits or drives to a hold point (on)."""
+        co = self.coordinator
+        if co is None or r.current is None:
+            return ""
+        if r.state == RobotState.BLOCKED or r.current.startswith(HOLD_PREFIX):
+            return co.why(r.name)
+        return ""
+
     def _traffic_advance(self, r: RobotRecord) -> bool:
         """A feedback pose of ``r``: release space behind it; True when some was released."""
         if self.coordinator is not None:
@@ -173,7 +182,8 @@ class TrafficGate:
             return
         if self.coordinator is not None:
             co = self.coordinator
-            if outcome == Outcome.SUCCEEDED and ts.spec.id.startswith(HOLD_PREFIX):
+            hold = ts.inserted and ts.spec.id.startswith(HOLD_PREFIX)
+            if outcome == Outcome.SUCCEEDED and hold:
                 co.arrive(r.name)
             elif outcome == Outcome.SUCCEEDED:
                 co.park(r.name, r.pose)
@@ -181,6 +191,13 @@ class TrafficGate:
                 co.stop(r.name, r.pose, stopping_distance())
             else:
                 co.stop(r.name, r.pose, braking_distance())
+            if hold and outcome != Outcome.SUCCEEDED and r.queue:
+                # The goal it held for ends with it (else a silent server would get hold
+                # after hold); the hold carries that goal's failure policy.
+                own = self._tasks[r.queue[0][0]]
+                self._take(r, own.spec.id)
+                self._end(own, outcome, f"its traffic hold {ts.spec.id} ended {outcome.value}",
+                          robot=r.name)  # fmt: skip
             return
         if outcome == Outcome.SUCCEEDED:
             self.reservations.park(r.name, r.pose)
@@ -258,10 +275,11 @@ class TrafficGate:
         self._inserted += 1
         while f"{HOLD_PREFIX}{self._inserted}-{r.name}" in self._tasks:  # a submitted id
             self._inserted += 1
+        own = self._tasks[r.current].spec.on_failure
         spec = ev.Task(
             id=f"{HOLD_PREFIX}{self._inserted}-{r.name}", x=g.x, y=g.y, final_heading=g.heading,
-            robot=r.name, on_failure=Policy.CONTINUE, goal_tolerance=HOLD_TOLERANCE,
-            yaw_tolerance=HOLD_YAW_TOLERANCE,
+            robot=r.name, goal_tolerance=HOLD_TOLERANCE, yaw_tolerance=HOLD_YAW_TOLERANCE,
+            on_failure=Policy.CONTINUE if own == Policy.REASSIGN else own,
         )  # fmt: skip
         why = f"traffic hold before its goal: {co.why(r.name)}"
         self._tasks[spec.id] = TaskRecord(spec, robot=r.name, inserted=why)
