@@ -1,10 +1,10 @@
 """Traffic benchmark: missions through the real ``fleet run`` on the Drake sim, per traffic mode.
 
-Each mission file is run as a temporary copy with ``traffic: on`` (the default: space and time),
-``traffic: zones`` (zone blocking) or ``traffic: off`` (the mission's own file is never edited),
-each run on a private ROS domain with ``--no-view --no-record``. The ROS-free counterpart with
-lower bounds and waiting times is ``benchmarks/bench_traffic_core.py``. From each run's
-``report.json`` it prints one row:
+Each mission file is run as a temporary copy with ``traffic: spacetime`` (space and time),
+``traffic: zones`` (zone blocking, the default) or ``traffic: off`` (the mission's own file is
+never edited), each run on a private ROS domain with ``--no-view --no-record``. The ROS-free
+counterpart with lower bounds and waiting times is ``benchmarks/bench_traffic_core.py``. From each
+run's ``report.json`` it prints one row:
 
 - goals reached / total: the mission's own goals that ended ``succeeded`` (inserted side-steps are
   not counted);
@@ -147,8 +147,8 @@ def main() -> int:
     parser.add_argument("--rtf", type=float, default=4.0, help="target RTF (default 4)")
     parser.add_argument("--rtf-large", type=float, default=1.0, help="RTF of large missions")
     parser.add_argument("--large", type=int, default=10, help="robots of a large mission")
-    parser.add_argument("--traffic", nargs="+", choices=["on", "zones", "off"],
-                        default=["on", "zones", "off"])
+    parser.add_argument("--traffic", nargs="+", choices=["spacetime", "zones", "off"],
+                        default=["spacetime", "zones", "off"])
     parser.add_argument("--keep", help="keep mission copies, logs and reports in this folder")
     parser.add_argument("--domain", type=int, help="ROS domain id (default: a reserved one)")
     args = parser.parse_args()

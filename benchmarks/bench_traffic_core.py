@@ -1,4 +1,4 @@
-"""Traffic benchmark on the ROS-free core driver: modes on, zones and off side by side.
+"""Traffic benchmark on the ROS-free core driver: modes spacetime, zones and off side by side.
 
 Each instance runs through :class:`devkit.testing.fleet_traffic_driver.TrafficDrive` (the real
 dispatch core; robots drive the controller rollout of every goal the core sends, feedback every
@@ -15,7 +15,7 @@ for its goals alone, same driver); sum of goal times / sum of solo times; total 
 seconds with an own goal open while not driving); inserted goals (holds and side-steps).
 
 Usage: ``source scripts/env.sh && python benchmarks/bench_traffic_core.py [--random 20]
-[--antipodal 4 8 12 16 20] [--modes on zones off]``.
+[--antipodal 4 8 12 16 20] [--modes spacetime zones off]``.
 """
 
 from __future__ import annotations
@@ -135,7 +135,7 @@ def main() -> int:
         0.
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--modes", nargs="+", default=["on", "zones", "off"])
+    parser.add_argument("--modes", nargs="+", default=["spacetime", "zones", "off"])
     parser.add_argument("--missions", nargs="*", default=MISSIONS)
     parser.add_argument("--antipodal", nargs="*", type=int, default=[4, 8, 12, 16, 20])
     parser.add_argument("--random", type=int, default=20, help="seeded random20 instances")

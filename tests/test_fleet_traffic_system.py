@@ -127,7 +127,7 @@ def _reached(report: Report, watch: Watch, traffic: str = "zones") -> None:
         assert math.hypot(last.x - g.x, last.y - g.y) <= GOAL_TOL + TRUTH_SLACK_M, (g, last)
 
 
-def test_crossing_on_second_holds_mid_path_and_bodies_never_touch(
+def test_crossing_spacetime_second_holds_mid_path_and_bodies_never_touch(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
     """Traffic on, paths crossing at the origin 2 m out: the second holds short of it, mid-path.
@@ -139,8 +139,8 @@ def test_crossing_on_second_holds_mid_path_and_bodies_never_touch(
     robots = {"robot1": (0.0, -2.0, math.pi / 2), "robot2": (-2.0, 0.0, 0.0)}
     goals = {"robot1": [{"x": 0.0, "y": 2.0, "final_heading": math.pi / 2}],
              "robot2": [{"x": 2.0, "y": 0.0, "final_heading": 0.0}]}  # fmt: skip
-    report, watch, log = _run(tmp_path, ros_env, ros_context, robots, goals, traffic="on")
-    _reached(report, watch, traffic="on")
+    report, watch, log = _run(tmp_path, ros_env, ros_context, robots, goals, traffic="spacetime")
+    _reached(report, watch, traffic="spacetime")
     gap = _min_gap(watch, "/robot1", "/robot2")
     print(
         f"crossing (on): min ground-truth centre distance {gap:.3f} m (contact below "

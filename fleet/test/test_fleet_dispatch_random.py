@@ -136,7 +136,9 @@ def _apart(rng: random.Random, n: int, gap: float) -> dict[str, tuple[float, flo
 
 
 @pytest.mark.parametrize(
-    "traffic", [False, "zones", "on"], ids=["traffic_off", "traffic_zones", "traffic_on"]
+    "traffic",
+    [False, "zones", "spacetime"],
+    ids=["traffic_off", "traffic_zones", "traffic_spacetime"],
 )
 @pytest.mark.parametrize("seed", SEEDS)
 def test_random_event_orders(seed: int, traffic: bool | str) -> None:
@@ -157,7 +159,7 @@ def test_random_event_orders(seed: int, traffic: bool | str) -> None:
         _held(h)
         if traffic == "zones":
             assert h.core.reservations.overlapping_pairs() == []
-        elif traffic == "on":
+        elif traffic == "spacetime":
             assert h.core.coordinator.conflicting_claims() == []
     # Drain: the servers fall silent, the clock runs; every task must end within the bound.
     h.alive.clear()

@@ -22,7 +22,7 @@ SEEDS = range(12)
 def test_random_fleet_with_delays_never_touches_and_ends(seed: int) -> None:
     """Safety always; every task ends, a failure only as a named traffic conflict."""
     inst = random_instance(seed, reach=2.5)
-    d, _ = drive(inst, "on", stall=0.05, limit=600.0)
+    d, _ = drive(inst, "spacetime", stall=0.05, limit=600.0)
     assert d.overlaps == []
     assert d.contacts == 0 and d.min_gap > 2 * BODY
     assert not d.h.core.open_tasks

@@ -109,7 +109,7 @@ def drive(
 
     Args:
         inst: The instance.
-        mode: ``DispatchConfig.traffic`` (``"on"``, ``"zones"``, ``"off"``).
+        mode: ``DispatchConfig.traffic`` (``"spacetime"``, ``"zones"``, ``"off"``).
         stall: Chance per tick that a driving robot stands still.
         limit: Most sim seconds.
         delays: Apply the instance's speed factors.

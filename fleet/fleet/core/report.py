@@ -195,8 +195,8 @@ class Report(BaseModel):
         collisions: Contact starts between robots the sim reported (``fleet.core.contacts``); empty
             in reports written before this field existed.
         separation: The closest approach of any two robots the sim reported, or None.
-        traffic: The mission's ``traffic`` (True or ``"on"``, ``"zones"``, False or ``"off"``);
-            None in reports written before it existed.
+        traffic: The mission's ``traffic`` (True, ``"on"`` or ``"zones"``; ``"spacetime"``; False
+            or ``"off"``); None in reports written before it existed.
         inserted: Goals the dispatcher inserted (traffic side-steps), in order.
         traffic_bounds: ``(x_min, x_max, y_min, y_max)`` of the mission's workspace: where
             traffic side-steps must stay; None for anywhere.

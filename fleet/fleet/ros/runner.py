@@ -502,7 +502,7 @@ class MissionRunner(FleetNode):
             index = goal.index + 1 if goal else sum(g.outcome not in OPEN for g in goals)
             state: str = self.final[rec.name] or status.state
             if status.traffic_note and not self.final[rec.name]:
-                state = f"{state}: {status.traffic_note}"  # traffic on: waiting for r3 at ...
+                state = f"{state}: {status.traffic_note}"  # spacetime: waiting for r3 at ...
             elif state == RobotState.BLOCKED and status.waits_for:
                 state = f"{RobotState.BLOCKED} by {', '.join(status.waits_for)}"
             if not self._started:

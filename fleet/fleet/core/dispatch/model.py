@@ -85,9 +85,10 @@ class DispatchConfig:
             resume resync.
         feedback_timeout: :class:`fleet.core.rules.ServerSilence` threshold.
         stalled_bound: :class:`fleet.core.rules.ServerSilence` stalled bound.
-        traffic: Traffic management: ``"on"`` (or True, the default: claims, critical sections
-            and passing orders, :mod:`fleet.core.traffic.coordinator`), ``"zones"`` (zone
-            reservations of whole paths) or ``"off"`` (or False: every robot drives as if alone).
+        traffic: Traffic management: ``"spacetime"`` (claims, critical sections and passing
+            orders, :mod:`fleet.core.traffic.coordinator`), ``"zones"`` (or True or ``"on"``, the
+            default: zone reservations of whole paths) or ``"off"`` (or False: every robot
+            drives as if alone).
         traffic_margin: Clearance (m) added around the ROSbot body's circle.
         traffic_bounds: ``(x_min, x_max, y_min, y_max)`` a side-step must stay inside (the
             mission's workspace), None for anywhere.
@@ -130,8 +131,8 @@ class RobotStatus:
         waits_for: Traffic: the robots whose held space its next goal's path crosses (BLOCKED).
         held: Traffic: the space it holds (None with traffic off).
         wanted: Traffic: the space its blocked goal's path needs (None unless BLOCKED).
-        traffic_note: Traffic ``on``: ``waiting for r3 at section 2`` while it waits or drives
-            to a hold point ("" otherwise).
+        traffic_note: Traffic ``spacetime``: ``waiting for r3 at section 2`` while it waits or
+            drives to a hold point ("" otherwise).
     """
 
     name: str

@@ -2,13 +2,14 @@
 
 ``DispatchConfig.traffic`` picks the mode (fleet/README.md, "Traffic"):
 
-- ``"on"`` (the default, also ``True``): space and time (:mod:`fleet.core.traffic.coordinator`).
+- ``"spacetime"``: space and time (:mod:`fleet.core.traffic.coordinator`).
   A robot claims its predicted path up to the first critical section another robot passes first
   (or still occupies); short of its goal it gets an inserted *hold* goal to the end of its claim
   (marked ``inserted``) and its own goal once the rest is claimed. It is BLOCKED only while it
   stands still waiting. Feedback releases the stations behind a robot and re-checks the others.
-- ``"zones"``: zone blocking (:class:`fleet.core.traffic.Reservations`): a goal is sent only once
-  the space its whole predicted path sweeps overlaps no space another robot holds.
+- ``"zones"`` (the default, also ``True`` and ``"on"``): zone blocking
+  (:class:`fleet.core.traffic.Reservations`): a goal is sent only once the space its whole
+  predicted path sweeps overlaps no space another robot holds.
 - ``"off"`` (also ``False``): every robot drives as if alone.
 
 In both managed modes what stays blocked is resolved alike: a cycle of waits, or a wait for a
@@ -55,10 +56,14 @@ HOLD_PREFIX = "hold-"
 
 
 def traffic_mode(value: bool | str | None) -> str:
-    """``"on"``, ``"zones"`` or ``"off"`` from a mission's or config's ``traffic`` value.
+    """``"spacetime"``, ``"zones"`` or ``"off"`` from a mission's or config's ``traffic`` value.
+
+    Zones stay the default while space and time still fails goals that zones reach (dense
+    antipodal swaps, one goal of random20: fleet/README.md, "Traffic"). YAML reads an unquoted
+    ``on`` as ``true``, so the new mode has a name of its own.
 
     Args:
-        value: ``True``/``"on"``/None (space and time), ``"zones"``, ``False``/``"off"``.
+        value: ``"spacetime"``; ``True``/``"on"``/``"zones"``/None (zones); ``False``/``"off"``.
 
     Returns:
         The mode.
@@ -66,13 +71,13 @@ def traffic_mode(value: bool | str | None) -> str:
     Raises:
         ValueError: Anything else.
     """
-    if value is None or value is True or value == "on":
-        return "on"
+    if value == "spacetime":
+        return "spacetime"
     if value is False or value == "off":
         return "off"
-    if value == "zones":
+    if value is None or value is True or value in ("on", "zones"):
         return "zones"
-    raise ValueError(f"traffic must be on, zones or off, got {value!r}")
+    raise ValueError(f"traffic must be zones (on), spacetime or off, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -126,7 +131,7 @@ class TrafficGate:
         poses = {n: r.pose for n, r in self._robots.items()}
         if self.traffic_mode == "zones":
             self.reservations = Reservations(poses, radius)
-        elif self.traffic_mode == "on":
+        elif self.traffic_mode == "spacetime":
             self.coordinator = Coordinator(poses, radius)
         self._inserted = 0
         self._next_resolve = -math.inf
@@ -136,7 +141,7 @@ class TrafficGate:
 
     @property
     def _managed(self) -> bool:
-        """Traffic is managed (``on`` or ``zones``)."""
+        """Traffic is managed (``spacetime`` or ``zones``)."""
         return self.reservations is not None or self.coordinator is not None
 
     # ------------------------------------------------------------------ hooks of the core
