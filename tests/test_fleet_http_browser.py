@@ -3,11 +3,10 @@
 ``fleet serve`` runs on the Drake sim at real time (the page may lag seconds behind on a loaded
 machine; r1's 6 m drive lasts 12 s, so the cancel lands mid-drive) with the GP2 servers over Fast
 DDS; Debian's ``chromium`` and ``chromedriver`` (``make setup`` installs them where apt and root
-allow), driven
-by selenium, open the dashboard, submit a task through the page's form, see the robot's marker
-move on the map, and press that task's cancel button. The API and the sim's ground truth then
-show the task canceled and the robot at rest. With ``GP2_SCREENSHOT=path.png`` the browser saves
-a screenshot of the page while the robots drive (README's picture).
+allow), driven by selenium, open the dashboard, submit a task through the page's form, see the
+robot's marker move on the map, and press that task's cancel button. The API and the sim's ground
+truth then show the task canceled and the robot at rest. With ``GP2_SCREENSHOT=path.png`` the
+browser saves a screenshot of the page while the robots drive (README's picture).
 """
 
 from __future__ import annotations
