@@ -168,7 +168,11 @@ class Section:
     b1: int
 
     def swapped(self) -> Section:
-        """The same section seen from route B."""
+        """The same section seen from route B.
+
+        Returns:
+            The section with the routes' roles exchanged.
+        """
         return Section(self.b0, self.b1, self.a0, self.a1)
 
 
