@@ -35,6 +35,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from devkit.testing.dds_peers import FOREIGN_SIM, IDLE_NODE
@@ -104,6 +106,31 @@ def _end(procs: list[subprocess.Popen[str]]) -> None:
             proc.wait(timeout=10)
 
 
+@contextmanager
+def _idle_domain(
+    names: list[str], profile: bool
+) -> Iterator[tuple[dict[str, str], list[subprocess.Popen[str]]]]:
+    """Idle node processes, one per name, on a domain of their own, for the ``with`` block.
+
+    Args:
+        names: Node names.
+        profile: Whether they (and the environment yielded) use the discovery profile.
+
+    Yields:
+        The domain's environment and the idle processes; ended, and the domain freed, after.
+    """
+    domain, fd = reserve_domain_id()
+    try:
+        env = _env(domain, profile)
+        idle = _start_idle(names, env)
+        try:
+            yield env, idle
+        finally:
+            _end(idle)
+    finally:
+        os.close(fd)
+
+
 def discovery(sizes: list[int], repeats: int) -> None:
     """Print the discovery table.
 
@@ -119,11 +146,8 @@ def discovery(sizes: list[int], repeats: int) -> None:
         for profile in (True, False):
             times = []
             for _ in range(repeats):
-                domain, fd = reserve_domain_id()
-                env = _env(domain, profile)
                 names = [f"idle_{i}" for i in range(k)]
-                idle = _start_idle(names, env)
-                try:
+                with _idle_domain(names, profile) as (env, _):
                     time.sleep(3.5)  # past the idle processes' own initial announcements
                     out = subprocess.run(
                         [sys.executable, "-c", PROBE, ",".join(names)],
@@ -133,9 +157,6 @@ def discovery(sizes: list[int], repeats: int) -> None:
                         timeout=60,
                     ).stdout.strip()
                     times.append(float(out or "nan"))
-                finally:
-                    _end(idle)
-                    os.close(fd)
             cells.append(f"{statistics.median(times):.2f} / {max(times):.2f}")
         print(f"| {k} | {cells[0]} | {cells[1]} |", flush=True)
 
@@ -159,18 +180,12 @@ def cost(sizes: list[int], window: float = 15.0) -> None:
     for k in sizes:
         cells = []
         for profile in (True, False):
-            domain, fd = reserve_domain_id()
-            env = _env(domain, profile)
-            idle = _start_idle([f"idle_{i}" for i in range(k)], env)
-            try:
+            with _idle_domain([f"idle_{i}" for i in range(k)], profile) as (_, idle):
                 time.sleep(4.0)
                 before = sum(_cpu_seconds(p.pid) for p in idle)
                 time.sleep(window)
                 used = sum(_cpu_seconds(p.pid) for p in idle) - before
                 cells.append(f"{used / window:.3f}")
-            finally:
-                _end(idle)
-                os.close(fd)
         print(f"| {k} | {cells[0]} | {cells[1]} |", flush=True)
 
 
