@@ -11,6 +11,7 @@ from typing import Any
 
 import pytest
 
+from fleet.core.dispatch import Policy, Task
 from fleet.core.mission import MAX_ABS_COORDINATE, Workspace
 from fleet.core.requests import (
     MAX_STOPS,
@@ -218,3 +219,32 @@ def test_mission_limits() -> None:
     assert validate_request(one_stop(1.0, 1.0, 0.0, "a"), limits).robot == "a"
     with pytest.raises(RequestError, match="outside the workspace"):
         validate_request(one_stop(1.5, 0.0, 0.0), limits)
+
+
+@pytest.mark.parametrize(
+    ("extra", "field"),
+    [
+        ({"stops": [{"x": 1.0, "y": 0.0}, {"x": 2.0, "y": 0.0}]}, "stops"),
+        ({"priority": 1}, "priority"),
+        ({"earliest_start": 5.0}, "earliest_start"),
+        ({"deadline": 5.0}, "deadline"),
+    ],
+)
+def test_a_task_of_a_request_refuses_what_this_dispatcher_does_not_run(
+    extra: dict[str, Any], field: str
+) -> None:
+    """Several stops, a priority, a start or a deadline: refused naming the field."""
+    request = validate_request({"stops": [{"x": 1.0, "y": 0.0}], **extra}, LIMITS)
+    with pytest.raises(RequestError) as err:
+        Task.of_request(request, "t1", Policy.CONTINUE)
+    assert err.value.path == field
+
+
+def test_a_task_of_a_one_stop_request_keeps_its_fields() -> None:
+    """The stop, the robot and the policy carry over; a tolerance of 0 is the server's own."""
+    stop = {"x": 1.5, "y": -2.0, "final_heading": 0.5, "goal_tolerance": 0.2}
+    request = validate_request({"stops": [stop], "robot": "r2"}, LIMITS)
+    task = Task.of_request(request, "t1", Policy.CONTINUE)
+    assert (task.id, task.robot, task.x, task.y, task.final_heading) == ("t1", "r2", 1.5, -2.0, 0.5)
+    assert (task.goal_tolerance, task.yaw_tolerance) == (0.2, None)
+    assert task.on_failure == Policy.CONTINUE

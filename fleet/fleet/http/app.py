@@ -64,24 +64,6 @@ Send = Callable[[dict[str, Any]], Awaitable[None]]
 Asgi = Callable[[Scope, Receive, Send], Awaitable[None]]
 
 
-class FieldError(ValueError):
-    """A request that the fleet refuses, naming the field (answered 422 like pydantic's errors).
-
-    Attributes:
-        loc: Where in the body, e.g. ``("body", "robot")``.
-    """
-
-    def __init__(self, loc: tuple[str | int, ...], message: str) -> None:
-        """The error.
-
-        Args:
-            loc: Where in the body.
-            message: What is wrong.
-        """
-        super().__init__(message)
-        self.loc = loc
-
-
 class UnavailableError(RuntimeError):
     """The fleet takes no requests (the session is stopping): answered 503."""
 
@@ -123,7 +105,7 @@ class FleetOps(Protocol):
             Its id.
 
         Raises:
-            FieldError: A field the dispatcher refuses.
+            RequestError: A field the dispatcher refuses (naming it).
             UnavailableError: The session is stopping.
         """
 
@@ -249,10 +231,6 @@ def create_app(ops: FleetOps, hub: EventHub, token: str | None = None) -> Asgi:
                     for p, m in exc.problems
                 ]
             ) from None
-        except FieldError as exc:
-            raise RequestValidationError(
-                [{"loc": exc.loc, "msg": str(exc), "type": "value_error"}]
-            ) from None  # fmt: skip
 
     @app.get("/api/tasks", response_model=list[TaskView], tags=["tasks"])
     async def tasks(

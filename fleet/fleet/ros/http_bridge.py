@@ -27,7 +27,7 @@ from fleet.core.mission import Mission
 from fleet.core.report import Outcome
 from fleet.core.requests import RequestLimits, TaskRequest
 from fleet.core.states import RobotState
-from fleet.http.app import FieldError, UnavailableError
+from fleet.http.app import UnavailableError
 from fleet.http.board import TaskBoard
 from fleet.http.hub import EventHub
 from fleet.http.models import FleetInfo, RobotInfo, TaskView
@@ -164,37 +164,13 @@ class NodeOps:
             The task id (32 hex digits, like an action goal id).
 
         Raises:
-            FieldError: A field this dispatcher does not run yet (naming it), or a value it
-                refuses.
+            RequestError: A field this dispatcher does not run yet (naming it), or a value it
+                refuses (:meth:`fleet.core.dispatch.Task.of_request`).
             UnavailableError: The session is stopping.
         """
         if self.node.closing:
             raise UnavailableError("fleet serve is stopping: it takes no tasks")
-        if len(request.stops) > 1:
-            raise FieldError(
-                ("body", "stops"),
-                f"{len(request.stops)} stops: this dispatcher runs one stop per task; submit "
-                "one task per stop",
-            )
-        for name in ("priority", "earliest_start", "deadline"):
-            if getattr(request, name):
-                raise FieldError(
-                    ("body", name), "must be 0: this dispatcher runs tasks in arrival order"
-                )
-        stop = request.stops[0]
-        try:
-            task = Task(
-                id=uuid.uuid4().hex,
-                robot=request.robot,
-                x=stop.x,
-                y=stop.y,
-                final_heading=stop.final_heading,
-                goal_tolerance=stop.goal_tolerance or None,
-                yaw_tolerance=stop.yaw_tolerance or None,
-                on_failure=self.node.on_failure,
-            )
-        except ValueError as exc:
-            raise FieldError(("body", "stops", 0), str(exc)) from None
+        task = Task.of_request(request, uuid.uuid4().hex, self.node.on_failure)
         self.node.submit_logged(task, "http", None)
         return task.id
 

@@ -429,18 +429,10 @@ class ServeNode(FleetNode):
             return GoalResponse.REJECT
         try:
             request = validate_request(one_stop(p.x, p.y, goal.final_heading, robot), self.limits)
+            task = Task.of_request(request, task_id, self.on_failure)
         except RequestError as exc:
             self.get_logger().warn(f"rejected {where}: {exc}")
             return GoalResponse.REJECT
-        stop = request.stops[0]
-        task = Task(
-            id=task_id,
-            robot=request.robot,
-            x=stop.x,
-            y=stop.y,
-            final_heading=stop.final_heading,
-            on_failure=self.on_failure,
-        )
         self._log_accepted(task, "client", None)  # fsynced before the answer
         self._unplaced[task_id] = (task, self._last_request)
         self._place_trigger.trigger()

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from fleet.core.dispatch.states import Policy
 from fleet.core.report import Outcome
+from fleet.core.requests import RequestError, TaskRequest
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -89,6 +90,52 @@ class Task:
                 )
         if self.attempts < 0:
             raise ValueError(f"{where}: attempts must be >= 0, got {self.attempts}")
+
+    @classmethod
+    def of_request(cls, request: TaskRequest, task_id: str, on_failure: Policy) -> Task:
+        """The task of a validated request, as this dispatcher runs it: one stop, in arrival order.
+
+        Args:
+            request: What :func:`fleet.core.requests.validate_request` returned.
+            task_id: The task's id.
+            on_failure: Its failure policy.
+
+        Returns:
+            The task (tolerances of 0: the server's own).
+
+        Raises:
+            RequestError: More than one stop, or a non-zero ``priority``, ``earliest_start`` or
+                ``deadline`` (naming the field), or a stop the task refuses.
+        """
+        if len(request.stops) > 1:
+            raise RequestError(
+                [
+                    (
+                        "stops",
+                        f"{len(request.stops)} stops: this dispatcher runs one stop per task; "
+                        "submit one task per stop",
+                    )
+                ]
+            )
+        for name in ("priority", "earliest_start", "deadline"):
+            if getattr(request, name):
+                raise RequestError(
+                    [(name, "must be 0: this dispatcher runs tasks in arrival order")]
+                )
+        stop = request.stops[0]
+        try:
+            return cls(
+                id=task_id,
+                robot=request.robot,
+                x=stop.x,
+                y=stop.y,
+                final_heading=stop.final_heading,
+                goal_tolerance=stop.goal_tolerance or None,
+                yaw_tolerance=stop.yaw_tolerance or None,
+                on_failure=on_failure,
+            )
+        except ValueError as exc:
+            raise RequestError([("stops[0]", str(exc))]) from None
 
 
 @dataclass(frozen=True, kw_only=True)
