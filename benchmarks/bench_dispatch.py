@@ -9,7 +9,7 @@ rate. Simulated time advances as fast as the core answers: the figures are the c
 
 Printed: events handled per second of wall time, the wall time of each "any robot" dispatch
 decision (``handle(TaskSubmitted)``: the robot choice, the queue append, the notice), median and
-p99, per-event costs, total wall time, peak memory (the process's peak RSS, and its value before
+p99, and its CPU time (the thread's, which a shared machine's load inflates far less), per-event costs, total wall time, peak memory (the process's peak RSS, and its value before
 the dispatcher was created; with ``--trace-memory`` also the peak that ``tracemalloc`` traced
 during the run, which slows the run about tenfold: take the timings from a run without it), and
 the load average (the machine is shared: the numbers depend on it).
@@ -132,6 +132,7 @@ class Fleet:
         self.counts: dict[str, int] = defaultdict(int)
         self.seconds: dict[str, float] = defaultdict(float)
         self.decisions: list[float] = []
+        self.decisions_cpu: list[float] = []
         self.ended: dict[str, int] = defaultdict(int)
         self._pose = dict(robots)
 
@@ -168,13 +169,14 @@ class Fleet:
         """
         name = type(event).__name__
         before = self.core._choice.evaluations
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         out = self.core.handle(event)
-        dt = time.perf_counter() - t0
+        dt, cpu = time.perf_counter() - t0, time.thread_time() - c0
         self.counts[name] += 1
         self.seconds[name] += dt
         if isinstance(event, TaskSubmitted) and event.task.robot is None:
             self.decisions.append(dt)
+            self.decisions_cpu.append(cpu)
             self.evaluations.append(self.core._choice.evaluations - before)
         for action in out:
             if isinstance(action, SendGoal):
@@ -305,22 +307,26 @@ def main() -> int:
     load_after = os.getloadavg()
     events = sum(fleet.counts.values())
     ms = sorted(d * 1e3 for d in fleet.decisions)
+    cpu = sorted(d * 1e3 for d in fleet.decisions_cpu)
     p99 = ms[min(len(ms) - 1, math.ceil(0.99 * len(ms)) - 1)]
+    cpu_p99 = cpu[min(len(cpu) - 1, math.ceil(0.99 * len(cpu)) - 1)]
     print(f"dispatch core: {args.robots} robots, {args.tasks} any-robot tasks at {args.rate:g}/s "
           f"(seed {args.seed}, traffic {args.traffic}, allocation {args.allocation}, bound "
           f"{args.bound}, max evaluations {args.max_evaluations}), "
           f"simulated {fleet.now:.0f} s")  # fmt: skip
     print()
     print(
-        "| robots | tasks | events | events/s | decision ms (median / p99 / max) | wall s "
+        "| robots | tasks | events | events/s | decision ms (median / p99 / max) "
+        "| decision CPU ms (median / p99 / max) | wall s "
         "| ETAs per decision (mean / max) | peak traced MiB | peak RSS MiB (before) "
         "| load avg (before / after) |"
     )
-    print("| ---: | ---: | ---: | ---: | --- | ---: | --- | ---: | ---: | --- |")
+    print("| ---: | ---: | ---: | ---: | --- | --- | ---: | --- | ---: | ---: | --- |")
     trace = "-" if math.isnan(peak) else f"{peak / 2**20:.0f}"
     print(
         f"| {args.robots} | {args.tasks} | {events} | {events / wall:,.0f} | "
-        f"{statistics.median(ms):.3f} / {p99:.3f} / {ms[-1]:.3f} | {wall:.1f} | "
+        f"{statistics.median(ms):.3f} / {p99:.3f} / {ms[-1]:.3f} | "
+        f"{statistics.median(cpu):.3f} / {cpu_p99:.3f} / {cpu[-1]:.3f} | {wall:.1f} | "
         f"{statistics.mean(fleet.evaluations):.1f} / {max(fleet.evaluations)} | {trace} | "
         f"{rss:.0f} ({rss_before:.0f}) | {load_before[0]:.2f} / {load_after[0]:.2f} |"
     )

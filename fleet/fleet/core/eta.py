@@ -42,9 +42,10 @@ beat (a test compares it with rollouts), computed from the distance alone.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -54,6 +55,7 @@ from group_gp2.controller import (
     CONTROL_RATE_HZ,
     MAX_ANGULAR,
     MAX_LINEAR,
+    Command,
     Gains,
     Phase,
     compute_command,
@@ -95,6 +97,28 @@ covers at most ``MAX_LINEAR * pi / 2`` (0.79 m) on the way, so it ends before th
 
 ARRIVAL_DEVIATION_M = 3.0
 """Scale (rad m) of :func:`arrival_deviation`."""
+
+SETTLE_DISTANCE_M = 2.5
+"""Where :class:`LongGoals` puts a robot that drives straight at full speed (m from the goal)."""
+
+SETTLE_HEADING_RAD = 0.05
+"""Largest heading error towards the goal (rad) at which :class:`LongGoals` counts the drive as
+straight; its rollout-measured cost is in ``fleet/test/test_fleet_eta_long.py``."""
+
+APPROACH_BOUND_SLACK_S = 0.25
+"""What :func:`lower_bound` takes off :class:`LongGoals`' approach: the shortcut's own error (a
+few control periods, measured) and the control period by which a rollout may be earlier."""
+
+HEAD_LOSS_S_PER_RAD = 0.45
+"""What :meth:`LongGoals.lower_bound` counts per radian of the start's heading error to the
+goal, beyond the straight run (measured over seeded rollouts: at least 0.51 s/rad)."""
+
+HEAD_LOSS_MIN_S = 0.2
+"""What :meth:`LongGoals.lower_bound` counts for starting from rest (measured: at least 0.28 s)."""
+
+TURN_GRID_RAD = 0.01
+"""Spacing (rad) of :class:`LongGoals`' table of final turns, interpolated linearly."""
+
 
 BRAKE_TICKS_LIMIT = 2_000
 """Most control periods spent braking to rest after success (a bound; the limits need about 20)."""
@@ -402,7 +426,8 @@ def _rollout(
     time_limit_s: float,
     keep_samples: bool,
     budget_s: float | None = None,
-) -> Prediction:
+    settle: Callable[[_State, Command, int, float], float | None] | None = None,
+) -> Prediction | float:
     """Roll one goal out from state ``s`` (advanced in place to one control period after the end).
 
     Args:
@@ -413,9 +438,13 @@ def _rollout(
         time_limit_s: Cap on simulated time (at most :data:`MAX_ROLLOUT_TICKS` ticks are run).
         keep_samples: Record one :class:`Sample` per control tick.
         budget_s: Cap on wall time (s), None for none.
+        settle: Called before each tick's step with the state, the tick's command, the tick and
+            the distance so far; a number it returns ends the rollout as the duration (the
+            shortcut of :class:`LongGoals`), None goes on. None (the default) never shortcuts.
 
     Returns:
-        The prediction. ``s`` is left where the next goal's first tick finds the robot: the end
+        The prediction, or the duration ``settle`` returned (``s`` then stays at that tick).
+        Otherwise ``s`` is left where the next goal's first tick finds the robot: the end
         tick's zero command held for one control period.
     """
     gx, gy, gyaw = goal
@@ -450,6 +479,10 @@ def _rollout(
         if tick % BUDGET_CHECK_TICKS == BUDGET_CHECK_TICKS - 1 and time.perf_counter() > give_up:
             out_of_time = True
             break
+        if settle is not None:
+            shortcut = settle(s, cmd, tick, length)
+            if shortcut is not None:
+                return shortcut
         length += _tick(s, cmd.v, cmd.w, r.fresh, r)
     if reached:
         end_x, end_y, end_yaw, brake_length = _brake(_State(**vars(s)), r)
@@ -579,6 +612,222 @@ def predict(
     return _rollout(_start_state(pose, velocity), goal, gains, rates, cap, keep_samples, budget_s)
 
 
+class LongGoals:
+    """Shortcut of :func:`predict` for goals far away: the straight run and the end, memoised.
+
+    A rollout from rest first turns towards the goal while it speeds up; once the robot drives
+    at the controller's full speed (``k_rho * rho`` saturated), heading at the goal within
+    :data:`SETTLE_HEADING_RAD`, with settled wheels and odometry, nothing the controller does
+    depends on where it is until it slows down: the rest of the goal is the same as for a
+    robot that starts :data:`SETTLE_DISTANCE_M` from the goal in that state (the *canonical*
+    approach), plus the straight run to it at full speed. The approach up to the tick at which
+    the position is reached does not depend on the final heading either (the position phase
+    ignores it), so it is rolled out once; the final turn from there is a function of the final
+    heading relative to the approach, rolled out once per :data:`TURN_GRID_RAD` (mirror
+    symmetric) and interpolated. So a long goal costs its start only. What it idealises: the
+    remaining heading error (at most :data:`SETTLE_HEADING_RAD`) is taken as zero, the straight
+    run as a real (not whole-tick) time, and the physics step's phase as that of the canonical
+    approach; the error against :func:`predict` is measured by a seeded test (at most a few
+    control periods).
+
+    One instance per gains, limits and model; not thread-safe (the dispatcher is one thread).
+    """
+
+    def __init__(
+        self,
+        gains: Gains | None = None,
+        limits: DiffDriveParams | None = None,
+        model: RobotModel | None = None,
+    ) -> None:
+        """Roll out the canonical approach.
+
+        Args:
+            gains: Controller gains and tolerances (the server's defaults when omitted).
+            limits: The diff_drive_controller's limits (the sim's defaults when omitted).
+            model: The robot's servo, physics step and odometry (the sim's defaults when omitted).
+        """
+        self.gains = Gains() if gains is None else gains
+        self.limits = DiffDriveParams() if limits is None else limits
+        self.rates = _rates(self.limits, RobotModel() if model is None else model)
+        self.speed = min(MAX_LINEAR, self.limits.max_linear_velocity)
+        self._turns: dict[int, float] = {}
+        self._floor: np.ndarray | None = None
+        #: Ticks of :func:`predict`'s loop run (the starts, the approach and the turns).
+        self.ticks = 0
+        approach = _State(-SETTLE_DISTANCE_M, 0.0, 0.0, 0.0, self.speed, 0.0, self.speed, 0.0, 0)
+        #: Seconds from the canonical approach's start to its first tick of the final turn.
+        self.approach_s = math.inf
+        self._arrival: _State | None = None
+        # Any final heading outside the tolerance: the approach stops at the turn's first tick.
+        _rollout(approach, (0.0, 0.0, math.pi / 2.0), self.gains, self.rates, 600.0, False,
+                 settle=self._arrive)  # fmt: skip
+
+    def _arrive(self, s: _State, cmd: Command, tick: int, length: float) -> float | None:
+        """``settle`` of the canonical approach: stop it at the first tick of the turn."""
+        del length
+        self.ticks += 1
+        if cmd.phase is Phase.POSITION:
+            return None
+        self.approach_s, self._arrival = tick / CONTROL_RATE_HZ, _State(**vars(s))
+        return 0.0
+
+    def _turn(self, k: int) -> float:
+        """Seconds from the canonical arrival to success, final heading ``k * TURN_GRID_RAD``."""
+        value = self._turns.get(k)
+        if value is None:
+            assert self._arrival is not None
+            prediction = _rollout(
+                _State(**vars(self._arrival)), (0.0, 0.0, k * TURN_GRID_RAD), self.gains,
+                self.rates, 600.0, False,
+            )  # fmt: skip
+            assert isinstance(prediction, Prediction)
+            self.ticks += prediction.ticks
+            value = prediction.duration_s
+            self._turns[k] = value
+        return value
+
+    def final_turn(self, relative_heading: float) -> float:
+        """Seconds from the canonical arrival to success (interpolated over the turn table).
+
+        Args:
+            relative_heading: The goal's final heading minus the approach's direction (rad).
+
+        Returns:
+            Seconds; infinite when the canonical approach never arrives (gains that orbit).
+        """
+        if self._arrival is None:
+            return math.inf
+        u = abs(math.remainder(relative_heading, math.tau)) / TURN_GRID_RAD
+        k = math.floor(u)
+        low, high = self._turn(k), self._turn(k + 1)
+        return low + (u - k) * (high - low)
+
+    def _turn_floor(self) -> np.ndarray:
+        """Per node of the turn table, the least final turn from it on (the whole table)."""
+        if self._floor is None:
+            nodes = math.ceil(math.pi / TURN_GRID_RAD) + 2
+            turns = np.array([self._turn(k) for k in range(nodes)])
+            self._floor = np.minimum.accumulate(turns[::-1])[::-1]
+        return self._floor
+
+    def lower_bound(
+        self, distance: np.ndarray, bearing: np.ndarray, final_turn: np.ndarray
+    ) -> np.ndarray:
+        """A tighter :func:`lower_bound` for goals beyond the canonical approach (vectorised).
+
+        Beyond :data:`SETTLE_DISTANCE_M` + :data:`TURN_BOUND_MARGIN_M`: the run at full speed
+        down to the canonical approach, the approach, the least final turn of the table from
+        ``|final_turn| - arrival_deviation`` on, and the start's loss (at least
+        :data:`HEAD_LOSS_MIN_S`, and :data:`HEAD_LOSS_S_PER_RAD` per radian of heading error),
+        less :data:`APPROACH_BOUND_SLACK_S`; elsewhere, and where it is higher,
+        :func:`lower_bound` with the approach. The first use rolls out the whole turn table
+        (about 320 short rollouts). Measured, not derived: a seeded property test over
+        rollouts keeps it below both :func:`predict` and :func:`predict_duration`.
+
+        Args:
+            distance: Distances from the robot to goals (m).
+            bearing: Heading errors of the robot towards the goals (rad).
+            final_turn: Final headings minus the goals' bearings (rad).
+
+        Returns:
+            Seconds, the shape of ``distance``.
+        """
+        rho = np.asarray(distance, dtype=float)
+        plain = lower_bound(rho, bearing, final_turn, self.gains, approach_s=self.approach_s)
+        if self._arrival is None:
+            return plain
+        alpha = np.abs(np.remainder(np.asarray(bearing, dtype=float) + np.pi, 2 * np.pi) - np.pi)
+        turn = np.abs(np.remainder(np.asarray(final_turn, dtype=float) + np.pi, 2 * np.pi) - np.pi)
+        node = np.floor(np.maximum(turn - arrival_deviation(rho), 0.0) / TURN_GRID_RAD)
+        tight = (
+            (rho - SETTLE_DISTANCE_M) / self.speed
+            + self.approach_s
+            + self._turn_floor()[node.astype(int)]
+            + np.maximum(HEAD_LOSS_MIN_S, HEAD_LOSS_S_PER_RAD * alpha)
+            - APPROACH_BOUND_SLACK_S
+        )
+        far = rho > SETTLE_DISTANCE_M + TURN_BOUND_MARGIN_M
+        return np.where(far, np.maximum(plain, tight), plain)
+
+    def settle(self, goal: Goal) -> Callable[[_State, Command, int, float], float | None]:
+        """The ``settle`` callback of :func:`_rollout` for one goal.
+
+        Args:
+            goal: ``(x, y, final_heading)``, the heading normalised.
+
+        Returns:
+            A callback that, at the first tick the robot drives straight at full speed at
+            least one control period's run beyond :data:`SETTLE_DISTANCE_M`, returns the
+            goal's duration: the ticks so far, the straight run at full speed down to the
+            canonical approach, its arrival and the final turn.
+        """
+        gx, gy, gyaw = goal
+        speed, beyond = self.speed, SETTLE_DISTANCE_M + self.speed / CONTROL_RATE_HZ
+        heading_w = SETTLE_HEADING_RAD * self.gains.k_alpha
+
+        def settle(s: _State, cmd: Command, tick: int, length: float) -> float | None:
+            del length
+            self.ticks += 1
+            if (
+                cmd.v != speed
+                or cmd.rho < beyond
+                or abs(cmd.w) > heading_w
+                or s.cv != speed
+                or abs(s.v - speed) > 1e-6
+                or abs(s.w) > heading_w
+                or abs(math.remainder(s.true_yaw - s.yaw, math.tau)) > 1e-3
+            ):
+                return None
+            bearing = math.atan2(gy - s.y, gx - s.x)
+            return (
+                tick / CONTROL_RATE_HZ
+                + (cmd.rho - SETTLE_DISTANCE_M) / speed
+                + self.approach_s
+                + self.final_turn(gyaw - bearing)
+            )
+
+        return settle
+
+
+@functools.cache
+def default_long_goals() -> LongGoals:
+    """The :class:`LongGoals` of the default gains, limits and model, one per process.
+
+    Returns:
+        The shared instance (its tables fill as they are used).
+    """
+    return LongGoals()
+
+
+def predict_duration(
+    start_pose: Pose,
+    goal: Goal,
+    long_goals: LongGoals,
+    *,
+    budget_s: float | None = None,
+) -> float:
+    """:func:`predict`'s ``duration_s`` from rest, with the shortcut of :class:`LongGoals`.
+
+    Args:
+        start_pose: ``(x, y, yaw)`` of the robot at rest when the goal starts (odom frame).
+        goal: ``(x, y, final_heading)``.
+        long_goals: The shortcut, with the gains, limits and model of the prediction.
+        budget_s: Cap on wall time (s), None for none.
+
+    Returns:
+        Seconds; infinite when the controller does not reach the goal within the caps.
+
+    Raises:
+        ValueError: As :func:`predict`.
+    """
+    pose, checked, _, cap = _check(start_pose, goal, (0.0, 0.0), None, long_goals.limits)
+    result = _rollout(
+        _start_state(pose, (0.0, 0.0)), checked, long_goals.gains, long_goals.rates, cap, False,
+        budget_s, settle=long_goals.settle(checked),
+    )  # fmt: skip
+    return result.duration_s if isinstance(result, Prediction) else result
+
+
 def queue_eta(
     start_pose: Pose,
     goals: Iterable[Goal],
@@ -651,6 +900,7 @@ def lower_bound(
     bearing: np.ndarray | float | None = None,
     final_turn: np.ndarray | float | None = None,
     gains: Gains | None = None,
+    approach_s: float | None = None,
 ) -> np.ndarray:
     """A time no rollout from rest to a goal ``distance`` away can beat (s), without rolling out.
 
@@ -684,6 +934,12 @@ def lower_bound(
         final_turn: ``final_heading - atan2(dy, dx)`` (rad, any value), None to ignore the
             final turn.
         gains: The controller's gains and tolerances (the server's defaults when omitted).
+        approach_s: :attr:`LongGoals.approach_s` of the same gains, None to ignore it. Goals
+            more than :data:`TURN_BOUND_MARGIN_M` beyond :data:`SETTLE_DISTANCE_M` then take at
+            least the run at full speed down to it plus that canonical approach (less
+            :data:`APPROACH_BOUND_SLACK_S`), instead of the bound's own, looser approach: no
+            robot crosses that distance faster, and none approaches from it faster than one
+            that crosses it at full speed, heading at the goal.
 
     Returns:
         The bound(s) in seconds, the shape of ``distance`` (0 within the tolerance).
@@ -697,6 +953,11 @@ def lower_bound(
         np.maximum(rho - knee, 0.0) / MAX_LINEAR
         + np.log((near + lag) / (g.goal_tolerance + lag)) / g.k_rho
     )
+    if approach_s is not None:
+        canonical = (rho - SETTLE_DISTANCE_M) / MAX_LINEAR + approach_s - APPROACH_BOUND_SLACK_S
+        bound = np.where(
+            rho > SETTLE_DISTANCE_M + TURN_BOUND_MARGIN_M, np.maximum(bound, canonical), bound
+        )
     far = rho > knee + TURN_BOUND_MARGIN_M
     loss = np.full(rho.shape, MAX_LINEAR / (2.0 * DiffDriveParams().max_linear_acceleration))
     if bearing is not None:

@@ -26,7 +26,7 @@ import numpy as np
 
 from fleet.core.dispatch.core import Pose, default_timeout
 from fleet.core.dispatch.events import Task
-from fleet.core.eta import lower_bound, predict
+from fleet.core.eta import default_long_goals, predict_duration
 from group_gp2.controller import Gains
 
 #: Default wall-time budget of one rollout (s): about 5 000 control ticks on this machine, 120 m
@@ -79,6 +79,7 @@ class CachedEta:
         self.hits = self.misses = 0
         #: The rollout's position tolerance (its default gains): its start phase depends on it.
         self._tolerance = Gains().goal_tolerance
+        self._long_goals = default_long_goals()
 
     def _key(self, pose: Pose, task: Task) -> tuple[int, ...]:
         """The rounded ``(pose, goal)`` key, and whether the pose is within the goal tolerance."""
@@ -113,10 +114,11 @@ class CachedEta:
             self._cache.move_to_end(key)
             return value
         self.misses += 1
-        prediction = predict(
-            pose, (task.x, task.y, task.final_heading), keep_samples=False, budget_s=self.budget_s
+        value = predict_duration(
+            pose, (task.x, task.y, task.final_heading), self._long_goals, budget_s=self.budget_s
         )
-        value = prediction.duration_s if prediction.reached else default_timeout(pose, task)
+        if not math.isfinite(value):
+            value = default_timeout(pose, task)
         self._cache[key] = value
         if len(self._cache) > self.maxsize:
             self._cache.popitem(last=False)
@@ -133,6 +135,7 @@ class CachedEta:
             final_turn: Final headings minus the goals' bearings (rad).
 
         Returns:
-            Seconds (:func:`fleet.core.eta.lower_bound` with the rollout's gains).
+            Seconds (:meth:`fleet.core.eta.LongGoals.lower_bound`: with the canonical approach
+            and the table of final turns).
         """
-        return lower_bound(distance, bearing, final_turn)
+        return self._long_goals.lower_bound(distance, bearing, final_turn)
