@@ -1,6 +1,6 @@
 """The long-goal shortcut of the ETA (``fleet.core.eta.LongGoals``) against the full rollout.
 
-Seeded, ROS-free: :func:`fleet.core.eta.predict_duration` (the straight run skipped, the
+Seeded, ROS-free: :func:`fleet.core.eta.predict_fast` (the straight run skipped, the
 approach and the final turn memoised) stays within a few control periods of
 :func:`fleet.core.eta.predict`, and :func:`fleet.core.eta.lower_bound` with the canonical approach
 (``approach_s``) is still never above either of them while it is tighter than without it.
@@ -14,11 +14,15 @@ import random
 import numpy as np
 import pytest
 
-from fleet.core.eta import LongGoals, lower_bound, predict, predict_duration
+from fleet.core.eta import LongGoals, lower_bound, predict, predict_fast
 
 #: Largest difference (s) between the shortcut and the full rollout that the tests accept:
 #: 0.13 s measured over 400 seeded goals (fleet/README.md "ETA"), about 2.5 control periods.
 SHORTCUT_ERROR_S = 0.2
+#: Largest distance (m) and heading difference (rad) of the rest poses (measured over 300 seeded
+#: goals: 2.5 mm and 0.003 rad, from the idealised heading error and the turn table's node).
+SHORTCUT_REST_M = 0.02
+SHORTCUT_REST_RAD = 0.02
 
 
 def _case(rng: random.Random) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
@@ -32,16 +36,19 @@ def _case(rng: random.Random) -> tuple[tuple[float, float, float], tuple[float, 
 
 @pytest.mark.parametrize("seed", range(3))
 def test_shortcut_is_within_a_few_control_periods_of_the_rollout(seed: int) -> None:
-    """Every goal: the shortcut's duration is the rollout's within ``SHORTCUT_ERROR_S``."""
+    """Every goal: the shortcut's duration and rest pose are the rollout's, within the bounds."""
     rng, long_goals = random.Random(seed), LongGoals()
     shortcuts = 0
     for _ in range(60):
         pose, goal = _case(rng)
-        full = predict(pose, goal, keep_samples=False).duration_s
+        full = predict(pose, goal, keep_samples=False)
         ticks = long_goals.ticks
-        fast = predict_duration(pose, goal, long_goals)
-        assert abs(fast - full) <= SHORTCUT_ERROR_S, (pose, goal, full, fast)
-        shortcuts += long_goals.ticks - ticks < full * 20.0 * 0.5
+        fast = predict_fast(pose, goal, long_goals)
+        assert abs(fast.duration_s - full.duration_s) <= SHORTCUT_ERROR_S, (pose, goal, full, fast)
+        (x, y, yaw), (fx, fy, fyaw) = full.end_pose, fast.end_pose
+        assert math.hypot(fx - x, fy - y) <= SHORTCUT_REST_M, (pose, goal, full, fast)
+        assert abs(math.remainder(fyaw - yaw, math.tau)) <= SHORTCUT_REST_RAD, (pose, goal)
+        shortcuts += long_goals.ticks - ticks < full.duration_s * 20.0 * 0.5
     assert shortcuts >= 20  # not vacuous: most long goals took the shortcut
 
 
@@ -50,7 +57,7 @@ def test_short_goals_are_the_rollout_exactly() -> None:
     long_goals = LongGoals()
     for goal in ((0.05, 0.0, 0.0), (1.0, 0.5, 2.0), (2.4, 0.0, -1.0), (0.0, -2.0, 3.0)):
         full = predict((0.0, 0.0, 0.0), goal, keep_samples=False).duration_s
-        assert predict_duration((0.0, 0.0, 0.0), goal, long_goals) == full
+        assert predict_fast((0.0, 0.0, 0.0), goal, long_goals).duration_s == full
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -71,7 +78,7 @@ def test_bound_with_the_canonical_approach_holds_and_is_tighter(seed: int) -> No
         tighter = float(long_goals.lower_bound(*(np.array([a]) for a in args))[0])
         assert tight <= tighter
         full = predict(pose, goal, keep_samples=False).duration_s
-        fast = predict_duration(pose, goal, long_goals)
+        fast = predict_fast(pose, goal, long_goals).duration_s
         assert tighter <= min(full, fast), (pose, goal, full, fast, tighter)
         if args[0] > 5.0:
             plain_gap += full - float(lower_bound(*args))

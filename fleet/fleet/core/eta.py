@@ -176,6 +176,18 @@ class Prediction:
     reason: str = ""
 
 
+class Shortcut(NamedTuple):
+    """What :class:`LongGoals` predicts for a goal: its duration and where the robot comes to rest.
+
+    Attributes:
+        duration_s: As :attr:`Prediction.duration_s`.
+        end_pose: As :attr:`Prediction.end_pose`.
+    """
+
+    duration_s: float
+    end_pose: Pose
+
+
 def _finite(name: str, values: Sequence[float], size: int) -> tuple[float, ...]:
     """Check a pose or goal tuple: the right length and every element finite.
 
@@ -426,8 +438,8 @@ def _rollout(
     time_limit_s: float,
     keep_samples: bool,
     budget_s: float | None = None,
-    settle: Callable[[_State, Command, int, float], float | None] | None = None,
-) -> Prediction | float:
+    settle: Callable[[_State, Command, int, float], Shortcut | None] | None = None,
+) -> Prediction | Shortcut:
     """Roll one goal out from state ``s`` (advanced in place to one control period after the end).
 
     Args:
@@ -439,11 +451,11 @@ def _rollout(
         keep_samples: Record one :class:`Sample` per control tick.
         budget_s: Cap on wall time (s), None for none.
         settle: Called before each tick's step with the state, the tick's command, the tick and
-            the distance so far; a number it returns ends the rollout as the duration (the
+            the distance so far; a :class:`Shortcut` it returns ends the rollout with it (the
             shortcut of :class:`LongGoals`), None goes on. None (the default) never shortcuts.
 
     Returns:
-        The prediction, or the duration ``settle`` returned (``s`` then stays at that tick).
+        The prediction, or the shortcut ``settle`` returned (``s`` then stays at that tick).
         Otherwise ``s`` is left where the next goal's first tick finds the robot: the end
         tick's zero command held for one control period.
     """
@@ -650,7 +662,7 @@ class LongGoals:
         self.limits = DiffDriveParams() if limits is None else limits
         self.rates = _rates(self.limits, RobotModel() if model is None else model)
         self.speed = min(MAX_LINEAR, self.limits.max_linear_velocity)
-        self._turns: dict[int, float] = {}
+        self._turns: dict[int, Shortcut] = {}
         self._floor: np.ndarray | None = None
         #: Ticks of :func:`predict`'s loop run (the starts, the approach and the turns).
         self.ticks = 0
@@ -662,17 +674,25 @@ class LongGoals:
         _rollout(approach, (0.0, 0.0, math.pi / 2.0), self.gains, self.rates, 600.0, False,
                  settle=self._arrive)  # fmt: skip
 
-    def _arrive(self, s: _State, cmd: Command, tick: int, length: float) -> float | None:
+    def _arrive(self, s: _State, cmd: Command, tick: int, length: float) -> Shortcut | None:
         """``settle`` of the canonical approach: stop it at the first tick of the turn."""
         del length
         self.ticks += 1
         if cmd.phase is Phase.POSITION:
             return None
         self.approach_s, self._arrival = tick / CONTROL_RATE_HZ, _State(**vars(s))
-        return 0.0
+        return Shortcut(0.0, (s.x, s.y, s.yaw))
 
-    def _turn(self, k: int) -> float:
-        """Seconds from the canonical arrival to success, final heading ``k * TURN_GRID_RAD``."""
+    def _turn(self, k: int) -> Shortcut:
+        """From the canonical arrival to rest, final heading ``k * TURN_GRID_RAD`` (memoised).
+
+        Args:
+            k: The node of the turn table.
+
+        Returns:
+            Seconds from the arrival to success, and the rest pose in the approach's frame
+            (the goal at the origin, the approach along +x).
+        """
         value = self._turns.get(k)
         if value is None:
             assert self._arrival is not None
@@ -682,7 +702,7 @@ class LongGoals:
             )  # fmt: skip
             assert isinstance(prediction, Prediction)
             self.ticks += prediction.ticks
-            value = prediction.duration_s
+            value = Shortcut(prediction.duration_s, prediction.end_pose)
             self._turns[k] = value
         return value
 
@@ -699,14 +719,36 @@ class LongGoals:
             return math.inf
         u = abs(math.remainder(relative_heading, math.tau)) / TURN_GRID_RAD
         k = math.floor(u)
-        low, high = self._turn(k), self._turn(k + 1)
+        low, high = self._turn(k).duration_s, self._turn(k + 1).duration_s
         return low + (u - k) * (high - low)
+
+    def rest_pose(self, goal: Goal, approach: float) -> Pose:
+        """Where the robot comes to rest after the canonical approach (the nearest table node).
+
+        Args:
+            goal: ``(x, y, final_heading)``.
+            approach: Direction of the approach (rad).
+
+        Returns:
+            The rest pose in the odom frame.
+        """
+        relative = math.remainder(goal[2] - approach, math.tau)
+        k = round(abs(relative) / TURN_GRID_RAD)
+        ex, ey, eyaw = self._turn(k).end_pose
+        side = 1.0 if relative >= 0.0 else -1.0  # the table is of left turns: mirror right ones
+        ey, eyaw = side * ey, relative + side * (eyaw - k * TURN_GRID_RAD)
+        c, s = math.cos(approach), math.sin(approach)
+        return (
+            goal[0] + ex * c - ey * s,
+            goal[1] + ex * s + ey * c,
+            math.remainder(approach + eyaw, math.tau),
+        )
 
     def _turn_floor(self) -> np.ndarray:
         """Per node of the turn table, the least final turn from it on (the whole table)."""
         if self._floor is None:
             nodes = math.ceil(math.pi / TURN_GRID_RAD) + 2
-            turns = np.array([self._turn(k) for k in range(nodes)])
+            turns = np.array([self._turn(k).duration_s for k in range(nodes)])
             self._floor = np.minimum.accumulate(turns[::-1])[::-1]
         return self._floor
 
@@ -722,7 +764,7 @@ class LongGoals:
         less :data:`APPROACH_BOUND_SLACK_S`; elsewhere, and where it is higher,
         :func:`lower_bound` with the approach. The first use rolls out the whole turn table
         (about 320 short rollouts). Measured, not derived: a seeded property test over
-        rollouts keeps it below both :func:`predict` and :func:`predict_duration`.
+        rollouts keeps it below both :func:`predict` and :func:`predict_fast`.
 
         Args:
             distance: Distances from the robot to goals (m).
@@ -749,7 +791,7 @@ class LongGoals:
         far = rho > SETTLE_DISTANCE_M + TURN_BOUND_MARGIN_M
         return np.where(far, np.maximum(plain, tight), plain)
 
-    def settle(self, goal: Goal) -> Callable[[_State, Command, int, float], float | None]:
+    def settle(self, goal: Goal) -> Callable[[_State, Command, int, float], Shortcut | None]:
         """The ``settle`` callback of :func:`_rollout` for one goal.
 
         Args:
@@ -758,14 +800,14 @@ class LongGoals:
         Returns:
             A callback that, at the first tick the robot drives straight at full speed at
             least one control period's run beyond :data:`SETTLE_DISTANCE_M`, returns the
-            goal's duration: the ticks so far, the straight run at full speed down to the
-            canonical approach, its arrival and the final turn.
+            goal's duration (the ticks so far, the straight run at full speed down to the
+            canonical approach, its arrival and the final turn) and its rest pose.
         """
         gx, gy, gyaw = goal
         speed, beyond = self.speed, SETTLE_DISTANCE_M + self.speed / CONTROL_RATE_HZ
         heading_w = SETTLE_HEADING_RAD * self.gains.k_alpha
 
-        def settle(s: _State, cmd: Command, tick: int, length: float) -> float | None:
+        def settle(s: _State, cmd: Command, tick: int, length: float) -> Shortcut | None:
             del length
             self.ticks += 1
             if (
@@ -779,12 +821,13 @@ class LongGoals:
             ):
                 return None
             bearing = math.atan2(gy - s.y, gx - s.x)
-            return (
+            duration = (
                 tick / CONTROL_RATE_HZ
                 + (cmd.rho - SETTLE_DISTANCE_M) / speed
                 + self.approach_s
                 + self.final_turn(gyaw - bearing)
             )
+            return Shortcut(duration, self.rest_pose(goal, bearing))
 
         return settle
 
@@ -799,14 +842,14 @@ def default_long_goals() -> LongGoals:
     return LongGoals()
 
 
-def predict_duration(
+def predict_fast(
     start_pose: Pose,
     goal: Goal,
     long_goals: LongGoals,
     *,
     budget_s: float | None = None,
-) -> float:
-    """:func:`predict`'s ``duration_s`` from rest, with the shortcut of :class:`LongGoals`.
+) -> Shortcut:
+    """:func:`predict`'s duration and rest pose from rest, with the shortcut of :class:`LongGoals`.
 
     Args:
         start_pose: ``(x, y, yaw)`` of the robot at rest when the goal starts (odom frame).
@@ -815,7 +858,8 @@ def predict_duration(
         budget_s: Cap on wall time (s), None for none.
 
     Returns:
-        Seconds; infinite when the controller does not reach the goal within the caps.
+        Seconds (infinite when the controller does not reach the goal within the caps) and
+        the rest pose (where the rollout stopped when it does not).
 
     Raises:
         ValueError: As :func:`predict`.
@@ -825,7 +869,9 @@ def predict_duration(
         _start_state(pose, (0.0, 0.0)), checked, long_goals.gains, long_goals.rates, cap, False,
         budget_s, settle=long_goals.settle(checked),
     )  # fmt: skip
-    return result.duration_s if isinstance(result, Prediction) else result
+    if isinstance(result, Prediction):
+        return Shortcut(result.duration_s, result.end_pose)
+    return result
 
 
 def queue_eta(

@@ -26,7 +26,7 @@ import numpy as np
 
 from fleet.core.dispatch.core import Pose, default_timeout
 from fleet.core.dispatch.events import Task
-from fleet.core.eta import default_long_goals, predict_duration
+from fleet.core.eta import Shortcut, default_long_goals, predict_fast
 from group_gp2.controller import Gains
 
 #: Default wall-time budget of one rollout (s): about 5 000 control ticks on this machine, 120 m
@@ -75,7 +75,7 @@ class CachedEta:
             )
         self.budget_s = budget_s
         self.maxsize, self.quantum_m, self.quantum_rad = maxsize, quantum_m, quantum_rad
-        self._cache: OrderedDict[tuple[int, ...], float] = OrderedDict()
+        self._cache: OrderedDict[tuple[int, ...], Shortcut] = OrderedDict()
         self.hits = self.misses = 0
         #: The rollout's position tolerance (its default gains): its start phase depends on it.
         self._tolerance = Gains().goal_tolerance
@@ -96,6 +96,24 @@ class CachedEta:
             math.hypot(pose[0] - task.x, pose[1] - task.y) <= self._tolerance,
         )
 
+    def _predict(self, pose: Pose, task: Task) -> Shortcut:
+        """The memoised prediction: seconds (or the default time bound) and the rest pose."""
+        key = self._key(pose, task)
+        value = self._cache.get(key)
+        if value is not None:
+            self.hits += 1
+            self._cache.move_to_end(key)
+            return value
+        self.misses += 1
+        goal = (task.x, task.y, task.final_heading)
+        value = predict_fast(pose, goal, self._long_goals, budget_s=self.budget_s)
+        if not math.isfinite(value.duration_s):
+            value = Shortcut(default_timeout(pose, task), goal)
+        self._cache[key] = value
+        if len(self._cache) > self.maxsize:
+            self._cache.popitem(last=False)
+        return value
+
     def __call__(self, pose: Pose, task: Task) -> float:
         """Predicted seconds for a robot at rest at ``pose`` to reach ``task``'s goal.
 
@@ -107,22 +125,23 @@ class CachedEta:
             The rollout's duration (sim seconds), or :func:`fleet.core.dispatch.default_timeout`
             when the rollout does not reach the goal.
         """
-        key = self._key(pose, task)
-        value = self._cache.get(key)
-        if value is not None:
-            self.hits += 1
-            self._cache.move_to_end(key)
-            return value
-        self.misses += 1
-        value = predict_duration(
-            pose, (task.x, task.y, task.final_heading), self._long_goals, budget_s=self.budget_s
-        )
-        if not math.isfinite(value):
-            value = default_timeout(pose, task)
-        self._cache[key] = value
-        if len(self._cache) > self.maxsize:
-            self._cache.popitem(last=False)
-        return value
+        return self._predict(pose, task).duration_s
+
+    def rest_pose(self, pose: Pose, task: Task) -> Pose:
+        """Where a robot at rest at ``pose`` comes to rest after ``task`` (same cache entry).
+
+        The next queued task's ETA starts here, not at the goal's nominal pose: within the
+        tolerances the robot stops up to 0.1 m and 0.05 rad away from it, which on short hops
+        is a large part of the next hop.
+
+        Args:
+            pose: ``(x, y, yaw)`` in the odom frame (m, m, rad).
+            task: The task.
+
+        Returns:
+            The rollout's rest pose, or the goal's pose when the rollout does not reach it.
+        """
+        return self._predict(pose, task).end_pose
 
     def lower_bound(
         self, distance: np.ndarray, bearing: np.ndarray, final_turn: np.ndarray

@@ -108,13 +108,14 @@ class RobotChoice:
             r: The robot.
 
         Returns:
-            The last queued (else the current) task's goal pose, else the robot's pose.
+            The last queued (else the current) task's predicted rest pose (its goal pose when
+            it has none), else the robot's pose.
         """
         last = r.queue[-1][0] if r.queue else r.current
         if last is None:
             return r.pose
-        spec = self._tasks[last].spec
-        return (spec.x, spec.y, spec.final_heading)
+        ts = self._tasks[last]
+        return ts.rest or (ts.spec.x, ts.spec.y, ts.spec.final_heading)
 
     def _refresh(self) -> None:
         """Recompute the cache entries of the robots whose fields changed."""

@@ -50,10 +50,12 @@ from fleet.core.dispatch.model import (
     Eta,
     PathFn,
     Pose,
+    RestFn,
     RobotRecord,
     RobotStatus,
     TaskRecord,
     default_timeout,
+    goal_pose,
     travel_time,
 )
 from fleet.core.dispatch.states import FAILURES, SERVER_LOSSES, Policy, RobotState
@@ -90,6 +92,7 @@ class Dispatcher(RobotMachine, TrafficGate):
         path: PathFn | None = None,
         lower_bound: Bound | None = None,
         max_evaluations: int | None = None,
+        rest_pose: RestFn | None = None,
     ) -> None:
         """Create the robots, idle, with unknown servers.
 
@@ -116,6 +119,9 @@ class Dispatcher(RobotMachine, TrafficGate):
                 :func:`fleet.core.eta.lower_bound`. Takes precedence over ``max_speed``.
             max_evaluations: Cap on ``eta`` evaluations per "any robot" choice (see
                 :class:`~fleet.core.dispatch.choice.RobotChoice`; None: the exact choice).
+            rest_pose: Where a robot at a pose comes to rest after a task, to start the next
+                queued task's prediction from (default: the ``eta``'s own ``rest_pose`` when it
+                has one, :meth:`fleet.core.eta_cache.CachedEta.rest_pose`, else the goal pose).
 
         Raises:
             ValueError: No robots, a ``max_speed`` that is not positive, or a
@@ -136,6 +142,7 @@ class Dispatcher(RobotMachine, TrafficGate):
             lower_bound = getattr(eta, "lower_bound", None)
         self.config = config or DispatchConfig()
         self._eta = eta
+        self._rest: RestFn = rest_pose or getattr(eta, "rest_pose", goal_pose)
         self._new_id = new_id or (lambda: uuid.uuid4().hex)
         self._robots = {
             name: RobotRecord(
@@ -274,7 +281,9 @@ class Dispatcher(RobotMachine, TrafficGate):
     def _assign(self, r: RobotRecord, ts: TaskRecord, previous: str | None, reason: str) -> None:
         """Append a task to a robot's queue (and start it when the robot is idle)."""
         ts.robot = r.name
-        cost = self._eta(self._choice.end_pose(r), ts.spec)
+        start = self._choice.end_pose(r)
+        cost = self._eta(start, ts.spec)
+        ts.rest = self._rest(start, ts.spec)
         r.queue.append((ts.spec.id, cost))
         r.queued_eta += cost
         self._pump(r)
@@ -298,17 +307,26 @@ class Dispatcher(RobotMachine, TrafficGate):
         r.deadline = self._now + self.config.server_timeout
         r.tries = 0
 
-    def _rechain(self, r: RobotRecord) -> None:
-        """Recompute the queue's predictions from the current task's goal on."""
+    def _rechain(self, r: RobotRecord, limit: int | None = None) -> None:
+        """Recompute the queue's predictions from the current task's rest pose on.
+
+        Args:
+            r: The robot.
+            limit: Recompute only the first ``limit`` queued tasks (the later ones start from
+                predicted rest poses that change little), None for all.
+        """
         pose = r.pose
         if r.current is not None:
-            spec = self._tasks[r.current].spec
-            pose = (spec.x, spec.y, spec.final_heading)
+            ts = self._tasks[r.current]
+            pose = ts.rest or (ts.spec.x, ts.spec.y, ts.spec.final_heading)
         chain: deque[tuple[str, float]] = deque()
-        for task_id, _ in r.queue:
-            spec = self._tasks[task_id].spec
-            chain.append((task_id, self._eta(pose, spec)))
-            pose = (spec.x, spec.y, spec.final_heading)
+        for k, (task_id, cost) in enumerate(r.queue):
+            ts = self._tasks[task_id]
+            if limit is None or k < limit:
+                cost = self._eta(pose, ts.spec)
+                ts.rest = self._rest(pose, ts.spec)
+            chain.append((task_id, cost))
+            pose = ts.rest or (ts.spec.x, ts.spec.y, ts.spec.final_heading)
         r.queue = chain
         r.queued_eta = sum(c for _, c in chain)
 

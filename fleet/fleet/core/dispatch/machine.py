@@ -19,6 +19,8 @@ from fleet.core.dispatch.model import (
     IN_FLIGHT,
     NOT_SENT,
     DispatchConfig,
+    Eta,
+    RestFn,
     RobotRecord,
     TaskRecord,
     default_timeout,
@@ -44,6 +46,8 @@ class RobotMachine:
     _new_id: Callable[[], str]
     _now: float
     _ros: float
+    _eta: Eta
+    _rest: RestFn
 
     # ------------------------------------------------------------------ steps
     def _start(self, r: RobotRecord) -> None:
@@ -99,6 +103,10 @@ class RobotMachine:
         ts.attempts += 1
         ts.started_ros = self._ros
         ts.sent = (self._ros, self._eta(r.pose, ts.spec)) if self._ros > 0.0 else None
+        # The queue behind it starts where this goal, sent from the real pose, comes to rest.
+        ts.rest = self._rest(r.pose, ts.spec)
+        if r.queue:
+            self._rechain(r, limit=1)
         r.timeout = ts.spec.timeout or default_timeout(r.pose, ts.spec)
         r.ros_deadline = self._ros + r.timeout if self._ros > 0.0 else None
         s = ts.spec

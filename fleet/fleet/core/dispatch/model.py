@@ -29,6 +29,8 @@ Pose = tuple[float, float, float]
 Eta = Callable[[Pose, ev.Task], float]
 #: Predicted ``(x, y)`` positions, shape ``(n, 2)``, of a robot at a pose driving to a task.
 PathFn = Callable[[Pose, ev.Task], np.ndarray]
+#: Predicted pose in which a robot at a pose comes to rest after a task.
+RestFn = Callable[[Pose, ev.Task], Pose]
 
 #: States in which a goal request is out or a goal runs on the server.
 IN_FLIGHT = (RobotState.SENDING, RobotState.ACTIVE, RobotState.ADOPTING, RobotState.CANCELING)
@@ -54,6 +56,20 @@ def travel_time(pose: Pose, task: ev.Task) -> float:
         Seconds.
     """
     return predicted_travel_time(pose, task)
+
+
+def goal_pose(pose: Pose, task: ev.Task) -> Pose:
+    """Default rest pose: the task's goal pose itself (for an ETA without ``rest_pose``).
+
+    Args:
+        pose: ``(x, y, yaw)`` the robot starts from (unused).
+        task: The task.
+
+    Returns:
+        ``(x, y, final_heading)`` of the task.
+    """
+    del pose
+    return (task.x, task.y, task.final_heading)
 
 
 def default_timeout(pose: Pose, task: ev.Task) -> float:
@@ -169,6 +185,9 @@ class TaskRecord:
         inserted: Why the dispatcher inserted it (a traffic side-step), "" for submitted ones.
         sent: ``(ROS time, predicted seconds)`` of its last send in this session: the running
             task's ETA counts down from it instead of a rollout from every feedback pose.
+        rest: Predicted pose the robot comes to rest in after it, from the pose its prediction
+            started at (the previous task's ``rest``, or where the robot was when it was
+            sent); the next queued task's prediction starts here. None until predicted.
     """
 
     spec: ev.Task
@@ -182,6 +201,7 @@ class TaskRecord:
     tries: list[act.Try] = field(default_factory=list)
     inserted: str = ""
     sent: tuple[float, float] | None = None
+    rest: Pose | None = None
 
     @property
     def movable(self) -> bool:
