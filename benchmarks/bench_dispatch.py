@@ -9,9 +9,10 @@ rate. Simulated time advances as fast as the core answers: the figures are the c
 
 Printed: events handled per second of wall time, the wall time of each "any robot" dispatch
 decision (``handle(TaskSubmitted)``: the robot choice, the queue append, the notice), median and
-p99, and its CPU time (the thread's, which a shared machine's load inflates far less), per-event costs, total wall time, peak memory (the process's peak RSS, and its value before
-the dispatcher was created; with ``--trace-memory`` also the peak that ``tracemalloc`` traced
-during the run, which slows the run about tenfold: take the timings from a run without it), and
+p99, and its CPU time (the thread's, which a shared machine's load inflates far less), per-event
+costs, total wall time, peak memory (the process's peak RSS, and its value before the dispatcher
+was created; with ``--trace-memory`` also the peak that ``tracemalloc`` traced during the run,
+which slows the run about tenfold: take the timings from a run without it), and
 the load average (the machine is shared: the numbers depend on it).
 
 Usage (from the repository root, after ``source scripts/env.sh``)::

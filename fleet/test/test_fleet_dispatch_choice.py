@@ -34,7 +34,7 @@ def test_bounded_choice_equals_full_scan(seed: int) -> None:
     n = 3 + seed * 7
     robots = {f"r{i}": (rng.uniform(-20, 20), rng.uniform(-20, 20), rng.uniform(-3, 3))
               for i in range(n)}  # fmt: skip
-    if seed % 2:  # robots on one spot: every cost ties, the earlier robot must win
+    if seed % 2:  # robots on one spot: every cost ties, the less loaded, then earlier robot wins
         robots = {name: (0.0, 0.0, 0.0) for name in robots}
     steps = _script(seed, n, 60)
     bounded = Harness(robots=dict(robots))

@@ -2,10 +2,11 @@
 
 A task for any robot goes to the robot with the earliest predicted completion: its queue's ETA plus
 the predicted travel from the end of its queue to the task (``eta(pose, task)``); ties go to the
-earlier robot. :class:`RobotChoice` keeps, per robot, its queue ETA, queue-end pose and
-eligibility in arrays, refreshed only for the robots whose fields changed (a
-:class:`~fleet.core.dispatch.model.RobotRecord` marks itself in :attr:`RobotChoice.changed` when a
-field of :data:`~fleet.core.dispatch.model.CHOICE_FIELDS` is set).
+robot with fewer tasks, then to the earlier robot. :class:`RobotChoice` keeps, per robot, its
+queue ETA, queue-end pose and eligibility in arrays, refreshed only for the robots whose fields
+changed (a :class:`~fleet.core.dispatch.model.RobotRecord` marks itself in
+:attr:`RobotChoice.changed` when a field of :data:`~fleet.core.dispatch.model.CHOICE_FIELDS`
+is set).
 """
 
 from __future__ import annotations
@@ -117,6 +118,11 @@ class RobotChoice:
         ts = self._tasks[last]
         return ts.rest or (ts.spec.x, ts.spec.y, ts.spec.final_heading)
 
+    def _load(self, i: int) -> tuple[int, int]:
+        """Tie-break key of robot ``i``: its tasks (queued and current), then its index."""
+        r = self._by_index[i]
+        return (len(r.queue) + (r.current is not None), i)
+
     def _refresh(self) -> None:
         """Recompute the cache entries of the robots whose fields changed."""
         for i in self.changed:
@@ -132,7 +138,8 @@ class RobotChoice:
         """The robot with the earliest predicted completion of ``ts``.
 
         The cost of robot ``r`` is its queue ETA plus ``eta(end of its queue, task)``; ties go to
-        the earlier robot. With a ``bound`` the robots are visited in the order of a
+        the robot with fewer tasks (queued and current), then to the earlier robot. With a
+        ``bound`` the robots are visited in the order of a
         lower bound of that cost (queue ETA plus the bound of the distance, vectorised) and the
         visit stops at the first bound above the best cost: the same robot as a full scan, with
         ``eta`` evaluated only for the robots that could have won.
@@ -172,7 +179,7 @@ class RobotChoice:
                 break
             self.evaluations += 1
             cost = self._c_eta[i] + self._eta(self._c_end[i], spec)
-            if cost < best_cost or (cost == best_cost and i < best):
+            if cost < best_cost or (cost == best_cost and self._load(i) < self._load(best)):
                 best_cost, best = cost, i
         if best < 0:  # every cost is NaN or inf: the earliest robot, as min() would
             best = int(candidates.min())

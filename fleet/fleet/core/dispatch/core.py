@@ -8,7 +8,9 @@ Rules (fleet/README.md, "Dispatch core"):
 
 - Each robot has a FIFO queue and runs strictly one goal at a time; robots are independent.
 - A task for "any robot" goes to the robot with the earliest predicted completion: its queue's
-  ETA plus the predicted travel from the end of its queue to the task (``eta(pose, task)``).
+  ETA plus the predicted travel from the end of its queue to the task (``eta(pose, task)``);
+  ties go to the least-loaded robot. When a goal ends, a robot comes back into service or a task
+  overruns its prediction by 20 %, queued "any robot" tasks move where they finish sooner.
 - Every state but idle and out of service ends within a bound (:class:`DispatchConfig`).
 - Failure policies ``continue``, ``abort_robot``, ``abort_mission`` as in the mission runner, and
   ``reassign``: the failed task is queued on another robot that has not tried it yet.
@@ -29,8 +31,9 @@ Rules (fleet/README.md, "Dispatch core"):
 The modules: :mod:`fleet.core.dispatch.model` (bounds, status, records),
 :mod:`fleet.core.dispatch.machine` (one robot's goal on its server),
 :mod:`fleet.core.dispatch.choice` (the "any robot" choice), :mod:`fleet.core.dispatch.traffic_gate`
-(the traffic gate); here the fleet rules: queues, failure policies, lost and stopped robots,
-operator cancels.
+(the traffic gate), :mod:`fleet.core.dispatch.replan` (queued tasks move where they finish
+sooner); here the fleet rules: queues, failure policies, lost and stopped robots, operator
+cancels.
 """
 
 from __future__ import annotations
@@ -58,6 +61,7 @@ from fleet.core.dispatch.model import (
     goal_pose,
     travel_time,
 )
+from fleet.core.dispatch.replan import Replanner
 from fleet.core.dispatch.states import FAILURES, SERVER_LOSSES, Policy, RobotState
 from fleet.core.dispatch.traffic_gate import TrafficGate
 from fleet.core.mission import MAX_LINEAR
@@ -77,7 +81,7 @@ __all__ = [
 ]
 
 
-class Dispatcher(RobotMachine, TrafficGate):
+class Dispatcher(RobotMachine, TrafficGate, Replanner):
     """The fleet's dispatch rules over per-robot state machines (events in, actions out)."""
 
     def __init__(
@@ -98,7 +102,7 @@ class Dispatcher(RobotMachine, TrafficGate):
 
         Args:
             robots: Start pose ``(x, y, yaw)`` per robot name, in the fleet's order (ties of the
-                predicted completion go to the earlier robot).
+                predicted completion go to the less loaded, then the earlier robot).
             config: Bounds (default :class:`DispatchConfig`).
             eta: Predicted seconds for a robot at a pose to complete a task (default
                 :func:`travel_time`); used for robot choice, queue ETAs and the status.
@@ -307,13 +311,14 @@ class Dispatcher(RobotMachine, TrafficGate):
         r.deadline = self._now + self.config.server_timeout
         r.tries = 0
 
-    def _rechain(self, r: RobotRecord, limit: int | None = None) -> None:
+    def _rechain(self, r: RobotRecord, limit: int | None = None, start: int = 0) -> None:
         """Recompute the queue's predictions from the current task's rest pose on.
 
         Args:
             r: The robot.
-            limit: Recompute only the first ``limit`` queued tasks (the later ones start from
-                predicted rest poses that change little), None for all.
+            limit: Recompute only ``limit`` queued tasks from ``start`` on (the later ones
+                start from predicted rest poses that change little), None for all.
+            start: Index of the first queued task to recompute.
         """
         pose = r.pose
         if r.current is not None:
@@ -322,7 +327,7 @@ class Dispatcher(RobotMachine, TrafficGate):
         chain: deque[tuple[str, float]] = deque()
         for k, (task_id, cost) in enumerate(r.queue):
             ts = self._tasks[task_id]
-            if limit is None or k < limit:
+            if k >= start and (limit is None or k < start + limit):
                 cost = self._eta(pose, ts.spec)
                 ts.rest = self._rest(pose, ts.spec)
             chain.append((task_id, cost))
@@ -331,9 +336,12 @@ class Dispatcher(RobotMachine, TrafficGate):
         r.queued_eta = sum(c for _, c in chain)
 
     def _take(self, r: RobotRecord, task_id: str) -> None:
-        """Remove a queued task from a robot's queue."""
-        r.queue = deque(q for q in r.queue if q[0] != task_id)
-        self._rechain(r)
+        """Remove a queued task; only the task after it is predicted again (a new start)."""
+        index = next((k for k, q in enumerate(r.queue) if q[0] == task_id), None)
+        if index is None:
+            return
+        del r.queue[index]
+        self._rechain(r, limit=1, start=index)
 
     def _move_queued(self, r: RobotRecord, why: str, healthy_only: bool) -> None:
         """Hand robot ``r``'s not-started "any robot" tasks to the best other robots.
@@ -425,6 +433,7 @@ class Dispatcher(RobotMachine, TrafficGate):
             self._close_queue(r)
         else:
             self._pump(r)
+            self._take_over(r, f"re-planned: the goal on {r.name} ended")
         self._retry_blocked()
 
     def _end(
@@ -533,9 +542,11 @@ class Dispatcher(RobotMachine, TrafficGate):
         r.stop = None
         if r.current is None:
             r.state = RobotState.IDLE
+        self._take_over(r, f"re-planned: {r.name} back in service")
 
     def _on_tick(self, e: ev.Tick) -> None:
         """Every bounded wait, for every robot."""
         for r in self._robots.values():
             self._tick_robot(r)
+            self._check_overrun(r)
         self._retry_blocked()

@@ -103,6 +103,7 @@ class RobotMachine:
         ts.attempts += 1
         ts.started_ros = self._ros
         ts.sent = (self._ros, self._eta(r.pose, ts.spec)) if self._ros > 0.0 else None
+        ts.overran = False
         # The queue behind it starts where this goal, sent from the real pose, comes to rest.
         ts.rest = self._rest(r.pose, ts.spec)
         if r.queue:

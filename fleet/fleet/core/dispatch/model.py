@@ -188,6 +188,7 @@ class TaskRecord:
         rest: Predicted pose the robot comes to rest in after it, from the pose its prediction
             started at (the previous task's ``rest``, or where the robot was when it was
             sent); the next queued task's prediction starts here. None until predicted.
+        overran: Its running goal overran its prediction (the re-plan is done once per send).
     """
 
     spec: ev.Task
@@ -202,6 +203,7 @@ class TaskRecord:
     inserted: str = ""
     sent: tuple[float, float] | None = None
     rest: Pose | None = None
+    overran: bool = False
 
     @property
     def movable(self) -> bool:
