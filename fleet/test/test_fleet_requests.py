@@ -221,23 +221,19 @@ def test_mission_limits() -> None:
         validate_request(one_stop(1.5, 0.0, 0.0), limits)
 
 
-@pytest.mark.parametrize(
-    ("extra", "field"),
-    [
-        ({"stops": [{"x": 1.0, "y": 0.0}, {"x": 2.0, "y": 0.0}]}, "stops"),
-        ({"priority": 1}, "priority"),
-        ({"earliest_start": 5.0}, "earliest_start"),
-        ({"deadline": 5.0}, "deadline"),
-    ],
-)
-def test_a_task_of_a_request_refuses_what_this_dispatcher_does_not_run(
-    extra: dict[str, Any], field: str
-) -> None:
-    """Several stops, a priority, a start or a deadline: refused naming the field."""
-    request = validate_request({"stops": [{"x": 1.0, "y": 0.0}], **extra}, LIMITS)
-    with pytest.raises(RequestError) as err:
-        Task.of_request(request, "t1", Policy.CONTINUE)
-    assert err.value.path == field
+def test_a_task_of_a_request_carries_stops_priority_start_and_deadline() -> None:
+    """Several stops become one task at its first stop; priority and times carry over."""
+    stops = [{"x": 1.0, "y": 0.0}, {"x": 2.0, "y": 0.5, "final_heading": 1.0, "yaw_tolerance": 0.2}]
+    request = validate_request(
+        {"stops": stops, "priority": 3, "earliest_start": 5.0, "deadline": 60.0}, LIMITS
+    )
+    task = Task.of_request(request, "t1", Policy.CONTINUE)
+    assert (task.x, task.y, task.stop, len(task.stops)) == (1.0, 0.0, 0, 2)
+    assert (task.priority, task.earliest_start, task.deadline) == (3, 5.0, 60.0)
+    second = task.at_stop(1)
+    assert (second.x, second.y, second.final_heading, second.yaw_tolerance) == (2.0, 0.5, 1.0, 0.2)
+    assert second.goal_tolerance is None and second.last_stop and not task.last_stop
+    assert task.end_pose == (2.0, 0.5, 1.0) and [t.stop for t in task.remaining()] == [0, 1]
 
 
 def test_a_task_of_a_one_stop_request_keeps_its_fields() -> None:

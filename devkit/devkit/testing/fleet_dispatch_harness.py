@@ -31,6 +31,7 @@ from fleet.core.dispatch import (
     ServerGone,
     ServerReady,
     SetTolerances,
+    StopReached,
     Task,
     TaskAssigned,
     TaskEnded,
@@ -127,6 +128,8 @@ class Harness:
             self.ended[action.task] = action
             self._release(action.task)
         elif isinstance(action, TaskAssigned) and action.previous is not None:
+            self._release(action.task)
+        elif isinstance(action, StopReached):  # that stop's goal ended; the next one follows
             self._release(action.task)
 
     def _release(self, task: str) -> None:

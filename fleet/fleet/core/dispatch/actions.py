@@ -2,8 +2,8 @@
 
 Requests (:class:`SendGoal`, :class:`CancelGoal`, :class:`SetTolerances`, :class:`GetResult`) are
 carried out by the adapter, which feeds the answers back as events naming the same id. Notices
-(:class:`TaskAssigned`, :class:`TaskAccepted`, :class:`TaskEnded`) only inform (report, task
-log, the action server relaying a task).
+(:class:`TaskAssigned`, :class:`TaskAccepted`, :class:`StopReached`, :class:`TaskEnded`) only
+inform (report, task log, the action server relaying a task).
 """
 
 from __future__ import annotations
@@ -136,6 +136,27 @@ class TaskAccepted:
 
 
 @dataclass(frozen=True, kw_only=True)
+class StopReached:
+    """A stop of a task with several stops succeeded; its next stop goes to the same robot.
+
+    Attributes:
+        task: Task id.
+        robot: Robot name.
+        stop: Index of the stop reached.
+        total_distance: That goal's result ``total_distance`` (m).
+        elapsed_time: That goal's result ``elapsed_time`` (s).
+        finished_ros: ROS time it was reached.
+    """
+
+    task: str
+    robot: str
+    stop: int
+    total_distance: float
+    elapsed_time: float
+    finished_ros: float
+
+
+@dataclass(frozen=True, kw_only=True)
 class Try:
     """One robot's failed try of a task that was then reassigned.
 
@@ -170,6 +191,9 @@ class TaskEnded:
         was_current: It was its robot's current task when it ended (False: it ended while
             queued, or was never queued).
         inserted: The dispatcher made the task up (a traffic side-step), no submitted task.
+        stop: Index of the stop it ended at (its last one when it succeeded).
+        stop_distance: ``total_distance`` (m) of each stop reached in this session, in order.
+        stop_elapsed: ``elapsed_time`` (s) of each stop reached in this session, in order.
     """
 
     task: str
@@ -186,7 +210,13 @@ class TaskEnded:
     tries: tuple[Try, ...] = ()
     was_current: bool = False
     inserted: bool = False
+    stop: int = 0
+    stop_distance: tuple[float, ...] = ()
+    stop_elapsed: tuple[float, ...] = ()
 
 
 #: Anything the core emits.
-Action = SendGoal | CancelGoal | SetTolerances | GetResult | TaskAssigned | TaskAccepted | TaskEnded
+Action = (
+    SendGoal | CancelGoal | SetTolerances | GetResult | TaskAssigned | TaskAccepted | StopReached
+    | TaskEnded
+)

@@ -108,13 +108,12 @@ class RobotChoice:
             r: The robot.
 
         Returns:
-            The last queued (else the current) task's goal pose, else the robot's pose.
+            The last queued (else the current) task's last goal pose, else the robot's pose.
         """
         last = r.queue[-1][0] if r.queue else r.current
         if last is None:
             return r.pose
-        spec = self._tasks[last].spec
-        return (spec.x, spec.y, spec.final_heading)
+        return self._tasks[last].spec.end_pose
 
     def _refresh(self) -> None:
         """Recompute the cache entries of the robots whose fields changed."""

@@ -6,7 +6,11 @@ steady time and the ROS time in every event and carries out the actions.
 
 Rules (fleet/README.md, "Dispatch core"):
 
-- Each robot has a FIFO queue and runs strictly one goal at a time; robots are independent.
+- Each robot has a queue and runs strictly one goal at a time; robots are independent. The
+  queue is in arrival order unless priorities or deadlines differ (then priority, then at
+  risk, then arrival: :mod:`fleet.core.dispatch.ordering`); a task is never started before its
+  earliest start (the robot takes the first queued task that may start); the stops of a task
+  run in order on one robot, each as one goal, and a cancel drops the stops not reached.
 - A task for "any robot" goes to the robot with the earliest predicted completion: its queue's
   ETA plus the predicted travel from the end of its queue to the task (``eta(pose, task)``).
 - Every state but idle and out of service ends within a bound (:class:`DispatchConfig`).
@@ -35,6 +39,7 @@ operator cancels.
 
 from __future__ import annotations
 
+import itertools
 import math
 import uuid
 from collections import deque
@@ -55,6 +60,13 @@ from fleet.core.dispatch.model import (
     TaskRecord,
     default_timeout,
     travel_time,
+)
+from fleet.core.dispatch.ordering import (
+    at_risk,
+    finishes,
+    first_startable,
+    order_key,
+    stops_eta,
 )
 from fleet.core.dispatch.states import FAILURES, SERVER_LOSSES, Policy, RobotState
 from fleet.core.dispatch.traffic_gate import TrafficGate
@@ -135,7 +147,10 @@ class Dispatcher(RobotMachine, TrafficGate):
         elif lower_bound is None:
             lower_bound = getattr(eta, "lower_bound", None)
         self.config = config or DispatchConfig()
+        eta = stops_eta(eta)  # a task with stops costs its remaining stops
         self._eta = eta
+        self._arrivals = itertools.count(1)
+        self._holds = False  # some task has an earliest start: idle robots re-check their queue
         self._new_id = new_id or (lambda: uuid.uuid4().hex)
         self._robots = {
             name: RobotRecord(
@@ -254,6 +269,35 @@ class Dispatcher(RobotMachine, TrafficGate):
             for r in self._robots.values()
         ]
 
+    def forecast(self, task: str) -> tuple[float, bool] | None:
+        """A task's predicted finish (ROS time) and whether it misses its deadline.
+
+        The finish is the one the robot choice uses: the running task's countdown, then each
+        queued task's predicted seconds from the previous one's goal, none started before its
+        earliest start.
+
+        Args:
+            task: Task id.
+
+        Returns:
+            ``(finish, at_risk)``, or None when the task ended or is on no robot.
+        """
+        ts = self._task(task)
+        if ts.ended or ts.robot is None:
+            return None
+        r = self._robots[ts.robot]
+        left = self._choice.queue_eta(r) - r.queued_eta if r.current is not None else 0.0
+        start = self._ros + left
+        if r.current == task:
+            finish = start
+        else:
+            ids = [t for t, _ in r.queue]
+            if task not in ids:
+                return None
+            legs = [(self._tasks[t].spec.earliest_start, c) for t, c in r.queue]
+            finish = finishes(start, legs)[ids.index(task)]
+        return finish, at_risk(finish, ts.spec.deadline)
+
     # ------------------------------------------------------------------ lookups, ETA
     def _robot(self, name: str) -> RobotRecord:
         """The robot called ``name``; ValueError naming the fleet otherwise."""
@@ -274,9 +318,13 @@ class Dispatcher(RobotMachine, TrafficGate):
     def _assign(self, r: RobotRecord, ts: TaskRecord, previous: str | None, reason: str) -> None:
         """Append a task to a robot's queue (and start it when the robot is idle)."""
         ts.robot = r.name
-        cost = self._eta(self._choice.end_pose(r), ts.spec)
-        r.queue.append((ts.spec.id, cost))
-        r.queued_eta += cost
+        if self._ordered(r, ts):
+            r.queue.append((ts.spec.id, 0.0))
+            self._reorder(r)
+        else:
+            cost = self._eta(self._choice.end_pose(r), ts.spec)
+            r.queue.append((ts.spec.id, cost))
+            r.queued_eta += cost
         self._pump(r)
         finish = self._choice.queue_eta(r)
         self._emit(
@@ -286,13 +334,62 @@ class Dispatcher(RobotMachine, TrafficGate):
             )
         )  # fmt: skip
 
+    def _ordered(self, r: RobotRecord, ts: TaskRecord) -> bool:
+        """Whether a task joining ``r``'s queue needs the ordering (else it goes last).
+
+        Arrival order is the order when every queued task has the new task's priority and no
+        task has a deadline; only then is appending the same as ordering (and cheaper).
+        """
+        spec = ts.spec
+        if spec.deadline > 0.0:
+            return True
+        for task_id, _ in r.queue:
+            other = self._tasks[task_id].spec
+            if other.priority != spec.priority or other.deadline > 0.0:
+                return True
+        return False
+
+    def _reorder(self, r: RobotRecord) -> None:
+        """Order ``r``'s queue: priority, then at risk, then arrival (the running task stays).
+
+        A task is at risk when, in its place by priority and arrival, its predicted finish is
+        later than its deadline; at-risk tasks then go first within their priority.
+        """
+        ids = sorted(
+            (t for t, _ in r.queue),
+            key=lambda t: order_key(self._tasks[t].spec.priority, False, self._tasks[t].arrival),
+        )
+        r.queue = deque((t, 0.0) for t in ids)
+        self._rechain(r)
+        left = self._choice.queue_eta(r) - r.queued_eta if r.current is not None else 0.0
+        specs = [self._tasks[t].spec for t in ids]
+        ends = finishes(self._ros + left, [(s.earliest_start, c) for s, (_, c) in
+                                           zip(specs, r.queue, strict=True)])  # fmt: skip
+        risk = {s.id: at_risk(f, s.deadline) for s, f in zip(specs, ends, strict=True)}
+        ids.sort(key=lambda t: order_key(self._tasks[t].spec.priority, risk[t],
+                                         self._tasks[t].arrival))  # fmt: skip
+        r.queue = deque((t, 0.0) for t in ids)
+        self._rechain(r)
+
     def _pump(self, r: RobotRecord) -> None:
-        """Make the next queued task current when the robot is idle."""
+        """Make the first queued task that may start (earliest start) current when idle."""
         if r.current is not None or r.state != RobotState.IDLE or not r.queue or r.stop:
             return
-        task_id, cost = r.queue.popleft()
-        # The next task's prediction already starts from this task's goal.
-        r.queued_eta = r.queued_eta - cost if r.queue else 0.0
+        first = 0
+        if self._holds:
+            first = first_startable([self._tasks[t].spec.earliest_start for t, _ in r.queue],
+                                    self._ros)  # fmt: skip
+            if first is None:
+                return
+        if first == 0:
+            task_id, cost = r.queue.popleft()
+            # The next task's prediction already starts from this task's goal.
+            r.queued_eta = r.queued_eta - cost if r.queue else 0.0
+        else:  # an earlier task is held: this one goes first, the rest chain from its goal
+            task_id = r.queue[first][0]
+            del r.queue[first]
+            r.current = task_id
+            self._rechain(r)
         r.current = task_id
         r.state = RobotState.WAITING
         r.deadline = self._now + self.config.server_timeout
@@ -302,13 +399,12 @@ class Dispatcher(RobotMachine, TrafficGate):
         """Recompute the queue's predictions from the current task's goal on."""
         pose = r.pose
         if r.current is not None:
-            spec = self._tasks[r.current].spec
-            pose = (spec.x, spec.y, spec.final_heading)
+            pose = self._tasks[r.current].spec.end_pose
         chain: deque[tuple[str, float]] = deque()
         for task_id, _ in r.queue:
             spec = self._tasks[task_id].spec
             chain.append((task_id, self._eta(pose, spec)))
-            pose = (spec.x, spec.y, spec.final_heading)
+            pose = spec.end_pose
         r.queue = chain
         r.queued_eta = sum(c for _, c in chain)
 
@@ -375,15 +471,22 @@ class Dispatcher(RobotMachine, TrafficGate):
             result: The result, when one arrived.
         """
         ts = self._tasks[r.current]
+        next_stop = outcome == Outcome.SUCCEEDED and not ts.spec.last_stop and r.stop is None
         r.current, r.state, r.request_id, r.accepted = None, RobotState.IDLE, "", False
         r.waits_for, r.want = (), None
         self._traffic_end(r, ts, outcome, result)
         r.pending, r.pending_msg, r.ros_deadline = None, "", None
         r.probes.clear()
         r.distance_remaining = math.nan
+        if next_stop and result is not None and not self._aborted and not self._stopping_all:
+            self._next_stop(r, ts, result)
+            return
         policy = ts.spec.on_failure if outcome in FAILURES and r.stop is None else None
         ended = True
-        if policy == Policy.REASSIGN:
+        if policy == Policy.REASSIGN and ts.done:
+            msg = f"{msg} (reassign: {len(ts.done)} stop(s) already run on {r.name}; a task's "
+            msg += "stops run on one robot)"
+        elif policy == Policy.REASSIGN:
             ts.tries.append(act.Try(robot=r.name, outcome=outcome, message=msg))
             tried = {t.robot for t in ts.tries}
             target = self._choice.choose(ts, tried, healthy_only=True)
@@ -409,6 +512,22 @@ class Dispatcher(RobotMachine, TrafficGate):
             self._pump(r)
         self._retry_blocked()
 
+    def _next_stop(self, r: RobotRecord, ts: TaskRecord, result: ev.Result) -> None:
+        """A stop of ``ts`` succeeded and more follow: the next one is ``r``'s current task."""
+        ts.done.append((result.total_distance, result.elapsed_time))
+        self._emit(
+            act.StopReached(
+                task=ts.spec.id, robot=r.name, stop=ts.spec.stop,
+                total_distance=result.total_distance, elapsed_time=result.elapsed_time,
+                finished_ros=self._ros,
+            )
+        )  # fmt: skip
+        ts.spec = ts.spec.at_stop(ts.spec.stop + 1)
+        ts.goal_id, ts.sent = None, None
+        r.current, r.state, r.tries = ts.spec.id, RobotState.WAITING, 0
+        r.deadline = self._now + self.config.server_timeout
+        self._retry_blocked()
+
     def _end(
         self,
         ts: TaskRecord,
@@ -422,6 +541,12 @@ class Dispatcher(RobotMachine, TrafficGate):
         if ts.ended:
             raise RuntimeError(f"task {ts.spec.id!r} ended twice")  # an internal bug
         ts.ended = True
+        done = list(ts.done)
+        if outcome == Outcome.SUCCEEDED and result is not None:
+            done.append((result.total_distance, result.elapsed_time))
+        last = (0.0, 0.0) if result is None else (result.total_distance, result.elapsed_time)
+        if ts.done:  # a task with stops: its totals are those of every goal it drove
+            last = (sum(d for d, _ in ts.done) + last[0], sum(e for _, e in ts.done) + last[1])
         self._emit(
             act.TaskEnded(
                 task=ts.spec.id,
@@ -429,8 +554,11 @@ class Dispatcher(RobotMachine, TrafficGate):
                 outcome=outcome,
                 message=msg,
                 success=None if result is None else bool(result.success),
-                total_distance=0.0 if result is None else result.total_distance,
-                elapsed_time=0.0 if result is None else result.elapsed_time,
+                total_distance=last[0],
+                elapsed_time=last[1],
+                stop=ts.spec.stop,
+                stop_distance=tuple(d for d, _ in done),
+                stop_elapsed=tuple(e for _, e in done),
                 attempts=ts.attempts,
                 goal_id=ts.goal_id,
                 started_ros=ts.started_ros,
@@ -470,6 +598,8 @@ class Dispatcher(RobotMachine, TrafficGate):
             spec, attempts=spec.attempts, adopt_id=spec.goal_id, goal_id=spec.goal_id,
             resync=spec.resumed and spec.goal_id is None, started_ros=spec.started_ros,
         )  # fmt: skip
+        ts.arrival = next(self._arrivals)
+        self._holds = self._holds or spec.earliest_start > 0.0
         self._tasks[spec.id] = ts
         if self._aborted:
             self._end(ts, Outcome.SKIPPED, self._aborted)
@@ -520,4 +650,6 @@ class Dispatcher(RobotMachine, TrafficGate):
         """Every bounded wait, for every robot."""
         for r in self._robots.values():
             self._tick_robot(r)
+            if self._holds and r.current is None and r.queue:
+                self._pump(r)  # a held task's earliest start may have passed
         self._retry_blocked()

@@ -8,6 +8,7 @@ are stale and ignored.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -16,9 +17,36 @@ from fleet.core.report import Outcome
 from fleet.core.requests import RequestError, TaskRequest
 
 
+@dataclass(frozen=True)
+class Stop:
+    """One stop of a multi-stop task: one GP2 goal.
+
+    Attributes:
+        x: Goal x (m).
+        y: Goal y (m).
+        final_heading: Goal heading (rad).
+        goal_tolerance: Position tolerance to set on the server first, None for its own.
+        yaw_tolerance: Heading tolerance to set on the server first, None for its own.
+    """
+
+    x: float
+    y: float
+    final_heading: float = 0.0
+    goal_tolerance: float | None = None
+    yaw_tolerance: float | None = None
+
+
+#: Fields of a :class:`Task` that are those of its current stop.
+STOP_FIELDS = ("x", "y", "final_heading", "goal_tolerance", "yaw_tolerance")
+
+
 @dataclass(frozen=True, kw_only=True)
 class Task:
-    """A navigation task: one GP2 goal, for a named robot or for any robot.
+    """A navigation task: one or more stops (GP2 goals, in order), for a named or any robot.
+
+    A multi-stop task is one task: ``stops`` lists every stop, ``stop`` is the index of the
+    current one and ``x`` ... ``yaw_tolerance`` are that stop's (set from ``stops`` when it is
+    given). :meth:`at_stop` is the same task at another stop.
 
     Attributes:
         id: Unique task id.
@@ -38,11 +66,17 @@ class Task:
             on the server is canceled before it is sent again.
         started_ros: Resume: ROS time the previous run sent it (its timeout counts from there).
         attempts: Resume: how many times previous runs sent it.
+        stops: Every stop, in order; empty for a one-stop task (its stop is ``x``, ``y``, ...).
+        stop: Index of the current stop in ``stops`` (resume: the first stop not done yet).
+        priority: Higher runs first among a robot's queued tasks (never preempts a running one).
+        earliest_start: Never sent before this ROS time (s; 0: no hold).
+        deadline: Should be done by this ROS time (s; 0: none); a predicted finish later than
+            it makes the task "at risk".
     """
 
     id: str
-    x: float
-    y: float
+    x: float = 0.0
+    y: float = 0.0
     final_heading: float = 0.0
     robot: str | None = None
     goal_tolerance: float | None = None
@@ -53,9 +87,14 @@ class Task:
     resumed: bool = False
     started_ros: float | None = None
     attempts: int = 0
+    stops: tuple[Stop, ...] = ()
+    stop: int = 0
+    priority: int = 0
+    earliest_start: float = 0.0
+    deadline: float = 0.0
 
     def __post_init__(self) -> None:
-        """Validate the fields and normalise the policy.
+        """Validate the fields, take the current stop's fields from ``stops``, normalise the policy.
 
         Raises:
             ValueError: A field is out of range, naming the task and the field.
@@ -63,6 +102,20 @@ class Task:
         where = f"task {self.id!r}"
         if not self.id:
             raise ValueError("task id must not be empty")
+        object.__setattr__(self, "stops", tuple(self.stops))
+        if self.stops:
+            if not 0 <= self.stop < len(self.stops):
+                raise ValueError(
+                    f"{where}: stop must be in 0..{len(self.stops) - 1}, got {self.stop!r}"
+                )
+            for name in STOP_FIELDS:
+                object.__setattr__(self, name, getattr(self.stops[self.stop], name))
+        elif self.stop != 0:
+            raise ValueError(f"{where}: stop {self.stop} of a task without stops")
+        for name in ("earliest_start", "deadline"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{where}: {name} must be >= 0 and finite, got {value!r}")
         for name in ("x", "y", "final_heading"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"{where}: {name} must be finite, got {getattr(self, name)!r}")
@@ -91,9 +144,51 @@ class Task:
         if self.attempts < 0:
             raise ValueError(f"{where}: attempts must be >= 0, got {self.attempts}")
 
+    @property
+    def all_stops(self) -> tuple[Stop, ...]:
+        """Every stop in order (a one-stop task: its own pose and tolerances)."""
+        if self.stops:
+            return self.stops
+        return (Stop(self.x, self.y, self.final_heading, self.goal_tolerance, self.yaw_tolerance),)
+
+    @property
+    def last_stop(self) -> bool:
+        """Whether the current stop is the task's last."""
+        return self.stop >= len(self.stops) - 1
+
+    @property
+    def end_pose(self) -> tuple[float, float, float]:
+        """``(x, y, final_heading)`` of the task's last stop: where the robot is once it is done."""
+        last = self.all_stops[-1]
+        return (last.x, last.y, last.final_heading)
+
+    def at_stop(self, index: int) -> Task:
+        """The same task with stop ``index`` current (a one-stop task: index 0 only).
+
+        Args:
+            index: Stop index.
+
+        Returns:
+            The task, its ``x`` ... ``yaw_tolerance`` those of that stop.
+
+        Raises:
+            ValueError: No such stop.
+        """
+        if index == self.stop:
+            return self
+        return dataclasses.replace(self, stop=index)
+
+    def remaining(self) -> list[Task]:
+        """The task at each stop from the current one on (what is left to drive, in order).
+
+        Returns:
+            One task per stop left, the current one first.
+        """
+        return [self.at_stop(i) for i in range(self.stop, max(len(self.stops), 1))]
+
     @classmethod
     def of_request(cls, request: TaskRequest, task_id: str, on_failure: Policy) -> Task:
-        """The task of a validated request, as this dispatcher runs it: one stop, in arrival order.
+        """The task of a validated request: its stops, priority, earliest start and deadline.
 
         Args:
             request: What :func:`fleet.core.requests.validate_request` returned.
@@ -101,41 +196,37 @@ class Task:
             on_failure: Its failure policy.
 
         Returns:
-            The task (tolerances of 0: the server's own).
+            The task (tolerances of 0: the server's own; a one-stop request gives a task
+            without ``stops``, as every one-stop way in always did).
 
         Raises:
-            RequestError: More than one stop, or a non-zero ``priority``, ``earliest_start`` or
-                ``deadline`` (naming the field), or a stop the task refuses.
+            RequestError: A stop the task refuses (naming the stop).
         """
-        if len(request.stops) > 1:
-            raise RequestError(
-                [
-                    (
-                        "stops",
-                        f"{len(request.stops)} stops: this dispatcher runs one stop per task; "
-                        "submit one task per stop",
+        stops = []
+        for i, s in enumerate(request.stops):
+            try:
+                stops.append(
+                    Stop(
+                        x=s.x,
+                        y=s.y,
+                        final_heading=s.final_heading,
+                        goal_tolerance=s.goal_tolerance or None,
+                        yaw_tolerance=s.yaw_tolerance or None,
                     )
-                ]
-            )
-        for name in ("priority", "earliest_start", "deadline"):
-            if getattr(request, name):
-                raise RequestError(
-                    [(name, "must be 0: this dispatcher runs tasks in arrival order")]
                 )
-        stop = request.stops[0]
-        try:
-            return cls(
-                id=task_id,
-                robot=request.robot,
-                x=stop.x,
-                y=stop.y,
-                final_heading=stop.final_heading,
-                goal_tolerance=stop.goal_tolerance or None,
-                yaw_tolerance=stop.yaw_tolerance or None,
-                on_failure=on_failure,
-            )
-        except ValueError as exc:
-            raise RequestError([("stops[0]", str(exc))]) from None
+                cls(id=task_id, stops=(stops[-1],))  # the task's own checks, per stop
+            except ValueError as exc:
+                raise RequestError([(f"stops[{i}]", str(exc))]) from None
+        return cls(
+            id=task_id,
+            robot=request.robot,
+            **{name: getattr(stops[0], name) for name in STOP_FIELDS},
+            on_failure=on_failure,
+            stops=tuple(stops) if len(stops) > 1 else (),
+            priority=request.priority,
+            earliest_start=request.earliest_start,
+            deadline=request.deadline,
+        )
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -169,6 +169,8 @@ class TaskRecord:
         inserted: Why the dispatcher inserted it (a traffic side-step), "" for submitted ones.
         sent: ``(ROS time, predicted seconds)`` of its last send in this session: the running
             task's ETA counts down from it instead of a rollout from every feedback pose.
+        arrival: Its arrival number (queue order among equal priority and risk).
+        done: ``(total_distance, elapsed_time)`` of each stop reached in this session.
     """
 
     spec: ev.Task
@@ -182,11 +184,13 @@ class TaskRecord:
     tries: list[act.Try] = field(default_factory=list)
     inserted: str = ""
     sent: tuple[float, float] | None = None
+    arrival: int = 0
+    done: list[tuple[float, float]] = field(default_factory=list)
 
     @property
     def movable(self) -> bool:
-        """Whether the task was given to any robot (and may move to another)."""
-        return self.spec.robot is None
+        """Whether the task was given to any robot and no stop ran yet (it may move)."""
+        return self.spec.robot is None and not self.done and self.spec.stop == 0
 
 
 @dataclass
