@@ -4,7 +4,7 @@ SHELL := /bin/bash
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.requirements.stamp
-PACKAGES := group_gp2_interfaces sim_drake_msgs group_gp2 sim_drake fleet devkit
+PACKAGES := group_gp2_interfaces fleet_interfaces sim_drake_msgs group_gp2 sim_drake fleet devkit
 BASE_PATHS := $(wildcard $(PACKAGES))
 # tf2_msgs has no PyPI wheel: also build sim_drake's vendored TFMessage (sim_drake/vendor/README.md)
 # unless a tf2_msgs from outside this repository is importable, e.g. from a ROS install.

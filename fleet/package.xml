@@ -28,6 +28,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>unique_identifier_msgs</exec_depend>
   <exec_depend>group_gp2_interfaces</exec_depend>
+  <exec_depend>fleet_interfaces</exec_depend>
   <exec_depend>group_gp2</exec_depend>
   <exec_depend>sim_drake</exec_depend>
   <exec_depend>sim_drake_msgs</exec_depend>
