@@ -222,6 +222,28 @@ MALFORMED: list[tuple[str, object, str]] = [
     ),
     ("empty_tasks", _mutate({"goals": None, "tasks": []}), "tasks: List should have at least 1"),
     (
+        "task_unknown_robot",
+        _mutate({"goals": None, "tasks": [{"name": "t", "x": 1.0, "y": 1.0, "robot": "r9"}]}),
+        "tasks[0].robot: unknown robot 'r9' (robots: r1, r2)",
+    ),
+    (
+        "task_deadline_before_start",
+        _mutate({"goals": None, "tasks": [{"name": "t", "x": 1.0, "y": 1.0,
+                                           "earliest_start": 9.0, "deadline": 5.0}]}),
+        "tasks[0].deadline: 5 s is before earliest_start 9 s",
+    ),  # fmt: skip
+    (
+        "task_stop_nan",
+        _mutate({"goals": None, "tasks": [{"name": "t", "x": 1.0, "y": 1.0,
+                                           "stops": [{"x": 2.0, "y": float("nan")}]}]}),
+        "tasks[0].stops[0].y: Input should be a finite number",
+    ),  # fmt: skip
+    (
+        "task_priority_text",
+        _mutate({"goals": None, "tasks": [{"name": "t", "x": 1.0, "y": 1.0, "priority": "high"}]}),
+        "tasks[0].priority: Input should be a valid integer",
+    ),
+    (
         "starts_too_close",
         _mutate({"robots": _robots(R1, {**R2, "start": {"x": 0.1, "y": 0.0}})}),
         "robots[1].start: closer than 0.25 m to the start of robots[0] 'r1'",
@@ -391,6 +413,17 @@ MALFORMED: list[tuple[str, object, str]] = [
             }
         ),
         "tasks[0]: task 'dock' (-5.5, 0) is outside the workspace",
+    ),  # fmt: skip
+    (
+        "workspace_task_stop_outside",
+        _mutate(
+            {
+                "workspace": WORKSPACE,
+                "goals": None,
+                "tasks": [{"name": "dock", "x": 0.0, "y": 0.0, "stops": [{"x": 0.0, "y": 9.0}]}],
+            }
+        ),
+        "tasks[0].stops[0]: stop 0 (0, 9) of task 'dock' is outside the workspace",
     ),  # fmt: skip
     (
         "workspace_empty",

@@ -52,6 +52,24 @@ def test_mission_work_becomes_pinned_goals_and_any_robot_tasks(tmp_path: Path) -
     )  # fmt: skip
 
 
+def test_a_pool_task_with_stops_priority_and_times(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """Serve runs a pool task's stops, robot, priority and times; run refuses them, naming them."""
+    pool = [{"name": "tour", "x": 1.0, "y": 0.0, "goal_tolerance": 0.3, "robot": "r2",
+             "stops": [{"x": 2.0, "y": 1.0, "final_heading": 1.0}, {"x": 0.0, "y": 1.0}],
+             "priority": 2, "earliest_start": 5.0, "deadline": 80.0}]  # fmt: skip
+    path = _write(tmp_path / "p.yaml", tasks=pool)
+    (task,) = mission_tasks(load_mission(path))
+    assert [(s.x, s.y, s.goal_tolerance) for s in task.stops] == [
+        (1.0, 0.0, 0.3), (2.0, 1.0, 0.3), (0.0, 1.0, 0.3),
+    ]  # fmt: skip
+    assert (task.robot, task.priority, task.earliest_start, task.deadline) == ("r2", 2, 5.0, 80.0)
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "o")]) == cli.EXIT_INVALID
+    err = capsys.readouterr().err
+    assert "tasks[0]: stops, robot, priority, earliest_start, deadline of task 'tour'" in err
+
+
 def test_serve_refuses_a_used_log_and_a_bad_resume(
     tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
@@ -78,6 +96,13 @@ def test_serve_refuses_a_used_log_and_a_bad_resume(
         (["submit", "nan", "0", "0"], "stops[0].x: Input should be a finite number"),
         (["submit", "1", "0", "inf"], "stops[0].final_heading: Input should be a finite number"),
         (["submit", "2000", "0", "0"], "stops[0].x: Input should be less than or equal to 1000"),
+        (["submit", "1", "0", "0", "--stop", "2", "nan", "0"], "stops[1].y: Input should be a"),
+        (["submit"], "stops: List should have at least 1 item"),
+        (["submit", "--stop", "1", "0", "0", "--after", "9", "--deadline", "5"],
+         "deadline: 5 s is before earliest_start 9 s"),
+        (["submit", "--stop", "1", "0", "0", "--priority", str(2**31)], "priority: Input should"),
+        (["submit", "--stop", "1", "0", "0", "--deadline", "inf"], "deadline: Input should be a"),
+        (["submit", "1", "0"], "give X Y HEADING together"),
     ],
 )
 def test_submit_refuses_a_non_finite_goal(
@@ -86,6 +111,23 @@ def test_submit_refuses_a_non_finite_goal(
     """A goal the servers would reject never leaves the machine (the same validation)."""
     assert cli.main(args) == cli.EXIT_INVALID
     assert message in capsys.readouterr().err
+
+
+def test_submit_request_and_its_action() -> None:
+    """X Y HEADING alone is a NavigateToGoal goal; stops or settings make a DispatchTask."""
+    from fleet.commands.submit import submit_request
+
+    parser = cli._parser()
+    args = parser.parse_args(["submit", "1", "2", "0.5"])
+    request, dispatch = submit_request(args)
+    assert not dispatch and request["stops"] == [{"x": 1.0, "y": 2.0, "final_heading": 0.5}]
+    args = parser.parse_args(["submit", "1", "2", "0", "--stop", "3", "4", "1", "--stop", "5",
+                              "6", "0", "--robot", "r1", "--priority", "7", "--after", "2",
+                              "--deadline", "50"])  # fmt: skip
+    request, dispatch = submit_request(args)
+    assert dispatch and [(s["x"], s["y"]) for s in request["stops"]] == [(1, 2), (3, 4), (5, 6)]
+    assert (request["robot"], request["priority"], request["earliest_start"],
+            request["deadline"]) == ("r1", 7, 2.0, 50.0)  # fmt: skip
 
 
 def test_submit_and_serve_usage_errors() -> None:

@@ -180,3 +180,39 @@ def test_cached_eta_never_rounds_a_pose_across_the_goal_tolerance() -> None:
     outside = (-0.055, -0.105, -0.169)  # the same cell, 0.109 m from the goal
     assert eta(outside, task) == predict(outside, goal, keep_samples=False).duration_s > 2.0
     assert (eta.hits, eta.misses) == (0, 2)
+
+
+def test_a_task_of_several_stops_resumes_at_its_next_stop_on_its_robot(tmp_path: Path) -> None:
+    """Killed between stops: the log's ``stop`` events make the restart go on at the next stop."""
+    from fleet.core.dispatch import Stop
+    from fleet.core.tasklog import resumed_task
+
+    stops = [
+        {"x": 1.0, "y": 0.0, "final_heading": 0.0, "goal_tolerance": None, "yaw_tolerance": None},
+        {"x": 2.0, "y": 0.0, "final_heading": 0.0, "goal_tolerance": 0.2, "yaw_tolerance": None},
+        {"x": 2.0, "y": 1.0, "final_heading": 1.5, "goal_tolerance": None, "yaw_tolerance": None},
+    ]
+    log = TaskLog(tmp_path / "tasks.jsonl")
+    log.write("accepted", task="t", robot=None, x=1.0, y=0.0, final_heading=0.0, source="client",
+              stops=stops, priority=4, earliest_start=3.0, deadline=90.0)  # fmt: skip
+    log.write("assigned", task="t", robot="r2", previous=None, reason="", predicted_finish=9.0)
+    for k in (0, 1):
+        log.write("sent", task="t", robot="r2", started_ros=1.0 + k, attempt=k + 1)
+        log.write("started", task="t", robot="r2", goal_id=f"{k:032x}", started_ros=1.0 + k)
+        if k == 0:
+            log.write("stop", task="t", robot="r2", stop=0, total_distance=1.0,
+                      elapsed_time=2.0, finished_ros=3.0)  # fmt: skip
+    log.close()
+    (logged,) = open_tasks(read_log(tmp_path / "tasks.jsonl")[0])
+    assert (logged.robot, logged.stop, logged.goal_id) == ("r2", 1, f"{1:032x}")
+    task = resumed_task(logged, "continue")
+    assert (task.stop, task.x, task.y, task.goal_tolerance) == (1, 2.0, 0.0, 0.2)
+    assert task.stops[2] == Stop(2.0, 1.0, 1.5) and task.robot == "r2"
+    assert (task.priority, task.earliest_start, task.deadline) == (4, 3.0, 90.0)
+    # its second stop ended too: a restart goes on at the third, on r2, with a fresh goal
+    log = TaskLog(tmp_path / "tasks.jsonl")
+    log.write("stop", task="t", robot="r2", stop=1, total_distance=1.0, elapsed_time=2.0,
+              finished_ros=5.0)  # fmt: skip
+    log.close()
+    (logged,) = open_tasks(read_log(tmp_path / "tasks.jsonl")[0])
+    assert (logged.robot, logged.stop, logged.goal_id, logged.resumed) == ("r2", 2, None, False)

@@ -61,6 +61,16 @@ def _plan(args: argparse.Namespace, console: Console) -> tuple[Mission, Report, 
     mission = load_checked(args.mission)
     if mission is None:
         return EXIT_INVALID
+    refused = [(i, t) for i, t in enumerate(mission.tasks or []) if t.dispatch_only]
+    for i, task in refused:
+        fields = ", ".join(task.dispatch_only)
+        print(
+            f"{args.mission}: tasks[{i}]: {fields} of task '{task.name}' are run by fleet serve, "
+            "not by fleet run (its allocation runs one-stop tasks for any robot)",
+            file=sys.stderr,
+        )
+    if refused:
+        return EXIT_INVALID
     if args.resume:
         try:
             report = prepare_resume(load_report(args.resume), args.mission)

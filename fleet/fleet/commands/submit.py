@@ -1,4 +1,11 @@
-"""``fleet submit X Y HEADING [--robot R]``: one goal to a ``fleet serve`` session."""
+"""``fleet submit``: one goal or task to a ``fleet serve`` session.
+
+``fleet submit [X Y HEADING] [--stop X Y H]... [--robot R] [--priority P] [--after T]
+[--deadline T]``. A plain ``X Y HEADING`` goes to ``/fleet/navigate_to_goal`` (or
+``/fleet/<robot>/...``) as the GP2 client; with ``--stop`` (repeated: the stops, after
+``X Y HEADING`` when given), ``--priority``, ``--after`` (earliest start) or ``--deadline`` (sim
+seconds since the session started) the task goes to ``/fleet/dispatch_task``.
+"""
 
 from __future__ import annotations
 
@@ -23,25 +30,53 @@ from fleet.commands.common import (
 from fleet.commands.options import positive_seconds, robot_name
 
 
+def submit_request(args: argparse.Namespace) -> tuple[dict[str, Any], bool]:
+    """The request mapping of ``fleet submit``'s arguments, and which action it needs.
+
+    Args:
+        args: ``x``, ``y``, ``heading`` (None when not given), ``stop`` (``[x, y, h]`` lists or
+            None), ``robot``, ``priority``, ``after``, ``deadline``.
+
+    Returns:
+        The mapping :func:`fleet.core.requests.validate_request` takes, and whether it needs
+        ``/fleet/dispatch_task`` (more than the one goal of ``X Y HEADING``).
+    """
+    stops = [] if args.x is None else [(args.x, args.y, args.heading)]
+    stops += [tuple(s) for s in args.stop or []]
+    request = {
+        "stops": [{"x": x, "y": y, "final_heading": h} for x, y, h in stops],
+        "robot": args.robot,
+        "priority": args.priority,
+        "earliest_start": args.after,
+        "deadline": args.deadline,
+    }
+    dispatch = bool(args.stop) or bool(args.priority) or bool(args.after) or bool(args.deadline)
+    return request, dispatch
+
+
 def cmd_submit(args: argparse.Namespace) -> int:
-    """``fleet submit X Y HEADING [--robot R]``: one goal to a serve session, as the GP2 client.
+    """``fleet submit``: one task to a serve session (a plain goal as the GP2 client).
 
     Prints the acceptance, the feedback (at most once per second) and the result; Ctrl-C or
     SIGTERM cancels the goal and waits (bounded) for its result.
 
     Args:
-        args: ``x``, ``y``, ``heading`` (m, m, rad, odom frame), ``robot`` (None: any robot),
-            ``server_timeout`` (s to wait for the serve session).
+        args: ``x``, ``y``, ``heading`` (m, m, rad, odom frame, optional with ``--stop``),
+            ``stop`` (further stops), ``robot`` (None: any robot), ``priority``, ``after``,
+            ``deadline``, ``server_timeout`` (s to wait for the serve session).
 
     Returns:
-        0 when the goal succeeded, 1 otherwise (rejected, aborted, canceled, no server),
-        2 when ROS cannot start.
+        0 when the task succeeded, 1 otherwise (rejected, aborted, canceled, no server),
+        2 when ROS cannot start or the task is invalid.
     """
-    from fleet.core.requests import RequestError, RequestLimits, one_stop, validate_request
+    from fleet.core.requests import RequestError, RequestLimits, validate_request
 
-    values = (args.x, args.y, args.heading)
+    if args.x is not None and (args.y is None or args.heading is None):
+        print("fleet submit: give X Y HEADING together (or only --stop)", file=sys.stderr)
+        return EXIT_INVALID
+    request, dispatch = submit_request(args)
     try:  # the server's own checks, but for the fleet's robots and workspace
-        validate_request(one_stop(*values, args.robot), RequestLimits(robots=None))
+        validate_request(request, RequestLimits(robots=None))
     except RequestError as exc:
         print(f"fleet submit: invalid goal: {exc}", file=sys.stderr)
         return EXIT_INVALID
@@ -55,12 +90,31 @@ def cmd_submit(args: argparse.Namespace) -> int:
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    from fleet.ros.serve import ANY_ROBOT_ACTION, robot_action
+    from fleet.ros.serve import ANY_ROBOT_ACTION, DISPATCH_ACTION, robot_action
+    from fleet_interfaces.action import DispatchTask
+    from fleet_interfaces.msg import Stop as StopMsg
     from group_gp2.log_format import format_goal, format_totals
     from group_gp2.mission_outcome import status_name
     from group_gp2_interfaces.action import NavigateToGoal
 
-    action = robot_action(args.robot) if args.robot else ANY_ROBOT_ACTION
+    first = request["stops"][0]
+    values = (first["x"], first["y"], first["final_heading"])
+    if dispatch:
+        action, action_type = DISPATCH_ACTION, DispatchTask
+        goal: Any = DispatchTask.Goal(
+            stops=[StopMsg(**s) for s in request["stops"]],
+            robot=args.robot or "",
+            priority=args.priority,
+            earliest_start=args.after,
+            deadline=args.deadline,
+        )
+        what = f"{len(goal.stops)} stop(s) from {format_goal(*values)}"
+    else:
+        action = robot_action(args.robot) if args.robot else ANY_ROBOT_ACTION
+        action_type = NavigateToGoal
+        goal = NavigateToGoal.Goal(final_heading=values[2])
+        goal.goal_position.x, goal.goal_position.y = values[0], values[1]
+        what = format_goal(*values)
     context = Context()
     if not init_ros(context, "submit"):
         return EXIT_INVALID
@@ -70,7 +124,7 @@ def cmd_submit(args: argparse.Namespace) -> int:
     node = rclpy.create_node(f"fleet_submit_{os.getpid()}", context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    client = ActionClient(node, NavigateToGoal, action)
+    client = ActionClient(node, action_type, action)
 
     def spin_until(done: Any, seconds: float) -> bool:
         """Spin until ``done()`` or ``seconds`` pass (signals raise ``Stop``)."""
@@ -89,20 +143,13 @@ def cmd_submit(args: argparse.Namespace) -> int:
                     "(is fleet serve running on this ROS domain?)"
                 )
                 return EXIT_FAILED
-            goal = NavigateToGoal.Goal(final_heading=args.heading)
-            goal.goal_position.x, goal.goal_position.y = args.x, args.y
             last = [0.0]
 
             def on_feedback(msg: Any) -> None:
                 """Print the feedback at most once per second."""
                 if time.monotonic() - last[0] >= 1.0:
                     last[0] = time.monotonic()
-                    p = msg.feedback.current_pose.position
-                    print(
-                        f"feedback: at ({p.x:.2f}, {p.y:.2f}), "
-                        f"{msg.feedback.distance_remaining:.2f} m remaining",
-                        flush=True,
-                    )
+                    print(feedback_line(msg.feedback), flush=True)
 
             sent = client.send_goal_async(goal, feedback_callback=on_feedback)
             if not spin_until(sent.done, args.server_timeout):
@@ -110,11 +157,10 @@ def cmd_submit(args: argparse.Namespace) -> int:
                 return EXIT_FAILED
             handle = sent.result()
             if not handle.accepted:
-                print(f"Goal rejected by {action}: {format_goal(*values)}")
+                print(f"Goal rejected by {action}: {what} (the serve log names the field)")
                 return EXIT_FAILED
             print(
-                f"Goal accepted by {action}: {format_goal(*values)} "
-                f"(id {bytes(handle.goal_id.uuid).hex()})",
+                f"Goal accepted by {action}: {what} (id {bytes(handle.goal_id.uuid).hex()})",
                 flush=True,
             )
             result = handle.get_result_async()
@@ -135,10 +181,18 @@ def cmd_submit(args: argparse.Namespace) -> int:
                 return EXIT_FAILED
         response = result.result()
         r = response.result
-        print(
-            f"Result: {status_name(response.status)}, success={r.success} "
-            f"({format_totals(r.total_distance, r.elapsed_time)})"
-        )
+        if dispatch:
+            totals = format_totals(sum(r.stop_distance), sum(r.stop_elapsed))
+            print(
+                f"Result: {status_name(response.status)}, success={r.success}, outcome="
+                f"{r.outcome} on {r.robot or 'no robot'}: {len(r.stop_distance)}/"
+                f"{len(goal.stops)} stops reached ({totals}); {r.message}"
+            )
+        else:
+            print(
+                f"Result: {status_name(response.status)}, success={r.success} "
+                f"({format_totals(r.total_distance, r.elapsed_time)})"
+            )
         ok = response.status == GoalStatus.STATUS_SUCCEEDED and r.success
         return EXIT_OK if ok else EXIT_FAILED
     finally:
@@ -149,16 +203,53 @@ def cmd_submit(args: argparse.Namespace) -> int:
         rclpy.try_shutdown(context=context)
 
 
+def feedback_line(feedback: Any) -> str:
+    """One line of a goal's feedback (NavigateToGoal or DispatchTask).
+
+    Args:
+        feedback: The feedback message.
+
+    Returns:
+        The pose and the distance remaining, or the task's stop, state, ETA and risk.
+    """
+    p = feedback.current_pose.position
+    if not hasattr(feedback, "stop_index"):
+        return f"feedback: at ({p.x:.2f}, {p.y:.2f}), {feedback.distance_remaining:.2f} m remaining"
+    risk = ", AT RISK of missing its deadline" if feedback.at_risk else ""
+    return (
+        f"feedback: {feedback.state} on {feedback.robot}, stop {feedback.stop_index}, at "
+        f"({p.x:.2f}, {p.y:.2f}), predicted finish {feedback.eta:.1f} s{risk}"
+    )
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``fleet submit`` (a client of :mod:`fleet.ros.serve`'s actions).
 
     Args:
         sub: The ``fleet`` subparsers (:func:`fleet.cli.main`'s tree).
     """
-    p = sub.add_parser("submit", help="send one goal to a running fleet serve")
+    p = sub.add_parser("submit", help="send one goal or task to a running fleet serve")
     for name, what in (("x", "m"), ("y", "m"), ("heading", "rad")):
-        p.add_argument(name, type=float, help=f"goal {name} ({what}, odom frame)")
+        p.add_argument(name, type=float, nargs="?", help=f"goal {name} ({what}, odom frame)")
+    p.add_argument(
+        "--stop",
+        type=float,
+        nargs=3,
+        action="append",
+        metavar=("X", "Y", "H"),
+        help="a (further) stop, repeated: stops run in order on one robot (/fleet/dispatch_task)",
+    )
     p.add_argument("--robot", type=robot_name, help="this robot only (default: any robot)")
+    p.add_argument(
+        "--priority", type=int, default=0, help="higher runs first among queued tasks (default 0)"
+    )
+    times = (
+        ("--after", "earliest start: not sent before this sim time (s since the session started)"),
+        ("--deadline", "should be done by this sim time (s since the session started; feedback "
+         "at_risk when it will be missed)"),
+    )  # fmt: skip
+    for flag, text in times:
+        p.add_argument(flag, type=float, default=0.0, metavar="T", help=text)
     p.add_argument(
         "--server-timeout",
         type=positive_seconds,

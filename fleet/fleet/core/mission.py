@@ -70,6 +70,12 @@ MAX_GOALS = 10_000
 MAX_TIME_ROLLOUTS = 5000
 #: At most this many pool tasks (the allocation heuristic is quadratic in the pool size).
 MAX_TASKS = 1_000
+#: At most this many stops per task (a pool task's own goal and its further ``stops``).
+MAX_TASK_STOPS = 1_000
+#: ``earliest_start`` and ``deadline`` are at most this (s of ROS time: a year).
+MAX_TASK_TIME = 365.0 * 86_400.0
+#: The range of a task's ``priority`` (the action's ``int32``).
+PRIORITY_RANGE = (-(2**31), 2**31 - 1)
 #: Timeouts are at most this (s): one day.
 MAX_TIMEOUT = 86_400.0
 #: Position tolerances are at most this (m).
@@ -187,14 +193,62 @@ class MissionGoal(_Strict):
     on_failure: FailurePolicy | None = None
 
 
+class TaskStop(_Strict):
+    """A further stop of a pool task (after the task's own goal), run on the same robot.
+
+    Attributes:
+        x: Goal x (m, odom frame).
+        y: Goal y (m, odom frame).
+        final_heading: Heading to reach at the stop (rad), normalised into (-pi, pi] on load.
+        goal_tolerance: Position tolerance (m); None keeps the task's (or the default).
+        yaw_tolerance: Heading tolerance (rad); None keeps the task's (or the default).
+    """
+
+    x: Coordinate
+    y: Coordinate
+    final_heading: Finite = 0.0
+    goal_tolerance: GoalTolerance | None = None
+    yaw_tolerance: YawTolerance | None = None
+
+
+_TaskTime = Annotated[Finite, Field(ge=0.0, le=MAX_TASK_TIME)]
+
+
 class TaskSpec(MissionGoal):
     """A pool task: a goal with a unique name that the dispatcher assigns to one robot.
 
+    ``fleet serve`` runs every field; ``fleet run`` (the up-front allocation) runs one-stop pool
+    tasks for any robot in pool order and refuses the others.
+
     Attributes:
         name: Unique task name (an identifier).
+        stops: Further stops after the task's own goal (``x``, ``y``, ``final_heading``), run
+            strictly in order on the same robot; None for a one-stop task.
+        robot: The robot that must run it; None for any robot.
+        priority: Higher runs first among a robot's queued tasks (never preempts a running one).
+        earliest_start: Not sent before this sim time (s since the session started; 0: now).
+        deadline: Should be done by this sim time (s since the session started; 0: none); not
+            before ``earliest_start``.
     """
 
     name: Identifier
+    stops: Annotated[list[TaskStop], Field(min_length=1, max_length=MAX_TASK_STOPS - 1)] | None = (
+        None
+    )
+    robot: Identifier | None = None
+    priority: Annotated[int, Strict(), Field(ge=PRIORITY_RANGE[0], le=PRIORITY_RANGE[1])] = 0
+    earliest_start: _TaskTime = 0.0
+    deadline: _TaskTime = 0.0
+
+    @property
+    def dispatch_only(self) -> list[str]:
+        """The fields set that only ``fleet serve`` runs (``fleet run`` refuses them).
+
+        Returns:
+            Their names, empty for a plain one-stop task for any robot.
+        """
+        fields = ("stops", "robot", "priority", "earliest_start", "deadline")
+        return [f for f in fields if getattr(self, f)]
 
 
 class RobotSpec(RobotEntry):
@@ -607,6 +661,14 @@ def _workspace_problems(mission: Mission) -> list[tuple[str, str]]:
     for i, task in enumerate(mission.tasks or []):
         if not ws.contains(task.x, task.y):
             problems.append((f"tasks[{i}]", f"task '{task.name}' ({task.x:g}, {task.y:g}) {where}"))
+        for k, stop in enumerate(task.stops or []):
+            if not ws.contains(stop.x, stop.y):
+                problems.append(
+                    (
+                        f"tasks[{i}].stops[{k}]",
+                        f"stop {k} ({stop.x:g}, {stop.y:g}) of task '{task.name}' {where}",
+                    )
+                )
     return problems
 
 
@@ -640,6 +702,19 @@ def _semantic_problems(mission: Mission, work_required: bool = True) -> list[tup
             problems.append(
                 (f"tasks[{i}].name", f"duplicate task name '{tasks[i].name}' (also tasks[{first}])")
             )
+        known = ", ".join(r.name for r in mission.robots)
+        for i, task in enumerate(tasks):
+            if task.robot is not None and task.robot not in names:
+                problems.append(
+                    (f"tasks[{i}].robot", f"unknown robot {task.robot!r} (robots: {known})")
+                )
+            if task.deadline > 0.0 and task.deadline < task.earliest_start:
+                problems.append(
+                    (
+                        f"tasks[{i}].deadline",
+                        f"{task.deadline:g} s is before earliest_start {task.earliest_start:g} s",
+                    )
+                )
         rollouts = len(mission.robots) * len(tasks) + len(tasks) * (len(tasks) - 1)
         if mission.allocation == AllocationCost.TIME and rollouts > MAX_TIME_ROLLOUTS:
             problems.append(
@@ -683,6 +758,8 @@ def _normalise(mission: Mission) -> None:
             wrap(goal, "final_heading", _loc_to_path(("goals", robot_name, k, "final_heading")))
     for i, task in enumerate(mission.tasks or []):
         wrap(task, "final_heading", f"tasks[{i}].final_heading")
+        for k, stop in enumerate(task.stops or []):
+            wrap(stop, "final_heading", f"tasks[{i}].stops[{k}].final_heading")
 
 
 def parse_mission(

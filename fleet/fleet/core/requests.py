@@ -31,7 +31,10 @@ from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, Validati
 from fleet.core.mission import (
     MAX_ABS_COORDINATE,
     MAX_GOAL_TOLERANCE,
+    MAX_TASK_STOPS,
+    MAX_TASK_TIME,
     MAX_YAW_TOLERANCE,
+    PRIORITY_RANGE,
     Mission,
     Workspace,
     _loc_to_path,
@@ -39,11 +42,9 @@ from fleet.core.mission import (
 from sim_drake.robot_model import shown
 
 #: Most stops in one task.
-MAX_STOPS = 1000
+MAX_STOPS = MAX_TASK_STOPS
 #: ``earliest_start`` and ``deadline`` are at most this (sim s since the session started: a year).
-MAX_TIME = 365.0 * 86_400.0
-#: The range of ``priority`` (the action's ``int32``).
-PRIORITY_RANGE = (-(2**31), 2**31 - 1)
+MAX_TIME = MAX_TASK_TIME
 #: Most problems a :class:`RequestError` lists in its message (it keeps all of them).
 MAX_SHOWN_PROBLEMS = 5
 

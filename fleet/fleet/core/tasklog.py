@@ -7,12 +7,18 @@ loses at most the line it was writing (a torn last line). Events, in the order t
 - ``accepted``: the task and its goal (``task``, ``robot`` (None: any robot), ``x``, ``y``,
   ``final_heading``, ``source`` (``mission``, ``client`` or ``http``), and the task's
   ``goal_tolerance``, ``yaw_tolerance``, ``timeout`` (None: the server's own / the default
-  bound) and ``on_failure``);
+  bound) and ``on_failure``; a task of several stops also has ``stops``, a list of
+  ``{x, y, final_heading, goal_tolerance, yaw_tolerance}`` (``x`` ... are its first stop's), and
+  every task ``priority``, ``earliest_start`` and ``deadline`` (0: none));
 - ``assigned``: queued on ``robot`` (``previous``: the robot it moved from, ``predicted_finish``);
 - ``sent``: its goal request went to ``robot``'s server;
 - ``started``: that server accepted it under ``goal_id`` (``started_ros``);
+- ``stop``: a stop of a task of several stops was reached on ``robot`` (``stop``: its index,
+  ``total_distance``, ``elapsed_time``, ``finished_ros``); a restart goes on at the next stop,
+  on that robot;
 - ``ended``: its end (``outcome``, ``message``, ``success``, ``total_distance``,
-  ``elapsed_time``).
+  ``elapsed_time``, and ``stop``, ``stop_distance``, ``stop_elapsed``: the stop it ended at and
+  the results of the stops reached).
 
 Each line also carries ``wall`` (Unix time). :func:`read_log` reads a log back (a torn last line
 is dropped and reported, any other bad line is an error naming its line), :func:`open_tasks`
@@ -20,7 +26,9 @@ folds the events into the tasks still to do after a restart: tasks that have no 
 and those that ended ``interrupted`` (a Ctrl-C or SIGTERM of the session; as with ``fleet run
 --resume``, not an end of the goal itself). A task whose last known goal was accepted by a server
 is resumed on that robot by its goal id (the core adopts it), one sent but not accepted is resumed
-on that robot after a cancel of whatever its server runs, any other keeps its original pinning.
+on that robot after a cancel of whatever its server runs, any other keeps its original pinning;
+a task of several stops goes on at its first stop not reached, on the robot that reached the
+others.
 """
 
 from __future__ import annotations
@@ -34,8 +42,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from fleet.core.dispatch.events import Stop, Task
+
 #: Event names, in the order a task goes through them.
-EVENTS = ("accepted", "assigned", "sent", "started", "ended")
+EVENTS = ("accepted", "assigned", "sent", "started", "stop", "ended")
 #: An end that a restart sends again (the session was stopped, the goal did not end).
 RESENT_OUTCOMES = frozenset({"interrupted"})
 
@@ -66,6 +76,12 @@ class LoggedTask:
             before sending it again.
         started_ros: ROS time it was sent (its goal timeout counts from there), None if never.
         attempts: Sends logged so far.
+        stops: Every stop of a task of several stops (``x``, ``y``, ``final_heading``,
+            ``goal_tolerance``, ``yaw_tolerance`` each), empty for a one-stop task.
+        stop: The stop to go on with (the stops before it were reached).
+        priority: Queue priority (higher first).
+        earliest_start: Not sent before this ROS time (s; 0: no hold).
+        deadline: Should be done by this ROS time (s; 0: none).
     """
 
     task: str
@@ -82,6 +98,43 @@ class LoggedTask:
     resumed: bool = False
     started_ros: float | None = None
     attempts: int = 0
+    stops: tuple[dict[str, Any], ...] = ()
+    stop: int = 0
+    priority: int = 0
+    earliest_start: float = 0.0
+    deadline: float = 0.0
+
+
+def resumed_task(logged: LoggedTask, on_failure: str) -> Task:
+    """The dispatch task that goes on with a logged task after a restart.
+
+    Args:
+        logged: What :func:`open_tasks` returned.
+        on_failure: The session's failure policy (for a task that logged none).
+
+    Returns:
+        The task, at its first stop not reached, adopting or resyncing its last goal.
+    """
+    return Task(
+        id=logged.task,
+        robot=logged.robot,
+        x=logged.x,
+        y=logged.y,
+        final_heading=logged.final_heading,
+        goal_tolerance=logged.goal_tolerance,
+        yaw_tolerance=logged.yaw_tolerance,
+        timeout=logged.timeout,
+        on_failure=logged.on_failure or on_failure,
+        goal_id=logged.goal_id,
+        resumed=logged.resumed,
+        started_ros=logged.started_ros,
+        attempts=logged.attempts,
+        stops=tuple(Stop(**stop) for stop in logged.stops),
+        stop=logged.stop,
+        priority=logged.priority,
+        earliest_start=logged.earliest_start,
+        deadline=logged.deadline,
+    )
 
 
 class TaskLog:
@@ -200,6 +253,8 @@ def open_tasks(events: list[dict[str, Any]]) -> list[LoggedTask]:
                 "sent": False,
                 "started_ros": None,
                 "attempts": 0,
+                "stop": 0,
+                "ran_on": None,
             }
             continue
         s = state.get(task)
@@ -217,6 +272,8 @@ def open_tasks(events: list[dict[str, Any]]) -> list[LoggedTask]:
             )
         elif kind == "started":
             s.update(on=e["robot"], goal_id=e["goal_id"], sent=True)
+        elif kind == "stop":
+            s.update(stop=e["stop"] + 1, ran_on=e["robot"], on=None, goal_id=None, sent=False)
         else:
             s["ended"] = e.get("outcome")
             s.update(on=None, goal_id=None, sent=False)
@@ -228,7 +285,7 @@ def open_tasks(events: list[dict[str, Any]]) -> list[LoggedTask]:
         out.append(
             LoggedTask(
                 task=task,
-                robot=s["on"] or spec.get("robot"),
+                robot=s["on"] or s["ran_on"] or spec.get("robot"),
                 x=spec["x"],
                 y=spec["y"],
                 final_heading=spec.get("final_heading", 0.0),
@@ -241,6 +298,11 @@ def open_tasks(events: list[dict[str, Any]]) -> list[LoggedTask]:
                 resumed=s["sent"] and s["goal_id"] is None,
                 started_ros=s["started_ros"] if s["sent"] else None,
                 attempts=s["attempts"],
+                stops=tuple(spec.get("stops") or ()),
+                stop=s["stop"],
+                priority=spec.get("priority") or 0,
+                earliest_start=spec.get("earliest_start") or 0.0,
+                deadline=spec.get("deadline") or 0.0,
             )
         )
     return out

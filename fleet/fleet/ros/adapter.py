@@ -80,6 +80,13 @@ class TaskObserver:
             action: The notice.
         """
 
+    def stop_reached(self, action: act.StopReached) -> None:
+        """A stop of the task (one of several) was reached; its next stop follows on that robot.
+
+        Args:
+            action: The notice.
+        """
+
     def feedback(self, robot: str, feedback: Any, pose: tuple[float, float, float]) -> None:
         """Feedback of the task's current goal.
 
@@ -332,6 +339,9 @@ class FleetNode(Node):
             self._observers.pop(action.task, TaskObserver()).ended(action)
             if action.inserted:
                 self.inserted(action)
+            return
+        if isinstance(action, act.StopReached):
+            self._observer(action.task).stop_reached(action)
             return
         if isinstance(action, act.TaskAssigned | act.TaskAccepted):
             self._observer(action.task).notice(action)

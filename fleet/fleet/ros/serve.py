@@ -6,7 +6,13 @@ GP2 servers) that serves the GP2 action ``group_gp2_interfaces/NavigateToGoal`` 
 - ``/fleet/navigate_to_goal``: "any robot"; the core queues the goal on the robot with the
   earliest predicted completion (its queue's ETA plus the rollout ETA of this goal,
   :class:`fleet.core.eta_cache.CachedEta`);
-- ``/fleet/<robot>/navigate_to_goal``: the same, pinned to one robot.
+- ``/fleet/<robot>/navigate_to_goal``: the same, pinned to one robot;
+
+and ``fleet_interfaces/DispatchTask`` at ``/fleet/dispatch_task``: a task of one or more stops
+(run in order on one robot), for a named or any robot, with a priority, an earliest start and a
+deadline (ROS time: the sim's seconds since the session started it); its feedback has the state,
+the robot, the current stop, the predicted finish (``eta``) and whether the deadline will be
+missed (``at_risk``), its result the outcome and the distance and time of each stop reached.
 
 Every goal is checked by :func:`fleet.core.requests.validate_request` (the one validation of every
 way in: a refused goal is rejected and the log names the field and the problem). An accepted goal
@@ -34,6 +40,7 @@ per robot with its queue length and predicted finish (ROS time); the scene on ``
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import OrderedDict
 from typing import Any
@@ -44,21 +51,27 @@ from rclpy.action.server import ServerGoalHandle
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
-from fleet.core.dispatch import FAILURES, DispatchConfig, Task
+from fleet.core.dispatch import FAILURES, DispatchConfig, Stop, Task
 from fleet.core.dispatch import actions as act
 from fleet.core.mission import Mission
 from fleet.core.report import Outcome
 from fleet.core.requests import RequestError, RequestLimits, one_stop, validate_request
 from fleet.core.states import RobotState
-from fleet.core.tasklog import LoggedTask, TaskLog
+from fleet.core.tasklog import LoggedTask, TaskLog, resumed_task
 from fleet.outputs.view import RobotView
 from fleet.ros.adapter import FleetNode, RobotSpec, TaskObserver
 from fleet.ros.markers import MarkerPublisher
 from fleet.ros.runner import robot_diagnostic
+from fleet_interfaces.action import DispatchTask
 from group_gp2_interfaces.action import NavigateToGoal
 
 #: The "any robot" action of a serve session.
 ANY_ROBOT_ACTION = "/fleet/navigate_to_goal"
+#: The action of tasks with stops, priority, earliest start and deadline.
+DISPATCH_ACTION = "/fleet/dispatch_task"
+#: DispatchTask feedback ``state`` while a stop's goal runs, and once a stop (not the last) is
+#: reached.
+RUNNING, STOP_REACHED = "running", "stop_reached"
 #: Depth of the action servers' goal, result and cancel service queues (rclpy's default is 10:
 #: a burst of more requests than that, e.g. 200 goals sent at once, lost all but about 10 of them
 #: without an answer while the executor was busy with the first).
@@ -167,15 +180,19 @@ class _TaskWatch(TaskObserver):
     turn, and every answer to a new goal, 500 resumptions slower: 96 s for a burst of 500.)
     """
 
-    def __init__(self, node: ServeNode, task: str, handle: ServerGoalHandle | None) -> None:
+    def __init__(
+        self, node: ServeNode, task: str, handle: ServerGoalHandle | None, dispatch: bool = False
+    ) -> None:
         """Watch ``task`` for ``node``.
 
         Args:
             node: The serve node (its task log, its counters).
             task: Task id.
             handle: The action goal the task serves, None for mission and resumed tasks.
+            dispatch: The goal is a ``DispatchTask`` (else a ``NavigateToGoal``: its feedback is
+                the robot's own).
         """
-        self.node, self.task, self.handle = node, task, handle
+        self.node, self.task, self.handle, self.dispatch = node, task, handle, dispatch
         self.done: Future = Future()
         self.executing = False
         self.started = False  # a robot's server accepted the task
@@ -223,10 +240,45 @@ class _TaskWatch(TaskObserver):
             self.started = True
             self.execute()
 
+    def stop_reached(self, action: act.StopReached) -> None:
+        """Log the stop (a restart goes on at the next one) and tell a DispatchTask client."""
+        fields = dataclasses.asdict(action)  # robot, stop, its result, finished_ros
+        self.node.log.write("stop", **fields)
+        self.node.get_logger().info(
+            f"[{action.robot}] task {self.task[:8]}: stop {action.stop} reached"
+        )
+        if self.dispatch and self.handle is not None and self.handle.is_active:
+            self.handle.publish_feedback(self.dispatch_feedback(STOP_REACHED, action.robot, None))
+
+    def dispatch_feedback(self, state: str, robot: str, feedback: Any) -> DispatchTask.Feedback:
+        """The DispatchTask feedback of the task now.
+
+        Args:
+            state: :data:`RUNNING` or :data:`STOP_REACHED`.
+            robot: The robot running it.
+            feedback: The robot's ``NavigateToGoal.Feedback`` (its pose), None for none.
+
+        Returns:
+            The feedback: the current stop, the forecast of the core (predicted finish in ROS
+            time and deadline risk), the robot's pose.
+        """
+        out = DispatchTask.Feedback(state=state, robot=robot)
+        spec = self.node.task_specs.get(self.task)
+        stop = self.node.core.current_stop(self.task)
+        out.stop_index = stop if stop is not None else (spec.stop if spec else 0)
+        forecast = self.node.core.forecast(self.task)
+        if forecast is not None:
+            out.eta, out.at_risk = forecast
+        if feedback is not None:
+            out.current_pose = feedback.current_pose
+        return out
+
     def feedback(self, robot: str, feedback: Any, pose: tuple[float, float, float]) -> None:
-        """Relay the robot's feedback to the client."""
+        """Relay the robot's feedback to the client (a DispatchTask client gets its own)."""
         self.node.poses[robot] = pose
         if self.handle is not None and self.handle.is_active:
+            if self.dispatch:
+                feedback = self.dispatch_feedback(RUNNING, robot, feedback)
             self.handle.publish_feedback(feedback)
 
     def ended(self, end: act.TaskEnded) -> None:
@@ -240,6 +292,9 @@ class _TaskWatch(TaskObserver):
             success=end.success,
             total_distance=end.total_distance,
             elapsed_time=end.elapsed_time,
+            stop=end.stop,
+            stop_distance=list(end.stop_distance),
+            stop_elapsed=list(end.stop_elapsed),
         )
         self.node.count_end(end)
         line = f"[{end.robot}] task {self.task[:8]} {end.outcome.value}: {end.message}"
@@ -306,25 +361,39 @@ class ServeNode(FleetNode):
         self._place_trigger = self.create_guard_condition(self._place_some)
         self._servers = [self._action_server(ANY_ROBOT_ACTION, None)]
         self._servers += [self._action_server(robot_action(r.name), r.name) for r in robots]
+        self._servers.append(self._action_server(DISPATCH_ACTION, None, DispatchTask))
         self.status_pub = self.create_publisher(DiagnosticArray, "~/status", 10)
         self.create_timer(1.0, self.publish_status)
         self.markers = MarkerPublisher(self)  # /fleet/markers, while subscribed
 
-    def _action_server(self, name: str, robot: str | None) -> ActionServer:
-        """One NavigateToGoal server whose goals become tasks (pinned to ``robot`` if given)."""
+    def _action_server(
+        self, name: str, robot: str | None, action_type: Any = NavigateToGoal
+    ) -> ActionServer:
+        """One server whose goals become tasks: NavigateToGoal, or DispatchTask.
 
-        async def execute(handle: ServerGoalHandle) -> NavigateToGoal.Result:
-            """Submit the goal as a task and wait (without blocking) for its end."""
-            return await self._execute(robot, handle)
+        A NavigateToGoal goal is a one-stop task (pinned to ``robot`` if given); a DispatchTask
+        goal (:data:`DISPATCH_ACTION`) names its stops, robot, priority and times itself.
+        """
+        dispatch = action_type is DispatchTask
 
-        def decide(goal: NavigateToGoal.Goal) -> GoalResponse:
+        async def execute(handle: ServerGoalHandle) -> Any:
+            """Wait (without blocking) for the end of the goal's task."""
+            return await self._execute(handle, dispatch)
+
+        def decide(goal: Any) -> GoalResponse:
             """Validate, log and accept (or reject) one goal."""
-            return self._on_goal(server.deciding, robot, goal)
+            if dispatch:
+                where, request = "task {} of " + name, dispatch_request(goal)
+            else:
+                p = goal.goal_position
+                where = f"goal {{}} for {robot or 'any robot'}"
+                request = one_stop(p.x, p.y, goal.final_heading, robot)
+            return self._on_goal(server.deciding, where, request, dispatch)
 
         services = QoSProfile(depth=REQUEST_QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         server = GoalIdServer(
             self,
-            NavigateToGoal,
+            action_type,
             name,
             execute_callback=execute,
             goal_callback=decide,
@@ -352,24 +421,14 @@ class ServeNode(FleetNode):
         self.submit(task, watch)
         return watch
 
-    def _log_accepted(self, task: Task, source: str, handle: ServerGoalHandle | None) -> _TaskWatch:
+    def _log_accepted(
+        self, task: Task, source: str, handle: ServerGoalHandle | None, dispatch: bool = False
+    ) -> _TaskWatch:
         """Create the task's watch and log it as accepted (not for resumed tasks)."""
-        watch = _TaskWatch(self, task.id, handle)
+        watch = _TaskWatch(self, task.id, handle, dispatch)
         self._watches[task.id] = watch
         if source != "resume":
-            self.log.write(
-                "accepted",
-                task=task.id,
-                robot=task.robot,
-                x=task.x,
-                y=task.y,
-                final_heading=task.final_heading,
-                source=source,
-                goal_tolerance=task.goal_tolerance,
-                yaw_tolerance=task.yaw_tolerance,
-                timeout=task.timeout,
-                on_failure=task.on_failure.value,
-            )
+            self.log.write("accepted", **accepted_fields(task), source=source)
         return watch
 
     def resume(self, tasks: list[LoggedTask]) -> None:
@@ -379,25 +438,7 @@ class ServeNode(FleetNode):
             tasks: The log's open tasks, in acceptance order.
         """
         for t in tasks:
-            self.submit_logged(
-                Task(
-                    id=t.task,
-                    robot=t.robot,
-                    x=t.x,
-                    y=t.y,
-                    final_heading=t.final_heading,
-                    goal_tolerance=t.goal_tolerance,
-                    yaw_tolerance=t.yaw_tolerance,
-                    timeout=t.timeout,
-                    on_failure=t.on_failure or self.on_failure,
-                    goal_id=t.goal_id,
-                    resumed=t.resumed,
-                    started_ros=t.started_ros,
-                    attempts=t.attempts,
-                ),
-                "resume",
-                None,
-            )
+            self.submit_logged(resumed_task(t, self.on_failure), "resume", None)
 
     def count_end(self, end: act.TaskEnded) -> None:
         """Count a task's end for its robot (status and view).
@@ -409,31 +450,34 @@ class ServeNode(FleetNode):
             self.counts[end.robot][0] += end.outcome == Outcome.SUCCEEDED
             self.counts[end.robot][1] += end.outcome in FAILURES
 
-    def _on_goal(self, task_id: str, robot: str | None, goal: NavigateToGoal.Goal) -> GoalResponse:
+    def _on_goal(
+        self, task_id: str, where: str, request: dict[str, Any], dispatch: bool = False
+    ) -> GoalResponse:
         """Validate a goal; accept it once it is in the log (placed later, :meth:`_place_some`).
 
         Args:
             task_id: The goal id (the task's id).
-            robot: The pinned robot of the action, None for any.
-            goal: The goal.
+            where: What the log calls the goal, ``{}`` standing for the id's first digits.
+            request: The goal as the mapping :func:`fleet.core.requests.validate_request`
+                takes (the one validation of every way in).
+            dispatch: A ``DispatchTask`` goal (its feedback and result are the task's).
 
         Returns:
             ACCEPT, or REJECT (closing, a repeated id, or a goal that fails validation).
         """
         self._last_request = self.steady_now()
-        p = goal.goal_position
-        where = f"goal {task_id[:8]} for {robot or 'any robot'}"
+        where = where.format(task_id[:8])
         if self.closing or task_id in self._watches:
             why = "closing" if self.closing else "its id was used before"
             self.get_logger().warn(f"rejected {where}: {why}")
             return GoalResponse.REJECT
         try:
-            request = validate_request(one_stop(p.x, p.y, goal.final_heading, robot), self.limits)
-            task = Task.of_request(request, task_id, self.on_failure)
+            checked = validate_request(request, self.limits)
+            task = Task.of_request(checked, task_id, self.on_failure)
         except RequestError as exc:
             self.get_logger().warn(f"rejected {where}: {exc}")
             return GoalResponse.REJECT
-        self._log_accepted(task, "client", None)  # fsynced before the answer
+        self._log_accepted(task, "client", None, dispatch)  # fsynced before the answer
         self._unplaced[task_id] = (task, self._last_request)
         self._place_trigger.trigger()
         return GoalResponse.ACCEPT
@@ -488,16 +532,36 @@ class ServeNode(FleetNode):
             self.cancel(task, Outcome.OPERATOR_CANCELED, "canceled by the client")
         return CancelResponse.ACCEPT
 
-    async def _execute(self, robot: str | None, handle: ServerGoalHandle) -> NavigateToGoal.Result:
-        """Relay one accepted goal's task to its client; end the goal with the task's outcome."""
-        result = NavigateToGoal.Result()
+    async def _execute(self, handle: ServerGoalHandle, dispatch: bool = False) -> Any:
+        """Relay one accepted goal's task to its client; end the goal with the task's outcome.
+
+        Args:
+            handle: The goal.
+            dispatch: A DispatchTask goal (its result: outcome, robot, each stop's result),
+                else a NavigateToGoal one (the GP2 result).
+
+        Returns:
+            The result message.
+        """
         watch = self._watches.get(bytes(handle.goal_id.uuid).hex())
         if watch is None:  # not accepted by this node's goal callback: cannot happen
             handle.abort()
-            return result
+            return DispatchTask.Result(outcome="lost") if dispatch else NavigateToGoal.Result()
         end: act.TaskEnded = await watch.done
-        result.success = bool(end.success) and end.outcome == Outcome.SUCCEEDED
-        result.total_distance, result.elapsed_time = end.total_distance, end.elapsed_time
+        success = bool(end.success) and end.outcome == Outcome.SUCCEEDED
+        if dispatch:
+            result = DispatchTask.Result(
+                success=success,
+                outcome=end.outcome.value,
+                robot=end.robot or "",
+                stop_distance=list(end.stop_distance),
+                stop_elapsed=list(end.stop_elapsed),
+                message=end.message,
+            )
+        else:
+            result = NavigateToGoal.Result(
+                success=success, total_distance=end.total_distance, elapsed_time=end.elapsed_time
+            )
         if end.outcome == Outcome.SUCCEEDED:
             handle.succeed()
         elif handle.is_cancel_requested:
@@ -562,6 +626,53 @@ class ServeNode(FleetNode):
         self.status_pub.publish(msg)
 
 
+def dispatch_request(goal: DispatchTask.Goal) -> dict[str, Any]:
+    """The request mapping of a DispatchTask goal (what :func:`validate_request` takes).
+
+    Args:
+        goal: The goal.
+
+    Returns:
+        Its fields (``robot`` "" for any robot).
+    """
+    fields = ("x", "y", "final_heading", "goal_tolerance", "yaw_tolerance")
+    return {
+        "stops": [{f: getattr(s, f) for f in fields} for s in goal.stops],
+        "robot": goal.robot,
+        "priority": goal.priority,
+        "earliest_start": goal.earliest_start,
+        "deadline": goal.deadline,
+    }
+
+
+def accepted_fields(task: Task) -> dict[str, Any]:
+    """The fields of a task's ``accepted`` task log event (:mod:`fleet.core.tasklog`).
+
+    Args:
+        task: The task (at its first stop).
+
+    Returns:
+        Its goal (the first stop), settings, and for a task of several stops every stop.
+    """
+    fields = {
+        "task": task.id,
+        "robot": task.robot,
+        "x": task.x,
+        "y": task.y,
+        "final_heading": task.final_heading,
+        "goal_tolerance": task.goal_tolerance,
+        "yaw_tolerance": task.yaw_tolerance,
+        "timeout": task.timeout,
+        "on_failure": task.on_failure.value,
+        "priority": task.priority,
+        "earliest_start": task.earliest_start,
+        "deadline": task.deadline,
+    }
+    if task.stops:
+        fields["stops"] = [dataclasses.asdict(s) for s in task.stops]
+    return fields
+
+
 # ---------------------------------------------------------------------------------- commands
 def mission_tasks(mission: Mission) -> list[Task]:
     """The mission's work as tasks: goal lists pinned to their robots, a pool for any robot.
@@ -591,16 +702,26 @@ def mission_tasks(mission: Mission) -> list[Task]:
                 )
             )
     for t in mission.tasks or []:
+        tolerances = (t.goal_tolerance or d.goal_tolerance, t.yaw_tolerance or d.yaw_tolerance)
+        stops = [Stop(t.x, t.y, t.final_heading, *tolerances)]
+        for s in t.stops or []:
+            stops.append(Stop(s.x, s.y, s.final_heading, s.goal_tolerance or tolerances[0],
+                              s.yaw_tolerance or tolerances[1]))  # fmt: skip
         tasks.append(
             Task(
                 id=t.name,
                 x=t.x,
                 y=t.y,
                 final_heading=t.final_heading,
-                goal_tolerance=t.goal_tolerance or d.goal_tolerance,
-                yaw_tolerance=t.yaw_tolerance or d.yaw_tolerance,
+                goal_tolerance=tolerances[0],
+                yaw_tolerance=tolerances[1],
                 timeout=t.timeout or d.timeout,
                 on_failure=t.on_failure or d.on_failure,
+                stops=tuple(stops) if len(stops) > 1 else (),
+                robot=t.robot,
+                priority=t.priority,
+                earliest_start=t.earliest_start,
+                deadline=t.deadline,
             )
         )
     return tasks

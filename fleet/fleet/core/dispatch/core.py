@@ -269,6 +269,18 @@ class Dispatcher(RobotMachine, TrafficGate):
             for r in self._robots.values()
         ]
 
+    def current_stop(self, task: str) -> int | None:
+        """The index of the stop a task is at (0 for a one-stop task).
+
+        Args:
+            task: Task id.
+
+        Returns:
+            The index, None once the task ended.
+        """
+        ts = self._task(task)
+        return None if ts.ended else ts.spec.stop
+
     def forecast(self, task: str) -> tuple[float, bool] | None:
         """A task's predicted finish (ROS time) and whether it misses its deadline.
 
