@@ -25,10 +25,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from devkit.testing.fleet_system_probe import (
     Watch,
-    braking_bound,
+    assert_stops,
     fleet,
     log_tail,
-    rest_time,
     wait_for,
 )
 from devkit.testing.fleet_system_probe import robots_mission as _mission
@@ -284,7 +283,7 @@ def test_cancel_of_a_queued_and_of_a_running_goal(
         assert submit.wait(30) == 1, log_tail(submit_log)
         assert "Result: CANCELED" in submit_log.read_text(), log_tail(submit_log)
 
-        _assert_stops(watch, "/r1", asked)
+        assert_stops(watch, "/r1", asked)
         # Ctrl-C of serve itself: the running goal is canceled on the robot, its client aborted.
         (last,) = client.send(robot_action("r1"), [(-2.0, 0.0, 0.0)])
         assert wait_for(lambda: watch.driving("/r1"), 60, proc), log_tail(log)
@@ -309,26 +308,6 @@ def test_cancel_of_a_queued_and_of_a_running_goal(
     assert [e["outcome"] for e in ends[last_id]] == ["interrupted"]
     running = [t for t in ends if t not in (queued_id, last_id)]
     assert [ends[t][0]["outcome"] for t in running] == ["operator_canceled"]
-
-
-def _assert_stops(watch: Watch, ns: str, asked: float) -> None:
-    """After wall time ``asked`` the robot gets a zero command and rests within the braking bound.
-
-    Measured on sim time: from the zero command's stamp to the first ground-truth sample of the
-    rest that follows (``rest_time``), against ``braking_bound`` of the speed it had then.
-    """
-
-    def zero() -> Any:
-        """The first zero command after ``asked``, or None."""
-        return next((c for c in watch.cmds[ns] if c.wall >= asked and c.v == 0.0 and c.w == 0.0),
-                    None)  # fmt: skip
-
-    assert wait_for(lambda: zero() is not None and rest_time(watch.truth[ns], zero().stamp)
-                    is not None, 30), watch.truth[ns][-3:]  # fmt: skip
-    stop = zero()
-    speed = watch.truth_at(ns, stop.stamp).v
-    took = rest_time(watch.truth[ns], stop.stamp) - stop.stamp
-    assert speed > 0.1 and took <= braking_bound(speed), (speed, took)
 
 
 def _server_pid(serve_pid: int, namespace: str) -> int | None:

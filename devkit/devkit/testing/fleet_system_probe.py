@@ -371,3 +371,31 @@ def wait_for(
         lambda: time.sleep(0.05),
         give_up=lambda: proc is not None and proc.poll() is not None,
     )
+
+
+def assert_stops(watch: Watch, ns: str, asked: float) -> None:
+    """After wall time ``asked`` the robot gets a zero command and rests within the braking bound.
+
+    Measured on sim time: from the zero command's stamp to the first ground-truth sample of the
+    rest that follows (``rest_time``), against ``braking_bound`` of the speed it had then.
+
+    Args:
+        watch: The watch of the robot.
+        ns: Its namespace.
+        asked: Wall time (``time.time()``) the stop was asked for.
+
+    Raises:
+        AssertionError: No zero command and rest within 30 s, or a rest later than the bound.
+    """
+
+    def zero() -> Command | None:
+        """The first zero command after ``asked``, or None."""
+        return next((c for c in watch.cmds[ns] if c.wall >= asked and c.v == 0.0 and c.w == 0.0),
+                    None)  # fmt: skip
+
+    assert wait_for(lambda: zero() is not None and rest_time(watch.truth[ns], zero().stamp)
+                    is not None, 30), watch.truth[ns][-3:]  # fmt: skip
+    stop = zero()
+    speed = watch.truth_at(ns, stop.stamp).v
+    took = rest_time(watch.truth[ns], stop.stamp) - stop.stamp
+    assert speed > 0.1 and took <= braking_bound(speed), (speed, took)

@@ -1,0 +1,203 @@
+"""Tasks with stops, priority and deadline through `fleet serve` on the Drake sim (issue 22).
+
+A test client sends ``fleet_interfaces/DispatchTask`` goals to ``/fleet/dispatch_task`` while the
+real GP2 servers drive the simulated robots over Fast DDS. Each test has its own ROS domain, runs
+the sim at 5x and asserts robot behaviour on sim time (the sim's ground truth, the servers'
+commands and acceptance stamps), the order of goals on the servers, and the task log.
+"""
+
+import time
+from pathlib import Path
+from typing import Any
+
+from action_msgs.msg import GoalStatus
+from rclpy.action import ActionClient
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from devkit.testing.fleet_system_probe import Watch, assert_stops, fleet, log_tail, wait_for
+from devkit.testing.fleet_system_probe import robots_mission as _mission
+from devkit.testing.spin import spin_until
+from fleet.core.tasklog import read_log
+from fleet.ros.serve import DISPATCH_ACTION
+from fleet_interfaces.action import DispatchTask
+from fleet_interfaces.msg import Stop
+
+RTF = 5.0
+
+
+class _TaskClient:
+    """Test client of /fleet/dispatch_task (spun from the test's thread)."""
+
+    def __init__(self, context: Context) -> None:
+        """One action client and the feedback of every goal sent."""
+        self.node = Node("tasks_test_client", context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.client = ActionClient(self.node, DispatchTask, DISPATCH_ACTION)
+        self.feedback: dict[str, list[Any]] = {}
+
+    def spin(self, predicate: Any, timeout: float) -> bool:
+        """Spin until ``predicate()`` or ``timeout`` wall seconds."""
+        return spin_until(self.executor, predicate, timeout)
+
+    def send(self, name: str, stops: list[tuple[float, float, float]], **fields: Any) -> Any:
+        """Send one task; return its accepted handle (asserts acceptance)."""
+        goal = DispatchTask.Goal(stops=[Stop(x=x, y=y, final_heading=h) for x, y, h in stops],
+                                 **fields)  # fmt: skip
+        self.feedback[name] = []
+        future = self.client.send_goal_async(
+            goal, feedback_callback=lambda msg: self.feedback[name].append(msg.feedback)
+        )
+        assert self.spin(future.done, 30), "no goal response"
+        handle = future.result()
+        assert handle.accepted, name
+        return handle
+
+    def result(self, handle: Any, timeout: float) -> Any:
+        """Wait for a task's result."""
+        future = handle.get_result_async()
+        assert self.spin(future.done, timeout), "result missing"
+        return future.result()
+
+    def close(self) -> None:
+        """Destroy the node."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def _start(ros_env: dict[str, str], tmp_path: Path, robots: list) -> tuple[Any, Path, Path]:
+    """Start `fleet serve` of a robots-only mission; return the process, its log, its task log."""
+    mission = _mission(tmp_path / "tasks.yaml", robots)
+    log, out = tmp_path / "serve.log", tmp_path / "out"
+    proc = fleet(["serve", str(mission), "--out", str(out), "--rtf", str(RTF), "--no-view"],
+                 ros_env, log)  # fmt: skip
+    return proc, log, out / "tasks.jsonl"
+
+
+def _events(path: Path, task: str, kind: str) -> list[dict]:
+    """The task log's events of one kind for one task."""
+    return [e for e in read_log(path)[0] if e["task"] == task and e["event"] == kind]
+
+
+def _stop_serve(proc: Any, log: Path) -> None:
+    """SIGINT serve and expect its documented exit (130)."""
+    proc.send_signal(2)
+    assert proc.wait(60) == 130, log_tail(log)
+
+
+def _id(handle: Any) -> str:
+    """A goal handle's id as the task id (hex)."""
+    return bytes(handle.goal_id.uuid).hex()
+
+
+def test_multi_stop_task_canceled_in_the_middle(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """Three stops, a cancel while the second runs: stop 0 listed, robot stopped, stop 2 dropped.
+
+    The first stop's goal succeeds and the second is sent to the same robot; the cancel ends the
+    second on the robot (zero command, at rest within the braking bound on sim time) and the third
+    never reaches the server.
+    """
+    proc, log, tasks = _start(ros_env, tmp_path, [("r1", 0.0, 0.0)])
+    watch = Watch(ros_context, ["/r1"])
+    client = _TaskClient(ros_context)
+    try:
+        assert client.spin(client.client.server_is_ready, 60), log_tail(log)
+        handle = client.send("t", [(1.5, 0.0, 0.0), (4.0, 0.0, 0.0), (4.0, 2.0, 1.5)])
+
+        def on_second_stop() -> bool:
+            """The second stop runs and the robot drives."""
+            return any(f.stop_index == 1 and f.state == "running" for f in client.feedback["t"])
+
+        assert client.spin(lambda: on_second_stop() and watch.driving("/r1"), 90), log_tail(log)
+        asked = time.time()
+        cancel = handle.cancel_goal_async()
+        assert client.spin(cancel.done, 10)
+        response = client.result(handle, 30)
+        assert response.status == GoalStatus.STATUS_CANCELED, log_tail(log)
+        r = response.result
+        assert (r.success, r.outcome, r.robot) == (False, "operator_canceled", "r1")
+        assert len(r.stop_distance) == 1 and len(r.stop_elapsed) == 1
+        assert 1.2 < r.stop_distance[0] < 1.8 and r.stop_elapsed[0] > 0.0
+        assert_stops(watch, "/r1", asked)
+        assert wait_for(lambda: _events(tasks, _id(handle), "ended"), 10)
+        time.sleep(2.0)  # a third goal would be sent within this
+        assert len(watch.accepted["/r1"]) == 2, "the dropped stop reached the server"
+        assert [e["stop"] for e in _events(tasks, _id(handle), "stop")] == [0]
+        (end,) = _events(tasks, _id(handle), "ended")
+        assert (end["outcome"], end["stop"], len(end["stop_distance"])) == ("operator_canceled",
+                                                                            1, 1)  # fmt: skip
+        _stop_serve(proc, log)
+    finally:
+        client.close()
+        watch.close()
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_priority_overtakes_the_queue_not_the_running_goal(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """A later priority-5 task runs right after the running one, before earlier queued ones.
+
+    The running task has two stops (about 4 s of wall time at 5x): the queued tasks arrive
+    while its first stop runs, and the priority does not cut in between its stops either.
+    """
+    proc, log, tasks = _start(ros_env, tmp_path, [("r1", 0.0, 0.0)])
+    watch = Watch(ros_context, ["/r1"])
+    client = _TaskClient(ros_context)
+    try:
+        assert client.spin(client.client.server_is_ready, 60), log_tail(log)
+        first = client.send("first", [(4.0, 0.0, 0.0), (0.5, 0.0, 0.0)], robot="r1")
+        assert client.spin(lambda: bool(client.feedback["first"]), 60), log_tail(log)
+        later = [client.send("b", [(2.0, 1.0, 0.0)]), client.send("c", [(1.0, 1.0, 0.0)]),
+                 client.send("urgent", [(1.0, -1.0, 0.0)], robot="r1", priority=5)]  # fmt: skip
+        handles = [first, *later]
+        for h in handles:
+            assert client.result(h, 120).status == GoalStatus.STATUS_SUCCEEDED, log_tail(log)
+        _stop_serve(proc, log)
+    finally:
+        client.close()
+        watch.close()
+        if proc.poll() is None:
+            proc.kill()
+    sent = [e["task"] for e in read_log(tasks)[0] if e["event"] == "sent"]
+    assert sent == [_id(h) for h in (first, first, later[2], later[0], later[1])]
+    assert len(watch.accepted["/r1"]) == 5  # each stop and task one goal on the robot's server
+
+
+def test_a_deadline_the_robot_cannot_make_is_reported_at_risk(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """Feedback ``at_risk``: true for a deadline the drive cannot make, false for a generous one.
+
+    The tight deadline is 1 s (sim) after the submission of a 3 m drive; ``eta`` is the predicted
+    finish on the sim clock, later than that deadline while at risk, within the loose one.
+    """
+    proc, log, tasks = _start(ros_env, tmp_path, [("r1", 0.0, 0.0), ("r2", 0.0, 2.0)])
+    watch = Watch(ros_context, ["/r1", "/r2"])
+    client = _TaskClient(ros_context)
+    try:
+        assert client.spin(client.client.server_is_ready, 60), log_tail(log)
+        assert client.spin(lambda: watch.sim_time > 0.0, 30)
+        now = watch.sim_time
+        tight = client.send("tight", [(3.0, 0.0, 0.0)], robot="r1", deadline=now + 1.0)
+        loose = client.send("loose", [(3.0, 2.0, 0.0)], robot="r2", deadline=now + 600.0)
+        for h in (tight, loose):
+            assert client.result(h, 120).status == GoalStatus.STATUS_SUCCEEDED, log_tail(log)
+        _stop_serve(proc, log)
+    finally:
+        client.close()
+        watch.close()
+        if proc.poll() is None:
+            proc.kill()
+    fb_tight, fb_loose = client.feedback["tight"], client.feedback["loose"]
+    assert fb_tight and fb_loose, log_tail(log)
+    assert all(f.at_risk and f.eta > now + 1.0 and f.robot == "r1" for f in fb_tight)
+    assert not any(f.at_risk for f in fb_loose)
+    assert all(now < f.eta <= now + 600.0 and f.robot == "r2" for f in fb_loose)
+    (accepted,) = _events(tasks, _id(tight), "accepted")
+    assert accepted["deadline"] == now + 1.0
