@@ -221,11 +221,10 @@ BAD_BODIES = [
     ([1, 2], ["body"]),
     ({"stops": []}, ["body", "stops"]),
     ({}, ["body", "stops"]),
-    ({"stops": [{"x": 1, "y": 0}, {"x": 2, "y": 0}]}, ["body", "stops"]),
-    ({"stops": [{"x": 1, "y": 0}], "priority": 1}, ["body", "priority"]),
-    ({"stops": [{"x": 1, "y": 0}], "deadline": 30}, ["body", "deadline"]),
     ({"stops": [{"x": 1, "y": 0}], "deadline": 5, "earliest_start": 9}, ["body", "deadline"]),
     ({"stops": [{"x": 1, "y": 0}], "speed": 1}, ["body", "speed"]),
+    ({"stops": [{"x": 1, "y": 0}], "deadline": 1e12}, ["body", "deadline"]),
+    ({"stops": [{"x": 1, "y": 0}, {"x": 2, "y": 9}]}, ["body", "stops", 1]),  # outside
     (b'{"stops": [{"x": NaN, "y": 0}]}', ["body", "stops", 0, "x"]),
     (b'{"stops": [{"x": 1, "y": Infinity}]}', ["body", "stops", 0, "y"]),
     (b'{"stops": [', ["body", 11]),  # where the JSON breaks off
@@ -233,8 +232,14 @@ BAD_BODIES = [
 
 
 def test_bad_bodies_get_422_naming_the_field(ros_env: dict[str, str], tmp_path: Path) -> None:
-    """Each bad body is a 422 whose error names the field; nothing reaches the task log."""
+    """Each bad body is a 422 whose error names the field; nothing reaches the task log.
+
+    A good task of two stops with a priority, an earliest start and a deadline is accepted and
+    shows them.
+    """
     serve = _no_sim(tmp_path, ros_env)
+    good = {"stops": [{"x": 1, "y": 0}, {"x": 2, "y": 1, "final_heading": 1.0}], "robot": "r2",
+            "priority": 3, "earliest_start": 5, "deadline": 90}  # fmt: skip
     try:
         with serve.client() as client:
             for body, loc in BAD_BODIES:
@@ -246,10 +251,17 @@ def test_bad_bodies_get_422_naming_the_field(ros_env: dict[str, str], tmp_path: 
                 assert r.status_code == 422, (body, r.text)
                 assert loc in [e["loc"] for e in r.json()["detail"]], (body, r.json())
             assert client.get("/api/tasks").json() == []
+            r = client.post("/api/tasks", json=good)
+            assert r.status_code == 201, r.text
+            view = client.get(f"/api/tasks/{r.json()['id']}").json()
+            assert [(s["x"], s["y"]) for s in view["stops"]] == [(1, 0), (2, 1)]
+            assert (view["pinned"], view["priority"], view["earliest_start"],
+                    view["deadline"]) == ("r2", 3, 5, 90)  # fmt: skip
         assert serve.stop() == EXIT_INTERRUPTED, log_tail(serve.log)
     finally:
         serve.kill()
-    assert not read_log(serve.out / "tasks.jsonl")[0]
+    accepted = [e for e in read_log(serve.out / "tasks.jsonl")[0] if e["event"] == "accepted"]
+    assert [(len(e["stops"]), e["priority"], e["deadline"]) for e in accepted] == [(2, 3, 90)]
 
 
 def test_guards_413_no_cors_no_files_and_the_schema(

@@ -7,6 +7,9 @@ commands and acceptance stamps), the order of goals on the servers, and the task
 """
 
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -67,24 +70,46 @@ class _TaskClient:
         self.node.destroy_node()
 
 
-def _start(ros_env: dict[str, str], tmp_path: Path, robots: list) -> tuple[Any, Path, Path]:
-    """Start `fleet serve` of a robots-only mission; return the process, its log, its task log."""
+@dataclass
+class _Session:
+    """A running `fleet serve` with its watch and test client."""
+
+    proc: Any
+    log: Path
+    tasks: Path
+    watch: Watch
+    client: "_TaskClient"
+
+    def stop(self) -> None:
+        """SIGINT serve and expect its documented exit (130)."""
+        self.proc.send_signal(2)
+        assert self.proc.wait(60) == 130, log_tail(self.log)
+
+
+@contextmanager
+def _serve(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path, robots: list
+) -> Iterator[_Session]:
+    """`fleet serve` of a robots-only mission, once its DispatchTask server is up; torn down."""
     mission = _mission(tmp_path / "tasks.yaml", robots)
     log, out = tmp_path / "serve.log", tmp_path / "out"
     proc = fleet(["serve", str(mission), "--out", str(out), "--rtf", str(RTF), "--no-view"],
                  ros_env, log)  # fmt: skip
-    return proc, log, out / "tasks.jsonl"
+    watch = Watch(ros_context, [f"/{name}" for name, *_ in robots])
+    client = _TaskClient(ros_context)
+    try:
+        assert client.spin(client.client.server_is_ready, 60), log_tail(log)
+        yield _Session(proc, log, out / "tasks.jsonl", watch, client)
+    finally:
+        client.close()
+        watch.close()
+        if proc.poll() is None:
+            proc.kill()
 
 
 def _events(path: Path, task: str, kind: str) -> list[dict]:
     """The task log's events of one kind for one task."""
     return [e for e in read_log(path)[0] if e["task"] == task and e["event"] == kind]
-
-
-def _stop_serve(proc: Any, log: Path) -> None:
-    """SIGINT serve and expect its documented exit (130)."""
-    proc.send_signal(2)
-    assert proc.wait(60) == 130, log_tail(log)
 
 
 def _id(handle: Any) -> str:
@@ -101,11 +126,8 @@ def test_multi_stop_task_canceled_in_the_middle(
     second on the robot (zero command, at rest within the braking bound on sim time) and the third
     never reaches the server.
     """
-    proc, log, tasks = _start(ros_env, tmp_path, [("r1", 0.0, 0.0)])
-    watch = Watch(ros_context, ["/r1"])
-    client = _TaskClient(ros_context)
-    try:
-        assert client.spin(client.client.server_is_ready, 60), log_tail(log)
+    with _serve(ros_env, ros_context, tmp_path, [("r1", 0.0, 0.0)]) as run:
+        client, watch, log, tasks = run.client, run.watch, run.log, run.tasks
         handle = client.send("t", [(1.5, 0.0, 0.0), (4.0, 0.0, 0.0), (4.0, 2.0, 1.5)])
 
         def on_second_stop() -> bool:
@@ -130,12 +152,7 @@ def test_multi_stop_task_canceled_in_the_middle(
         (end,) = _events(tasks, _id(handle), "ended")
         assert (end["outcome"], end["stop"], len(end["stop_distance"])) == ("operator_canceled",
                                                                             1, 1)  # fmt: skip
-        _stop_serve(proc, log)
-    finally:
-        client.close()
-        watch.close()
-        if proc.poll() is None:
-            proc.kill()
+        run.stop()
 
 
 def test_priority_overtakes_the_queue_not_the_running_goal(
@@ -146,11 +163,8 @@ def test_priority_overtakes_the_queue_not_the_running_goal(
     The running task has two stops (about 4 s of wall time at 5x): the queued tasks arrive
     while its first stop runs, and the priority does not cut in between its stops either.
     """
-    proc, log, tasks = _start(ros_env, tmp_path, [("r1", 0.0, 0.0)])
-    watch = Watch(ros_context, ["/r1"])
-    client = _TaskClient(ros_context)
-    try:
-        assert client.spin(client.client.server_is_ready, 60), log_tail(log)
+    with _serve(ros_env, ros_context, tmp_path, [("r1", 0.0, 0.0)]) as run:
+        client, watch, log, tasks = run.client, run.watch, run.log, run.tasks
         first = client.send("first", [(4.0, 0.0, 0.0), (0.5, 0.0, 0.0)], robot="r1")
         assert client.spin(lambda: bool(client.feedback["first"]), 60), log_tail(log)
         later = [client.send("b", [(2.0, 1.0, 0.0)]), client.send("c", [(1.0, 1.0, 0.0)]),
@@ -158,12 +172,7 @@ def test_priority_overtakes_the_queue_not_the_running_goal(
         handles = [first, *later]
         for h in handles:
             assert client.result(h, 120).status == GoalStatus.STATUS_SUCCEEDED, log_tail(log)
-        _stop_serve(proc, log)
-    finally:
-        client.close()
-        watch.close()
-        if proc.poll() is None:
-            proc.kill()
+        run.stop()
     sent = [e["task"] for e in read_log(tasks)[0] if e["event"] == "sent"]
     assert sent == [_id(h) for h in (first, first, later[2], later[0], later[1])]
     assert len(watch.accepted["/r1"]) == 5  # each stop and task one goal on the robot's server
@@ -177,23 +186,15 @@ def test_a_deadline_the_robot_cannot_make_is_reported_at_risk(
     The tight deadline is 1 s (sim) after the submission of a 3 m drive; ``eta`` is the predicted
     finish on the sim clock, later than that deadline while at risk, within the loose one.
     """
-    proc, log, tasks = _start(ros_env, tmp_path, [("r1", 0.0, 0.0), ("r2", 0.0, 2.0)])
-    watch = Watch(ros_context, ["/r1", "/r2"])
-    client = _TaskClient(ros_context)
-    try:
-        assert client.spin(client.client.server_is_ready, 60), log_tail(log)
+    with _serve(ros_env, ros_context, tmp_path, [("r1", 0.0, 0.0), ("r2", 0.0, 2.0)]) as run:
+        client, watch, log, tasks = run.client, run.watch, run.log, run.tasks
         assert client.spin(lambda: watch.sim_time > 0.0, 30)
         now = watch.sim_time
         tight = client.send("tight", [(3.0, 0.0, 0.0)], robot="r1", deadline=now + 1.0)
         loose = client.send("loose", [(3.0, 2.0, 0.0)], robot="r2", deadline=now + 600.0)
         for h in (tight, loose):
             assert client.result(h, 120).status == GoalStatus.STATUS_SUCCEEDED, log_tail(log)
-        _stop_serve(proc, log)
-    finally:
-        client.close()
-        watch.close()
-        if proc.poll() is None:
-            proc.kill()
+        run.stop()
     fb_tight, fb_loose = client.feedback["tight"], client.feedback["loose"]
     assert fb_tight and fb_loose, log_tail(log)
     assert all(f.at_risk and f.eta > now + 1.0 and f.robot == "r1" for f in fb_tight)

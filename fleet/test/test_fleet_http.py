@@ -107,6 +107,25 @@ def test_board_folds_the_task_log(tmp_path: Path) -> None:
     assert board.select("open") == [] and board.select(robot="r1") == []
 
 
+def test_board_follows_the_stops_of_a_task() -> None:
+    """A task of two stops: each ``stop`` event fills its result and moves the stop index."""
+    board = TaskBoard(clock=lambda: 100.0)
+    stops = [{"x": 1.0, "y": 0.0, "final_heading": 0.0}, {"x": 2.0, "y": 1.0, "final_heading": 1.0}]
+    board.apply("accepted", {"task": "t", "robot": None, "x": 1.0, "y": 0.0, "final_heading": 0.0,
+                             "stops": stops, "priority": 2, "deadline": 50.0})  # fmt: skip
+    assert [(s.x, s.y) for s in board.tasks["t"].stops] == [(1.0, 0.0), (2.0, 1.0)]
+    board.apply("stop", {"task": "t", "robot": "r1", "stop": 0, "total_distance": 1.0,
+                         "elapsed_time": 3.0})  # fmt: skip
+    t = board.tasks["t"]
+    assert (t.stop_index, t.stops[0].success, t.stops[0].total_distance) == (1, True, 1.0)
+    board.apply("ended", {"task": "t", "robot": "r1", "outcome": "operator_canceled",
+                          "success": False, "total_distance": 1.4, "elapsed_time": 4.0,
+                          "stop": 1, "stop_distance": [1.0], "stop_elapsed": [3.0]})  # fmt: skip
+    t = board.tasks["t"]
+    assert (t.stop_index, t.priority, t.deadline, t.state) == (1, 2, 50.0, "operator_canceled")
+    assert t.stops[1].success is False and t.stops[1].total_distance == pytest.approx(0.4)
+
+
 def test_board_seeds_a_resumed_log_without_notices() -> None:
     """A resumed log's tasks show; an interrupted one is open again, a succeeded one stays."""
     seen = []

@@ -373,6 +373,17 @@ def wait_for(
     )
 
 
+def _first_zero(watch: Watch, ns: str, asked: float) -> Command | None:
+    """The first zero command of ``ns`` after wall time ``asked``, or None."""
+    return next((c for c in watch.cmds[ns] if c.wall >= asked and c.v == 0.0 and c.w == 0.0), None)
+
+
+def _rested(watch: Watch, ns: str, asked: float) -> bool:
+    """Whether a zero command came after ``asked`` and the robot's rest after it began."""
+    zero = _first_zero(watch, ns, asked)
+    return zero is not None and rest_time(watch.truth[ns], zero.stamp) is not None
+
+
 def assert_stops(watch: Watch, ns: str, asked: float) -> None:
     """After wall time ``asked`` the robot gets a zero command and rests within the braking bound.
 
@@ -387,15 +398,8 @@ def assert_stops(watch: Watch, ns: str, asked: float) -> None:
     Raises:
         AssertionError: No zero command and rest within 30 s, or a rest later than the bound.
     """
-
-    def zero() -> Command | None:
-        """The first zero command after ``asked``, or None."""
-        return next((c for c in watch.cmds[ns] if c.wall >= asked and c.v == 0.0 and c.w == 0.0),
-                    None)  # fmt: skip
-
-    assert wait_for(lambda: zero() is not None and rest_time(watch.truth[ns], zero().stamp)
-                    is not None, 30), watch.truth[ns][-3:]  # fmt: skip
-    stop = zero()
+    assert wait_for(lambda: _rested(watch, ns, asked), 30), watch.truth[ns][-3:]
+    stop = _first_zero(watch, ns, asked)
     speed = watch.truth_at(ns, stop.stamp).v
     took = rest_time(watch.truth[ns], stop.stamp) - stop.stamp
     assert speed > 0.1 and took <= braking_bound(speed), (speed, took)

@@ -1,10 +1,10 @@
 """The tasks of a serve session as its task log tells them (ROS-free).
 
 :class:`TaskBoard` folds the task log's events (:mod:`fleet.core.tasklog`: ``accepted``,
-``assigned``, ``sent``, ``started``, ``ended``) into one :class:`~fleet.http.models.TaskView`
-per task, whatever the way in (an HTTP request, a ROS action goal, the mission, a resume). Fed
-with every line the log writes, in the thread that writes them; each change is handed to a
-listener (the ``/api/events`` stream).
+``assigned``, ``sent``, ``started``, ``stop``, ``ended``) into one
+:class:`~fleet.http.models.TaskView` per task, whatever the way in (an HTTP request, a ROS action
+goal, the mission, a resume). Fed with every line the log writes, in the thread that writes them;
+each change is handed to a listener (the ``/api/events`` stream).
 """
 
 from __future__ import annotations
@@ -39,7 +39,8 @@ class TaskBoard:
         """Fold one task log event in.
 
         Args:
-            event: The event name (``accepted``, ``assigned``, ``sent``, ``started``, ``ended``).
+            event: The event name (``accepted``, ``assigned``, ``sent``, ``started``, ``stop``,
+                ``ended``).
             fields: Its fields as the log writes them (``task`` and the event's own).
 
         Returns:
@@ -57,8 +58,12 @@ class TaskBoard:
                 robot=None,
                 pinned=fields.get("robot"),
                 stops=[
-                    StopResult(x=fields["x"], y=fields["y"], final_heading=fields["final_heading"])
+                    StopResult(x=s["x"], y=s["y"], final_heading=s.get("final_heading", 0.0))
+                    for s in fields.get("stops") or [fields]
                 ],
+                priority=fields.get("priority") or 0,
+                earliest_start=fields.get("earliest_start") or 0.0,
+                deadline=fields.get("deadline") or 0.0,
                 accepted_wall=wall,
                 wall=wall,
             )
@@ -79,17 +84,37 @@ class TaskBoard:
             changes |= {"robot": fields["robot"], "state": "sending"}
         elif event == "started":
             changes |= {"robot": fields["robot"], "state": "running"}
-        elif event == "ended":
-            stop = view.stops[view.stop_index].model_copy(
+        elif event == "stop":
+            index = min(fields["stop"], len(view.stops) - 1)
+            stops = list(view.stops)
+            stops[index] = stops[index].model_copy(
                 update={
-                    "success": fields.get("success"),
+                    "success": True,
                     "total_distance": fields.get("total_distance") or 0.0,
                     "elapsed_time": fields.get("elapsed_time") or 0.0,
                 }
             )
+            changes |= {"stops": stops, "stop_index": min(index + 1, len(stops) - 1),
+                        "state": "sending"}  # fmt: skip
+        elif event == "ended":
+            index = min(fields.get("stop", view.stop_index), len(view.stops) - 1)
+            distance = fields.get("total_distance") or 0.0
+            elapsed = fields.get("elapsed_time") or 0.0
+            if len(view.stops) > 1 and fields.get("stop_distance") is not None:
+                # the ended goal's own share: the totals less the stops reached before it
+                distance -= sum(fields["stop_distance"][:index])
+                elapsed -= sum(fields.get("stop_elapsed", [])[:index])
+            stop = view.stops[index].model_copy(
+                update={
+                    "success": fields.get("success"),
+                    "total_distance": max(distance, 0.0),
+                    "elapsed_time": max(elapsed, 0.0),
+                }
+            )
             stops = list(view.stops)
-            stops[view.stop_index] = stop
+            stops[index] = stop
             changes |= {
+                "stop_index": index,
                 "robot": fields.get("robot") or view.robot,
                 "state": fields["outcome"],
                 "outcome": fields["outcome"],

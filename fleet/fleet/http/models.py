@@ -58,6 +58,9 @@ class TaskView(BaseModel):
         outcome: How it ended, None while open.
         message: The end's message.
         stops: Its stops with their results.
+        priority: Queue priority (higher first among queued tasks).
+        earliest_start: Not sent before this ROS time (s; 0: no hold).
+        deadline: Should be done by this ROS time (s; 0: none).
         accepted_wall: Unix time it was accepted.
         wall: Unix time of its last change.
     """
@@ -73,6 +76,9 @@ class TaskView(BaseModel):
     outcome: str | None = None
     message: str = ""
     stops: list[StopResult]
+    priority: int = 0
+    earliest_start: float = 0.0
+    deadline: float = 0.0
     accepted_wall: float
     wall: float
 

@@ -275,9 +275,13 @@ function drawTasks() {
       setBadge(c[2].firstChild, t.state, BADGE[t.state] || "#ff8a80");
       c[3].textContent = t.robot || (t.pinned ? `${t.pinned} (pinned)` : "any");
       const s = t.stops[t.stop_index];
-      c[4].textContent = s ? `(${s.x.toFixed(2)}, ${s.y.toFixed(2)}, ${s.final_heading.toFixed(2)})`
-                           : "";
-      c[5].textContent = t.ended ? "" : fmtTime(t.eta);
+      // A task of several stops shows which one; a priority and a deadline show when set.
+      const which = t.stops.length > 1 ? `${t.stop_index + 1}/${t.stops.length} ` : "";
+      c[4].textContent = s ? `${which}(${s.x.toFixed(2)}, ${s.y.toFixed(2)}, `
+                             + `${s.final_heading.toFixed(2)})` : "";
+      const due = t.deadline ? ` (due ${fmtTime(t.deadline)})` : "";
+      const prio = t.priority ? ` p${t.priority}` : "";
+      c[5].textContent = t.ended ? "" : fmtTime(t.eta) + due + prio;
       c[6].textContent = t.ended ? t.message : "";
       if (t.ended) c[7].firstChild.disabled = true;
     });
