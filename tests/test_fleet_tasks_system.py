@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from action_msgs.msg import GoalStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -40,6 +41,10 @@ class _TaskClient:
         self.executor.add_node(self.node)
         self.client = ActionClient(self.node, DispatchTask, DISPATCH_ACTION)
         self.feedback: dict[str, list[Any]] = {}
+        self.status: list[DiagnosticArray] = []
+        self.node.create_subscription(
+            DiagnosticArray, "/fleet_serve/status", self.status.append, 10
+        )
 
     def spin(self, predicate: Any, timeout: float) -> bool:
         """Spin until ``predicate()`` or ``timeout`` wall seconds."""
@@ -110,6 +115,15 @@ def _serve(
 def _events(path: Path, task: str, kind: str) -> list[dict]:
     """The task log's events of one kind for one task."""
     return [e for e in read_log(path)[0] if e["task"] == task and e["event"] == kind]
+
+
+def _status_value(client: _TaskClient, robot: str, key: str) -> str | None:
+    """The last serve status value ``key`` of ``fleet/<robot>``, None before one arrived."""
+    for array in reversed(client.status):
+        for status in array.status:
+            if status.name == f"fleet/{robot}":
+                return next((v.value for v in status.values if v.key == key), None)
+    return None
 
 
 def _id(handle: Any) -> str:
@@ -192,8 +206,15 @@ def test_a_deadline_the_robot_cannot_make_is_reported_at_risk(
         now = watch.sim_time
         tight = client.send("tight", [(3.0, 0.0, 0.0)], robot="r1", deadline=now + 1.0)
         loose = client.send("loose", [(3.0, 2.0, 0.0)], robot="r2", deadline=now + 600.0)
+        assert client.spin(lambda: _status_value(client, "r1", "at_risk") == "1", 30)
         for h in (tight, loose):
             assert client.result(h, 120).status == GoalStatus.STATUS_SUCCEEDED, log_tail(log)
+        # fleet submit's DispatchTask path: one stop back, pinned, with a priority
+        out = tmp_path / "submit.log"
+        submit = fleet(["submit", "--stop", "0.0", "2.0", "0.0", "--robot", "r2", "--priority",
+                        "1"], ros_env, out)  # fmt: skip
+        assert submit.wait(120) == 0, log_tail(out)
+        assert "Result: SUCCEEDED" in out.read_text() and "1/1 stops reached" in out.read_text()
         run.stop()
     fb_tight, fb_loose = client.feedback["tight"], client.feedback["loose"]
     assert fb_tight and fb_loose, log_tail(log)

@@ -45,7 +45,7 @@ import math
 from collections import OrderedDict
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -614,6 +614,7 @@ class ServeNode(FleetNode):
         """Publish the DiagnosticArray: one status per robot (state, queue, predicted finish)."""
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
+        currents = {s.name: s.current for s in self.status()}
         for view in self.snapshot():
             level = (
                 DiagnosticStatus.ERROR
@@ -622,8 +623,36 @@ class ServeNode(FleetNode):
                 if view.state in (RobotState.WAITING, RobotState.CANCELING)
                 else DiagnosticStatus.OK
             )
-            msg.status.append(robot_diagnostic(view, level))
+            status = robot_diagnostic(view, level)
+            values = self._task_values(view.name, currents[view.name])
+            status.values += [KeyValue(key=k, value=v) for k, v in values]
+            msg.status.append(status)
         self.status_pub.publish(msg)
+
+    def _task_values(self, robot: str, current: str | None) -> list[tuple[str, str]]:
+        """Status values of a robot's tasks: its current stop and its tasks at risk or held.
+
+        Args:
+            robot: Robot name.
+            current: Its current task, None for none.
+
+        Returns:
+            ``stop`` (``k/n`` of the current task, "" without one), ``at_risk`` (open tasks
+            predicted to miss their deadline), ``held`` (queued tasks before their earliest
+            start).
+        """
+        now = self.ros_now()
+        forecasts = self.core.forecasts(robot)
+        stop = ""
+        if current is not None and current in self.task_specs:
+            spec = self.task_specs[current]
+            stop = f"{(self.core.current_stop(current) or 0) + 1}/{len(spec.all_stops)}"
+        held = sum(
+            1 for t, *_ in forecasts
+            if t != current and t in self.task_specs and self.task_specs[t].earliest_start > now
+        )  # fmt: skip
+        return [("stop", stop), ("at_risk", str(sum(r for *_, r in forecasts))),
+                ("held", str(held))]  # fmt: skip
 
 
 def dispatch_request(goal: DispatchTask.Goal) -> dict[str, Any]:

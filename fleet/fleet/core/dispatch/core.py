@@ -281,6 +281,27 @@ class Dispatcher(RobotMachine, TrafficGate):
         ts = self._task(task)
         return None if ts.ended else ts.spec.stop
 
+    def forecasts(self, robot: str) -> list[tuple[str, float, bool]]:
+        """Every open task of a robot, current first, with its :meth:`forecast` (one pass).
+
+        Args:
+            robot: Robot name.
+
+        Returns:
+            ``(task, finish, at_risk)`` per task, in the order the robot runs them.
+        """
+        r = self._robot(robot)
+        start, out = self._ros, []
+        if r.current is not None:
+            start += self._choice.queue_eta(r) - r.queued_eta
+            spec = self._tasks[r.current].spec
+            out.append((r.current, start, at_risk(start, spec.deadline)))
+        specs = [self._tasks[t].spec for t, _ in r.queue]
+        ends = finishes(start, [(s.earliest_start, c) for s, (_, c) in
+                                zip(specs, r.queue, strict=True)])  # fmt: skip
+        out += [(s.id, f, at_risk(f, s.deadline)) for s, f in zip(specs, ends, strict=True)]
+        return out
+
     def forecast(self, task: str) -> tuple[float, bool] | None:
         """A task's predicted finish (ROS time) and whether it misses its deadline.
 
@@ -297,18 +318,10 @@ class Dispatcher(RobotMachine, TrafficGate):
         ts = self._task(task)
         if ts.ended or ts.robot is None:
             return None
-        r = self._robots[ts.robot]
-        left = self._choice.queue_eta(r) - r.queued_eta if r.current is not None else 0.0
-        start = self._ros + left
-        if r.current == task:
-            finish = start
-        else:
-            ids = [t for t, _ in r.queue]
-            if task not in ids:
-                return None
-            legs = [(self._tasks[t].spec.earliest_start, c) for t, c in r.queue]
-            finish = finishes(start, legs)[ids.index(task)]
-        return finish, at_risk(finish, ts.spec.deadline)
+        for task_id, finish, risk in self.forecasts(ts.robot):
+            if task_id == task:
+                return finish, risk
+        return None
 
     # ------------------------------------------------------------------ lookups, ETA
     def _robot(self, name: str) -> RobotRecord:
