@@ -50,8 +50,10 @@ class _TaskClient:
         """Spin until ``predicate()`` or ``timeout`` wall seconds."""
         return spin_until(self.executor, predicate, timeout)
 
-    def send(self, name: str, stops: list[tuple[float, float, float]], **fields: Any) -> Any:
-        """Send one task; return its accepted handle (asserts acceptance)."""
+    def send(
+        self, name: str, stops: list[tuple[float, float, float]], accept: bool = True, **fields: Any
+    ) -> Any:
+        """Send one task; return its handle (asserts its acceptance, or rejection)."""
         goal = DispatchTask.Goal(stops=[Stop(x=x, y=y, final_heading=h) for x, y, h in stops],
                                  **fields)  # fmt: skip
         self.feedback[name] = []
@@ -60,7 +62,7 @@ class _TaskClient:
         )
         assert self.spin(future.done, 30), "no goal response"
         handle = future.result()
-        assert handle.accepted, name
+        assert handle.accepted == accept, name
         return handle
 
     def result(self, handle: Any, timeout: float) -> Any:
@@ -136,12 +138,22 @@ def test_multi_stop_task_canceled_in_the_middle(
 ) -> None:
     """Three stops, a cancel while the second runs: stop 0 listed, robot stopped, stop 2 dropped.
 
+    First, bad tasks (no stops, an unknown robot, a deadline before the start) are rejected and
+    the serve log names the field.
+
     The first stop's goal succeeds and the second is sent to the same robot; the cancel ends the
     second on the robot (zero command, at rest within the braking bound on sim time) and the third
     never reaches the server.
     """
     with _serve(ros_env, ros_context, tmp_path, [("r1", 0.0, 0.0)]) as run:
         client, watch, log, tasks = run.client, run.watch, run.log, run.tasks
+        # bad input: rejected, the serve log names the field
+        client.send("none", [], accept=False)
+        client.send("who", [(1.0, 0.0, 0.0)], accept=False, robot="r9")
+        client.send("late", [(1.0, 0.0, 0.0)], accept=False, earliest_start=9.0, deadline=5.0)
+        assert wait_for(lambda: all(f in log.read_text() for f in (
+            "stops: List should have at least 1 item", "robot: unknown robot 'r9'",
+            "deadline: 5 s is before earliest_start 9 s")), 10), log_tail(log)  # fmt: skip
         handle = client.send("t", [(1.5, 0.0, 0.0), (4.0, 0.0, 0.0), (4.0, 2.0, 1.5)])
 
         def on_second_stop() -> bool:
@@ -174,15 +186,15 @@ def test_priority_overtakes_the_queue_not_the_running_goal(
 ) -> None:
     """A later priority-5 task runs right after the running one, before earlier queued ones.
 
-    The running task has two stops (about 4 s of wall time at 5x): the queued tasks arrive
-    while its first stop runs, and the priority does not cut in between its stops either.
+    The running task has two stops (4 m straight, about 8 s of sim time): the queued tasks
+    arrive while its first stop runs, and the priority does not cut in between its stops either.
     """
     with _serve(ros_env, ros_context, tmp_path, [("r1", 0.0, 0.0)]) as run:
         client, watch, log, tasks = run.client, run.watch, run.log, run.tasks
-        first = client.send("first", [(4.0, 0.0, 0.0), (0.5, 0.0, 0.0)], robot="r1")
+        first = client.send("first", [(2.5, 0.0, 0.0), (4.0, 0.0, 0.0)], robot="r1")
         assert client.spin(lambda: bool(client.feedback["first"]), 60), log_tail(log)
-        later = [client.send("b", [(2.0, 1.0, 0.0)]), client.send("c", [(1.0, 1.0, 0.0)]),
-                 client.send("urgent", [(1.0, -1.0, 0.0)], robot="r1", priority=5)]  # fmt: skip
+        later = [client.send("b", [(3.0, 1.0, 0.0)]), client.send("c", [(4.0, 1.0, 0.0)]),
+                 client.send("urgent", [(3.0, -1.0, 0.0)], robot="r1", priority=5)]  # fmt: skip
         handles = [first, *later]
         for h in handles:
             assert client.result(h, 120).status == GoalStatus.STATUS_SUCCEEDED, log_tail(log)
