@@ -27,6 +27,7 @@ from devkit.testing.fleet_system_probe import (
     Watch,
     assert_stops,
     fleet,
+    kill_left,
     log_tail,
     wait_for,
 )
@@ -296,9 +297,7 @@ def test_cancel_of_a_queued_and_of_a_running_goal(
     finally:
         client.close()
         watch.close()
-        for p in (submit, proc):
-            if p is not None and p.poll() is None:
-                p.kill()
+        kill_left(submit, proc)
     assert len(watch.accepted["/r1"]) == 2, "the queued goal reached the server"
     ends = _ends(_events(out / "tasks.jsonl"))
     queued_id = bytes(queued.goal_id.uuid).hex()
@@ -453,9 +452,7 @@ def test_sigkilled_serve_resumes_from_its_task_log(
         finally:
             client.close()
             watch.close()
-            for p in (first, second):
-                if p is not None and p.poll() is None:
-                    p.kill()
+            kill_left(first, second)
     events = _events(tasks)
     ends = _ends(events)
     assert all(len(ends[t]) == 1 for t in accepted), ends

@@ -20,10 +20,13 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from devkit.testing.fleet_system_probe import Watch, assert_stops, fleet, log_tail, wait_for
+from devkit.testing import fleet_system_probe as probe
+from devkit.testing.fleet_system_probe import Watch, fleet, log_tail, wait_for
 from devkit.testing.fleet_system_probe import robots_mission as _mission
 from devkit.testing.spin import spin_until
+from fleet.core.mission import load_mission
 from fleet.core.tasklog import read_log
+from fleet.ros.bringup import Bringup
 from fleet.ros.serve import DISPATCH_ACTION
 from fleet_interfaces.action import DispatchTask
 from fleet_interfaces.msg import Stop
@@ -170,7 +173,7 @@ def test_multi_stop_task_canceled_in_the_middle(
         assert (r.success, r.outcome, r.robot) == (False, "operator_canceled", "r1")
         assert len(r.stop_distance) == 1 and len(r.stop_elapsed) == 1
         assert 1.2 < r.stop_distance[0] < 1.8 and r.stop_elapsed[0] > 0.0
-        assert_stops(watch, "/r1", asked)
+        probe.assert_stops(watch, "/r1", asked)
         assert wait_for(lambda: _events(tasks, _id(handle), "ended"), 10)
         time.sleep(2.0)  # a third goal would be sent within this
         assert len(watch.accepted["/r1"]) == 2, "the dropped stop reached the server"
@@ -235,3 +238,53 @@ def test_a_deadline_the_robot_cannot_make_is_reported_at_risk(
     assert all(now < f.eta <= now + 600.0 and f.robot == "r2" for f in fb_loose)
     (accepted,) = _events(tasks, _id(tight), "accepted")
     assert accepted["deadline"] == now + 1.0
+
+
+def test_sigkilled_between_stops_resumes_at_the_next_stop(
+    ros_env: dict[str, str], ros_context: Context, tmp_path: Path
+) -> None:
+    """SIGKILL serve as the first of three stops is reached; --resume goes on at the second.
+
+    The sim and the server run on (the test starts them; serve attaches with --no-sim). The
+    restarted session runs the remaining stops on the same robot (adopting, resyncing or sending
+    the second stop's goal, whichever the log allows); the first stop is never driven again and
+    the task ends once, succeeded, at its last stop.
+    """
+    mission = _mission(tmp_path / "resume.yaml", [("r1", 0.0, 0.0)])
+    watch = Watch(ros_context, ["/r1"])
+    client = _TaskClient(ros_context)
+    out = tmp_path / "out"
+    tasks = out / "tasks.jsonl"
+    args = ["serve", str(mission), "--no-sim", "--use-sim-time", "--no-view"]
+    first = second = None
+    stops = [(1.0, 0.0, 0.0), (2.0, 0.0, 0.0), (2.0, 1.0, 1.5)]
+    with Bringup(tmp_path / "bringup", env=ros_env) as bringup:
+        bringup.start_sim(load_mission(mission, work_required=False), RTF)
+        bringup.start_servers(["/r1"])
+        try:
+            first = fleet([*args, "--out", str(out)], ros_env, tmp_path / "first.log")
+            assert client.spin(client.client.server_is_ready, 60), log_tail(tmp_path / "first.log")
+            task = _id(client.send("t", stops))
+            assert wait_for(lambda: _events(tasks, task, "stop"), 90, first)
+            first.kill()
+            first.wait(10)
+            reached = len(watch.accepted["/r1"])  # stop 0's goal, maybe stop 1's already
+            second_log = tmp_path / "second.log"
+            second = fleet([*args, "--resume", str(tasks)], ros_env, second_log)
+            assert wait_for(lambda: _events(tasks, task, "ended"), 120, second), (
+                log_tail(second_log)
+            )
+            time.sleep(1.0)  # the robot at rest; any stray goal would show on the server
+            second.send_signal(2)
+            assert second.wait(60) == 130, log_tail(second_log)
+        finally:
+            client.close()
+            watch.close()
+            probe.kill_left(first, second)
+    (end,) = _events(tasks, task, "ended")
+    assert (end["outcome"], end["robot"], end["stop"]) == ("succeeded", "r1", 2), end
+    assert [e["stop"] for e in _events(tasks, task, "stop")] == [0, 1]
+    # stop 0, stop 1 (once, or twice when its send was logged but not its acceptance), stop 2
+    assert reached in (1, 2) and 3 <= len(watch.accepted["/r1"]) <= 4, watch.accepted["/r1"]
+    rest = watch.truth["/r1"][-1]
+    assert abs(rest.x - 2.0) < 0.2 and abs(rest.y - 1.0) < 0.2, rest

@@ -373,6 +373,17 @@ def wait_for(
     )
 
 
+def kill_left(*procs: subprocess.Popen | None) -> None:
+    """Kill the processes a test started that still run (its ``finally``).
+
+    Args:
+        *procs: The processes, None for one that was never started.
+    """
+    for p in procs:
+        if p is not None and p.poll() is None:
+            p.kill()
+
+
 def _first_zero(watch: Watch, ns: str, asked: float) -> Command | None:
     """The first zero command of ``ns`` after wall time ``asked``, or None."""
     return next((c for c in watch.cmds[ns] if c.wall >= asked and c.v == 0.0 and c.w == 0.0), None)
