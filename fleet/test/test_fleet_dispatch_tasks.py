@@ -230,3 +230,26 @@ def test_multi_stop_cancel_property(seed: int) -> None:
     assert {a.robot for a in h.of(SendGoal)} == {robot}
     assert len(end.stop_distance) == cut
     assert end.outcome == (Outcome.SUCCEEDED if cut == n else Outcome.OPERATOR_CANCELED)
+
+
+@pytest.mark.parametrize("traffic", ["zones", "spacetime"])
+def test_stops_through_the_traffic_gate_with_a_side_step(traffic: str) -> None:
+    """A head-on swap of two two-stop tasks: the gate holds or side-steps, stops stay in order."""
+    import math
+
+    from devkit.testing.fleet_traffic_driver import BODY, TrafficDrive
+    from fleet.core.dispatch import DispatchConfig
+
+    d = TrafficDrive(Harness(robots={"a": (0.0, 0.0, 0.0), "b": (4.0, 0.0, math.pi)},
+                             config=DispatchConfig(traffic=traffic)))  # fmt: skip
+    d.submit(Task(id="ta", robot="a", stops=(Stop(4.0, 0.0), Stop(4.0, 1.5, 1.5))))
+    d.submit(Task(id="tb", robot="b", stops=(Stop(0.0, 0.0, math.pi), Stop(0.0, -1.5, -1.5))))
+    d.run()
+    assert d.overlaps == [] and d.min_gap > 2 * BODY and not d.h.core.open_tasks
+    for task, robot in (("ta", "a"), ("tb", "b")):
+        end = d.h.ended[task]
+        assert end.outcome == Outcome.SUCCEEDED and end.stop == 1 and len(end.stop_distance) == 2
+        own = [(s.x, s.y) for s in d.h.of(SendGoal, robot=robot) if s.task == task]
+        stops = [(s.x, s.y) for s in d.h.core._tasks[task].spec.all_stops]
+        assert own == stops, (traffic, own)
+    assert [e for e in d.h.ended.values() if e.inserted], "no hold or side-step was needed"

@@ -378,10 +378,13 @@ class Dispatcher(RobotMachine, TrafficGate):
         """Order ``r``'s queue: priority, then at risk, then arrival (the running task stays).
 
         A task is at risk when, in its place by priority and arrival, its predicted finish is
-        later than its deadline; at-risk tasks then go first within their priority.
+        later than its deadline; at-risk tasks then go first within their priority. A task that
+        an inserted goal (a traffic hold or side-step) runs before stays first: it had started.
         """
-        ids = sorted(
-            (t for t, _ in r.queue),
+        ids = [t for t, _ in r.queue]
+        keep = ids[:1] if r.current is not None and self._tasks[r.current].inserted else []
+        ids = keep + sorted(
+            ids[len(keep):],
             key=lambda t: order_key(self._tasks[t].spec.priority, False, self._tasks[t].arrival),
         )
         r.queue = deque((t, 0.0) for t in ids)
@@ -391,8 +394,8 @@ class Dispatcher(RobotMachine, TrafficGate):
         ends = finishes(self._ros + left, [(s.earliest_start, c) for s, (_, c) in
                                            zip(specs, r.queue, strict=True)])  # fmt: skip
         risk = {s.id: at_risk(f, s.deadline) for s, f in zip(specs, ends, strict=True)}
-        ids.sort(key=lambda t: order_key(self._tasks[t].spec.priority, risk[t],
-                                         self._tasks[t].arrival))  # fmt: skip
+        ids = keep + sorted(ids[len(keep):], key=lambda t: order_key(
+            self._tasks[t].spec.priority, risk[t], self._tasks[t].arrival))  # fmt: skip
         r.queue = deque((t, 0.0) for t in ids)
         self._rechain(r)
 
