@@ -209,6 +209,32 @@ def test_queue_order_property(seed: int) -> None:
 
 
 @pytest.mark.parametrize("seed", range(25))
+def test_at_risk_forecast_property(seed: int) -> None:
+    """Forecasts: monotone, after each hold, ending at the robot's predicted finish.
+
+    At risk is exactly "finish later than a deadline that is set".
+    """
+    rng = random.Random(seed)
+    legs = [(rng.choice([0.0, rng.uniform(0, 100)]), rng.uniform(0, 20)) for _ in range(8)]
+    start = rng.uniform(0, 50)
+    ends = finishes(start, legs)
+    assert all(b >= a for a, b in zip([start, *ends], ends, strict=False))
+    assert all(f >= e + s - 1e-9 for f, (e, s) in zip(ends, legs, strict=True))
+    h = Harness().run([("submit", "run", {"robot": "a", "x": 2.0}), READY, SETTLE, ("accept", "a")])
+    for k in range(rng.randint(1, 6)):
+        deadline = rng.choice([0.0, h.ros + rng.uniform(1.0, 40.0)])
+        h.run([("submit", f"q{k}", {"robot": "a", "x": rng.uniform(-3, 3), "y": rng.uniform(-3, 3),
+                                    "deadline": deadline})])  # fmt: skip
+    got = h.core.forecasts("a")
+    assert [t for t, *_ in got] == ["run", *h.core.status()[0].queue]
+    assert got[-1][1] == pytest.approx(h.ros + h.core.status()[0].predicted_finish)
+    for task, finish, risk in got:
+        deadline = h.core._tasks[task].spec.deadline
+        assert risk == (deadline > 0.0 and finish > deadline)
+        assert h.core.forecast(task) == (finish, risk)
+
+
+@pytest.mark.parametrize("seed", range(25))
 def test_multi_stop_cancel_property(seed: int) -> None:
     """Random stops and cancel point: goals go in stop order, the end lists the reached stops."""
     rng = random.Random(seed)
