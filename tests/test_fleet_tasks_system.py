@@ -191,20 +191,27 @@ def test_priority_overtakes_the_queue_not_the_running_goal(
 
     The running task has two stops (4 m straight, about 8 s of sim time): the queued tasks
     arrive while its first stop runs, and the priority does not cut in between its stops either.
+    A priority-9 task held by its earliest start lets the others run meanwhile and is not sent
+    before that sim time.
     """
     with _serve(ros_env, ros_context, tmp_path, [("r1", 0.0, 0.0)]) as run:
         client, watch, log, tasks = run.client, run.watch, run.log, run.tasks
         first = client.send("first", [(2.5, 0.0, 0.0), (4.0, 0.0, 0.0)], robot="r1")
         assert client.spin(lambda: bool(client.feedback["first"]), 60), log_tail(log)
+        start = watch.sim_time + 12.0
+        held = client.send("held", [(2.0, 0.0, 0.0)], robot="r1", priority=9,
+                           earliest_start=start)  # fmt: skip
         later = [client.send("b", [(3.0, 1.0, 0.0)]), client.send("c", [(4.0, 1.0, 0.0)]),
                  client.send("urgent", [(3.0, -1.0, 0.0)], robot="r1", priority=5)]  # fmt: skip
-        handles = [first, *later]
-        for h in handles:
+        for h in [first, *later, held]:
             assert client.result(h, 120).status == GoalStatus.STATUS_SUCCEEDED, log_tail(log)
         run.stop()
-    sent = [e["task"] for e in read_log(tasks)[0] if e["event"] == "sent"]
-    assert sent == [_id(h) for h in (first, first, later[2], later[0], later[1])]
-    assert len(watch.accepted["/r1"]) == 5  # each stop and task one goal on the robot's server
+    sends = [e for e in read_log(tasks)[0] if e["event"] == "sent"]
+    others = [e["task"] for e in sends if e["task"] != _id(held)]
+    assert others == [_id(h) for h in (first, first, later[2], later[0], later[1])]
+    (sent_held,) = [e for e in sends if e["task"] == _id(held)]
+    assert sent_held["started_ros"] >= start, (sent_held, start)
+    assert len(watch.accepted["/r1"]) == 6  # each stop and task one goal on the robot's server
 
 
 def test_a_deadline_the_robot_cannot_make_is_reported_at_risk(
