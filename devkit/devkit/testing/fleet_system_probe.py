@@ -371,3 +371,46 @@ def wait_for(
         lambda: time.sleep(0.05),
         give_up=lambda: proc is not None and proc.poll() is not None,
     )
+
+
+def kill_left(*procs: subprocess.Popen | None) -> None:
+    """Kill the processes a test started that still run (its ``finally``).
+
+    Args:
+        *procs: The processes, None for one that was never started.
+    """
+    for p in procs:
+        if p is not None and p.poll() is None:
+            p.kill()
+
+
+def _first_zero(watch: Watch, ns: str, asked: float) -> Command | None:
+    """The first zero command of ``ns`` after wall time ``asked``, or None."""
+    return next((c for c in watch.cmds[ns] if c.wall >= asked and c.v == 0.0 and c.w == 0.0), None)
+
+
+def _rested(watch: Watch, ns: str, asked: float) -> bool:
+    """Whether a zero command came after ``asked`` and the robot's rest after it began."""
+    zero = _first_zero(watch, ns, asked)
+    return zero is not None and rest_time(watch.truth[ns], zero.stamp) is not None
+
+
+def assert_stops(watch: Watch, ns: str, asked: float) -> None:
+    """After wall time ``asked`` the robot gets a zero command and rests within the braking bound.
+
+    Measured on sim time: from the zero command's stamp to the first ground-truth sample of the
+    rest that follows (``rest_time``), against ``braking_bound`` of the speed it had then.
+
+    Args:
+        watch: The watch of the robot.
+        ns: Its namespace.
+        asked: Wall time (``time.time()``) the stop was asked for.
+
+    Raises:
+        AssertionError: No zero command and rest within 30 s, or a rest later than the bound.
+    """
+    assert wait_for(lambda: _rested(watch, ns, asked), 30), watch.truth[ns][-3:]
+    stop = _first_zero(watch, ns, asked)
+    speed = watch.truth_at(ns, stop.stamp).v
+    took = rest_time(watch.truth[ns], stop.stamp) - stop.stamp
+    assert speed > 0.1 and took <= braking_bound(speed), (speed, took)

@@ -116,7 +116,7 @@ class RobotChoice:
         if last is None:
             return r.pose
         ts = self._tasks[last]
-        return ts.rest or (ts.spec.x, ts.spec.y, ts.spec.final_heading)
+        return ts.rest or ts.spec.end_pose
 
     def _load(self, i: int) -> tuple[int, int]:
         """Tie-break key of robot ``i``: its tasks (queued and current), then its index."""

@@ -260,8 +260,11 @@ class RobotMachine:
             return
         if e.status == GoalStatus.SUCCEEDED and e.success:
             outcome, msg = Outcome.SUCCEEDED, "goal reached"
-            spec = self._tasks[r.current].spec
-            r.pose = (spec.x, spec.y, spec.final_heading)  # within tolerance: the next ETA's start
+            ts = self._tasks[r.current]
+            spec = ts.spec
+            # Within the tolerances of the goal: the next ETA starts where the rollout from the
+            # pose it was sent at comes to rest (an intermediate stop: at its goal).
+            r.pose = ts.rest if ts.rest and spec.last_stop else (spec.x, spec.y, spec.final_heading)
         elif e.status == GoalStatus.CANCELED:
             outcome = r.pending or Outcome.CANCELED
             msg = r.pending_msg or "canceled by another client on the action server"

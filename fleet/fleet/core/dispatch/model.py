@@ -59,17 +59,17 @@ def travel_time(pose: Pose, task: ev.Task) -> float:
 
 
 def goal_pose(pose: Pose, task: ev.Task) -> Pose:
-    """Default rest pose: the task's goal pose itself (for an ETA without ``rest_pose``).
+    """Default rest pose: the task's last goal pose itself (for an ETA without ``rest_pose``).
 
     Args:
         pose: ``(x, y, yaw)`` the robot starts from (unused).
         task: The task.
 
     Returns:
-        ``(x, y, final_heading)`` of the task.
+        ``(x, y, final_heading)`` of the task's last stop.
     """
     del pose
-    return (task.x, task.y, task.final_heading)
+    return task.end_pose
 
 
 def default_timeout(pose: Pose, task: ev.Task) -> float:
@@ -189,6 +189,8 @@ class TaskRecord:
             started at (the previous task's ``rest``, or where the robot was when it was
             sent); the next queued task's prediction starts here. None until predicted.
         overran: Its running goal overran its prediction (the re-plan is done once per send).
+        arrival: Its arrival number (queue order among equal priority and risk).
+        done: ``(total_distance, elapsed_time)`` of each stop reached in this session.
     """
 
     spec: ev.Task
@@ -204,11 +206,13 @@ class TaskRecord:
     sent: tuple[float, float] | None = None
     rest: Pose | None = None
     overran: bool = False
+    arrival: int = 0
+    done: list[tuple[float, float]] = field(default_factory=list)
 
     @property
     def movable(self) -> bool:
-        """Whether the task was given to any robot (and may move to another)."""
-        return self.spec.robot is None
+        """Whether the task was given to any robot and no stop ran yet (it may move)."""
+        return self.spec.robot is None and not self.done and self.spec.stop == 0
 
 
 @dataclass
