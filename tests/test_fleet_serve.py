@@ -469,14 +469,15 @@ def test_sigkilled_serve_resumes_from_its_task_log(
     assert json.loads(tasks.read_text().splitlines()[0])["event"] == "accepted"
 
 
-#: SIGKILLs of serve in :func:`test_sigkill_at_random_moments_of_a_burst_loses_no_task` (the
-#: issue asks for 50: each run of the test makes this many, with a fresh seed per run).
-KILLS = 10
+#: SIGKILLs of serve in :func:`test_sigkill_at_random_moments_of_a_burst_loses_no_task`: 10 per
+#: run in the suite, with a fresh seed per run; ``FLEET_TEST_KILLS=50`` makes the issue's 50 (about
+#: 10 s of wall time each).
+KILLS = int(os.environ.get("FLEET_TEST_KILLS", "10"))
 #: Goals per burst (per session), alternating between the two robots' lanes.
 BURST = 6
 
 
-@pytest.mark.timeout(420)  # 11 serve start-ups: about 100-120 s at load 5, the default is 180 s
+@pytest.mark.timeout(240 + 18 * KILLS)  # 11 serve start-ups: 100-120 s at load 5 (420 s allowed)
 def test_sigkill_at_random_moments_of_a_burst_loses_no_task(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
