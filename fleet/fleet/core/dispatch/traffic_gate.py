@@ -134,6 +134,7 @@ class TrafficGate:
         elif self.traffic_mode == "spacetime":
             self.coordinator = Coordinator(poses, radius)
         self._inserted = 0
+        self._planned_at: dict[str, float] = {}
         self._next_resolve = -math.inf
         self._stuck_since: float | None = None
         self._retrying = False
@@ -263,9 +264,18 @@ class TrafficGate:
             return
         if not co.planned(r.name, ts.spec.id):
             co.plan(r.name, co.route(self._path(r.pose, ts.spec)), ts.spec.id)
-        if not self._apply_grant(r, co.grant(r.name)):
+            self._planned_at[r.name] = self._now
+        if not self._apply_grant(r, co.grant(r.name, self._may_hold(r.name))):
             r.state = RobotState.BLOCKED
             self._retry_blocked()
+
+    def _may_hold(self, robot: str) -> bool:
+        """Whether ``robot`` may get a hold now: not at the moment its route was planned.
+
+        Goals submitted together are gated one by one; a hold point must lie in none of their
+        routes, so holds wait for the next event time, when all of them are planned.
+        """
+        return self._now > self._planned_at.get(robot, -math.inf)
 
     def _apply_grant(self, r: RobotRecord, g: Grant) -> bool:
         """Go on after a grant: the goal itself, an inserted hold goal; False when it must wait."""
@@ -317,7 +327,8 @@ class TrafficGate:
                     if r.state != RobotState.BLOCKED:
                         continue
                     if self.coordinator is not None:
-                        if self._apply_grant(r, self.coordinator.grant(r.name)):
+                        g = self.coordinator.grant(r.name, self._may_hold(r.name))
+                        if self._apply_grant(r, g):
                             self._retry_again = True
                         continue
                     blockers = self.reservations.blockers(r.name, r.want)
@@ -413,12 +424,17 @@ class TrafficGate:
         if s.sidesteps >= self.config.traffic_sidesteps or not s.in_service or s.lost:
             return False
         radius = body_radius(self.config.traffic_margin)
+        avoid = [b.want for n, b in blocked.items() if n != s.name]
+        co = self.coordinator
+        if co is not None:  # every route still to drive, not only the blocked robots' ones
+            avoid += [co.remaining(n) for n, tr in co.tracks.items()
+                      if n != s.name and n not in blocked and not tr.fixed]  # fmt: skip
         spot = find_sidestep(
             (s.pose[0], s.pose[1]),
             radius,
             held=[self._traffic_held(n) for n in self._robots if n != s.name],
             free=[blocked[n].want for n in waiting],
-            prefer_free=[b.want for n, b in blocked.items() if n != s.name],
+            prefer_free=avoid,
             bounds=self.config.traffic_bounds,
             step=radius / 2.0,
             path=lambda c: self._path(s.pose, _Spot(c, s.pose)),

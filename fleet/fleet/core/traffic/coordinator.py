@@ -51,6 +51,9 @@ MIN_HOLD = 0.4
 ROOM = 0.8
 #: How far (m) before the first station it may not claim a hold point lies.
 HOLD_BACK = 0.05
+#: How far (m) short of its hold point a robot may stop (the hold goal's tolerance, 0.25 m, and
+#: a little): the stretch that must lie in nobody's way (:meth:`Coordinator._safe_hold`).
+STOP_SPAN = 0.3
 
 
 @dataclass
@@ -300,11 +303,14 @@ class Coordinator:
         self.tracks[robot].moving = False
 
     # ------------------------------------------------------------------ grants
-    def grant(self, robot: str) -> Grant:
+    def grant(self, robot: str, hold: bool = True) -> Grant:
         """Claim as much of ``robot``'s route as the other claims and the orders allow.
 
         Args:
             robot: Robot name (with a route: :meth:`plan`).
+            hold: A hold may be granted; False: only the whole rest of the route, else a wait
+                (the routes of robots planned at the same moment are not all known yet, and a
+                hold point must lie in none of them).
 
         Returns:
             The grant; ``"hold"`` and ``"goal"`` extend its claim, ``"wait"`` leaves it.
@@ -368,7 +374,8 @@ class Coordinator:
         c = limit
         if limit >= tr.p:
             c = int(np.searchsorted(r.s, r.s[limit + 1] - HOLD_BACK, side="right")) - 1
-        if c <= tr.c or r.s[c] - r.s[tr.p] < self.min_hold:
+            c = self._safe_hold(robot, c)
+        if not hold or c <= tr.c or r.s[c] - r.s[tr.p] < self.min_hold:
             tr.waiting = True
             return Grant("wait", tr.c, waits=tr.waits)
         tr.c, tr.moving = c, True
@@ -494,6 +501,41 @@ class Coordinator:
                 if i0 <= limit < i1 and i0 - 1 < limit:
                     limit, moved = i0 - 1, True
         return limit
+
+    def _safe_hold(self, robot: str, c: int) -> int:
+        """The last station up to ``c`` where ``robot`` may stand without being in anyone's way.
+
+        A robot that holds must not stand where another robot's remaining route (from its
+        progress on) passes: it would block that robot, and robots that wait in each other's
+        routes are the deadlocks side-steps cannot undo (no room among them). The robot stops up
+        to :data:`STOP_SPAN` short of its hold point, so that whole stretch must be clear.
+
+        Args:
+            robot: Robot name (with a route).
+            c: The hold station the claims and orders allow.
+
+        Returns:
+            A station ``<= c``; ``<= tr.c`` when there is no such place ahead (it waits).
+        """
+        tr = self.tracks[robot]
+        r = tr.route
+        unsafe = np.zeros(r.n, dtype=bool)
+        for other, ot in self.tracks.items():
+            if other == robot or ot.fixed:
+                continue
+            key = _key(robot, other, self.tracks)
+            hit = self._pairs[key].hit
+            if hit is None:
+                continue
+            hit = hit if key[0] == robot else hit.T
+            unsafe |= hit[:, ot.p :].any(axis=1)
+        ks = np.arange(tr.c + 1, c + 1)
+        if not len(ks):
+            return tr.c
+        bad = np.concatenate([[0], np.cumsum(unsafe)])  # unsafe stations before each index
+        los = np.searchsorted(r.s, r.s[ks] - STOP_SPAN, side="left")
+        ok = ks[bad[ks + 1] - bad[los] == 0]
+        return int(ok[-1]) if len(ok) else tr.c
 
     @staticmethod
     def _back(tr: Track, limit: int, distance: float) -> int:
