@@ -17,6 +17,9 @@ import math
 import random
 from dataclasses import dataclass, field
 
+import numpy as np
+from scipy.spatial.distance import pdist
+
 from devkit.testing.fleet_dispatch_harness import Harness
 from fleet.core.dispatch import (
     Feedback,
@@ -92,6 +95,7 @@ class TrafficDrive:
     tolerances: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
     contacts: int = 0
     waiting: float = 0.0
+    _last: dict[str, tuple[str, str, tuple[str, ...]]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         """Start every robot's server and let it settle."""
@@ -146,16 +150,17 @@ class TrafficDrive:
         pairs += co.conflicting_claims() if co is not None else []
         if pairs:
             self.overlaps.append((self.h.ros, pairs))
-        names = list(self.poses)
-        for i, a in enumerate(names):
-            for b in names[i + 1 :]:
-                pa, pb = self.poses[a], self.poses[b]
-                self.min_gap = min(self.min_gap, math.hypot(pa[0] - pb[0], pa[1] - pb[1]))
-        for s in self.h.core.status():
-            seen = (s.name, str(s.state), s.waits_for)
-            last = next((x for x in reversed(self.states) if x[0] == s.name), None)
-            if last != seen:
+        if len(self.poses) > 1:
+            self.min_gap = min(self.min_gap, float(pdist(self._xy()).min()))
+        for r in self.h.core._robots.values():  # the status() fields, without building it
+            seen = (r.name, str(r.state), r.waits_for)
+            if self._last.get(r.name) != seen:
+                self._last[r.name] = seen
                 self.states.append(seen)
+
+    def _xy(self) -> np.ndarray:
+        """``(n, 2)`` positions of the robots."""
+        return np.array([p[:2] for p in self.poses.values()], dtype=float)
 
     def tick(self) -> None:
         """Advance one tick: move the driving robots, feed feedback, results and a Tick."""
@@ -185,11 +190,8 @@ class TrafficDrive:
         self._feed(Tick(now=self.h.now, ros_now=self.h.ros))
         busy = {t.robot for t in self.h.core._tasks.values() if not t.ended and not t.inserted}
         self.waiting += self.dt * len({r for r in busy if r not in self.runs})
-        names = list(self.poses)
-        for i, a in enumerate(names):
-            for b in names[i + 1 :]:
-                pa, pb = self.poses[a], self.poses[b]
-                self.contacts += math.hypot(pa[0] - pb[0], pa[1] - pb[1]) < 2 * BODY
+        if len(self.poses) > 1:
+            self.contacts += int((pdist(self._xy()) < 2 * BODY).sum())
 
     def run(self, limit: float = 600.0) -> float:
         """Tick until every task ended (or ``limit`` seconds passed).

@@ -38,6 +38,7 @@ from fleet.core.traffic import (
     find_cycle,
     predicted_path,
 )
+from fleet.core.traffic import detour as find_detour
 from fleet.core.traffic import sidestep as find_sidestep
 from fleet.core.traffic.coordinator import Coordinator, Grant
 from fleet.core.traffic.reservations import braking_distance, stopping_distance
@@ -383,9 +384,14 @@ class TrafficGate:
             if self.coordinator is not None and len(waiting) > 1:
                 if any(self._sidestep(rb, [w], blocked) for w in waiting):
                     return
+            # Claims mode: or a waiting robot goes round it.
+            if self.coordinator is not None:
+                if any(self._detour(self._robots[w], rb) for w in waiting):
+                    return
             unresolved = unresolved or (
                 waiting, f"blocked by {b}, parked with no more goals at "
-                f"({rb.pose[0]:.2f}, {rb.pose[1]:.2f}), and no side-step of {b} frees the path",
+                f"({rb.pose[0]:.2f}, {rb.pose[1]:.2f}), and no side-step of {b} nor detour "
+                "round it frees the path",
             )  # fmt: skip
         cycle = find_cycle({w: [b for b in x if b in blocked] for w, x in waits.items()})
         if cycle is not None:
@@ -441,19 +447,61 @@ class TrafficGate:
         )
         if spot is None:
             return False
+        s.freed |= set(waiting)
+        self._insert_step(s, spot, "sidestep", f"traffic side-step to free {', '.join(waiting)}")
+        return True
+
+    def _detour(self, w: RobotRecord, b: RobotRecord) -> bool:
+        """Claims mode: a via point that takes BLOCKED robot ``w`` round parked robot ``b``.
+
+        Args:
+            w: The waiting robot (its current task is its own goal).
+            b: The robot parked in its way.
+
+        Returns:
+            Whether a detour goal was inserted.
+        """
+        if w.sidesteps >= self.config.traffic_sidesteps or w.current is None:
+            return False
+        goal = self._tasks[w.current].spec
+        radius = body_radius(self.config.traffic_margin)
+        spot = find_detour(
+            (w.pose[0], w.pose[1]),
+            (goal.x, goal.y),
+            radius,
+            obstacle=self._traffic_held(b.name),
+            held=[self._traffic_held(n) for n in self._robots if n != w.name],
+            bounds=self.config.traffic_bounds,
+            step=radius / 2.0,
+            path=lambda c: self._path(w.pose, _Spot(c, w.pose)),
+        )
+        if spot is None:
+            return False
+        self._insert_step(w, spot, "detour", f"traffic detour round {b.name}, parked in its way")
+        return True
+
+    def _insert_step(
+        self, s: RobotRecord, spot: tuple[float, float], prefix: str, why: str
+    ) -> None:
+        """Insert a goal to ``spot`` for robot ``s`` before its own (a side-step, a detour).
+
+        Args:
+            s: The robot (parked: idle, or BLOCKED).
+            spot: Where it goes (checked free: its path is held from now on).
+            prefix: Id prefix (``sidestep``, ``detour``).
+            why: The reason announced and reported.
+        """
         self._inserted += 1
-        while f"sidestep-{self._inserted}-{s.name}" in self._tasks:  # a submitted id
+        while f"{prefix}-{self._inserted}-{s.name}" in self._tasks:  # a submitted id
             self._inserted += 1
         heading = math.atan2(spot[1] - s.pose[1], spot[0] - s.pose[0])
         spec = ev.Task(
-            id=f"sidestep-{self._inserted}-{s.name}", x=spot[0], y=spot[1],
+            id=f"{prefix}-{self._inserted}-{s.name}", x=spot[0], y=spot[1],
             final_heading=heading, robot=s.name, on_failure=Policy.CONTINUE,
         )  # fmt: skip
-        why = f"traffic side-step to free {', '.join(waiting)}"
         ts = TaskRecord(spec, robot=s.name, inserted=why)
         self._tasks[spec.id] = ts
         s.sidesteps += 1
-        s.freed |= set(waiting)
         if s.current is not None:  # BLOCKED: its own task waits behind the side-step
             s.queue.appendleft((s.current, 0.0))
         s.current, s.state, s.waits_for, s.want = spec.id, RobotState.WAITING, (), None
@@ -472,7 +520,6 @@ class TrafficGate:
         )  # fmt: skip
         self._tick_robot(s)
         self._retry_again = True
-        return True
 
     def _traffic_fail(self, robots: list[str], why: str) -> None:
         """Fail the BLOCKED robots' current goals (never driving into the conflict)."""

@@ -9,7 +9,7 @@ The dispatch core (:class:`fleet.core.dispatch.Dispatcher`) applies them; fleet/
 ("Traffic") describes the rules.
 """
 
-from fleet.core.traffic.deadlock import describe, find_cycle, sidestep
+from fleet.core.traffic.deadlock import describe, detour, find_cycle, sidestep
 from fleet.core.traffic.footprint import BODY_SIZE, DEFAULT_MARGIN, Space, body_radius, disc, swept
 from fleet.core.traffic.paths import BRANCH, behind_margin, predicted_path, straight_path
 from fleet.core.traffic.reservations import (
@@ -30,6 +30,7 @@ __all__ = [
     "body_radius",
     "braking_distance",
     "describe",
+    "detour",
     "disc",
     "find_cycle",
     "predicted_path",

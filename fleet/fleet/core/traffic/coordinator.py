@@ -54,6 +54,9 @@ HOLD_BACK = 0.05
 #: How far (m) short of its hold point a robot may stop (the hold goal's tolerance, 0.25 m, and
 #: a little): the stretch that must lie in nobody's way (:meth:`Coordinator._safe_hold`).
 STOP_SPAN = 0.3
+#: Clearance (m) a hold point keeps from other robots' remaining routes beyond the footprints:
+#: the controller creeps forward while it turns, so a robot that stands closer has no way out.
+STAND_OFF = 0.15
 
 
 @dataclass
@@ -161,6 +164,7 @@ class _Pair:
 
     hit: np.ndarray | None
     sections: list[SectionState] = field(default_factory=list)
+    near: np.ndarray | None = None
 
 
 class Coordinator:
@@ -506,9 +510,10 @@ class Coordinator:
         """The last station up to ``c`` where ``robot`` may stand without being in anyone's way.
 
         A robot that holds must not stand where another robot's remaining route (from its
-        progress on) passes: it would block that robot, and robots that wait in each other's
-        routes are the deadlocks side-steps cannot undo (no room among them). The robot stops up
-        to :data:`STOP_SPAN` short of its hold point, so that whole stretch must be clear.
+        progress on) passes, nor within :data:`STAND_OFF` of it: it would block that robot, or
+        have no room to go round it, and robots that wait in each other's routes are the
+        deadlocks side-steps cannot undo (no room among them). The robot stops up to
+        :data:`STOP_SPAN` short of its hold point, so that whole stretch must be clear.
 
         Args:
             robot: Robot name (with a route).
@@ -524,11 +529,11 @@ class Coordinator:
             if other == robot or ot.fixed:
                 continue
             key = _key(robot, other, self.tracks)
-            hit = self._pairs[key].hit
-            if hit is None:
+            near = self._pairs[key].near
+            if near is None:
                 continue
-            hit = hit if key[0] == robot else hit.T
-            unsafe |= hit[:, ot.p :].any(axis=1)
+            near = near if key[0] == robot else near.T
+            unsafe |= near[:, ot.p :].any(axis=1)
         ks = np.arange(tr.c + 1, c + 1)
         if not len(ks):
             return tr.c
@@ -558,7 +563,8 @@ class Coordinator:
             a, b = key
             ta, tb = self.tracks[a], self.tracks[b]
             hit = conflicts(ta.route, tb.route, self.radius, self.step)
-            pair = _Pair(hit)
+            near = conflicts(ta.route, tb.route, self.radius + STAND_OFF / 2.0, self.step)
+            pair = _Pair(hit, near=near)
             if hit is not None and not (ta.fixed and tb.fixed):
                 for sec in find_sections(hit):
                     first, stuck = self._first(a, b, sec, hit)

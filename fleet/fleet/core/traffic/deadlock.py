@@ -4,7 +4,8 @@ A waiting robot waits for the robots whose held space its wanted path crosses. A
 waits among robots that all stand still (the head-on swap, a ring of robots each heading for the
 next one's place) never resolves by itself, nor does a wait for a parked robot that has no more
 goals. :func:`find_cycle` finds a cycle; :func:`sidestep` finds a position next to a robot that
-frees the robots waiting for it, reachable without crossing space anyone else holds.
+frees the robots waiting for it, reachable without crossing space anyone else holds;
+:func:`detour` a via point that takes a waiting robot round a robot that stays in its way.
 """
 
 from __future__ import annotations
@@ -16,12 +17,14 @@ import numpy as np
 
 from fleet.core.traffic.footprint import Space, disc, swept
 
-__all__ = ["DEFAULT_HEADINGS", "describe", "find_cycle", "sidestep"]
+__all__ = ["DEFAULT_HEADINGS", "describe", "detour", "find_cycle", "sidestep"]
 
 #: Directions tried around a robot for a side-step.
 DEFAULT_HEADINGS = 16
 #: Side-step distances tried, in footprint radii (the first clears a path through the centre).
 DISTANCES = (2.2, 2.6, 3.2, 4.0, 5.0, 6.5)
+#: Distances of detour via points from the robot in the way, in footprint radii.
+DETOUR_DISTANCES = (2.4, 3.0, 4.0, 5.5)
 
 
 def find_cycle(waits: Mapping[str, Iterable[str]]) -> list[str] | None:
@@ -87,9 +90,10 @@ def sidestep(
     """A side-step position for a robot at ``position``.
 
     A candidate (``headings`` directions at each of :data:`DISTANCES` footprint radii, nearest
-    first) is accepted when the straight path to it crosses no space in ``held`` (the other
-    robots' holdings), the footprint there overlaps none of ``free`` (the wanted paths of the
-    robots waiting for this one: the step really frees them) and lies inside ``bounds``.
+    first) is accepted when the straight path to it, and the path ``path`` gives, cross no space
+    in ``held`` (the other robots' holdings), the footprint there overlaps none of ``free`` (the
+    wanted paths of the robots waiting for this one: the step really frees them) and lies
+    inside ``bounds``.
     Candidates that also keep clear of ``prefer_free`` (other waiting robots' wanted paths) win.
 
     Args:
@@ -123,12 +127,75 @@ def sidestep(
             foot = disc(c[0], c[1], radius)
             if any(foot.overlaps(s) for s in free):
                 continue
-            pts = np.array([position, c]) if path is None else path(c)
-            space = swept(pts, radius, step)
-            if any(space.overlaps(s) for s in held):
+            # The straight segment first (cheap); the rollout bends from it by about 2 %.
+            line = swept(np.array([position, c]), radius, step)
+            if any(line.overlaps(s) for s in held):
                 continue
+            if path is not None:
+                space = swept(path(c), radius, step)
+                if any(space.overlaps(s) for s in held):
+                    continue
             if not any(foot.overlaps(s) for s in prefer_free):
                 return c
             if fallback is None:
                 fallback = c
     return fallback
+
+
+def detour(
+    position: tuple[float, float],
+    goal: tuple[float, float],
+    radius: float,
+    obstacle: Space,
+    held: Iterable[Space],
+    bounds: tuple[float, float, float, float] | None = None,
+    headings: int = DEFAULT_HEADINGS,
+    step: float | None = None,
+    path: Callable[[tuple[float, float]], np.ndarray] | None = None,
+) -> tuple[float, float] | None:
+    """A via point that takes a robot at ``position`` round ``obstacle`` to ``goal``.
+
+    Candidates lie round the obstacle's centre (``headings`` directions at each of
+    :data:`DETOUR_DISTANCES` footprint radii) and round the robot (at :data:`DISTANCES`: a robot
+    close to the obstacle backs away first); one is accepted when its footprint and the path to
+    it (straight, then ``path``) cross no space in ``held``, the straight leg from it to ``goal``
+    keeps clear of ``obstacle`` and it lies inside ``bounds``. The shortest detour wins.
+
+    Args:
+        position: ``(x, y)`` of the waiting robot.
+        goal: ``(x, y)`` of its goal.
+        radius: Footprint radius (m).
+        obstacle: The space of the robot that stays in the way (parked).
+        held: Spaces held by every other robot (the obstacle's included).
+        bounds: ``(x_min, x_max, y_min, y_max)`` the footprint must stay inside, or None.
+        headings: Directions tried.
+        step: Disc spacing of the swept paths (default ``radius / 2``).
+        path: The positions the robot would drive through to a candidate (e.g. the controller
+            rollout), checked last; default the straight segment.
+
+    Returns:
+        ``(x, y)``, or None when no candidate qualifies.
+    """
+    held = list(held)
+    centre = obstacle.points.mean(axis=0)
+    angles = np.arange(headings) * (2.0 * math.pi / headings)
+    found: list[tuple[float, tuple[float, float]]] = []
+    rings = [(centre, k) for k in DETOUR_DISTANCES] + [(position, k) for k in DISTANCES]
+    for (cx, cy), k in rings:
+        for a in angles.tolist():
+            c = (float(cx) + k * radius * math.cos(a), float(cy) + k * radius * math.sin(a))
+            if bounds is not None and not (
+                bounds[0] + radius <= c[0] <= bounds[1] - radius
+                and bounds[2] + radius <= c[1] <= bounds[3] - radius
+            ):
+                continue
+            if swept(np.array([c, goal]), radius, step).overlaps(obstacle):
+                continue
+            line = swept(np.array([position, c]), radius, step)
+            if any(line.overlaps(s) for s in held):
+                continue
+            found.append((math.dist(position, c) + math.dist(c, goal), c))
+    for _, c in sorted(found):
+        if path is None or not any(swept(path(c), radius, step).overlaps(s) for s in held):
+            return c
+    return None
