@@ -167,14 +167,13 @@ def detour(
         radius: Footprint radius (m).
         obstacle: The space of the robot that stays in the way (parked).
         held: Spaces held by every other robot (the obstacle's included).
-        bounds: ``(x_min, x_max, y_min, y_max)`` the footprint must stay inside, or None.
-        headings: Directions tried.
-        step: Disc spacing of the swept paths (default ``radius / 2``).
-        path: The positions the robot would drive through to a candidate (e.g. the controller
-            rollout), checked last; default the straight segment.
+        bounds: The workspace, as for :func:`sidestep`.
+        headings: Directions tried round each centre.
+        step: As for :func:`sidestep`.
+        path: As for :func:`sidestep` (the rollout to a candidate).
 
     Returns:
-        ``(x, y)``, or None when no candidate qualifies.
+        The via point ``(x, y)``; None without one.
     """
     held = list(held)
     centre = obstacle.points.mean(axis=0)
