@@ -23,8 +23,9 @@ Missions with at least ``--large`` robots run at ``--rtf-large`` (the sim of 20 
 hold much more than real time on this machine), the others at ``--rtf``.
 
 Usage: ``source scripts/env.sh && python benchmarks/bench_traffic.py [MISSION ...] [--rtf 4]
-[--rtf-large 1] [--traffic on zones off] [--keep DIR]`` (default missions: crossing,
-head_on_swap, ring8, random20, pool_traffic).
+[--rtf-large 1] [--traffic spacetime zones off] [--keep DIR]`` (default missions: crossing,
+head_on_swap, ring8, random20, pool_traffic; ``antipodalN`` is the antipodal swap of N robots of
+``benchmarks/bench_traffic_core.py``, written as a mission file).
 """
 
 from __future__ import annotations
@@ -62,6 +63,33 @@ def _mission_copy(src: Path, traffic: str, work: Path) -> Path:
     doc = yaml.safe_load(src.read_text(encoding="utf-8"))
     doc["traffic"] = traffic
     path = work / f"{src.stem}_traffic_{traffic}.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def _antipodal_mission(n: int, work: Path) -> Path:
+    """A mission file of the antipodal swap of ``n`` robots (the core benchmark's instance).
+
+    Args:
+        n: Robots (:func:`devkit.testing.fleet_traffic_instances.antipodal`).
+        work: Scratch folder for the file.
+
+    Returns:
+        The file.
+    """
+    from devkit.testing.fleet_traffic_instances import antipodal
+
+    inst = antipodal(n)
+    doc = {
+        "name": f"antipodal{n}",
+        "description": f"{n} robots on a circle, each to the opposite point.",
+        "defaults": {"timeout": 300.0, "on_failure": "continue"},
+        "robots": [{"name": r, "namespace": f"/{r}", "start": {"x": x, "y": y, "yaw": yaw}}
+                   for r, (x, y, yaw) in inst.robots.items()],
+        "goals": {t.robot: [{"x": t.x, "y": t.y, "final_heading": t.final_heading}]
+                  for t in inst.tasks},
+    }  # fmt: skip
+    path = work / f"antipodal{n}.yaml"
     path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
     return path
 
@@ -161,6 +189,8 @@ def main() -> int:
         work.mkdir(parents=True, exist_ok=True)
         for name in args.missions:
             src = Path(name) if name.endswith(".yaml") else ROOT / "missions" / f"{name}.yaml"
+            if name.startswith("antipodal") and name[9:].isdigit():
+                src = _antipodal_mission(int(name[9:]), work)
             n = len(yaml.safe_load(src.read_text(encoding="utf-8"))["robots"])
             rtf = args.rtf_large if n >= args.large else args.rtf
             for mode in args.traffic:

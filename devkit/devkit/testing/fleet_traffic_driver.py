@@ -18,7 +18,6 @@ import random
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.distance import pdist
 
 from devkit.testing.fleet_dispatch_harness import Harness
 from fleet.core.dispatch import (
@@ -52,12 +51,14 @@ class _Run:
         samples: ``(t, x, y, yaw)`` of the rollout.
         t: Drive time so far (the robot's own clock: slower robots count slower).
         fed: Drive time of the last feedback.
+        k: The sample it is at.
     """
 
     goal_id: str
     samples: list[tuple[float, float, float, float]]
     t: float
     fed: float
+    k: int = 0
 
 
 @dataclass
@@ -96,6 +97,7 @@ class TrafficDrive:
     contacts: int = 0
     waiting: float = 0.0
     _last: dict[str, tuple[str, str, tuple[str, ...]]] = field(default_factory=dict)
+    _checked: int = -1
 
     def __post_init__(self) -> None:
         """Start every robot's server and let it settle."""
@@ -147,20 +149,24 @@ class TrafficDrive:
         """Record reservation overlaps, the smallest centre gap and state changes."""
         res, co = self.h.core.reservations, self.h.core.coordinator
         pairs = res.overlapping_pairs() if res is not None else []
-        pairs += co.conflicting_claims() if co is not None else []
+        if co is not None and co.version != self._checked:  # claims changed since the last check
+            self._checked = co.version
+            pairs += co.conflicting_claims()
         if pairs:
             self.overlaps.append((self.h.ros, pairs))
         if len(self.poses) > 1:
-            self.min_gap = min(self.min_gap, float(pdist(self._xy()).min()))
+            self.min_gap = min(self.min_gap, float(self._gaps().min()))
         for r in self.h.core._robots.values():  # the status() fields, without building it
             seen = (r.name, str(r.state), r.waits_for)
             if self._last.get(r.name) != seen:
                 self._last[r.name] = seen
                 self.states.append(seen)
 
-    def _xy(self) -> np.ndarray:
-        """``(n, 2)`` positions of the robots."""
-        return np.array([p[:2] for p in self.poses.values()], dtype=float)
+    def _gaps(self) -> np.ndarray:
+        """The centre distance of every two robots (plain numpy: scipy's pdist costs more here)."""
+        xy = np.array([p[:2] for p in self.poses.values()], dtype=float)
+        i, j = np.triu_indices(len(xy), 1)
+        return np.hypot(xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1])
 
     def tick(self) -> None:
         """Advance one tick: move the driving robots, feed feedback, results and a Tick."""
@@ -170,9 +176,10 @@ class TrafficDrive:
             if not (self.stall and self.rng.random() < self.stall):
                 run.t += self.dt * self.slow.get(robot, 1.0)
             t = run.t
-            k = 0
+            k = run.k
             while k + 1 < len(run.samples) and run.samples[k + 1][0] <= t:
                 k += 1
+            run.k = k
             self.poses[robot] = run.samples[k][1:]
             times = {"now": self.h.now, "ros_now": self.h.ros}
             if k + 1 >= len(run.samples):
@@ -191,7 +198,7 @@ class TrafficDrive:
         busy = {t.robot for t in self.h.core._tasks.values() if not t.ended and not t.inserted}
         self.waiting += self.dt * len({r for r in busy if r not in self.runs})
         if len(self.poses) > 1:
-            self.contacts += int((pdist(self._xy()) < 2 * BODY).sum())
+            self.contacts += int((self._gaps() < 2 * BODY).sum())
 
     def run(self, limit: float = 600.0) -> float:
         """Tick until every task ended (or ``limit`` seconds passed).

@@ -217,8 +217,7 @@ class TrafficGate:
         """Claims mode: ``robot`` drives ``path`` whole from now (an adopted goal, a side-step)."""
         co = self.coordinator
         co.plan(robot, co.route(path), task)
-        tr = co.tracks[robot]
-        tr.c, tr.moving = tr.route.n - 1, True
+        co.claim_whole(robot)
 
     # ------------------------------------------------------------------ the gate
     def _gate(self, r: RobotRecord) -> None:

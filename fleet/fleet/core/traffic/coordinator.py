@@ -73,6 +73,8 @@ class Track:
         waiting: Its last grant was a wait: it stands still until it gets more.
         waits: ``(robot, section id)`` it waited for at its last :meth:`Coordinator.grant`.
         index: Fleet order (ties of the passing order).
+        memo: ``((version, hold), grant)`` of its last wait: asked again before anything changed,
+            :meth:`Coordinator.grant` answers the same.
     """
 
     route: Route
@@ -84,6 +86,7 @@ class Track:
     waiting: bool = False
     waits: tuple[tuple[str, int], ...] = ()
     index: int = 0
+    memo: tuple[tuple[int, bool], Grant] | None = None
 
     @property
     def claim(self) -> tuple[int, int]:
@@ -195,6 +198,10 @@ class Coordinator:
         self._pairs: dict[tuple[str, str], _Pair] = {}
         self._ids = itertools.count(1)
         self.flips = 0
+        self.version = 0
+        self._near: dict[str, set[str]] = {n: set() for n in poses}
+        self._hits: set[tuple[str, str]] = set()  # pairs with a conflict matrix
+        self._remaining: dict[str, tuple[tuple[Route, int], Space]] = {}
         for i, (name, pose) in enumerate(poses.items()):
             self.tracks[name] = Track(Route.at(pose[0], pose[1]), index=i)
         for name in self.tracks:
@@ -226,6 +233,16 @@ class Coordinator:
         tr = self.tracks[robot]
         self.tracks[robot] = Track(route, task, 0, 0, False, index=tr.index)
         self._pair_up(robot)
+
+    def claim_whole(self, robot: str) -> None:
+        """``robot`` drives its whole route from now (an adopted goal, a side-step): claim it all.
+
+        Args:
+            robot: Robot name (with a route: :meth:`plan`).
+        """
+        tr = self.tracks[robot]
+        tr.c, tr.moving = tr.route.n - 1, True
+        self.version += 1
 
     def planned(self, robot: str, task: str) -> bool:
         """Whether ``robot`` has a route for ``task``.
@@ -296,6 +313,7 @@ class Coordinator:
         if d2[j] > self.radius**2 or j < 2:
             return False
         tr.p += j - 1
+        self.version += 1
         return True
 
     def arrive(self, robot: str) -> None:
@@ -305,6 +323,7 @@ class Coordinator:
             robot: Robot name.
         """
         self.tracks[robot].moving = False
+        self.version += 1
 
     # ------------------------------------------------------------------ grants
     def grant(self, robot: str, hold: bool = True) -> Grant:
@@ -322,11 +341,12 @@ class Coordinator:
         tr = self.tracks[robot]
         if tr.fixed:
             raise RuntimeError(f"{robot} has no route to grant")
+        if tr.memo is not None and tr.memo[0] == (self.version, hold):
+            return tr.memo[1]  # nothing changed since it was told to wait
         r = tr.route
         limit, waits = r.n - 1, []
-        for other, ot in self.tracks.items():
-            if other == robot:
-                continue
+        for other in self._neighbours(robot):
+            ot = self.tracks[other]
             pair = self._pairs[_key(robot, other, self.tracks)]
             if pair.hit is None:
                 continue
@@ -358,6 +378,7 @@ class Coordinator:
                     # The first stands still short of the section: the second may pass first.
                     s.first, s.flipped = robot, True
                     self.flips += 1
+                    self.version += 1
                     continue
                 if tr.c >= i0:  # in it already: no further until the first has left
                     if tr.c < limit:
@@ -371,18 +392,23 @@ class Coordinator:
                     waits.append((other, s.id))
         limit = self._outside(robot, limit)
         tr.waits = tuple(dict.fromkeys(waits))
-        tr.waiting = False
+        was, tr.waiting = tr.waiting, False
         if limit >= r.n - 1:
             tr.c, tr.moving = r.n - 1, True
+            self.version += 1
             return Grant("goal", tr.c)
         c = limit
         if limit >= tr.p:
             c = int(np.searchsorted(r.s, r.s[limit + 1] - HOLD_BACK, side="right")) - 1
+        if hold and c > tr.c:
             c = self._safe_hold(robot, c)
         if not hold or c <= tr.c or r.s[c] - r.s[tr.p] < self.min_hold:
             tr.waiting = True
-            return Grant("wait", tr.c, waits=tr.waits)
+            self.version += not was  # the others' hand-over rule reads it
+            tr.memo = ((self.version, hold), Grant("wait", tr.c, waits=tr.waits))
+            return tr.memo[1]
         tr.c, tr.moving = c, True
+        self.version += 1
         x, y = r.xy(tr.c)
         return Grant("hold", tr.c, x, y, r.heading(tr.c), tr.waits)
 
@@ -448,8 +474,13 @@ class Coordinator:
             Discs at those stations.
         """
         tr = self.tracks[robot]
-        pts = tr.route.points[tr.claim[0] :].reshape(-1, 2)
-        return Space.of(pts, math.hypot(self.radius, self.step / 2.0))
+        key = (tr.route, tr.claim[0])
+        cached = self._remaining.get(robot)
+        if cached is None or cached[0] != key:  # the space changes with the progress only
+            pts = tr.route.points[tr.claim[0] :].reshape(-1, 2)
+            cached = (key, Space.of(pts, math.hypot(self.radius, self.step / 2.0)))
+            self._remaining[robot] = cached
+        return cached[1]
 
     def hold_points(self) -> dict[str, tuple[float, float]]:
         """Where each moving robot short of its goal will stop (the end of its claim).
@@ -470,9 +501,9 @@ class Coordinator:
             ``(a, b)`` pairs in the fleet's order.
         """
         out = []
-        for (a, b), pair in self._pairs.items():
-            if pair.hit is None:
-                continue
+        order = {n: t.index for n, t in self.tracks.items()}
+        for a, b in sorted(self._hits, key=lambda k: (order[k[0]], order[k[1]])):
+            pair = self._pairs[a, b]
             (a0, a1), (b0, b1) = self.tracks[a].claim, self.tracks[b].claim
             if pair.hit[a0 : a1 + 1, b0 : b1 + 1].any():
                 out.append((a, b))
@@ -490,9 +521,7 @@ class Coordinator:
         if limit >= tr.route.n - 1:
             return limit
         spans = []
-        for other in self.tracks:
-            if other == robot:
-                continue
+        for other in self._neighbours(robot):
             pair = self._pairs[_key(robot, other, self.tracks)]
             for s in pair.sections:
                 i0, i1 = s.interval(robot)
@@ -525,8 +554,9 @@ class Coordinator:
         tr = self.tracks[robot]
         r = tr.route
         unsafe = np.zeros(r.n, dtype=bool)
-        for other, ot in self.tracks.items():
-            if other == robot or ot.fixed:
+        for other in self._neighbours(robot):
+            ot = self.tracks[other]
+            if ot.fixed:
                 continue
             key = _key(robot, other, self.tracks)
             near = self._pairs[key].near
@@ -549,6 +579,10 @@ class Coordinator:
         k = int(np.searchsorted(r.s, r.s[limit] - distance, side="right")) - 1
         return max(k, tr.p - 1, tr.c)
 
+    def _neighbours(self, robot: str) -> list[str]:
+        """The robots whose routes come near ``robot``'s (a ``near`` matrix), in fleet order."""
+        return sorted(self._near[robot], key=lambda n: self.tracks[n].index)
+
     def _left(self, robot: str, s: SectionState) -> bool:
         """Whether ``robot`` has left section ``s`` (progress past its last station)."""
         tr = self.tracks[robot]
@@ -556,6 +590,7 @@ class Coordinator:
 
     def _pair_up(self, robot: str) -> None:
         """Conflicts, sections and orders of ``robot``'s route with every other robot's."""
+        self.version += 1
         for other in self.tracks:
             if other == robot:
                 continue
@@ -565,6 +600,16 @@ class Coordinator:
             hit = conflicts(ta.route, tb.route, self.radius, self.step)
             near = conflicts(ta.route, tb.route, self.radius + STAND_OFF / 2.0, self.step)
             pair = _Pair(hit, near=near)
+            if hit is None:
+                self._hits.discard(key)
+            else:
+                self._hits.add(key)
+            if near is None:
+                self._near[robot].discard(other)
+                self._near[other].discard(robot)
+            else:
+                self._near[robot].add(other)
+                self._near[other].add(robot)
             if hit is not None and not (ta.fixed and tb.fixed):
                 for sec in find_sections(hit):
                     first, stuck = self._first(a, b, sec, hit)
