@@ -25,6 +25,7 @@ from fleet.outputs.scene import (
     state_color,
     state_label,
     traffic_reservations,
+    traffic_sections,
 )
 from sim_drake.rosbot import RosbotGeometry
 
@@ -164,6 +165,28 @@ def test_state_text_of_a_blocked_robot() -> None:
     assert state_label("r1", "done") == "r1 (done)"
 
 
+#: Two robots 2 m before a crossing at the origin.
+CROSSING = {"a": (0.0, -2.0, math.pi / 2), "b": (-2.0, 0.0, 0.0)}
+
+
+def crossing_drive(mode: str, ticks: int) -> TrafficDrive:
+    """The real core on the ROS-free driver: a drives through the crossing, b across it.
+
+    Args:
+        mode: Traffic mode.
+        ticks: Driver ticks (0.1 s) run before returning.
+
+    Returns:
+        The driver.
+    """
+    drive = TrafficDrive(Harness(robots=CROSSING, config=DispatchConfig(traffic=mode)))
+    drive.submit(Task(id="ta", x=0.0, y=2.0, final_heading=math.pi / 2, robot="a"))
+    drive.submit(Task(id="tb", x=2.0, y=0.0, robot="b"))
+    for _ in range(ticks):
+        drive.tick()
+    return drive
+
+
 def test_traffic_layers_from_the_dispatch_core() -> None:
     """The real core at a crossing: each robot's held space and b's wanted space, one list each.
 
@@ -171,12 +194,7 @@ def test_traffic_layers_from_the_dispatch_core() -> None:
     b's footprint as ``reservation`` SPHERE_LISTs with exactly the core's disc centres and
     radius, and b's wanted path as a ``wanted`` SPHERE_LIST; b's label says whom it waits for.
     """
-    robots = {"a": (0.0, -2.0, math.pi / 2), "b": (-2.0, 0.0, 0.0)}
-    drive = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic="zones")))
-    drive.submit(Task(id="ta", x=0.0, y=2.0, final_heading=math.pi / 2, robot="a"))
-    drive.submit(Task(id="tb", x=2.0, y=0.0, robot="b"))
-    for _ in range(10):
-        drive.tick()
+    drive = crossing_drive("zones", 10)
     a, b = drive.h.core.status()
     assert b.state == RobotState.BLOCKED and b.waits_for == ("a",) and a.wanted is None
     scene = [RobotScene(name=s.name, state=str(s.state), pose=s.pose, waits_for=s.waits_for)
@@ -193,7 +211,7 @@ def test_traffic_layers_from_the_dispatch_core() -> None:
     assert next(s.text for s in shapes if s.ns == "name" and s.robot == "b") == "b (blocked by a)"
     assert len(shapes) == 2 * 2 + 3  # footprint and name each, two held, one wanted
     # traffic off: the core reports no space, the scene has no traffic layer
-    off = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic=False)))
+    off = TrafficDrive(Harness(robots=CROSSING, config=DispatchConfig(traffic=False)))
     assert traffic_reservations(off.h.core.status()) == []
 
 
@@ -206,3 +224,35 @@ def test_trail_samples_by_distance_and_stays_bounded() -> None:
         trail.add(0.1 * k, 0.0)
     assert len(trail.points) <= 10
     assert trail.points[0] == (0.0, 0.0) and trail.points[-1] == pytest.approx((3.9, 0.0))
+
+
+def test_sections_and_waits_from_the_spacetime_core() -> None:
+    """The real core at a crossing in ``spacetime``: b's section, its order and where b waits.
+
+    a drives through the crossing, b holds before it: the scene has one ``section`` SPHERE_LIST
+    (stations near the crossing on both paths) labelled ``section N: a, then b``, and a ``wait``
+    disc at b's hold point labelled ``b waits for a at section N``; once a has passed, no section
+    is left. The same shapes become ``section``/``wait`` markers of the MarkerArray.
+    """
+    from builtin_interfaces.msg import Time
+
+    from fleet.ros.markers import marker_array
+
+    drive = crossing_drive("spacetime", 5)
+    a, b = drive.h.core.status()
+    assert a.sections == () and len(b.sections) == 1 and b.hold_point is not None
+    (mark,) = traffic_sections([a, b])
+    assert (mark.first, mark.second, mark.hold) == ("a", "b", b.hold_point)
+    assert all(math.hypot(*p) < 0.8 for p in mark.points)  # around the crossing
+    assert b.hold_point[0] < -0.5 and abs(b.hold_point[1]) < 0.05  # on b's path, short of it
+    scene = [RobotScene(name=s.name, state=str(s.state), pose=s.pose) for s in (a, b)]
+    shapes = build_scene(scene, traffic_reservations([a, b]), sections=[mark])
+    texts = {s.ns: s.text for s in shapes if s.kind == Kind.TEXT and s.ns in ("section", "wait")}
+    assert texts == {"section": f"section {mark.id}: a, then b",
+                     "wait": f"b waits for a at section {mark.id}"}  # fmt: skip
+    (disc,) = [s for s in shapes if s.ns == "wait" and s.kind == Kind.CYLINDER]
+    assert disc.pose[:2] == pytest.approx(b.hold_point)
+    msg = marker_array(shapes, Time(sec=1))
+    assert {m.ns for m in msg.markers} >= {"section", "wait", "reservation"}
+    drive.run(limit=60.0)
+    assert traffic_sections(drive.h.core.status()) == []

@@ -2,8 +2,10 @@
 
 :func:`build_scene` turns what the fleet knows about each robot (:class:`RobotScene`: state, pose,
 current and queued goals, an inserted side-step, the path travelled, the predicted path, whom it
-waits for) and the space the traffic rules reserve (:class:`Reservation`: held, or wanted by a
-blocked robot; :func:`traffic_reservations` reads them off the dispatch core's status) into a
+waits for), the space the traffic rules reserve (:class:`Reservation`: held, or wanted by a
+blocked robot; :func:`traffic_reservations` reads them off the dispatch core's status) and the
+critical sections of traffic ``spacetime`` with their passing order and the places robots wait
+(:class:`SectionMark`, :func:`traffic_sections`) into a
 list of :class:`Shape` primitives in the ``odom`` frame. :mod:`fleet.ros.markers` turns them into a
 ``visualization_msgs/MarkerArray`` (``/fleet/markers``, the Foxglove live view,
 :mod:`fleet.ros.live`); ``devkit.live_snapshot`` draws such an array with matplotlib (the README's
@@ -79,6 +81,12 @@ WANTED_COLOR: RGBA = (0.85, 0.15, 0.85, 0.2)
 SIDESTEP_COLOR: RGBA = (1.0, 0.85, 0.0, 0.9)
 #: Diameter (m) of a side-step goal's disc.
 SIDESTEP_DIAMETER = 0.25
+#: Colour of a critical section's stations (``section`` layer, traffic ``spacetime``).
+SECTION_COLOR: RGBA = (1.0, 0.45, 0.0, 0.35)
+#: Colour of the place where a robot waits before a section (``wait`` layer).
+WAIT_COLOR: RGBA = (0.85, 0.15, 0.85, 0.9)
+#: Diameter (m) of a wait place's disc.
+WAIT_DIAMETER = 0.3
 #: Height (m) of a reserved disc (a SPHERE_LIST of flat spheres).
 DISC_HEIGHT = 0.01
 
@@ -116,8 +124,9 @@ class Shape:
 
     Attributes:
         ns: Layer: ``footprint``, ``name``, ``goal``, ``sidestep``, ``queue``, ``trail``,
-            ``predicted``, ``reservation`` (held space) or ``wanted`` (space a blocked robot
-            waits for).
+            ``predicted``, ``reservation`` (held space), ``wanted`` (space a blocked robot
+            waits for), ``section`` (a critical section and its order) or ``wait`` (where a
+            robot waits for one).
         id: Stable id within the layer.
         kind: What to draw.
         robot: The robot it belongs to ("" for none).
@@ -192,6 +201,83 @@ class Reservation:
     polygon: tuple[XY, ...]
     radius: float = 0.0
     wanted: bool = False
+
+
+@dataclass(frozen=True)
+class SectionMark:
+    """A critical section of two robots' predicted paths and its passing order (``spacetime``).
+
+    Attributes:
+        id: The section's number (``section 3``; unique in a run).
+        first: The robot that passes first.
+        second: The robot that passes after it.
+        points: Station positions of the section on both paths.
+        hold: Where ``second`` waits for ``first`` at it now, or None when it does not wait.
+    """
+
+    id: int
+    first: str
+    second: str
+    points: tuple[XY, ...]
+    hold: XY | None = None
+
+
+def traffic_sections(statuses: Sequence[Any]) -> list[SectionMark]:
+    """The critical sections ahead and where robots wait for them, from the core's status.
+
+    Args:
+        statuses: :class:`fleet.core.dispatch.RobotStatus` per robot (``sections``: the
+            sections where it passes second, ``hold_point``: where it waits).
+
+    Returns:
+        One mark per section, by id (none with traffic ``zones`` or off).
+    """
+    out = []
+    for s in statuses:
+        for v in getattr(s, "sections", ()):
+            hold = s.hold_point if v.waiting else None
+            out.append(SectionMark(v.id, v.first, v.second, tuple(v.points), hold))
+    return sorted(out, key=lambda m: m.id)
+
+
+def section_shapes(marks: Sequence[SectionMark]) -> list[Shape]:
+    """The ``section`` and ``wait`` layers: each section's stations and order, each wait place.
+
+    A section is a SPHERE_LIST of its stations in :data:`SECTION_COLOR` and a label
+    ``section 3: r1, then r2`` at its centre (ids ``2 * id`` and ``2 * id + 1``); a robot that
+    waits for it gets a disc at its wait place and ``r2 waits for r1 at section 3`` (layer
+    ``wait``, same ids).
+
+    Args:
+        marks: The sections (:func:`traffic_sections`).
+
+    Returns:
+        The shapes.
+
+    Raises:
+        ValueError: A section without a station, or a point that is not finite.
+    """
+    shapes = []
+    for m in marks:
+        pts = [*m.points, *([m.hold] if m.hold is not None else [])]
+        if not m.points or not all(math.isfinite(v) for p in pts for v in p):
+            raise ValueError(f"section {m.id}: no station, or a point that is not finite")
+        cx = sum(p[0] for p in m.points) / len(m.points)
+        cy = sum(p[1] for p in m.points) / len(m.points)
+        shapes.append(Shape("section", 2 * m.id, Kind.SPHERE_LIST, m.second,
+                            points=_line(m.points, 0.02), scale=(0.1, 0.1, DISC_HEIGHT),
+                            color=SECTION_COLOR))  # fmt: skip
+        shapes.append(Shape("section", 2 * m.id + 1, Kind.TEXT, m.second, (cx, cy, 0.0), 0.25,
+                            (0.0, 0.0, 0.14), SECTION_COLOR[:3] + (1.0,),
+                            text=f"section {m.id}: {m.first}, then {m.second}"))  # fmt: skip
+        if m.hold is not None:
+            hx, hy = float(m.hold[0]), float(m.hold[1])
+            shapes.append(Shape("wait", 2 * m.id, Kind.CYLINDER, m.second, (hx, hy, 0.0), 0.01,
+                                (WAIT_DIAMETER, WAIT_DIAMETER, 0.02), WAIT_COLOR))  # fmt: skip
+            why = f"{m.second} waits for {m.first} at section {m.id}"
+            shapes.append(Shape("wait", 2 * m.id + 1, Kind.TEXT, m.second, (hx, hy, 0.0), 0.5,
+                                (0.0, 0.0, 0.14), WAIT_COLOR, text=why))  # fmt: skip
+    return shapes
 
 
 def traffic_reservations(statuses: Sequence[Any]) -> list[Reservation]:
@@ -282,6 +368,7 @@ def build_scene(
     robots: Sequence[RobotScene],
     reservations: Sequence[Reservation] = (),
     geometry: RosbotGeometry | None = None,
+    sections: Sequence[SectionMark] = (),
 ) -> list[Shape]:
     """Build the fleet's scene: per robot its footprint, name, goals and paths; then reservations.
 
@@ -299,6 +386,8 @@ def build_scene(
         reservations: Reserved space (the traffic layer, :func:`traffic_reservations`); a
             reservation of a robot not in ``robots`` is drawn grey.
         geometry: The robot's body (default :class:`sim_drake.rosbot.RosbotGeometry`).
+        sections: Critical sections and waits (traffic ``spacetime``, :func:`traffic_sections`),
+            drawn last (:func:`section_shapes`).
 
     Returns:
         The shapes, robots first, in the order above.
@@ -357,6 +446,7 @@ def build_scene(
                                 points=_line(r.predicted, 0.015), scale=(0.02, 0.0, 0.0),
                                 color=_faded(color, 0.45)))  # fmt: skip
     shapes += reservation_shapes(reservations, index)
+    shapes += section_shapes(sections)
     return shapes
 
 

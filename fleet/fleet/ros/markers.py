@@ -11,8 +11,11 @@ viewer left open after the fleet stopped clears itself.
 
 The traffic layers come from the dispatch core's status
 (:func:`fleet.outputs.scene.traffic_reservations`: the space each robot holds, and the space a
-blocked robot waits for); a blocked robot's label names whom it waits for, and an inserted side-step
-goal (the node's ``inserted_goals``, :class:`fleet.ros.adapter.FleetNode`) is marked as such.
+blocked robot waits for) and, with traffic ``spacetime``, the critical sections ahead with their
+passing order and where robots wait for them (:func:`fleet.outputs.scene.traffic_sections`,
+layers ``section`` and ``wait``); a blocked robot's label names whom it waits for, and an inserted
+side-step goal (the node's ``inserted_goals``, :class:`fleet.ros.adapter.FleetNode`) is marked as
+such.
 
 The predicted path of a robot's current goal is the :func:`fleet.core.eta.predict` rollout (the GP2
 controller on the sim's robot model, about 4 ms), computed once per goal from the pose where the
@@ -43,6 +46,7 @@ from fleet.outputs.scene import (
     build_scene,
     split_state,
     traffic_reservations,
+    traffic_sections,
 )
 
 #: Topic of the scene (absolute: one per fleet, like ``/fleet/navigate_to_goal``).
@@ -159,8 +163,11 @@ class MarkerPublisher:
         if not dds and not sinks:
             return
         robots = self.robots(statuses)
-        reserved = self.reservations(statuses) if self.reservations is not None else ()
-        msg = marker_array(build_scene(robots, reserved), self.node.get_clock().now().to_msg())
+        reserved, sections = (), []
+        if self.reservations is not None:
+            reserved, sections = self.reservations(statuses), traffic_sections(statuses)
+        shapes = build_scene(robots, reserved, sections=sections)
+        msg = marker_array(shapes, self.node.get_clock().now().to_msg())
         if dds:
             self.pub.publish(msg)
             self.published += 1

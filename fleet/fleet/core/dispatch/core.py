@@ -250,6 +250,8 @@ class Dispatcher(RobotMachine, TrafficGate):
                 held=self._traffic_held(r.name),
                 wanted=r.want if r.state == RobotState.BLOCKED else None,
                 traffic_note=self._traffic_note(r),
+                sections=self._traffic_sections(r),
+                hold_point=self._traffic_hold_point(r),
             )
             for r in self._robots.values()
         ]

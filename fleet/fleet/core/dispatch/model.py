@@ -22,6 +22,7 @@ from fleet.core.mission import predicted_travel_time
 from fleet.core.report import Outcome
 from fleet.core.rules import ServerSilence
 from fleet.core.traffic import Space
+from fleet.core.traffic.coordinator import SectionView
 
 #: ``(x, y, yaw)`` in the ``odom`` frame.
 Pose = tuple[float, float, float]
@@ -133,6 +134,10 @@ class RobotStatus:
         wanted: Traffic: the space its blocked goal's path needs (None unless BLOCKED).
         traffic_note: Traffic ``spacetime``: ``waiting for r3 at section 2`` while it waits or
             drives to a hold point ("" otherwise).
+        sections: Traffic ``spacetime``: the critical sections ahead where it passes second
+            (:class:`fleet.core.traffic.coordinator.SectionView`), for the markers and the bag.
+        hold_point: Traffic ``spacetime``: where it waits (the end of its claim short of its
+            goal) while it has a traffic note, else None.
     """
 
     name: str
@@ -150,6 +155,8 @@ class RobotStatus:
     held: Space | None = None
     wanted: Space | None = None
     traffic_note: str = ""
+    sections: tuple[SectionView, ...] = ()
+    hold_point: tuple[float, float] | None = None
 
 
 @dataclass

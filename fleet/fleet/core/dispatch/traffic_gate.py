@@ -40,7 +40,7 @@ from fleet.core.traffic import (
 )
 from fleet.core.traffic import detour as find_detour
 from fleet.core.traffic import sidestep as find_sidestep
-from fleet.core.traffic.coordinator import Coordinator, Grant
+from fleet.core.traffic.coordinator import Coordinator, Grant, SectionView
 from fleet.core.traffic.reservations import braking_distance, stopping_distance
 
 #: Position tolerance (m) of an inserted hold goal: the robot stops up to this short of the hold
@@ -161,6 +161,21 @@ class TrafficGate:
         if r.state == RobotState.BLOCKED or r.current.startswith(HOLD_PREFIX):
             return co.why(r.name)
         return ""
+
+    def _traffic_sections(self, r: RobotRecord) -> tuple[SectionView, ...]:
+        """The critical sections ahead where ``r`` passes second (spacetime; else none)."""
+        co = self.coordinator
+        if co is None or co.tracks[r.name].fixed:
+            return ()
+        return co.views(r.name)
+
+    def _traffic_hold_point(self, r: RobotRecord) -> tuple[float, float] | None:
+        """Where ``r`` waits while it has a traffic note (spacetime), else None."""
+        co = self.coordinator
+        if co is None or not self._traffic_note(r):
+            return None
+        tr = co.tracks[r.name]
+        return None if tr.fixed else tr.route.xy(tr.c)
 
     def _traffic_advance(self, r: RobotRecord) -> bool:
         """A feedback pose of ``r``: release space behind it; True when some was released."""

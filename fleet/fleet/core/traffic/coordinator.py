@@ -41,7 +41,7 @@ import numpy as np
 from fleet.core.traffic.footprint import Space
 from fleet.core.traffic.sections import Route, Section, conflicts, find_sections
 
-__all__ = ["Coordinator", "Grant", "SectionState", "Track"]
+__all__ = ["Coordinator", "Grant", "SectionState", "SectionView", "Track"]
 
 #: A hold closer than this (m) is not worth a goal (more than the hold goal's tolerance, 0.25 m,
 #: so that the robot moves at all): the robot waits where it is.
@@ -137,6 +137,25 @@ class SectionState:
             Its name.
         """
         return self.robots[1] if robot == self.robots[0] else self.robots[0]
+
+
+@dataclass(frozen=True)
+class SectionView:
+    """A critical section for people (markers, bag): where it is and who passes it first.
+
+    Attributes:
+        id: The section's number ("section 3").
+        first: The robot that passes first.
+        second: The robot that passes after it.
+        points: Station positions of the section on both routes (``(x, y)``, thinned).
+        waiting: ``second`` waits for ``first`` at it now (its last grant stopped it short).
+    """
+
+    id: int
+    first: str
+    second: str
+    points: tuple[tuple[float, float], ...]
+    waiting: bool
 
 
 @dataclass(frozen=True)
@@ -449,6 +468,29 @@ class Coordinator:
                 if not (self._left(a, s) or self._left(b, s)):
                     out.append(s)
         return sorted(out, key=lambda s: s.id)
+
+    def views(self, robot: str, every: int = 4) -> tuple[SectionView, ...]:
+        """The sections still ahead where ``robot`` passes second, for drawing.
+
+        Args:
+            robot: Robot name.
+            every: Keep every n-th station of each interval.
+
+        Returns:
+            One view per section, by id.
+        """
+        waits = {sid for _, sid in self.tracks[robot].waits}
+        out = []
+        for s in self.sections():
+            if robot not in s.robots or s.first == robot:
+                continue
+            pts = []
+            for name in s.robots:
+                i0, i1 = s.interval(name)
+                route = self.tracks[name].route
+                pts += [route.xy(k) for k in range(i0, i1 + 1, every)]
+            out.append(SectionView(s.id, s.first, robot, tuple(pts), s.id in waits))
+        return tuple(out)
 
     def claimed(self, robot: str) -> Space:
         """The space ``robot`` claims (for drawing and side-steps).
