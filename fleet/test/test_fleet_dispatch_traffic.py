@@ -153,6 +153,28 @@ def test_blocked_by_a_robot_out_of_service_fails_the_waiting_robot() -> None:
     assert "blocked by b, which cannot move" in d.h.ended["ta"].message
 
 
+def test_spacetime_goes_round_a_robot_out_of_service_or_fails_naming_it() -> None:
+    """Spacetime: an inserted detour takes a round the stopped b; boxed in by walls, a fails."""
+    robots = {"a": (0.0, 0.0, 0.0), "b": (2.0, 0.0, 0.0)}
+    d = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic="spacetime")))
+    d.h.step(("cancel_robot", "b"))
+    d.submit(Task(id="ta", x=4.0, y=0.0, robot="a"))
+    d.run()
+    assert own(d) == {"ta": Outcome.SUCCEEDED}
+    (step,) = [t for t in d.h.of(TaskAssigned) if t.inserted]
+    assert step.task.startswith("detour-") and "round b" in step.reason
+    assert abs(step.y) > 0.4 and d.contacts == 0 and d.min_gap > 2 * BODY
+    assert d.overlaps == []
+    narrow = DispatchConfig(traffic="spacetime", traffic_bounds=(-0.5, 4.5, -0.3, 0.3))
+    d = TrafficDrive(Harness(robots=robots, config=narrow))
+    d.h.step(("cancel_robot", "b"))
+    d.submit(Task(id="ta", x=4.0, y=0.0, robot="a"))
+    d.run()
+    assert own(d) == {"ta": Outcome.FAILED}
+    assert "blocked by b, which cannot move" in d.h.ended["ta"].message
+    assert "no detour round it is free" in d.h.ended["ta"].message
+
+
 def test_blocked_robot_status_says_whom_it_waits_for() -> None:
     """While b waits, its status is BLOCKED with waits_for, held and wanted spaces."""
     robots = {"a": (0.0, -2.0, math.pi / 2), "b": (-2.0, 0.0, 0.0)}

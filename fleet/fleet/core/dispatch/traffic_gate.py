@@ -361,8 +361,10 @@ class TrafficGate:
         """Resolve one conflict among the BLOCKED robots (a side-step or failures), if any.
 
         Order: a wait for a robot that cannot move (out of service or lost, parked) fails the
-        waiting robot; a wait for a parked robot with no more goals side-steps it; a cycle of
-        waits side-steps one robot of the cycle. Without a side-step the conflict waits while
+        waiting robot (claims mode: unless a detour round it is free); a wait for a parked robot
+        with no more goals side-steps it (claims mode: or takes a waiting robot round it); a
+        cycle of waits side-steps one robot of the cycle. Without a side-step the conflict waits
+        while
         any other robot is busy (its goal runs or is about to start: the space may change), and
         fails the robots once none is. Any change sets ``_retry_again`` (the caller re-checks).
         """
@@ -379,10 +381,13 @@ class TrafficGate:
             for b in r.waits_for:
                 rb = self._robots[b]
                 if rb.current is None and (not rb.in_service or rb.lost):
+                    if self.coordinator is not None and self._detour(r, rb):
+                        return  # claims mode: round the robot that cannot move
                     why = rb.stop[1] if rb.stop else "its server is lost"
                     self._traffic_fail(
                         [w], f"its path is blocked by {b}, which cannot move ({why}), "
-                        f"parked at ({rb.pose[0]:.2f}, {rb.pose[1]:.2f})",
+                        f"parked at ({rb.pose[0]:.2f}, {rb.pose[1]:.2f}), and no detour "
+                        "round it is free",
                     )  # fmt: skip
                     return
         unresolved: tuple[list[str], str] | None = None
