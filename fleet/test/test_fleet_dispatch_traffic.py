@@ -142,34 +142,38 @@ def test_unresolvable_swap_in_a_corridor_fails_both_naming_the_conflict() -> Non
     assert all(s.state == RobotState.OUT_OF_SERVICE for s in d.h.core.status())
 
 
-def test_blocked_by_a_robot_out_of_service_fails_the_waiting_robot() -> None:
-    """A parked robot that cannot move (out of service) on the path: the waiter fails."""
-    robots = {"a": (0.0, 0.0, 0.0), "b": (2.0, 0.0, 0.0)}
-    d = TrafficDrive(Harness(robots=robots, config=ON))
+def past_stopped_b(config: DispatchConfig) -> TrafficDrive:
+    """Robot a drives 4 m straight through b, which the operator stopped halfway; run to the end.
+
+    Args:
+        config: The dispatch configuration.
+
+    Returns:
+        The driver.
+    """
+    d = TrafficDrive(Harness(robots={"a": (0.0, 0.0, 0.0), "b": (2.0, 0.0, 0.0)}, config=config))
     d.h.step(("cancel_robot", "b"))
     d.submit(Task(id="ta", x=4.0, y=0.0, robot="a"))
     d.run()
+    return d
+
+
+def test_blocked_by_a_robot_out_of_service_fails_the_waiting_robot() -> None:
+    """A parked robot that cannot move (out of service) on the path: the waiter fails."""
+    d = past_stopped_b(ON)
     assert own(d) == {"ta": Outcome.FAILED}
     assert "blocked by b, which cannot move" in d.h.ended["ta"].message
 
 
 def test_spacetime_goes_round_a_robot_out_of_service_or_fails_naming_it() -> None:
     """Spacetime: an inserted detour takes a round the stopped b; boxed in by walls, a fails."""
-    robots = {"a": (0.0, 0.0, 0.0), "b": (2.0, 0.0, 0.0)}
-    d = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic="spacetime")))
-    d.h.step(("cancel_robot", "b"))
-    d.submit(Task(id="ta", x=4.0, y=0.0, robot="a"))
-    d.run()
+    d = past_stopped_b(DispatchConfig(traffic="spacetime"))
     assert own(d) == {"ta": Outcome.SUCCEEDED}
     (step,) = [t for t in d.h.of(TaskAssigned) if t.inserted]
     assert step.task.startswith("detour-") and "round b" in step.reason
     assert abs(step.y) > 0.4 and d.contacts == 0 and d.min_gap > 2 * BODY
     assert d.overlaps == []
-    narrow = DispatchConfig(traffic="spacetime", traffic_bounds=(-0.5, 4.5, -0.3, 0.3))
-    d = TrafficDrive(Harness(robots=robots, config=narrow))
-    d.h.step(("cancel_robot", "b"))
-    d.submit(Task(id="ta", x=4.0, y=0.0, robot="a"))
-    d.run()
+    d = past_stopped_b(DispatchConfig(traffic="spacetime", traffic_bounds=(-0.5, 4.5, -0.3, 0.3)))
     assert own(d) == {"ta": Outcome.FAILED}
     assert "blocked by b, which cannot move" in d.h.ended["ta"].message
     assert "no detour round it is free" in d.h.ended["ta"].message
