@@ -59,9 +59,10 @@ HOLD_PREFIX = "hold-"
 def traffic_mode(value: bool | str | None) -> str:
     """``"spacetime"``, ``"zones"`` or ``"off"`` from a mission's or config's ``traffic`` value.
 
-    Zones stay the default while space and time still fails goals that zones reach (dense
-    antipodal swaps, one goal of random20: fleet/README.md, "Traffic"). YAML reads an unquoted
-    ``on`` as ``true``, so the new mode has a name of its own.
+    Zones stay the default for now: space and time reaches every goal wherever it was measured
+    (fleet/README.md, "Traffic"), but a new default changes every mission without ``traffic:``,
+    and the ROS system suites were not yet run with it. YAML reads an unquoted ``on`` as
+    ``true``, so the new mode has a name of its own.
 
     Args:
         value: ``"spacetime"``; ``True``/``"on"``/``"zones"``/None (zones); ``False``/``"off"``.

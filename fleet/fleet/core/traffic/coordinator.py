@@ -56,7 +56,7 @@ HOLD_BACK = 0.05
 STOP_SPAN = 0.3
 #: Clearance (m) a hold point keeps from other robots' remaining routes beyond the footprints:
 #: the controller creeps forward while it turns, so a robot that stands closer has no way out.
-STAND_OFF = 0.08
+STAND_OFF = 0.15
 
 
 @dataclass
