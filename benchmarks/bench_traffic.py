@@ -1,7 +1,7 @@
 """Traffic benchmark: missions through the real ``fleet run`` on the Drake sim, per traffic mode.
 
-Each mission file is run as a temporary copy with ``traffic: spacetime`` (space and time),
-``traffic: zones`` (zone blocking, the default) or ``traffic: off`` (the mission's own file is
+Each mission file is run as a temporary copy with ``traffic: spacetime`` (space and time, the
+default), ``traffic: zones`` (zone blocking) or ``traffic: off`` (the mission's own file is
 never edited), each run on a private ROS domain with ``--no-view --no-record``. The ROS-free
 counterpart with lower bounds and waiting times is ``benchmarks/bench_traffic_core.py``. From each
 run's ``report.json`` it prints one row:

@@ -292,11 +292,11 @@ class Mission(_Strict):
         goals: Ordered goals per robot name (robots without an entry stay idle), or None.
         tasks: A pool of unassigned tasks allocated by the dispatcher, or None.
         allocation: What the pool's allocation minimises (``distance`` or ``time``).
-        traffic: Traffic management by the dispatcher (:mod:`fleet.core.traffic`): ``zones``
-            (the default, also ``on`` and YAML ``true``: zone blocking, a goal starts only once
-            its whole swept path is free), ``spacetime`` (robots wait only before the critical
+        traffic: Traffic management by the dispatcher (:mod:`fleet.core.traffic`): ``spacetime``
+            (the default, also ``on`` and YAML ``true``: robots wait only before the critical
             sections where their predicted paths meet, and only until the other robot has
-            passed) or ``off`` (YAML ``false``: every robot drives as if alone, to measure the
+            passed), ``zones`` (zone blocking, a goal starts only once its whole swept path is
+            free) or ``off`` (YAML ``false``: every robot drives as if alone, to measure the
             overhead).
     """
 
@@ -313,9 +313,9 @@ class Mission(_Strict):
     traffic: Annotated[
         bool | Literal["on", "zones", "spacetime", "off"],
         Field(
-            description="Traffic management by the dispatcher: zones (default, also on/true: a "
-            "goal starts once its whole path is free), spacetime (robots wait only where and when "
-            "their paths meet) or off (robots drive as if alone)."
+            description="Traffic management by the dispatcher: spacetime (default, also on/true: "
+            "robots wait only where and when their paths meet), zones (a goal starts once its "
+            "whole path is free) or off (robots drive as if alone)."
         ),
     ] = True
     _notes: list[tuple[str, str]] = PrivateAttr(default_factory=list)

@@ -19,12 +19,14 @@ Rules (fleet/README.md, "Dispatch core"):
   canceled on the server (its result, or ``cancel_bound``, ends it).
 - Resume: a task with a goal id of a previous run is adopted (``get_result``) before anything is
   sent; one sent but never accepted first cancels every goal on its server.
-- Traffic (``DispatchConfig.traffic``, :mod:`fleet.core.traffic`): a goal is sent only once the
-  space its predicted path sweeps overlaps no space another robot holds (parked robots hold their
-  footprint; a driving robot releases its path behind it as feedback shows progress); until
-  then its robot is BLOCKED. A cycle of waits, or a wait for a parked robot with no more goals,
-  gets a side-step goal inserted for one robot (marked ``inserted``); without one the waiting
-  robots fail, naming the conflict.
+- Traffic (``DispatchConfig.traffic``, :mod:`fleet.core.traffic`): by default (``spacetime``) a
+  robot drives its predicted path up to the first critical section another robot passes first,
+  on an inserted hold goal, and its own goal once the rest is free; with ``zones`` a goal is sent
+  only once the space its whole predicted path sweeps overlaps no space another robot holds
+  (parked robots hold their footprint; a driving robot releases its path behind it as feedback
+  shows progress); while it waits its robot is BLOCKED. A cycle of waits, or a wait for a parked
+  robot with no more goals, gets a side-step goal (or, ``spacetime``, a detour) inserted for one
+  robot (marked ``inserted``); without one the waiting robots fail, naming the conflict.
 
 The modules: :mod:`fleet.core.dispatch.model` (bounds, status, records),
 :mod:`fleet.core.dispatch.machine` (one robot's goal on its server),

@@ -86,9 +86,9 @@ class DispatchConfig:
             resume resync.
         feedback_timeout: :class:`fleet.core.rules.ServerSilence` threshold.
         stalled_bound: :class:`fleet.core.rules.ServerSilence` stalled bound.
-        traffic: Traffic management: ``"spacetime"`` (claims, critical sections and passing
-            orders, :mod:`fleet.core.traffic.coordinator`), ``"zones"`` (or True or ``"on"``, the
-            default: zone reservations of whole paths) or ``"off"`` (or False: every robot
+        traffic: Traffic management: ``"spacetime"`` (or True or ``"on"``, the default: claims,
+            critical sections and passing orders, :mod:`fleet.core.traffic.coordinator`),
+            ``"zones"`` (zone reservations of whole paths) or ``"off"`` (or False: every robot
             drives as if alone).
         traffic_margin: Clearance (m) added around the ROSbot body's circle.
         traffic_bounds: ``(x_min, x_max, y_min, y_max)`` a side-step must stay inside (the

@@ -2,12 +2,13 @@
 
 ``DispatchConfig.traffic`` picks the mode (fleet/README.md, "Traffic"):
 
-- ``"spacetime"``: space and time (:mod:`fleet.core.traffic.coordinator`).
+- ``"spacetime"`` (the default, also ``True`` and ``"on"``): space and time
+  (:mod:`fleet.core.traffic.coordinator`).
   A robot claims its predicted path up to the first critical section another robot passes first
   (or still occupies); short of its goal it gets an inserted *hold* goal to the end of its claim
   (marked ``inserted``) and its own goal once the rest is claimed. It is BLOCKED only while it
   stands still waiting. Feedback releases the stations behind a robot and re-checks the others.
-- ``"zones"`` (the default, also ``True`` and ``"on"``): zone blocking
+- ``"zones"``: zone blocking
   (:class:`fleet.core.traffic.Reservations`): a goal is sent only once the space its whole
   predicted path sweeps overlaps no space another robot holds.
 - ``"off"`` (also ``False``): every robot drives as if alone.
@@ -59,13 +60,12 @@ HOLD_PREFIX = "hold-"
 def traffic_mode(value: bool | str | None) -> str:
     """``"spacetime"``, ``"zones"`` or ``"off"`` from a mission's or config's ``traffic`` value.
 
-    Zones stay the default for now: space and time reaches every goal wherever it was measured
-    (fleet/README.md, "Traffic"), but a new default changes every mission without ``traffic:``,
-    and the ROS system suites were not yet run with it. YAML reads an unquoted ``on`` as
-    ``true``, so the new mode has a name of its own.
+    Space and time is the default: it reaches every goal wherever it was measured, as zones do,
+    with no contact, mostly faster (fleet/README.md, "Traffic"). YAML reads an unquoted ``on`` as
+    ``true``, so each mode has a name of its own.
 
     Args:
-        value: ``"spacetime"``; ``True``/``"on"``/``"zones"``/None (zones); ``False``/``"off"``.
+        value: ``"zones"``; ``True``/``"on"``/``"spacetime"``/None (spacetime); ``False``/``"off"``.
 
     Returns:
         The mode.
@@ -73,12 +73,12 @@ def traffic_mode(value: bool | str | None) -> str:
     Raises:
         ValueError: Anything else.
     """
-    if value == "spacetime":
-        return "spacetime"
+    if value == "zones":
+        return "zones"
     if value is False or value == "off":
         return "off"
-    if value is None or value is True or value in ("on", "zones"):
-        return "zones"
+    if value is None or value is True or value in ("on", "spacetime"):
+        return "spacetime"
     raise ValueError(f"traffic must be zones (on), spacetime or off, got {value!r}")
 
 
