@@ -57,6 +57,9 @@ STOP_SPAN = 0.3
 #: Clearance (m) a hold point keeps from other robots' remaining routes beyond the footprints:
 #: the controller creeps forward while it turns, so a robot that stands closer has no way out.
 STAND_OFF = 0.15
+#: The last stretch (m) of another robot's route where it will park: the stand-off applies there
+#: only (a robot that passes by does not stay).
+PARK_ZONE = 0.5
 
 
 @dataclass
@@ -581,8 +584,9 @@ class Coordinator:
         """The last station up to ``c`` where ``robot`` may stand without being in anyone's way.
 
         A robot that holds must not stand where another robot's remaining route (from its
-        progress on) passes, nor within :data:`STAND_OFF` of it: it would block that robot, or
-        have no room to go round it, and robots that wait in each other's routes are the
+        progress on) passes, nor within :data:`STAND_OFF` of where that robot will park (the
+        last :data:`PARK_ZONE` of its route): it would block that robot, or have no room to go
+        round it once it is parked, and robots that wait in each other's routes are the
         deadlocks side-steps cannot undo (no room among them). The robot stops up to
         :data:`STOP_SPAN` short of its hold point, so that whole stretch must be clear.
 
@@ -601,11 +605,16 @@ class Coordinator:
             if ot.fixed:
                 continue
             key = _key(robot, other, self.tracks)
-            near = self._pairs[key].near
-            if near is None:
+            pair = self._pairs[key]
+            if pair.near is None:
                 continue
-            near = near if key[0] == robot else near.T
-            unsafe |= near[:, ot.p :].any(axis=1)
+            near = pair.near if key[0] == robot else pair.near.T
+            if pair.hit is not None:
+                hit = pair.hit if key[0] == robot else pair.hit.T
+                unsafe |= hit[:, ot.p :].any(axis=1)
+            s_o = ot.route.s
+            park = max(ot.p, int(np.searchsorted(s_o, s_o[-1] - PARK_ZONE, side="left")))
+            unsafe |= near[:, park:].any(axis=1)
         ks = np.arange(tr.c + 1, c + 1)
         if not len(ks):
             return tr.c
