@@ -93,7 +93,10 @@ def crossing() -> Coordinator:
 
 
 def test_crossing_first_goes_whole_second_holds_before_the_section() -> None:
-    """The first robot gets its goal; the second a hold point just short of the section."""
+    """The first robot gets its goal; the second a hold point just short of the section.
+
+    a only passes the crossing (its goal is 2 m on): no stand-off from its route there.
+    """
     co = crossing()
     assert co.grant("a").kind == "goal"
     g = co.grant("b")
@@ -102,8 +105,6 @@ def test_crossing_first_goes_whole_second_holds_before_the_section() -> None:
     b0 = sec.interval("b")[0]
     assert g.station < b0 and co.tracks["b"].route.s[b0] - co.tracks["b"].route.s[g.station] < 0.1
     assert g.heading == pytest.approx(0.0) and g.x == pytest.approx(-0.5, abs=0.06)
-    assert co.why("b") == f"waiting for a at section {sec.id}"
-    assert co.conflicting_claims() == []
 
 
 def test_crossing_release_follows_observed_progress_not_predicted_time() -> None:

@@ -22,6 +22,7 @@ from fleet.core.mission import predicted_travel_time
 from fleet.core.report import Outcome
 from fleet.core.rules import ServerSilence
 from fleet.core.traffic import Space
+from fleet.core.traffic.coordinator import SectionView
 
 #: ``(x, y, yaw)`` in the ``odom`` frame.
 Pose = tuple[float, float, float]
@@ -101,9 +102,9 @@ class DispatchConfig:
             resume resync.
         feedback_timeout: :class:`fleet.core.rules.ServerSilence` threshold.
         stalled_bound: :class:`fleet.core.rules.ServerSilence` stalled bound.
-        traffic: Traffic management: ``"spacetime"`` (claims, critical sections and passing
-            orders, :mod:`fleet.core.traffic.coordinator`), ``"zones"`` (or True or ``"on"``, the
-            default: zone reservations of whole paths) or ``"off"`` (or False: every robot
+        traffic: Traffic management: ``"spacetime"`` (or True or ``"on"``, the default: claims,
+            critical sections and passing orders, :mod:`fleet.core.traffic.coordinator`),
+            ``"zones"`` (zone reservations of whole paths) or ``"off"`` (or False: every robot
             drives as if alone).
         traffic_margin: Clearance (m) added around the ROSbot body's circle.
         traffic_bounds: ``(x_min, x_max, y_min, y_max)`` a side-step must stay inside (the
@@ -149,6 +150,10 @@ class RobotStatus:
         wanted: Traffic: the space its blocked goal's path needs (None unless BLOCKED).
         traffic_note: Traffic ``spacetime``: ``waiting for r3 at section 2`` while it waits or
             drives to a hold point ("" otherwise).
+        sections: Traffic ``spacetime``: the critical sections ahead where it passes second
+            (:class:`fleet.core.traffic.coordinator.SectionView`), for the markers and the bag.
+        hold_point: Traffic ``spacetime``: where it waits (the end of its claim short of its
+            goal) while it has a traffic note, else None.
     """
 
     name: str
@@ -166,6 +171,8 @@ class RobotStatus:
     held: Space | None = None
     wanted: Space | None = None
     traffic_note: str = ""
+    sections: tuple[SectionView, ...] = ()
+    hold_point: tuple[float, float] | None = None
 
 
 @dataclass

@@ -2,12 +2,13 @@
 
 ``DispatchConfig.traffic`` picks the mode (fleet/README.md, "Traffic"):
 
-- ``"spacetime"``: space and time (:mod:`fleet.core.traffic.coordinator`).
+- ``"spacetime"`` (the default, also ``True`` and ``"on"``): space and time
+  (:mod:`fleet.core.traffic.coordinator`).
   A robot claims its predicted path up to the first critical section another robot passes first
   (or still occupies); short of its goal it gets an inserted *hold* goal to the end of its claim
   (marked ``inserted``) and its own goal once the rest is claimed. It is BLOCKED only while it
   stands still waiting. Feedback releases the stations behind a robot and re-checks the others.
-- ``"zones"`` (the default, also ``True`` and ``"on"``): zone blocking
+- ``"zones"``: zone blocking
   (:class:`fleet.core.traffic.Reservations`): a goal is sent only once the space its whole
   predicted path sweeps overlaps no space another robot holds.
 - ``"off"`` (also ``False``): every robot drives as if alone.
@@ -38,8 +39,9 @@ from fleet.core.traffic import (
     find_cycle,
     predicted_path,
 )
+from fleet.core.traffic import detour as find_detour
 from fleet.core.traffic import sidestep as find_sidestep
-from fleet.core.traffic.coordinator import Coordinator, Grant
+from fleet.core.traffic.coordinator import Coordinator, Grant, SectionView
 from fleet.core.traffic.reservations import braking_distance, stopping_distance
 
 #: Position tolerance (m) of an inserted hold goal: the robot stops up to this short of the hold
@@ -58,12 +60,12 @@ HOLD_PREFIX = "hold-"
 def traffic_mode(value: bool | str | None) -> str:
     """``"spacetime"``, ``"zones"`` or ``"off"`` from a mission's or config's ``traffic`` value.
 
-    Zones stay the default while space and time still fails goals that zones reach (dense
-    antipodal swaps, one goal of random20: fleet/README.md, "Traffic"). YAML reads an unquoted
-    ``on`` as ``true``, so the new mode has a name of its own.
+    Space and time is the default: it reaches every goal wherever it was measured, as zones do,
+    with no contact, mostly faster (fleet/README.md, "Traffic"). YAML reads an unquoted ``on`` as
+    ``true``, so each mode has a name of its own.
 
     Args:
-        value: ``"spacetime"``; ``True``/``"on"``/``"zones"``/None (zones); ``False``/``"off"``.
+        value: ``"zones"``; ``True``/``"on"``/``"spacetime"``/None (spacetime); ``False``/``"off"``.
 
     Returns:
         The mode.
@@ -71,12 +73,12 @@ def traffic_mode(value: bool | str | None) -> str:
     Raises:
         ValueError: Anything else.
     """
-    if value == "spacetime":
-        return "spacetime"
+    if value == "zones":
+        return "zones"
     if value is False or value == "off":
         return "off"
-    if value is None or value is True or value in ("on", "zones"):
-        return "zones"
+    if value is None or value is True or value in ("on", "spacetime"):
+        return "spacetime"
     raise ValueError(f"traffic must be zones (on), spacetime or off, got {value!r}")
 
 
@@ -134,6 +136,7 @@ class TrafficGate:
         elif self.traffic_mode == "spacetime":
             self.coordinator = Coordinator(poses, radius)
         self._inserted = 0
+        self._planned_at: dict[str, float] = {}
         self._next_resolve = -math.inf
         self._stuck_since: float | None = None
         self._retrying = False
@@ -159,6 +162,21 @@ class TrafficGate:
         if r.state == RobotState.BLOCKED or r.current.startswith(HOLD_PREFIX):
             return co.why(r.name)
         return ""
+
+    def _traffic_sections(self, r: RobotRecord) -> tuple[SectionView, ...]:
+        """The critical sections ahead where ``r`` passes second (spacetime; else none)."""
+        co = self.coordinator
+        if co is None or co.tracks[r.name].fixed:
+            return ()
+        return co.views(r.name)
+
+    def _traffic_hold_point(self, r: RobotRecord) -> tuple[float, float] | None:
+        """Where ``r`` waits while it has a traffic note (spacetime), else None."""
+        co = self.coordinator
+        if co is None or not self._traffic_note(r):
+            return None
+        tr = co.tracks[r.name]
+        return None if tr.fixed else tr.route.xy(tr.c)
 
     def _traffic_advance(self, r: RobotRecord) -> bool:
         """A feedback pose of ``r``: release space behind it; True when some was released."""
@@ -215,8 +233,7 @@ class TrafficGate:
         """Claims mode: ``robot`` drives ``path`` whole from now (an adopted goal, a side-step)."""
         co = self.coordinator
         co.plan(robot, co.route(path), task)
-        tr = co.tracks[robot]
-        tr.c, tr.moving = tr.route.n - 1, True
+        co.claim_whole(robot)
 
     # ------------------------------------------------------------------ the gate
     def _gate(self, r: RobotRecord) -> None:
@@ -263,9 +280,18 @@ class TrafficGate:
             return
         if not co.planned(r.name, ts.spec.id):
             co.plan(r.name, co.route(self._path(r.pose, ts.spec)), ts.spec.id)
-        if not self._apply_grant(r, co.grant(r.name)):
+            self._planned_at[r.name] = self._now
+        if not self._apply_grant(r, co.grant(r.name, self._may_hold(r.name))):
             r.state = RobotState.BLOCKED
             self._retry_blocked()
+
+    def _may_hold(self, robot: str) -> bool:
+        """Whether ``robot`` may get a hold now: not at the moment its route was planned.
+
+        Goals submitted together are gated one by one; a hold point must lie in none of their
+        routes, so holds wait for the next event time, when all of them are planned.
+        """
+        return self._now > self._planned_at.get(robot, -math.inf)
 
     def _apply_grant(self, r: RobotRecord, g: Grant) -> bool:
         """Go on after a grant: the goal itself, an inserted hold goal; False when it must wait."""
@@ -317,7 +343,8 @@ class TrafficGate:
                     if r.state != RobotState.BLOCKED:
                         continue
                     if self.coordinator is not None:
-                        if self._apply_grant(r, self.coordinator.grant(r.name)):
+                        g = self.coordinator.grant(r.name, self._may_hold(r.name))
+                        if self._apply_grant(r, g):
                             self._retry_again = True
                         continue
                     blockers = self.reservations.blockers(r.name, r.want)
@@ -335,8 +362,10 @@ class TrafficGate:
         """Resolve one conflict among the BLOCKED robots (a side-step or failures), if any.
 
         Order: a wait for a robot that cannot move (out of service or lost, parked) fails the
-        waiting robot; a wait for a parked robot with no more goals side-steps it; a cycle of
-        waits side-steps one robot of the cycle. Without a side-step the conflict waits while
+        waiting robot (claims mode: unless a detour round it is free); a wait for a parked robot
+        with no more goals side-steps it (claims mode: or takes a waiting robot round it); a
+        cycle of waits side-steps one robot of the cycle. Without a side-step the conflict waits
+        while
         any other robot is busy (its goal runs or is about to start: the space may change), and
         fails the robots once none is. Any change sets ``_retry_again`` (the caller re-checks).
         """
@@ -353,10 +382,13 @@ class TrafficGate:
             for b in r.waits_for:
                 rb = self._robots[b]
                 if rb.current is None and (not rb.in_service or rb.lost):
+                    if self.coordinator is not None and self._detour(r, rb):
+                        return  # claims mode: round the robot that cannot move
                     why = rb.stop[1] if rb.stop else "its server is lost"
                     self._traffic_fail(
                         [w], f"its path is blocked by {b}, which cannot move ({why}), "
-                        f"parked at ({rb.pose[0]:.2f}, {rb.pose[1]:.2f})",
+                        f"parked at ({rb.pose[0]:.2f}, {rb.pose[1]:.2f}), and no detour "
+                        "round it is free",
                     )  # fmt: skip
                     return
         unresolved: tuple[list[str], str] | None = None
@@ -372,9 +404,14 @@ class TrafficGate:
             if self.coordinator is not None and len(waiting) > 1:
                 if any(self._sidestep(rb, [w], blocked) for w in waiting):
                     return
+            # Claims mode: or a waiting robot goes round it.
+            if self.coordinator is not None:
+                if any(self._detour(self._robots[w], rb) for w in waiting):
+                    return
             unresolved = unresolved or (
                 waiting, f"blocked by {b}, parked with no more goals at "
-                f"({rb.pose[0]:.2f}, {rb.pose[1]:.2f}), and no side-step of {b} frees the path",
+                f"({rb.pose[0]:.2f}, {rb.pose[1]:.2f}), and no side-step of {b} nor detour "
+                "round it frees the path",
             )  # fmt: skip
         cycle = find_cycle({w: [b for b in x if b in blocked] for w, x in waits.items()})
         if cycle is not None:
@@ -413,31 +450,78 @@ class TrafficGate:
         if s.sidesteps >= self.config.traffic_sidesteps or not s.in_service or s.lost:
             return False
         radius = body_radius(self.config.traffic_margin)
+        avoid = [b.want for n, b in blocked.items() if n != s.name]
+        co = self.coordinator
+        if co is not None:  # every route still to drive, not only the blocked robots' ones
+            avoid += [co.remaining(n) for n, tr in co.tracks.items()
+                      if n != s.name and n not in blocked and not tr.fixed]  # fmt: skip
         spot = find_sidestep(
             (s.pose[0], s.pose[1]),
             radius,
             held=[self._traffic_held(n) for n in self._robots if n != s.name],
             free=[blocked[n].want for n in waiting],
-            prefer_free=[b.want for n, b in blocked.items() if n != s.name],
+            prefer_free=avoid,
             bounds=self.config.traffic_bounds,
             step=radius / 2.0,
             path=lambda c: self._path(s.pose, _Spot(c, s.pose)),
         )
         if spot is None:
             return False
+        s.freed |= set(waiting)
+        self._insert_step(s, spot, "sidestep", f"traffic side-step to free {', '.join(waiting)}")
+        return True
+
+    def _detour(self, w: RobotRecord, b: RobotRecord) -> bool:
+        """Claims mode: a via point that takes BLOCKED robot ``w`` round parked robot ``b``.
+
+        Args:
+            w: The waiting robot (its current task is its own goal).
+            b: The robot parked in its way.
+
+        Returns:
+            Whether a detour goal was inserted.
+        """
+        if w.sidesteps >= self.config.traffic_sidesteps or w.current is None:
+            return False
+        goal = self._tasks[w.current].spec
+        radius = body_radius(self.config.traffic_margin)
+        spot = find_detour(
+            (w.pose[0], w.pose[1]),
+            (goal.x, goal.y),
+            radius,
+            obstacle=self._traffic_held(b.name),
+            held=[self._traffic_held(n) for n in self._robots if n != w.name],
+            bounds=self.config.traffic_bounds,
+            step=radius / 2.0,
+            path=lambda c: self._path(w.pose, _Spot(c, w.pose)),
+        )
+        if spot is None:
+            return False
+        self._insert_step(w, spot, "detour", f"traffic detour round {b.name}, parked in its way")
+        return True
+
+    def _insert_step(
+        self, s: RobotRecord, spot: tuple[float, float], prefix: str, why: str
+    ) -> None:
+        """Insert a goal to ``spot`` for robot ``s`` before its own (a side-step, a detour).
+
+        Args:
+            s: The robot (parked: idle, or BLOCKED).
+            spot: Where it goes (checked free: its path is held from now on).
+            prefix: Id prefix (``sidestep``, ``detour``).
+            why: The reason announced and reported.
+        """
         self._inserted += 1
-        while f"sidestep-{self._inserted}-{s.name}" in self._tasks:  # a submitted id
+        while f"{prefix}-{self._inserted}-{s.name}" in self._tasks:  # a submitted id
             self._inserted += 1
         heading = math.atan2(spot[1] - s.pose[1], spot[0] - s.pose[0])
         spec = ev.Task(
-            id=f"sidestep-{self._inserted}-{s.name}", x=spot[0], y=spot[1],
+            id=f"{prefix}-{self._inserted}-{s.name}", x=spot[0], y=spot[1],
             final_heading=heading, robot=s.name, on_failure=Policy.CONTINUE,
         )  # fmt: skip
-        why = f"traffic side-step to free {', '.join(waiting)}"
         ts = TaskRecord(spec, robot=s.name, inserted=why)
         self._tasks[spec.id] = ts
         s.sidesteps += 1
-        s.freed |= set(waiting)
         if s.current is not None:  # BLOCKED: its own task waits behind the side-step
             s.queue.appendleft((s.current, 0.0))
         s.current, s.state, s.waits_for, s.want = spec.id, RobotState.WAITING, (), None
@@ -456,7 +540,6 @@ class TrafficGate:
         )  # fmt: skip
         self._tick_robot(s)
         self._retry_again = True
-        return True
 
     def _traffic_fail(self, robots: list[str], why: str) -> None:
         """Fail the BLOCKED robots' current goals (never driving into the conflict)."""

@@ -41,7 +41,7 @@ import numpy as np
 from fleet.core.traffic.footprint import Space
 from fleet.core.traffic.sections import Route, Section, conflicts, find_sections
 
-__all__ = ["Coordinator", "Grant", "SectionState", "Track"]
+__all__ = ["Coordinator", "Grant", "SectionState", "SectionView", "Track"]
 
 #: A hold closer than this (m) is not worth a goal (more than the hold goal's tolerance, 0.25 m,
 #: so that the robot moves at all): the robot waits where it is.
@@ -51,6 +51,15 @@ MIN_HOLD = 0.4
 ROOM = 0.8
 #: How far (m) before the first station it may not claim a hold point lies.
 HOLD_BACK = 0.05
+#: How far (m) short of its hold point a robot may stop (the hold goal's tolerance, 0.25 m, and
+#: a little): the stretch that must lie in nobody's way (:meth:`Coordinator._safe_hold`).
+STOP_SPAN = 0.3
+#: Clearance (m) a hold point keeps from other robots' remaining routes beyond the footprints:
+#: the controller creeps forward while it turns, so a robot that stands closer has no way out.
+STAND_OFF = 0.15
+#: The last stretch (m) of another robot's route where it will park: the stand-off applies there
+#: only (a robot that passes by does not stay).
+PARK_ZONE = 0.5
 
 
 @dataclass
@@ -67,6 +76,8 @@ class Track:
         waiting: Its last grant was a wait: it stands still until it gets more.
         waits: ``(robot, section id)`` it waited for at its last :meth:`Coordinator.grant`.
         index: Fleet order (ties of the passing order).
+        memo: ``((version, hold), grant)`` of its last wait: asked again before anything changed,
+            :meth:`Coordinator.grant` answers the same.
     """
 
     route: Route
@@ -78,6 +89,7 @@ class Track:
     waiting: bool = False
     waits: tuple[tuple[str, int], ...] = ()
     index: int = 0
+    memo: tuple[tuple[int, bool], Grant] | None = None
 
     @property
     def claim(self) -> tuple[int, int]:
@@ -131,6 +143,25 @@ class SectionState:
 
 
 @dataclass(frozen=True)
+class SectionView:
+    """A critical section for people (markers, bag): where it is and who passes it first.
+
+    Attributes:
+        id: The section's number ("section 3").
+        first: The robot that passes first.
+        second: The robot that passes after it.
+        points: Station positions of the section on both routes (``(x, y)``, thinned).
+        waiting: ``second`` waits for ``first`` at it now (its last grant stopped it short).
+    """
+
+    id: int
+    first: str
+    second: str
+    points: tuple[tuple[float, float], ...]
+    waiting: bool
+
+
+@dataclass(frozen=True)
 class Grant:
     """What :meth:`Coordinator.grant` allows a robot to drive now.
 
@@ -158,6 +189,7 @@ class _Pair:
 
     hit: np.ndarray | None
     sections: list[SectionState] = field(default_factory=list)
+    near: np.ndarray | None = None
 
 
 class Coordinator:
@@ -188,6 +220,10 @@ class Coordinator:
         self._pairs: dict[tuple[str, str], _Pair] = {}
         self._ids = itertools.count(1)
         self.flips = 0
+        self.version = 0
+        self._near: dict[str, set[str]] = {n: set() for n in poses}
+        self._hits: set[tuple[str, str]] = set()  # pairs with a conflict matrix
+        self._remaining: dict[str, tuple[tuple[Route, int], Space]] = {}
         for i, (name, pose) in enumerate(poses.items()):
             self.tracks[name] = Track(Route.at(pose[0], pose[1]), index=i)
         for name in self.tracks:
@@ -219,6 +255,16 @@ class Coordinator:
         tr = self.tracks[robot]
         self.tracks[robot] = Track(route, task, 0, 0, False, index=tr.index)
         self._pair_up(robot)
+
+    def claim_whole(self, robot: str) -> None:
+        """``robot`` drives its whole route from now (an adopted goal, a side-step): claim it all.
+
+        Args:
+            robot: Robot name (with a route: :meth:`plan`).
+        """
+        tr = self.tracks[robot]
+        tr.c, tr.moving = tr.route.n - 1, True
+        self.version += 1
 
     def planned(self, robot: str, task: str) -> bool:
         """Whether ``robot`` has a route for ``task``.
@@ -289,6 +335,7 @@ class Coordinator:
         if d2[j] > self.radius**2 or j < 2:
             return False
         tr.p += j - 1
+        self.version += 1
         return True
 
     def arrive(self, robot: str) -> None:
@@ -298,13 +345,17 @@ class Coordinator:
             robot: Robot name.
         """
         self.tracks[robot].moving = False
+        self.version += 1
 
     # ------------------------------------------------------------------ grants
-    def grant(self, robot: str) -> Grant:
+    def grant(self, robot: str, hold: bool = True) -> Grant:
         """Claim as much of ``robot``'s route as the other claims and the orders allow.
 
         Args:
             robot: Robot name (with a route: :meth:`plan`).
+            hold: A hold may be granted; False: only the whole rest of the route, else a wait
+                (the routes of robots planned at the same moment are not all known yet, and a
+                hold point must lie in none of them).
 
         Returns:
             The grant; ``"hold"`` and ``"goal"`` extend its claim, ``"wait"`` leaves it.
@@ -312,11 +363,12 @@ class Coordinator:
         tr = self.tracks[robot]
         if tr.fixed:
             raise RuntimeError(f"{robot} has no route to grant")
+        if tr.memo is not None and tr.memo[0] == (self.version, hold):
+            return tr.memo[1]  # nothing changed since it was told to wait
         r = tr.route
         limit, waits = r.n - 1, []
-        for other, ot in self.tracks.items():
-            if other == robot:
-                continue
+        for other in self._neighbours(robot):
+            ot = self.tracks[other]
             pair = self._pairs[_key(robot, other, self.tracks)]
             if pair.hit is None:
                 continue
@@ -348,6 +400,7 @@ class Coordinator:
                     # The first stands still short of the section: the second may pass first.
                     s.first, s.flipped = robot, True
                     self.flips += 1
+                    self.version += 1
                     continue
                 if tr.c >= i0:  # in it already: no further until the first has left
                     if tr.c < limit:
@@ -361,17 +414,23 @@ class Coordinator:
                     waits.append((other, s.id))
         limit = self._outside(robot, limit)
         tr.waits = tuple(dict.fromkeys(waits))
-        tr.waiting = False
+        was, tr.waiting = tr.waiting, False
         if limit >= r.n - 1:
             tr.c, tr.moving = r.n - 1, True
+            self.version += 1
             return Grant("goal", tr.c)
         c = limit
         if limit >= tr.p:
             c = int(np.searchsorted(r.s, r.s[limit + 1] - HOLD_BACK, side="right")) - 1
-        if c <= tr.c or r.s[c] - r.s[tr.p] < self.min_hold:
+        if hold and c > tr.c:
+            c = self._safe_hold(robot, c)
+        if not hold or c <= tr.c or r.s[c] - r.s[tr.p] < self.min_hold:
             tr.waiting = True
-            return Grant("wait", tr.c, waits=tr.waits)
+            self.version += not was  # the others' hand-over rule reads it
+            tr.memo = ((self.version, hold), Grant("wait", tr.c, waits=tr.waits))
+            return tr.memo[1]
         tr.c, tr.moving = c, True
+        self.version += 1
         x, y = r.xy(tr.c)
         return Grant("hold", tr.c, x, y, r.heading(tr.c), tr.waits)
 
@@ -413,6 +472,29 @@ class Coordinator:
                     out.append(s)
         return sorted(out, key=lambda s: s.id)
 
+    def views(self, robot: str, every: int = 4) -> tuple[SectionView, ...]:
+        """The sections still ahead where ``robot`` passes second, for drawing.
+
+        Args:
+            robot: Robot name.
+            every: Keep every n-th station of each interval.
+
+        Returns:
+            One view per section, by id.
+        """
+        waits = {sid for _, sid in self.tracks[robot].waits}
+        out = []
+        for s in self.sections():
+            if robot not in s.robots or s.first == robot:
+                continue
+            pts = []
+            for name in s.robots:
+                i0, i1 = s.interval(name)
+                route = self.tracks[name].route
+                pts += [route.xy(k) for k in range(i0, i1 + 1, every)]
+            out.append(SectionView(s.id, s.first, robot, tuple(pts), s.id in waits))
+        return tuple(out)
+
     def claimed(self, robot: str) -> Space:
         """The space ``robot`` claims (for drawing and side-steps).
 
@@ -437,8 +519,13 @@ class Coordinator:
             Discs at those stations.
         """
         tr = self.tracks[robot]
-        pts = tr.route.points[tr.claim[0] :].reshape(-1, 2)
-        return Space.of(pts, math.hypot(self.radius, self.step / 2.0))
+        key = (tr.route, tr.claim[0])
+        cached = self._remaining.get(robot)
+        if cached is None or cached[0] != key:  # the space changes with the progress only
+            pts = tr.route.points[tr.claim[0] :].reshape(-1, 2)
+            cached = (key, Space.of(pts, math.hypot(self.radius, self.step / 2.0)))
+            self._remaining[robot] = cached
+        return cached[1]
 
     def hold_points(self) -> dict[str, tuple[float, float]]:
         """Where each moving robot short of its goal will stop (the end of its claim).
@@ -459,9 +546,9 @@ class Coordinator:
             ``(a, b)`` pairs in the fleet's order.
         """
         out = []
-        for (a, b), pair in self._pairs.items():
-            if pair.hit is None:
-                continue
+        order = {n: t.index for n, t in self.tracks.items()}
+        for a, b in sorted(self._hits, key=lambda k: (order[k[0]], order[k[1]])):
+            pair = self._pairs[a, b]
             (a0, a1), (b0, b1) = self.tracks[a].claim, self.tracks[b].claim
             if pair.hit[a0 : a1 + 1, b0 : b1 + 1].any():
                 out.append((a, b))
@@ -479,9 +566,7 @@ class Coordinator:
         if limit >= tr.route.n - 1:
             return limit
         spans = []
-        for other in self.tracks:
-            if other == robot:
-                continue
+        for other in self._neighbours(robot):
             pair = self._pairs[_key(robot, other, self.tracks)]
             for s in pair.sections:
                 i0, i1 = s.interval(robot)
@@ -495,12 +580,59 @@ class Coordinator:
                     limit, moved = i0 - 1, True
         return limit
 
+    def _safe_hold(self, robot: str, c: int) -> int:
+        """The last station up to ``c`` where ``robot`` may stand without being in anyone's way.
+
+        A robot that holds must not stand where another robot's remaining route (from its
+        progress on) passes, nor within :data:`STAND_OFF` of where that robot will park (the
+        last :data:`PARK_ZONE` of its route): it would block that robot, or have no room to go
+        round it once it is parked, and robots that wait in each other's routes are the
+        deadlocks side-steps cannot undo (no room among them). The robot stops up to
+        :data:`STOP_SPAN` short of its hold point, so that whole stretch must be clear.
+
+        Args:
+            robot: Robot name (with a route).
+            c: The hold station the claims and orders allow.
+
+        Returns:
+            A station ``<= c``; ``<= tr.c`` when there is no such place ahead (it waits).
+        """
+        tr = self.tracks[robot]
+        r = tr.route
+        unsafe = np.zeros(r.n, dtype=bool)
+        for other in self._neighbours(robot):
+            ot = self.tracks[other]
+            if ot.fixed:
+                continue
+            key = _key(robot, other, self.tracks)
+            pair = self._pairs[key]
+            if pair.near is None:
+                continue
+            near = pair.near if key[0] == robot else pair.near.T
+            if pair.hit is not None:
+                hit = pair.hit if key[0] == robot else pair.hit.T
+                unsafe |= hit[:, ot.p :].any(axis=1)
+            s_o = ot.route.s
+            park = max(ot.p, int(np.searchsorted(s_o, s_o[-1] - PARK_ZONE, side="left")))
+            unsafe |= near[:, park:].any(axis=1)
+        ks = np.arange(tr.c + 1, c + 1)
+        if not len(ks):
+            return tr.c
+        bad = np.concatenate([[0], np.cumsum(unsafe)])  # unsafe stations before each index
+        los = np.searchsorted(r.s, r.s[ks] - STOP_SPAN, side="left")
+        ok = ks[bad[ks + 1] - bad[los] == 0]
+        return int(ok[-1]) if len(ok) else tr.c
+
     @staticmethod
     def _back(tr: Track, limit: int, distance: float) -> int:
         """The last station at least ``distance`` before station ``limit`` (at least ``p - 1``)."""
         r = tr.route
         k = int(np.searchsorted(r.s, r.s[limit] - distance, side="right")) - 1
         return max(k, tr.p - 1, tr.c)
+
+    def _neighbours(self, robot: str) -> list[str]:
+        """The robots whose routes come near ``robot``'s (a ``near`` matrix), in fleet order."""
+        return sorted(self._near[robot], key=lambda n: self.tracks[n].index)
 
     def _left(self, robot: str, s: SectionState) -> bool:
         """Whether ``robot`` has left section ``s`` (progress past its last station)."""
@@ -509,6 +641,7 @@ class Coordinator:
 
     def _pair_up(self, robot: str) -> None:
         """Conflicts, sections and orders of ``robot``'s route with every other robot's."""
+        self.version += 1
         for other in self.tracks:
             if other == robot:
                 continue
@@ -516,7 +649,18 @@ class Coordinator:
             a, b = key
             ta, tb = self.tracks[a], self.tracks[b]
             hit = conflicts(ta.route, tb.route, self.radius, self.step)
-            pair = _Pair(hit)
+            near = conflicts(ta.route, tb.route, self.radius + STAND_OFF / 2.0, self.step)
+            pair = _Pair(hit, near=near)
+            if hit is None:
+                self._hits.discard(key)
+            else:
+                self._hits.add(key)
+            if near is None:
+                self._near[robot].discard(other)
+                self._near[other].discard(robot)
+            else:
+                self._near[robot].add(other)
+                self._near[other].add(robot)
             if hit is not None and not (ta.fixed and tb.fixed):
                 for sec in find_sections(hit):
                     first, stuck = self._first(a, b, sec, hit)
