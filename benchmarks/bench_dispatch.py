@@ -57,10 +57,12 @@ from fleet.core.dispatch import (
     Result,
     SendGoal,
     ServerReady,
+    SetTolerances,
     Task,
     TaskEnded,
     TaskSubmitted,
     Tick,
+    TolerancesSet,
     travel_time,
 )
 from fleet.core.dispatch.states import GoalStatus
@@ -189,6 +191,8 @@ class Fleet:
                 )
                 self.at(self.now + ACCEPT_DELAY, "accept", action.robot, action.request_id,
                         action.task)  # fmt: skip
+            elif isinstance(action, SetTolerances):  # a traffic hold's tolerances: applied
+                self.at(self.now + ACCEPT_DELAY, "tolerances", action.robot, action.request_id)
             elif isinstance(action, TaskEnded):
                 if action.inserted:  # a traffic side-step, not one of the tasks
                     self.ended[f"inserted {action.outcome.value}"] += 1
@@ -254,6 +258,10 @@ class Fleet:
                 self._accept(*args)
             elif kind == "feedback":
                 self._feedback(*args)
+            elif kind == "tolerances":
+                robot, request_id = args
+                self.feed(TolerancesSet(now=self.now, ros_now=self.now, robot=robot,
+                                        request_id=request_id, ok=True))  # fmt: skip
             else:
                 self._result(*args)
 
