@@ -93,3 +93,13 @@ def test_final_turn_table_is_mirror_symmetric() -> None:
     assert math.isfinite(long_goals.approach_s)
     assert long_goals.final_turn(0.0) == 0.0
     assert long_goals.final_turn(math.pi) == long_goals.final_turn(-math.pi) > 3.0
+
+
+def test_warm_fills_the_turn_table_so_a_bound_rolls_nothing_out() -> None:
+    """After :meth:`LongGoals.warm` the vectorised bound of any goal needs no rollout."""
+    long_goals = LongGoals()
+    long_goals.warm()
+    ticks = long_goals.ticks
+    rng = np.random.default_rng(3)
+    long_goals.lower_bound(rng.uniform(0, 40, 50), rng.uniform(-4, 4, 50), rng.uniform(-4, 4, 50))
+    assert long_goals.ticks == ticks

@@ -153,6 +153,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 for r in mission.robots
             ]
             eta = CachedEta()
+            eta.warm()  # the table of final turns, before the first goal rather than in it
             node = ServeNode(
                 specs,
                 log,

@@ -744,6 +744,10 @@ class LongGoals:
             math.remainder(approach + eyaw, math.tau),
         )
 
+    def warm(self) -> None:
+        """Roll out the whole table of final turns now (about 0.4 s), not in a first decision."""
+        self._turn_floor()
+
     def _turn_floor(self) -> np.ndarray:
         """Per node of the turn table, the least final turn from it on (the whole table)."""
         if self._floor is None:

@@ -96,6 +96,10 @@ class CachedEta:
             math.hypot(pose[0] - task.x, pose[1] - task.y) <= self._tolerance,
         )
 
+    def warm(self) -> None:
+        """Fill the shortcut's tables now (:meth:`fleet.core.eta.LongGoals.warm`), at start-up."""
+        self._long_goals.warm()
+
     def _predict(self, pose: Pose, task: Task) -> Shortcut:
         """The memoised prediction: seconds (or the default time bound) and the rest pose."""
         key = self._key(pose, task)
