@@ -624,6 +624,18 @@ def predict(
     return _rollout(_start_state(pose, velocity), goal, gains, rates, cap, keep_samples, budget_s)
 
 
+def _abs_angle(angle: np.ndarray | float) -> np.ndarray:
+    """``|angle|`` wrapped to ``[0, pi]`` (vectorised), as the bounds need it.
+
+    Args:
+        angle: Angle(s) in rad, any value.
+
+    Returns:
+        The magnitude(s) of the wrapped angle(s).
+    """
+    return np.abs(np.remainder(np.asarray(angle, dtype=float) + np.pi, 2.0 * np.pi) - np.pi)
+
+
 class LongGoals:
     """Shortcut of :func:`predict` for goals far away: the straight run and the end, memoised.
 
@@ -782,8 +794,7 @@ class LongGoals:
         plain = lower_bound(rho, bearing, final_turn, self.gains, approach_s=self.approach_s)
         if self._arrival is None:
             return plain
-        alpha = np.abs(np.remainder(np.asarray(bearing, dtype=float) + np.pi, 2 * np.pi) - np.pi)
-        turn = np.abs(np.remainder(np.asarray(final_turn, dtype=float) + np.pi, 2 * np.pi) - np.pi)
+        alpha, turn = _abs_angle(bearing), _abs_angle(final_turn)
         node = np.floor(np.maximum(turn - arrival_deviation(rho), 0.0) / TURN_GRID_RAD)
         tight = (
             (rho - SETTLE_DISTANCE_M) / self.speed
@@ -1011,14 +1022,14 @@ def lower_bound(
     far = rho > knee + TURN_BOUND_MARGIN_M
     loss = np.full(rho.shape, MAX_LINEAR / (2.0 * DiffDriveParams().max_linear_acceleration))
     if bearing is not None:
-        alpha = np.abs(np.remainder(np.asarray(bearing, dtype=float) + np.pi, 2.0 * np.pi) - np.pi)
+        alpha = _abs_angle(bearing)
         omega = MAX_ANGULAR + MAX_LINEAR / np.maximum(rho - TURN_BOUND_MARGIN_M, g.goal_tolerance)
         a = np.minimum(alpha, np.pi / 2.0)
         turn = (np.maximum(alpha - np.pi / 2.0, 0.0) + a - np.sin(a)) / omega
         loss = np.maximum(loss, turn)
     bound = bound + np.where(far, loss, 0.0)
     if final_turn is not None:
-        error = np.abs(np.remainder(np.asarray(final_turn, dtype=float) + np.pi, 2 * np.pi) - np.pi)
+        error = _abs_angle(final_turn)
         error = np.maximum(error - arrival_deviation(rho), 0.0)
         w_lag = MAX_ANGULAR * LOWER_BOUND_LAG_S
         w_knee = max(MAX_ANGULAR / g.k_yaw - w_lag, g.yaw_tolerance)
