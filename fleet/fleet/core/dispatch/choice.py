@@ -115,8 +115,7 @@ class RobotChoice:
         last = r.queue[-1][0] if r.queue else r.current
         if last is None:
             return r.pose
-        ts = self._tasks[last]
-        return ts.rest or ts.spec.end_pose
+        return self._tasks[last].end
 
     def _load(self, i: int) -> tuple[int, int]:
         """Tie-break key of robot ``i``: its tasks (queued and current), then its index."""

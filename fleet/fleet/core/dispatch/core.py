@@ -449,10 +449,7 @@ class Dispatcher(RobotMachine, TrafficGate, Replanner):
                 start from predicted rest poses that change little), None for all.
             start: Index of the first queued task to recompute.
         """
-        pose = r.pose
-        if r.current is not None:
-            ts = self._tasks[r.current]
-            pose = ts.rest or ts.spec.end_pose
+        pose = r.pose if r.current is None else self._tasks[r.current].end
         chain: deque[tuple[str, float]] = deque()
         for k, (task_id, cost) in enumerate(r.queue):
             ts = self._tasks[task_id]
@@ -460,7 +457,7 @@ class Dispatcher(RobotMachine, TrafficGate, Replanner):
                 cost = self._eta(pose, ts.spec)
                 ts.rest = self._rest(pose, ts.spec)
             chain.append((task_id, cost))
-            pose = ts.rest or ts.spec.end_pose
+            pose = ts.end
         r.queue = chain
         r.queued_eta = sum(c for _, c in chain)
 

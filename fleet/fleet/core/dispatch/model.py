@@ -217,6 +217,11 @@ class TaskRecord:
     done: list[tuple[float, float]] = field(default_factory=list)
 
     @property
+    def end(self) -> Pose:
+        """Where the robot is predicted to be once it is done: :attr:`rest`, else its last goal."""
+        return self.rest or self.spec.end_pose
+
+    @property
     def movable(self) -> bool:
         """Whether the task was given to any robot and no stop ran yet (it may move)."""
         return self.spec.robot is None and not self.done and self.spec.stop == 0

@@ -25,6 +25,7 @@ Rules (each one bounded per event, so no event costs more than a few predictions
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Callable
 
@@ -58,7 +59,9 @@ class Replanner:
     _assign: Callable[[RobotRecord, TaskRecord, str | None, str], None]
     _take: Callable[[RobotRecord, str], None]
 
-    def _movable_last(self, donor: RobotRecord, taker: RobotRecord) -> tuple[TaskRecord, float]:
+    def _movable_last(
+        self, donor: RobotRecord, taker: RobotRecord
+    ) -> tuple[TaskRecord | None, float]:
         """The last queued "any robot" task of ``donor`` that may move to ``taker``.
 
         Args:
@@ -125,12 +128,12 @@ class Replanner:
         if not self._can_take(taker):
             return
         for _ in range(MAX_MOVES):
-            donors = sorted(
+            donors = heapq.nlargest(
+                DONORS,
                 (r for r in self._robots.values() if r is not taker and r.queue),
                 key=self._choice.queue_eta,
-                reverse=True,
             )
-            if not any(self._move_if_sooner(d, taker, why) for d in donors[:DONORS]):
+            if not any(self._move_if_sooner(d, taker, why) for d in donors):
                 return
 
     def _give_away(self, donor: RobotRecord, why: str) -> None:
@@ -143,11 +146,12 @@ class Replanner:
         if self._aborted or self._stopping_all:
             return
         for _ in range(MAX_MOVES):
-            takers = sorted(
+            takers = heapq.nsmallest(
+                DONORS,
                 (r for r in self._robots.values() if r is not donor and self._can_take(r)),
                 key=self._choice.queue_eta,
             )
-            if not any(self._move_if_sooner(donor, t, why) for t in takers[:DONORS]):
+            if not any(self._move_if_sooner(donor, t, why) for t in takers):
                 return
 
     def _check_overrun(self, r: RobotRecord) -> None:
