@@ -406,11 +406,7 @@ class Dispatcher(RobotMachine, TrafficGate, Replanner):
         )
         r.queue = deque((t, 0.0) for t in ids)
         self._rechain(r)
-        left = self._choice.queue_eta(r) - r.queued_eta if r.current is not None else 0.0
-        specs = [self._tasks[t].spec for t in ids]
-        ends = finishes(self._ros + left, [(s.earliest_start, c) for s, (_, c) in
-                                           zip(specs, r.queue, strict=True)])  # fmt: skip
-        risk = {s.id: at_risk(f, s.deadline) for s, f in zip(specs, ends, strict=True)}
+        risk = {task: late for task, _, late in self.forecasts(r.name)}
         ids = keep + sorted(ids[len(keep):], key=lambda t: order_key(
             self._tasks[t].spec.priority, risk[t], self._tasks[t].arrival))  # fmt: skip
         r.queue = deque((t, 0.0) for t in ids)

@@ -10,7 +10,7 @@ fleet/README.md, "Tasks: stops, priority, start, deadline":
 - a task is never sent before its earliest start: a robot takes the first queued task, in queue
   order, whose earliest start has passed, and idles while none has;
 - the ETA of a task with stops is the sum of its remaining stops' ETAs, each from the previous
-  stop's goal.
+  stop's predicted rest pose (its goal when the ETA predicts no rest pose).
 """
 
 from __future__ import annotations
