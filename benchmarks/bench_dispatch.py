@@ -295,12 +295,14 @@ def main() -> int:
              final_heading=rng.uniform(-math.pi, math.pi))
         for k in range(args.tasks)
     ]  # fmt: skip
+    eta = CachedEta() if args.allocation == "time" else None
+    if eta is not None:
+        eta.warm()  # as fleet serve does at start-up: the ETA tables, not in the first decisions
     load_before = os.getloadavg()
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
     if args.trace_memory:
         tracemalloc.start()
     t0 = time.perf_counter()
-    eta = CachedEta() if args.allocation == "time" else None
     fleet = Fleet(
         robots,
         traffic=args.traffic == "on",

@@ -72,6 +72,24 @@ def test_cached_eta_never_below_its_bound() -> None:
         assert eta(pose, task) >= bound
 
 
+class _Unbounded:
+    """:class:`CachedEta` without its lower bound: the dispatcher then evaluates every robot."""
+
+    def __init__(self) -> None:
+        """Wrap a fresh cache."""
+        self._eta = CachedEta()
+
+    def __call__(self, pose: tuple[float, float, float], task: Task) -> float:
+        """The cache's ETA."""
+        return self._eta(pose, task)
+
+    def rest_pose(
+        self, pose: tuple[float, float, float], task: Task
+    ) -> tuple[float, float, float]:
+        """The cache's rest pose, so that both dispatchers chain their queues alike."""
+        return self._eta.rest_pose(pose, task)
+
+
 @pytest.mark.parametrize("seed", range(2))
 def test_bounded_choice_over_rollouts_equals_full_scan(seed: int) -> None:
     """With :class:`CachedEta` the bound only skips rollouts: the same robots as a full scan."""
@@ -80,8 +98,7 @@ def test_bounded_choice_over_rollouts_equals_full_scan(seed: int) -> None:
         f"r{i}": (rng.uniform(-8, 8), rng.uniform(-8, 8), rng.uniform(-3, 3)) for i in range(8)
     }
     bounded = Harness(robots=dict(robots), eta=CachedEta())
-    scanned_eta = CachedEta()
-    full = Harness(robots=dict(robots), eta=lambda pose, task: scanned_eta(pose, task))
+    full = Harness(robots=dict(robots), eta=_Unbounded())
     steps: list[tuple] = [("ready", *robots), ("wait", 1.2)]
     for k in range(25):
         goal = {

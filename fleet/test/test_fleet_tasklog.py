@@ -7,8 +7,9 @@ from pathlib import Path
 import pytest
 
 from fleet.core.dispatch.events import Task
-from fleet.core.eta import predict
+from fleet.core.eta import default_long_goals, predict, predict_fast
 from fleet.core.eta_cache import CachedEta
+from fleet.core.eta_hops import default_short_hops
 from fleet.core.tasklog import TaskLog, TaskLogError, open_tasks, read_log
 
 GOAL_ID = "ab" * 16
@@ -149,17 +150,25 @@ def test_inconsistent_logs_are_errors() -> None:
         open_tasks([accepted, accepted])
 
 
-def test_cached_eta_is_the_rollout_and_bounded() -> None:
-    """The cached ETA equals the controller rollout; repeats hit the cache; the LRU is bounded."""
+def test_cached_eta_is_the_tables_or_the_rollout_and_bounded() -> None:
+    """The ETA is the hop tables' (near the rollout's), beyond them the rollout's; LRU bounded."""
     eta = CachedEta(maxsize=2)
     task = Task(id="t", x=2.0, y=1.0, final_heading=0.3)
-    expected = predict((0.0, 0.0, 0.0), (2.0, 1.0, 0.3), keep_samples=False).duration_s
+    expected = default_short_hops().predict((0.0, 0.0, 0.0), (2.0, 1.0, 0.3))
+    assert expected is not None
+    expected = expected.duration_s
+    rollout = predict((0.0, 0.0, 0.0), (2.0, 1.0, 0.3), keep_samples=False).duration_s
+    assert abs(expected - rollout) < 0.1
     assert eta((0.0, 0.0, 0.0), task) == expected
     assert eta((0.004, -0.004, 0.001), task) == expected  # same 2 cm cell: no rollout
     assert (eta.hits, eta.misses) == (1, 1)
     for x in (1.0, 2.0, 3.0):
         eta((x, 0.0, 0.0), task)
     assert len(eta._cache) == 2 and eta.misses == 4
+    far = Task(id="far", x=30.0, y=1.0, final_heading=0.3)  # beyond the tables: the rollout
+    assert eta((0.0, 0.0, 0.0), far) == predict_fast(
+        (0.0, 0.0, 0.0), (30.0, 1.0, 0.3), default_long_goals()
+    ).duration_s
     with pytest.raises(ValueError, match="maxsize >= 1"):
         CachedEta(maxsize=0)
 

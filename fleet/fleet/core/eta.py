@@ -686,6 +686,15 @@ class LongGoals:
         _rollout(approach, (0.0, 0.0, math.pi / 2.0), self.gains, self.rates, 600.0, False,
                  settle=self._arrive)  # fmt: skip
 
+    @property
+    def arrival(self) -> _State | None:
+        """The canonical approach's state at its first tick within the goal tolerance.
+
+        Returns:
+            A copy of the state, None when the approach never arrives (gains that orbit).
+        """
+        return None if self._arrival is None else _State(**vars(self._arrival))
+
     def _arrive(self, s: _State, cmd: Command, tick: int, length: float) -> Shortcut | None:
         """``settle`` of the canonical approach: stop it at the first tick of the turn."""
         del length

@@ -27,6 +27,7 @@ import numpy as np
 from fleet.core.dispatch.core import Pose, default_timeout
 from fleet.core.dispatch.events import Task
 from fleet.core.eta import Shortcut, default_long_goals, predict_fast
+from fleet.core.eta_hops import default_short_hops
 from group_gp2.controller import Gains
 
 #: Default wall-time budget of one rollout (s): about 5 000 control ticks on this machine, 120 m
@@ -80,6 +81,7 @@ class CachedEta:
         #: The rollout's position tolerance (its default gains): its start phase depends on it.
         self._tolerance = Gains().goal_tolerance
         self._long_goals = default_long_goals()
+        self._hops = default_short_hops()
 
     def _key(self, pose: Pose, task: Task) -> tuple[int, ...]:
         """The rounded ``(pose, goal)`` key, and whether the pose is within the goal tolerance."""
@@ -97,8 +99,9 @@ class CachedEta:
         )
 
     def warm(self) -> None:
-        """Fill the shortcut's tables now (:meth:`fleet.core.eta.LongGoals.warm`), at start-up."""
+        """Roll out the shortcuts' tables now (about 2 s of CPU), at start-up, not in a decision."""
         self._long_goals.warm()
+        self._hops.warm()
 
     def _predict(self, pose: Pose, task: Task) -> Shortcut:
         """The memoised prediction: seconds (or the default time bound) and the rest pose."""
@@ -110,7 +113,9 @@ class CachedEta:
             return value
         self.misses += 1
         goal = (task.x, task.y, task.final_heading)
-        value = predict_fast(pose, goal, self._long_goals, budget_s=self.budget_s)
+        value = self._hops.predict(pose, goal)
+        if value is None:
+            value = predict_fast(pose, goal, self._long_goals, budget_s=self.budget_s)
         if not math.isfinite(value.duration_s):
             value = Shortcut(default_timeout(pose, task), goal)
         self._cache[key] = value
