@@ -2,6 +2,8 @@
 
 import json
 import math
+import os
+import signal
 from pathlib import Path
 
 import pytest
@@ -33,6 +35,27 @@ def test_every_event_is_one_line_on_disk_before_write_returns(tmp_path: Path) ->
     log.close()
     with pytest.raises(ValueError, match="unknown task log event 'done'"):
         TaskLog(path).write("done", task="t1")
+
+
+def test_an_unsynced_event_survives_a_kill_of_the_writer(tmp_path: Path) -> None:
+    """``sync=False`` defers only the fsync: a SIGKILLed writer's events are all in the file."""
+    path = tmp_path / "tasks.jsonl"
+    pid = os.fork()
+    if pid == 0:  # the child: a batch of accepted goals written unsynced, then killed at once
+        log = TaskLog(path)
+        for k in range(5):
+            log.write("accepted", False, task=f"t{k}", robot=None, x=1.0, y=2.0,
+                      final_heading=0.0, source="client")  # fmt: skip
+        os.kill(os.getpid(), signal.SIGKILL)
+    _, status = os.waitpid(pid, 0)
+    assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL
+    events, torn = read_log(path)
+    assert [e["task"] for e in events] == [f"t{k}" for k in range(5)] and torn is None
+    log = TaskLog(path)  # the next session appends after them and its sync covers them
+    log.write("assigned", False, task="t0", robot="r1", previous=None, predicted_finish=1.0)
+    log.sync()
+    log.close()
+    assert [e["event"] for e in read_log(path)[0]][-1] == "assigned"
 
 
 def test_a_torn_last_line_is_dropped_and_cut_before_the_next_append(tmp_path: Path) -> None:

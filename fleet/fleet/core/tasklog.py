@@ -1,8 +1,12 @@
 """Append-only task log of ``fleet serve`` (JSON Lines, ROS-free).
 
 Every event of every task accepted by a serve session is one JSON object on its own line,
-written with one ``write`` and then flushed and ``fsync``ed, so a session killed at any instant
-loses at most the line it was writing (a torn last line). Events, in the order they happen:
+written with one ``write`` (a killed process loses nothing written) and then ``fsync``ed (nor
+does the machine going down), so a session killed at any instant loses at most the line it was
+writing (a torn last line). Two kinds of events are fsynced in batches instead: the ``accepted``
+events of one executor turn's goal requests, once before any of them is answered, and first
+placements (``assigned`` without ``previous``), with the next fsync (a placement lost is placed
+again by the restart). Events, in the order they happen:
 
 - ``accepted``: the task and its goal (``task``, ``robot`` (None: any robot), ``x``, ``y``,
   ``final_heading``, ``source`` (``mission``, ``client`` or ``http``), and the task's
@@ -138,7 +142,7 @@ def resumed_task(logged: LoggedTask, on_failure: str) -> Task:
 
 
 class TaskLog:
-    """The append side: one JSON line per event, fsynced before :meth:`write` returns.
+    """The append side: one JSON line per event, fsynced before :meth:`write` returns (or later).
 
     Opening an existing log first cuts off a torn last line (no newline at the end), so the next
     event starts on a line of its own.
@@ -158,6 +162,7 @@ class TaskLog:
         self.on_write = on_write
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o644)
+        self._dirty = False
         size = os.fstat(self._fd).st_size
         if size:
             data = self.path.read_bytes()
@@ -165,11 +170,13 @@ class TaskLog:
                 os.ftruncate(self._fd, data.rfind(b"\n") + 1)
                 os.fsync(self._fd)
 
-    def write(self, event: str, **fields: Any) -> None:
-        """Append one event (one ``write``, then ``fsync``).
+    def write(self, event: str, sync: bool = True, **fields: Any) -> None:
+        """Append one event (one ``write``, then ``fsync`` unless ``sync`` is False).
 
         Args:
             event: One of :data:`EVENTS`.
+            sync: Fsync before returning. An event written without it reaches the disk with the
+                next :meth:`sync` or synced event (one fsync for a batch of accepted goals).
             **fields: The event's fields (JSON-serialisable; non-finite floats become null).
 
         Raises:
@@ -182,13 +189,22 @@ class TaskLog:
             record[key] = None if isinstance(value, float) and not math.isfinite(value) else value
         line = json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n"
         os.write(self._fd, line.encode("utf-8"))
-        os.fsync(self._fd)
+        self._dirty = True
+        if sync:
+            self.sync()
         if self.on_write is not None:
             self.on_write(record)
+
+    def sync(self) -> None:
+        """Fsync the events written since the last fsync (none: no system call)."""
+        if self._dirty:
+            os.fsync(self._fd)
+            self._dirty = False
 
     def close(self) -> None:
         """Close the file (further writes raise ``OSError``)."""
         if self._fd >= 0:
+            self.sync()
             os.close(self._fd)
             self._fd = -1
 

@@ -43,11 +43,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import OrderedDict
+from collections.abc import Callable
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
+from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
@@ -102,11 +104,49 @@ class GoalIdServer(ActionServer):
     took 500 turns. :meth:`take_data` takes up to :data:`REQUESTS_PER_TURN` of each kind (the
     same ``take_*_request`` calls rclpy's own ``take_data`` makes), goals first.
 
+    The goals of one turn are decided first, all of them (``decide``: validated, logged
+    without an fsync), then made durable at once (``durable``: one fsync), and only then
+    answered, each by rclpy's own handling, whose goal callback returns the decision: a burst
+    costs one fsync per turn instead of one per goal, and no goal is answered before its line
+    is on disk.
+
     Attributes:
-        deciding: Goal id (32 hex digits) of the request whose goal callback runs now.
+        deciding: Goal id (32 hex digits) of the request being decided or answered now.
     """
 
     deciding: str = ""
+
+    def __init__(
+        self,
+        node: Node,
+        action_type: Any,
+        name: str,
+        decide: Callable[[str, Any], GoalResponse],
+        durable: Callable[[], None],
+        **kwargs: Any,
+    ) -> None:
+        """Create the server; its goal callback answers with the decisions of the turn.
+
+        Args:
+            node: The node.
+            action_type: The action type.
+            name: The action name.
+            decide: Called with each new goal's id and goal message once per turn, before any
+                answer; returns ACCEPT or REJECT.
+            durable: Called once per turn after the decisions, before the answers.
+            **kwargs: ``ActionServer``'s other arguments (not ``goal_callback``).
+        """
+        super().__init__(node, action_type, name, goal_callback=self._answer, **kwargs)
+        self._decide, self._durable = decide, durable
+        self._decisions: dict[str, GoalResponse] = {}
+
+    def _answer(self, goal: Any) -> GoalResponse:
+        """The goal callback of rclpy: the turn's decision of the goal (now if it has none)."""
+        response = self._decisions.pop(self.deciding, None)
+        if response is None:
+            response = self._decide(self.deciding, goal)
+            self._durable()
+        return response
 
     def take_data(self) -> dict[str, Any]:
         """Take every ready request, up to :data:`REQUESTS_PER_TURN` of each kind.
@@ -140,8 +180,17 @@ class GoalIdServer(ActionServer):
         Args:
             taken_data: What :meth:`take_data` took.
         """
-        for goal in taken_data.pop("goals", ()):
+        goals = taken_data.pop("goals", ())
+        for _, request in goals:
+            goal_id = bytes(request.goal_id.uuid).hex()
+            if goal_id not in self._decisions:  # a repeat within the turn: rclpy rejects it
+                self.deciding = goal_id
+                self._decisions[goal_id] = self._decide(goal_id, request.goal)
+        if goals:
+            self._durable()
+        for goal in goals:
             await self._execute_goal_request(goal)
+        self._decisions.clear()
         for cancel in taken_data.pop("cancels", ()):
             await self._execute_cancel_request(cancel)
         for result in taken_data.pop("results", ()):
@@ -223,6 +272,7 @@ class _TaskWatch(TaskObserver):
         if isinstance(action, act.TaskAssigned):
             self.node.log.write(
                 "assigned",
+                action.previous is not None,  # a first placement is redone by a restart
                 task=self.task,
                 robot=action.robot,
                 previous=action.previous,
@@ -380,30 +430,30 @@ class ServeNode(FleetNode):
             """Wait (without blocking) for the end of the goal's task."""
             return await self._execute(handle, dispatch)
 
-        def decide(goal: Any) -> GoalResponse:
-            """Validate, log and accept (or reject) one goal."""
+        def decide(goal_id: str, goal: Any) -> GoalResponse:
+            """Validate, log (not yet fsynced) and accept (or reject) one goal."""
             if dispatch:
                 where, request = "task {} of " + name, dispatch_request(goal)
             else:
                 p = goal.goal_position
                 where = f"goal {{}} for {robot or 'any robot'}"
                 request = one_stop(p.x, p.y, goal.final_heading, robot)
-            return self._on_goal(server.deciding, where, request, dispatch)
+            return self._on_goal(goal_id, where, request, dispatch)
 
         services = QoSProfile(depth=REQUEST_QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-        server = GoalIdServer(
+        return GoalIdServer(
             self,
             action_type,
             name,
+            decide,
+            self.log.sync,
             execute_callback=execute,
-            goal_callback=decide,
             handle_accepted_callback=self._on_accepted,
             cancel_callback=self._on_cancel,
             goal_service_qos_profile=services,
             result_service_qos_profile=services,
             cancel_service_qos_profile=services,
         )
-        return server
 
     # ------------------------------------------------------------------ tasks
     def submit_logged(self, task: Task, source: str, handle: ServerGoalHandle | None) -> _TaskWatch:
@@ -422,13 +472,18 @@ class ServeNode(FleetNode):
         return watch
 
     def _log_accepted(
-        self, task: Task, source: str, handle: ServerGoalHandle | None, dispatch: bool = False
+        self,
+        task: Task,
+        source: str,
+        handle: ServerGoalHandle | None,
+        dispatch: bool = False,
+        sync: bool = True,
     ) -> _TaskWatch:
         """Create the task's watch and log it as accepted (not for resumed tasks)."""
         watch = _TaskWatch(self, task.id, handle, dispatch)
         self._watches[task.id] = watch
         if source != "resume":
-            self.log.write("accepted", **accepted_fields(task), source=source)
+            self.log.write("accepted", sync, **accepted_fields(task), source=source)
         return watch
 
     def resume(self, tasks: list[LoggedTask]) -> None:
@@ -477,7 +532,7 @@ class ServeNode(FleetNode):
         except RequestError as exc:
             self.get_logger().warn(f"rejected {where}: {exc}")
             return GoalResponse.REJECT
-        self._log_accepted(task, "client", None, dispatch)  # fsynced before the answer
+        self._log_accepted(task, "client", None, dispatch, sync=False)  # fsynced before answers
         self._unplaced[task_id] = (task, self._last_request)
         self._place_trigger.trigger()
         return GoalResponse.ACCEPT
