@@ -13,6 +13,14 @@
   participant: 4 per second instead of 1 per 3 s (sim_drake/README.md, "Discovery").
   The lease duration stays Fast DDS's default (20 s).
 
+  Service responses: Fast DDS drops a response whose client reader the server has not matched
+  within the response writer's max_blocking_time (100 ms by default; ros2/rmw_fastrtps#467,
+  #704), and on a loaded host the server side can match a new client later than that after the
+  client already saw the server (seen once in the suite at load 7: a goal of fleet serve got no
+  response, "failed to send response (timeout): client will not receive response"). The
+  "service" publisher profile, which rmw_fastrtps loads for every service's response writer,
+  waits up to 1 s instead. It only ever waits for a client that is still being matched.
+
   Used by scripts/env.sh and by every process the repository starts (sim_drake.discovery),
   unless FASTRTPS_DEFAULT_PROFILES_FILE / FASTDDS_DEFAULT_PROFILES_FILE is set already.
 -->
@@ -29,4 +37,13 @@
       </builtin>
     </rtps>
   </participant>
+  <publisher profile_name="service">
+    <qos>
+      <reliability>
+        <max_blocking_time>
+          <sec>1</sec>
+        </max_blocking_time>
+      </reliability>
+    </qos>
+  </publisher>
 </profiles>

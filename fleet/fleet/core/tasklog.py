@@ -196,10 +196,13 @@ class TaskLog:
             self.on_write(record)
 
     def sync(self) -> None:
-        """Fsync the events written since the last fsync (none: no system call)."""
+        """Fsync the events written since the last fsync (none: no system call).
+
+        Safe to call from another thread than the writer's (:class:`fleet.ros.log_sync.LogSyncer`).
+        """
         if self._dirty:
+            self._dirty = False  # first: a line written during the fsync marks it again
             os.fsync(self._fd)
-            self._dirty = False
 
     def close(self) -> None:
         """Close the file (further writes raise ``OSError``)."""

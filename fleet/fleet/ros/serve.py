@@ -62,6 +62,7 @@ from fleet.core.states import RobotState
 from fleet.core.tasklog import LoggedTask, TaskLog, resumed_task
 from fleet.outputs.view import RobotView
 from fleet.ros.adapter import FleetNode, RobotSpec, TaskObserver
+from fleet.ros.log_sync import LogSyncer
 from fleet.ros.markers import MarkerPublisher
 from fleet.ros.runner import robot_diagnostic
 from fleet_interfaces.action import DispatchTask
@@ -105,10 +106,11 @@ class GoalIdServer(ActionServer):
     same ``take_*_request`` calls rclpy's own ``take_data`` makes), goals first.
 
     The goals of one turn are decided first, all of them (``decide``: validated, logged
-    without an fsync), then made durable at once (``durable``: one fsync), and only then
-    answered, each by rclpy's own handling, whose goal callback returns the decision: a burst
-    costs one fsync per turn instead of one per goal, and no goal is answered before its line
-    is on disk.
+    without an fsync), and answered only once their lines are on disk: ``syncer`` fsyncs in a
+    thread of its own and then runs the answers (rclpy's own handling, whose goal callback
+    returns the decision) in the executor. The executor goes on meanwhile, and the goals that
+    arrive during one fsync share the next; no goal is answered before its line is on disk.
+    ``answered`` is called after each turn's answers (the node then places the goals).
 
     Attributes:
         deciding: Goal id (32 hex digits) of the request being decided or answered now.
@@ -122,7 +124,8 @@ class GoalIdServer(ActionServer):
         action_type: Any,
         name: str,
         decide: Callable[[str, Any], GoalResponse],
-        durable: Callable[[], None],
+        syncer: LogSyncer,
+        answered: Callable[[], None],
         **kwargs: Any,
     ) -> None:
         """Create the server; its goal callback answers with the decisions of the turn.
@@ -131,21 +134,22 @@ class GoalIdServer(ActionServer):
             node: The node.
             action_type: The action type.
             name: The action name.
-            decide: Called with each new goal's id and goal message once per turn, before any
-                answer; returns ACCEPT or REJECT.
-            durable: Called once per turn after the decisions, before the answers.
+            decide: Called with each new goal's id and goal message, before any answer;
+                returns ACCEPT or REJECT.
+            syncer: Runs the answers once the decisions' log lines are fsynced.
+            answered: Called after each turn's answers.
             **kwargs: ``ActionServer``'s other arguments (not ``goal_callback``).
         """
         super().__init__(node, action_type, name, goal_callback=self._answer, **kwargs)
-        self._decide, self._durable = decide, durable
+        self._decide, self._syncer, self._answered = decide, syncer, answered
         self._decisions: dict[str, GoalResponse] = {}
 
     def _answer(self, goal: Any) -> GoalResponse:
-        """The goal callback of rclpy: the turn's decision of the goal (now if it has none)."""
+        """The goal callback of rclpy: the goal's decision (decided now if it has none)."""
         response = self._decisions.pop(self.deciding, None)
-        if response is None:
+        if response is None:  # not taken by :meth:`execute` (cannot happen): decide, sync
             response = self._decide(self.deciding, goal)
-            self._durable()
+            self._syncer.flush()
         return response
 
     def take_data(self) -> dict[str, Any]:
@@ -183,19 +187,26 @@ class GoalIdServer(ActionServer):
         goals = taken_data.pop("goals", ())
         for _, request in goals:
             goal_id = bytes(request.goal_id.uuid).hex()
-            if goal_id not in self._decisions:  # a repeat within the turn: rclpy rejects it
+            if goal_id not in self._decisions:  # a repeat while one waits: rclpy rejects it
                 self.deciding = goal_id
                 self._decisions[goal_id] = self._decide(goal_id, request.goal)
         if goals:
-            self._durable()
-        for goal in goals:
-            await self._execute_goal_request(goal)
-        self._decisions.clear()
+            self._syncer.after_sync(lambda: self._node.executor.create_task(self._reply, goals))
         for cancel in taken_data.pop("cancels", ()):
             await self._execute_cancel_request(cancel)
         for result in taken_data.pop("results", ()):
             await self._execute_get_result_request(result)
         await super().execute(taken_data)
+
+    async def _reply(self, goals: list[Any]) -> None:
+        """Answer a turn's goals (their log lines are on disk), then report it.
+
+        Args:
+            goals: rclpy's ``(header, SendGoal request)`` of each goal.
+        """
+        for goal in goals:
+            await self._execute_goal_request(goal)
+        self._answered()
 
     async def _execute_goal_request(self, request_header_and_message: Any) -> None:
         """Record the request's goal id, then let rclpy handle the request.
@@ -409,6 +420,8 @@ class ServeNode(FleetNode):
         self._unplaced: OrderedDict[str, tuple[Task, float]] = OrderedDict()
         self._last_request = -math.inf
         self._place_trigger = self.create_guard_condition(self._place_some)
+        #: Fsyncs the log in a thread; the goal servers answer once their lines are on disk.
+        self.syncer = LogSyncer(self, log)
         self._servers = [self._action_server(ANY_ROBOT_ACTION, None)]
         self._servers += [self._action_server(robot_action(r.name), r.name) for r in robots]
         self._servers.append(self._action_server(DISPATCH_ACTION, None, DispatchTask))
@@ -446,7 +459,8 @@ class ServeNode(FleetNode):
             action_type,
             name,
             decide,
-            self.log.sync,
+            self.syncer,
+            self._place_trigger.trigger,
             execute_callback=execute,
             handle_accepted_callback=self._on_accepted,
             cancel_callback=self._on_cancel,
@@ -533,8 +547,7 @@ class ServeNode(FleetNode):
             self.get_logger().warn(f"rejected {where}: {exc}")
             return GoalResponse.REJECT
         self._log_accepted(task, "client", None, dispatch, sync=False)  # fsynced before answers
-        self._unplaced[task_id] = (task, self._last_request)
-        self._place_trigger.trigger()
+        self._unplaced[task_id] = (task, self._last_request)  # placed once answered
         return GoalResponse.ACCEPT
 
     def _on_accepted(self, handle: ServerGoalHandle) -> None:
@@ -624,6 +637,11 @@ class ServeNode(FleetNode):
         else:
             handle.abort()
         return result
+
+    def destroy_node(self) -> None:
+        """Stop the log's fsync thread (after its last fsync), then destroy the node."""
+        self.syncer.stop()
+        super().destroy_node()
 
     def close(self, reason: str = "fleet serve stopped") -> None:
         """Stop taking goals and end every task (running goals are canceled on their robots).
