@@ -152,9 +152,12 @@ def test_dashboard_submits_shows_and_cancels_a_task(
                 _until(lambda w=wanted: browser.find_element(
                     By.CSS_SELECTOR, 'input.service[data-robot="r3"]').is_selected() == w,
                     10, "the switch to follow")  # fmt: skip
+        # The page's errors while serve ran; then leave it, so that its event stream does not
+        # try to reconnect to the stopped server (a refused connection the log would show).
+        errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
+        browser.get("about:blank")
         assert serve.stop() == 130, log_tail(serve.log)
     finally:
         watch.close()
         serve.kill()
-    errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
     assert not errors, errors

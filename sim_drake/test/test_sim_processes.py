@@ -11,8 +11,9 @@ import pytest
 
 from sim_drake.processes import open_gate, start, stop
 
-STEP = 1.0
-"""Wait after each signal in these tests (s)."""
+STEP = 2.0
+"""Wait after each signal in these tests (s): a plain child's exit on SIGINT took more than 1 s
+once, at load 9 on the 2 cores, and was escalated to SIGTERM."""
 
 _CHILD = """
 import signal, sys, time
