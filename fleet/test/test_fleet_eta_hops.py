@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import random
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,13 +18,17 @@ import pytest
 from fleet.core import eta as eta_module
 from fleet.core.eta import LongGoals, _start_state, _tick, predict
 from fleet.core.eta_hops import (
+    CACHE_VARIABLE,
     HOPS_MAX_DISTANCE_M,
     Lanes,
     ShortHops,
+    _load,
+    cache_folder,
     default_short_hops,
     roll_arrivals,
     tick_lanes,
 )
+from group_gp2.controller import Gains
 
 #: Largest difference (s) between the tables and the rollout the tests accept: measured 0.064 s
 #: (0.95 %) over 3600 seeded goals of 0.1-10 m (fleet/README.md "ETA").
@@ -151,3 +156,30 @@ def test_mirror_images_are_predicted_alike() -> None:
     assert left.end_pose == pytest.approx(
         (right.end_pose[0], -right.end_pose[1], -right.end_pose[2]), abs=1e-9
     )
+
+
+def test_tables_are_kept_in_the_disk_cache(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A second instance reads the tables back; other gains, other file; ``off`` keeps none.
+
+    A file that is not a table (torn, foreign) is never trusted: the tables are rolled out.
+    """
+    monkeypatch.setenv(CACHE_VARIABLE, "off")
+    assert cache_folder() is None and ShortHops(LongGoals())._cache_path() is None
+    monkeypatch.setenv(CACHE_VARIABLE, str(tmp_path / "cache"))
+    first = ShortHops(LongGoals())
+    first.warm()
+    (path,) = (tmp_path / "cache").iterdir()
+    assert path == first._cache_path() and path.suffix == ".npz"
+    loaded = _load(path)
+    assert loaded is not None
+    assert loaded[0].tolist() == first._arrivals and loaded[1].tolist() == first._turns
+    second = ShortHops(LongGoals())
+    assert second.predict((0.0, 0.0, 0.0), (1.0, 2.0, 3.0)) == first.predict(
+        (0.0, 0.0, 0.0), (1.0, 2.0, 3.0)
+    )
+    assert ShortHops(LongGoals(Gains(goal_tolerance=0.2)))._cache_path() != path
+    path.write_bytes(b"not a table")
+    assert _load(path) is None  # a torn or foreign file: rolled out again, never trusted
+    assert _load(tmp_path / "missing.npz") is None

@@ -12,8 +12,10 @@ motion of the plane. Two tables are rolled out once, every node at once as a lan
   (the speed and the place within the tolerance those of :class:`fleet.core.eta.LongGoals`'
   canonical approach): the ticks to success, and where the robot comes to rest.
 
-A goal then costs two bilinear interpolations (mirrored for goals and turns to the right): a few
-tens of microseconds instead of a rollout of a few milliseconds. What it idealises: the ticks are
+The tables are kept between processes in a disk cache (:func:`cache_folder`), named by a
+digest of everything they depend on. A goal then costs two bilinear interpolations (mirrored
+for goals and turns to the right): a few tens of microseconds instead of a rollout of a few
+milliseconds. What it idealises: the ticks are
 interpolated, not whole, and the turn starts from the canonical arrival's speed and place.
 Measured against :func:`fleet.core.eta.predict` over seeded goals in
 ``fleet/test/test_fleet_eta_hops.py`` and fleet/README.md "ETA".
@@ -22,13 +24,21 @@ Measured against :func:`fleet.core.eta.predict` over seeded goals in
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import functools
+import hashlib
+import json
 import math
+import os
+import sys
+import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from fleet.core import eta as eta_module
 from fleet.core.eta import (
     CONTROL_RATE_HZ,
     MAX_ANGULAR,
@@ -60,6 +70,10 @@ TURN_NODES = 316
 
 SPIN_NODES = 41
 """The turns' arrival spins, from ``-MAX_ANGULAR`` to ``MAX_ANGULAR`` (0.05 rad/s apart)."""
+
+CACHE_VARIABLE = "FLEET_ETA_CACHE"
+"""Environment variable naming the folder the tables are kept in between processes (``off``: keep
+none); by default ``$XDG_CACHE_HOME/gp2-fleet`` (``~/.cache/gp2-fleet``)."""
 
 COMPACT_TICKS = 16
 """Ticks between two removals of the lanes that are done."""
@@ -302,8 +316,10 @@ class ShortHops:
     """The tables of arrivals and turns, and goals predicted from them.
 
     One instance per gains, limits and model (those of its :class:`~fleet.core.eta.LongGoals`);
-    the tables are rolled out on first use (about 2 s of CPU), or by :meth:`warm`. Not
-    thread-safe (the dispatcher is one thread).
+    the tables are read from the disk cache (:func:`cache_folder`; a file named by a digest of
+    the parameters and of the code that computes them) or rolled out on first use (about 1.6 s
+    of CPU) and stored there, or by :meth:`warm`. Not thread-safe (the dispatcher is one
+    thread).
 
     Attributes:
         long_goals: The gains, limits, model and canonical arrival of the predictions.
@@ -327,22 +343,44 @@ class ShortHops:
         self._tables()
 
     def _tables(self) -> tuple[list, list]:
-        """The arrivals and the turns as nested lists (rolled out on first use)."""
+        """The arrivals and the turns as nested lists (from the disk cache, else rolled out)."""
         if self._arrivals is None or self._turns is None:
-            lg = self.long_goals
-            limit = default_time_limit((0.0, 0.0, 0.0), (self._nodes[-1], 0.0, 0.0), lg.limits)
-            bearings = np.linspace(0.0, math.pi, BEARING_NODES)
-            self._arrivals = roll_arrivals(
-                self.distances, bearings, lg.gains, lg.rates, limit
-            ).tolist()
-            arrival = lg.arrival
-            if arrival is None:  # gains that never arrive: every prediction falls back
-                self._turns = np.full((TURN_NODES, SPIN_NODES, 4), math.inf).tolist()
-            else:
-                errors = np.linspace(0.0, (TURN_NODES - 1) * 0.01, TURN_NODES)
-                spins = np.linspace(-MAX_ANGULAR, MAX_ANGULAR, SPIN_NODES)
-                self._turns = roll_turns(errors, spins, arrival, lg.gains, lg.rates).tolist()
+            arrivals, turns = _load(self._cache_path()) or self._roll_out()
+            self._arrivals, self._turns = arrivals.tolist(), turns.tolist()
         return self._arrivals, self._turns
+
+    def _roll_out(self) -> tuple[np.ndarray, np.ndarray]:
+        """Roll both tables out (about 1.6 s of CPU) and store them in the disk cache."""
+        lg = self.long_goals
+        limit = default_time_limit((0.0, 0.0, 0.0), (self._nodes[-1], 0.0, 0.0), lg.limits)
+        bearings = np.linspace(0.0, math.pi, BEARING_NODES)
+        arrivals = roll_arrivals(self.distances, bearings, lg.gains, lg.rates, limit)
+        arrival = lg.arrival
+        if arrival is None:  # gains that never arrive: every prediction falls back
+            turns = np.full((TURN_NODES, SPIN_NODES, 4), math.inf)
+        else:
+            errors = np.linspace(0.0, (TURN_NODES - 1) * 0.01, TURN_NODES)
+            spins = np.linspace(-MAX_ANGULAR, MAX_ANGULAR, SPIN_NODES)
+            turns = roll_turns(errors, spins, arrival, lg.gains, lg.rates)
+        _store(self._cache_path(), arrivals, turns)
+        return arrivals, turns
+
+    def _cache_path(self) -> Path | None:
+        """The tables' file in the disk cache, named by everything they depend on (or None)."""
+        folder = cache_folder()
+        if folder is None:
+            return None
+        lg = self.long_goals
+        key = {
+            "gains": lg.gains.as_dict(),
+            "limits": dataclasses.asdict(lg.limits),
+            "rates": lg.rates._asdict(),
+            "distances": self._nodes,
+            "nodes": [BEARING_NODES, TURN_NODES, SPIN_NODES, REST_TICKS],
+            "code": _code_digest(),
+        }
+        digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:24]
+        return folder / f"eta_hops-{digest}.npz"
 
     def predict(self, pose: Pose, goal: Goal) -> Shortcut | None:
         """Seconds and rest pose of a goal from rest at ``pose``, from the tables.
@@ -392,6 +430,67 @@ class ShortHops:
             math.remainder(heading + error + turn_side * ryaw, math.tau),
         )
         return Shortcut(t + turn_s, rest)
+
+
+def cache_folder() -> Path | None:
+    """Where the tables are kept between processes (:data:`CACHE_VARIABLE`, else the user's cache).
+
+    Returns:
+        The folder, or None when :data:`CACHE_VARIABLE` is ``off``.
+    """
+    chosen = os.environ.get(CACHE_VARIABLE)
+    if chosen == "off":
+        return None
+    if chosen:
+        return Path(chosen)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "gp2-fleet"
+
+
+@functools.cache
+def _code_digest() -> str:
+    """A digest of the source files the tables are computed by (a change rolls them out anew)."""
+    from group_gp2 import controller
+
+    digest = hashlib.sha256()
+    for module in (controller, eta_module, sys.modules[__name__]):
+        digest.update(Path(module.__file__).read_bytes())
+    return digest.hexdigest()
+
+
+def _load(path: Path | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The tables of a cache file, or None (no file, an unreadable one, or the wrong shapes)."""
+    if path is None:
+        return None
+    try:
+        with np.load(path) as data:
+            arrivals, turns = data["arrivals"], data["turns"]
+    except (OSError, KeyError, ValueError):
+        return None
+    if arrivals.ndim != 3 or arrivals.shape[1:] != (BEARING_NODES, 5):
+        return None
+    if turns.shape != (TURN_NODES, SPIN_NODES, 4):
+        return None
+    return arrivals, turns
+
+
+def _store(path: Path | None, arrivals: np.ndarray, turns: np.ndarray) -> None:
+    """Write the tables to the cache atomically (a reader sees no file or a whole one).
+
+    A folder that cannot be written only costs the next process the roll-out.
+    """
+    if path is None:
+        return
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, arrivals=arrivals, turns=turns)
+        os.replace(tmp, path)
+    except OSError:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
 
 
 @functools.cache
