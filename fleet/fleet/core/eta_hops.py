@@ -1,4 +1,4 @@
-"""Goals from rest within :data:`HOPS_MAX_DISTANCE_M`, tabulated once per process (ROS-free).
+"""Goals from rest within :data:`HOPS_MAX_DISTANCE_M`, from tables rolled out once (ROS-free).
 
 From rest, what the GP2 controller does depends only on where the goal lies relative to the
 robot: the controller, the limiter, the servo and the odometry are all invariant under a rigid
@@ -15,8 +15,8 @@ motion of the plane. Two tables are rolled out once, every node at once as a lan
 The tables are kept between processes in a disk cache (:func:`cache_folder`), named by a
 digest of everything they depend on. A goal then costs two bilinear interpolations (mirrored
 for goals and turns to the right): a few tens of microseconds instead of a rollout of a few
-milliseconds. What it idealises: the ticks are
-interpolated, not whole, and the turn starts from the canonical arrival's speed and place.
+milliseconds. What it idealises: the ticks are interpolated, not whole, and the turn starts from
+the canonical arrival's speed and place.
 Measured against :func:`fleet.core.eta.predict` over seeded goals in
 ``fleet/test/test_fleet_eta_hops.py`` and fleet/README.md "ETA".
 """
