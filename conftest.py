@@ -8,6 +8,7 @@ Subprocesses started by a test inherit both through ``ros_env``.
 
 import gc
 import os
+import signal
 from collections.abc import Iterator
 
 import pytest
@@ -49,6 +50,24 @@ def _localhost_discovery() -> Iterator[None]:
             os.environ.pop(key, None)
         else:
             os.environ[key] = value
+
+
+@pytest.fixture(autouse=True)
+def _signal_handlers() -> Iterator[None]:
+    """Give every test the SIGINT and SIGTERM handlers it started with, whatever the last did.
+
+    An in-process CLI that leaves a signal ignored on its way out (right for a process that is
+    exiting) would otherwise leave it ignored for every later test of the worker, and for their
+    children, which inherit an ignored signal.
+
+    Yields:
+        Nothing; the handlers are restored afterwards.
+    """
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for sig, handler in saved.items():
+        if signal.getsignal(sig) is not handler and handler is not None:
+            signal.signal(sig, handler)
 
 
 @pytest.fixture

@@ -11,19 +11,22 @@ import pytest
 
 from sim_drake.processes import open_gate, start, stop
 
-STEP = 2.0
-"""Wait after each signal in these tests (s): a plain child's exit on SIGINT took more than 1 s
-once, at load 9 on the 2 cores, and was escalated to SIGTERM."""
+STEP = 1.0
+"""Wait after each signal in these tests (s)."""
 
 _CHILD = """
 import signal, sys, time
-for name in sys.argv[1:]:
-    signal.signal(getattr(signal, name), signal.SIG_IGN)
+for sig in (signal.SIGINT, signal.SIGTERM):
+    ignored = sig.name in sys.argv[1:]
+    signal.signal(sig, signal.SIG_IGN if ignored else signal.SIG_DFL)
 print("ready", flush=True)
 while True:
     time.sleep(0.05)
 """
-"""A child that ignores the signals named on its command line and then waits forever."""
+"""A child that ignores the signals named on its command line, takes the default action on the
+others and waits forever. The default is set, not inherited: a child inherits an ignored SIGINT
+(and Python then installs no handler of its own), and some in-process test of the suite leaves
+SIGINT ignored in its pytest worker, which made the plain child survive SIGINT in two CI runs."""
 
 
 def _child(*ignored: str) -> list[str]:
