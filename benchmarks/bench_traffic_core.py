@@ -5,7 +5,9 @@ dispatch core; robots drive the controller rollout of every goal the core sends,
 0.2 s, a 0.1 s tick) once per traffic mode. Instances: the missions' own goals (``crossing``,
 ``head_on_swap``, ``ring8``, ``random20``; ``pool_traffic`` has "any robot" tasks and no fixed lower
 bound, so it is left out), antipodal swaps (N robots evenly on a circle, each to the opposite
-point) and seeded instances of random20's generator (20 robots on the mission's 2 m grid, one goal
+point; ``pinwheel<N>``: the same swap, each robot by a via point 0.9 m right of the centre with a
+1 m tolerance, so that the routes turn round each other; its LB is its own, with the via) and
+seeded instances of random20's generator (20 robots on the mission's 2 m grid, one goal
 each uniform in [-4.5, 4.5]², at least 0.6 m from other goals and starts).
 
 Columns per mode: goals reached; contacts (two body circles, no margin, closer than 2 x 0.124 m at
@@ -15,7 +17,7 @@ for its goals alone, same driver); sum of goal times / sum of solo times; total 
 seconds with an own goal open while not driving); inserted goals (holds and side-steps).
 
 Usage: ``source scripts/env.sh && python benchmarks/bench_traffic_core.py [--random 20]
-[--antipodal 4 8 12 16 20] [--modes spacetime zones off]``.
+[--antipodal 4 8 12 16 20] [--pinwheel 12] [--modes spacetime zones off]``.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from pathlib import Path
 import yaml
 
 from devkit.testing.fleet_traffic_driver import BODY
-from devkit.testing.fleet_traffic_instances import Instance, antipodal, drive
+from devkit.testing.fleet_traffic_instances import Instance, antipodal, drive, pinwheel
 from fleet.core.dispatch import Task
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -138,10 +140,12 @@ def main() -> int:
     parser.add_argument("--modes", nargs="+", default=["spacetime", "zones", "off"])
     parser.add_argument("--missions", nargs="*", default=MISSIONS)
     parser.add_argument("--antipodal", nargs="*", type=int, default=[4, 8, 12, 16, 20])
+    parser.add_argument("--pinwheel", nargs="*", type=int, default=[])
     parser.add_argument("--random", type=int, default=20, help="seeded random20 instances")
     args = parser.parse_args()
     cases = [(m, mission_instance(m)) for m in args.missions]
     cases += [(f"antipodal{n}", antipodal(n)) for n in args.antipodal]
+    cases += [(f"pinwheel{n}", pinwheel(n)) for n in args.pinwheel]
     cases += [(f"random20 seed {s}", random20(s)) for s in range(args.random)]
     head = "| instance | robots | " + " | ".join(
         f"{m}: reached, contacts, clearance m, makespan s, ÷LB, Σ÷Σsolo, waiting s, inserted"

@@ -3,7 +3,8 @@
 :func:`random_instance` draws robots and one goal each in a square workspace (starts and goals at
 least 0.6 m from each other, as ``missions/random20.yaml`` was drawn), plus each robot's speed
 factor (a robot slower than predicted); :func:`antipodal` puts N robots evenly on a circle, each
-heading for the opposite point. :func:`drive` runs one through
+heading for the opposite point, and :func:`pinwheel` the same swap by a via point each.
+:func:`drive` runs one through
 :class:`~devkit.testing.fleet_traffic_driver.TrafficDrive` in a traffic mode.
 """
 
@@ -100,6 +101,40 @@ def antipodal(n: int, radius: float | None = None) -> Instance:
                  robot=f"r{i}", on_failure="continue")
         )  # fmt: skip
     return Instance(robots, tasks, None, {}, 0)
+
+
+def pinwheel(n: int, ring: float = 0.9, tolerance: float = 1.0) -> Instance:
+    """The antipodal swap of :func:`antipodal` on pinwheel routes: each robot passes a via point.
+
+    Each robot first drives to a via point on its right of the centre (``ring`` from the centre
+    along its right-hand normal: its straight path through the centre offset so, and all routes
+    turn the same way round it), a goal of its own with a loose position tolerance (``tolerance``,
+    yaw tolerance 0.6 rad) so that it passes without the slow final approach, then its goal.
+    Every robot's route is then the one before turned by 2 pi / N: driving at once, two robots
+    are never closer than ``2 x ring' x sin(pi / N)`` (``ring'`` the routes' least distance from
+    the centre), so the pinwheel's makespan is what a roundabout could reach.
+
+    Args:
+        n: Robots.
+        ring: Distance (m) of the via points from the centre.
+        tolerance: Position tolerance (m) of the via goals.
+
+    Returns:
+        The instance: two tasks per robot (``t<i>-via``, then ``t<i>``), no delays.
+    """
+    base = antipodal(n)
+    tasks = []
+    for t in base.tasks:
+        x, y, _ = base.robots[t.robot]
+        a = math.atan2(y, x)
+        vx, vy = ring * math.cos(a + math.pi / 2.0), ring * math.sin(a + math.pi / 2.0)
+        tasks.append(
+            Task(id=f"{t.id}-via", x=round(vx, 4), y=round(vy, 4), robot=t.robot,
+                 final_heading=round(math.atan2(t.y - vy, t.x - vx), 4), goal_tolerance=tolerance,
+                 yaw_tolerance=0.6, on_failure="continue")
+        )  # fmt: skip
+        tasks.append(t)
+    return Instance(base.robots, tasks, None, {}, 0)
 
 
 def drive(
