@@ -14,7 +14,7 @@ from __future__ import annotations
 import pytest
 
 from devkit.testing.fleet_traffic_driver import BODY
-from devkit.testing.fleet_traffic_instances import drive, random_instance
+from devkit.testing.fleet_traffic_instances import drive, pinwheel, random_instance
 
 SEEDS = range(200)
 
@@ -30,3 +30,19 @@ def test_random_fleet_with_delays_never_touches_and_reaches_every_goal(seed: int
     failed = {t: e.message for t, e in d.h.ended.items()
               if not e.inserted and e.outcome.value != "succeeded"}  # fmt: skip
     assert failed == {}
+
+
+@pytest.mark.parametrize("mode", ["spacetime", "zones"])
+def test_loose_tolerance_goals_are_held_where_the_robot_stops(mode: str) -> None:
+    """Goals with a 1 m tolerance (the pinwheel's vias): no contact, every goal reached.
+
+    A robot succeeds up to 1 m short of such a goal, still driving; it used to be parked at the
+    goal, so its claim was up to 1 m from its body (49 contact ticks with spacetime, 7 with
+    zones on this instance). It is now held, like a robot whose goal failed, on the path ahead
+    of its last feedback pose.
+    """
+    d, _ = drive(pinwheel(8), mode, limit=600.0)
+    assert d.overlaps == []
+    assert d.contacts == 0 and d.min_gap > 2 * BODY
+    failed = {t: e.message for t, e in d.h.ended.items() if e.outcome.value != "succeeded"}
+    assert failed == {} and not d.h.core.open_tasks

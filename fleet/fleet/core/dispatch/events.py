@@ -15,6 +15,10 @@ from dataclasses import dataclass
 from fleet.core.dispatch.states import Policy
 from fleet.core.report import Outcome
 from fleet.core.requests import RequestError, TaskRequest
+from group_gp2.controller import Gains
+
+#: The GP2 server's own position tolerance (m), which a task with none set gets.
+DEFAULT_GOAL_TOLERANCE = Gains().goal_tolerance
 
 
 @dataclass(frozen=True)
@@ -155,6 +159,15 @@ class Task:
     def last_stop(self) -> bool:
         """Whether the current stop is the task's last."""
         return self.stop >= len(self.stops) - 1
+
+    @property
+    def loose(self) -> bool:
+        """Whether the current stop's position tolerance is wider than the server's default.
+
+        The robot may then succeed that far short of the stop, still driving: the stop's pose
+        says little of where it ends up.
+        """
+        return self.goal_tolerance is not None and self.goal_tolerance > DEFAULT_GOAL_TOLERANCE
 
     @property
     def end_pose(self) -> tuple[float, float, float]:

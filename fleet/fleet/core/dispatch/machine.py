@@ -263,8 +263,11 @@ class RobotMachine:
             ts = self._tasks[r.current]
             spec = ts.spec
             # Within the tolerances of the goal: the next ETA starts where the rollout from the
-            # pose it was sent at comes to rest (an intermediate stop: at its goal).
-            r.pose = ts.rest if ts.rest and spec.last_stop else (spec.x, spec.y, spec.final_heading)
+            # pose it was sent at comes to rest (an intermediate stop: at its goal). A loose stop
+            # may end far short of its pose: the robot stays at its last feedback pose.
+            if not spec.loose:
+                nominal = (spec.x, spec.y, spec.final_heading)
+                r.pose = ts.rest if ts.rest and spec.last_stop else nominal
         elif e.status == GoalStatus.CANCELED:
             outcome = r.pending or Outcome.CANCELED
             msg = r.pending_msg or "canceled by another client on the action server"

@@ -198,8 +198,10 @@ class TrafficGate:
         """Robot ``r``'s goal of task ``ts`` ended: hold where it stands, or may still brake to.
 
         A hold goal that succeeded keeps the route of the task it holds for (its own goal goes
-        out next, from there); any other success parks the robot at its goal; any other end
-        holds the path ahead of its last pose that it may still drive (zones: the reservation).
+        out next, from there); any other success parks the robot at its goal, except that of a
+        stop with a loose position tolerance (:attr:`~fleet.core.dispatch.events.Task.loose`),
+        which, like any other end, holds the path ahead of its last pose that it may still
+        drive (zones: the reservation).
         """
         if not self._managed:
             return
@@ -208,6 +210,8 @@ class TrafficGate:
             hold = ts.inserted and ts.spec.id.startswith(HOLD_PREFIX)
             if outcome == Outcome.SUCCEEDED and hold:
                 co.arrive(r.name)
+            elif outcome == Outcome.SUCCEEDED and ts.spec.loose:  # it may still drive on
+                co.stop(r.name, r.pose, braking_distance())
             elif outcome == Outcome.SUCCEEDED:
                 co.park(r.name, r.pose)
             elif result is None:
@@ -222,11 +226,11 @@ class TrafficGate:
                 self._end(own, outcome, f"its traffic hold {ts.spec.id} ended {outcome.value}",
                           robot=r.name)  # fmt: skip
             return
-        if outcome == Outcome.SUCCEEDED:
+        if outcome == Outcome.SUCCEEDED and not ts.spec.loose:
             self.reservations.park(r.name, r.pose)
         elif result is None:
             self.reservations.stop(r.name, r.pose, stopping_distance())
-        else:
+        else:  # a failure, or a loose stop's success: it may still drive on
             self.reservations.stop(r.name, r.pose, braking_distance(), result.total_distance)
 
     def _claim_all(self, robot: str, path: object, task: str) -> None:
