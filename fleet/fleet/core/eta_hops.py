@@ -30,7 +30,6 @@ import hashlib
 import json
 import math
 import os
-import sys
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -52,6 +51,7 @@ from fleet.core.eta import (
     default_long_goals,
     default_time_limit,
 )
+from group_gp2 import controller
 from group_gp2.controller import POSITION_HYSTERESIS, Gains
 
 HOPS_MAX_DISTANCE_M = 10.0
@@ -345,12 +345,13 @@ class ShortHops:
     def _tables(self) -> tuple[list, list]:
         """The arrivals and the turns as nested lists (from the disk cache, else rolled out)."""
         if self._arrivals is None or self._turns is None:
-            arrivals, turns = _load(self._cache_path()) or self._roll_out()
+            path = self._cache_path()
+            arrivals, turns = _load(path) or self._roll_out(path)
             self._arrivals, self._turns = arrivals.tolist(), turns.tolist()
         return self._arrivals, self._turns
 
-    def _roll_out(self) -> tuple[np.ndarray, np.ndarray]:
-        """Roll both tables out (about 1.6 s of CPU) and store them in the disk cache."""
+    def _roll_out(self, path: Path | None) -> tuple[np.ndarray, np.ndarray]:
+        """Roll both tables out (about 1.6 s of CPU) and store them at ``path`` (None: nowhere)."""
         lg = self.long_goals
         limit = default_time_limit((0.0, 0.0, 0.0), (self._nodes[-1], 0.0, 0.0), lg.limits)
         bearings = np.linspace(0.0, math.pi, BEARING_NODES)
@@ -362,7 +363,7 @@ class ShortHops:
             errors = np.linspace(0.0, (TURN_NODES - 1) * 0.01, TURN_NODES)
             spins = np.linspace(-MAX_ANGULAR, MAX_ANGULAR, SPIN_NODES)
             turns = roll_turns(errors, spins, arrival, lg.gains, lg.rates)
-        _store(self._cache_path(), arrivals, turns)
+        _store(path, arrivals, turns)
         return arrivals, turns
 
     def _cache_path(self) -> Path | None:
@@ -450,11 +451,9 @@ def cache_folder() -> Path | None:
 @functools.cache
 def _code_digest() -> str:
     """A digest of the source files the tables are computed by (a change rolls them out anew)."""
-    from group_gp2 import controller
-
     digest = hashlib.sha256()
-    for module in (controller, eta_module, sys.modules[__name__]):
-        digest.update(Path(module.__file__).read_bytes())
+    for source in (controller.__file__, eta_module.__file__, __file__):
+        digest.update(Path(source).read_bytes())
     return digest.hexdigest()
 
 
