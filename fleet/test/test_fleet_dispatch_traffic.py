@@ -261,3 +261,30 @@ def test_goal_behind_waits_for_a_parked_robot_on_either_arc() -> None:
     assert own(d) == {"go": Outcome.SUCCEEDED, "back": Outcome.FAILED}
     assert "blocked by r2, which cannot move" in d.h.ended["back"].message
     assert [s.task for s in d.h.of(SendGoal)] == ["go"]
+
+
+def test_a_failed_hold_reassigns_a_goal_whose_policy_is_reassign() -> None:
+    """Robot b's hold before a crossing is aborted by its server: its own goal (reassign) moves on.
+
+    The hold carries its goal's failure policy; for ``reassign`` it used to carry ``continue``
+    and the goal ended with its hold. Now the goal is tried on another robot (here c, idle).
+    """
+    robots = {"a": (0.0, -2.0, math.pi / 2), "b": (-2.0, 0.0, 0.0), "c": (-2.0, -3.5, 0.0)}
+    d = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic="spacetime")))
+    d.submit(Task(id="ta", x=0.0, y=2.0, final_heading=math.pi / 2, robot="a"))
+    d.submit(Task(id="tc", x=-2.0, y=-3.0, robot="c"))
+    d.submit(Task(id="tb", x=2.0, y=0.0, on_failure="reassign"))
+    while not any(s.task.startswith("hold-") for s in d.h.of(SendGoal, robot="b")):
+        d.tick()
+    assert d.h.last(TaskAssigned, robot="b", task="tb") is not None
+    hold = next(s for s in d.h.of(SendGoal, robot="b") if s.task.startswith("hold-"))
+    run = d.runs.pop("b")
+    d.h.ev(Result, robot="b", goal_id=run.goal_id, status=GoalStatus.ABORTED)
+    assert d.h.outcome(hold.task) == Outcome.FAILED
+    assert d.h.outcome("tb") is None  # not ended: tried again elsewhere
+    d.run()
+    assert own(d) == {"ta": Outcome.SUCCEEDED, "tc": Outcome.SUCCEEDED, "tb": Outcome.SUCCEEDED}
+    moved = [a for a in d.h.of(TaskAssigned, task="tb") if a.previous == "b"]
+    assert len(moved) == 1 and moved[0].reason.startswith("reassigned after failed on b")
+    assert d.h.ended["tb"].robot != "b" and [t.robot for t in d.h.ended["tb"].tries] == ["b"]
+    safe(d)

@@ -535,19 +535,9 @@ class Dispatcher(RobotMachine, TrafficGate, Replanner):
             return
         policy = ts.spec.on_failure if outcome in FAILURES and r.stop is None else None
         ended = True
-        if policy == Policy.REASSIGN and ts.done:
-            msg = f"{msg} (reassign: {len(ts.done)} stop(s) already run on {r.name}; a task's "
-            msg += "stops run on one robot)"
-        elif policy == Policy.REASSIGN:
-            ts.tries.append(act.Try(robot=r.name, outcome=outcome, message=msg))
-            tried = {t.robot for t in ts.tries}
-            target = self._choice.choose(ts, tried, healthy_only=True)
-            if target is not None and not self._aborted and not self._stopping_all:
-                why = f"reassigned after {outcome.value} on {r.name}: {msg}"
-                self._assign(target, ts, r.name, why)
-                ended = False
-            else:
-                msg = f"{msg} (reassign: no other robot left; tried {', '.join(sorted(tried))})"
+        if policy == Policy.REASSIGN:
+            left = self._reassign(r, ts, outcome, msg)
+            ended, msg = left is not None, left or msg
         elif policy == Policy.ABORT_ROBOT:
             r.stop = (Outcome.SKIPPED, f"robot aborted after task {ts.spec.id}")
         elif policy == Policy.ABORT_MISSION:
@@ -564,6 +554,29 @@ class Dispatcher(RobotMachine, TrafficGate, Replanner):
             self._pump(r)
             self._take_over(r, f"re-planned: the goal on {r.name} ended")
         self._retry_blocked()
+
+    def _reassign(self, r: RobotRecord, ts: TaskRecord, outcome: Outcome, msg: str) -> str | None:
+        """Try task ``ts``, which failed on robot ``r``, on another robot (policy ``reassign``).
+
+        Args:
+            r: The robot it failed on.
+            ts: The task (no longer ``r``'s current one, nor in its queue).
+            outcome: How it failed.
+            msg: Detail.
+
+        Returns:
+            None when another robot took it; else the message to end it with.
+        """
+        if ts.done:
+            return (f"{msg} (reassign: {len(ts.done)} stop(s) already run on {r.name}; a task's "
+                    "stops run on one robot)")  # fmt: skip
+        ts.tries.append(act.Try(robot=r.name, outcome=outcome, message=msg))
+        tried = {t.robot for t in ts.tries}
+        target = self._choice.choose(ts, tried, healthy_only=True)
+        if target is None or self._aborted or self._stopping_all:
+            return f"{msg} (reassign: no other robot left; tried {', '.join(sorted(tried))})"
+        self._assign(target, ts, r.name, f"reassigned after {outcome.value} on {r.name}: {msg}")
+        return None
 
     def _next_stop(self, r: RobotRecord, ts: TaskRecord, result: ev.Result) -> None:
         """A stop of ``ts`` succeeded and more follow: the next one is ``r``'s current task."""

@@ -29,7 +29,7 @@ from fleet.core.dispatch import actions as act
 from fleet.core.dispatch import events as ev
 from fleet.core.dispatch.choice import RobotChoice
 from fleet.core.dispatch.model import DispatchConfig, PathFn, Pose, RobotRecord, TaskRecord
-from fleet.core.dispatch.states import Policy, RobotState
+from fleet.core.dispatch.states import FAILURES, Policy, RobotState
 from fleet.core.report import Outcome
 from fleet.core.traffic import (
     Reservations,
@@ -220,11 +220,16 @@ class TrafficGate:
                 co.stop(r.name, r.pose, braking_distance())
             if hold and outcome != Outcome.SUCCEEDED and r.queue:
                 # The goal it held for ends with it (else a silent server would get hold
-                # after hold); the hold carries that goal's failure policy.
+                # after hold); the hold carries that goal's failure policy, and a goal to
+                # reassign is tried on another robot.
                 own = self._tasks[r.queue[0][0]]
                 self._take(r, own.spec.id)
-                self._end(own, outcome, f"its traffic hold {ts.spec.id} ended {outcome.value}",
-                          robot=r.name)  # fmt: skip
+                msg = f"its traffic hold {ts.spec.id} ended {outcome.value}"
+                if (own.spec.on_failure == Policy.REASSIGN and outcome in FAILURES
+                        and r.stop is None):
+                    msg = self._reassign(r, own, outcome, msg)
+                if msg is not None:
+                    self._end(own, outcome, msg, robot=r.name)
             return
         if outcome == Outcome.SUCCEEDED and not ts.spec.loose:
             self.reservations.park(r.name, r.pose)
