@@ -288,3 +288,33 @@ def test_a_failed_hold_reassigns_a_goal_whose_policy_is_reassign() -> None:
     assert len(moved) == 1 and moved[0].reason.startswith("reassigned after failed on b")
     assert d.h.ended["tb"].robot != "b" and [t.robot for t in d.h.ended["tb"].tries] == ["b"]
     safe(d)
+
+
+def test_next_route_after_a_failed_goal_starts_wherever_the_robot_braked_to() -> None:
+    """A goal aborted at speed: the robot's next route is claimed from all of its stop zone.
+
+    The robot may come to rest up to the braking distance past its last feedback pose (the
+    dispatcher's pose of it). Its next goal's route used to start at that pose only, so its claim
+    was up to about 0.2 m behind its body; now every point of the zone starts a branch.
+    """
+    config = DispatchConfig(traffic="spacetime")
+    d = TrafficDrive(Harness(robots={"a": (0.0, 0.0, 0.0)}, config=config))
+    d.submit(Task(id="t1", x=4.0, y=0.0, robot="a", on_failure="continue"))
+    d.submit(Task(id="t2", x=0.0, y=2.0, robot="a"))
+    core, co = d.h.core, d.h.core.coordinator
+    while next(s for s in core.status() if s.name == "a").pose[0] < 1.0:
+        d.tick()
+    seen = next(s for s in core.status() if s.name == "a").pose[0]
+    run = d.runs.pop("a")
+    rest = (seen + 0.2, 0.0)  # braked on past its last feedback pose
+    d.poses["a"] = (*rest, 0.0)
+    d.h.ev(Result, robot="a", goal_id=run.goal_id, status=GoalStatus.ABORTED)
+    assert d.h.outcome("t1") == Outcome.FAILED
+    for _ in range(50):
+        if co.planned("a", "t2"):
+            break
+        d.tick()
+    starts = co.tracks["a"].route.points[0]  # the first station, claimed from the start
+    assert min(math.dist(rest, p) for p in starts) < 0.06
+    d.run()
+    assert own(d) == {"t1": Outcome.FAILED, "t2": Outcome.SUCCEEDED}

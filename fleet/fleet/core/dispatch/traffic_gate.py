@@ -25,6 +25,8 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import numpy as np
+
 from fleet.core.dispatch import actions as act
 from fleet.core.dispatch import events as ev
 from fleet.core.dispatch.choice import RobotChoice
@@ -32,6 +34,7 @@ from fleet.core.dispatch.model import DispatchConfig, PathFn, Pose, RobotRecord,
 from fleet.core.dispatch.states import FAILURES, Policy, RobotState
 from fleet.core.report import Outcome
 from fleet.core.traffic import (
+    BRANCH,
     Reservations,
     Space,
     body_radius,
@@ -49,6 +52,9 @@ from fleet.core.traffic.reservations import braking_distance, stopping_distance
 HOLD_TOLERANCE = 0.25
 #: Heading tolerance (rad) of a hold goal: its heading is the travel direction; no turn on the spot.
 HOLD_YAW_TOLERANCE = 0.6
+#: Most distance (m) between the points of a stop zone that a stopped robot's next path is
+#: rolled out from (:meth:`TrafficGate._path_from_rest`): under the footprint margin.
+ZONE_STEP = 0.1
 #: Claims mode: steady seconds between two searches for side-steps that resolve a conflict.
 RESOLVE_PERIOD = 1.0
 #: Claims mode: steady seconds an unresolvable conflict may last, nobody busy, before it fails.
@@ -288,11 +294,31 @@ class TrafficGate:
             self._go(r)
             return
         if not co.planned(r.name, ts.spec.id):
-            co.plan(r.name, co.route(self._path(r.pose, ts.spec)), ts.spec.id)
+            co.plan(r.name, co.route(self._path_from_rest(r, ts.spec)), ts.spec.id)
             self._planned_at[r.name] = self._now
         if not self._apply_grant(r, co.grant(r.name, self._may_hold(r.name))):
             r.state = RobotState.BLOCKED
             self._retry_blocked()
+
+    def _path_from_rest(self, r: RobotRecord, spec: ev.Task) -> np.ndarray:
+        """The predicted path of ``spec`` from wherever robot ``r`` may stand (claims mode).
+
+        After a goal that ended without success, or a loose stop, the robot may have braked to
+        anywhere on its stop zone (up to the braking distance past its last feedback pose): the
+        path is then rolled out from points of the zone at most :data:`ZONE_STEP` apart, each a
+        branch of one route, so that its claims cover the robot wherever it came to rest.
+        """
+        path = self._path(r.pose, spec)
+        zone = self.coordinator.stop_zone(r.name)
+        if zone is None:
+            return path
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(zone, axis=0).T))])
+        marks = np.linspace(0.0, s[-1], max(int(np.ceil(s[-1] / ZONE_STEP)), 1) + 1)[1:]
+        parts = [np.asarray(path, dtype=float)]
+        for m in marks:
+            x, y = np.interp(m, s, zone[:, 0]), np.interp(m, s, zone[:, 1])
+            parts += [np.array([BRANCH]), self._path((float(x), float(y), r.pose[2]), spec)]
+        return np.vstack(parts)
 
     def _may_hold(self, robot: str) -> bool:
         """Whether ``robot`` may get a hold now: not at the moment its route was planned.

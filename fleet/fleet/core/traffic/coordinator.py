@@ -312,6 +312,21 @@ class Coordinator:
         self.tracks[robot] = Track(Route.of_points(pts), index=tr.index)
         self._pair_up(robot)
 
+    def stop_zone(self, robot: str) -> np.ndarray | None:
+        """Where a robot held by :meth:`stop` may have come to rest.
+
+        Args:
+            robot: Robot name.
+
+        Returns:
+            ``(n, 2)`` positions (its last known pose first, then along its path), or None when
+            it is not fixed or stands at one point (parked).
+        """
+        tr = self.tracks[robot]
+        if not tr.fixed or tr.route.n < 2:
+            return None
+        return tr.route.points[:, 0, :]
+
     # ------------------------------------------------------------------ progress
     def advance(self, robot: str, pose: tuple[float, ...]) -> bool:
         """Progress of ``robot`` from a feedback pose: release the stations behind it.

@@ -36,7 +36,8 @@ class Route:
     """Stations of one goal's predicted path.
 
     Attributes:
-        points: ``(n, k, 2)`` positions: station, branch (k = 1, or 2 for a goal behind), x/y.
+        points: ``(n, k, 2)`` positions: station, branch (k = 1; 2 for a goal behind; more for
+            a robot that may stand anywhere on a stop zone), x/y.
         s: ``(n,)`` distance along the main branch from the start (m).
         t: ``(n,)`` predicted time from the goal's start (s).
         box: Bounding box ``(x_min, y_min, x_max, y_max)`` of every position.
@@ -119,8 +120,9 @@ class Route:
         """Stations of a predicted path, at most ``step`` apart.
 
         Args:
-            path: ``(m, 2)`` positions one control tick apart (pose first, goal last), optionally a
-                :data:`~fleet.core.traffic.paths.BRANCH` row and the other branch, tick for tick.
+            path: ``(m, 2)`` positions one control tick apart (pose first, goal last), optionally
+                further branches, tick for tick, each after a
+                :data:`~fleet.core.traffic.paths.BRANCH` row.
             step: Most distance (m) between neighbouring stations (on every branch).
 
         Returns:
@@ -128,7 +130,8 @@ class Route:
         """
         pts = np.asarray(path, dtype=float).reshape(-1, 2)
         cut = np.flatnonzero(np.isnan(pts).all(axis=1))
-        branches = [pts] if not len(cut) else [pts[: cut[0]], pts[cut[0] + 1 :]]
+        bounds = zip(np.concatenate([[-1], cut]), np.concatenate([cut, [len(pts)]]), strict=True)
+        branches = [pts[a + 1 : b] for a, b in bounds]
         m = max(len(b) for b in branches)
         # Equal lengths: a branch that is done stands at its end.
         pad = [np.vstack([b, np.repeat(b[-1:], m - len(b), axis=0)]) for b in branches]
