@@ -7,8 +7,8 @@ set), with feedback poses along it every ``feedback_period`` and a succeeded res
 Delays: a robot may drive slower than predicted (``slow``: a factor on its clock) and stall at
 random (``stall``: chance per tick of standing still for that tick, from a seeded ``rng``). Time
 advances in ticks; after every event it checks that no two robots hold overlapping space in the
-core's reservations or claims and that no two bodies (circles of the half diagonal, no margin)
-ever overlap.
+core's reservations or claims, and after every tick (all robots moved) that no two bodies
+(circles of the half diagonal, no margin) overlap.
 """
 
 from __future__ import annotations
@@ -98,6 +98,7 @@ class TrafficDrive:
     waiting: float = 0.0
     _last: dict[str, tuple[str, str, tuple[str, ...]]] = field(default_factory=dict)
     _checked: int = -1
+    _pairs: tuple[np.ndarray, np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         """Start every robot's server and let it settle."""
@@ -146,7 +147,7 @@ class TrafficDrive:
         )
 
     def _check(self) -> None:
-        """Record reservation overlaps, the smallest centre gap and state changes."""
+        """Record reservation overlaps and state changes (gaps: once per :meth:`tick`)."""
         res, co = self.h.core.reservations, self.h.core.coordinator
         pairs = res.overlapping_pairs() if res is not None else []
         if co is not None and co.version != self._checked:  # claims changed since the last check
@@ -154,8 +155,6 @@ class TrafficDrive:
             pairs += co.conflicting_claims()
         if pairs:
             self.overlaps.append((self.h.ros, pairs))
-        if len(self.poses) > 1:
-            self.min_gap = min(self.min_gap, float(self._gaps().min()))
         for r in self.h.core._robots.values():  # the status() fields, without building it
             seen = (r.name, str(r.state), r.waits_for)
             if self._last.get(r.name) != seen:
@@ -165,7 +164,9 @@ class TrafficDrive:
     def _gaps(self) -> np.ndarray:
         """The centre distance of every two robots (plain numpy: scipy's pdist costs more here)."""
         xy = np.array([p[:2] for p in self.poses.values()], dtype=float)
-        i, j = np.triu_indices(len(xy), 1)
+        if self._pairs is None or len(self._pairs[0]) != len(xy) * (len(xy) - 1) // 2:
+            self._pairs = np.triu_indices(len(xy), 1)
+        i, j = self._pairs
         return np.hypot(xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1])
 
     def tick(self) -> None:
@@ -197,8 +198,10 @@ class TrafficDrive:
         self._feed(Tick(now=self.h.now, ros_now=self.h.ros))
         busy = {t.robot for t in self.h.core._tasks.values() if not t.ended and not t.inserted}
         self.waiting += self.dt * len({r for r in busy if r not in self.runs})
-        if len(self.poses) > 1:
-            self.contacts += int((self._gaps() < 2 * BODY).sum())
+        if len(self.poses) > 1:  # every robot moved: the poses of one instant
+            gaps = self._gaps()
+            self.min_gap = min(self.min_gap, float(gaps.min()))
+            self.contacts += int((gaps < 2 * BODY).sum())
 
     def run(self, limit: float = 600.0) -> float:
         """Tick until every task ended (or ``limit`` seconds passed).

@@ -53,8 +53,9 @@ HOLD_TOLERANCE = 0.25
 #: Heading tolerance (rad) of a hold goal: its heading is the travel direction; no turn on the spot.
 HOLD_YAW_TOLERANCE = 0.6
 #: Most distance (m) between the points of a stop zone that a stopped robot's next path is
-#: rolled out from (:meth:`TrafficGate._path_from_rest`): under the footprint margin.
-ZONE_STEP = 0.1
+#: rolled out from (:meth:`TrafficGate._path_from_rest`): a body between two of them keeps at
+#: least 0.06 m of the 0.10 m margin inside the claimed discs.
+ZONE_STEP = 0.25
 #: Claims mode: steady seconds between two searches for side-steps that resolve a conflict.
 RESOLVE_PERIOD = 1.0
 #: Claims mode: steady seconds an unresolvable conflict may last, nobody busy, before it fails.
