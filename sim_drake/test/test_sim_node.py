@@ -18,6 +18,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
 from devkit.testing.sim_drake_probe import Probe, at, ready_probe, running_sim
@@ -188,19 +189,45 @@ def test_several_robots_are_independent_in_their_namespaces(
         assert (transform.header.frame_id, transform.child_frame_id) == ("odom", "base_link")
 
 
+def paced_factor(clocks: list[tuple[float, float]], wall_a: float, wall_b: float) -> float:
+    """Sim seconds per wall second between two wall times, from /clock arrivals.
+
+    A starved subscriber receives a message late, never early: in the second before each end
+    the message with the least delay is the one whose arrival is earliest for its sim time, and
+    the factor between those two is what the sim achieved, not the subscriber's jitter. The
+    subscription keeps the newest message only, so that a backlog cannot build up.
+
+    Args:
+        clocks: ``(wall arrival, sim time)`` of every /clock message received.
+        wall_a: Start of the window (monotonic s).
+        wall_b: End of the window.
+
+    Returns:
+        The factor.
+    """
+    first = [c for c in clocks if wall_a - 1.0 <= c[0] <= wall_a]
+    last = [c for c in clocks if wall_b - 1.0 <= c[0] <= wall_b]
+    rough = (last[-1][1] - first[0][1]) / (last[-1][0] - first[0][0])
+    a = min(first, key=lambda c: c[0] - c[1] / rough)
+    b = min(last, key=lambda c: c[0] - c[1] / rough)
+    return (b[1] - a[1]) / (b[0] - a[0])
+
+
 def test_console_script_reports_the_achieved_real_time_factor(
     ros_env: dict[str, str], ros_context: Context, tmp_path: Path
 ) -> None:
     """The installed ``drake_sim`` runs paced and reports the factor it really achieves.
 
     The report is checked against the probe's own measurement (sim time on /clock over wall
-    time), so the test holds on a loaded machine, where the sim may run slower than the target.
+    time, :func:`paced_factor`), so the test holds on a loaded machine, where the sim may run
+    slower than the target and the probe may be starved.
     """
     from ament_index_python.packages import get_package_prefix
 
     script = Path(get_package_prefix("sim_drake")) / "lib" / "sim_drake" / "drake_sim"
     assert script.is_file()
     reports: list[tuple[float, float, float]] = []  # (wall, sim now, reported factor)
+    clocks: list[tuple[float, float]] = []  # (wall, sim time) of every /clock message
     params = {**FAST, "report_period": 1.0}
     with running_sim(ros_env, tmp_path / "sim.log", params, command=[str(script)]):
         probe = Probe(ros_context, [""])
@@ -210,15 +237,18 @@ def test_console_script_reports_the_achieved_real_time_factor(
             lambda m: reports.append((time.monotonic(), probe.now, m.data)),
             QoSProfile(depth=10),
         )
+        probe.create_subscription(
+            Clock, "/clock",
+            lambda m: clocks.append((time.monotonic(), m.clock.sec + 1e-9 * m.clock.nanosec)),
+            QoSProfile(depth=1),  # the newest only: no backlog of a starved probe
+        )  # fmt: skip
         try:
             probe.wait_ready()
-            # Ten reports: the probe's own arrival jitter (it can be starved for a few hundred
-            # ms on the loaded machine) stays a few percent of the 8 s window it measures over.
+            # Ten reports: an 8 s window to compare them over.
             probe.spin_until(lambda: len(reports) >= 10, 40.0)
         finally:
             probe.close()
-    (wall_a, sim_a, _), (wall_b, sim_b, _) = reports[1], reports[-1]
-    measured = (sim_b - sim_a) / (wall_b - wall_a)
+    measured = paced_factor(clocks, reports[1][0], reports[-1][0])
     reported = sum(r for _, _, r in reports[2:]) / len(reports[2:])
     assert measured <= 1.05 * 5.0  # never faster than the target
     assert reported == pytest.approx(measured, rel=0.15)
