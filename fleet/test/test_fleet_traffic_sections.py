@@ -108,14 +108,26 @@ def test_crossing_first_goes_whole_second_holds_before_the_section() -> None:
 
 
 def test_crossing_release_follows_observed_progress_not_predicted_time() -> None:
-    """The second may go on only once the first's feedback shows it left the section."""
+    """The second goes on only as the first's feedback shows it passing: behind it, then past.
+
+    Until the first is at the crossing the second waits; while it leaves, the second may follow
+    over the stations the first no longer needs (never one its remaining route conflicts with);
+    its goal only once the first has left the section.
+    """
     co = crossing()
     co.grant("a")
     co.grant("b")
     co.arrive("b")
-    for y in np.arange(-2.0, 0.45, 0.25):  # a crawls up to just past the crossing
+    for y in np.arange(-2.0, 0.05, 0.25):  # a crawls up to the crossing
         co.advance("a", (0.0, float(y)))
         assert co.grant("b").kind == "wait"
+    hit = conflicts(co.tracks["b"].route, co.tracks["a"].route, R, STEP)
+    for y in (0.25, 0.5):
+        co.advance("a", (0.0, y))
+        assert co.grant("b").kind in ("hold", "wait")
+        co.arrive("b")
+        (b0, b1), pa = co.tracks["b"].claim, co.tracks["a"].p
+        assert not hit[b0 : b1 + 1, pa:].any()
     co.advance("a", (0.0, 0.75))
     assert co.grant("b").kind == "goal"
     assert co.conflicting_claims() == []
@@ -178,6 +190,33 @@ def test_second_inside_a_section_does_not_extend_until_the_first_has_left() -> N
     (sec,) = co.sections()
     tr.c = sec.interval("b")[0]  # as if it had been granted into the section before
     assert co.grant("b").kind == "wait"
+
+
+def test_second_follows_the_first_into_a_section_over_what_it_no_longer_needs() -> None:
+    """On a shared lane the second claims into the section behind the first, never up to it.
+
+    Its claim (and hold point) ends inside the section, on stations that none of the first's
+    remaining stations conflicts with; it goes on as the first's progress releases more.
+    """
+    co = Coordinator({"a": (0.0, 0.0), "b": (-1.5, 0.0)}, R)
+    co.plan("a", line(0.0, 0.0, 4.0, 0.0), "ta")
+    co.plan("b", line(-1.5, 0.0, 3.0, 0.0), "tb")
+    (sec,) = co.sections()
+    assert sec.first == "a" and co.grant("a").kind == "goal"
+    g = co.grant("b")
+    b0, _ = sec.interval("b")
+    assert g.kind == "hold" and g.station < b0  # a still needs the whole section
+    hit = conflicts(co.tracks["b"].route, co.tracks["a"].route, R, STEP)
+    last = g.station
+    for x in (1.0, 2.0, 3.0):
+        co.advance("a", (x, 0.0))
+        co.arrive("b")
+        g = co.grant("b")
+        assert g.kind == "hold" and g.station > last and g.station >= b0
+        assert g.waits == (("a", sec.id),) and g.x < x - 2 * R
+        (c0, c1), pa = co.tracks["b"].claim, co.tracks["a"].p
+        assert not hit[c0 : c1 + 1, pa:].any() and co.conflicting_claims() == []
+        last = g.station
 
 
 def test_stop_keeps_the_claimed_path_ahead_for_the_braking_distance() -> None:

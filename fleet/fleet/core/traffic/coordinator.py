@@ -18,15 +18,16 @@ Efficiency is the passing order. The routes of every two robots are cut into cri
 (:func:`~fleet.core.traffic.sections.find_sections`); each gets a first robot when it appears: a
 fixed one; else the only one that can drive through it without touching the other's claim; else
 one whose claim reaches into it; else one that does not park in it; else the one predicted to
-reach it first (ties: fleet order). The second may not claim into the section until the first has
-left it (its progress past the section's last station), even where the claims would allow it, so
-a robot heading for a section another robot passes first stops only before that section and only
-until the other has passed. A claim never ends inside a section: a robot that cannot claim
-through one holds before it. An order whose first robot stands still (its last grant was a wait)
-while the second could pass through is handed over (:attr:`SectionState.flipped`), which breaks
-cycles of orders. What remains is a cycle of claims (robots in each other's way, as in a head-on
-swap) or a robot waiting for a fixed one: the caller resolves
-those (side-steps, :mod:`fleet.core.traffic.deadlock`) from :meth:`Coordinator.waits`.
+reach it first (ties: fleet order). The second may claim into the section only the stations that
+none of the first's remaining stations (from its progress on) conflicts with, even where the
+claims would allow more: it follows the first over what the first no longer needs and never
+stands in its way. A claim never ends inside a section, except behind a first robot so
+followed: a robot that cannot claim through one holds before it. An order whose first robot
+stands still (its last grant was a wait) while the second could pass through is handed over
+(:attr:`SectionState.flipped`), which breaks cycles of orders. What remains is a cycle of claims
+(robots in each other's way, as in a head-on swap) or a robot waiting for a fixed one: the
+caller resolves those (side-steps, :mod:`fleet.core.traffic.deadlock`) from
+:meth:`Coordinator.waits`.
 """
 
 from __future__ import annotations
@@ -367,6 +368,7 @@ class Coordinator:
             return tr.memo[1]  # nothing changed since it was told to wait
         r = tr.route
         limit, waits = r.n - 1, []
+        behind: dict[int, int] = {}  # section id -> last station it may stop at, behind the first
         for other in self._neighbours(robot):
             ot = self.tracks[other]
             pair = self._pairs[_key(robot, other, self.tracks)]
@@ -402,17 +404,24 @@ class Coordinator:
                     self.flips += 1
                     self.version += 1
                     continue
-                if tr.c >= i0:  # in it already: no further until the first has left
-                    if tr.c < limit:
-                        limit = tr.c
-                        waits.append((other, s.id))
-                    continue
-                if i0 - 1 < limit:
-                    limit = i0 - 1
-                    if s.interval(other)[1] == ot.route.n - 1:  # it parks there: keep room
-                        limit = self._back(tr, limit, self.room)
+                # Follow rule: it may claim the section's stations up to the first one that one
+                # of the first robot's remaining stations conflicts with (the first never needs
+                # the others again); a fixed first robot needs all of them.
+                k = i0
+                if not ot.fixed:
+                    needs = hit[i0 : i1 + 1, ot.p :].any(axis=1)
+                    if not needs.any():
+                        continue
+                    k = i0 + int(np.argmax(needs))
+                stop = max(k - 1, tr.c)
+                if stop > tr.c and s.interval(other)[1] == ot.route.n - 1:
+                    stop = self._back(tr, stop, self.room)  # it parks there: keep room
+                if stop >= i0:
+                    behind[s.id] = stop
+                if stop < limit:
+                    limit = stop
                     waits.append((other, s.id))
-        limit = self._outside(robot, limit)
+        limit = self._outside(robot, limit, behind)
         tr.waits = tuple(dict.fromkeys(waits))
         was, tr.waiting = tr.waiting, False
         if limit >= r.n - 1:
@@ -555,12 +564,14 @@ class Coordinator:
         return out
 
     # ------------------------------------------------------------------ internals
-    def _outside(self, robot: str, limit: int) -> int:
+    def _outside(self, robot: str, limit: int, behind: Mapping[int, int]) -> int:
         """``limit`` moved back before any section it would end inside (never stop in one).
 
         A robot that stopped inside a critical section would stand in the other robot's way
         (the other may need the whole section): it holds before a section it cannot claim
-        through. Sections it is in already, and those with robots that have left, do not count.
+        through. Sections it is in already, and those with robots that have left, do not count;
+        nor does a section it follows the first robot into, up to ``behind[id]`` (stations the
+        first no longer needs).
         """
         tr = self.tracks[robot]
         if limit >= tr.route.n - 1:
@@ -571,12 +582,12 @@ class Coordinator:
             for s in pair.sections:
                 i0, i1 = s.interval(robot)
                 if i0 > tr.c and not self._left(other, s):
-                    spans.append((i0, i1))
+                    spans.append((i0, i1, behind.get(s.id, -1)))
         moved = True
         while moved:
             moved = False
-            for i0, i1 in spans:
-                if i0 <= limit < i1 and i0 - 1 < limit:
+            for i0, i1, ok in spans:
+                if i0 <= limit < i1 and i0 - 1 < limit and limit > ok:
                     limit, moved = i0 - 1, True
         return limit
 
