@@ -20,6 +20,7 @@ from fleet.core.dispatch import (
     Task,
     TaskAssigned,
 )
+from fleet.core.dispatch.traffic_gate import HOLD_PREFIX, HOLD_TOLERANCE, ROLL_TOLERANCE
 from fleet.core.report import Outcome
 
 ON = DispatchConfig(traffic="zones")
@@ -261,3 +262,30 @@ def test_goal_behind_waits_for_a_parked_robot_on_either_arc() -> None:
     assert own(d) == {"go": Outcome.SUCCEEDED, "back": Outcome.FAILED}
     assert "blocked by r2, which cannot move" in d.h.ended["back"].message
     assert [s.task for s in d.h.of(SendGoal)] == ["go"]
+
+
+def test_rolling_holds_send_a_follower_on_while_it_still_drives() -> None:
+    """Robot b follows a down a lane: its far holds succeed well short, while it still drives.
+
+    Each hold is re-granted from where it succeeded, further on behind a (the way freed while b
+    drove), so b never slows down to a hold point it need not stop at; claims and bodies stay
+    apart.
+    """
+    robots = {"a": (0.0, 0.0, 0.0), "b": (-1.5, 0.0, 0.0)}
+    d = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic="spacetime")))
+    d.submit(Task(id="ta", x=5.0, y=0.0, robot="a"))
+    d.submit(Task(id="tb", x=3.0, y=0.0, robot="b"))
+    short: dict[str, float] = {}  # per hold: b's distance from its hold point when it succeeded
+    while d.h.core.open_tasks:
+        d.tick()
+        for t in d.h.ended:
+            if t.startswith(HOLD_PREFIX) and t not in short:
+                spec = d.h.core._tasks[t].spec
+                short[t] = math.dist(d.poses["b"][:2], (spec.x, spec.y))
+    safe(d)
+    assert own(d) == {"ta": Outcome.SUCCEEDED, "tb": Outcome.SUCCEEDED}
+    xs = [a.x for a in d.h.of(TaskAssigned, inserted=True, robot="b")]
+    assert len(xs) >= 3 and xs == sorted(set(xs))  # each hold further on
+    assert max(short.values()) > HOLD_TOLERANCE + 0.25
+    assert max(short.values()) <= ROLL_TOLERANCE + 1e-6
+    assert d.blocked_seen("b") == [("a",)]  # only before its first hold went out
