@@ -244,8 +244,8 @@ def test_rolling_hold_that_succeeded_short_is_resumed_to_its_claim_end_once() ->
     assert co.conflicting_claims() == []
 
 
-def test_rolling_hold_is_not_resumed_onto_a_route_planned_since() -> None:
-    """The end of its claim now lies on another robot's route: it stays where it stopped."""
+def test_rolling_hold_is_not_resumed_next_to_a_goal_planned_since() -> None:
+    """The end of its claim is now where another robot will park next to: it stays where it is."""
     co = Coordinator({"a": (0.0, -2.0), "b": (-2.0, 0.0), "c": (-0.5, -2.0)}, R)
     co.plan("a", line(0.0, -2.0, 0.0, 2.0), "ta")
     co.plan("b", line(-2.0, 0.0, 2.0, 0.0), "tb")
@@ -253,9 +253,25 @@ def test_rolling_hold_is_not_resumed_onto_a_route_planned_since() -> None:
     g = co.grant("b")
     co.advance("b", (-1.4, 0.0))
     co.arrive("b")
-    co.plan("c", line(-0.5, -2.0, -0.5, 2.0), "tc")  # through b's hold point
+    co.plan("c", line(-0.5, -2.0, -0.5, -0.5), "tc")  # parks 0.5 m from b's hold point
     assert co.grant("b").kind == "wait" and co.resume("b", (-1.4, 0.0)) is None
     assert g.kind == "hold" and abs(g.x + 0.5) < 0.06
+
+
+def test_hold_may_lie_on_the_route_of_a_robot_that_passes_after_it_everywhere() -> None:
+    """Robot c passes second at its only section with b (in c's lane): b may hold there.
+
+    c waits for b there anyway; b waits for a, further on, and stands in no section a passes.
+    """
+    co = Coordinator({"a": (1.5, -2.0), "c": (-3.0, 0.0), "b": (-1.0, 0.0)}, R)
+    co.plan("a", line(1.5, -2.0, 1.5, 2.0), "ta")
+    co.plan("c", line(-3.0, 0.0, 3.5, 0.0), "tc")
+    co.plan("b", line(-1.0, 0.0, 3.0, 0.0), "tb")
+    (lane,) = [s for s in co.sections() if set(s.robots) == {"b", "c"}]
+    assert lane.first == "b" and co.grant("a").kind == "goal"
+    g = co.grant("b")
+    assert g.kind == "hold" and g.waits[0][0] == "a" and g.x == pytest.approx(1.0, abs=0.06)
+    assert co.conflicting_claims() == []
 
 
 def test_stop_keeps_the_claimed_path_ahead_for_the_braking_distance() -> None:

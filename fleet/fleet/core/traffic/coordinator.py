@@ -630,7 +630,10 @@ class Coordinator:
         progress on) passes, nor within :data:`STAND_OFF` of where that robot will park (the
         last :data:`PARK_ZONE` of its route): it would block that robot, or have no room to go
         round it once it is parked, and robots that wait in each other's routes are the
-        deadlocks side-steps cannot undo (no room among them). The robot stops up to
+        deadlocks side-steps cannot undo (no room among them). The route of a robot that passes
+        after it at every section of the two still ahead does not count (that robot waits for
+        it there anyway; where the order changes between two sections, standing in the first
+        would be a deadlock of the two). The robot stops up to
         :data:`STOP_SPAN` short of its hold point, so that whole stretch must be clear.
 
         Args:
@@ -655,7 +658,12 @@ class Coordinator:
             near = pair.near if key[0] == robot else pair.near.T
             if pair.hit is not None:
                 hit = pair.hit if key[0] == robot else pair.hit.T
-                unsafe |= hit[:, ot.p :].any(axis=1)
+                rows = hit[:, ot.p :].any(axis=1)
+                ahead = [s for s in pair.sections if s.interval(robot)[1] >= tr.p]
+                if all(s.first == robot and not s.stuck for s in ahead):
+                    for s in ahead:  # the other waits for it there anyway, and nowhere else
+                        rows[s.interval(robot)[0] : s.interval(robot)[1] + 1] = False
+                unsafe |= rows
             s_o = ot.route.s
             park = max(ot.p, int(np.searchsorted(s_o, s_o[-1] - PARK_ZONE, side="left")))
             unsafe |= near[:, park:].any(axis=1)
