@@ -18,15 +18,16 @@ Efficiency is the passing order. The routes of every two robots are cut into cri
 (:func:`~fleet.core.traffic.sections.find_sections`); each gets a first robot when it appears: a
 fixed one; else the only one that can drive through it without touching the other's claim; else
 one whose claim reaches into it; else one that does not park in it; else the one predicted to
-reach it first (ties: fleet order). The second may not claim into the section until the first has
-left it (its progress past the section's last station), even where the claims would allow it, so
-a robot heading for a section another robot passes first stops only before that section and only
-until the other has passed. A claim never ends inside a section: a robot that cannot claim
-through one holds before it. An order whose first robot stands still (its last grant was a wait)
-while the second could pass through is handed over (:attr:`SectionState.flipped`), which breaks
-cycles of orders. What remains is a cycle of claims (robots in each other's way, as in a head-on
-swap) or a robot waiting for a fixed one: the caller resolves
-those (side-steps, :mod:`fleet.core.traffic.deadlock`) from :meth:`Coordinator.waits`.
+reach it first (ties: fleet order). The second may claim into the section only the stations that
+none of the first's remaining stations (from its progress on) conflicts with, even where the
+claims would allow more: it follows the first over what the first no longer needs and never
+stands in its way. A claim never ends inside a section, except behind a first robot so
+followed: a robot that cannot claim through one holds before it. An order whose first robot
+stands still (its last grant was a wait) while the second could pass through is handed over
+(:attr:`SectionState.flipped`), which breaks cycles of orders. What remains is a cycle of claims
+(robots in each other's way, as in a head-on swap) or a robot waiting for a fixed one: the
+caller resolves those (side-steps, :mod:`fleet.core.traffic.deadlock`) from
+:meth:`Coordinator.waits`.
 """
 
 from __future__ import annotations
@@ -78,6 +79,8 @@ class Track:
         index: Fleet order (ties of the passing order).
         memo: ``((version, hold), grant)`` of its last wait: asked again before anything changed,
             :meth:`Coordinator.grant` answers the same.
+        resumed: Its progress when :meth:`Coordinator.resume` last sent it on (once per
+            progress: a hold that ends before any feedback showed it moving is not resumed).
     """
 
     route: Route
@@ -90,6 +93,7 @@ class Track:
     waits: tuple[tuple[str, int], ...] = ()
     index: int = 0
     memo: tuple[tuple[int, bool], Grant] | None = None
+    resumed: int = -1
 
     @property
     def claim(self) -> tuple[int, int]:
@@ -382,6 +386,7 @@ class Coordinator:
             return tr.memo[1]  # nothing changed since it was told to wait
         r = tr.route
         limit, waits = r.n - 1, []
+        behind: dict[int, int] = {}  # section id -> last station it may stop at, behind the first
         for other in self._neighbours(robot):
             ot = self.tracks[other]
             pair = self._pairs[_key(robot, other, self.tracks)]
@@ -417,17 +422,24 @@ class Coordinator:
                     self.flips += 1
                     self.version += 1
                     continue
-                if tr.c >= i0:  # in it already: no further until the first has left
-                    if tr.c < limit:
-                        limit = tr.c
-                        waits.append((other, s.id))
-                    continue
-                if i0 - 1 < limit:
-                    limit = i0 - 1
-                    if s.interval(other)[1] == ot.route.n - 1:  # it parks there: keep room
-                        limit = self._back(tr, limit, self.room)
+                # Follow rule: it may claim the section's stations up to the first one that one
+                # of the first robot's remaining stations conflicts with (the first never needs
+                # the others again); a fixed first robot needs all of them.
+                k = i0
+                if not ot.fixed:
+                    needs = hit[i0 : i1 + 1, ot.p :].any(axis=1)
+                    if not needs.any():
+                        continue
+                    k = i0 + int(np.argmax(needs))
+                stop = max(k - 1, tr.c)
+                if stop > tr.c and s.interval(other)[1] == ot.route.n - 1:
+                    stop = self._back(tr, stop, self.room)  # it parks there: keep room
+                if stop >= i0:
+                    behind[s.id] = stop
+                if stop < limit:
+                    limit = stop
                     waits.append((other, s.id))
-        limit = self._outside(robot, limit)
+        limit = self._outside(robot, limit, behind)
         tr.waits = tuple(dict.fromkeys(waits))
         was, tr.waiting = tr.waiting, False
         if limit >= r.n - 1:
@@ -448,6 +460,35 @@ class Coordinator:
         self.version += 1
         x, y = r.xy(tr.c)
         return Grant("hold", tr.c, x, y, r.heading(tr.c), tr.waits)
+
+    def resume(self, robot: str, pose: tuple[float, ...]) -> Grant | None:
+        """A hold to the end of ``robot``'s claim again, when it stands well short of it.
+
+        A hold sent with a wide tolerance (a *rolling* hold) succeeds while the robot still
+        drives, well short of its hold point, so that it asks for more before it would stop;
+        when :meth:`grant` found no more, it drives on to the end of the claim it has.
+
+        Args:
+            robot: Robot name.
+            pose: Its last known ``(x, y, ...)``.
+
+        Returns:
+            The hold, or None: it stands at its claim's end already (less than the shortest
+            hold worth a goal away), drives, has no hold to resume, was resumed at this
+            progress already, or the end of its claim now lies in another robot's way
+            (:meth:`_safe_hold`: it stays where it is).
+        """
+        tr = self.tracks[robot]
+        if tr.fixed or tr.moving or tr.c >= tr.route.n - 1 or tr.c <= tr.p or tr.resumed == tr.p:
+            return None
+        x, y = tr.route.xy(tr.c)
+        if math.hypot(x - pose[0], y - pose[1]) < self.min_hold:
+            return None
+        if self._safe_hold(robot, tr.c, start=tr.c) < tr.c:
+            return None
+        tr.moving, tr.waiting, tr.memo, tr.resumed = True, False, None, tr.p
+        self.version += 1
+        return Grant("hold", tr.c, x, y, tr.route.heading(tr.c), tr.waits)
 
     # ------------------------------------------------------------------ reading
     def waits(self, robot: str) -> tuple[str, ...]:
@@ -570,12 +611,14 @@ class Coordinator:
         return out
 
     # ------------------------------------------------------------------ internals
-    def _outside(self, robot: str, limit: int) -> int:
+    def _outside(self, robot: str, limit: int, behind: Mapping[int, int]) -> int:
         """``limit`` moved back before any section it would end inside (never stop in one).
 
         A robot that stopped inside a critical section would stand in the other robot's way
         (the other may need the whole section): it holds before a section it cannot claim
-        through. Sections it is in already, and those with robots that have left, do not count.
+        through. Sections it is in already, and those with robots that have left, do not count;
+        nor does a section it follows the first robot into, up to ``behind[id]`` (stations the
+        first no longer needs).
         """
         tr = self.tracks[robot]
         if limit >= tr.route.n - 1:
@@ -586,31 +629,35 @@ class Coordinator:
             for s in pair.sections:
                 i0, i1 = s.interval(robot)
                 if i0 > tr.c and not self._left(other, s):
-                    spans.append((i0, i1))
+                    spans.append((i0, i1, behind.get(s.id, -1)))
         moved = True
         while moved:
             moved = False
-            for i0, i1 in spans:
-                if i0 <= limit < i1 and i0 - 1 < limit:
+            for i0, i1, ok in spans:
+                if i0 <= limit < i1 and i0 - 1 < limit and limit > ok:
                     limit, moved = i0 - 1, True
         return limit
 
-    def _safe_hold(self, robot: str, c: int) -> int:
+    def _safe_hold(self, robot: str, c: int, start: int | None = None) -> int:
         """The last station up to ``c`` where ``robot`` may stand without being in anyone's way.
 
         A robot that holds must not stand where another robot's remaining route (from its
         progress on) passes, nor within :data:`STAND_OFF` of where that robot will park (the
         last :data:`PARK_ZONE` of its route): it would block that robot, or have no room to go
         round it once it is parked, and robots that wait in each other's routes are the
-        deadlocks side-steps cannot undo (no room among them). The robot stops up to
+        deadlocks side-steps cannot undo (no room among them). The route of a robot that passes
+        after it at every section of the two still ahead does not count (that robot waits for
+        it there anyway; where the order changes between two sections, standing in the first
+        would be a deadlock of the two). The robot stops up to
         :data:`STOP_SPAN` short of its hold point, so that whole stretch must be clear.
 
         Args:
             robot: Robot name (with a route).
             c: The hold station the claims and orders allow.
+            start: The first station to consider (default: the one after its claim's end).
 
         Returns:
-            A station ``<= c``; ``<= tr.c`` when there is no such place ahead (it waits).
+            A station in ``[start, c]``; ``start - 1`` when there is no such place (it waits).
         """
         tr = self.tracks[robot]
         r = tr.route
@@ -626,17 +673,23 @@ class Coordinator:
             near = pair.near if key[0] == robot else pair.near.T
             if pair.hit is not None:
                 hit = pair.hit if key[0] == robot else pair.hit.T
-                unsafe |= hit[:, ot.p :].any(axis=1)
+                rows = hit[:, ot.p :].any(axis=1)
+                ahead = [s for s in pair.sections if s.interval(robot)[1] >= tr.p]
+                if all(s.first == robot and not s.stuck for s in ahead):
+                    for s in ahead:  # the other waits for it there anyway, and nowhere else
+                        rows[s.interval(robot)[0] : s.interval(robot)[1] + 1] = False
+                unsafe |= rows
             s_o = ot.route.s
             park = max(ot.p, int(np.searchsorted(s_o, s_o[-1] - PARK_ZONE, side="left")))
             unsafe |= near[:, park:].any(axis=1)
-        ks = np.arange(tr.c + 1, c + 1)
+        start = tr.c + 1 if start is None else start
+        ks = np.arange(start, c + 1)
         if not len(ks):
-            return tr.c
+            return start - 1
         bad = np.concatenate([[0], np.cumsum(unsafe)])  # unsafe stations before each index
         los = np.searchsorted(r.s, r.s[ks] - STOP_SPAN, side="left")
         ok = ks[bad[ks + 1] - bad[los] == 0]
-        return int(ok[-1]) if len(ok) else tr.c
+        return int(ok[-1]) if len(ok) else start - 1
 
     @staticmethod
     def _back(tr: Track, limit: int, distance: float) -> int:
