@@ -132,7 +132,7 @@ def test_crossing_spacetime_second_holds_mid_path_and_bodies_never_touch(
 ) -> None:
     """Traffic on, paths crossing at the origin 2 m out: the second holds short of it, mid-path.
 
-    Its hold is an inserted goal that ends short of the crossing (``inserted`` in the report,
+    Its holds are inserted goals that end short of the crossing (``inserted`` in the report,
     drawn in the bag's scene); its own goal starts once the first robot has passed; both
     reach, the sim sees no contact and the ground-truth bodies never overlap.
     """
@@ -148,16 +148,22 @@ def test_crossing_spacetime_second_holds_mid_path_and_bodies_never_touch(
         f"inserted {[(s.task, s.reason) for s in report.inserted]}"
     )
     assert gap > CONTACT
-    assert len(report.inserted) == 1, report.inserted
+    # Holds (inserted goals), all short of the crossing on the second robot's own path, 1 to
+    # 1.8 m out: a rolling hold that succeeds while it drives, the same hold again when the
+    # crossing is still taken, and a hold closer behind the first robot as it crosses (the
+    # follow rule).
+    assert 1 <= len(report.inserted) <= 3, report.inserted
     hold = report.inserted[0]
-    assert hold.outcome == "succeeded" and hold.reason.startswith("traffic hold"), hold
     first = next(g for g in report.goals if g.robot != hold.robot)
     second = next(g for g in report.goals if g.robot == hold.robot)
-    assert f"waiting for {first.robot} at section" in hold.reason
-    # The hold point lies on the second robot's own path, 1 to 1.8 m out, short of the crossing.
     (sx, sy, _), (gx, gy) = robots[hold.robot], (second.x, second.y)
-    along = ((hold.x - sx) * (gx - sx) + (hold.y - sy) * (gy - sy)) / math.hypot(gx - sx, gy - sy)
-    assert 1.0 < along < 1.8, (hold.x, hold.y)
+    ux, uy = (gx - sx) / math.hypot(gx - sx, gy - sy), (gy - sy) / math.hypot(gx - sx, gy - sy)
+    for s in report.inserted:
+        assert s.robot == hold.robot and s.outcome == "succeeded", s
+        assert s.reason.startswith("traffic hold"), s
+        assert f"waiting for {first.robot} at section" in s.reason
+        along, off = (s.x - sx) * ux + (s.y - sy) * uy, (s.y - sy) * ux - (s.x - sx) * uy
+        assert 1.0 < along < 1.8 and abs(off) < 0.1, (s.x, s.y)
     assert second.started_ros > first.started_ros + 2.0  # its own goal went out after the hold
     assert "inserted goal" in log.read_text()
     assert any(len(m.points) > 10 for ms in _scenes(tmp_path) for m in ms if m.ns == "reservation")
