@@ -78,8 +78,7 @@ def hold_tolerance(distance: float) -> float:
     of its hold point (the server then commands zero: the robot brakes within about 0.13 m, well
     inside its claim), and the gate asks for more at once: when the way ahead freed meanwhile,
     it drives on without having stopped; else it gets a hold to the same point again
-    (:meth:`~fleet.core.traffic.coordinator.Coordinator.resume`), with :data:`HOLD_TOLERANCE`:
-    it stops there (two holds at most, not a chain of ever shorter ones).
+    (:meth:`~fleet.core.traffic.coordinator.Coordinator.resume`).
 
     Args:
         distance: From the robot to its hold point (m).
@@ -387,10 +386,8 @@ class TrafficGate:
         own = self._tasks[r.current].spec.on_failure
         spec = ev.Task(
             id=f"{HOLD_PREFIX}{self._inserted}-{r.name}", x=g.x, y=g.y, final_heading=g.heading,
-            robot=r.name, yaw_tolerance=HOLD_YAW_TOLERANCE,
-            goal_tolerance=(
-                HOLD_TOLERANCE if g.resumed else hold_tolerance(math.dist(r.pose[:2], (g.x, g.y)))
-            ),
+            robot=r.name, goal_tolerance=hold_tolerance(math.dist(r.pose[:2], (g.x, g.y))),
+            yaw_tolerance=HOLD_YAW_TOLERANCE,
             on_failure=Policy.CONTINUE if own == Policy.REASSIGN else own,
         )  # fmt: skip
         why = f"traffic hold before its goal: {co.why(r.name)}"

@@ -177,8 +177,6 @@ class Grant:
         y: Hold point y (m).
         heading: Travel direction at the hold point (rad).
         waits: ``(robot, section id)`` that stop it short of its goal.
-        resumed: A hold to the end of the claim it has, after a rolling hold that succeeded short
-            of it found nothing more (:meth:`Coordinator.resume`): it stops there.
     """
 
     kind: str
@@ -187,7 +185,6 @@ class Grant:
     y: float = math.nan
     heading: float = 0.0
     waits: tuple[tuple[str, int], ...] = ()
-    resumed: bool = False
 
 
 @dataclass
@@ -491,7 +488,7 @@ class Coordinator:
             return None
         tr.moving, tr.waiting, tr.memo, tr.resumed = True, False, None, tr.p
         self.version += 1
-        return Grant("hold", tr.c, x, y, tr.route.heading(tr.c), tr.waits, resumed=True)
+        return Grant("hold", tr.c, x, y, tr.route.heading(tr.c), tr.waits)
 
     # ------------------------------------------------------------------ reading
     def waits(self, robot: str) -> tuple[str, ...]:
