@@ -149,10 +149,8 @@ def test_crossing_spacetime_second_holds_mid_path_and_bodies_never_touch(
     )
     assert gap > CONTACT
     # Holds (inserted goals), all short of the crossing on the second robot's own path, 1 to
-    # 1.8 m out: a rolling hold that succeeds while it drives, the same hold again (once per
-    # progress, narrower as it gets closer) while the crossing is still taken, and a hold closer
-    # behind the first robot as it crosses (the follow rule); on the sim 4 in all.
-    assert 1 <= len(report.inserted) <= 6, report.inserted
+    # 1.8 m out: one, then (the follow rule) one closer behind the first robot as it crosses.
+    assert 1 <= len(report.inserted) <= 2, report.inserted
     hold = report.inserted[0]
     first = next(g for g in report.goals if g.robot != hold.robot)
     second = next(g for g in report.goals if g.robot == hold.robot)

@@ -20,7 +20,6 @@ from fleet.core.dispatch import (
     Task,
     TaskAssigned,
 )
-from fleet.core.dispatch.traffic_gate import HOLD_PREFIX, HOLD_TOLERANCE, ROLL_TOLERANCE
 from fleet.core.report import Outcome
 
 ON = DispatchConfig(traffic="zones")
@@ -319,30 +318,3 @@ def test_next_route_after_a_failed_goal_starts_wherever_the_robot_braked_to() ->
     assert min(math.dist(rest, p) for p in starts) < 0.06
     d.run()
     assert own(d) == {"t1": Outcome.FAILED, "t2": Outcome.SUCCEEDED}
-
-
-def test_rolling_holds_send_a_follower_on_while_it_still_drives() -> None:
-    """Robot b follows a down a lane: its far holds succeed well short, while it still drives.
-
-    Each hold is re-granted from where it succeeded, further on behind a (the way freed while b
-    drove), so b never slows down to a hold point it need not stop at; claims and bodies stay
-    apart.
-    """
-    robots = {"a": (0.0, 0.0, 0.0), "b": (-1.5, 0.0, 0.0)}
-    d = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic="spacetime")))
-    d.submit(Task(id="ta", x=5.0, y=0.0, robot="a"))
-    d.submit(Task(id="tb", x=3.0, y=0.0, robot="b"))
-    short: dict[str, float] = {}  # per hold: b's distance from its hold point when it succeeded
-    while d.h.core.open_tasks:
-        d.tick()
-        for t in d.h.ended:
-            if t.startswith(HOLD_PREFIX) and t not in short:
-                spec = d.h.core._tasks[t].spec
-                short[t] = math.dist(d.poses["b"][:2], (spec.x, spec.y))
-    safe(d)
-    assert own(d) == {"ta": Outcome.SUCCEEDED, "tb": Outcome.SUCCEEDED}
-    xs = [a.x for a in d.h.of(TaskAssigned, inserted=True, robot="b")]
-    assert len(xs) >= 3 and xs == sorted(set(xs))  # each hold further on
-    assert max(short.values()) > HOLD_TOLERANCE + 0.25
-    assert max(short.values()) <= ROLL_TOLERANCE + 1e-6
-    assert d.blocked_seen("b") == [("a",)]  # only before its first hold went out

@@ -219,45 +219,6 @@ def test_second_follows_the_first_into_a_section_over_what_it_no_longer_needs() 
         last = g.station
 
 
-def test_rolling_hold_that_succeeded_short_is_resumed_to_its_claim_end_once() -> None:
-    """A hold that succeeded well short of its point, nothing more free: a hold there again.
-
-    Only from a stand-still (not while it drives), only once per progress (a hold that ended
-    before any feedback showed it moving is not resumed), and not from within the shortest hold.
-    """
-    co = crossing()
-    co.grant("a")
-    g = co.grant("b")
-    assert g.kind == "hold"
-    co.advance("b", (-1.4, 0.0))
-    assert co.resume("b", (-1.4, 0.0)) is None  # it still drives its hold
-    co.arrive("b")  # its rolling hold succeeded 0.9 m short
-    assert co.grant("b").kind == "wait"  # a has not moved: nothing more
-    again = co.resume("b", (-1.4, 0.0, 0.0))
-    assert again is not None and again.kind == "hold"
-    assert (again.station, again.x, again.y) == (g.station, g.x, g.y)
-    co.arrive("b")
-    assert co.resume("b", (-1.4, 0.0)) is None  # no progress since: it stays
-    co.advance("b", (-0.7, 0.0))
-    co.arrive("b")
-    assert co.resume("b", (-0.7, 0.0)) is None  # 0.2 m short: it is there
-    assert co.conflicting_claims() == []
-
-
-def test_rolling_hold_is_not_resumed_next_to_a_goal_planned_since() -> None:
-    """The end of its claim is now where another robot will park next to: it stays where it is."""
-    co = Coordinator({"a": (0.0, -2.0), "b": (-2.0, 0.0), "c": (-0.5, -2.0)}, R)
-    co.plan("a", line(0.0, -2.0, 0.0, 2.0), "ta")
-    co.plan("b", line(-2.0, 0.0, 2.0, 0.0), "tb")
-    co.grant("a")
-    g = co.grant("b")
-    co.advance("b", (-1.4, 0.0))
-    co.arrive("b")
-    co.plan("c", line(-0.5, -2.0, -0.5, -0.5), "tc")  # parks 0.5 m from b's hold point
-    assert co.grant("b").kind == "wait" and co.resume("b", (-1.4, 0.0)) is None
-    assert g.kind == "hold" and abs(g.x + 0.5) < 0.06
-
-
 def test_hold_may_lie_on_the_route_of_a_robot_that_passes_after_it_everywhere() -> None:
     """Robot c passes second at its only section with b (in c's lane): b may hold there.
 

@@ -6,8 +6,7 @@
   (:mod:`fleet.core.traffic.coordinator`).
   A robot claims its predicted path up to the first critical section another robot passes first
   (or still occupies); short of its goal it gets an inserted *hold* goal to the end of its claim
-  (marked ``inserted``; far ahead with a wider tolerance: it asks for more while it still drives)
-  and its own goal once the rest is claimed. It is BLOCKED only while it
+  (marked ``inserted``) and its own goal once the rest is claimed. It is BLOCKED only while it
   stands still waiting. Feedback releases the stations behind a robot and re-checks the others.
 - ``"zones"``: zone blocking
   (:class:`fleet.core.traffic.Reservations`): a goal is sent only once the space its whole
@@ -48,15 +47,9 @@ from fleet.core.traffic import sidestep as find_sidestep
 from fleet.core.traffic.coordinator import Coordinator, Grant, SectionView
 from fleet.core.traffic.reservations import braking_distance, stopping_distance
 
-#: Position tolerance (m) of an inserted hold goal near the robot (the narrowest): the robot stops
-#: up to this short of the hold point (its claim ends there), without the controller's slow final
-#: approach to 0.10 m.
+#: Position tolerance (m) of an inserted hold goal: the robot stops up to this short of the hold
+#: point (its claim ends there), without the controller's slow final approach to 0.10 m.
 HOLD_TOLERANCE = 0.25
-#: Rolling holds: the robot drives at least this far (m) towards a hold point before the hold
-#: may succeed; a hold farther ahead gets a wider position tolerance (:func:`hold_tolerance`).
-ROLL_MARGIN = 0.5
-#: Widest position tolerance (m) of a rolling hold.
-ROLL_TOLERANCE = 1.0
 #: Heading tolerance (rad) of a hold goal: its heading is the travel direction; no turn on the spot.
 HOLD_YAW_TOLERANCE = 0.6
 #: Most distance (m) between the points of a stop zone that a stopped robot's next path is
@@ -69,24 +62,6 @@ RESOLVE_PERIOD = 1.0
 STUCK_GRACE = 10.0
 #: Prefix of the ids of inserted hold goals.
 HOLD_PREFIX = "hold-"
-
-
-def hold_tolerance(distance: float) -> float:
-    """Position tolerance of a hold goal ``distance`` (m) ahead: wider the farther it is.
-
-    A hold far ahead succeeds while the robot still drives, up to :data:`ROLL_TOLERANCE` short
-    of its hold point (the server then commands zero: the robot brakes within about 0.13 m, well
-    inside its claim), and the gate asks for more at once: when the way ahead freed meanwhile,
-    it drives on without having stopped; else it gets a hold to the same point again
-    (:meth:`~fleet.core.traffic.coordinator.Coordinator.resume`).
-
-    Args:
-        distance: From the robot to its hold point (m).
-
-    Returns:
-        ``distance - ROLL_MARGIN`` within ``[HOLD_TOLERANCE, ROLL_TOLERANCE]``.
-    """
-    return min(max(distance - ROLL_MARGIN, HOLD_TOLERANCE), ROLL_TOLERANCE)
 
 
 def traffic_mode(value: bool | str | None) -> str:
@@ -325,7 +300,7 @@ class TrafficGate:
         if not co.planned(r.name, ts.spec.id):
             co.plan(r.name, co.route(self._path_from_rest(r, ts.spec)), ts.spec.id)
             self._planned_at[r.name] = self._now
-        if not self._apply_grant(r, self._grant(r)):
+        if not self._apply_grant(r, co.grant(r.name, self._may_hold(r.name))):
             r.state = RobotState.BLOCKED
             self._retry_blocked()
 
@@ -348,19 +323,6 @@ class TrafficGate:
             x, y = np.interp(m, s, zone[:, 0]), np.interp(m, s, zone[:, 1])
             parts += [np.array([BRANCH]), self._path((float(x), float(y), r.pose[2]), spec)]
         return np.vstack(parts)
-
-    def _grant(self, r: RobotRecord) -> Grant:
-        """Claims mode: the coordinator's grant for ``r``; a wait short of its claim's end resumes.
-
-        A rolling hold that succeeded while the robot still drove leaves it well short of the
-        end of its claim: when no more is free, it gets a hold to that end again.
-        """
-        co = self.coordinator
-        hold = self._may_hold(r.name)
-        g = co.grant(r.name, hold)
-        if g.kind == "wait" and hold:
-            g = co.resume(r.name, r.pose) or g
-        return g
 
     def _may_hold(self, robot: str) -> bool:
         """Whether ``robot`` may get a hold now: not at the moment its route was planned.
@@ -386,8 +348,7 @@ class TrafficGate:
         own = self._tasks[r.current].spec.on_failure
         spec = ev.Task(
             id=f"{HOLD_PREFIX}{self._inserted}-{r.name}", x=g.x, y=g.y, final_heading=g.heading,
-            robot=r.name, goal_tolerance=hold_tolerance(math.dist(r.pose[:2], (g.x, g.y))),
-            yaw_tolerance=HOLD_YAW_TOLERANCE,
+            robot=r.name, goal_tolerance=HOLD_TOLERANCE, yaw_tolerance=HOLD_YAW_TOLERANCE,
             on_failure=Policy.CONTINUE if own == Policy.REASSIGN else own,
         )  # fmt: skip
         why = f"traffic hold before its goal: {co.why(r.name)}"
@@ -421,7 +382,8 @@ class TrafficGate:
                     if r.state != RobotState.BLOCKED:
                         continue
                     if self.coordinator is not None:
-                        if self._apply_grant(r, self._grant(r)):
+                        g = self.coordinator.grant(r.name, self._may_hold(r.name))
+                        if self._apply_grant(r, g):
                             self._retry_again = True
                         continue
                     blockers = self.reservations.blockers(r.name, r.want)

@@ -79,8 +79,6 @@ class Track:
         index: Fleet order (ties of the passing order).
         memo: ``((version, hold), grant)`` of its last wait: asked again before anything changed,
             :meth:`Coordinator.grant` answers the same.
-        resumed: Its progress when :meth:`Coordinator.resume` last sent it on (once per
-            progress: a hold that ends before any feedback showed it moving is not resumed).
     """
 
     route: Route
@@ -93,7 +91,6 @@ class Track:
     waits: tuple[tuple[str, int], ...] = ()
     index: int = 0
     memo: tuple[tuple[int, bool], Grant] | None = None
-    resumed: int = -1
 
     @property
     def claim(self) -> tuple[int, int]:
@@ -461,35 +458,6 @@ class Coordinator:
         x, y = r.xy(tr.c)
         return Grant("hold", tr.c, x, y, r.heading(tr.c), tr.waits)
 
-    def resume(self, robot: str, pose: tuple[float, ...]) -> Grant | None:
-        """A hold to the end of ``robot``'s claim again, when it stands well short of it.
-
-        A hold sent with a wide tolerance (a *rolling* hold) succeeds while the robot still
-        drives, well short of its hold point, so that it asks for more before it would stop;
-        when :meth:`grant` found no more, it drives on to the end of the claim it has.
-
-        Args:
-            robot: Robot name.
-            pose: Its last known ``(x, y, ...)``.
-
-        Returns:
-            The hold, or None: it stands at its claim's end already (less than the shortest
-            hold worth a goal away), drives, has no hold to resume, was resumed at this
-            progress already, or the end of its claim now lies in another robot's way
-            (:meth:`_safe_hold`: it stays where it is).
-        """
-        tr = self.tracks[robot]
-        if tr.fixed or tr.moving or tr.c >= tr.route.n - 1 or tr.c <= tr.p or tr.resumed == tr.p:
-            return None
-        x, y = tr.route.xy(tr.c)
-        if math.hypot(x - pose[0], y - pose[1]) < self.min_hold:
-            return None
-        if self._safe_hold(robot, tr.c, start=tr.c) < tr.c:
-            return None
-        tr.moving, tr.waiting, tr.memo, tr.resumed = True, False, None, tr.p
-        self.version += 1
-        return Grant("hold", tr.c, x, y, tr.route.heading(tr.c), tr.waits)
-
     # ------------------------------------------------------------------ reading
     def waits(self, robot: str) -> tuple[str, ...]:
         """The robots ``robot`` waited for at its last grant, in the fleet's order.
@@ -638,7 +606,7 @@ class Coordinator:
                     limit, moved = i0 - 1, True
         return limit
 
-    def _safe_hold(self, robot: str, c: int, start: int | None = None) -> int:
+    def _safe_hold(self, robot: str, c: int) -> int:
         """The last station up to ``c`` where ``robot`` may stand without being in anyone's way.
 
         A robot that holds must not stand where another robot's remaining route (from its
@@ -654,10 +622,9 @@ class Coordinator:
         Args:
             robot: Robot name (with a route).
             c: The hold station the claims and orders allow.
-            start: The first station to consider (default: the one after its claim's end).
 
         Returns:
-            A station in ``[start, c]``; ``start - 1`` when there is no such place (it waits).
+            A station ``<= c``; ``<= tr.c`` when there is no such place ahead (it waits).
         """
         tr = self.tracks[robot]
         r = tr.route
@@ -682,14 +649,13 @@ class Coordinator:
             s_o = ot.route.s
             park = max(ot.p, int(np.searchsorted(s_o, s_o[-1] - PARK_ZONE, side="left")))
             unsafe |= near[:, park:].any(axis=1)
-        start = tr.c + 1 if start is None else start
-        ks = np.arange(start, c + 1)
+        ks = np.arange(tr.c + 1, c + 1)
         if not len(ks):
-            return start - 1
+            return tr.c
         bad = np.concatenate([[0], np.cumsum(unsafe)])  # unsafe stations before each index
         los = np.searchsorted(r.s, r.s[ks] - STOP_SPAN, side="left")
         ok = ks[bad[ks + 1] - bad[los] == 0]
-        return int(ok[-1]) if len(ok) else start - 1
+        return int(ok[-1]) if len(ok) else tr.c
 
     @staticmethod
     def _back(tr: Track, limit: int, distance: float) -> int:
