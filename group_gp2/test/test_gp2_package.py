@@ -168,6 +168,8 @@ def test_generated_files_match_team_yaml() -> None:
 
 def test_submission_archive(tmp_path: Path) -> None:
     """The zip holds gp2/ with the two packages and cancel_demo.txt only, no caches."""
+    if os.environ.get(NESTED):
+        pytest.skip("this run is the submission's own test run (no submission inside it)")
     submission = _devkit("submission")
     if not submission.CANCEL_DEMO.exists():
         pytest.skip("cancel_demo.txt not recorded yet")
@@ -218,6 +220,11 @@ def test_fallback_fixtures_are_the_same_in_both_packages() -> None:
     assert iface.read_text() == (PACKAGE_DIR / "test" / "conftest.py").read_text()
 
 
+#: Set in the environment of the submission's own test run: its copy of this test must not build
+#: and run the submission again (a CI run recursed into it five levels deep).
+NESTED = "GP2_SUBMISSION_TEST_RUN"
+
+
 def _env_without(*prefixes: Path) -> dict[str, str]:
     """``os.environ`` without the path entries under ``prefixes`` (the repository's overlay)."""
     env = dict(os.environ)
@@ -242,6 +249,8 @@ def test_submission_builds_and_passes_its_tests_in_a_course_workspace(tmp_path: 
     conftest.py, so the packages' own fallback fixtures must carry the ROS tests. Launch and sim
     tests may skip there; nothing may fail or error.
     """
+    if os.environ.get(NESTED):
+        pytest.skip("this run is the submission's own test run (no submission inside it)")
     submission = _devkit("submission")
     if not submission.CANCEL_DEMO.exists():
         pytest.skip("cancel_demo.txt not recorded yet")
@@ -261,7 +270,7 @@ def test_submission_builds_and_passes_its_tests_in_a_course_workspace(tmp_path: 
     ]
     # --symlink-install puts both install/ and build/ on the paths.
     env = _env_without(REPO_DIR / "install", REPO_DIR / "build")
-    env.update(PYTHONUNBUFFERED="1", RCUTILS_COLORIZED_OUTPUT="0")
+    env.update(PYTHONUNBUFFERED="1", RCUTILS_COLORIZED_OUTPUT="0", **{NESTED: "1"})
     build = subprocess.run(
         ["colcon", "build", "--packages-select", "group_gp2_interfaces", "group_gp2"],
         cwd=ws, env=env, capture_output=True, text=True, timeout=600,
