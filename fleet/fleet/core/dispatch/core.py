@@ -533,7 +533,7 @@ class Dispatcher(RobotMachine, TrafficGate, Replanner):
         if next_stop and result is not None and not self._aborted and not self._stopping_all:
             self._next_stop(r, ts, result)
             return
-        policy = ts.spec.on_failure if outcome in FAILURES and r.stop is None else None
+        policy = self._failure_policy(r, ts, outcome)
         ended = True
         if policy == Policy.REASSIGN:
             left = self._reassign(r, ts, outcome, msg)
@@ -554,6 +554,20 @@ class Dispatcher(RobotMachine, TrafficGate, Replanner):
             self._pump(r)
             self._take_over(r, f"re-planned: the goal on {r.name} ended")
         self._retry_blocked()
+
+    @staticmethod
+    def _failure_policy(r: RobotRecord, ts: TaskRecord, outcome: Outcome) -> Policy | None:
+        """The failure policy that applies to task ``ts`` ending ``outcome`` on robot ``r``.
+
+        Args:
+            r: The robot.
+            ts: The task.
+            outcome: How it ended.
+
+        Returns:
+            Its ``on_failure``; None for an end that is no failure, or on a robot out of service.
+        """
+        return ts.spec.on_failure if outcome in FAILURES and r.stop is None else None
 
     def _reassign(self, r: RobotRecord, ts: TaskRecord, outcome: Outcome, msg: str) -> str | None:
         """Try task ``ts``, which failed on robot ``r``, on another robot (policy ``reassign``).

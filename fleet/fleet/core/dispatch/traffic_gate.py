@@ -31,7 +31,7 @@ from fleet.core.dispatch import actions as act
 from fleet.core.dispatch import events as ev
 from fleet.core.dispatch.choice import RobotChoice
 from fleet.core.dispatch.model import DispatchConfig, PathFn, Pose, RobotRecord, TaskRecord
-from fleet.core.dispatch.states import FAILURES, Policy, RobotState
+from fleet.core.dispatch.states import Policy, RobotState
 from fleet.core.report import Outcome
 from fleet.core.traffic import (
     BRANCH,
@@ -41,6 +41,7 @@ from fleet.core.traffic import (
     describe,
     find_cycle,
     predicted_path,
+    resample,
 )
 from fleet.core.traffic import detour as find_detour
 from fleet.core.traffic import sidestep as find_sidestep
@@ -232,11 +233,7 @@ class TrafficGate:
                 own = self._tasks[r.queue[0][0]]
                 self._take(r, own.spec.id)
                 msg = f"its traffic hold {ts.spec.id} ended {outcome.value}"
-                if (
-                    own.spec.on_failure == Policy.REASSIGN
-                    and outcome in FAILURES
-                    and r.stop is None
-                ):
+                if self._failure_policy(r, own, outcome) == Policy.REASSIGN:
                     msg = self._reassign(r, own, outcome, msg)
                 if msg is not None:
                     self._end(own, outcome, msg, robot=r.name)
@@ -316,11 +313,8 @@ class TrafficGate:
         zone = self.coordinator.stop_zone(r.name)
         if zone is None:
             return path
-        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(zone, axis=0).T))])
-        marks = np.linspace(0.0, s[-1], max(int(np.ceil(s[-1] / ZONE_STEP)), 1) + 1)[1:]
         parts = [np.asarray(path, dtype=float)]
-        for m in marks:
-            x, y = np.interp(m, s, zone[:, 0]), np.interp(m, s, zone[:, 1])
+        for x, y in resample(zone, ZONE_STEP)[1:]:  # the first is the pose itself
             parts += [np.array([BRANCH]), self._path((float(x), float(y), r.pose[2]), spec)]
         return np.vstack(parts)
 

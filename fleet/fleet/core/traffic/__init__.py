@@ -10,7 +10,15 @@ The dispatch core (:class:`fleet.core.dispatch.Dispatcher`) applies them; fleet/
 """
 
 from fleet.core.traffic.deadlock import describe, detour, find_cycle, sidestep
-from fleet.core.traffic.footprint import BODY_SIZE, DEFAULT_MARGIN, Space, body_radius, disc, swept
+from fleet.core.traffic.footprint import (
+    BODY_SIZE,
+    DEFAULT_MARGIN,
+    Space,
+    body_radius,
+    disc,
+    resample,
+    swept,
+)
 from fleet.core.traffic.paths import BRANCH, behind_margin, predicted_path, straight_path
 from fleet.core.traffic.reservations import (
     Held,
@@ -34,6 +42,7 @@ __all__ = [
     "disc",
     "find_cycle",
     "predicted_path",
+    "resample",
     "sidestep",
     "stopping_distance",
     "straight_path",

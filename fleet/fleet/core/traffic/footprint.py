@@ -30,6 +30,7 @@ __all__ = [
     "Space",
     "body_radius",
     "disc",
+    "resample",
     "swept",
 ]
 
@@ -122,8 +123,16 @@ def _reaching(points: np.ndarray, box: tuple[float, float, float, float], r: flo
     return points[(x > box[0] - r) & (x < box[2] + r) & (y > box[1] - r) & (y < box[3] + r)]
 
 
-def _resample(points: np.ndarray, step: float) -> np.ndarray:
-    """Points along the polyline ``points`` with neighbours at most ``step`` apart."""
+def resample(points: np.ndarray, step: float) -> np.ndarray:
+    """Points along the polyline ``points`` with neighbours at most ``step`` apart.
+
+    Args:
+        points: ``(n, 2)`` positions (repeated ones are dropped).
+        step: Most distance (m) between neighbours.
+
+    Returns:
+        ``(m, 2)`` positions, evenly spaced along it, the first and last kept.
+    """
     if len(points) < 2:
         return points
     seg = np.diff(points, axis=0)
@@ -173,8 +182,8 @@ def swept(
     branches = [branches[0]] + [b[1:] for b in branches[1:]]
     if any(not len(b) for b in branches):
         raise ValueError("every branch of a path needs at least one point")
-    main = _resample(branches[0], step)
-    alt = [_resample(b, step) for b in branches[1:]]
+    main = resample(branches[0], step)
+    alt = [resample(b, step) for b in branches[1:]]
     keep = sum(len(a) for a in alt)
     return Space.of(np.vstack([main, *alt]), math.hypot(radius, step / 2.0), keep)
 
