@@ -24,8 +24,9 @@ hold much more than real time on this machine), the others at ``--rtf``.
 
 Usage: ``source scripts/env.sh && python benchmarks/bench_traffic.py [MISSION ...] [--rtf 4]
 [--rtf-large 1] [--traffic spacetime zones off] [--keep DIR]`` (default missions: crossing,
-head_on_swap, ring8, random20, pool_traffic; ``antipodalN`` is the antipodal swap of N robots of
-``benchmarks/bench_traffic_core.py``, written as a mission file).
+head_on_swap, ring8, random20, pool_traffic; ``antipodalN`` is the antipodal swap of N robots and
+``random20sS`` seed S of random20's generator, the instances of
+``benchmarks/bench_traffic_core.py``, each written as a mission file).
 """
 
 from __future__ import annotations
@@ -67,29 +68,43 @@ def _mission_copy(src: Path, traffic: str, work: Path) -> Path:
     return path
 
 
-def _antipodal_mission(n: int, work: Path) -> Path:
-    """A mission file of the antipodal swap of ``n`` robots (the core benchmark's instance).
+def _instance_mission(name: str, work: Path) -> Path | None:
+    """A mission file of a core-benchmark instance named ``name``, or None for other names.
+
+    ``antipodal<N>`` is the antipodal swap of N robots; ``random20s<S>`` is seed S of random20's
+    generator (:func:`devkit.testing.fleet_traffic_instances.random20`, the core benchmark's
+    seeded instances).
 
     Args:
-        n: Robots (:func:`devkit.testing.fleet_traffic_instances.antipodal`).
+        name: Instance name.
         work: Scratch folder for the file.
 
     Returns:
-        The file.
+        The file, or None when ``name`` names no instance.
     """
-    from devkit.testing.fleet_traffic_instances import antipodal
+    from devkit.testing.fleet_traffic_instances import antipodal, random20
 
-    inst = antipodal(n)
+    if name.startswith("antipodal") and name[9:].isdigit():
+        inst, timeout = antipodal(int(name[9:])), 300.0
+        what = "robots on a circle, each to the opposite point"
+    elif name.startswith("random20s") and name[9:].isdigit():
+        inst, timeout = random20(int(name[9:])), 180.0
+        what = "robots, one seeded random goal each"
+    else:
+        return None
     doc = {
-        "name": f"antipodal{n}",
-        "description": f"{n} robots on a circle, each to the opposite point.",
-        "defaults": {"timeout": 300.0, "on_failure": "continue"},
+        "name": name,
+        "description": f"{len(inst.robots)} {what}.",
+        "defaults": {"timeout": timeout, "on_failure": "continue"},
         "robots": [{"name": r, "namespace": f"/{r}", "start": {"x": x, "y": y, "yaw": yaw}}
                    for r, (x, y, yaw) in inst.robots.items()],
         "goals": {t.robot: [{"x": t.x, "y": t.y, "final_heading": t.final_heading}]
                   for t in inst.tasks},
     }  # fmt: skip
-    path = work / f"antipodal{n}.yaml"
+    if inst.bounds is not None:
+        x0, x1, y0, y1 = inst.bounds
+        doc["workspace"] = {"x_min": x0, "x_max": x1, "y_min": y0, "y_max": y1}
+    path = work / f"{name}.yaml"
     path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
     return path
 
@@ -189,8 +204,7 @@ def main() -> int:
         work.mkdir(parents=True, exist_ok=True)
         for name in args.missions:
             src = Path(name) if name.endswith(".yaml") else ROOT / "missions" / f"{name}.yaml"
-            if name.startswith("antipodal") and name[9:].isdigit():
-                src = _antipodal_mission(int(name[9:]), work)
+            src = _instance_mission(name, work) or src
             n = len(yaml.safe_load(src.read_text(encoding="utf-8"))["robots"])
             rtf = args.rtf_large if n >= args.large else args.rtf
             for mode in args.traffic:

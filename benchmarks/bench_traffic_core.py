@@ -23,8 +23,6 @@ Usage: ``source scripts/env.sh && python benchmarks/bench_traffic_core.py [--ran
 from __future__ import annotations
 
 import argparse
-import math
-import random
 import sys
 import time
 from pathlib import Path
@@ -32,7 +30,7 @@ from pathlib import Path
 import yaml
 
 from devkit.testing.fleet_traffic_driver import BODY
-from devkit.testing.fleet_traffic_instances import Instance, antipodal, drive, pinwheel
+from devkit.testing.fleet_traffic_instances import Instance, antipodal, drive, pinwheel, random20
 from fleet.core.dispatch import Task
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,29 +57,6 @@ def mission_instance(name: str) -> Instance:
     w = doc.get("workspace")
     bounds = (w["x_min"], w["x_max"], w["y_min"], w["y_max"]) if w else None
     return Instance(robots, tasks, bounds, {}, 0)
-
-
-def random20(seed: int) -> Instance:
-    """An instance of random20's generator (its grid and yaws; goals drawn with ``seed``).
-
-    Args:
-        seed: Seed.
-
-    Returns:
-        The instance.
-    """
-    rng = random.Random(seed)
-    starts = [(x, y) for y in (-3.0, -1.0, 1.0, 3.0) for x in (-4.0, -2.0, 0.0, 2.0, 4.0)]
-    goals: list[tuple[float, float]] = []
-    while len(goals) < 20:
-        p = (rng.uniform(-4.5, 4.5), rng.uniform(-4.5, 4.5))
-        if all(math.dist(p, q) >= 0.6 for q in goals + starts):
-            goals.append(p)
-    robots = {f"robot{i + 1}": (*starts[i], rng.uniform(-math.pi, math.pi)) for i in range(20)}
-    tasks = [Task(id=f"g{i + 1}", x=goals[i][0], y=goals[i][1], robot=f"robot{i + 1}",
-                  final_heading=rng.uniform(-math.pi, math.pi), on_failure="continue")
-             for i in range(20)]  # fmt: skip
-    return Instance(robots, tasks, (-5.0, 5.0, -5.0, 5.0), {}, seed)
 
 
 def solo_times(inst: Instance) -> dict[str, float]:

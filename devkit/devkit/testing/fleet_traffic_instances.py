@@ -2,7 +2,8 @@
 
 :func:`random_instance` draws robots and one goal each in a square workspace (starts and goals at
 least 0.6 m from each other, as ``missions/random20.yaml`` was drawn), plus each robot's speed
-factor (a robot slower than predicted); :func:`antipodal` puts N robots evenly on a circle, each
+factor (a robot slower than predicted); :func:`random20` an instance of random20's generator
+(its start grid, seeded goals); :func:`antipodal` puts N robots evenly on a circle, each
 heading for the opposite point, and :func:`pinwheel` the same swap by a via point each.
 :func:`drive` runs one through
 :class:`~devkit.testing.fleet_traffic_driver.TrafficDrive` in a traffic mode.
@@ -101,6 +102,32 @@ def antipodal(n: int, radius: float | None = None) -> Instance:
                  robot=f"r{i}", on_failure="continue")
         )  # fmt: skip
     return Instance(robots, tasks, None, {}, 0)
+
+
+def random20(seed: int) -> Instance:
+    """An instance of random20's generator: its 2 m grid of 20 starts, goals drawn with ``seed``.
+
+    Goals uniform in [-4.5, 4.5]², at least 0.6 m from each other and from every start; start
+    yaws and final headings uniform in [-π, π]; workspace 10 m x 10 m.
+
+    Args:
+        seed: Seed.
+
+    Returns:
+        The instance.
+    """
+    rng = random.Random(seed)
+    starts = [(x, y) for y in (-3.0, -1.0, 1.0, 3.0) for x in (-4.0, -2.0, 0.0, 2.0, 4.0)]
+    goals: list[tuple[float, float]] = []
+    while len(goals) < 20:
+        p = (rng.uniform(-4.5, 4.5), rng.uniform(-4.5, 4.5))
+        if all(math.dist(p, q) >= 0.6 for q in goals + starts):
+            goals.append(p)
+    robots = {f"robot{i + 1}": (*starts[i], rng.uniform(-math.pi, math.pi)) for i in range(20)}
+    tasks = [Task(id=f"g{i + 1}", x=goals[i][0], y=goals[i][1], robot=f"robot{i + 1}",
+                  final_heading=rng.uniform(-math.pi, math.pi), on_failure="continue")
+             for i in range(20)]  # fmt: skip
+    return Instance(robots, tasks, (-5.0, 5.0, -5.0, 5.0), {}, seed)
 
 
 def pinwheel(n: int, ring: float = 0.9, tolerance: float = 1.0) -> Instance:
