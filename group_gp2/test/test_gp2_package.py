@@ -28,6 +28,15 @@ REQUIRED_FILES = [
     "README.md",
 ]
 
+#: Set in the environment of the submission's own test run: its copy of the submission tests must
+#: not build and run the submission again (a CI run recursed into it five levels deep).
+NESTED = "GP2_SUBMISSION_TEST_RUN"
+#: The submission tests skip inside that run.
+NOT_NESTED = pytest.mark.skipif(
+    bool(os.environ.get(NESTED)),
+    reason="this run is the submission's own test run (no submission inside it)",
+)
+
 
 def _devkit(name: str) -> types.ModuleType:
     """Import a module of the repository's tooling, or skip where it is not installed.
@@ -166,10 +175,9 @@ def test_generated_files_match_team_yaml() -> None:
     assert not stale
 
 
+@NOT_NESTED
 def test_submission_archive(tmp_path: Path) -> None:
     """The zip holds gp2/ with the two packages and cancel_demo.txt only, no caches."""
-    if os.environ.get(NESTED):
-        pytest.skip("this run is the submission's own test run (no submission inside it)")
     submission = _devkit("submission")
     if not submission.CANCEL_DEMO.exists():
         pytest.skip("cancel_demo.txt not recorded yet")
@@ -220,11 +228,6 @@ def test_fallback_fixtures_are_the_same_in_both_packages() -> None:
     assert iface.read_text() == (PACKAGE_DIR / "test" / "conftest.py").read_text()
 
 
-#: Set in the environment of the submission's own test run: its copy of this test must not build
-#: and run the submission again (a CI run recursed into it five levels deep).
-NESTED = "GP2_SUBMISSION_TEST_RUN"
-
-
 def _env_without(*prefixes: Path) -> dict[str, str]:
     """``os.environ`` without the path entries under ``prefixes`` (the repository's overlay)."""
     env = dict(os.environ)
@@ -240,6 +243,7 @@ def _env_without(*prefixes: Path) -> dict[str, str]:
     return env
 
 
+@NOT_NESTED
 @pytest.mark.timeout(1200)
 def test_submission_builds_and_passes_its_tests_in_a_course_workspace(tmp_path: Path) -> None:
     """The zip, extracted to ``ws/src/gp2`` and colcon-built there, passes its own tests alone.
@@ -249,8 +253,6 @@ def test_submission_builds_and_passes_its_tests_in_a_course_workspace(tmp_path: 
     conftest.py, so the packages' own fallback fixtures must carry the ROS tests. Launch and sim
     tests may skip there; nothing may fail or error.
     """
-    if os.environ.get(NESTED):
-        pytest.skip("this run is the submission's own test run (no submission inside it)")
     submission = _devkit("submission")
     if not submission.CANCEL_DEMO.exists():
         pytest.skip("cancel_demo.txt not recorded yet")
