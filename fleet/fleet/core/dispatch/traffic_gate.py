@@ -118,8 +118,9 @@ class TrafficGate:
 
     A mixin rather than a helper object: the gate is a step of the robot machine (it goes on with
     the dispatcher's ``_configure``, ends goals with ``_finish``, starts an inserted side-step with
-    ``_tick_robot``, re-plans a queue with ``_rechain``, emits with ``_emit``), and those steps call
-    back into it (``_gate``, ``_retry_blocked``); one object keeps the calls plain. It owns the
+    ``_tick_robot``, re-plans a queue with ``_rechain``, emits with ``_emit``, ends the goal of a
+    failed hold by the dispatcher's rule, ``_failure_policy`` and ``_reassign``), and those steps
+    call back into it (``_gate``, ``_retry_blocked``); one object keeps the calls plain. It owns the
     traffic state (:meth:`_init_traffic`); the attributes below are the dispatcher's.
     """
 
