@@ -16,8 +16,13 @@ first goal sent to the last goal ended); makespan / lower bound (the longest tim
 for its goals alone, same driver); sum of goal times / sum of solo times; total waiting (robot
 seconds with an own goal open while not driving); inserted goals (holds and side-steps).
 
+``--split`` adds a second table for the first mode: where the robots' time goes, while a robot has
+an own goal open: driving own goals, driving hold goals (and how many), driving side-steps and
+detours, standing; for the robot that finishes last, and summed over the fleet (robot seconds,
+against the sum of solo times).
+
 Usage: ``source scripts/env.sh && python benchmarks/bench_traffic_core.py [--random 20]
-[--antipodal 4 8 12 16 20] [--pinwheel 12] [--modes spacetime zones off]``.
+[--antipodal 4 8 12 16 20] [--pinwheel 12] [--modes spacetime zones off] [--split]``.
 """
 
 from __future__ import annotations
@@ -101,8 +106,38 @@ def measure(inst: Instance, mode: str, solo: dict[str, float]) -> dict:
         "ratio": makespan / max(solo.values()),
         "sum_ratio": sum(done.values()) / sum(solo.values()),
         "waiting": d.waiting, "inserted": sum(e.inserted for e in d.h.ended.values()),
-        "wall": time.monotonic() - t0,
+        "wall": time.monotonic() - t0, "split": d.split, "done": done,
+        "holds": {r: sum(t.startswith("hold-") and e.robot == r for t, e in d.h.ended.items())
+                  for r in inst.robots},
     }  # fmt: skip
+
+
+def split_row(name: str, r: dict, solo: dict[str, float]) -> str:
+    """The ``--split`` table's row of one run: where the last robot's and the fleet's time went.
+
+    Args:
+        name: Instance name.
+        r: :func:`measure`'s numbers.
+        solo: Solo times per robot.
+
+    Returns:
+        The Markdown row.
+    """
+    last = max(r["done"], key=r["done"].get)
+    mine = r["split"].get(last, {})
+    fleet: dict[str, float] = {}
+    for times in r["split"].values():
+        for kind, sec in times.items():
+            fleet[kind] = fleet.get(kind, 0.0) + sec
+
+    def cells(t: dict[str, float], holds: int) -> str:
+        side = t.get("sidestep", 0.0) + t.get("detour", 0.0)
+        return (f"{t.get('own', 0.0):.1f} | {t.get('hold', 0.0):.1f} ({holds}) | {side:.1f} | "
+                f"{t.get('stand', 0.0):.1f}")  # fmt: skip
+
+    return (f"| {name} | {last} | {solo[last]:.1f} | {r['done'][last]:.1f} | "
+            f"{cells(mine, r['holds'][last])} | {sum(solo.values()):.1f} | "
+            f"{cells(fleet, sum(r['holds'].values()))} |")  # fmt: skip
 
 
 def main() -> int:
@@ -117,6 +152,7 @@ def main() -> int:
     parser.add_argument("--antipodal", nargs="*", type=int, default=[4, 8, 12, 16, 20])
     parser.add_argument("--pinwheel", nargs="*", type=int, default=[])
     parser.add_argument("--random", type=int, default=20, help="seeded random20 instances")
+    parser.add_argument("--split", action="store_true", help="where the time goes (first mode)")
     args = parser.parse_args()
     cases = [(m, mission_instance(m)) for m in args.missions]
     cases += [(f"antipodal{n}", antipodal(n)) for n in args.antipodal]
@@ -127,17 +163,27 @@ def main() -> int:
         for m in args.modes) + " |"  # fmt: skip
     print(head)
     print("| --- | ---: |" + " --- |" * len(args.modes))
+    splits = []
     for name, inst in cases:
         solo = solo_times(inst)
         cells = []
         for mode in args.modes:
             r = measure(inst, mode, solo)
+            if mode == args.modes[0]:
+                splits.append(split_row(name, r, solo))
             cells.append(
                 f"{r['reached']}/{r['goals']}, {r['contacts']}, {r['clearance']:.2f}, "
                 f"{r['makespan']:.1f}, {r['ratio']:.2f}, {r['sum_ratio']:.2f}, "
                 f"{r['waiting']:.0f}, {r['inserted']}"
             )
         print(f"| {name} | {len(inst.robots)} | " + " | ".join(cells) + " |", flush=True)
+    if args.split:
+        print(f"\nWhere the time goes ({args.modes[0]}; s while an own goal is open; hold: "
+              "driving hold goals (count); side: side-steps and detours):\n")
+        print("| instance | last robot | its solo s | it finished s | own | hold | side | stand "
+              "| Σ solo robot-s | fleet own | fleet hold | fleet side | fleet stand |")
+        print("| --- | --- |" + " ---: |" * 11)
+        print("\n".join(splits))
     return 0
 
 

@@ -318,3 +318,25 @@ def test_next_route_after_a_failed_goal_starts_wherever_the_robot_braked_to() ->
     assert min(math.dist(rest, p) for p in starts) < 0.06
     d.run()
     assert own(d) == {"t1": Outcome.FAILED, "t2": Outcome.SUCCEEDED}
+
+
+def test_driver_splits_each_robots_time_by_what_it_drove() -> None:
+    """The benchmark's split: a robot's seconds until its goal ended, by own / side-step / stand.
+
+    In the head-on swap one robot side-steps (its ``sidestep`` seconds) while the other stands;
+    each robot's split adds up to the time from submission to its own goal's end.
+    """
+    d = TrafficDrive(Harness(robots=swap()[0], config=ON))
+    start = d.h.ros
+    for t in swap()[1]:
+        d.submit(t)
+    d.run()
+    stepper = inserted(d)[0][0]
+    other = "b" if stepper == "a" else "a"
+    assert d.split[stepper]["sidestep"] > 1.0 and "sidestep" not in d.split[other]
+    assert d.split[other]["stand"] > 1.0
+    for robot in ("a", "b"):
+        assert d.split[robot]["own"] > 3.0  # 4 m at 0.5 m/s at most
+        assert "hold" not in d.split[robot]  # zones insert no holds
+        ended = d.h.ended[f"t{robot}"].finished_ros - start
+        assert abs(sum(d.split[robot].values()) - ended) <= d.dt + 1e-9

@@ -80,6 +80,9 @@ class TrafficDrive:
         tolerances: Per robot, the ``(goal, yaw)`` tolerances set on its server (None: default).
         contacts: Ticks at which two bodies overlapped (pairs counted once per tick).
         waiting: Robot seconds with a submitted task open while not driving.
+        split: Per robot, its seconds with a submitted task open by what it did: ``own`` (drove
+            a submitted goal), ``hold``, ``sidestep`` or ``detour`` (drove an inserted goal of
+            that kind) and ``stand`` (drove nothing: the ``waiting`` above, per robot).
     """
 
     h: Harness
@@ -96,6 +99,7 @@ class TrafficDrive:
     tolerances: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
     contacts: int = 0
     waiting: float = 0.0
+    split: dict[str, dict[str, float]] = field(default_factory=dict)
     _last: dict[str, tuple[str, str, tuple[str, ...]]] = field(default_factory=dict)
     _checked: int = -1
     _pairs: tuple[np.ndarray, np.ndarray] | None = None
@@ -198,10 +202,20 @@ class TrafficDrive:
         self._feed(Tick(now=self.h.now, ros_now=self.h.ros))
         busy = {t.robot for t in self.h.core._tasks.values() if not t.ended and not t.inserted}
         self.waiting += self.dt * len({r for r in busy if r not in self.runs})
+        for robot in busy:
+            kind = self._kind(robot) if robot in self.runs else "stand"
+            times = self.split.setdefault(robot, {})
+            times[kind] = times.get(kind, 0.0) + self.dt
         if len(self.poses) > 1:  # every robot moved: the poses of one instant
             gaps = self._gaps()
             self.min_gap = min(self.min_gap, float(gaps.min()))
             self.contacts += int((gaps < 2 * BODY).sum())
+
+    def _kind(self, robot: str) -> str:
+        """What ``robot`` drives now: ``own``, or the kind of the inserted goal (``hold-3-r1``)."""
+        current = self.h.core._robots[robot].current
+        task = self.h.core._tasks.get(current) if current is not None else None
+        return current.split("-", 1)[0] if task is not None and task.inserted else "own"
 
     def run(self, limit: float = 600.0) -> float:
         """Tick until every task ended (or ``limit`` seconds passed).
