@@ -12,6 +12,7 @@ import math
 from devkit.testing.fleet_dispatch_harness import Harness
 from devkit.testing.fleet_traffic_driver import BODY, TrafficDrive
 from fleet.core.dispatch import (
+    CancelGoal,
     DispatchConfig,
     GoalStatus,
     Result,
@@ -340,3 +341,36 @@ def test_driver_splits_each_robots_time_by_what_it_drove() -> None:
         assert "hold" not in d.split[robot]  # zones insert no holds
         ended = d.h.ended[f"t{robot}"].finished_ros - start
         assert abs(sum(d.split[robot].values()) - ended) <= d.dt + 1e-9
+
+
+def test_spacetime_lifts_a_hold_once_the_way_is_free() -> None:
+    """The second robot at a crossing drives to its hold point; its hold is canceled early.
+
+    Once the first robot has left the crossing the dispatcher cancels the hold goal (a
+    ``CancelGoal`` with the reason) while the robot is still well short of its hold point (a
+    hold it reached would end within its 0.25 m tolerance); the hold ends as reached with the
+    lift in its message, the robot's own goal goes out next, both reach and the bodies never
+    touch.
+    """
+    robots = {"a": (0.0, -2.0, math.pi / 2), "b": (-4.0, 0.0, 0.0)}
+    tasks = [Task(id="ta", x=0.0, y=2.0, final_heading=math.pi / 2, robot="a"),
+             Task(id="tb", x=2.0, y=0.0, robot="b")]  # fmt: skip
+    d = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic="spacetime")))
+    for t in tasks:
+        d.submit(t)
+    at_end = None
+    while d.h.core.open_tasks:
+        d.tick()
+        ended = [t for t in d.h.ended if t.startswith("hold-")]
+        if ended and at_end is None:
+            at_end = d.poses["b"]
+    safe(d)
+    assert own(d) == {"ta": Outcome.SUCCEEDED, "tb": Outcome.SUCCEEDED}
+    (hold,) = [e for t, e in d.h.ended.items() if t.startswith("hold-")]
+    assert hold.outcome == Outcome.SUCCEEDED
+    assert hold.message == "traffic hold lifted: the way to its goal is free"
+    (cancel,) = d.h.of(CancelGoal, robot="b")
+    assert cancel.task == hold.task and cancel.reason == hold.message
+    assert [s.task for s in d.h.of(SendGoal, robot="b")] == [hold.task, "tb"]
+    point = d.h.core._tasks[hold.task].spec
+    assert at_end is not None and point.x - at_end[0] > 0.3

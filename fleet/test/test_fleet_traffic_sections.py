@@ -133,6 +133,30 @@ def test_crossing_release_follows_observed_progress_not_predicted_time() -> None
     assert co.conflicting_claims() == []
 
 
+def test_hold_is_lifted_once_the_first_has_left_and_claims_never_meet() -> None:
+    """A robot driving to its hold point takes the rest of its route as soon as it is free.
+
+    While the first robot has not left the section, :meth:`Coordinator.lift` says no and the
+    second's claim stays where its hold ends; once the first's progress is past the section,
+    the second claims its whole route (its hold goal may end early).
+    """
+    co = crossing()
+    co.grant("a")
+    hold = co.grant("b")
+    assert hold.kind == "hold"
+    for y in np.arange(-2.0, 0.55, 0.25):  # a drives up to and into the crossing
+        co.advance("a", (0.0, float(y)))
+        assert not co.lift("b")
+        assert co.tracks["b"].claim[1] == hold.station
+    co.advance("a", (0.0, 0.75))
+    assert co.lift("b")
+    assert co.tracks["b"].claim == (0, co.tracks["b"].route.n - 1)
+    assert co.conflicting_claims() == []
+    assert not co.lift("b")  # nothing left to lift
+    co.arrive("b")
+    assert co.grant("b").kind == "goal"
+
+
 def test_order_goes_to_the_robot_predicted_first() -> None:
     """The robot nearer the crossing (earlier by its route's times) passes first."""
     co = Coordinator({"a": (0.0, -3.0), "b": (-1.0, 0.0)}, R)

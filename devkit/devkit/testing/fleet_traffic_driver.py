@@ -21,6 +21,7 @@ import numpy as np
 
 from devkit.testing.fleet_dispatch_harness import Harness
 from fleet.core.dispatch import (
+    CancelGoal,
     Feedback,
     GoalAccepted,
     GoalStatus,
@@ -126,6 +127,8 @@ class TrafficDrive:
         for action in self.h.feed(event):
             if isinstance(action, SendGoal):
                 self._start(action)
+            elif isinstance(action, CancelGoal):
+                self._cancel(action)
             elif isinstance(action, SetTolerances):
                 self.tolerances[action.robot] = (action.goal_tolerance, action.yaw_tolerance)
                 self._feed(
@@ -149,6 +152,18 @@ class TrafficDrive:
                 robot=goal.robot, request_id=goal.request_id, now=self.h.now, ros_now=self.h.ros
             )
         )
+
+    def _cancel(self, cancel: CancelGoal) -> None:
+        """Cancel a running goal: the robot stops where it is, the result says canceled."""
+        run = self.runs.get(cancel.robot)
+        if run is None or cancel.goal_id not in (None, run.goal_id):
+            return
+        del self.runs[cancel.robot]
+        self._feed(
+            Result(robot=cancel.robot, goal_id=run.goal_id, status=GoalStatus.CANCELED,
+                   success=False, total_distance=1.0, elapsed_time=run.t, now=self.h.now,
+                   ros_now=self.h.ros)
+        )  # fmt: skip
 
     def _check(self) -> None:
         """Record reservation overlaps and state changes (gaps: once per :meth:`tick`)."""
@@ -178,6 +193,8 @@ class TrafficDrive:
         self.h.now += self.dt
         self.h.ros += self.dt
         for robot, run in list(self.runs.items()):
+            if self.runs.get(robot) is not run:
+                continue  # canceled (or replaced) by another robot's event this tick
             if not (self.stall and self.rng.random() < self.stall):
                 run.t += self.dt * self.slow.get(robot, 1.0)
             t = run.t

@@ -268,6 +268,12 @@ class RobotMachine:
             if not spec.loose:
                 nominal = (spec.x, spec.y, spec.final_heading)
                 r.pose = ts.rest if ts.rest and spec.last_stop else nominal
+        elif (
+            e.status == GoalStatus.CANCELED
+            and self._tasks[r.current].lifted
+            and r.state != RobotState.CANCELING
+        ):
+            outcome, msg = Outcome.SUCCEEDED, "traffic hold lifted: the way to its goal is free"
         elif e.status == GoalStatus.CANCELED:
             outcome = r.pending or Outcome.CANCELED
             msg = r.pending_msg or "canceled by another client on the action server"

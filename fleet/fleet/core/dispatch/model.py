@@ -198,6 +198,8 @@ class TaskRecord:
         overran: Its running goal overran its prediction (the re-plan is done once per send).
         arrival: Its arrival number (queue order among equal priority and risk).
         done: ``(total_distance, elapsed_time)`` of each stop reached in this session.
+        lifted: A traffic hold the dispatcher canceled because the way on became free: its
+            canceled result ends it as reached.
     """
 
     spec: ev.Task
@@ -215,6 +217,7 @@ class TaskRecord:
     overran: bool = False
     arrival: int = 0
     done: list[tuple[float, float]] = field(default_factory=list)
+    lifted: bool = False
 
     @property
     def end(self) -> Pose:

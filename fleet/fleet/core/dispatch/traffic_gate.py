@@ -388,9 +388,32 @@ class TrafficGate:
                     self.reservations.reserve(r.name, r.want)
                     self._go(r)
                 if not self._retry_again:
+                    self._lift_holds()
                     self._resolve()
         finally:
             self._retrying = False
+
+    def _lift_holds(self) -> None:
+        """Spacetime: end a running hold goal early once its robot may drive on to its goal.
+
+        The robot claims the rest of its route at once (:meth:`Coordinator.lift`) and its hold
+        goal is canceled; the canceled result ends the hold as reached (``lifted``), and its own
+        goal goes out from where it is, so that it does not slow down for a hold point it no
+        longer needs. A cancel that comes late is harmless: the robot stops at its hold point by
+        itself, as it would have, inside its claim.
+        """
+        co = self.coordinator
+        if co is None:
+            return
+        for r in self._by_index:
+            if r.state != RobotState.ACTIVE or not r.accepted or r.current is None:
+                continue
+            ts = self._tasks[r.current]
+            if ts.lifted or not (ts.inserted and ts.spec.id.startswith(HOLD_PREFIX)):
+                continue
+            if co.lift(r.name):
+                ts.lifted = True
+                self._cancel(r, r.request_id, "traffic hold lifted: the way to its goal is free")
 
     def _resolve(self) -> None:
         """Resolve one conflict among the BLOCKED robots (a side-step or failures), if any.

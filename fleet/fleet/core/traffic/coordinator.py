@@ -79,6 +79,7 @@ class Track:
         index: Fleet order (ties of the passing order).
         memo: ``((version, hold), grant)`` of its last wait: asked again before anything changed,
             :meth:`Coordinator.grant` answers the same.
+        unlifted: The :attr:`Coordinator.version` at which :meth:`Coordinator.lift` last said no.
     """
 
     route: Route
@@ -91,6 +92,7 @@ class Track:
     waits: tuple[tuple[str, int], ...] = ()
     index: int = 0
     memo: tuple[tuple[int, bool], Grant] | None = None
+    unlifted: int = -1
 
     @property
     def claim(self) -> tuple[int, int]:
@@ -382,6 +384,62 @@ class Coordinator:
         if tr.memo is not None and tr.memo[0] == (self.version, hold):
             return tr.memo[1]  # nothing changed since it was told to wait
         r = tr.route
+        limit, waits = self._limit(robot)
+        tr.waits = tuple(dict.fromkeys(waits))
+        was, tr.waiting = tr.waiting, False
+        if limit >= r.n - 1:
+            tr.c, tr.moving = r.n - 1, True
+            self.version += 1
+            return Grant("goal", tr.c)
+        c = limit
+        if limit >= tr.p:
+            c = int(np.searchsorted(r.s, r.s[limit + 1] - HOLD_BACK, side="right")) - 1
+        if hold and c > tr.c:
+            c = self._safe_hold(robot, c)
+        if not hold or c <= tr.c or r.s[c] - r.s[tr.p] < self.min_hold:
+            tr.waiting = True
+            self.version += not was  # the others' hand-over rule reads it
+            tr.memo = ((self.version, hold), Grant("wait", tr.c, waits=tr.waits))
+            return tr.memo[1]
+        tr.c, tr.moving = c, True
+        self.version += 1
+        x, y = r.xy(tr.c)
+        return Grant("hold", tr.c, x, y, r.heading(tr.c), tr.waits)
+
+    def lift(self, robot: str) -> bool:
+        """Whether ``robot``, driving to a hold point, may have the rest of its route now.
+
+        When the other claims and the orders let it claim every station to its goal, it claims
+        them (they are its own from now, as for a goal granted whole) and the caller ends its
+        hold goal early, so that it drives on without stopping at the hold point. A hold that
+        is not lifted stays what it was: the robot stops there by itself.
+
+        Args:
+            robot: Robot name.
+
+        Returns:
+            True when the rest of its route is claimed now.
+        """
+        tr = self.tracks[robot]
+        if tr.fixed or not tr.moving or tr.c >= tr.route.n - 1:
+            return False
+        if tr.unlifted == self.version:
+            return False  # nothing changed since the last look
+        if self._limit(robot)[0] < tr.route.n - 1:
+            tr.unlifted = self.version
+            return False
+        tr.c, tr.waits = tr.route.n - 1, ()
+        self.version += 1
+        return True
+
+    def _limit(self, robot: str) -> tuple[int, list[tuple[str, int]]]:
+        """The last station ``robot`` may claim now, and the ``(robot, section)`` that stop it.
+
+        The other robots' claims, the passing orders (the follow rule; an order whose first
+        robot stands still is handed over here) and the sections it may not stop in.
+        """
+        tr = self.tracks[robot]
+        r = tr.route
         limit, waits = r.n - 1, []
         behind: dict[int, int] = {}  # section id -> last station it may stop at, behind the first
         for other in self._neighbours(robot):
@@ -436,27 +494,7 @@ class Coordinator:
                 if stop < limit:
                     limit = stop
                     waits.append((other, s.id))
-        limit = self._outside(robot, limit, behind)
-        tr.waits = tuple(dict.fromkeys(waits))
-        was, tr.waiting = tr.waiting, False
-        if limit >= r.n - 1:
-            tr.c, tr.moving = r.n - 1, True
-            self.version += 1
-            return Grant("goal", tr.c)
-        c = limit
-        if limit >= tr.p:
-            c = int(np.searchsorted(r.s, r.s[limit + 1] - HOLD_BACK, side="right")) - 1
-        if hold and c > tr.c:
-            c = self._safe_hold(robot, c)
-        if not hold or c <= tr.c or r.s[c] - r.s[tr.p] < self.min_hold:
-            tr.waiting = True
-            self.version += not was  # the others' hand-over rule reads it
-            tr.memo = ((self.version, hold), Grant("wait", tr.c, waits=tr.waits))
-            return tr.memo[1]
-        tr.c, tr.moving = c, True
-        self.version += 1
-        x, y = r.xy(tr.c)
-        return Grant("hold", tr.c, x, y, r.heading(tr.c), tr.waits)
+        return self._outside(robot, limit, behind), waits
 
     # ------------------------------------------------------------------ reading
     def waits(self, robot: str) -> tuple[str, ...]:
