@@ -12,7 +12,9 @@ goal goes out whole when the rest of its route is claimed, otherwise as an inser
 to the end of its claim (same path, heading the travel direction), where it stops by itself, with
 no cancel that could arrive late. Claims shrink only from behind (progress) and grow only when
 :meth:`Coordinator.grant` finds the stations free, so delays of any robot only make others wait
-longer.
+longer. A robot still driving to its hold point takes the rest of its route as soon as it is
+free (:meth:`Coordinator.lift`); the caller then ends the hold goal early (a cancel that, late,
+changes nothing: the robot stops at its hold point by itself).
 
 Efficiency is the passing order. The routes of every two robots are cut into critical sections
 (:func:`~fleet.core.traffic.sections.find_sections`); each gets a first robot when it appears: a
