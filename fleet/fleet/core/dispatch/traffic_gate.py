@@ -8,7 +8,8 @@
   (or still occupies); short of its goal it gets an inserted *hold* goal to the end of its claim
   (marked ``inserted``) and its own goal once the rest is claimed; a hold whose way on becomes
   free while the robot drives to it is canceled and ends as reached (*lifted*). It is BLOCKED
-  only while it stands still waiting. Feedback releases the stations behind a robot and re-checks the others.
+  only while it stands still waiting. Feedback releases the stations behind a robot and
+  re-checks the others.
 - ``"zones"``: zone blocking
   (:class:`fleet.core.traffic.Reservations`): a goal is sent only once the space its whole
   predicted path sweeps overlaps no space another robot holds.
