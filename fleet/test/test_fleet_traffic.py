@@ -176,6 +176,23 @@ def test_sidestep_frees_the_waiting_path_and_avoids_held_space() -> None:
     assert spot[1] > 0.0
 
 
+def test_sidestep_with_slack_frees_the_path_wherever_the_robot_stops_short() -> None:
+    """With a position tolerance, every place within it of the step frees the waiting path."""
+    want = swept([(-3.0, 0.0), (3.0, 0.0)], R)
+    exact = sidestep((0.0, 0.0), R, held=[], free=[want])
+    spot = sidestep((0.0, 0.0), R, held=[], free=[want], slack=0.25)
+    assert exact is not None and spot is not None
+    assert math.hypot(*spot) > math.hypot(*exact)  # further out, by the slack at least
+    for a in np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False):
+        stop = (spot[0] + 0.25 * math.cos(a), spot[1] + 0.25 * math.sin(a))
+        assert not disc(*stop, R).overlaps(want)
+    # a corridor with room above the path for the exact step only: no step with slack
+    assert exact[1] > 0.0
+    bounds = (-3.5, 3.5, -0.3, exact[1] + R + 0.01)
+    assert sidestep((0.0, 0.0), R, held=[], free=[want], bounds=bounds) is not None
+    assert sidestep((0.0, 0.0), R, held=[], free=[want], bounds=bounds, slack=0.25) is None
+
+
 def test_sidestep_none_in_a_corridor() -> None:
     """In a corridor one robot wide there is no place beside the path."""
     want = swept([(-3.0, 0.0), (3.0, 0.0)], R)

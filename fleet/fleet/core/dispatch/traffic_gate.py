@@ -63,6 +63,11 @@ ZONE_STEP = 0.25
 RESOLVE_PERIOD = 1.0
 #: Claims mode: steady seconds an unresolvable conflict may last, nobody busy, before it fails.
 STUCK_GRACE = 10.0
+#: Position tolerance (m) of a side-step goal when there is room for it: the robot may stop up
+#: to this short of its spot (every such place frees the robots it steps aside for), so that it
+#: does not creep through the controller's final approach to 0.10 m; heading tolerance as for a
+#: hold (its heading is the travel direction).
+STEP_TOLERANCE = 0.25
 #: Prefix of the ids of inserted hold goals.
 HOLD_PREFIX = "hold-"
 
@@ -514,20 +519,29 @@ class TrafficGate:
         if co is not None:  # every route still to drive, not only the blocked robots' ones
             avoid += [co.remaining(n) for n, tr in co.tracks.items()
                       if n != s.name and n not in blocked and not tr.fixed]  # fmt: skip
-        spot = find_sidestep(
-            (s.pose[0], s.pose[1]),
-            radius,
-            held=[self._traffic_held(n) for n in self._robots if n != s.name],
-            free=[blocked[n].want for n in waiting],
-            prefer_free=avoid,
-            bounds=self.config.traffic_bounds,
-            step=radius / 2.0,
-            path=lambda c: self._path(s.pose, _Spot(c, s.pose)),
-        )
+        held = [self._traffic_held(n) for n in self._robots if n != s.name]
+        for slack in (STEP_TOLERANCE, 0.0):  # a quick step if there is room, else an exact one
+            spot = find_sidestep(
+                (s.pose[0], s.pose[1]),
+                radius,
+                held=held,
+                free=[blocked[n].want for n in waiting],
+                prefer_free=avoid,
+                bounds=self.config.traffic_bounds,
+                step=radius / 2.0,
+                path=lambda c: self._path(s.pose, _Spot(c, s.pose)),
+                slack=slack,
+                yaw=s.pose[2],
+            )
+            if spot is not None:
+                break
         if spot is None:
             return False
         s.freed |= set(waiting)
-        self._insert_step(s, spot, "sidestep", f"traffic side-step to free {', '.join(waiting)}")
+        self._insert_step(
+            s, spot, "sidestep", f"traffic side-step to free {', '.join(waiting)}",
+            (slack, HOLD_YAW_TOLERANCE) if slack else None,
+        )  # fmt: skip
         return True
 
     def _detour(self, w: RobotRecord, b: RobotRecord) -> bool:
@@ -560,7 +574,12 @@ class TrafficGate:
         return True
 
     def _insert_step(
-        self, s: RobotRecord, spot: tuple[float, float], prefix: str, why: str
+        self,
+        s: RobotRecord,
+        spot: tuple[float, float],
+        prefix: str,
+        why: str,
+        tolerances: tuple[float, float] | None = None,
     ) -> None:
         """Insert a goal to ``spot`` for robot ``s`` before its own (a side-step, a detour).
 
@@ -569,14 +588,17 @@ class TrafficGate:
             spot: Where it goes (checked free: its path is held from now on).
             prefix: Id prefix (``sidestep``, ``detour``).
             why: The reason announced and reported.
+            tolerances: ``(position, heading)`` tolerances of the goal (None: the server's).
         """
         self._inserted += 1
         while f"{prefix}-{self._inserted}-{s.name}" in self._tasks:  # a submitted id
             self._inserted += 1
         heading = math.atan2(spot[1] - s.pose[1], spot[0] - s.pose[0])
+        tol, yaw_tol = tolerances or (None, None)
         spec = ev.Task(
             id=f"{prefix}-{self._inserted}-{s.name}", x=spot[0], y=spot[1],
             final_heading=heading, robot=s.name, on_failure=Policy.CONTINUE,
+            goal_tolerance=tol, yaw_tolerance=yaw_tol,
         )  # fmt: skip
         ts = TaskRecord(spec, robot=s.name, inserted=why)
         self._tasks[spec.id] = ts

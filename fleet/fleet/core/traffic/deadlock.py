@@ -86,6 +86,8 @@ def sidestep(
     headings: int = DEFAULT_HEADINGS,
     step: float | None = None,
     path: Callable[[tuple[float, float]], np.ndarray] | None = None,
+    slack: float = 0.0,
+    yaw: float | None = None,
 ) -> tuple[float, float] | None:
     """A side-step position for a robot at ``position``.
 
@@ -95,6 +97,12 @@ def sidestep(
     wanted paths of the robots waiting for this one: the step really frees them) and lies
     inside ``bounds``.
     Candidates that also keep clear of ``prefer_free`` (other waiting robots' wanted paths) win.
+    With ``slack`` the robot may stop anywhere within ``slack`` of the candidate (a goal with
+    that position tolerance): the footprint checks against ``free``, ``prefer_free`` and
+    ``bounds`` then cover every such place (a disc ``slack`` wider). With ``yaw`` (the robot's
+    heading) the directions at each distance are tried in the order of the turn they need, the
+    least first: the controller turns while it drives, so a step ahead and to the side is
+    quicker than one behind.
 
     Args:
         position: ``(x, y)`` of the robot.
@@ -107,6 +115,8 @@ def sidestep(
         step: Disc spacing of the swept path (default ``radius / 2``).
         path: The positions the robot would drive through to a candidate (e.g. the controller
             rollout), checked last; default the straight segment.
+        slack: How far (m) short of the candidate the robot may stop.
+        yaw: The robot's heading (rad), or None: directions from 0 counter-clockwise.
 
     Returns:
         ``(x, y)``, or None when no candidate qualifies.
@@ -115,16 +125,20 @@ def sidestep(
     x0, y0 = position
     fallback = None
     angles = np.arange(headings) * (2.0 * math.pi / headings)
+    if yaw is not None:  # the least turn first (ties: counter-clockwise first)
+        turn = np.abs((angles - yaw + math.pi) % (2.0 * math.pi) - math.pi)
+        angles = angles[np.lexsort((angles, np.round(turn, 9)))]
     for k in DISTANCES:
         d = k * radius
         for a in angles.tolist():
             c = (x0 + d * math.cos(a), y0 + d * math.sin(a))
+            wide = radius + slack
             if bounds is not None and not (
-                bounds[0] + radius <= c[0] <= bounds[1] - radius
-                and bounds[2] + radius <= c[1] <= bounds[3] - radius
+                bounds[0] + wide <= c[0] <= bounds[1] - wide
+                and bounds[2] + wide <= c[1] <= bounds[3] - wide
             ):
                 continue
-            foot = disc(c[0], c[1], radius)
+            foot = disc(c[0], c[1], wide)
             if any(foot.overlaps(s) for s in free):
                 continue
             # The straight segment first (cheap); the rollout bends from it by about 2 %.
