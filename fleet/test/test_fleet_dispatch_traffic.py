@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from devkit.testing.fleet_dispatch_harness import Harness
 from devkit.testing.fleet_traffic_driver import BODY, TrafficDrive
 from fleet.core.dispatch import (
@@ -22,6 +24,7 @@ from fleet.core.dispatch import (
     TaskAssigned,
 )
 from fleet.core.report import Outcome
+from fleet.core.traffic import body_radius
 
 ON = DispatchConfig(traffic="zones")
 OFF = DispatchConfig(traffic=False)
@@ -374,3 +377,32 @@ def test_spacetime_lifts_a_hold_once_the_way_is_free() -> None:
     assert [s.task for s in d.h.of(SendGoal, robot="b")] == [hold.task, "tb"]
     point = d.h.core._tasks[hold.task].spec
     assert at_end is not None and point.x - at_end[0] > 0.3
+
+
+@pytest.mark.parametrize("mode", ["spacetime", "zones"])
+def test_sidestep_of_a_head_on_swap_is_a_quick_yield(mode: str) -> None:
+    """The robot that steps aside does so with the quick tolerances, in at most 4.5 s.
+
+    With the server's 0.10 m tolerance the controller crept through its final approach: the
+    same step took 8.3 s. Every place within the 0.25 m tolerance of the step frees the other
+    robot's path: where the stepper stopped, its body is clear of that path (two footprint
+    radii from the line between the two starts).
+    """
+    robots, tasks = swap()
+    d = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic=mode)))
+    for t in tasks:
+        d.submit(t)
+    stopped = None
+    while d.h.core.open_tasks:
+        d.tick()
+        steps = [t for t in d.h.ended if t.startswith("sidestep-")]
+        if steps and stopped is None:
+            stopped = d.poses[d.h.ended[steps[0]].robot]
+    safe(d)
+    assert own(d) == {"ta": Outcome.SUCCEEDED, "tb": Outcome.SUCCEEDED}
+    (step,) = [t for t in d.h.core._tasks.values() if t.spec.id.startswith("sidestep-")]
+    assert (step.spec.goal_tolerance, step.spec.yaw_tolerance) == (0.25, 0.6)
+    end = d.h.ended[step.spec.id]
+    assert end.outcome == Outcome.SUCCEEDED
+    assert end.finished_ros - end.started_ros <= 4.5
+    assert stopped is not None and abs(stopped[1]) >= 2 * body_radius()

@@ -271,6 +271,28 @@ def test_stop_keeps_the_claimed_path_ahead_for_the_braking_distance() -> None:
     assert claimed[:, 1].max() == pytest.approx(-0.45, abs=STEP)
 
 
+def test_stop_on_route_claims_only_what_it_claimed_from_its_nearest_station() -> None:
+    """A loose stop that succeeded a few cm off its predicted route: no space claimed anew.
+
+    Its last pose lies 0.05 m beside the route (the route was predicted from a pose off the
+    robot's by up to the margin); the stop zone starts at the claimed station nearest to it,
+    so every disc of the fixed claim is one it claimed already, and no other claim can meet it.
+    """
+    co = crossing()
+    co.grant("a")
+    co.advance("a", (0.0, -1.0))
+    before = co.claimed("a").points
+    co.stop("a", (0.05, -0.9), 0.3, on_route=True)
+    after = co.claimed("a").points
+    assert co.tracks["a"].fixed
+    assert co.stop_zone("a")[0] == pytest.approx((0.0, -0.9), abs=STEP)
+    near = np.hypot(*(after[:, None, :] - before[None, :, :]).transpose(2, 0, 1)).min(axis=1)
+    assert near.max() < 1e-9  # each disc is one of the claim before
+    assert after[:, 1].max() == pytest.approx(-0.6, abs=STEP)
+    co.stop("b", (-2.0, 0.05), 0.3)  # a stop that failed: its zone starts at the pose itself
+    assert co.tracks["b"].route.xy(0) == (-2.0, 0.05)
+
+
 def test_claims_never_conflict_in_a_ring() -> None:
     """Eight robots rotating one place: each holds before the next one's start, all move."""
     n, rad = 8, 2.0

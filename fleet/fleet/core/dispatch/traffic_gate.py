@@ -227,7 +227,7 @@ class TrafficGate:
             if outcome == Outcome.SUCCEEDED and hold:
                 co.arrive(r.name)
             elif outcome == Outcome.SUCCEEDED and ts.spec.loose:  # it may still drive on
-                co.stop(r.name, r.pose, braking_distance())
+                co.stop(r.name, r.pose, braking_distance(), on_route=True)
             elif outcome == Outcome.SUCCEEDED:
                 co.park(r.name, r.pose)
             elif result is None:
@@ -317,12 +317,13 @@ class TrafficGate:
         path is then rolled out from points of the zone at most :data:`ZONE_STEP` apart, each a
         branch of one route, so that its claims cover the robot wherever it came to rest.
         """
-        path = self._path(r.pose, spec)
         zone = self.coordinator.stop_zone(r.name)
         if zone is None:
-            return path
-        parts = [np.asarray(path, dtype=float)]
-        for x, y in resample(zone, ZONE_STEP)[1:]:  # the first is the pose itself
+            return self._path(r.pose, spec)
+        # The zone starts at the pose, or at its route's station nearest to it (a loose stop).
+        start = (float(zone[0][0]), float(zone[0][1]), r.pose[2])
+        parts = [np.asarray(self._path(start, spec), dtype=float)]
+        for x, y in resample(zone, ZONE_STEP)[1:]:
             parts += [np.array([BRANCH]), self._path((float(x), float(y), r.pose[2]), spec)]
         return np.vstack(parts)
 

@@ -295,7 +295,9 @@ class Coordinator:
         self.tracks[robot] = Track(Route.at(pose[0], pose[1]), index=tr.index)
         self._pair_up(robot)
 
-    def stop(self, robot: str, pose: tuple[float, ...], distance: float) -> None:
+    def stop(
+        self, robot: str, pose: tuple[float, ...], distance: float, on_route: bool = False
+    ) -> None:
         """``robot``'s goal ended without success: fixed where it may still brake to.
 
         It claims its footprint at ``pose`` and its claimed stations ahead of its progress up to
@@ -305,15 +307,26 @@ class Coordinator:
             robot: Robot name.
             pose: Its last known ``(x, y, ...)``.
             distance: How far (m) it may still drive.
+            on_route: It drove its route to the end of its goal (a loose stop that succeeded):
+                it stands at its claimed station nearest to ``pose``, which is within the
+                margin of its body as for any robot on its route (a pose the route was not
+                predicted from may lie a few cm off it, outside the claim); its stations from
+                there on are claimed instead of the pose itself.
         """
         tr = self.tracks[robot]
         if tr.fixed:
             self.park(robot, pose)
             return
         r = tr.route
-        k = int(np.searchsorted(r.s, r.s[tr.p] + distance, side="right"))
-        ahead = r.points[tr.p : min(max(k, tr.p + 1), tr.c + 1), 0, :]
-        pts = np.vstack([np.asarray(pose[:2], dtype=float)[None, :], ahead])
+        here = np.asarray(pose[:2], dtype=float)
+        start = tr.p
+        on_route = on_route and r.points.shape[1] == 1  # a route of one branch: no turn open
+        if on_route:
+            d2 = ((r.points[tr.p : tr.c + 1, 0, :] - here) ** 2).sum(axis=1)
+            start = tr.p + int(np.nanargmin(d2))
+        k = int(np.searchsorted(r.s, r.s[start] + distance, side="right"))
+        ahead = r.points[start : min(max(k, start + 1), tr.c + 1), 0, :]
+        pts = ahead if on_route else np.vstack([here[None, :], ahead])
         self.tracks[robot] = Track(Route.of_points(pts), index=tr.index)
         self._pair_up(robot)
 
