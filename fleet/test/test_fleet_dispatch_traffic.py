@@ -39,6 +39,22 @@ def drive(robots: dict, tasks: list[Task], config: DispatchConfig = ON) -> Traff
     return d
 
 
+def drive_noting(
+    robots: dict, tasks: list[Task], config: DispatchConfig, prefix: str
+) -> tuple[TrafficDrive, tuple[float, float, float] | None]:
+    """:func:`drive`, noting where the robot of the first goal ``prefix...`` was when it ended."""
+    d = TrafficDrive(Harness(robots=robots, config=config))
+    for t in tasks:
+        d.submit(t)
+    pose = None
+    while d.h.core.open_tasks:
+        d.tick()
+        ended = [e for t, e in d.h.ended.items() if t.startswith(prefix)]
+        if ended and pose is None:
+            pose = d.poses[ended[0].robot]
+    return d, pose
+
+
 def own(d: TrafficDrive) -> dict[str, Outcome]:
     """Outcomes of the submitted (not inserted) tasks."""
     return {t: e.outcome for t, e in d.h.ended.items() if not e.inserted}
@@ -358,15 +374,7 @@ def test_spacetime_lifts_a_hold_once_the_way_is_free() -> None:
     robots = {"a": (0.0, -2.0, math.pi / 2), "b": (-4.0, 0.0, 0.0)}
     tasks = [Task(id="ta", x=0.0, y=2.0, final_heading=math.pi / 2, robot="a"),
              Task(id="tb", x=2.0, y=0.0, robot="b")]  # fmt: skip
-    d = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic="spacetime")))
-    for t in tasks:
-        d.submit(t)
-    at_end = None
-    while d.h.core.open_tasks:
-        d.tick()
-        ended = [t for t in d.h.ended if t.startswith("hold-")]
-        if ended and at_end is None:
-            at_end = d.poses["b"]
+    d, at_end = drive_noting(robots, tasks, DispatchConfig(traffic="spacetime"), "hold-")
     safe(d)
     assert own(d) == {"ta": Outcome.SUCCEEDED, "tb": Outcome.SUCCEEDED}
     (hold,) = [e for t, e in d.h.ended.items() if t.startswith("hold-")]
@@ -388,16 +396,7 @@ def test_sidestep_of_a_head_on_swap_is_a_quick_yield(mode: str) -> None:
     robot's path: where the stepper stopped, its body is clear of that path (two footprint
     radii from the line between the two starts).
     """
-    robots, tasks = swap()
-    d = TrafficDrive(Harness(robots=robots, config=DispatchConfig(traffic=mode)))
-    for t in tasks:
-        d.submit(t)
-    stopped = None
-    while d.h.core.open_tasks:
-        d.tick()
-        steps = [t for t in d.h.ended if t.startswith("sidestep-")]
-        if steps and stopped is None:
-            stopped = d.poses[d.h.ended[steps[0]].robot]
+    d, stopped = drive_noting(*swap(), DispatchConfig(traffic=mode), "sidestep-")
     safe(d)
     assert own(d) == {"ta": Outcome.SUCCEEDED, "tb": Outcome.SUCCEEDED}
     (step,) = [t for t in d.h.core._tasks.values() if t.spec.id.startswith("sidestep-")]
