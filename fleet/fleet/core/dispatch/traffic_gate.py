@@ -297,7 +297,7 @@ class TrafficGate:
         if not co.planned(r.name, ts.spec.id):
             co.plan(r.name, co.route(self._path_from_rest(r, ts.spec)), ts.spec.id)
             self._planned_at[r.name] = self._now
-        if not self._apply_grant(r, co.grant(r.name, self._may_hold(r.name))):
+        if not self._apply_grant(r, self._grant(r.name)):
             r.state = RobotState.BLOCKED
             self._retry_blocked()
 
@@ -317,6 +317,22 @@ class TrafficGate:
         for x, y in resample(zone, ZONE_STEP)[1:]:  # the first is the pose itself
             parts += [np.array([BRANCH]), self._path((float(x), float(y), r.pose[2]), spec)]
         return np.vstack(parts)
+
+    def _grant(self, robot: str) -> Grant:
+        """The coordinator's grant for ``robot``, or a wait while routes are still being planned.
+
+        Goals submitted together are gated one by one. While another robot was planned at this
+        same moment, a robot gets nothing yet: at the next event time every route is known, the
+        fleet's plan (:mod:`fleet.core.traffic.schedule`) can order the sections, and it is
+        granted then. Without the wait, the first robots gated would take whole goals before
+        the routes of the others were known. A robot planned alone at its moment is granted at
+        once.
+        """
+        if not self._may_hold(robot) and any(
+            t == self._now for n, t in self._planned_at.items() if n != robot
+        ):
+            return Grant("wait", self.coordinator.tracks[robot].c)
+        return self.coordinator.grant(robot, self._may_hold(robot), self._ros)
 
     def _may_hold(self, robot: str) -> bool:
         """Whether ``robot`` may get a hold now: not at the moment its route was planned.
@@ -376,7 +392,7 @@ class TrafficGate:
                     if r.state != RobotState.BLOCKED:
                         continue
                     if self.coordinator is not None:
-                        g = self.coordinator.grant(r.name, self._may_hold(r.name))
+                        g = self._grant(r.name)
                         if self._apply_grant(r, g):
                             self._retry_again = True
                         continue

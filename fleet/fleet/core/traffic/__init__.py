@@ -4,6 +4,9 @@
 - :mod:`fleet.core.traffic.reservations`: who holds which space; release behind a moving robot.
 - :mod:`fleet.core.traffic.deadlock`: cycles of waits and side-steps that resolve them.
 - :mod:`fleet.core.traffic.paths`: predicted paths of goals (the controller rollout).
+- :mod:`fleet.core.traffic.sections`: routes as timed stations, critical sections of two routes.
+- :mod:`fleet.core.traffic.schedule`: the fleet's plan (prioritized start delays on those routes).
+- :mod:`fleet.core.traffic.coordinator`: claims and passing orders (``traffic: spacetime``).
 
 The dispatch core (:class:`fleet.core.dispatch.Dispatcher`) applies them; fleet/README.md
 ("Traffic") describes the rules.

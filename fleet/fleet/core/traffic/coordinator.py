@@ -17,8 +17,9 @@ longer.
 Efficiency is the passing order. The routes of every two robots are cut into critical sections
 (:func:`~fleet.core.traffic.sections.find_sections`); each gets a first robot when it appears: a
 fixed one; else the only one that can drive through it without touching the other's claim; else
-one whose claim reaches into it; else one that does not park in it; else the one predicted to
-reach it first (ties: fleet order). The second may claim into the section only the stations that
+the one the fleet's plan lets pass first, while that plan is followed (below); else one whose
+claim reaches into it; else one that does not park in it; else the one predicted to reach it
+first (ties: fleet order). The second may claim into the section only the stations that
 none of the first's remaining stations (from its progress on) conflicts with, even where the
 claims would allow more: it follows the first over what the first no longer needs and never
 stands in its way. A claim never ends inside a section, except behind a first robot so
@@ -28,6 +29,15 @@ stands still (its last grant was a wait) while the second could pass through is 
 (robots in each other's way, as in a head-on swap) or a robot waiting for a fixed one: the
 caller resolves those (side-steps, :mod:`fleet.core.traffic.deadlock`) from
 :meth:`Coordinator.waits`.
+
+The fleet's plan (:mod:`fleet.core.traffic.schedule`) is made again after every new route and
+every :data:`REPLAN` seconds: start delays in a priority order (robots already driving first,
+then the longest remaining routes), so that orders of all pairs fit one timeline instead of
+being decided pair by pair. It is followed when every robot with a route fits it, no such route
+meets a robot without one, and it ends within :data:`GOOD_PLAN` times the longest route's own
+time; then sections nobody entered get the plan's order, their orders are not handed over
+(above), and a hold may lie anywhere (not only where :meth:`Coordinator._safe_hold` allows: in a
+plan that fits one timeline, a robot that waits blocks only robots the plan has pass after it).
 """
 
 from __future__ import annotations
@@ -40,6 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fleet.core.traffic.footprint import Space
+from fleet.core.traffic.schedule import Plan, Timing, plan
 from fleet.core.traffic.sections import Route, Section, conflicts, find_sections
 
 __all__ = ["Coordinator", "Grant", "SectionState", "SectionView", "Track"]
@@ -61,6 +72,11 @@ STAND_OFF = 0.15
 #: The last stretch (m) of another robot's route where it will park: the stand-off applies there
 #: only (a robot that passes by does not stay).
 PARK_ZONE = 0.5
+#: Seconds (robot clock) after which the fleet's plan is made again while robots ask for grants.
+REPLAN = 1.0
+#: A plan is followed only when its predicted end is at most this many times the longest
+#: remaining route's own time (a worse plan, such as the serial one of an antipodal swap, is not).
+GOOD_PLAN = 1.5
 
 
 @dataclass
@@ -225,6 +241,13 @@ class Coordinator:
         self._near: dict[str, set[str]] = {n: set() for n in poses}
         self._hits: set[tuple[str, str]] = set()  # pairs with a conflict matrix
         self._remaining: dict[str, tuple[tuple[Route, int], Space]] = {}
+        self._routes = 0  # routes planned so far: the fleet's plan is made again after each
+        self._scheduled = -1
+        self._plan: Plan | None = None
+        self._follow = False  # the plan is followed
+        self._timed: dict[str, tuple[Route, int, Timing]] = {}  # route, progress, timing
+        self._clock = 0.0
+        self._plan_at = -math.inf
         for i, (name, pose) in enumerate(poses.items()):
             self.tracks[name] = Track(Route.at(pose[0], pose[1]), index=i)
         for name in self.tracks:
@@ -364,7 +387,7 @@ class Coordinator:
         self.version += 1
 
     # ------------------------------------------------------------------ grants
-    def grant(self, robot: str, hold: bool = True) -> Grant:
+    def grant(self, robot: str, hold: bool = True, now: float | None = None) -> Grant:
         """Claim as much of ``robot``'s route as the other claims and the orders allow.
 
         Args:
@@ -372,6 +395,8 @@ class Coordinator:
             hold: A hold may be granted; False: only the whole rest of the route, else a wait
                 (the routes of robots planned at the same moment are not all known yet, and a
                 hold point must lie in none of them).
+            now: The robots' clock (s, sim time): the fleet's plan is made again when
+                :data:`REPLAN` seconds passed since the last one (None: only after new routes).
 
         Returns:
             The grant; ``"hold"`` and ``"goal"`` extend its claim, ``"wait"`` leaves it.
@@ -379,6 +404,10 @@ class Coordinator:
         tr = self.tracks[robot]
         if tr.fixed:
             raise RuntimeError(f"{robot} has no route to grant")
+        if now is not None:
+            self._clock = now
+        if self._scheduled != self._routes or self._clock - self._plan_at >= REPLAN:
+            self._schedule()
         if tr.memo is not None and tr.memo[0] == (self.version, hold):
             return tr.memo[1]  # nothing changed since it was told to wait
         r = tr.route
@@ -413,7 +442,8 @@ class Coordinator:
                     continue
                 parks_here = i1 == r.n - 1 and s.interval(other)[1] < ot.route.n - 1
                 if (not parks_here and ot.waiting and ot.claim[1] < s.interval(other)[0]
-                        and not hit[tr.p : i1 + 1, lo : hi + 1].any()):
+                        and not hit[tr.p : i1 + 1, lo : hi + 1].any()
+                        and self._planned_first(*s.robots, s.sec) is None):
                     # The first stands still short of the section: the second may pass first.
                     s.first, s.flipped = robot, True
                     self.flips += 1
@@ -446,7 +476,7 @@ class Coordinator:
         c = limit
         if limit >= tr.p:
             c = int(np.searchsorted(r.s, r.s[limit + 1] - HOLD_BACK, side="right")) - 1
-        if hold and c > tr.c:
+        if hold and c > tr.c and not self._follow:  # a followed plan orders every wait
             c = self._safe_hold(robot, c)
         if not hold or c <= tr.c or r.s[c] - r.s[tr.p] < self.min_hold:
             tr.waiting = True
@@ -673,9 +703,77 @@ class Coordinator:
         tr = self.tracks[robot]
         return not tr.fixed and tr.p > s.interval(robot)[1]
 
+    def _schedule(self) -> None:
+        """The fleet's plan of the remaining routes; followed, it orders the sections not entered.
+
+        Priority order: robots whose claims reach past where they stand (they drive already),
+        then the longest remaining routes. The plan is followed when every robot with a route
+        fits it, none of their remaining routes meets a robot without one (parked or stopped:
+        the plan cannot wait for it to step aside), and its predicted end is at most
+        :data:`GOOD_PLAN` times the longest remaining route's time. Then a section's order is
+        re-decided (:meth:`_first`) while neither robot's claim reaches into it and it was
+        not handed over.
+        """
+        self._scheduled, self._plan_at = self._routes, self._clock
+        live = {n: t for n, t in self.tracks.items() if not t.fixed}
+        self._timed = {n: (t.route, t.p, Timing.of(t.route.t[t.p :])) for n, t in live.items()}
+        hits, meets_fixed = {}, False
+        for a, b in self._hits:
+            hit = self._pairs[a, b].hit
+            if a in live and b in live:
+                if hit[live[a].p :, live[b].p :].any():
+                    hits[a, b] = hit[live[a].p :, live[b].p :]
+            elif a in live:
+                meets_fixed |= bool(hit[live[a].p :].any())
+            elif b in live:
+                meets_fixed |= bool(hit[:, live[b].p :].any())
+        order = sorted(live, key=lambda n: (live[n].c <= live[n].p,
+                                            live[n].route.t[live[n].p] - live[n].route.t[-1],
+                                            live[n].index))  # fmt: skip
+        self._plan = plan(order, {n: v[2] for n, v in self._timed.items()}, hits)
+        self._follow = False
+        if live and len(self._plan.delay) == len(live) and not meets_fixed:
+            own = max(v[2].lo[-1] for v in self._timed.values())
+            end = max(self._plan.delay[n] + self._timed[n][2].lo[-1] for n in live)
+            self._follow = end <= GOOD_PLAN * max(own, 1e-9)
+        if not self._follow:
+            return
+        for a, b in hits:
+            ta, tb = live[a], live[b]
+            for s in self._pairs[a, b].sections:
+                if s.flipped or ta.c >= s.sec.a0 or tb.c >= s.sec.b0:
+                    continue
+                if self._left(a, s) or self._left(b, s):
+                    continue
+                first, stuck = self._first(a, b, s.sec, self._pairs[a, b].hit)
+                if (first, stuck) != (s.first, s.stuck):
+                    s.first, s.stuck = first, stuck
+                    self.version += 1
+
+    def _planned_first(self, a: str, b: str, sec: Section) -> str | None:
+        """Who passes ``sec`` (a's stations first) first in the followed plan, or None.
+
+        None: the plan is not followed, one of the two is not in it (a route planned since),
+        or they would enter at the same time.
+        """
+        spans = []
+        for name, i0, i1 in ((a, sec.a0, sec.a1), (b, sec.b0, sec.b1)):
+            timed = self._timed.get(name)
+            if not self._follow or timed is None or timed[0] is not self.tracks[name].route:
+                return None
+            p = timed[1]
+            spans.append(self._plan.span(name, timed[2], max(i0 - p, 0), max(i1 - p, 0)))
+        (ea, la), (eb, lb) = spans
+        if la <= eb or ea < eb:
+            return a
+        if lb <= ea or eb < ea:
+            return b
+        return None
+
     def _pair_up(self, robot: str) -> None:
         """Conflicts, sections and orders of ``robot``'s route with every other robot's."""
         self.version += 1
+        self._routes += 1
         for other in self.tracks:
             if other == robot:
                 continue
@@ -719,6 +817,9 @@ class Coordinator:
         if pass_a != pass_b:
             return (a if pass_a else b), False
         stuck = not pass_a
+        planned = self._planned_first(a, b, sec)
+        if planned is not None:
+            return planned, stuck
         for t, name, i0 in ((ta, a, sec.a0), (tb, b, sec.b0)):
             if t.claim[1] >= i0:
                 return name, stuck
