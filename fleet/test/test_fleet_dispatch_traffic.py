@@ -387,21 +387,25 @@ def test_spacetime_lifts_a_hold_once_the_way_is_free() -> None:
     assert at_end is not None and point.x - at_end[0] > 0.3
 
 
-@pytest.mark.parametrize("mode", ["spacetime", "zones"])
-def test_sidestep_of_a_head_on_swap_is_a_quick_yield(mode: str) -> None:
-    """The robot that steps aside does so with the quick tolerances, in at most 4.5 s.
+@pytest.mark.parametrize(("mode", "quick"), [("spacetime", True), ("zones", False)])
+def test_sidestep_of_a_head_on_swap_is_a_quick_yield(mode: str, quick: bool) -> None:
+    """Spacetime: the robot that steps aside does so with the quick tolerances, in at most 4.5 s.
 
     With the server's 0.10 m tolerance the controller crept through its final approach: the
-    same step took 8.3 s. Every place within the 0.25 m tolerance of the step frees the other
-    robot's path: where the stepper stopped, its body is clear of that path (two footprint
-    radii from the line between the two starts).
+    same step takes 8.3 s (zones keeps it: its stop zones would hold the footprint at the last
+    pose, off the held path). Every place within the 0.25 m tolerance of the step frees the
+    other robot's path: where the stepper stopped, its body is clear of that path (two
+    footprint radii from the line between the two starts).
     """
     d, stopped = drive_noting(*swap(), DispatchConfig(traffic=mode), "sidestep-")
     safe(d)
     assert own(d) == {"ta": Outcome.SUCCEEDED, "tb": Outcome.SUCCEEDED}
     (step,) = [t for t in d.h.core._tasks.values() if t.spec.id.startswith("sidestep-")]
-    assert (step.spec.goal_tolerance, step.spec.yaw_tolerance) == (0.25, 0.6)
+    tolerances = (step.spec.goal_tolerance, step.spec.yaw_tolerance)
+    assert tolerances == ((0.25, 0.6) if quick else (None, None))
     end = d.h.ended[step.spec.id]
     assert end.outcome == Outcome.SUCCEEDED
-    assert end.finished_ros - end.started_ros <= 4.5
-    assert stopped is not None and abs(stopped[1]) >= 2 * body_radius()
+    assert (end.finished_ros - end.started_ros <= 4.5) == quick
+    assert stopped is not None
+    if quick:  # an exact step ends within the server's 0.10 m of its spot, inside the margin
+        assert abs(stopped[1]) >= 2 * body_radius()

@@ -63,10 +63,10 @@ ZONE_STEP = 0.25
 RESOLVE_PERIOD = 1.0
 #: Claims mode: steady seconds an unresolvable conflict may last, nobody busy, before it fails.
 STUCK_GRACE = 10.0
-#: Position tolerance (m) of a side-step goal when there is room for it: the robot may stop up
-#: to this short of its spot (every such place frees the robots it steps aside for), so that it
-#: does not creep through the controller's final approach to 0.10 m; heading tolerance as for a
-#: hold (its heading is the travel direction).
+#: Spacetime: position tolerance (m) of a side-step goal when there is room for it: the robot
+#: may stop up to this short of its spot (every such place frees the robots it steps aside
+#: for), so that it does not creep through the controller's final approach to 0.10 m; heading
+#: tolerance as for a hold (its heading is the travel direction).
 STEP_TOLERANCE = 0.25
 #: Prefix of the ids of inserted hold goals.
 HOLD_PREFIX = "hold-"
@@ -537,7 +537,9 @@ class TrafficGate:
             avoid += [co.remaining(n) for n, tr in co.tracks.items()
                       if n != s.name and n not in blocked and not tr.fixed]  # fmt: skip
         held = [self._traffic_held(n) for n in self._robots if n != s.name]
-        for slack in (STEP_TOLERANCE, 0.0):  # a quick step if there is room, else an exact one
+        # Spacetime: a quick step if there is room, else an exact one. Zones: exact (its stop
+        # zones hold the footprint at the last pose, which may lie outside the held path).
+        for slack in (STEP_TOLERANCE, 0.0) if co is not None else (0.0,):
             spot = find_sidestep(
                 (s.pose[0], s.pose[1]),
                 radius,
