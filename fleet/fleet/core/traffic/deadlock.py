@@ -125,7 +125,7 @@ def sidestep(
     x0, y0 = position
     fallback = None
     angles = np.arange(headings) * (2.0 * math.pi / headings)
-    if yaw is not None:  # the least turn first (ties: counter-clockwise first)
+    if yaw is not None:  # the least turn first (ties: the smaller angle)
         turn = np.abs((angles - yaw + math.pi) % (2.0 * math.pi) - math.pi)
         angles = angles[np.lexsort((angles, np.round(turn, 9)))]
     for k in DISTANCES:
