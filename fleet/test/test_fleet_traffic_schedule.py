@@ -9,6 +9,7 @@ import pytest
 
 from devkit.testing.fleet_dispatch_harness import Harness
 from devkit.testing.fleet_traffic_driver import BODY, TrafficDrive
+from devkit.testing.fleet_traffic_instances import line as straight_route
 from fleet.core.dispatch import DispatchConfig, SendGoal, Task
 from fleet.core.traffic import body_radius
 from fleet.core.traffic.coordinator import Coordinator
@@ -22,11 +23,7 @@ INF = math.inf
 
 def line(x0: float, y0: float, x1: float, y1: float) -> Route:
     """The route of a straight segment, stations at most STEP apart, times at 0.5 m/s."""
-    n = max(int(math.ceil(math.hypot(x1 - x0, y1 - y0) / STEP)), 1)
-    f = np.linspace(0.0, 1.0, n + 1)
-    pts = np.column_stack([x0 + f * (x1 - x0), y0 + f * (y1 - y0)])
-    r = Route.of_points(pts)
-    return Route.of_points(pts, r.s / 0.5)
+    return straight_route(x0, y0, x1, y1, STEP)
 
 
 @pytest.mark.parametrize(

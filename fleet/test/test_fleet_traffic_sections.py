@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from devkit.testing.fleet_traffic_instances import line as straight_route
 from fleet.core.traffic import body_radius, predicted_path
 from fleet.core.traffic.coordinator import ROOM, Coordinator
 from fleet.core.traffic.sections import Route, Section, conflicts, find_sections
@@ -24,11 +25,7 @@ class _Goal:
 
 def line(x0: float, y0: float, x1: float, y1: float) -> Route:
     """The route of a straight segment, stations at most STEP apart, times at 0.5 m/s."""
-    n = max(int(math.ceil(math.hypot(x1 - x0, y1 - y0) / STEP)), 1)
-    f = np.linspace(0.0, 1.0, n + 1)
-    pts = np.column_stack([x0 + f * (x1 - x0), y0 + f * (y1 - y0)])
-    r = Route.of_points(pts)
-    return Route.of_points(pts, r.s / 0.5)
+    return straight_route(x0, y0, x1, y1, STEP)
 
 
 def test_route_of_a_rollout_keeps_stations_within_a_step_and_times_increase() -> None:

@@ -5,6 +5,7 @@ least 0.6 m from each other, as ``missions/random20.yaml`` was drawn), plus each
 factor (a robot slower than predicted); :func:`random20` an instance of random20's generator
 (its start grid, seeded goals); :func:`antipodal` puts N robots evenly on a circle, each
 heading for the opposite point, and :func:`pinwheel` the same swap by a via point each.
+:func:`line` is the route of a straight segment for the coordinator's table tests.
 :func:`drive` runs one through
 :class:`~devkit.testing.fleet_traffic_driver.TrafficDrive` in a traffic mode.
 """
@@ -15,9 +16,12 @@ import math
 import random
 from dataclasses import dataclass
 
+import numpy as np
+
 from devkit.testing.fleet_dispatch_harness import Harness
 from devkit.testing.fleet_traffic_driver import TrafficDrive
 from fleet.core.dispatch import DispatchConfig, Task
+from fleet.core.traffic.sections import Route
 
 
 @dataclass(frozen=True)
@@ -162,6 +166,26 @@ def pinwheel(n: int, ring: float = 0.9, tolerance: float = 1.0) -> Instance:
         )  # fmt: skip
         tasks.append(t)
     return Instance(base.robots, tasks, None, {}, 0)
+
+
+def line(x0: float, y0: float, x1: float, y1: float, step: float, speed: float = 0.5) -> Route:
+    """The route of a straight segment: stations at most ``step`` apart, times at ``speed``.
+
+    Args:
+        x0: Start x (m).
+        y0: Start y (m).
+        x1: End x (m).
+        y1: End y (m).
+        step: Most station spacing (m).
+        speed: Speed (m/s) of the stations' predicted times.
+
+    Returns:
+        The route.
+    """
+    n = max(int(math.ceil(math.hypot(x1 - x0, y1 - y0) / step)), 1)
+    f = np.linspace(0.0, 1.0, n + 1)
+    pts = np.column_stack([x0 + f * (x1 - x0), y0 + f * (y1 - y0)])
+    return Route.of_points(pts, Route.of_points(pts).s / speed)
 
 
 def drive(
