@@ -37,6 +37,7 @@ import yaml
 from devkit.testing.fleet_traffic_driver import BODY
 from devkit.testing.fleet_traffic_instances import Instance, antipodal, drive, pinwheel, random20
 from fleet.core.dispatch import Task
+from fleet.core.dispatch.traffic_gate import HOLD_PREFIX
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSIONS = ["crossing", "head_on_swap", "ring8", "random20"]
@@ -107,7 +108,7 @@ def measure(inst: Instance, mode: str, solo: dict[str, float]) -> dict:
         "sum_ratio": sum(done.values()) / sum(solo.values()),
         "waiting": d.waiting, "inserted": sum(e.inserted for e in d.h.ended.values()),
         "wall": time.monotonic() - t0, "split": d.split, "done": done,
-        "holds": {r: sum(t.startswith("hold-") and e.robot == r for t, e in d.h.ended.items())
+        "holds": {r: sum(t.startswith(HOLD_PREFIX) and e.robot == r for t, e in d.h.ended.items())
                   for r in inst.robots},
     }  # fmt: skip
 

@@ -80,10 +80,9 @@ class TrafficDrive:
         rng: Source of the stalls.
         tolerances: Per robot, the ``(goal, yaw)`` tolerances set on its server (None: default).
         contacts: Ticks at which two bodies overlapped (pairs counted once per tick).
-        waiting: Robot seconds with a submitted task open while not driving.
         split: Per robot, its seconds with a submitted task open by what it did: ``own`` (drove
             a submitted goal), ``hold``, ``sidestep`` or ``detour`` (drove an inserted goal of
-            that kind) and ``stand`` (drove nothing: the ``waiting`` above, per robot).
+            that kind) and ``stand`` (drove nothing; summed: :attr:`waiting`).
     """
 
     h: Harness
@@ -99,7 +98,6 @@ class TrafficDrive:
     rng: random.Random = field(default_factory=lambda: random.Random(0))
     tolerances: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
     contacts: int = 0
-    waiting: float = 0.0
     split: dict[str, dict[str, float]] = field(default_factory=dict)
     _last: dict[str, tuple[str, str, tuple[str, ...]]] = field(default_factory=dict)
     _checked: int = -1
@@ -218,7 +216,6 @@ class TrafficDrive:
                 )  # fmt: skip
         self._feed(Tick(now=self.h.now, ros_now=self.h.ros))
         busy = {t.robot for t in self.h.core._tasks.values() if not t.ended and not t.inserted}
-        self.waiting += self.dt * len({r for r in busy if r not in self.runs})
         for robot in busy:
             kind = self._kind(robot) if robot in self.runs else "stand"
             times = self.split.setdefault(robot, {})
@@ -227,6 +224,11 @@ class TrafficDrive:
             gaps = self._gaps()
             self.min_gap = min(self.min_gap, float(gaps.min()))
             self.contacts += int((gaps < 2 * BODY).sum())
+
+    @property
+    def waiting(self) -> float:
+        """Robot seconds with a submitted task open while not driving."""
+        return sum(times.get("stand", 0.0) for times in self.split.values())
 
     def _kind(self, robot: str) -> str:
         """What ``robot`` drives now: ``own``, or the kind of the inserted goal (``hold-3-r1``)."""
